@@ -1,0 +1,1 @@
+"""Co-simulation tooling: SSP system descriptions, the FMU build and the master algorithm."""
