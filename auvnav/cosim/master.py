@@ -1,0 +1,426 @@
+"""The co-simulation master: runs an SSP system of FMI 2.0 co-simulation FMUs with fmpy.
+
+Fixed step, two algorithms:
+
+* ``gauss-seidel`` (default): the components step one after the other in the order of the
+  connections (upstream first: vehicle, sonar, navigator, smoother, as the SIMULINK diagram
+  evaluates its blocks), and each sets its inputs from the outputs its upstream components have
+  just computed for the end of this step. Feedback connections (none in our systems) see the
+  previous step's values.
+* ``jacobi``: every component sets its inputs from the outputs of the previous communication
+  point, then all step; every coupling is one step late (what libcosim and fmpy.ssp do).
+
+Initialization goes component by component in the same order: parameters, then the inputs from
+the upstream components' initialized outputs, then exitInitializationMode.
+
+The step loop is the hot path: value references and ctypes argument arrays are built once, each
+component costs one fmi2SetReal, one fmi2DoStep and one fmi2GetReal a step (calls to the C
+functions through ctypes, without fmpy's per-call wrappers), and rows are kept as lists until
+the end.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import difflib
+import math
+import shutil
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2CallbackAllocateMemoryTYPE, \
+    fmi2CallbackFreeMemoryTYPE
+from fmpy import calloc, free
+
+from . import ssp
+from .results import Result
+
+ALGORITHMS = ("gauss-seidel", "jacobi")
+STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
+FMI2_ERROR = 3
+
+
+class CosimError(Exception):
+    """A run that could not start or could not finish. ``result`` holds every step completed."""
+
+    def __init__(self, message: str, result: Result | None = None):
+        super().__init__(message)
+        self.result = result
+
+
+@dataclass
+class _Port:
+    name: str
+    vr: int
+    type: str          # 'Real' | 'Integer' | 'Boolean'
+    causality: str
+
+
+@dataclass
+class _Component:
+    name: str
+    fmu_path: Path
+    unzip_dir: str = ""
+    slave: FMU2Slave | None = None
+    variables: dict = field(default_factory=dict)
+    outputs: list = field(default_factory=list)       # recorded + connected Real outputs (_Port)
+    inputs: list = field(default_factory=list)        # connected Real inputs (_Port)
+    input_sources: list = field(default_factory=list)  # (component index, output index) per input
+    messages: list = field(default_factory=list)      # (status, category, message) from the FMU's logger
+
+
+class _Logger:
+    """Collects the FMUs' log messages per instance; warnings and errors also go to stderr."""
+
+    def __init__(self, echo: bool = True):
+        self.by_instance: dict[str, list] = {}
+        self.echo = echo
+        self.callback = fmi2CallbackLoggerTYPE(self._log)
+
+    def _log(self, env, instance_name, status, category, message):
+        name = instance_name.decode("utf-8", "replace") if instance_name else "?"
+        text = message.decode("utf-8", "replace") if message else ""
+        cat = category.decode("utf-8", "replace") if category else ""
+        self.by_instance.setdefault(name, []).append((status, cat, text))
+        if self.echo and status >= 1:
+            print(f"{STATUS[status] if status < len(STATUS) else status}: {name}: {text}", file=sys.stderr)
+
+
+def _coerce(value, vtype: str, where: str):
+    """A parameter value in the variable's FMI type, or CosimError naming it."""
+    try:
+        if vtype == "Real":
+            return float(value)
+        if vtype in ("Integer", "Enumeration"):
+            if isinstance(value, str):
+                value = float(value)
+            if float(value) != int(float(value)):
+                raise ValueError("not a whole number")
+            return int(float(value))
+        if vtype == "Boolean":
+            if isinstance(value, str):
+                low = value.strip().lower()
+                if low in ("true", "1"):
+                    return True
+                if low in ("false", "0"):
+                    return False
+                raise ValueError("not true/false")
+            return bool(value)
+        if vtype == "String":
+            return str(value)
+    except (TypeError, ValueError) as e:
+        raise CosimError(f"{where}: expected a {vtype} value, got {value!r} ({e})") from None
+    raise CosimError(f"{where}: variables of type {vtype} are not supported")
+
+
+class Simulation:
+    """One run of a system. Use :func:`simulate_system` unless you need the pieces."""
+
+    def __init__(self, system: ssp.System, *, build_dir: Path | str | None = None, echo_log: bool = True):
+        self.system = system
+        self.build_dir = Path(build_dir) if build_dir else None
+        self.logger = _Logger(echo_log)
+        self.components: list[_Component] = []
+        self._tmp = None
+
+    # -- set-up -----------------------------------------------------------------------------
+    def load(self) -> None:
+        """Resolve, extract and read every FMU; check every connector against its FMU."""
+        system = self.system
+        order = ssp.topological_order(system)
+        self._tmp = tempfile.mkdtemp(prefix="auvnav-run-")
+        search = [self.build_dir] if self.build_dir else []
+        index = {}
+        for name in order:
+            comp = system.components[name]
+            try:
+                path = ssp.resolve_fmu(system, name, search_dirs=search)
+            except ssp.SspError as e:
+                raise CosimError(str(e)) from None
+            c = _Component(name, Path(path))
+            c.unzip_dir = extract(str(path), unzipdir=str(Path(self._tmp) / name))
+            md = read_model_description(c.unzip_dir)
+            c.model_description = md
+            c.variables = {v.name: v for v in md.modelVariables}
+            for conn_name, conn in comp.connectors.items():
+                if conn_name not in c.variables:
+                    close = difflib.get_close_matches(conn_name, c.variables, n=3)
+                    hint = f"; did you mean {', '.join(close)}?" if close else ""
+                    raise CosimError(f"{system.source}: component '{name}' has connector '{conn_name}', "
+                                     f"but its FMU {c.fmu_path.name} has no variable of that name{hint}")
+            index[name] = len(self.components)
+            self.components.append(c)
+        # Ports: every output connector is recorded; inputs are fed by their connection.
+        feeds = {}
+        for conn in system.connections:
+            feeds[(conn.end_element, conn.end_connector)] = (conn.start_element, conn.start_connector)
+        for c in self.components:
+            comp = system.components[c.name]
+            for conn_name, conn in comp.connectors.items():
+                v = c.variables[conn_name]
+                port = _Port(conn_name, v.valueReference, v.type, v.causality)
+                if v.type != "Real":
+                    raise CosimError(f"{system.source}: connector {c.name}.{conn_name} is {v.type}; "
+                                     "this master couples Real connectors only")
+                if v.causality == "output":
+                    c.outputs.append(port)
+        for c in self.components:
+            for conn_name in system.components[c.name].connectors:
+                v = c.variables[conn_name]
+                if v.causality != "input":
+                    continue
+                src = feeds.get((c.name, conn_name))
+                if src is None:
+                    continue  # unconnected input: keeps its start value
+                src_c = self.components[index[src[0]]]
+                sv = src_c.variables[src[1]]
+                if sv.causality != "output":
+                    raise CosimError(f"{system.source}: connection {src[0]}.{src[1]} -> {c.name}.{conn_name} "
+                                     f"starts at a variable of causality '{sv.causality}', expected an output")
+                out_names = [p.name for p in src_c.outputs]
+                c.inputs.append(_Port(conn_name, v.valueReference, v.type, v.causality))
+                c.input_sources.append((index[src[0]], out_names.index(src[1])))
+        self._index = index
+
+    def _parameter_values(self, overrides: dict, seed: int | None) -> dict[str, dict]:
+        """component -> {variable: value}: the SSD's bindings, then --seed, then --set."""
+        values: dict[str, dict] = {c.name: {} for c in self.components}
+        for comp_name, params in self.system.parameters.items():
+            if comp_name not in values:
+                raise CosimError(f"{self.system.source}: parameter binding for unknown component '{comp_name}'")
+            for var, (vtype, value) in params.items():
+                values[comp_name][var] = value
+        if seed is not None:
+            for c in self.components:
+                if "seed" in c.variables:
+                    values[c.name]["seed"] = int(seed)
+        for key, value in (overrides or {}).items():
+            comp_name, _, var = key.partition(".")
+            if comp_name not in values or not var:
+                raise CosimError(f"--set {key}={value}: unknown component '{comp_name}' "
+                                 f"(components: {', '.join(values)})")
+            values[comp_name][var] = value
+        return values
+
+    def _apply_parameters(self, c: _Component, values: dict) -> None:
+        reals, ints, bools, strs = ([], []), ([], []), ([], []), ([], [])
+        for var, value in values.items():
+            v = c.variables.get(var)
+            where = f"{c.name}.{var}"
+            if v is None:
+                close = difflib.get_close_matches(var, c.variables, n=3)
+                hint = f"; did you mean {', '.join(close)}?" if close else ""
+                raise CosimError(f"{where}: {c.fmu_path.name} has no variable '{var}'{hint}")
+            if v.causality not in ("parameter", "input"):
+                raise CosimError(f"{where}: is an {v.causality}, only parameters and inputs can be set")
+            value = _coerce(value, v.type, where)
+            if v.type == "Real" and not math.isfinite(value):
+                raise CosimError(f"{where}: expected a finite number, got {value!r}")
+            target = {"Real": reals, "Integer": ints, "Enumeration": ints, "Boolean": bools, "String": strs}[v.type]
+            target[0].append(v.valueReference)
+            target[1].append(value)
+        s = c.slave
+        if reals[0]:
+            s.setReal(*reals)
+        if ints[0]:
+            s.setInteger(*ints)
+        if bools[0]:
+            s.setBoolean(*bools)
+        if strs[0]:
+            s.setString(*strs)
+
+    def _messages(self, c: _Component, since: int = 0) -> str:
+        msgs = self.logger.by_instance.get(c.name, [])[since:]
+        return "; ".join(m for status, cat, m in msgs if status >= 1) or "no message from the FMU"
+
+    # -- run --------------------------------------------------------------------------------
+    def run(self, *, start_time: float | None = None, stop_time: float | None = None, step_size: float | None = None,
+            algorithm: str = "gauss-seidel", parameters: dict | None = None, seed: int | None = None,
+            progress: bool | None = None) -> Result:
+        if algorithm not in ALGORITHMS:
+            raise CosimError(f"algorithm must be one of {', '.join(ALGORITHMS)}, got '{algorithm}'")
+        de_start, de_stop, de_step = self.system.default_experiment
+        t0 = float(start_time if start_time is not None else (de_start or 0.0))
+        t_end = float(stop_time if stop_time is not None else (de_stop if de_stop is not None else 72.0))
+        h = step_size if step_size is not None else de_step
+        if h is None:
+            raise CosimError(f"{self.system.source}: no step size: give --step-size or the OSP FixedStepAlgorithm "
+                             "annotation in the SSD's DefaultExperiment")
+        h = float(h)
+        if not (h > 0 and math.isfinite(h)):
+            raise CosimError(f"step size must be > 0, got {h}")
+        if not t_end > t0:
+            raise CosimError(f"stop time ({t_end}) must be after the start time ({t0})")
+        n_steps = int(round((t_end - t0) / h))
+        if not self.components:
+            self.load()
+        values = self._parameter_values(parameters or {}, seed)
+
+        comps = self.components
+        names = [f"{c.name}.{p.name}" for c in comps for p in c.outputs]
+        names += [f"{c.name}.{p.name}" for c in comps for p in c.inputs]
+        times: list[float] = []
+        rows: list[list] = []        # per step: [outputs of each component..., inputs of each component...]
+        meta = {"system": self.system.name, "algorithm": algorithm, "step_size": h, "start_time": t0,
+                "stop_time": t_end, "seed": seed}
+
+        def partial(reason):
+            meta["error"] = reason
+            return Result.from_rows(times, rows, comps, names, meta)
+
+        # Instantiate, then initialize in topological order.
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = self.logger.callback
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        try:
+            from fmpy.logging import addLoggerProxy
+            addLoggerProxy(ctypes.byref(callbacks))
+        except Exception:  # the proxy only formats printf-style messages
+            pass
+        self._callbacks = callbacks
+        outs = [[0.0] * len(c.outputs) for c in comps]
+        ins = [[0.0] * len(c.inputs) for c in comps]
+        stage = "instantiate"
+        current = None
+        try:
+            for c in comps:
+                current = c
+                md = c.model_description
+                c.slave = FMU2Slave(guid=md.guid, unzipDirectory=c.unzip_dir,
+                                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName=c.name)
+                c.slave.instantiate(callbacks=callbacks, loggingOn=False)
+            for c in comps:
+                current = c
+                stage = "setupExperiment"
+                c.slave.setupExperiment(startTime=t0, stopTime=t_end)
+                stage = "enterInitializationMode"
+                c.slave.enterInitializationMode()
+                stage = "setting parameters"
+                self._apply_parameters(c, values[c.name])
+                if c.inputs:
+                    vals = [outs[ci][oi] for ci, oi in c.input_sources]
+                    c.slave.setReal([p.vr for p in c.inputs], vals)
+                    ins[comps.index(c)] = vals
+                stage = "exitInitializationMode"
+                c.slave.exitInitializationMode()
+                if c.outputs:
+                    outs[comps.index(c)] = c.slave.getReal([p.vr for p in c.outputs])
+        except CosimError as e:
+            raise CosimError(str(e), partial(str(e))) from None
+        except Exception as e:
+            msg = (f"{current.name if current else '?'}: {stage} failed at t = {t0:g} s: "
+                   f"{self._messages(current) if current else e}")
+            self._free()
+            raise CosimError(msg, partial(msg)) from None
+
+        times.append(t0)
+        rows.append([v for o in outs for v in o] + [v for i in ins for v in i])
+
+        # Hot loop set-up: raw C functions and argument arrays, built once.
+        real_t, vr_t = ctypes.c_double, ctypes.c_uint
+        plan = []
+        for ci, c in enumerate(comps):
+            f = c.slave._functions
+            n_in, n_out = len(c.inputs), len(c.outputs)
+            plan.append((
+                ci, c, c.slave.component, f["fmi2DoStep"], f["fmi2SetReal"], f["fmi2GetReal"],
+                (vr_t * n_in)(*[p.vr for p in c.inputs]), (real_t * n_in)(), n_in, tuple(c.input_sources),
+                (vr_t * n_out)(*[p.vr for p in c.outputs]), (real_t * n_out)(), n_out,
+            ))
+        jacobi = algorithm == "jacobi"
+        show = progress if progress is not None else (n_steps > 20000 and sys.stderr.isatty())
+        wall0 = time.perf_counter()
+        next_report = wall0 + 1.0
+        t = t0
+        k = 0
+        try:
+            for k in range(n_steps):
+                t = t0 + k * h
+                if jacobi:
+                    prev = [o for o in outs]
+                for ci, c, inst, do_step, set_real, get_real, in_vr, in_val, n_in, srcs, out_vr, out_val, n_out in plan:
+                    if n_in:
+                        src = prev if jacobi else outs
+                        vals = [src[a][b] for a, b in srcs]
+                        in_val[:] = vals
+                        if set_real(inst, in_vr, n_in, in_val) >= FMI2_ERROR:
+                            raise _StepFailure(c, "fmi2SetReal", t)
+                        ins[ci] = vals
+                    if do_step(inst, t, h, 1) >= FMI2_ERROR:
+                        raise _StepFailure(c, "fmi2DoStep", t)
+                    if n_out:
+                        if get_real(inst, out_vr, n_out, out_val) >= FMI2_ERROR:
+                            raise _StepFailure(c, "fmi2GetReal", t)
+                        outs[ci] = out_val[:]
+                times.append(t0 + (k + 1) * h)
+                rows.append([v for o in outs for v in o] + [v for i in ins for v in i])
+                if show and (k & 255) == 0 and time.perf_counter() > next_report:
+                    next_report = time.perf_counter() + 1.0
+                    print(f"\r  t = {t:8.2f} / {t_end:g} s ({100.0 * k / n_steps:5.1f} %)", end="", file=sys.stderr)
+        except _StepFailure as e:
+            msg = (f"{e.component.name}: {e.call} failed at t = {e.time:.4f} s (step {k + 1} of {n_steps}): "
+                   f"{self._messages(e.component)}; results keep the {len(times)} communication points before it")
+            self._free()
+            raise CosimError(msg, partial(msg)) from None
+        except KeyboardInterrupt:
+            msg = f"interrupted at t = {t:.4f} s; results keep the {len(times)} communication points before it"
+            self._free()
+            raise CosimError(msg, partial(msg)) from None
+        if show:
+            print("\r" + " " * 60 + "\r", end="", file=sys.stderr)
+        wall = time.perf_counter() - wall0
+        self._free(terminate=True)
+        meta["wall_time"] = wall
+        meta["real_time_factor"] = (t_end - t0) / wall if wall > 0 else float("inf")
+        return Result.from_rows(times, rows, comps, names, meta)
+
+    def _free(self, terminate: bool = False) -> None:
+        for c in self.components:
+            if c.slave is None:
+                continue
+            try:
+                if terminate:
+                    c.slave.terminate()
+                c.slave.freeInstance()
+            except Exception:
+                pass
+            c.slave = None
+
+    def close(self) -> None:
+        self._free()
+        if self._tmp:
+            shutil.rmtree(self._tmp, ignore_errors=True)
+            self._tmp = None
+
+
+class _StepFailure(Exception):
+    def __init__(self, component, call, t):
+        self.component, self.call, self.time = component, call, t
+
+
+def simulate_system(system, *, build_dir="build", algorithm="gauss-seidel", start_time=None, stop_time=None,
+                    step_size=None, parameters=None, seed=None, progress=None, echo_log=True) -> Result:
+    """Run an SSP system (folder, .ssd or .ssp) and return its :class:`Result`.
+
+    ``parameters`` maps "component.variable" to a value (applied after the SSD's bindings),
+    ``seed`` sets every component's ``seed`` parameter. On failure raises CosimError whose
+    ``result`` holds every communication point completed.
+    """
+    if not isinstance(system, ssp.System):
+        try:
+            system = ssp.read_system(system)
+        except ssp.SspError as e:
+            raise CosimError(str(e)) from None
+    sim = Simulation(system, build_dir=build_dir, echo_log=echo_log)
+    try:
+        sim.load()
+        return sim.run(start_time=start_time, stop_time=stop_time, step_size=step_size, algorithm=algorithm,
+                       parameters=parameters, seed=seed, progress=progress)
+    finally:
+        sim.close()

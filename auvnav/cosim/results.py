@@ -1,0 +1,68 @@
+"""Results of a run: a time column and one column per recorded variable, ``component.variable``."""
+
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+
+@dataclass
+class Result:
+    time: np.ndarray
+    columns: dict[str, np.ndarray]
+    meta: dict = field(default_factory=dict)
+
+    @classmethod
+    def from_rows(cls, times, rows, components, names, meta) -> "Result":
+        data = np.array(rows, dtype=float) if rows else np.empty((0, len(names)))
+        return cls(np.array(times, dtype=float), {n: data[:, i] for i, n in enumerate(names)}, dict(meta))
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name == "time":
+            return self.time
+        try:
+            return self.columns[name]
+        except KeyError:
+            raise KeyError(f"no column '{name}' in the results (columns: {', '.join(self.columns)})") from None
+
+    def __contains__(self, name: str) -> bool:
+        return name == "time" or name in self.columns
+
+    def __len__(self) -> int:
+        return len(self.time)
+
+    def to_csv(self, path) -> Path:
+        """Write results.csv (full float precision) and, beside it, the run's metadata as JSON."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        names = list(self.columns)
+        with open(path, "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(["time", *names])
+            cols = [self.time] + [self.columns[n] for n in names]
+            for row in zip(*cols):
+                w.writerow([repr(float(v)) for v in row])
+        meta_path = path.with_suffix(".json")
+        meta_path.write_text(json.dumps(self.meta, indent=2, default=str) + "\n")
+        return path
+
+    @classmethod
+    def read_csv(cls, path) -> "Result":
+        path = Path(path)
+        with open(path, newline="") as f:
+            r = csv.reader(f)
+            try:
+                header = next(r)
+            except StopIteration:
+                raise ValueError(f"{path}: empty file, expected a header line starting with 'time'") from None
+            if not header or header[0] != "time":
+                raise ValueError(f"{path}: the first column must be 'time', got {header[:1]}")
+            rows = [[float(v) for v in row] for row in r if row]
+        data = np.array(rows, dtype=float).reshape(-1, len(header))
+        meta_path = path.with_suffix(".json")
+        meta = json.loads(meta_path.read_text()) if meta_path.exists() else {}
+        return cls(data[:, 0], {n: data[:, i] for i, n in enumerate(header) if i > 0}, meta)

@@ -1,0 +1,54 @@
+"""Figures of merit of a run: position error of an estimate against the actual track."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def position_error(t, x_true, y_true, x_est, y_est):
+    """|p_hat - p| at every sample."""
+    return np.hypot(np.asarray(x_est) - np.asarray(x_true), np.asarray(y_est) - np.asarray(y_true))
+
+
+def rms_after(t, error, t0: float) -> float:
+    """RMS of the error over t >= t0 (NaN when no sample is that late)."""
+    t = np.asarray(t)
+    e = np.asarray(error)[t >= t0 - 1e-9]
+    return float(np.sqrt(np.mean(e * e))) if e.size else float("nan")
+
+
+def convergence_time(t, error, threshold: float) -> float:
+    """The first time after which the error stays at or below threshold (NaN if it never does)."""
+    t = np.asarray(t)
+    above = np.nonzero(np.asarray(error) > threshold)[0]
+    if above.size == 0:
+        return float(t[0])
+    if above[-1] == len(t) - 1:
+        return float("nan")
+    return float(t[above[-1] + 1])
+
+
+def track_distance(x_true, y_true, x_est, y_est):
+    """For each estimated point, the distance to the nearest point of the actual track: how a
+    lagging smoothed track is judged (DIGEST 7), independent of the time alignment."""
+    xt, yt = np.asarray(x_true), np.asarray(y_true)
+    xe, ye = np.asarray(x_est), np.asarray(y_est)
+    out = np.empty(len(xe))
+    for i in range(0, len(xe), 512):
+        dx = xe[i:i + 512, None] - xt[None, :]
+        dy = ye[i:i + 512, None] - yt[None, :]
+        out[i:i + 512] = np.sqrt((dx * dx + dy * dy).min(axis=1))
+    return out
+
+
+def summary(t, x_true, y_true, x_est, y_est, scan: float = 9.0) -> dict:
+    """Start error, RMS after the first scan and after two, final error, convergence time (0.3 ft)."""
+    e = position_error(t, x_true, y_true, x_est, y_est)
+    return {
+        "start_error": float(e[0]),
+        "rms_after_1_scan": rms_after(t, e, scan),
+        "rms_after_2_scans": rms_after(t, e, 2 * scan),
+        "final_error": float(e[-1]),
+        "max_after_1_scan": float(np.max(e[np.asarray(t) >= scan - 1e-9])) if np.any(np.asarray(t) >= scan - 1e-9) else float("nan"),
+        "convergence_time": convergence_time(t, e, 0.3),
+    }

@@ -1,0 +1,44 @@
+"""Seeded Gaussian noise, n ~ N(0, 1), drawn in blocks (DIGEST 3: every sensor noise term).
+
+Every noise source of the project takes a seed; the same seed gives the same sequence bit for
+bit, whatever the step size or the number of samples asked for at a time.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+BLOCK = 4096
+
+
+class GaussianNoise:
+    """A stream of standard normal samples for one sensor.
+
+    ``seed`` is the user's seed; ``stream`` separates the sources that share it (compass,
+    velocimeter, sonar range, ...), so one ``--seed`` gives independent sequences.
+    """
+
+    def __init__(self, seed: int, stream: int):
+        self.seed = int(seed)
+        self.stream = int(stream)
+        self._rng = np.random.default_rng([self.seed, self.stream])
+        self._block: list[float] = []
+        self._i = BLOCK
+
+    def next(self) -> float:
+        """The next sample."""
+        if self._i >= BLOCK:
+            self._block = self._rng.standard_normal(BLOCK).tolist()
+            self._i = 0
+        value = self._block[self._i]
+        self._i += 1
+        return value
+
+    def get_state(self) -> dict:
+        """Everything needed to continue the stream exactly (for FMU state)."""
+        return {"rng": self._rng.bit_generator.state, "block": list(self._block), "i": self._i}
+
+    def set_state(self, state: dict) -> None:
+        self._rng.bit_generator.state = state["rng"]
+        self._block = list(state["block"])
+        self._i = int(state["i"])

@@ -1,0 +1,43 @@
+"""Smoother FMU: the one-scan moving average of the estimate (Appendix D, FILTXY.m).
+
+A thin slave over :class:`auvnav.smoother.TrackSmoother`. The window is filled with the input
+at initialization (the navigator's initial estimate, as FILTXY.m fills it with phat(:, 1)).
+"""
+
+from auvnav_slave import AuvnavSlave
+
+from _auvnav_core.smoother import DEFAULTS, TrackSmoother
+
+
+class Smoother(AuvnavSlave):
+    """y[n] = y[n-1] + (x[n] - x[n-N]) / N on both coordinates."""
+
+    author = "auvnav"
+    description = "One-scan moving-average smoothing filter of the position estimate (thesis Appendix D)"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.integer("window", DEFAULTS["window"], min=1, description="Window length N in samples (400 = one scan)")
+        self.real("x_in", 0.0, causality="input", unit="ft", description="Raw estimate, x")
+        self.real("y_in", 0.0, causality="input", unit="ft", description="Raw estimate, y")
+        self.real("x", 0.0, causality="output", unit="ft", description="Smoothed estimate, x")
+        self.real("y", 0.0, causality="output", unit="ft", description="Smoothed estimate, y")
+        self.smoother = None
+
+    def setup(self):
+        window = self.window
+        if window < 1:
+            raise ValueError(f"window must be >= 1, got {window}")
+        self.smoother = TrackSmoother(window, self.x_in, self.y_in)
+        self.x, self.y = self.smoother.x, self.smoother.y
+
+    def step(self, t, h):
+        self.smoother.update(self.x_in, self.y_in)
+        self.x, self.y = self.smoother.x, self.smoother.y
+
+    def internal_state(self):
+        return self.smoother.get_state() if self.smoother else None
+
+    def restore_internal_state(self, state):
+        if state is not None:
+            self.smoother.set_state(state)

@@ -1,0 +1,59 @@
+"""Sonar FMU: a scanning sonar (Tritech ST1000) pinging the true world (Appendix B, SONAR*.m).
+
+A thin slave over :class:`auvnav.sonar.ScanningSonar`. The true world is eight primitive slots
+``world[i].kind/a/b/c/d`` (see auvnav.environment), set from the SSP, so one FMU serves every
+scenario.
+"""
+
+from auvnav_slave import AuvnavSlave, declare_environment
+
+from _auvnav_core.sonar import DEFAULTS, ScanningSonar
+
+D = DEFAULTS
+
+
+class Sonar(AuvnavSlave):
+    """Range and bearing of the first reflecting surface along the scanning beam."""
+
+    author = "auvnav"
+    description = "Scanning sonar with range and bearing noise, ray cast against the true world (thesis Appendix B)"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        P = "parameter"
+        declare_environment(self, "world", D, "true world (what the sonar sees)")
+        self.real("range_min", D["range_min"], causality=P, unit="ft", min=0.0, description="Minimum range; nearer echoes are no return")
+        self.real("range_max", D["range_max"], causality=P, unit="ft", min=0.0, description="Maximum range; farther echoes are no return")
+        self.real("scan_rate", D["scan_rate"], causality=P, unit="deg/s", description="Head turn rate (0.9 deg per 0.0225 s step)")
+        self.real("head_start", D["head_start"], causality=P, unit="deg", description="Head angle at the start, body axes")
+        self.real("range_noise", D["range_noise"], causality=P, unit="1", min=0.0, description="Relative range error sigma: rho (1 + sigma n)")
+        self.real("bearing_noise", D["bearing_noise"], causality=P, unit="deg", min=0.0, description="Bearing error sigma")
+        self.integer("seed", D["seed"], description="Seed of the range and bearing noise")
+        I = "input"
+        self.real("x", 0.0, causality=I, unit="ft", description="Actual vehicle x position")
+        self.real("y", 0.0, causality=I, unit="ft", description="Actual vehicle y position")
+        self.real("theta", 0.0, causality=I, unit="deg", description="Actual vehicle heading")
+        O = "output"
+        self.real("range", 0.0, causality=O, unit="ft", min=0.0, description="Range of the latest ping; 0 = no return")
+        self.real("bearing", D["head_start"], causality=O, unit="deg", description="Bearing of the latest ping relative to the vehicle's x-axis, with noise")
+        self.real("head", D["head_start"], causality=O, unit="deg", description="Head angle for the next ping, body axes")
+        self.sonar = None
+
+    def setup(self):
+        self.sonar = ScanningSonar.from_parameters(self.parameter_values())
+        self._publish()
+
+    def step(self, t, h):
+        self.sonar.step(self.x, self.y, self.theta, h)
+        self._publish()
+
+    def _publish(self):
+        s = self.sonar
+        self.range, self.bearing, self.head = s.range, s.bearing, s.head
+
+    def internal_state(self):
+        return self.sonar.get_state() if self.sonar else None
+
+    def restore_internal_state(self, state):
+        if state is not None:
+            self.sonar.set_state(state)

@@ -1,0 +1,77 @@
+"""Vehicle FMU: the AUV's dynamics (Eq. 2.1-2.3) with its compass and velocimeter (MAIN*.m).
+
+A thin slave over :class:`auvnav.vehicle.Auv`; the algorithm lives in the core package, bundled
+into the FMU as ``_auvnav_core``.
+"""
+
+from auvnav_slave import AuvnavSlave
+
+from _auvnav_core.vehicle import DEFAULTS, Auv
+
+D = DEFAULTS
+
+
+class Vehicle(AuvnavSlave):
+    """NPS Phoenix AUV, horizontal plane: state (x, y, v, theta, r) driven by motor rpm and rudder."""
+
+    author = "auvnav"
+    description = "AUV horizontal-plane dynamics (thesis Eq. 2.1-2.3) with compass and velocimeter"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        P = "parameter"
+        self.real("x0", D["x0"], causality=P, unit="ft", description="Initial x position")
+        self.real("y0", D["y0"], causality=P, unit="ft", description="Initial y position")
+        self.real("theta0", D["theta0"], causality=P, unit="deg", description="Initial heading from the x-axis, counter-clockwise")
+        self.real("v0", D["v0"], causality=P, unit="ft/s", min=0.0, description="Initial speed through the water")
+        self.real("r0", D["r0"], causality=P, unit="deg/s", description="Initial heading rate")
+        self.real("a1", D["a1"], causality=P, unit="1/s", min=0.0, description="Speed channel pole, v' = -a1 v + b1 rpm (Eq. 2.3)")
+        self.real("b1", D["b1"], causality=P, unit="ft/s2/rpm", description="Speed channel gain (Eq. 2.3)")
+        self.real("a2", D["a2"], causality=P, unit="1/s", min=0.0, description="Heading-rate channel pole, r' = -a2 r + b2 rudder (Eq. 2.3)")
+        self.real("b2", D["b2"], causality=P, unit="1/s2", description="Heading-rate channel gain per degree of rudder (Eq. 2.3)")
+        self.real("current_x", D["current_x"], causality=P, unit="ft/s", description="Constant current, x component (Ch. IV.B.1)")
+        self.real("current_y", D["current_y"], causality=P, unit="ft/s", description="Constant current, y component (Ch. IV.B.1)")
+        self.boolean("use_schedule", D["use_schedule"], description="Drive from the built-in schedule (rpm, two turns) instead of the command inputs")
+        self.real("rpm", D["rpm"], causality=P, unit="rpm", min=0.0, description="Scheduled motor speed")
+        for i in (1, 2):
+            self.real(f"turn{i}_start", D[f"turn{i}_start"], causality=P, unit="s", description=f"Turn {i}: time the rudder is put over")
+            self.real(f"turn{i}_stop", D[f"turn{i}_stop"], causality=P, unit="s", description=f"Turn {i}: time the rudder returns to 0")
+            self.real(f"turn{i}_rudder", D[f"turn{i}_rudder"], causality=P, unit="deg", min=-30.0, max=30.0, description=f"Turn {i}: rudder angle, + left")
+        self.real("speed_noise", D["speed_noise"], causality=P, unit="1", min=0.0, description="Velocimeter relative error sigma: v (1 + sigma n)")
+        self.real("heading_noise", D["heading_noise"], causality=P, unit="deg", min=0.0, description="Compass error sigma: theta + sigma n")
+        self.integer("seed", D["seed"], description="Seed of the compass and velocimeter noise")
+        I = "input"
+        self.real("rpm_command", 0.0, causality=I, unit="rpm", description="Motor speed command (when use_schedule is false)")
+        self.real("rudder_command", 0.0, causality=I, unit="deg", description="Rudder command, + left (when use_schedule is false)")
+        O = "output"
+        self.real("x", D["x0"], causality=O, unit="ft", description="Actual x position")
+        self.real("y", D["y0"], causality=O, unit="ft", description="Actual y position")
+        self.real("v", D["v0"], causality=O, unit="ft/s", description="Actual speed through the water")
+        self.real("theta", D["theta0"], causality=O, unit="deg", description="Actual heading (not wrapped)")
+        self.real("r", D["r0"], causality=O, unit="deg/s", description="Actual heading rate")
+        self.real("speed_measured", D["v0"], causality=O, unit="ft/s", description="Velocimeter reading")
+        self.real("heading_measured", D["theta0"], causality=O, unit="deg", description="Compass reading")
+        self.real("rpm_applied", 0.0, causality=O, unit="rpm", description="Motor speed applied over the last step")
+        self.real("rudder_applied", 0.0, causality=O, unit="deg", description="Rudder applied over the last step")
+        self.auv = None
+
+    def setup(self):
+        self.auv = Auv.from_parameters(self.parameter_values())
+        self._publish()
+
+    def step(self, t, h):
+        self.auv.step(t, h, self.rpm_command, self.rudder_command)
+        self._publish()
+
+    def _publish(self):
+        a, m = self.auv, self.auv.model
+        self.x, self.y, self.v, self.theta, self.r = m.x, m.y, m.v, m.theta, m.r
+        self.speed_measured, self.heading_measured = a.speed_measured, a.heading_measured
+        self.rpm_applied, self.rudder_applied = a.rpm_applied, a.rudder_applied
+
+    def internal_state(self):
+        return self.auv.get_state() if self.auv else None
+
+    def restore_internal_state(self, state):
+        if state is not None:
+            self.auv.set_state(state)
