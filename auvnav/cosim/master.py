@@ -43,6 +43,9 @@ from .results import Result
 ALGORITHMS = ("gauss-seidel", "jacobi")
 STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
 FMI2_ERROR = 3
+# pythonfmu cannot return fmi2Error from Python: a failing doStep returns fmi2Discard (see
+# fmus/_shared/auvnav_slave.py). For a fixed-step master a discarded step is a failed one.
+FMI2_DISCARD = 2
 
 
 class CosimError(Exception):
@@ -308,11 +311,20 @@ class Simulation:
                     c.slave.setReal([p.vr for p in c.inputs], vals)
                     ins[comps.index(c)] = vals
                 stage = "exitInitializationMode"
+                n_before = len(self.logger.by_instance.get(c.name, []))
                 c.slave.exitInitializationMode()
+                errors = [m for st, cat, m in self.logger.by_instance.get(c.name, [])[n_before:] if st >= FMI2_ERROR]
+                if errors:
+                    raise _InitFailure("; ".join(errors))
                 if c.outputs:
                     outs[comps.index(c)] = c.slave.getReal([p.vr for p in c.outputs])
         except CosimError as e:
+            self._free()
             raise CosimError(str(e), partial(str(e))) from None
+        except _InitFailure as e:
+            msg = f"{current.name}: initialization failed: {e}"
+            self._free()
+            raise CosimError(msg, partial(msg)) from None
         except Exception as e:
             msg = (f"{current.name if current else '?'}: {stage} failed at t = {t0:g} s: "
                    f"{self._messages(current) if current else e}")
@@ -352,7 +364,7 @@ class Simulation:
                         if set_real(inst, in_vr, n_in, in_val) >= FMI2_ERROR:
                             raise _StepFailure(c, "fmi2SetReal", t)
                         ins[ci] = vals
-                    if do_step(inst, t, h, 1) >= FMI2_ERROR:
+                    if do_step(inst, t, h, 1) >= FMI2_DISCARD:
                         raise _StepFailure(c, "fmi2DoStep", t)
                     if n_out:
                         if get_real(inst, out_vr, n_out, out_val) >= FMI2_ERROR:
@@ -397,6 +409,10 @@ class Simulation:
         if self._tmp:
             shutil.rmtree(self._tmp, ignore_errors=True)
             self._tmp = None
+
+
+class _InitFailure(Exception):
+    pass
 
 
 class _StepFailure(Exception):

@@ -1,0 +1,96 @@
+"""Build-subprocess worker of :mod:`auvnav.cosim.build` (stdlib and pythonfmu only).
+
+Run as ``python _build_worker.py JOBS.json``; never import it into a process that also runs FMUs.
+JOBS.json: ``{"dest": DIR, "result": FILE, "fmus": [{"name", "script", "project_files"}]}``.
+For each FMU it runs exactly ``pythonfmu build -f SCRIPT -d DEST --handle-state --serialize-state
+PROJECT_FILES...`` (pythonfmu's own argument parser, in this process), then instantiates the slave
+class and records its ``meta``, ``modelName`` and ``description``. RESULT (JSON):
+``{"fmus": {name: {"fmu", "model_name", "description", "meta", "seconds"}},
+"errors": {name: message}, "seconds": total}``. Tracebacks go to stderr; exit code 1 on any error.
+"""
+
+import argparse
+import json
+import os
+import sys
+import time
+import traceback
+from pathlib import Path
+
+# sys.path[0] is this file's folder (auvnav/cosim): drop it, its module names must not leak in.
+_here = os.path.dirname(os.path.abspath(__file__))
+sys.path[:] = [p for p in sys.path if os.path.abspath(p or ".") != _here]
+
+from pythonfmu import builder  # noqa: E402
+
+_SHARED_MODULES = ("auvnav_slave", "_auvnav_core")
+
+
+def _purge(script_stem):
+    """Forget the modules of the previous FMU, so each FMU is built from its own staged copy."""
+    for name in list(sys.modules):
+        if name == script_stem or any(name == m or name.startswith(m + ".") for m in _SHARED_MODULES):
+            del sys.modules[name]
+
+
+def _pythonfmu_build(args):
+    parser = argparse.ArgumentParser(prog="pythonfmu")
+    sub = parser.add_subparsers()
+    builder.create_command_parser(sub.add_parser("build"))
+    options = vars(parser.parse_args(args))
+    execute = options.pop("execute")
+    return Path(execute(**options))
+
+
+def build_one(job, dest):
+    script = Path(job["script"])
+    stage = script.parent
+    _purge(script.stem)
+    path_before = list(sys.path)
+    try:
+        fmu = _pythonfmu_build(["build", "-f", str(script), "-d", str(dest),
+                                "--handle-state", "--serialize-state", *job["project_files"]])
+        cls = builder.get_model_class(script)
+        instance = cls(instance_name="auvnav_build_meta", resources=str(stage))
+        meta = getattr(instance, "meta", None)
+        if not isinstance(meta, dict):
+            raise TypeError(f"{cls.__name__} has no dict 'meta': it must subclass AuvnavSlave "
+                            f"(from auvnav_slave import AuvnavSlave)")
+        return {
+            "fmu": str(fmu),
+            "model_name": instance.modelName,
+            "class_name": cls.__name__,
+            "description": instance.description,
+            "meta": meta,
+        }
+    finally:
+        sys.path[:] = path_before
+        _purge(script.stem)
+
+
+def main(argv):
+    jobs = json.loads(Path(argv[1]).read_text())
+    dest = Path(jobs["dest"])
+    result = {"fmus": {}, "errors": {}}
+    t_all = time.perf_counter()
+    for job in jobs["fmus"]:
+        name = job["name"]
+        print(f"auvnav-build: start {name}", file=sys.stderr, flush=True)
+        t0 = time.perf_counter()
+        try:
+            info = build_one(job, dest)
+        except BaseException as exc:  # noqa: BLE001 - report everything, including SystemExit
+            print(f"auvnav-build: FMU {name} failed:", file=sys.stderr)
+            traceback.print_exc(file=sys.stderr)
+            sys.stderr.flush()
+            result["errors"][name] = f"{type(exc).__name__}: {exc}"
+            continue
+        info["seconds"] = time.perf_counter() - t0
+        result["fmus"][name] = info
+    result["seconds"] = time.perf_counter() - t_all
+    Path(jobs["result"]).write_text(json.dumps(result, indent=1))
+    return 1 if result["errors"] else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))

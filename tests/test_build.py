@@ -1,0 +1,533 @@
+"""Tests of the FMU build (auvnav.cosim.build) and of the slave base class (fmus/_shared).
+
+A throwaway slave (``Gain``) over a throwaway core package is built into a temporary folder; every
+FMU run happens in a subprocess started in tmp_path (never in the pytest process: module cache
+clash, see /work/shared/FMI-NOTES.md), with a logger callback that records the FMI call in progress.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import subprocess
+import sys
+import textwrap
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from auvnav.cosim import build
+from auvnav.cosim.build import BuildError, build_fmus, ensure_fmus, validate_fmus
+from auvnav.cosim.paths import FMUS_DIR, REPO
+
+SHARED = FMUS_DIR / "_shared" / "auvnav_slave.py"
+
+GAIN_SLAVE = '''
+"""Throwaway slave for the build tests."""
+from auvnav_slave import AuvnavSlave, declare_environment
+from _auvnav_core.gain import GainModel
+
+
+class Gain(AuvnavSlave):
+    """Integrating gain with a random walk (throwaway test slave)."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        P = "parameter"
+        self.real("k", 2.0, causality=P, unit="1/s", min=0.0, max=100.0, description="gain")
+        self.integer("seed", 1, min=0, description="RNG seed")
+        self.boolean("enabled", True, description="integrate the input")
+        declare_environment(self, "world", {"world[1].kind": 4, "world[1].c": 12.0}, "test world", slots=2)
+        self.real("fail_at", -1.0, causality=P, unit="s", description="step raises from this time on if >= 0")
+        self.real("u", 0.0, causality="input", unit="ft/s", description="input")
+        self.real("y", 0.0, causality="output", unit="ft", description="integral plus noise")
+        self.real("head", 10.0, causality="output", unit="deg", min=-360.0, max=360.0, description="constant")
+        self.integer("count", 0, causality="output", description="steps taken")
+        self.model = None
+
+    def setup(self):
+        self.model = GainModel(self.k, self.seed)
+
+    def step(self, t, h):
+        if self.fail_at >= 0 and t >= self.fail_at - 1e-9:
+            raise RuntimeError(f"planned failure 50% at t={t:.2f}")
+        self.y = self.model.update(self.u if self.enabled else 0.0, h)
+        self.count += 1
+
+    def internal_state(self):
+        return self.model
+
+    def restore_internal_state(self, obj):
+        self.model = obj
+'''
+
+CORE_INIT = '"""Throwaway core package."""\n__version__ = "0"\n'
+CORE_UTIL = "def clip(v, lo, hi):\n    return max(lo, min(hi, v))\n"
+CORE_GAIN = '''
+import random
+
+from .util import clip
+
+
+class GainModel:
+    def __init__(self, k, seed):
+        if not 0.0 <= k <= 50.0:
+            raise ValueError(f"parameter k = {k} is out of range [0, 50]")
+        self.k = k
+        self.rng = random.Random(seed)
+        self.acc = 0.0
+
+    def update(self, u, h):
+        self.acc += h * self.k * u + self.rng.random()
+        return clip(self.acc, -1e6, 1e6)
+'''
+
+# Run one FMU through fmpy's FMU2Slave with a recording logger; prints one JSON line.
+HOST = r'''
+import json, sys
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, calloc, free)
+
+fmu, case = sys.argv[1], json.loads(sys.argv[2])
+md = read_model_description(fmu)
+unzipdir = extract(fmu)
+vr = {v.name: v.valueReference for v in md.modelVariables}
+logs, call = [], ["instantiate"]
+
+
+def logger(env, instance, status, category, message):
+    logs.append({"call": call[0], "instance": instance.decode(), "status": status,
+                 "category": category.decode() if category else None, "msg": message.decode()})
+
+
+callbacks = fmi2CallbackFunctions()
+callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+
+
+def run(fn, name, *args):
+    call[0] = name
+    try:
+        return "ok", fn(*args)
+    except FMICallException as e:
+        return e.status, None
+
+
+def new(name):
+    f = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier="Gain", instanceName=name)
+    f.instantiate(callbacks=callbacks, loggingOn=case.get("logging", True))
+    f.setupExperiment(startTime=0.0)
+    f.enterInitializationMode()
+    for k, v in case.get("real", {}).items():
+        f.setReal([vr[k]], [v])
+    out["exit"], _ = run(f.exitInitializationMode, "exitInitializationMode")
+    f.setReal([vr["u"]], [1.0])
+    return f
+
+
+def steps(f, t0, n, h=0.1):
+    status, ys = [], []
+    for i in range(n):
+        s, _ = run(f.doStep, "doStep", t0 + i * h, h)
+        status.append(s)
+        ys.append(f.getReal([vr["y"]])[0])
+    return status, ys
+
+
+out = {}
+f = new("g1")
+out["steps"], out["y"] = steps(f, 0.0, case.get("steps", 4))
+if case.get("state"):
+    t = 0.4
+    state = f.getFMUstate()
+    _, out["y1"] = steps(f, t, 3)
+    f.setFMUstate(state)
+    _, out["y2"] = steps(f, t, 3)
+    blob = f.serializeFMUstate(state)
+    f.freeFMUstate(state)
+    g = new("g2")                      # a fresh instance takes the deserialized state
+    state2 = g.deSerializeFMUstate(blob)
+    g.setFMUstate(state2)
+    _, out["y3"] = steps(g, t, 3)
+    out["count_g"] = g.getInteger([vr["count"]])[0]
+    g.freeFMUstate(state2)
+    g.terminate(); g.freeInstance()
+out["count"] = f.getInteger([vr["count"]])[0]
+call[0] = "terminate"
+f.terminate()
+f.freeInstance()
+out["logs"] = logs
+print(json.dumps(out))
+'''
+
+# fmpy's simulate_fmu on an extracted FMU; reports where the core came from.
+SIMULATE = r'''
+import json, sys
+from fmpy import extract, simulate_fmu
+fmu, unzipdir, start = sys.argv[1], sys.argv[2], json.loads(sys.argv[3])
+extract(fmu, unzipdir=unzipdir)
+error = None
+try:
+    r = simulate_fmu(unzipdir, stop_time=1.0, output_interval=0.1, start_values=start,
+                     debug_logging=True)
+    y, t = [float(v) for v in r["y"]], [float(v) for v in r["time"]]
+except Exception as e:
+    error, y, t = str(e), None, None
+import _auvnav_core, auvnav_slave
+print(json.dumps({"y": y, "time": t, "error": error, "core": _auvnav_core.__file__,
+                  "slave_base": auvnav_slave.__file__, "sys_path": sys.path,
+                  "auvnav_imported": any(m == "auvnav" or m.startswith("auvnav.") for m in sys.modules)}))
+'''
+
+
+def _write_project(root: Path, slave: str = GAIN_SLAVE, core_gain: str = CORE_GAIN) -> tuple[Path, Path]:
+    fmus = root / "fmus"
+    (fmus / "_shared").mkdir(parents=True)
+    (fmus / "_shared" / "auvnav_slave.py").write_text(SHARED.read_text())
+    (fmus / "Gain").mkdir()
+    (fmus / "Gain" / "auvnav_gain.py").write_text(slave)
+    (fmus / "Gain" / "Gain_in.csv").write_text("time,u\n0,1\n")   # test data: not bundled
+    core = root / "core"
+    core.mkdir()
+    (core / "__init__.py").write_text(CORE_INIT)
+    (core / "util.py").write_text(CORE_UTIL)
+    (core / "gain.py").write_text(core_gain)
+    (core / "cli.py").write_text("import auvnav  # not bundled\n")
+    return fmus, core
+
+
+@pytest.fixture(scope="module")
+def gain(tmp_path_factory):
+    root = tmp_path_factory.mktemp("gain")
+    fmus, core = _write_project(root)
+    paths = build_fmus(root / "out", fmus_dir=fmus, core_dir=core)
+    return {"root": root, "fmus": fmus, "core": core, "paths": paths, "fmu": paths["Gain"]}
+
+
+# pythonfmu 0.7's binary corrupts the heap at normal process exit (valgrind: its library destructor
+# finalizePythonInterpreter touches the static PyState that exit() already destroyed), so a host
+# that has loaded one of its FMUs dies with SIGABRT "corrupted double-linked list" in 0-20 % of
+# runs, after all its work is done. Hosts therefore leave with os._exit after flushing.
+HARD_EXIT = "\nimport os as _os, sys as _sys\n_sys.stdout.flush(); _sys.stderr.flush(); _os._exit(0)\n"
+
+
+def _python(script: str, *args: str, cwd: Path) -> dict:
+    path = cwd / "host_script.py"
+    path.write_text(script + HARD_EXIT)
+    proc = subprocess.run([sys.executable, str(path), *args], cwd=cwd, capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, f"host crashed (rc {proc.returncode}):\n{proc.stdout}\n{proc.stderr}"
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    out["_stdout"] = proc.stdout
+    return out
+
+
+def _host(fmu: Path, cwd: Path, **case) -> dict:
+    return _python(HOST, str(fmu), json.dumps(case), cwd=cwd)
+
+
+# --------------------------------------------------------------------------- model description
+def test_model_description_completed(gain):
+    from fmpy import read_model_description
+
+    md = read_model_description(str(gain["fmu"]))
+    v = {sv.name: sv for sv in md.modelVariables}
+    assert (v["k"].unit, v["k"].min, v["k"].max) == ("1/s", "0.0", "100.0")
+    assert (v["head"].unit, v["head"].min, v["head"].max) == ("deg", "-360.0", "360.0")
+    assert v["u"].unit == "ft/s" and v["y"].unit == "ft" and v["fail_at"].unit == "s"
+    assert v["seed"].min == "0" and v["world[1].kind"].max == "4"
+    assert v["world[1].kind"].start == "4" and float(v["world[1].c"].start) == 12.0
+    assert v["world[2].d"].unit == "ft"
+    assert {u.name for u in md.unitDefinitions} == {"1/s", "ft", "ft/s", "s", "deg"}
+    ft = next(u for u in md.unitDefinitions if u.name == "ft").baseUnit
+    assert (ft.m, ft.factor) == (1, 0.3048)
+    # every output, no direct feedthrough
+    assert [o.variable.name for o in md.outputs] == ["y", "head", "count"]
+    assert all(o.dependencies == [] for o in md.outputs)
+    assert md.initialUnknowns == []  # all outputs are initial="exact"
+    assert v["y"].initial == "exact" and v["k"].variability == "fixed"
+    assert v["count"].variability == "discrete" and v["u"].variability == "continuous"
+    de = md.defaultExperiment
+    assert (de.startTime, de.stopTime, de.stepSize) == ("0", "72", "0.0225")
+    assert md.description == "Integrating gain with a random walk (throwaway test slave)."
+    assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
+
+
+def test_dependencies_attribute_present_and_schema_order(gain):
+    from lxml import etree
+
+    with zipfile.ZipFile(gain["fmu"]) as z:
+        root = etree.fromstring(z.read("modelDescription.xml"))
+    outputs = root.find("ModelStructure/Outputs")
+    assert [u.get("dependencies") for u in outputs] == ["", "", ""]
+    order = [c.tag for c in root]
+    assert order == ["CoSimulation", "UnitDefinitions", "LogCategories", "DefaultExperiment",
+                     "ModelVariables", "ModelStructure"]
+    assert root.find("UnitDefinitions/Unit[@name='s']/BaseUnit").get("s") == "1"
+    u = root.find("ModelVariables/ScalarVariable[@name='u']")
+    assert u.get("causality") == "input" and u.get("initial") is None   # inputs carry no initial
+
+
+def test_fmpy_validate_clean(gain):
+    assert validate_fmus(gain["paths"]) == {"Gain": []}
+    assert validate_fmus([gain["fmu"]]) == {"Gain": []}
+
+
+def test_zip_layout_and_determinism(gain):
+    with zipfile.ZipFile(gain["fmu"]) as z:
+        infos = z.infolist()
+    names = [i.filename for i in infos]
+    assert names[0] == "modelDescription.xml" and names[1:] == sorted(names[1:])
+    assert {i.date_time for i in infos} == {(1980, 1, 1, 0, 0, 0)}
+    assert "resources/_auvnav_core/gain.py" in names and "resources/_auvnav_core/util.py" in names
+    assert "resources/_auvnav_core/cli.py" not in names          # cli.py, plots.py are not bundled
+    assert "resources/auvnav_slave.py" in names and "resources/auvnav_gain.py" in names
+    assert not [n for n in names if "__pycache__" in n or n.endswith(".csv")]
+
+
+# --------------------------------------------------------------------------- running
+def test_runs_under_simulate_fmu_from_its_own_resources(gain, tmp_path):
+    unzipdir = tmp_path / "unzipped"
+    out = _python(SIMULATE, str(gain["fmu"]), str(unzipdir), json.dumps({"k": 3.0}), cwd=tmp_path)
+    assert out["error"] is None
+    assert len(out["y"]) == 11 and out["y"][-1] > out["y"][1] > 0.0
+    assert Path(out["core"]).resolve().is_relative_to(unzipdir.resolve())
+    assert Path(out["slave_base"]).resolve().is_relative_to(unzipdir.resolve())
+    assert not out["auvnav_imported"]
+    assert str(REPO) not in [os.path.abspath(p or str(tmp_path)) for p in out["sys_path"]]
+
+
+def test_exception_in_step_is_logged_and_discards(gain, tmp_path):
+    out = _host(gain["fmu"], tmp_path, real={"fail_at": 0.3})
+    assert out["exit"] == "ok"
+    # pythonfmu 0.7 can give only OK / Discard / Fatal from do_step: the base returns Discard (2)
+    assert out["steps"] == ["ok", "ok", "ok", 2]
+    assert out["count"] == 3
+    errors = [m for m in out["logs"] if m["status"] == 3]
+    assert len(errors) == 1
+    e = errors[0]
+    assert e["call"] == "doStep" and e["category"] == "logStatusError" and e["instance"] == "g1"
+    msg = e["msg"].replace("%%", "%")       # FMI messages are printf formats: % is escaped
+    assert msg.startswith("g1: step failed at t=0.3 ")
+    assert "RuntimeError: planned failure 50% at t=0.30" in msg and "auvnav_gain.py" in msg
+
+
+def test_failure_is_sticky(gain, tmp_path):
+    out = _host(gain["fmu"], tmp_path, real={"fail_at": 0.1}, steps=3)
+    assert out["steps"] == ["ok", 2, 2]
+    msgs = [m["msg"] for m in out["logs"] if m["status"] == 3]
+    assert "refused after an earlier failure" in msgs[-1]
+
+
+def test_valueerror_in_setup_is_logged_at_exit_initialization_mode(gain, tmp_path):
+    out = _host(gain["fmu"], tmp_path, real={"k": 70.0}, steps=2)
+    # exitInitializationMode itself returns OK (pythonfmu ignores the return value; raising
+    # would be fmi2Fatal), the message arrives during the call, then every doStep is discarded
+    assert out["exit"] == "ok"
+    at_exit = [m for m in out["logs"] if m["call"] == "exitInitializationMode"]
+    assert len(at_exit) == 1
+    m = at_exit[0]
+    assert (m["status"], m["category"]) == (3, "logStatusError")
+    assert m["msg"].startswith("g1: setup failed at exitInitializationMode: ValueError: ")
+    assert "parameter k = 70.0 is out of range [0, 50]" in m["msg"]
+    assert out["steps"] == [2, 2]
+    assert all("parameter k = 70.0" in m["msg"] for m in out["logs"] if m["call"] == "doStep")
+
+
+def test_no_messages_without_logging_on(gain, tmp_path):
+    out = _host(gain["fmu"], tmp_path, real={"fail_at": 0.0}, steps=1, logging=False)
+    assert out["steps"] == [2] and out["logs"] == []
+
+
+def test_simulate_fmu_stops_at_a_failed_step_and_prints_percent(gain, tmp_path):
+    """fmpy's own logger formats the message (printf): an unescaped "%s" would crash it.
+
+    On fmi2Discard simulate_fmu asks fmi2GetBooleanStatus(fmi2Terminated), which pythonfmu 0.7
+    answers with true, so the run ends early at the last successful time without an exception.
+    """
+    out = _python(SIMULATE, str(gain["fmu"]), str(tmp_path / "u"), json.dumps({"fail_at": 0.25}),
+                  cwd=tmp_path)
+    assert out["error"] is None
+    assert out["time"][-1] == pytest.approx(0.3) and len(out["time"]) == 5
+    assert "[ERROR] Gain: step failed at t=0.3 (h=0.1): RuntimeError: planned failure 50% at t=0.30" \
+        in out["_stdout"]
+
+
+def test_fmu_state_restores_internal_state(gain, tmp_path):
+    out = _host(gain["fmu"], tmp_path, state=True)
+    assert out["steps"] == ["ok"] * 4
+    # y depends on the RNG inside the core object: equal only if internal_state was restored
+    assert out["y1"] == out["y2"] == out["y3"]
+    assert len(set(out["y1"])) == 3
+    assert out["count_g"] == out["count"] == 7   # registered variables restored too
+
+
+# --------------------------------------------------------------------------- build errors
+def test_slave_that_fails_to_import_raises_build_error(tmp_path):
+    slave = GAIN_SLAVE.replace("from _auvnav_core.gain import GainModel",
+                               "from _auvnav_core.gain import GainModel\nimport no_such_module_xyz")
+    fmus, core = _write_project(tmp_path, slave=slave)
+    with pytest.raises(BuildError) as info:
+        build_fmus(tmp_path / "out", fmus_dir=fmus, core_dir=core)
+    msg = str(info.value)
+    assert "FMU Gain" in msg and "no_such_module_xyz" in msg and "Traceback" in msg
+    assert not (tmp_path / "out" / "Gain.fmu").exists()
+
+
+def test_core_with_absolute_import_is_refused(tmp_path):
+    fmus, core = _write_project(tmp_path, core_gain="from auvnav.util import clip\n" + CORE_GAIN)
+    with pytest.raises(BuildError, match="gain.py:1 imports auvnav absolutely"):
+        build_fmus(tmp_path / "out", fmus_dir=fmus, core_dir=core)
+
+
+def test_unknown_unit_raises_build_error(tmp_path):
+    fmus, core = _write_project(tmp_path, slave=GAIN_SLAVE.replace('unit="1/s"', 'unit="furlong"'))
+    with pytest.raises(BuildError, match="FMU Gain: variable 'k': unit 'furlong'"):
+        build_fmus(tmp_path / "out", fmus_dir=fmus, core_dir=core)
+
+
+def test_ensure_fmus_rebuilds_only_when_needed(tmp_path):
+    fmus, core = _write_project(tmp_path)
+    out = tmp_path / "out"
+    paths = ensure_fmus(out, fmus_dir=fmus, core_dir=core)
+    fmu = paths["Gain"]
+    info = json.loads((out / build.BUILD_INFO).read_text())
+    assert info["digest"] == build.fmu_sources_digest(fmus, core) and info["fmus"] == {"Gain": "Gain.fmu"}
+    mtime = fmu.stat().st_mtime_ns
+    assert ensure_fmus(out, fmus_dir=fmus, core_dir=core) == paths
+    assert fmu.stat().st_mtime_ns == mtime                       # up to date: not rebuilt
+    fmu.unlink()
+    ensure_fmus(out, fmus_dir=fmus, core_dir=core)               # missing: rebuilt
+    assert fmu.is_file()
+    mtime = fmu.stat().st_mtime_ns
+    (core / "util.py").write_text(CORE_UTIL + "# changed\n")     # a core file changed: rebuilt
+    ensure_fmus(out, fmus_dir=fmus, core_dir=core)
+    assert fmu.stat().st_mtime_ns != mtime
+    with zipfile.ZipFile(fmu) as z:
+        assert z.read("resources/_auvnav_core/util.py").endswith(b"# changed\n")
+
+
+def test_two_builds_in_one_process_warn(tmp_path):
+    """Different builds in one process share _auvnav_core: the second instance warns."""
+    fmus, core = _write_project(tmp_path / "a")
+    a = build_fmus(tmp_path / "a" / "out", fmus_dir=fmus, core_dir=core)["Gain"]
+    fmus, core = _write_project(tmp_path / "b", core_gain=CORE_GAIN + "\n# other build\n")
+    b = build_fmus(tmp_path / "b" / "out", fmus_dir=fmus, core_dir=core)["Gain"]
+    script = HOST.replace('out = {}\nf = new("g1")', 'out = {}\nf = new("g1")\n'
+                          'md = read_model_description(sys.argv[3]); unzipdir = extract(sys.argv[3])\n'
+                          'g = new("g2"); g.terminate(); g.freeInstance()')
+    out = _python(script, str(a), json.dumps({"steps": 1}), str(b), cwd=tmp_path)
+    warnings = [m for m in out["logs"] if m["status"] == 1]
+    assert [w["instance"] for w in warnings] == ["g2"]
+    assert "module _auvnav_core was loaded from" in warnings[0]["msg"]
+
+
+# --------------------------------------------------------------------------- base class
+def _load_base():
+    spec = importlib.util.spec_from_file_location("auvnav_slave_under_test", SHARED)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_attr_name_rule():
+    base = _load_base()
+    assert base.attr_name("world[1].kind") == "world_1__kind"
+    assert base.attr_name("x") == "x"
+    assert base.attr_name("lambda") == "lambda_"
+    assert base.attr_name("1st") == "_1st"
+    assert base.attr_name("a-b c") == "a_b_c"
+
+
+def test_declarations_and_meta_defaults():
+    base = _load_base()
+
+    class S(base.AuvnavSlave):
+        def step(self, t, h):
+            pass
+
+    s = S(instance_name="s")
+    assert s.real("p", 1.5, causality="parameter", unit="ft", description="p") == "p"
+    s.real("u", 0.0, causality="input", description="u")
+    s.real("o", 0.0, causality="output", unit="1", description="o")
+    s.real("d", 0.0, causality="output", variability="discrete", description="d")
+    s.integer("n", 3, causality="output", description="n")
+    s.boolean("flag", False, description="flag")
+    s.integer("map[2].kind", 1, description="kind", min=0, max=4)
+    m = s.meta
+    assert (m["p"]["variability"], m["p"]["initial"], m["p"]["unit"]) == ("fixed", "exact", "ft")
+    assert (m["u"]["variability"], m["u"]["initial"]) == ("continuous", None)
+    assert (m["o"]["variability"], m["o"]["initial"], m["o"]["start"]) == ("continuous", "exact", 0.0)
+    assert m["d"]["variability"] == "discrete"
+    assert (m["n"]["type"], m["n"]["variability"]) == ("Integer", "discrete")
+    assert (m["flag"]["type"], m["flag"]["causality"]) == ("Boolean", "parameter")
+    assert s.map_2__kind == 1 and m["map[2].kind"]["attr"] == "map_2__kind"
+    assert s.parameter_values() == {"p": 1.5, "flag": False, "map[2].kind": 1}
+    # the registered pythonfmu variable reads and writes the attribute
+    vr = m["p"]["value_reference"]
+    s.set_real([vr], [2.5])
+    assert s.p == 2.5 and s.get_real([vr]) == [2.5]
+
+
+@pytest.mark.parametrize("call, match", [
+    (lambda s: s.real("description", 0.0, causality="parameter", description="x"), "already exists"),
+    (lambda s: s.real("v", 0.0, causality="state", description="x"), "causality"),
+    (lambda s: s.real("v", 0.0, causality="input", variability="fixed", description="x"), "variability"),
+    (lambda s: s.integer("n", 0, causality="output", description="x", min=1), "start 0 < min 1"),
+    (lambda s: s.real("v", 0.0, causality="input", description=""), "description"),
+    (lambda s: s.integer("n", 1.5, description="x"), "not an integer"),
+])
+def test_bad_declarations_raise(call, match):
+    base = _load_base()
+
+    class S(base.AuvnavSlave):
+        def step(self, t, h):
+            pass
+
+    with pytest.raises(ValueError, match=match):
+        call(S(instance_name="s"))
+
+
+# --------------------------------------------------------------------------- the real slaves
+REAL_SLAVES = sorted(build.discover_slaves()) if FMUS_DIR.is_dir() else []
+
+
+@pytest.fixture(scope="module")
+def real_fmus(tmp_path_factory):
+    return build_fmus(tmp_path_factory.mktemp("real") / "out")
+
+
+@pytest.mark.skipif(not REAL_SLAVES, reason="no fmus/*/auvnav_*.py yet")
+@pytest.mark.parametrize("name", REAL_SLAVES)
+def test_real_slave_builds_validates_and_has_units(real_fmus, name):
+    from fmpy import read_model_description
+
+    fmu = real_fmus[name]
+    assert validate_fmus({name: fmu}) == {name: []}
+    md = read_model_description(str(fmu))
+    no_unit = [v.name for v in md.modelVariables if v.type == "Real" and not v.unit]
+    assert no_unit == []
+    assert md.outputs and all(o.dependencies == [] for o in md.outputs)
+    assert md.description
+
+
+@pytest.mark.skipif(not REAL_SLAVES, reason="no fmus/*/auvnav_*.py yet")
+def test_real_fmus_run_one_after_another(real_fmus, tmp_path):
+    """simulate_fmu deletes each extracted FMU: the next FMU must still find its _auvnav_core."""
+    script = textwrap.dedent('''
+        import json, sys
+        from fmpy import simulate_fmu
+        out = {}
+        for fmu in sys.argv[1:]:
+            r = simulate_fmu(fmu, stop_time=0.45, output_interval=0.0225)
+            out[fmu] = len(r)
+        print(json.dumps(out))
+    ''')
+    out = _python(script, *(str(real_fmus[n]) for n in REAL_SLAVES), cwd=tmp_path)
+    out.pop("_stdout")
+    assert set(out.values()) == {21}
