@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -176,6 +177,10 @@ def make_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    from .cosim.build import BuildError
+    from .cosim.master import CosimError
+    from .cosim.ssp import SspError
+
     parser = make_parser()
     args = parser.parse_args(argv)
     try:
@@ -183,10 +188,23 @@ def main(argv=None) -> int:
     except UsageError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    except (BuildError, SspError, CosimError, ValueError, OSError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
 
 
+def entry() -> None:
+    """Console entry point. Ends the process with os._exit once the output is flushed: pythonfmu
+    0.7's library can corrupt the heap during interpreter finalization, which would turn a
+    finished run into an abort (exit 134) after everything was written."""
+    code = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

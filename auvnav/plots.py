@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .environment import Circle, Environment, Line, Rectangle, Segment  # noqa: E402
-from .metrics import position_error  # noqa: E402
+from .metrics import position_error, track_distance  # noqa: E402
 
 
 def draw_environment(ax, env: Environment, bounds, **style) -> None:
@@ -101,8 +101,9 @@ def navigation_figures(result, out_dir, *, world: Environment | None = None, map
     fig, ax = plt.subplots(figsize=(8, 4))
     ax.plot(t, position_error(t, xa, ya, xe, ye), color="tab:red", lw=0.8, label="raw estimate")
     if "smoother.x" in result:
-        ax.plot(t, position_error(t, xa, ya, result["smoother.x"], result["smoother.y"]), color="tab:green",
-                lw=1, label="smoothed (lags about 4.5 s)")
+        # the smoothed track lags by about 4.5 s: judge it by its distance to the actual track (DIGEST 7)
+        ax.plot(t, track_distance(xa, ya, result["smoother.x"], result["smoother.y"]), color="tab:green",
+                lw=1, label="smoothed: distance to the actual track")
     for k in range(1, int(t[-1] // 9) + 1):
         ax.axvline(9 * k, color="0.85", lw=0.8, zorder=0)
     ax.set(xlabel="time (s)", ylabel="position error (ft)", xlim=(t[0], t[-1]), ylim=(0, None),

@@ -1,5 +1,8 @@
 """Shared fixtures: the real FMUs, built once per test session with pythonfmu (in a subprocess)."""
 
+import os
+import shutil
+import sys
 from pathlib import Path
 
 import pytest
@@ -15,3 +18,32 @@ def fmu_dir(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("fmus")
     build_fmus(out)
     return out
+
+
+@pytest.fixture(scope="session")
+def faulty_fmu(tmp_path_factory) -> Path:
+    """tests/fixtures/Faulty built into an FMU: fails in doStep from its fail_time on."""
+    src = tmp_path_factory.mktemp("faulty-src")
+    shutil.copytree(REPO / "tests" / "fixtures" / "Faulty", src / "Faulty")
+    shutil.copytree(REPO / "fmus" / "_shared", src / "_shared")
+    out = tmp_path_factory.mktemp("faulty")
+    return build_fmus(out, fmus_dir=src)["Faulty"]
+
+
+# pythonfmu 0.7's shared library corrupts the heap while the interpreter finalizes (valgrind:
+# finalizePythonInterpreter touches memory exit() already freed), so a process that loaded its
+# FMUs sometimes aborts *after* all work is done. The suite loads FMUs in-process; end the process
+# with pytest's own exit status once everything is reported, before finalization can abort it.
+_exit_status = {}
+
+
+def pytest_sessionfinish(session, exitstatus):
+    _exit_status["code"] = int(exitstatus)
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_unconfigure(config):
+    if "code" in _exit_status and not os.environ.get("AUVNAV_NO_HARD_EXIT"):
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(_exit_status["code"])

@@ -10,14 +10,17 @@ import shutil
 import tempfile
 
 import numpy as np
-from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
+from fmpy import calloc, extract, free, read_model_description
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
+                       fmi2CallbackLoggerTYPE)
 
 
 def drive_fmu(fmu_path, inputs: dict, *, parameters: dict | None = None, step: float = 0.0225,
-              outputs: list[str] | None = None, instance_name: str = "instance") -> dict[str, np.ndarray]:
+              outputs: list[str] | None = None, instance_name: str = "instance",
+              log: list | None = None) -> dict[str, np.ndarray]:
     """Step the FMU over the rows of ``inputs`` (name -> array, all the same length n + 1) and
-    return ``time`` and every output (or the named ones) as arrays of length n + 1."""
+    return ``time`` and every output (or the named ones) as arrays of length n + 1. The FMU's
+    log messages go to ``log`` as (status, category, message) when a list is given."""
     md = read_model_description(str(fmu_path))
     variables = {v.name: v for v in md.modelVariables}
     names = outputs or [v.name for v in md.modelVariables if v.causality == "output"]
@@ -38,7 +41,16 @@ def drive_fmu(fmu_path, inputs: dict, *, parameters: dict | None = None, step: f
                     instanceName=instance_name)
     out = np.empty((n_rows, len(names)))
     try:
-        fmu.instantiate()
+        if log is not None:
+            def _log(env, name, status, category, message):
+                log.append((status, (category or b"").decode(), (message or b"").decode()))
+            callbacks = fmi2CallbackFunctions()
+            callbacks.logger = fmi2CallbackLoggerTYPE(_log)
+            callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+            callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+            fmu.instantiate(callbacks=callbacks, loggingOn=True)
+        else:
+            fmu.instantiate()
         fmu.setupExperiment(startTime=0.0)
         fmu.enterInitializationMode()
         by_type = {"Real": ([], []), "Integer": ([], []), "Boolean": ([], [])}

@@ -297,7 +297,8 @@ class Simulation:
                 md = c.model_description
                 c.slave = FMU2Slave(guid=md.guid, unzipDirectory=c.unzip_dir,
                                     modelIdentifier=md.coSimulation.modelIdentifier, instanceName=c.name)
-                c.slave.instantiate(callbacks=callbacks, loggingOn=False)
+                c.slave._auvnav_generation_tool = md.generationTool
+                c.slave.instantiate(callbacks=callbacks, loggingOn=True)
             for c in comps:
                 current = c
                 stage = "setupExperiment"
@@ -338,7 +339,7 @@ class Simulation:
         real_t, vr_t = ctypes.c_double, ctypes.c_uint
         plan = []
         for ci, c in enumerate(comps):
-            f = c.slave._functions
+            f = _hot_functions(c.slave)
             n_in, n_out = len(c.inputs), len(c.outputs)
             plan.append((
                 ci, c, c.slave.component, f["fmi2DoStep"], f["fmi2SetReal"], f["fmi2GetReal"],
@@ -409,6 +410,31 @@ class Simulation:
         if self._tmp:
             shutil.rmtree(self._tmp, ignore_errors=True)
             self._tmp = None
+
+
+def _hot_functions(slave: FMU2Slave) -> dict:
+    """fmi2DoStep, fmi2SetReal and fmi2GetReal of a loaded FMU, for the step loop.
+
+    Through a ``ctypes.PyDLL`` view of the same library handle: the call keeps the GIL instead of
+    releasing it and having the FMU take it back (a Python FMU such as pythonfmu's takes the GIL on
+    every call), which is most of the per-call cost. Only for FMUs that run Python inside
+    (pythonfmu's generationTool); other FMUs keep the ordinary CDLL calls that release the GIL.
+    """
+    tool = (getattr(slave, "_auvnav_generation_tool", "") or "").lower()
+    lib = slave.dll
+    if "pythonfmu" in tool:
+        lib = ctypes.PyDLL(slave.dll._name, handle=slave.dll._handle)
+    out = {}
+    for name, argtypes in (("fmi2DoStep", [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int]),
+                           ("fmi2SetReal", [ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint), ctypes.c_size_t,
+                                            ctypes.POINTER(ctypes.c_double)]),
+                           ("fmi2GetReal", [ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint), ctypes.c_size_t,
+                                            ctypes.POINTER(ctypes.c_double)])):
+        f = getattr(lib, name)
+        f.argtypes = argtypes
+        f.restype = ctypes.c_int
+        out[name] = f
+    return out
 
 
 class _InitFailure(Exception):

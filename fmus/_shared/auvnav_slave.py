@@ -77,6 +77,7 @@ from __future__ import annotations
 import base64
 import hashlib
 import keyword
+import operator
 import os
 import pickle
 import re
@@ -148,6 +149,8 @@ class AuvnavSlave(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.meta: dict[str, dict[str, Any]] = {}
+        self._real_cache: dict[tuple, tuple] = {}
+        self._attr_by_vr: dict[int, str] = {}
         self._failure: str | None = None
         if self.description is None and getattr(type(self), "description", None) is None:
             doc = (type(self).__doc__ or "").strip()
@@ -237,6 +240,7 @@ class AuvnavSlave(Fmi2Slave):
             setter=setter,
         )
         self.register_variable(var)
+        self._attr_by_vr[var.value_reference] = attr
         self.meta[name] = {
             "type": type_name,
             "causality": causality,
@@ -251,6 +255,35 @@ class AuvnavSlave(Fmi2Slave):
             "value_reference": var.value_reference,
         }
         return attr
+
+    # ------------------------------------------------------------------ fast Real access
+    # pythonfmu's get_real/set_real look every value reference up, type-check it and call a
+    # getter closure per variable. A co-simulation master asks for the same list of references
+    # every step, so cache, per list, the attribute names (type-checked once) and read them with
+    # one operator.attrgetter / write them with one dict update. Same values, same errors for
+    # a reference that is not a Real.
+    def _real_attrs(self, vrs) -> tuple:
+        key = tuple(vrs)
+        attrs = self._real_cache.get(key)
+        if attrs is None:
+            names = []
+            for vr in key:
+                var = self.vars.get(vr)
+                if not isinstance(var, Real):
+                    raise TypeError(f"Variable with valueReference={vr} is not of type Real!")
+                names.append(self._attr_by_vr[vr])
+            getter = operator.attrgetter(*names) if names else (lambda obj: ())
+            attrs = (tuple(names), getter, len(names) == 1)
+            self._real_cache[key] = attrs
+        return attrs
+
+    def get_real(self, vrs):
+        names, getter, single = self._real_attrs(vrs)
+        return [getter(self)] if single else list(getter(self))
+
+    def set_real(self, vrs, values):
+        names, _, _ = self._real_attrs(vrs)
+        self.__dict__.update(zip(names, map(float, values)))
 
     # ------------------------------------------------------------------ logging
     def info(self, msg: str) -> None:

@@ -1,0 +1,5 @@
+"""python -m auvnav: the auvnav command."""
+
+from .cli import entry
+
+entry()
