@@ -1,5 +1,6 @@
 """The pool scenario (DIGEST 10, Fig. 3.1-3.2) as a co-simulation of the four real FMUs."""
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -85,7 +86,7 @@ def test_cli_run_writes_results_plots_and_summary(fmu_dir, tmp_path):
     direct = simulate_system(POOL, build_dir=fmu_dir, seed=3, stop_time=18.0, echo_log=False)
     assert np.array_equal(r["navigator.x"], direct["navigator.x"])   # CSV keeps full precision
     e = position_error(r.time, r["vehicle.x"], r["vehicle.y"], r["navigator.x"], r["navigator.y"])
-    assert f"RMS error after 1 scan {rms_after(r.time, e, 9.0):.3f} ft" in p.stdout
+    assert re.search(rf"RMS error after 1 scan +{rms_after(r.time, e, 9.0):.3f} ft", p.stdout)
     assert "real-time factor" in p.stdout
     for png in ("track.png", "smoothed.png", "error.png"):
         data = (tmp_path / png).read_bytes()

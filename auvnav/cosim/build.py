@@ -2,7 +2,7 @@
 
 Each FMU's ``resources/`` holds the slave script, ``auvnav_slave.py`` (the base class from
 ``fmus/_shared``) and a copy of the core package ``auvnav/``
-(its top-level ``*.py`` except ``cli.py``, ``plots.py``, ``__main__.py``) named ``_auvnav_core``,
+(its top-level ``*.py`` except ``cli.py`` and ``__main__.py``; subpackages such as ``cosim``, ``viz`` and ``commands`` are never bundled) named ``_auvnav_core``,
 so an FMU never imports the checkout or an installed ``auvnav`` at run time.
 
 pythonfmu runs in ONE subprocess for all FMUs (:mod:`auvnav.cosim._build_worker`), never in the
@@ -45,7 +45,7 @@ BUILD_INFO = ".auvnav-build.json"
 #: written when the slave sets no DefaultExperiment (72 s run, 0.0225 s sonar step)
 DEFAULT_EXPERIMENT = {"startTime": "0", "stopTime": "72", "stepSize": "0.0225"}
 #: core files that are not bundled into FMUs
-CORE_EXCLUDE = frozenset({"cli.py", "plots.py", "__main__.py"})
+CORE_EXCLUDE = frozenset({"cli.py", "__main__.py"})
 SHARED_DIR_NAME = "_shared"
 BASE_MODULE = "auvnav_slave.py"
 CORE_PACKAGE = "_auvnav_core"
@@ -124,7 +124,7 @@ def discover_slaves(fmus_dir: Path | str | None = None,
 
 def core_files(core_dir: Path | str | None = None) -> list[Path]:
     """The core ``*.py`` files bundled as ``_auvnav_core`` (top level of ``auvnav/`` minus
-    cli.py, plots.py, __main__.py), sorted."""
+    cli.py, __main__.py), sorted."""
     core_dir = Path(core_dir) if core_dir is not None else CORE_DIR
     return sorted(p for p in core_dir.glob("*.py") if p.name not in CORE_EXCLUDE)
 

@@ -1,17 +1,14 @@
-"""Figures of a run, after the thesis's (Fig. 3.1, 3.2 and the error against time)."""
+"""Figures of a navigation run, after the thesis's (Fig. 3.1, 3.2 and the error against time)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .environment import Circle, Environment, Line, Rectangle, Segment  # noqa: E402
-from .metrics import position_error, track_distance  # noqa: E402
+from ..environment import Circle, Environment, Line, Rectangle, Segment  # noqa: E402
+from ..metrics import position_error, track_distance  # noqa: E402
 
 
 def draw_environment(ax, env: Environment, bounds, **style) -> None:
@@ -119,3 +116,25 @@ def _save(fig, path: Path) -> Path:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def environments(params: dict):
+    """The true world (sonar) and the modeled map (navigator) of a run, from its parameters."""
+    from .. import navigator, sonar
+
+    def env(component, prefix, defaults):
+        values = {**defaults, **params.get(component, {})}
+        try:
+            return Environment.from_slots(sonar.slots_from_parameters(values, prefix), prefix)
+        except ValueError:
+            return None
+
+    return env("sonar", "world", sonar.DEFAULTS), env("navigator", "map", navigator.DEFAULTS)
+
+
+def figures(result, params, out_dir, title=""):
+    """track.png, smoothed.png, error.png for runs with a vehicle and a navigator."""
+    if "vehicle.x" not in result or "navigator.x" not in result:
+        return []
+    world, map_ = environments(params)
+    return navigation_figures(result, out_dir, world=world, map_=map_, title=title)

@@ -1,0 +1,104 @@
+"""``auvnav build`` and ``auvnav run``."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from ..cosim.paths import DEFAULT_BUILD_DIR, SYSTEMS_DIR
+from . import UsageError, parse_set, run_parameters, system_path
+
+
+def cmd_build(args) -> int:
+    from ..cosim import ssp
+    from ..cosim.build import build_fmus
+
+    out = Path(args.out)
+    for name, path in sorted(build_fmus(out).items()):
+        print(f"built {path}")
+    for folder in sorted(d for d in SYSTEMS_DIR.iterdir() if (d / "SystemStructure.ssd").exists()):
+        print(f"packed {ssp.pack_system(folder, [out], out / f'{folder.name}.ssp')}")
+    return 0
+
+
+def print_summary(result, file=sys.stdout) -> dict:
+    """The figures of merit of a navigation run (nothing for other runs) and the timings."""
+    from ..metrics import rms_after, summary, track_distance
+
+    t = result["time"]
+    fig = {}
+    if all(c in result for c in ("vehicle.x", "vehicle.y", "navigator.x", "navigator.y")):
+        fig = summary(t, result["vehicle.x"], result["vehicle.y"], result["navigator.x"], result["navigator.y"])
+        print(f"  start error             {fig['start_error']:.3f} ft", file=file)
+        print(f"  RMS error after 1 scan  {fig['rms_after_1_scan']:.3f} ft  (t >= 9 s)", file=file)
+        print(f"  RMS error after 2 scans {fig['rms_after_2_scans']:.3f} ft  (t >= 18 s)", file=file)
+        print(f"  final error             {fig['final_error']:.3f} ft", file=file)
+        if "smoother.x" in result:
+            d = track_distance(result["vehicle.x"], result["vehicle.y"], result["smoother.x"], result["smoother.y"])
+            fig["smoothed_track_distance_rms"] = rms_after(t, d, 9.0)
+            print(f"  smoothed: RMS distance to the actual track after 1 scan "
+                  f"{fig['smoothed_track_distance_rms']:.3f} ft", file=file)
+    m = result.meta
+    if "wall_time" in m:
+        print(f"  wall time {m['wall_time']:.2f} s for {t[-1] - t[0]:g} s simulated "
+              f"({len(t) - 1} steps of {m['step_size']:g} s): real-time factor {m['real_time_factor']:.0f}x",
+              file=file)
+    return fig
+
+
+def cmd_run(args) -> int:
+    from ..cosim import ssp
+    from ..cosim.build import ensure_fmus
+    from ..cosim.master import CosimError, simulate_system
+
+    path = system_path(args.system)
+    system = ssp.read_system(path)
+    out = Path(args.out) if args.out else Path("out") / system.name
+    build_dir = Path(args.build_dir)
+    if path.suffix != ".ssp":
+        ensure_fmus(build_dir)
+    overrides = parse_set(args.set)
+    print(f"running {system.name} ({path}) with {args.algorithm}"
+          + (f", seed {args.seed}" if args.seed is not None else ""), flush=True)
+    try:
+        result = simulate_system(system, build_dir=build_dir, algorithm=args.algorithm, stop_time=args.stop_time,
+                                 step_size=args.step_size, parameters=overrides, seed=args.seed)
+    except CosimError as e:
+        if e.result is not None and len(e.result):
+            csv = e.result.to_csv(out / "results.csv")
+            print(f"error: {e}\n(partial results up to t = {e.result.time[-1]:g} s written to {csv})", file=sys.stderr)
+        else:
+            print(f"error: {e}", file=sys.stderr)
+        return 1
+    print(f"wrote {result.to_csv(out / 'results.csv')}")
+    print_summary(result)
+    if not args.no_plots:
+        from ..viz import run_figures
+
+        params = run_parameters(system, overrides)
+        if args.seed is not None:
+            for comp in params.values():
+                if "seed" in comp:
+                    comp["seed"] = args.seed
+        for p in run_figures(result, params, out, system.name):
+            print(f"wrote {p}")
+    return 0
+
+
+def register(sub) -> None:
+    b = sub.add_parser("build", help="build every FMU and pack every system into an .ssp")
+    b.add_argument("--out", default=str(DEFAULT_BUILD_DIR), help="output folder (default: build/)")
+    b.set_defaults(func=cmd_build)
+
+    r = sub.add_parser("run", help="co-simulate a system, write results.csv and plots")
+    r.add_argument("system", nargs="?", help="system folder, .ssd or .ssp, or a name in systems/ (default: pool)")
+    r.add_argument("--out", help="output folder (default: out/<system>)")
+    r.add_argument("--stop-time", type=float, help="override the SSD's DefaultExperiment stopTime [s]")
+    r.add_argument("--step-size", type=float, help="override the SSD's step size [s]")
+    r.add_argument("--seed", type=int, help="seed of every noise source (every component's 'seed' parameter)")
+    r.add_argument("--set", action="append", metavar="COMPONENT.VARIABLE=VALUE", help="set a parameter (repeatable)")
+    r.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel",
+                   help="master algorithm (default: gauss-seidel, the SIMULINK diagram's order)")
+    r.add_argument("--build-dir", default=str(DEFAULT_BUILD_DIR), help="where the FMUs are built (default: build/)")
+    r.add_argument("--no-plots", action="store_true", help="write results.csv only")
+    r.set_defaults(func=cmd_run)

@@ -1,0 +1,28 @@
+"""Figures of runs and maps (matplotlib; never bundled into an FMU).
+
+Each module of this package that defines ``figures(result, params, out_dir, title) -> list[Path]``
+contributes the figures it knows how to draw for a run (and returns [] for runs it does not
+apply to); :func:`run_figures` collects them for ``auvnav run``. ``params`` is component ->
+{variable: value}, the parameters the run used.
+"""
+
+from __future__ import annotations
+
+import importlib
+import pkgutil
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+
+def run_figures(result, params: dict, out_dir, title: str = "") -> list[Path]:
+    """Every figure any viz module draws for this run."""
+    written: list[Path] = []
+    for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
+        module = importlib.import_module(f"{__name__}.{info.name}")
+        make = getattr(module, "figures", None)
+        if make is not None:
+            written += make(result, params, Path(out_dir), title) or []
+    return written
