@@ -1,57 +1,145 @@
 """The LMS navigator: gradient descent on V^2 at the tip of the sonar vector (Eq. 2.11-2.15,
-MAINSQ.m, MAINOPEN.m).
+MAINSQ.m, MAINOPEN.m, MAINOBS1.m, MODELSIM.m, CONVTEST.m, WITHDATA.m).
 
-Each ping, with measured speed v_m and heading theta_m::
+Velocity measured (``MODE_VELOCITY``, Eq. 2.11), each ping, with measured speed v_m and heading
+theta_m::
 
     pdot  = v_m [cos theta_m, sin theta_m]
     s_hat = p_hat[n-1] + pdot Ts + T s            (estimated tip of the sonar vector)
-    c     = -mu V(s_hat) grad V(s_hat) (.) w       (correction)
+    c     = -mu V(s_hat) grad V(s_hat) (.) w       (correction; gradient descent on V^2)
     p_hat[n] = p_hat[n-1] + Ts (pdot + c)
 
+Acceleration measured (``MODE_ACCELERATION``, Eq. 2.12, CONVTEST.m case 2): a second state, the
+velocity estimate v_hat, driven by the measured acceleration a_m::
+
+    s_hat    = p_hat[n-1] + v_hat[n-1] Ts + T s
+    v_hat[n] = v_hat[n-1] + Ts (a_m - mu2 V grad V (.) w)
+    p_hat[n] = p_hat[n-1] + Ts (v_hat[n] - mu V grad V (.) w)   (CONVTEST.m uses the updated v_hat)
+
+a_m is measured in body axes (surge ``acceleration``, sway ``acceleration_lateral``, the latter
+v r for a vehicle that turns) and turned into inertial axes with the compass. CONVTEST.m computes
+the tip without the v_hat Ts term; we keep the same tip as the velocity mode (the difference is
+0.2 ft/s * 0.0225 s = 0.0045 ft in the 1-D test).
+
+Sensor-less (WITHDATA.m, real pool data): mode 0 with the speed and heading inputs left
+unconnected (0): pdot = 0, the bearing is taken as inertial, and only the corrections move the
+estimate. Valid for a vehicle that does not turn. WITHDATA.m used a much larger mu for its moving
+vehicle; for a stationary one a small mu does best (tests/test_navigator_variants.py).
+
 T s turns the sonar vector (range, bearing in body axes) into inertial axes with theta_m. The
-weight w is [1, 1] (MAINOPEN, ``WEIGHT_PLAIN``) or, in the pool (MAINSQ, ``WEIGHT_WALL``),
-[sin a, cos a] with a = atan(|dy| / |dx|) between consecutive tips: the wall's orientation, so a
-vertical wall corrects x only and a horizontal wall y only. The first return has no previous
-tip and makes no correction. A ping with no return (range 0) only dead-reckons.
+weight w is
+
+* ``WEIGHT_PLAIN`` (MAINOPEN): [1, 1];
+* ``WEIGHT_WALL`` (MAINSQ): [sin a, cos a], a = atan(|dy| / |dx|) between consecutive tips: the
+  wall's orientation estimated from the data, so a vertical wall corrects x only and a horizontal
+  wall y only. The first return has no previous tip and makes no correction;
+* ``WEIGHT_SURFACE`` (MODELSIM): [sin a, cos a] with a the orientation of a modeled surface.
+  MODELSIM.m takes a from the sonar's knowledge of which surface the beam hit (pi/2 for the x = 20
+  wall, 0 for y = 0, pi/4 for the angled wall and for the buoy). The navigator cannot know that, so
+  our reading is: a is the orientation of the modeled surface nearest to the estimated tip (lines
+  and segments their direction, a rectangle its nearest wall), and pi/4 for a circle (as MODELSIM
+  does for the buoy: both axes corrected equally).
+
+A ping with no return (range 0) only dead-reckons. The potential may be analytic or a table
+(:class:`auvnav.potential.TablePotential`, MODELSIM.m's pre-computed grid).
 """
 
 from __future__ import annotations
 
 import math
 
-from .environment import Environment
-from .potential import Potential
+from .environment import Circle, Environment, Line, Rectangle, Segment
+from .potential import Potential, TablePotential
 from .sonar import POOL, slot_defaults, slots_from_parameters
 
 WEIGHT_PLAIN = 0
 WEIGHT_WALL = 1
-WEIGHTINGS = (WEIGHT_PLAIN, WEIGHT_WALL)
+WEIGHT_SURFACE = 2
+WEIGHTINGS = (WEIGHT_PLAIN, WEIGHT_WALL, WEIGHT_SURFACE)
+
+MODE_VELOCITY = 0
+MODE_ACCELERATION = 1
+MODES = (MODE_VELOCITY, MODE_ACCELERATION)
+
+_QUARTER = math.sin(math.pi / 4)
+
+
+def _line_distance_and_weight(a: float, b: float, c: float, x: float, y: float):
+    """Distance from (x, y) to a x + b y + c = 0 and the weight [sin o, cos o] of its orientation o:
+    the line's direction (-b, a) makes o = atan(|a| / |b|), so w = [|a|, |b|] / |(a, b)|."""
+    n = math.hypot(a, b)
+    return abs(a * x + b * y + c) / n, abs(a) / n, abs(b) / n
+
+
+def surface_weights(environment: Environment):
+    """A function (x, y) -> (wx, wy): the WEIGHT_SURFACE weight of the modeled surface nearest to
+    (x, y) (see the module docstring for the reading of MODELSIM.m)."""
+    lines = []      # (a, b, c) of every straight surface
+    circles = []
+    for p in environment.primitives:
+        if isinstance(p, Line):
+            lines.append((p.a, p.b, p.c))
+        elif isinstance(p, Segment):
+            nx, ny = p.normal
+            lines.append((nx, ny, -(nx * p.x1 + ny * p.y1)))
+        elif isinstance(p, Rectangle):
+            lines.extend(((1.0, 0.0, -p.x1), (1.0, 0.0, -p.x2), (0.0, 1.0, -p.y1), (0.0, 1.0, -p.y2)))
+        elif isinstance(p, Circle):
+            circles.append((p.cx, p.cy, p.r))
+
+    def weights(x: float, y: float):
+        best, wx, wy = math.inf, 1.0, 1.0
+        for a, b, c in lines:
+            d, sx, sy = _line_distance_and_weight(a, b, c, x, y)
+            if d < best:
+                best, wx, wy = d, sx, sy
+        for cx, cy, r in circles:
+            d = abs(math.hypot(x - cx, y - cy) - r)
+            if d < best:
+                best, wx, wy = d, _QUARTER, _QUARTER
+        return wx, wy
+
+    return weights
 
 
 class LmsNavigator:
-    """Position estimate from sonar returns, compass and velocimeter."""
+    """Position estimate from sonar returns, compass and velocimeter (or accelerometer)."""
 
-    def __init__(self, potential: Potential, mu: float, weighting: int = WEIGHT_WALL, x0: float = 0.0, y0: float = 0.0):
-        if not (math.isfinite(mu) and mu >= 0.0):
-            raise ValueError(f"mu must be >= 0, got {mu!r}")
+    def __init__(self, potential, mu: float, weighting: int = WEIGHT_WALL, x0: float = 0.0, y0: float = 0.0,
+                 mode: int = MODE_VELOCITY, mu2: float = 10.0, vx0: float = 0.0, vy0: float = 0.0):
+        for name, value in (("mu", mu), ("mu2", mu2)):
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"{name} must be >= 0, got {value!r}")
         if weighting not in WEIGHTINGS:
-            raise ValueError(f"weighting must be 0 (plain) or 1 (wall orientation), got {weighting!r}")
-        for name, value in (("x0", x0), ("y0", y0)):
+            raise ValueError(f"weighting must be 0 (plain), 1 (wall orientation) or 2 (surface orientation), got {weighting!r}")
+        if mode not in MODES:
+            raise ValueError(f"mode must be 0 (velocity measured) or 1 (acceleration measured), got {mode!r}")
+        for name, value in (("x0", x0), ("y0", y0), ("vx0", vx0), ("vy0", vy0)):
             if not math.isfinite(value):
                 raise ValueError(f"{name} must be finite, got {value!r}")
         self.potential = potential
         self.mu = float(mu)
+        self.mu2 = float(mu2)
         self.weighting = weighting
+        self.mode = mode
+        self._surface_weights = surface_weights(potential.environment) if weighting == WEIGHT_SURFACE else None
         self.x, self.y = float(x0), float(y0)
+        self.vx, self.vy = float(vx0), float(vy0)   # velocity estimate (mode 1) / measured velocity (mode 0)
         self.tip_x = self.tip_y = math.nan     # latest estimated border point
         self._prev_tip = None
         self.correction = 0.0                  # |c| of the latest update [ft/s]
 
-    def update(self, rng: float, bearing_deg: float, speed: float, heading_deg: float, dt: float) -> None:
-        """One ping: dead-reckon on (speed, heading) and correct toward V = 0 at the sonar tip."""
+    def update(self, rng: float, bearing_deg: float, speed: float, heading_deg: float, dt: float,
+               acceleration: float = 0.0, acceleration_lateral: float = 0.0) -> None:
+        """One ping: dead-reckon (on the measured velocity, or the velocity estimate in mode 1) and
+        correct toward V = 0 at the sonar tip."""
         h = math.radians(heading_deg)
-        vx = speed * math.cos(h)
-        vy = speed * math.sin(h)
+        ch, sh = math.cos(h), math.sin(h)
+        if self.mode == MODE_VELOCITY:
+            vx = speed * ch
+            vy = speed * sh
+        else:
+            vx, vy = self.vx, self.vy
         cx = cy = 0.0
         if rng > 0.0:
             b = h + math.radians(bearing_deg)
@@ -66,33 +154,56 @@ class LmsNavigator:
                 else:
                     a = math.atan2(abs(ty - prev[1]), abs(tx - prev[0]))
                     wx, wy = math.sin(a), math.cos(a)
+            elif self.weighting == WEIGHT_SURFACE:
+                wx, wy = self._surface_weights(tx, ty)
             else:
                 wx = wy = 1.0
             v, gx, gy = self.potential.value_and_gradient(tx, ty)
+            if self.mode == MODE_ACCELERATION:
+                k2 = -self.mu2 * v
+                c2x, c2y = k2 * gx * wx, k2 * gy * wy
             k = -self.mu * v
             cx = k * gx * wx
             cy = k * gy * wy
+        if self.mode == MODE_ACCELERATION:
+            if rng <= 0.0:
+                c2x = c2y = 0.0
+            ax = acceleration * ch - acceleration_lateral * sh
+            ay = acceleration * sh + acceleration_lateral * ch
+            vx = self.vx = vx + dt * (ax + c2x)
+            vy = self.vy = vy + dt * (ay + c2y)
+        else:
+            self.vx, self.vy = vx, vy
         self.correction = math.hypot(cx, cy)
         self.x += dt * (vx + cx)
         self.y += dt * (vy + cy)
 
     def get_state(self) -> dict:
-        return {"x": self.x, "y": self.y, "tip": (self.tip_x, self.tip_y), "prev": self._prev_tip, "c": self.correction}
+        return {"x": self.x, "y": self.y, "v": (self.vx, self.vy), "tip": (self.tip_x, self.tip_y),
+                "prev": self._prev_tip, "c": self.correction}
 
     def set_state(self, state: dict) -> None:
         self.x, self.y = state["x"], state["y"]
+        self.vx, self.vy = state["v"]
         self.tip_x, self.tip_y = state["tip"]
         self._prev_tip = None if state["prev"] is None else tuple(state["prev"])
         self.correction = state["c"]
-
 
     @classmethod
     def from_parameters(cls, p: dict) -> "LmsNavigator":
         """From the Navigator FMU's parameter names (docs/interfaces.md); missing names take DEFAULTS."""
         q = {**DEFAULTS, **p}
         env = Environment.from_slots(slots_from_parameters(q, "map"), "map")
-        return cls(Potential(env, q["lambda"]), q["mu"], int(q["weighting"]), q["x0"], q["y0"])
+        potential = Potential(env, q["lambda"])
+        if q["table"]:
+            potential = TablePotential.for_map(potential, q["table_step"], q["table_margin"],
+                                               points=((q["x0"], q["y0"]),))
+        return cls(potential, q["mu"], int(q["weighting"]), q["x0"], q["y0"], int(q["mode"]), q["mu2"],
+                   q["vx0"], q["vy0"])
 
 
-#: Defaults of the Navigator FMU's parameters: the pool map and MAINSQ.m's recommended values.
-DEFAULTS = {**slot_defaults("map", POOL), "lambda": 50.0, "mu": 5.0, "weighting": WEIGHT_WALL, "x0": 3.5, "y0": 2.5}
+#: Defaults of the Navigator FMU's parameters: the pool map and MAINSQ.m's recommended values;
+#: mu2 and the zero initial velocity estimate of CONVTEST.m; MODELSIM.m's 0.1 ft table step.
+DEFAULTS = {**slot_defaults("map", POOL), "lambda": 50.0, "mu": 5.0, "weighting": WEIGHT_WALL, "x0": 3.5, "y0": 2.5,
+            "mode": MODE_VELOCITY, "mu2": 10.0, "vx0": 0.0, "vy0": 0.0,
+            "table": False, "table_step": 0.1, "table_margin": 5.0}

@@ -52,3 +52,117 @@ class Potential:
         z = b / self.lam
         k = squash_derivative(z) / self.lam
         return squash(z), k * bx, k * by
+
+
+def _line_coefficients(p):
+    """(a, b, c) of the line of a Line or Segment primitive."""
+    from .environment import Line
+
+    if isinstance(p, Line):
+        return p.a, p.b, p.c
+    nx, ny = p.normal
+    return nx, ny, -(nx * p.x1 + ny * p.y1)
+
+
+def map_bounds(environment: Environment, points=(), margin: float = 5.0):
+    """(x0, x1, y0, y1) that a table of the map must cover: the bounding boxes of the finite
+    surfaces (rectangles, segments, circles), the crossings of every two straight surfaces, the
+    foot on each straight surface of every given point (the initial estimate: so a map of one
+    line still has a table around the wall), the points themselves, all widened by margin."""
+    from .environment import Circle, Line, Rectangle, Segment
+
+    xs, ys = [], []
+    lines = []
+    for p in environment.primitives:
+        if isinstance(p, (Rectangle, Segment)):
+            xs += [p.x1, p.x2]
+            ys += [p.y1, p.y2]
+        elif isinstance(p, Circle):
+            xs += [p.cx - p.r, p.cx + p.r]
+            ys += [p.cy - p.r, p.cy + p.r]
+        if isinstance(p, (Line, Segment)):
+            lines.append(_line_coefficients(p))
+    for i, (a1, b1, c1) in enumerate(lines):
+        for a2, b2, c2 in lines[i + 1:]:
+            det = a1 * b2 - a2 * b1
+            if abs(det) > 1e-12:
+                xs.append((b1 * c2 - b2 * c1) / det)
+                ys.append((a2 * c1 - a1 * c2) / det)
+    for px, py in points:
+        xs.append(px)
+        ys.append(py)
+        for a, b, c in lines:
+            k = (a * px + b * py + c) / (a * a + b * b)
+            xs.append(px - k * a)
+            ys.append(py - k * b)
+    if not xs:
+        xs, ys = [0.0], [0.0]
+    return min(xs) - margin, max(xs) + margin, min(ys) - margin, max(ys) + margin
+
+
+class TablePotential:
+    """V and grad V pre-computed on a grid and interpolated bilinearly (abstract, MODELSIM.m).
+
+    The grid (step ``step`` ft, MODELSIM.m's 0.1 ft by default) covers ``bounds``; it is built
+    once with numpy (the analytic V, dV/dx, dV/dy at every node) and looked up per ping with plain
+    math. Each of V, dV/dx, dV/dy is interpolated on its own (MODELSIM.m took the nearest node;
+    bilinear keeps the estimate within about 0.01 ft of the analytic one). Outside the grid the
+    analytic potential is evaluated (MODELSIM.m clipped to the border nodes instead, which gives a
+    wrong gradient there).
+    """
+
+    def __init__(self, potential: Potential, bounds, step: float = 0.1):
+        if not (isinstance(step, (int, float)) and math.isfinite(step) and step > 0.0):
+            raise ValueError(f"table_step must be > 0, got {step!r}")
+        x0, x1, y0, y1 = (float(b) for b in bounds)
+        if not all(math.isfinite(b) for b in (x0, x1, y0, y1)) or not (x1 > x0 and y1 > y0):
+            raise ValueError(f"table bounds must be finite with x1 > x0, y1 > y0, got {bounds!r}")
+        nx = int(math.ceil((x1 - x0) / step)) + 1
+        ny = int(math.ceil((y1 - y0) / step)) + 1
+        if nx * ny > 20_000_000:
+            raise ValueError(f"table_step {step} ft gives a {nx} x {ny} table over {bounds}: too large")
+        self.analytic = potential
+        self.environment = potential.environment
+        self.lam = potential.lam
+        self.step = float(step)
+        self.x0, self.y0, self.nx, self.ny = x0, y0, nx, ny
+        gx = x0 + step * np.arange(nx)
+        gy = y0 + step * np.arange(ny)
+        X, Y = np.meshgrid(gx, gy, indexing="ij")
+        v, vx, vy = potential.value_and_gradient(X, Y)
+        # flat row-major lists (index i * ny + j): plain-float lookups per ping, no numpy scalars
+        self._v = np.ascontiguousarray(v, dtype=float).ravel().tolist()
+        self._vx = np.ascontiguousarray(vx, dtype=float).ravel().tolist()
+        self._vy = np.ascontiguousarray(vy, dtype=float).ravel().tolist()
+        self.bounds = (x0, x0 + step * (nx - 1), y0, y0 + step * (ny - 1))
+
+    @classmethod
+    def for_map(cls, potential: Potential, step: float = 0.1, margin: float = 5.0, points=()):
+        """A table over :func:`map_bounds` of the potential's map."""
+        if not (isinstance(margin, (int, float)) and math.isfinite(margin) and margin >= 0.0):
+            raise ValueError(f"table_margin must be >= 0, got {margin!r}")
+        return cls(potential, map_bounds(potential.environment, points, margin), step)
+
+    def value(self, x, y):
+        return self.value_and_gradient(x, y)[0]
+
+    def value_and_gradient(self, x, y):
+        """(V, dV/dx, dV/dy) at a point (floats), bilinear between the four surrounding nodes."""
+        u = (x - self.x0) / self.step
+        w = (y - self.y0) / self.step
+        i = int(math.floor(u))
+        j = int(math.floor(w))
+        if not (0 <= i < self.nx - 1 and 0 <= j < self.ny - 1):
+            return self.analytic.value_and_gradient(x, y)
+        fu, fw = u - i, w - j
+        ny = self.ny
+        k00 = i * ny + j
+        k10 = k00 + ny
+        w00 = (1.0 - fu) * (1.0 - fw)
+        w01 = (1.0 - fu) * fw
+        w10 = fu * (1.0 - fw)
+        w11 = fu * fw
+        out = []
+        for t in (self._v, self._vx, self._vy):
+            out.append(w00 * t[k00] + w01 * t[k00 + 1] + w10 * t[k10] + w11 * t[k10 + 1])
+        return out[0], out[1], out[2]

@@ -6,6 +6,21 @@ world and returns the range to the first reflecting surface, with noise rho (1 +
 reported bearing head + sigma_b n. Nothing within [range_min, range_max] is no return, reported
 as range 0 (the scripts used 500 or 50 as a sentinel; 0 sits below the 1 ft minimum range).
 
+Surface code (output ``surface``): which true surface the beam points at, the sonar's version of
+SONARSM.m's wall flag: ``10 i + j`` for the primitive in world slot i (1..8), j = 0 for a line,
+segment or circle and, for a rectangle, j = 1 right (x = x2), 2 top (y = y2), 3 left (x = x1),
+4 bottom (y = y1), SONARSM's flag order. 0 = the beam hits nothing in range. The code is
+geometric: a reverberation false return or a dropout keeps the code of the surface the beam is on.
+
+Reverberation (pool-data, the thesis's "heavy reverberation", Ch. III.C): each ping, from its own
+seeded stream (``STREAM_REVERB``), a uniform draw u1 picks at most one event: with probability
+``p_dropout`` no return (range 0); with ``p_false_in`` a false return inside the walls, a range
+uniform in [range_min, rho) (rho = the true range, capped at range_max); with ``p_false_out`` a
+multipath return beyond the wall, uniform in (rho, 2 rho] (a double bounce), reported only up to
+range_max. A second uniform u2 sets the false range. The reading chosen here: false ranges carry
+no extra range noise. All three default to 0, and then the stream is not drawn at all, so runs
+without reverberation are bit-identical to those of the sonar before the model existed.
+
 Bearing convention: relative to the vehicle's x-axis (Eq. 2.8-2.10: the navigator turns the sonar
 vector into inertial axes with the compass heading). SONAR*.m stepped the head in inertial axes;
 with a body-fixed head the scan pattern also turns with the vehicle, which is what the hardware does.
@@ -16,11 +31,18 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .environment import SLOTS, Environment
-from .noise import GaussianNoise
+import numpy as np
+
+from .environment import SLOTS, Environment, Rectangle
+from .noise import BLOCK, GaussianNoise
 
 STREAM_RANGE = 21
 STREAM_BEARING = 22
+STREAM_REVERB = 23
+
+#: surface code offsets of a rectangle's walls (SONARSM.m's flags), in the order of Rectangle.walls()
+#: (bottom, right, top, left)
+RECTANGLE_WALL_CODES = (4, 1, 2, 3)
 
 
 @dataclass(frozen=True)
@@ -31,6 +53,9 @@ class SonarParameters:
     head_start: float = 0.0        # deg
     range_noise: float = 0.0225    # relative; 0.01 in open water
     bearing_noise: float = 0.45    # deg
+    p_false_in: float = 0.0        # reverberation: false return inside the walls, per ping
+    p_false_out: float = 0.0       # multipath: return beyond the wall, per ping
+    p_dropout: float = 0.0         # no return, per ping
 
     def check(self) -> None:
         if not (0.0 <= self.range_min < self.range_max):
@@ -40,40 +65,130 @@ class SonarParameters:
         for name in ("range_noise", "bearing_noise"):
             if not getattr(self, name) >= 0.0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        for name in ("p_false_in", "p_false_out", "p_dropout"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"{name} must be a probability in [0, 1], got {getattr(self, name)}")
+        total = self.p_false_in + self.p_false_out + self.p_dropout
+        if total > 1.0:
+            raise ValueError(f"p_false_in + p_false_out + p_dropout must be <= 1, got {total}")
+
+    @property
+    def reverberant(self) -> bool:
+        return self.p_false_in > 0.0 or self.p_false_out > 0.0 or self.p_dropout > 0.0
+
+
+class _Uniform:
+    """Seeded uniforms in [0, 1), drawn in blocks (the reverberation stream)."""
+
+    def __init__(self, seed: int, stream: int):
+        self._rng = np.random.default_rng([int(seed), int(stream)])
+        self._block: list[float] = []
+        self._i = BLOCK
+
+    def next(self) -> float:
+        if self._i >= BLOCK:
+            self._block = self._rng.random(BLOCK).tolist()
+            self._i = 0
+        value = self._block[self._i]
+        self._i += 1
+        return value
+
+    def get_state(self) -> dict:
+        return {"rng": self._rng.bit_generator.state, "block": list(self._block), "i": self._i}
+
+    def set_state(self, state: dict) -> None:
+        self._rng.bit_generator.state = state["rng"]
+        self._block = list(state["block"])
+        self._i = int(state["i"])
+
+
+def surface_casters(world: Environment, slot_ids=None) -> tuple:
+    """((code, caster), ...) in the order Environment.ray_cast tries its casters (so the nearest
+    hit, ties included, is the same one). ``slot_ids`` are the world slots of world.primitives
+    (default 1, 2, ...: contiguous slots, as Environment.to_slots writes them)."""
+    ids = list(slot_ids) if slot_ids is not None else list(range(1, len(world.primitives) + 1))
+    if len(ids) != len(world.primitives):
+        raise ValueError(f"{len(ids)} slot ids for {len(world.primitives)} primitives")
+    out = []
+    for slot, p in zip(ids, world.primitives):
+        if isinstance(p, Rectangle):
+            out.extend((10 * slot + j, wall) for j, wall in zip(RECTANGLE_WALL_CODES, p.walls()))
+        else:
+            out.append((10 * slot, p))
+    return tuple(out)
 
 
 class ScanningSonar:
     """Pings the true world once per step and steps the head."""
 
-    def __init__(self, world: Environment, params: SonarParameters = SonarParameters(), seed: int = 0):
+    def __init__(self, world: Environment, params: SonarParameters = SonarParameters(), seed: int = 0,
+                 slot_ids=None):
         params.check()
         self.world = world
         self.params = params
         self.head = params.head_start % 360.0
         self.range_noise = GaussianNoise(seed, STREAM_RANGE)
         self.bearing_noise = GaussianNoise(seed, STREAM_BEARING)
+        self.reverb = _Uniform(seed, STREAM_REVERB)
+        self._casters = surface_casters(world, slot_ids)
         self.range = 0.0               # latest ping; 0 = no return (nothing pinged yet)
         self.bearing = self.head
+        self.surface = 0               # surface code of the latest ping (module docstring)
 
     def true_range(self, x: float, y: float, theta_deg: float, head_deg: float) -> float:
         """Noise-free range along the beam, inf when it hits nothing."""
         return self.world.ray_cast(x, y, math.radians(theta_deg + head_deg))
 
+    def cast(self, x: float, y: float, theta_deg: float, head_deg: float) -> tuple[float, int]:
+        """(noise-free range, surface code) along the beam; (inf, 0) when it hits nothing. The
+        same arithmetic as Environment.ray_cast, so the range is bit-identical to true_range."""
+        a = math.radians(theta_deg + head_deg)
+        dx, dy = math.cos(a), math.sin(a)
+        best, code = math.inf, 0
+        for c, p in self._casters:
+            t = p.ray(x, y, dx, dy)
+            if t < best:
+                best, code = t, c
+        return best, code
+
     def ping(self, x: float, y: float, theta_deg: float) -> tuple[float, float]:
-        """(range [ft], bearing [deg, body axes]) at the current head angle; range 0 = no return."""
+        """(range [ft], bearing [deg, body axes]) at the current head angle; range 0 = no return.
+        Sets ``surface``."""
         p = self.params
-        rho = self.true_range(x, y, theta_deg, self.head)
+        rho, code = self.cast(x, y, theta_deg, self.head)
         n_r = self.range_noise.next()
         n_b = self.bearing_noise.next()
-        if p.range_min <= rho <= p.range_max:
+        hit = p.range_min <= rho <= p.range_max
+        if hit:
             rng = rho * (1.0 + p.range_noise * n_r)
         else:
             rng = 0.0
+            code = 0
+        if p.reverberant:
+            rng = self._reverberate(rng, rho)
+        self.surface = code
         bearing = self.head + p.bearing_noise * n_b
         return rng, bearing
 
+    def _reverberate(self, rng: float, rho: float) -> float:
+        """Dropout, false return inside the walls or multipath beyond them (module docstring)."""
+        p = self.params
+        u1 = self.reverb.next()
+        u2 = self.reverb.next()
+        if u1 < p.p_dropout:
+            return 0.0
+        u1 -= p.p_dropout
+        if u1 < p.p_false_in:
+            top = min(rho, p.range_max)
+            return p.range_min + u2 * (top - p.range_min)
+        u1 -= p.p_false_in
+        if u1 < p.p_false_out and rng > 0.0:
+            far = rho * (2.0 - u2)                # in (rho, 2 rho]
+            return far if far <= p.range_max else 0.0
+        return rng
+
     def step(self, x: float, y: float, theta_deg: float, dt: float) -> None:
-        """Ping at the current head angle (sets ``range``, ``bearing``), then turn the head."""
+        """Ping at the current head angle (sets ``range``, ``bearing``, ``surface``), then turn the head."""
         self.range, self.bearing = self.ping(x, y, theta_deg)
         self.advance(dt)
 
@@ -82,24 +197,29 @@ class ScanningSonar:
         self.head = (self.head + self.params.scan_rate * dt) % 360.0
 
     def get_state(self) -> dict:
-        return {"head": self.head, "ping": (self.range, self.bearing),
-                "range": self.range_noise.get_state(), "bearing": self.bearing_noise.get_state()}
+        return {"head": self.head, "ping": (self.range, self.bearing, self.surface),
+                "range": self.range_noise.get_state(), "bearing": self.bearing_noise.get_state(),
+                "reverb": self.reverb.get_state()}
 
     def set_state(self, state: dict) -> None:
         self.head = state["head"]
-        self.range, self.bearing = state["ping"]
+        self.range, self.bearing, self.surface = state["ping"]
         self.range_noise.set_state(state["range"])
         self.bearing_noise.set_state(state["bearing"])
+        self.reverb.set_state(state["reverb"])
 
 
     @classmethod
     def from_parameters(cls, p: dict) -> "ScanningSonar":
         """From the Sonar FMU's parameter names (docs/interfaces.md); missing names take DEFAULTS."""
         q = {**DEFAULTS, **p}
-        world = Environment.from_slots(slots_from_parameters(q, "world"), "world")
+        slots = slots_from_parameters(q, "world")
+        world = Environment.from_slots(slots, "world")
+        ids = [i for i, slot in enumerate(slots, 1) if int(slot[0]) != 0]
         params = SonarParameters(q["range_min"], q["range_max"], q["scan_rate"], q["head_start"],
-                                 q["range_noise"], q["bearing_noise"])
-        return cls(world, params, int(q["seed"]))
+                                 q["range_noise"], q["bearing_noise"], q["p_false_in"], q["p_false_out"],
+                                 q["p_dropout"])
+        return cls(world, params, int(q["seed"]), ids)
 
 
 def slots_from_parameters(q: dict, prefix: str):
@@ -121,5 +241,6 @@ POOL = Environment.from_slots([(4, 0.0, 0.0, 12.0, 12.0)], "world")
 #: Defaults of the Sonar FMU's parameters: the 12 x 12 ft pool, ST1000 noise figures.
 DEFAULTS = {**slot_defaults("world", POOL),
             **{k: getattr(SonarParameters, k) for k in ("range_min", "range_max", "scan_rate", "head_start",
-                                                         "range_noise", "bearing_noise")},
+                                                         "range_noise", "bearing_noise", "p_false_in",
+                                                         "p_false_out", "p_dropout")},
             "seed": 1}

@@ -132,6 +132,7 @@ class Auv:
         self.compass = compass
         self.rpm_applied = 0.0
         self.rudder_applied = 0.0
+        self._steps = 0
         self.measure()
 
     def measure(self) -> None:
@@ -139,12 +140,24 @@ class Auv:
         self.speed_measured = self.velocimeter.measure(self.model.v)
         self.heading_measured = self.compass.measure(self.model.theta)
 
+    def acceleration(self) -> tuple[float, float]:
+        """(surge, sway) acceleration in body axes [ft/s^2] at the current state, noise-free, for
+        the acceleration-measured navigator (Eq. 2.12; CONVTEST.m used the true a = 0): surge
+        v' = -a1 v + b1 u1 with the rpm applied over the last step (the schedule's rpm at t = 0),
+        sway v r (the centripetal term of a turn, r in rad/s)."""
+        m, p = self.model, self.model.params
+        rpm = self.rpm_applied
+        if self.schedule is not None and self._steps == 0:
+            rpm = self.schedule.command(0.0)[0]
+        return -p.a1 * m.v + p.b1 * rpm, m.v * math.radians(m.r)
+
     def step(self, t: float, h: float, rpm_command: float = 0.0, rudder_command: float = 0.0) -> None:
         """Advance from t to t + h, then measure."""
         if self.schedule is not None:
             rpm_command, rudder_command = self.schedule.command(t)
         self.rpm_applied, self.rudder_applied = rpm_command, rudder_command
         self.model.step(h, rpm_command, rudder_command)
+        self._steps += 1
         self.measure()
 
     @classmethod
@@ -168,7 +181,7 @@ class Auv:
     def get_state(self) -> dict:
         return {"model": self.model.state(), "vel": self.velocimeter.noise.get_state(),
                 "comp": self.compass.noise.get_state(), "meas": (self.speed_measured, self.heading_measured),
-                "applied": (self.rpm_applied, self.rudder_applied)}
+                "applied": (self.rpm_applied, self.rudder_applied), "steps": self._steps}
 
     def set_state(self, s: dict) -> None:
         self.model.set_state(s["model"])
@@ -176,6 +189,7 @@ class Auv:
         self.compass.noise.set_state(s["comp"])
         self.speed_measured, self.heading_measured = s["meas"]
         self.rpm_applied, self.rudder_applied = s["applied"]
+        self._steps = s.get("steps", 1)
 
 
 #: Defaults of the Vehicle FMU's parameters: the pool scenario's vehicle (DIGEST 10).

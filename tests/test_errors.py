@@ -119,7 +119,7 @@ def test_nan_inputs_hold_the_estimate_and_warn(fmu_dir):
     assert np.all(got["x"][100:110] == got["x"][99]) and np.all(got["y"][100:110] == got["y"][99])
     assert got["x"][200] == got["x"][199]
     assert np.all(np.isfinite(got["x"])) and got["x"][111] != got["x"][99]
-    warnings = [m for status, cat, m in log if status == 1]
+    warnings = [m for status, cat, m in log if status == 1 and "NaN input" in m]
     # the first ten are logged, then one in a thousand (a NaN source must not flood the log)
     assert len(warnings) == 10 and "NaN input speed" in warnings[0] and "t = 2.2275 s" in warnings[0]
 

@@ -10,14 +10,24 @@ from . import UsageError, parse_set, run_parameters, system_path
 
 
 def cmd_build(args) -> int:
+    """Build the FMUs (FMI 2 into --out, FMI 3 into --out/fmi3) and pack every system with them."""
     from ..cosim import ssp
-    from ..cosim.build import build_fmus
+    from ..cosim.build import build_fmus, fmu_dir
 
-    out = Path(args.out)
-    for name, path in sorted(build_fmus(out).items()):
+    version = int(getattr(args, "fmi_version", 2) or 2)
+    out = fmu_dir(Path(args.out), version)
+    for name, path in sorted(build_fmus(out, fmi_version=version).items()):
         print(f"built {path}")
-    for folder in sorted(d for d in SYSTEMS_DIR.iterdir() if (d / "SystemStructure.ssd").exists()):
+    folders = sorted(d for d in SYSTEMS_DIR.iterdir() if (d / "SystemStructure.ssd").exists())
+    for folder in folders:
         print(f"packed {ssp.pack_system(folder, [out], out / f'{folder.name}.ssp')}")
+    if getattr(args, "container", False):
+        from ..cosim.container import build_container
+
+        if version != 2:
+            raise UsageError("--container packs FMI 2 FMUs (the container itself is FMI 3); drop --fmi-version 3")
+        for folder in folders:
+            print(f"container {build_container(folder, out / f'{folder.name}_container.fmu', build_dir=out, ensure=False)}")
     return 0
 
 
@@ -55,14 +65,18 @@ def cmd_run(args) -> int:
     system = ssp.read_system(path)
     out = Path(args.out) if args.out else Path("out") / system.name
     build_dir = Path(args.build_dir)
+    version = int(getattr(args, "fmi_version", 2) or 2)
     if path.suffix != ".ssp":
-        ensure_fmus(build_dir)
+        from ..cosim.build import fmu_dir
+
+        ensure_fmus(fmu_dir(build_dir, version), fmi_version=version)
     overrides = parse_set(args.set)
     print(f"running {system.name} ({path}) with {args.algorithm}"
           + (f", seed {args.seed}" if args.seed is not None else ""), flush=True)
     try:
         result = simulate_system(system, build_dir=build_dir, algorithm=args.algorithm, stop_time=args.stop_time,
-                                 step_size=args.step_size, parameters=overrides, seed=args.seed)
+                                 step_size=args.step_size, parameters=overrides, seed=args.seed,
+                                 fmi_version=version)
     except CosimError as e:
         if e.result is not None and len(e.result):
             csv = e.result.to_csv(out / "results.csv")
@@ -88,6 +102,10 @@ def cmd_run(args) -> int:
 def register(sub) -> None:
     b = sub.add_parser("build", help="build every FMU and pack every system into an .ssp")
     b.add_argument("--out", default=str(DEFAULT_BUILD_DIR), help="output folder (default: build/)")
+    b.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
+                   help="FMI 2.0 (pythonfmu, into OUT/) or FMI 3.0 (pythonfmu3, into OUT/fmi3/); default 2")
+    b.add_argument("--container", action="store_true",
+                   help="also pack each system into one container FMU, OUT/<system>_container.fmu (fmpy container)")
     b.set_defaults(func=cmd_build)
 
     r = sub.add_parser("run", help="co-simulate a system, write results.csv and plots")
@@ -100,5 +118,7 @@ def register(sub) -> None:
     r.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel",
                    help="master algorithm (default: gauss-seidel, the SIMULINK diagram's order)")
     r.add_argument("--build-dir", default=str(DEFAULT_BUILD_DIR), help="where the FMUs are built (default: build/)")
+    r.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
+                   help="run a system folder with the FMI 3.0 FMUs of BUILD_DIR/fmi3/ (built as needed); default 2")
     r.add_argument("--no-plots", action="store_true", help="write results.csv only")
     r.set_defaults(func=cmd_run)

@@ -1,10 +1,11 @@
 """Build-subprocess worker of :mod:`auvnav.cosim.build` (stdlib and pythonfmu only).
 
 Run as ``python _build_worker.py JOBS.json``; never import it into a process that also runs FMUs.
-JOBS.json: ``{"dest": DIR, "result": FILE, "fmus": [{"name", "script", "project_files"}]}``.
-For each FMU it runs exactly ``pythonfmu build -f SCRIPT -d DEST --handle-state --serialize-state
-PROJECT_FILES...`` (pythonfmu's own argument parser, in this process), then instantiates the slave
-class and records its ``meta``, ``modelName`` and ``description``. RESULT (JSON):
+JOBS.json: ``{"dest": DIR, "result": FILE, "fmus": [{"name", "script", "project_files",
+"fmi_version"}]}``. For each FMU it runs exactly ``pythonfmu build -f SCRIPT -d DEST --handle-state
+--serialize-state PROJECT_FILES...`` (``pythonfmu3 build ...`` for fmi_version 3; the tool's own
+argument parser, in this process), then instantiates the slave class and records its ``meta``,
+``modelName`` and ``description``. RESULT (JSON):
 ``{"fmus": {name: {"fmu", "model_name", "description", "meta", "seconds"}},
 "errors": {name: message}, "seconds": total}``. Tracebacks go to stderr; exit code 1 on any error.
 """
@@ -21,9 +22,11 @@ from pathlib import Path
 _here = os.path.dirname(os.path.abspath(__file__))
 sys.path[:] = [p for p in sys.path if os.path.abspath(p or ".") != _here]
 
+import importlib.util  # noqa: E402
+
 from pythonfmu import builder  # noqa: E402
 
-_SHARED_MODULES = ("auvnav_slave", "_auvnav_core")
+_SHARED_MODULES = ("auvnav_slave", "auvnav_slave3", "_auvnav_core")
 
 
 def _purge(script_stem):
@@ -33,13 +36,23 @@ def _purge(script_stem):
             del sys.modules[name]
 
 
-def _pythonfmu_build(args):
-    parser = argparse.ArgumentParser(prog="pythonfmu")
+def _pythonfmu_build(args, tool=builder):
+    parser = argparse.ArgumentParser(prog=tool.__name__.split(".")[0])
     sub = parser.add_subparsers()
-    builder.create_command_parser(sub.add_parser("build"))
+    tool.create_command_parser(sub.add_parser("build"))
     options = vars(parser.parse_args(args))
     execute = options.pop("execute")
     return Path(execute(**options))
+
+
+def _model_class3(script, builder3):
+    """The slave class of an FMI 3 script, found as pythonfmu3's loader finds it (class line)."""
+    sys.path.insert(0, str(script.parent))
+    spec = importlib.util.spec_from_file_location(script.stem, script)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[script.stem] = module
+    spec.loader.exec_module(module)
+    return getattr(module, builder3.get_class_name(script))
 
 
 def build_one(job, dest):
@@ -48,9 +61,16 @@ def build_one(job, dest):
     _purge(script.stem)
     path_before = list(sys.path)
     try:
-        fmu = _pythonfmu_build(["build", "-f", str(script), "-d", str(dest),
-                                "--handle-state", "--serialize-state", *job["project_files"]])
-        cls = builder.get_model_class(script)
+        args = ["build", "-f", str(script), "-d", str(dest), "--handle-state", "--serialize-state",
+                *job["project_files"]]
+        if job.get("fmi_version", 2) == 3:
+            from pythonfmu3 import builder as builder3
+
+            fmu = _pythonfmu_build(args, builder3)
+            cls = _model_class3(script, builder3)
+        else:
+            fmu = _pythonfmu_build(args)
+            cls = builder.get_model_class(script)
         instance = cls(instance_name="auvnav_build_meta", resources=str(stage))
         meta = getattr(instance, "meta", None)
         if not isinstance(meta, dict):

@@ -1,4 +1,4 @@
-"""The co-simulation master: runs an SSP system of FMI 2.0 co-simulation FMUs with fmpy.
+"""The co-simulation master: runs an SSP system of FMI 2.0 and FMI 3.0 co-simulation FMUs with fmpy.
 
 Fixed step, two algorithms:
 
@@ -17,6 +17,16 @@ The step loop is the hot path: value references and ctypes argument arrays are b
 component costs one fmi2SetReal, one fmi2DoStep and one fmi2GetReal a step (calls to the C
 functions through ctypes, without fmpy's per-call wrappers), and rows are kept as lists until
 the end.
+
+FMI 3.0 FMUs (``auvnav build --fmi-version 3``, pythonfmu3) run through fmpy's ``FMU3Slave`` and
+may be mixed with FMI 2.0 ones: ``fmi3InstantiateCoSimulation``, ``fmi3EnterInitializationMode``
+(start/stop time, no setupExperiment), ``fmi3SetFloat64``/``fmi3SetInt32``/``fmi3SetBoolean`` for
+parameters, and in the step loop ``fmi3SetFloat64``, ``fmi3DoStep`` (with its event/terminate/
+early-return out-arguments) and ``fmi3GetFloat64``, bound once per component with prebuilt
+argument arrays so every component is still called as ``do_step(inst, t, h, flag)``. The FMI 2
+components keep the bare ctypes functions (no wrapper, no extra Python frame): the FMI 2 hot path
+is unchanged. ``fmi_version=3`` (``auvnav run --fmi-version 3``) resolves each component's FMU from
+``<build_dir>/fmi3/`` instead of ``<build_dir>/`` (a packed .ssp always uses the FMUs inside it).
 """
 
 from __future__ import annotations
@@ -36,6 +46,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2CallbackAllocateMemoryTYPE, \
     fmi2CallbackFreeMemoryTYPE
 from fmpy import calloc, free
+from fmpy.fmi3 import FMU3Slave
 
 from . import ssp
 from .results import Result
@@ -46,6 +57,14 @@ FMI2_ERROR = 3
 # pythonfmu cannot return fmi2Error from Python: a failing doStep returns fmi2Discard (see
 # fmus/_shared/auvnav_slave.py). For a fixed-step master a discarded step is a failed one.
 FMI2_DISCARD = 2
+#: FMI type names of the coupled (Real) variables: FMI 2.0 "Real", FMI 3.0 "Float64"
+REAL_TYPES = ("Real", "Float64")
+#: where ``fmi_version=3`` looks for FMI 3.0 FMUs, relative to the build folder
+FMI3_SUBDIR = "fmi3"
+# FMI 3.0 type names -> the FMI 2.0 names used for coercion and routing
+_TYPE_ALIAS = {"Float64": "Real", "Float32": "Real", "Int32": "Integer", "Int64": "Integer",
+               "Int16": "Integer", "Int8": "Integer", "UInt32": "Integer", "UInt64": "Integer",
+               "UInt16": "Integer", "UInt8": "Integer"}
 
 
 class CosimError(Exception):
@@ -69,7 +88,8 @@ class _Component:
     name: str
     fmu_path: Path
     unzip_dir: str = ""
-    slave: FMU2Slave | None = None
+    slave: FMU2Slave | FMU3Slave | None = None
+    fmi3: bool = False
     variables: dict = field(default_factory=dict)
     outputs: list = field(default_factory=list)       # recorded + connected Real outputs (_Port)
     inputs: list = field(default_factory=list)        # connected Real inputs (_Port)
@@ -84,6 +104,21 @@ class _Logger:
         self.by_instance: dict[str, list] = {}
         self.echo = echo
         self.callback = fmi2CallbackLoggerTYPE(self._log)
+        self._fmi3_callbacks: dict[str, object] = {}
+
+    def fmi3_callback(self, instance_name: str):
+        """A Python log function for one FMI 3 instance (fmi3's logger gets no instance name).
+
+        Give it to ``FMU3Slave.instantiate(logMessage=...)``: fmpy wraps it in an
+        fmi3LogMessageCallback and keeps that alive as long as the slave.
+        """
+        name = instance_name.encode("utf-8")
+
+        def log(env, status, category, message):
+            self._log(env, name, status, category, message)
+
+        self._fmi3_callbacks[instance_name] = log
+        return log
 
     def _log(self, env, instance_name, status, category, message):
         name = instance_name.decode("utf-8", "replace") if instance_name else "?"
@@ -96,6 +131,7 @@ class _Logger:
 
 def _coerce(value, vtype: str, where: str):
     """A parameter value in the variable's FMI type, or CosimError naming it."""
+    vtype = _TYPE_ALIAS.get(vtype, vtype)
     try:
         if vtype == "Real":
             return float(value)
@@ -124,7 +160,11 @@ def _coerce(value, vtype: str, where: str):
 class Simulation:
     """One run of a system. Use :func:`simulate_system` unless you need the pieces."""
 
-    def __init__(self, system: ssp.System, *, build_dir: Path | str | None = None, echo_log: bool = True):
+    def __init__(self, system: ssp.System, *, build_dir: Path | str | None = None, echo_log: bool = True,
+                 fmi_version: int = 2):
+        if fmi_version not in (2, 3):
+            raise CosimError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
+        self.fmi_version = fmi_version
         self.system = system
         self.build_dir = Path(build_dir) if build_dir else None
         self.logger = _Logger(echo_log)
@@ -137,7 +177,8 @@ class Simulation:
         system = self.system
         order = ssp.topological_order(system)
         self._tmp = tempfile.mkdtemp(prefix="auvnav-run-")
-        search = [self.build_dir] if self.build_dir else []
+        search = [self.build_dir / FMI3_SUBDIR if self.fmi_version == 3 else self.build_dir] \
+            if self.build_dir else []
         index = {}
         for name in order:
             comp = system.components[name]
@@ -149,7 +190,12 @@ class Simulation:
             c.unzip_dir = extract(str(path), unzipdir=str(Path(self._tmp) / name))
             md = read_model_description(c.unzip_dir)
             c.model_description = md
+            c.fmi3 = (md.fmiVersion or "").startswith("3.")
+            if c.fmi3 and md.coSimulation is None:
+                raise CosimError(f"{system.source}: component '{name}': {c.fmu_path.name} is an FMI 3.0 FMU "
+                                 "without co-simulation")
             c.variables = {v.name: v for v in md.modelVariables}
+            c.variables_by_vr = {v.valueReference: v for v in md.modelVariables}
             for conn_name, conn in comp.connectors.items():
                 if conn_name not in c.variables:
                     close = difflib.get_close_matches(conn_name, c.variables, n=3)
@@ -167,7 +213,7 @@ class Simulation:
             for conn_name, conn in comp.connectors.items():
                 v = c.variables[conn_name]
                 port = _Port(conn_name, v.valueReference, v.type, v.causality)
-                if v.type != "Real":
+                if v.type not in REAL_TYPES:
                     raise CosimError(f"{system.source}: connector {c.name}.{conn_name} is {v.type}; "
                                      "this master couples Real connectors only")
                 if v.causality == "output":
@@ -224,10 +270,22 @@ class Simulation:
             value = _coerce(value, v.type, where)
             if v.type == "Real" and not math.isfinite(value):
                 raise CosimError(f"{where}: expected a finite number, got {value!r}")
-            target = {"Real": reals, "Integer": ints, "Enumeration": ints, "Boolean": bools, "String": strs}[v.type]
+            vt = _TYPE_ALIAS.get(v.type, v.type)
+            target = {"Real": reals, "Integer": ints, "Enumeration": ints, "Boolean": bools, "String": strs}[vt]
             target[0].append(v.valueReference)
             target[1].append(value)
         s = c.slave
+        if c.fmi3:
+            if reals[0]:
+                s.setFloat64(*reals)
+            for vr, value in zip(*ints):  # FMI 3 has one setter per integer width
+                {"Int64": s.setInt64, "UInt64": s.setUInt64}.get(
+                    c.variables_by_vr[vr].type, s.setInt32)([vr], [value])
+            if bools[0]:
+                s.setBoolean(*bools)
+            if strs[0]:
+                s.setString(*strs)
+            return
         if reals[0]:
             s.setReal(*reals)
         if ints[0]:
@@ -270,7 +328,8 @@ class Simulation:
         times: list[float] = []
         rows: list[list] = []        # per step: [outputs of each component..., inputs of each component...]
         meta = {"system": self.system.name, "algorithm": algorithm, "step_size": h, "start_time": t0,
-                "stop_time": t_end, "seed": seed}
+                "stop_time": t_end, "seed": seed,
+                "fmi_versions": {c.name: 3 if c.fmi3 else 2 for c in self.components}}
 
         def partial(reason):
             meta["error"] = reason
@@ -295,21 +354,31 @@ class Simulation:
             for c in comps:
                 current = c
                 md = c.model_description
-                c.slave = FMU2Slave(guid=md.guid, unzipDirectory=c.unzip_dir,
-                                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName=c.name)
-                c.slave._auvnav_generation_tool = md.generationTool
-                c.slave.instantiate(callbacks=callbacks, loggingOn=True)
+                if c.fmi3:
+                    c.slave = FMU3Slave(guid=md.guid, unzipDirectory=c.unzip_dir,
+                                        modelIdentifier=md.coSimulation.modelIdentifier, instanceName=c.name)
+                    c.slave._auvnav_generation_tool = md.generationTool
+                    c.slave.instantiate(loggingOn=True, logMessage=self.logger.fmi3_callback(c.name))
+                else:
+                    c.slave = FMU2Slave(guid=md.guid, unzipDirectory=c.unzip_dir,
+                                        modelIdentifier=md.coSimulation.modelIdentifier, instanceName=c.name)
+                    c.slave._auvnav_generation_tool = md.generationTool
+                    c.slave.instantiate(callbacks=callbacks, loggingOn=True)
             for c in comps:
                 current = c
-                stage = "setupExperiment"
-                c.slave.setupExperiment(startTime=t0, stopTime=t_end)
-                stage = "enterInitializationMode"
-                c.slave.enterInitializationMode()
+                if c.fmi3:
+                    stage = "enterInitializationMode"
+                    c.slave.enterInitializationMode(startTime=t0, stopTime=t_end)
+                else:
+                    stage = "setupExperiment"
+                    c.slave.setupExperiment(startTime=t0, stopTime=t_end)
+                    stage = "enterInitializationMode"
+                    c.slave.enterInitializationMode()
                 stage = "setting parameters"
                 self._apply_parameters(c, values[c.name])
                 if c.inputs:
                     vals = [outs[ci][oi] for ci, oi in c.input_sources]
-                    c.slave.setReal([p.vr for p in c.inputs], vals)
+                    (c.slave.setFloat64 if c.fmi3 else c.slave.setReal)([p.vr for p in c.inputs], vals)
                     ins[comps.index(c)] = vals
                 stage = "exitInitializationMode"
                 n_before = len(self.logger.by_instance.get(c.name, []))
@@ -318,7 +387,8 @@ class Simulation:
                 if errors:
                     raise _InitFailure("; ".join(errors))
                 if c.outputs:
-                    outs[comps.index(c)] = c.slave.getReal([p.vr for p in c.outputs])
+                    outs[comps.index(c)] = (c.slave.getFloat64 if c.fmi3 else c.slave.getReal)(
+                        [p.vr for p in c.outputs])
         except CosimError as e:
             self._free()
             raise CosimError(str(e), partial(str(e))) from None
@@ -339,7 +409,7 @@ class Simulation:
         real_t, vr_t = ctypes.c_double, ctypes.c_uint
         plan = []
         for ci, c in enumerate(comps):
-            f = _hot_functions(c.slave)
+            f = _hot_functions3(c.slave) if c.fmi3 else _hot_functions(c.slave)
             n_in, n_out = len(c.inputs), len(c.outputs)
             plan.append((
                 ci, c, c.slave.component, f["fmi2DoStep"], f["fmi2SetReal"], f["fmi2GetReal"],
@@ -437,6 +507,39 @@ def _hot_functions(slave: FMU2Slave) -> dict:
     return out
 
 
+def _hot_functions3(slave: FMU3Slave) -> dict:
+    """fmi3DoStep, fmi3SetFloat64 and fmi3GetFloat64 of a loaded FMI 3 FMU, called like the FMI 2
+    functions of :func:`_hot_functions` (keys ``fmi2DoStep``/``fmi2SetReal``/``fmi2GetReal``,
+    arguments ``(inst, t, h, flag)`` and ``(inst, vrs, n, values)``), so the step loop is one loop.
+
+    fmi3DoStep's out-arguments (eventHandlingNeeded, terminateSimulation, earlyReturn,
+    lastSuccessfulTime) are preallocated once; a terminateSimulation request counts as a failed
+    step (the loop's status check sees fmi3Discard). The PyDLL view keeps the GIL, as for FMI 2.
+    """
+    tool = (getattr(slave, "_auvnav_generation_tool", "") or "").lower()
+    lib = slave.dll
+    if "pythonfmu" in tool:
+        lib = ctypes.PyDLL(slave.dll._name, handle=slave.dll._handle)
+    b, d, p = ctypes.c_bool, ctypes.c_double, ctypes.POINTER
+    do_step = lib.fmi3DoStep
+    do_step.argtypes = [ctypes.c_void_p, d, d, b, p(b), p(b), p(b), p(d)]
+    do_step.restype = ctypes.c_int
+    event, terminate, early, last = b(), b(), b(), d()
+    r_event, r_term, r_early, r_last = (ctypes.byref(x) for x in (event, terminate, early, last))
+
+    def fmi3_do_step(inst, t, h, _flag):
+        status = do_step(inst, t, h, True, r_event, r_term, r_early, r_last)
+        return status if status or not terminate.value else FMI2_DISCARD
+
+    out = {"fmi2DoStep": fmi3_do_step}
+    for key, name in (("fmi2SetReal", "fmi3SetFloat64"), ("fmi2GetReal", "fmi3GetFloat64")):
+        f = getattr(lib, name)
+        f.argtypes = [ctypes.c_void_p, p(ctypes.c_uint), ctypes.c_size_t, p(d), ctypes.c_size_t]
+        f.restype = ctypes.c_int
+        out[key] = (lambda raw: lambda inst, vr, n, val: raw(inst, vr, n, val, n))(f)
+    return out
+
+
 class _InitFailure(Exception):
     pass
 
@@ -447,19 +550,21 @@ class _StepFailure(Exception):
 
 
 def simulate_system(system, *, build_dir="build", algorithm="gauss-seidel", start_time=None, stop_time=None,
-                    step_size=None, parameters=None, seed=None, progress=None, echo_log=True) -> Result:
+                    step_size=None, parameters=None, seed=None, progress=None, echo_log=True,
+                    fmi_version: int = 2) -> Result:
     """Run an SSP system (folder, .ssd or .ssp) and return its :class:`Result`.
 
     ``parameters`` maps "component.variable" to a value (applied after the SSD's bindings),
-    ``seed`` sets every component's ``seed`` parameter. On failure raises CosimError whose
-    ``result`` holds every communication point completed.
+    ``seed`` sets every component's ``seed`` parameter. ``fmi_version=3`` takes the FMUs of a
+    system folder from ``<build_dir>/fmi3/`` (``auvnav build --fmi-version 3``). On failure raises
+    CosimError whose ``result`` holds every communication point completed.
     """
     if not isinstance(system, ssp.System):
         try:
             system = ssp.read_system(system)
         except ssp.SspError as e:
             raise CosimError(str(e)) from None
-    sim = Simulation(system, build_dir=build_dir, echo_log=echo_log)
+    sim = Simulation(system, build_dir=build_dir, echo_log=echo_log, fmi_version=fmi_version)
     try:
         sim.load()
         return sim.run(start_time=start_time, stop_time=stop_time, step_size=step_size, algorithm=algorithm,

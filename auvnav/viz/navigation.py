@@ -12,10 +12,13 @@ from ..metrics import position_error, track_distance  # noqa: E402
 
 
 def draw_environment(ax, env: Environment, bounds, **style) -> None:
-    """Draw the surfaces of an environment within bounds (x0, x1, y0, y1)."""
+    """Draw the surfaces of an environment within bounds (x0, x1, y0, y1); a ``label`` is given
+    to the first surface only, so the legend names the environment once."""
     style = {"color": "k", "lw": 1.5, **style}
     x0, x1, y0, y1 = bounds
-    for p in env.primitives:
+    for i, p in enumerate(env.primitives):
+        if i == 1:
+            style.pop("label", None)
         if isinstance(p, Rectangle):
             ax.plot([p.x1, p.x2, p.x2, p.x1, p.x1], [p.y1, p.y1, p.y2, p.y2, p.y1], **style)
         elif isinstance(p, Segment):
@@ -33,11 +36,29 @@ def draw_environment(ax, env: Environment, bounds, **style) -> None:
 
 
 def _bounds(*arrays, env: Environment | None = None, margin=1.0):
+    """Plot limits around the tracks and the bounded surfaces; infinite walls (lines) are
+    included where they cross that box, so a harbour's walls stay in the picture."""
     xs = np.concatenate([a for a in arrays[0::2] if a is not None and len(a)])
     ys = np.concatenate([a for a in arrays[1::2] if a is not None and len(a)])
     xs, ys = xs[np.isfinite(xs)], ys[np.isfinite(ys)]
     x0, x1, y0, y1 = xs.min(), xs.max(), ys.min(), ys.max()
     if env is not None:
+        lines = [p for p in env.primitives if isinstance(p, Line)]
+        for p in lines:
+            # a vertical or horizontal wall near the tracks widens the box to include it
+            if p.b == 0 and abs(-p.c / p.a - (x0 + x1) / 2) < 3 * (x1 - x0 + 10):
+                x = -p.c / p.a
+                x0, x1 = min(x0, x), max(x1, x)
+            elif p.a == 0 and abs(-p.c / p.b - (y0 + y1) / 2) < 3 * (y1 - y0 + 10):
+                y = -p.c / p.b
+                y0, y1 = min(y0, y), max(y1, y)
+        for p in lines:
+            # an oblique wall: include the stretch of it that faces the box
+            if p.a != 0 and p.b != 0:
+                for x in (x0, x1):
+                    y = -(p.a * x + p.c) / p.b
+                    if y0 - 10 <= y <= y1 + 10:
+                        y0, y1 = min(y0, y), max(y1, y)
         for p in env.primitives:
             if isinstance(p, (Rectangle, Segment)):
                 x0, x1 = min(x0, p.x1, p.x2), max(x1, p.x1, p.x2)
@@ -63,7 +84,13 @@ def navigation_figures(result, out_dir, *, world: Environment | None = None, map
         ok = result["sonar.range"] > 0
         border = (result["navigator.border_x"][ok], result["navigator.border_y"][ok])
     env = map_ or world
-    bounds = _bounds(xa, ya, xe, ye, env=env)
+    if border is not None and len(border[0]) > 20:
+        # what the sonar saw (robust to a few wild returns) belongs in the picture too
+        bx = np.nanpercentile(border[0], [1, 99])
+        by = np.nanpercentile(border[1], [1, 99])
+        bounds = _bounds(xa, ya, xe, ye, bx, by, env=env)
+    else:
+        bounds = _bounds(xa, ya, xe, ye, env=env)
 
     fig, ax = plt.subplots(figsize=(7, 7))
     if world is not None:

@@ -3,6 +3,13 @@
 A thin slave over :class:`auvnav.navigator.LmsNavigator`. The modeled map is eight primitive
 slots ``map[i].kind/a/b/c/d`` set from the SSP. A NaN on any input holds the estimate for that
 step and logs a warning.
+
+Variants (parameters): ``mode`` 0 velocity measured (Eq. 2.11), 1 acceleration measured
+(Eq. 2.12, CONVTEST.m case 2: inputs ``acceleration``/``acceleration_lateral``, gain ``mu2``,
+initial velocity estimate ``vx0``/``vy0``); the sensor-less mode of WITHDATA.m is mode 0 with
+speed and heading unconnected. ``weighting`` 0 plain, 1 wall orientation, 2 surface orientation
+(MODELSIM.m). ``table`` true: V and grad V pre-computed on a grid (``table_step``,
+``table_margin``) and interpolated bilinearly.
 """
 
 import math
@@ -26,7 +33,14 @@ class Navigator(AuvnavSlave):
         declare_environment(self, "map", D, "modeled map (the potential function)")
         self.real("lambda", D["lambda"], causality=P, unit="1", min=0.0, description="Width of the attractive region, V = F(B / lambda) (Eq. 2.5); > 0")
         self.real("mu", D["mu"], causality=P, unit="1/s", min=0.0, description="Correction gain (Eq. 2.11); >= 0")
-        self.integer("weighting", D["weighting"], min=0, max=1, description="Correction weight: 0 plain [1, 1] (MAINOPEN), 1 wall orientation [sin a, cos a] (MAINSQ)")
+        self.integer("weighting", D["weighting"], min=0, max=2, description="Correction weight: 0 plain [1, 1] (MAINOPEN), 1 wall orientation from consecutive tips [sin a, cos a] (MAINSQ), 2 orientation of the nearest modeled surface (MODELSIM)")
+        self.integer("mode", D["mode"], min=0, max=1, description="0 velocity measured (Eq. 2.11), 1 acceleration measured (Eq. 2.12, CONVTEST.m case 2)")
+        self.real("mu2", D["mu2"], causality=P, unit="1/s2", min=0.0, description="Velocity-rate correction gain of mode 1 (Eq. 2.12); >= 0")
+        self.real("vx0", D["vx0"], causality=P, unit="ft/s", description="Initial velocity estimate, x (mode 1)")
+        self.real("vy0", D["vy0"], causality=P, unit="ft/s", description="Initial velocity estimate, y (mode 1)")
+        self.boolean("table", D["table"], description="Look V and grad V up in a pre-computed grid with bilinear interpolation (MODELSIM.m) instead of evaluating them")
+        self.real("table_step", D["table_step"], causality=P, unit="ft", min=0.0, description="Grid step of the table; > 0")
+        self.real("table_margin", D["table_margin"], causality=P, unit="ft", min=0.0, description="How far the table reaches beyond the map's surfaces, crossings and the initial estimate; outside it V is evaluated")
         self.real("x0", D["x0"], causality=P, unit="ft", description="Initial estimate, x")
         self.real("y0", D["y0"], causality=P, unit="ft", description="Initial estimate, y")
         I = "input"
@@ -34,12 +48,16 @@ class Navigator(AuvnavSlave):
         self.real("bearing", 0.0, causality=I, unit="deg", description="Sonar bearing, body axes")
         self.real("speed", 0.0, causality=I, unit="ft/s", description="Measured speed (velocimeter)")
         self.real("heading", 0.0, causality=I, unit="deg", description="Measured heading (compass)")
+        self.real("acceleration", 0.0, causality=I, unit="ft/s2", description="Measured surge acceleration, body x (mode 1)")
+        self.real("acceleration_lateral", 0.0, causality=I, unit="ft/s2", description="Measured sway acceleration, body y (mode 1)")
         O = "output"
         self.real("x", D["x0"], causality=O, unit="ft", description="Estimated x position")
         self.real("y", D["y0"], causality=O, unit="ft", description="Estimated y position")
         self.real("border_x", D["x0"], causality=O, unit="ft", description="Estimated border point (tip of the sonar vector), x; valid when range > 0")
         self.real("border_y", D["y0"], causality=O, unit="ft", description="Estimated border point (tip of the sonar vector), y; valid when range > 0")
         self.real("correction", 0.0, causality=O, unit="ft/s", min=0.0, description="Magnitude of the latest correction mu V grad V")
+        self.real("vx", D["vx0"], causality=O, unit="ft/s", description="Velocity used to dead-reckon: the measured one (mode 0) or the estimate (mode 1), x")
+        self.real("vy", D["vy0"], causality=O, unit="ft/s", description="Velocity used to dead-reckon: the measured one (mode 0) or the estimate (mode 1), y")
         self.navigator = None
         self._nan_warnings = 0
 
@@ -48,19 +66,22 @@ class Navigator(AuvnavSlave):
         self._publish()
 
     def step(self, t, h):
-        inputs = (self.range, self.bearing, self.speed, self.heading)
+        inputs = (self.range, self.bearing, self.speed, self.heading, self.acceleration, self.acceleration_lateral)
         if any(math.isnan(v) for v in inputs):
             self._nan_warnings += 1
             if self._nan_warnings <= 10 or self._nan_warnings % 1000 == 0:
-                names = [n for n, v in zip(("range", "bearing", "speed", "heading"), inputs) if math.isnan(v)]
+                names = [n for n, v in zip(("range", "bearing", "speed", "heading", "acceleration",
+                                            "acceleration_lateral"), inputs) if math.isnan(v)]
                 self.warn(f"t = {t:.4f} s: NaN input {', '.join(names)}; estimate held (warning {self._nan_warnings})")
             return
-        self.navigator.update(self.range, self.bearing, self.speed, self.heading, h)
+        self.navigator.update(self.range, self.bearing, self.speed, self.heading, h,
+                              self.acceleration, self.acceleration_lateral)
         self._publish()
 
     def _publish(self):
         n = self.navigator
         self.x, self.y, self.correction = n.x, n.y, n.correction
+        self.vx, self.vy = n.vx, n.vy
         if not math.isnan(n.tip_x):
             self.border_x, self.border_y = n.tip_x, n.tip_y
 

@@ -2,7 +2,8 @@
 
 A thin slave over :class:`auvnav.sonar.ScanningSonar`. The true world is eight primitive slots
 ``world[i].kind/a/b/c/d`` (see auvnav.environment), set from the SSP, so one FMU serves every
-scenario.
+scenario. Reverberation (false returns inside and beyond the walls, dropouts; off by default) and
+the ``surface`` code of the wall the beam is on are documented in auvnav.sonar.
 """
 
 from auvnav_slave import AuvnavSlave, declare_environment
@@ -28,7 +29,10 @@ class Sonar(AuvnavSlave):
         self.real("head_start", D["head_start"], causality=P, unit="deg", description="Head angle at the start, body axes")
         self.real("range_noise", D["range_noise"], causality=P, unit="1", min=0.0, description="Relative range error sigma: rho (1 + sigma n)")
         self.real("bearing_noise", D["bearing_noise"], causality=P, unit="deg", min=0.0, description="Bearing error sigma")
-        self.integer("seed", D["seed"], description="Seed of the range and bearing noise")
+        self.real("p_false_in", D["p_false_in"], causality=P, unit="1", min=0.0, max=1.0, description="Reverberation: probability per ping of a false return inside the walls (range uniform in [range_min, true range))")
+        self.real("p_false_out", D["p_false_out"], causality=P, unit="1", min=0.0, max=1.0, description="Multipath: probability per ping of a return beyond the wall (range uniform in (rho, 2 rho])")
+        self.real("p_dropout", D["p_dropout"], causality=P, unit="1", min=0.0, max=1.0, description="Probability per ping of no return (range 0); the three probabilities sum to <= 1")
+        self.integer("seed", D["seed"], description="Seed of the range and bearing noise and of the reverberation (separate streams)")
         I = "input"
         self.real("x", 0.0, causality=I, unit="ft", description="Actual vehicle x position")
         self.real("y", 0.0, causality=I, unit="ft", description="Actual vehicle y position")
@@ -37,6 +41,7 @@ class Sonar(AuvnavSlave):
         self.real("range", 0.0, causality=O, unit="ft", min=0.0, description="Range of the latest ping; 0 = no return")
         self.real("bearing", D["head_start"], causality=O, unit="deg", description="Bearing of the latest ping relative to the vehicle's x-axis, with noise")
         self.real("head", D["head_start"], causality=O, unit="deg", description="Head angle for the next ping, body axes")
+        self.real("surface", 0.0, causality=O, unit="1", description="Surface the beam is on: 10 i + j for world slot i, j = 0 (line, segment, circle) or a rectangle's wall 1 right, 2 top, 3 left, 4 bottom (SONARSM.m flags); 0 = nothing in range")
         self.sonar = None
 
     def setup(self):
@@ -50,6 +55,7 @@ class Sonar(AuvnavSlave):
     def _publish(self):
         s = self.sonar
         self.range, self.bearing, self.head = s.range, s.bearing, s.head
+        self.surface = float(s.surface)
 
     def internal_state(self):
         return self.sonar.get_state() if self.sonar else None

@@ -53,6 +53,8 @@ class Vehicle(AuvnavSlave):
         self.real("heading_measured", D["theta0"], causality=O, unit="deg", description="Compass reading")
         self.real("rpm_applied", 0.0, causality=O, unit="rpm", description="Motor speed applied over the last step")
         self.real("rudder_applied", 0.0, causality=O, unit="deg", description="Rudder applied over the last step")
+        self.real("acceleration", 0.0, causality=O, unit="ft/s2", description="Surge acceleration v' = -a1 v + b1 rpm, body x, noise-free (for the acceleration-measured navigator, Eq. 2.12)")
+        self.real("acceleration_lateral", 0.0, causality=O, unit="ft/s2", description="Sway (centripetal) acceleration v r, body y, noise-free")
         self.auv = None
 
     def setup(self):
@@ -68,6 +70,7 @@ class Vehicle(AuvnavSlave):
         self.x, self.y, self.v, self.theta, self.r = m.x, m.y, m.v, m.theta, m.r
         self.speed_measured, self.heading_measured = a.speed_measured, a.heading_measured
         self.rpm_applied, self.rudder_applied = a.rpm_applied, a.rudder_applied
+        self.acceleration, self.acceleration_lateral = a.acceleration()
 
     def internal_state(self):
         return self.auv.get_state() if self.auv else None

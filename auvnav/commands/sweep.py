@@ -1,0 +1,90 @@
+"""``auvnav sweep``: a Monte Carlo parameter study on Dask (auvnav.cosim.sweep)."""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+from ..cosim.paths import DEFAULT_BUILD_DIR
+from . import UsageError, system_path
+
+
+def cmd_sweep(args) -> int:
+    from ..cosim import ssp
+    from ..cosim.build import ensure_fmus
+    from ..cosim.sweep import SweepError, combinations, parse_grid, run_sweep
+
+    path = system_path(args.system)
+    system = ssp.read_system(path)
+    if args.seeds < 1:
+        raise UsageError(f"--seeds must be >= 1, got {args.seeds}")
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers must be >= 1, got {args.workers}")
+    if args.workers is not None and args.scheduler:
+        raise UsageError("give --workers (a local cluster) or --scheduler (an existing one), not both")
+    try:
+        grid = parse_grid(args.grid)
+    except SweepError as e:
+        raise UsageError(str(e)) from None
+    for key in grid:
+        comp = key.partition(".")[0]
+        if comp not in system.components:
+            raise UsageError(f"--grid {key}: {system.name} has no component '{comp}' "
+                             f"(components: {', '.join(system.components)})")
+    out = Path(args.out) if args.out else Path("out") / f"sweep-{system.name}"
+    build_dir = Path(args.build_dir)
+    if path.suffix != ".ssp":
+        ensure_fmus(build_dir)          # once, before the workers start
+    seeds = list(range(args.seed_start, args.seed_start + args.seeds))
+    n = len(combinations(grid)) * len(seeds)
+    where = f"scheduler {args.scheduler}" if args.scheduler else f"{args.workers or 'one per CPU'} local workers"
+    print(f"sweeping {system.name}: {len(combinations(grid))} combination(s) x {len(seeds)} seed(s) = {n} runs "
+          f"on {where}", flush=True)
+    try:
+        sweep = run_sweep(path, seeds=seeds, grid=grid, workers=args.workers, scheduler=args.scheduler,
+                          out_dir=out, build_dir=build_dir, stop_time=args.stop_time,
+                          progress=not args.no_progress)
+    except SweepError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 1
+    print(f"wrote {sweep.runs_csv} ({len(sweep.rows)} runs, {sweep.n_failed} failed)")
+    print(f"wrote {sweep.summary_csv}")
+    keys = list(grid)
+    for s in sweep.summary:
+        label = ", ".join(f"{k}={s[k]}" for k in keys) or "(no grid)"
+        m, sd = s["rms_after_2_scans_mean"], s["rms_after_2_scans_std"]
+        err = "-" if math.isnan(m) else f"{m:.4f}" + ("" if math.isnan(sd) else f" +- {sd:.4f}")
+        print(f"  {label:40s} RMS error after 2 scans {err} ft  ({s['n_ok']}/{s['n_runs']} ok)")
+    for r in sweep.rows:
+        if r["status"] != "ok":
+            label = ", ".join(f"{k}={r[k]}" for k in keys)
+            print(f"  failed: {label + ', ' if label else ''}seed {r['seed']}: {r['message']}")
+    if not args.no_plots and sweep.rows:
+        from ..viz.sweep import error_plots
+
+        for p in error_plots(sweep.rows, grid, out, system.name):
+            print(f"wrote {p}")
+    print(f"  {len(sweep.rows)} runs in {sweep.wall_time:.1f} s on {sweep.workers} worker(s) "
+          f"({sweep.throughput:.2f} runs/s; cluster start {sweep.startup_time:.1f} s)")
+    if sweep.interrupted:
+        print(f"interrupted: {len(sweep.rows)} of {n} runs kept in {sweep.runs_csv}", file=sys.stderr)
+        return 130
+    return 0
+
+
+def register(sub) -> None:
+    s = sub.add_parser("sweep", help="run a parameter grid x seeds on Dask; write runs.csv, summary.csv, plots")
+    s.add_argument("system", help="system folder, .ssd or .ssp, or a name in systems/")
+    s.add_argument("--seeds", type=int, required=True, metavar="N", help="seeds per combination (1..N)")
+    s.add_argument("--seed-start", type=int, default=1, metavar="S", help="first seed (default 1): seeds S..S+N-1")
+    s.add_argument("--grid", action="append", metavar="COMPONENT.VARIABLE=V1,V2,...",
+                   help="values of one parameter (repeatable; every combination is run)")
+    s.add_argument("--workers", type=int, metavar="W", help="local cluster of W worker processes (default: one per CPU)")
+    s.add_argument("--scheduler", metavar="ADDRESS", help="use an existing Dask cluster (tcp://host:port)")
+    s.add_argument("--out", help="output folder (default: out/sweep-<system>)")
+    s.add_argument("--stop-time", type=float, help="override the SSD's stopTime [s]")
+    s.add_argument("--build-dir", default=str(DEFAULT_BUILD_DIR), help="where the FMUs are built (default: build/)")
+    s.add_argument("--no-plots", action="store_true", help="write the CSV files only")
+    s.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    s.set_defaults(func=cmd_sweep)

@@ -1,0 +1,41 @@
+"""Every benchmark of docs/benchmarks.md, one after the other, each in its own interpreter.
+
+    python benchmarks/run_all.py [--build-dir build] [--quick]
+
+Runs pool_overhead.py, engines_compare.py, navigator_cost.py and scaling.py and prints their
+output; ``--quick`` takes fewer repeats (a smoke run, not the documented figures).
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--build-dir", default=str(HERE.parent / "build"))
+    ap.add_argument("--quick", action="store_true")
+    args = ap.parse_args()
+    q = args.quick
+    runs = [
+        ["pool_overhead.py", "--repeat", "3" if q else "9", "--build-dir", args.build_dir],
+        ["engines_compare.py", "--repeat", "2" if q else "7", "--build-dir", args.build_dir],
+        ["navigator_cost.py", "--repeat", "3" if q else "21", "--seeds", "4" if q else "20"],
+        ["scaling.py", "--repeat", "1" if q else "3", "--runs", "6" if q else "32", "--build-dir", args.build_dir],
+    ]
+    status = 0
+    for cmd in runs:
+        print(f"$ python benchmarks/{' '.join(cmd)}", flush=True)
+        p = subprocess.run([sys.executable, str(HERE / cmd[0]), *cmd[1:]], cwd=HERE.parent)
+        status = status or p.returncode
+        print(flush=True)
+    return status
+
+
+if __name__ == "__main__":
+    sys.exit(main())

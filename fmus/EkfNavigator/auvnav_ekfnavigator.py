@@ -1,0 +1,84 @@
+"""EkfNavigator FMU: an extended Kalman filter on the sonar range along the beam, a drop-in for
+the LMS Navigator (same inputs, outputs and ``map[i].*`` parameters; see auvnav/ekf.py).
+
+A thin slave over :class:`auvnav.ekf.EkfNavigator`. A NaN on any input holds the estimate for
+that step and logs a warning (as the Navigator does). The filter is deterministic: no seed.
+"""
+
+import math
+
+from auvnav_slave import AuvnavSlave, declare_environment
+
+from _auvnav_core.ekf import DEFAULTS, EkfNavigator as Core
+
+D = DEFAULTS
+
+
+class EkfNavigator(AuvnavSlave):
+    """Position estimate from sonar, compass and velocimeter by an extended Kalman filter."""
+
+    author = "auvnav"
+    description = ("EKF navigator: state position and velocity, sonar range along the beam ray-cast "
+                   "against the map, Joseph-form updates, chi-square gating (baseline for the LMS navigator)")
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        P = "parameter"
+        declare_environment(self, "map", D, "modeled map (ray-cast for the predicted range)")
+        self.real("x0", D["x0"], causality=P, unit="ft", description="Initial estimate, x")
+        self.real("y0", D["y0"], causality=P, unit="ft", description="Initial estimate, y")
+        self.real("sigma_p0", D["sigma_p0"], causality=P, unit="ft", min=0.0, description="Initial position standard deviation, each axis; > 0")
+        self.real("sigma_v0", D["sigma_v0"], causality=P, unit="ft/s", min=0.0, description="Initial velocity standard deviation, each axis (the velocity starts at 0); > 0")
+        self.real("velocity_walk", D["velocity_walk"], causality=P, unit="ft/s", min=0.0, description="Process noise: velocity random walk, std of the velocity change over 1 s (white acceleration, ft/s per sqrt(s)); >= 0")
+        self.real("position_walk", D["position_walk"], causality=P, unit="ft", min=0.0, description="Process noise: position random walk, std of the unexplained drift over 1 s (ft per sqrt(s)); >= 0")
+        self.real("range_noise", D["range_noise"], causality=P, unit="1", min=0.0, description="Relative sonar range noise sigma, rho (1 + sigma n) (2.25 % pool and harbour, 1 % open water); > 0")
+        self.real("bearing_noise", D["bearing_noise"], causality=P, unit="deg", min=0.0, description="Sonar bearing noise sigma; >= 0")
+        self.real("heading_noise", D["heading_noise"], causality=P, unit="deg", min=0.0, description="Compass noise sigma; >= 0")
+        self.real("speed_noise", D["speed_noise"], causality=P, unit="1", min=0.0, description="Relative velocimeter noise sigma, v (1 + sigma n); >= 0")
+        self.real("gate", D["gate"], causality=P, unit="1", min=0.0, description="Innovation gate: returns with nu^2 / S above it (chi-square, 1 dof; 9 = 3 sigma) are rejected; > 0")
+        self.boolean("tip_fallback", D["tip_fallback"], description="For returns the map does not predict along the beam, measure the sonar tip's distance to the nearest modeled surface instead of rejecting them")
+        I = "input"
+        self.real("range", 0.0, causality=I, unit="ft", description="Sonar range; 0 = no return")
+        self.real("bearing", 0.0, causality=I, unit="deg", description="Sonar bearing, body axes")
+        self.real("speed", 0.0, causality=I, unit="ft/s", description="Measured speed (velocimeter)")
+        self.real("heading", 0.0, causality=I, unit="deg", description="Measured heading (compass)")
+        O = "output"
+        self.real("x", D["x0"], causality=O, unit="ft", description="Estimated x position")
+        self.real("y", D["y0"], causality=O, unit="ft", description="Estimated y position")
+        self.real("border_x", D["x0"], causality=O, unit="ft", description="Estimated border point (predicted position + sonar vector), x; valid when range > 0")
+        self.real("border_y", D["y0"], causality=O, unit="ft", description="Estimated border point (predicted position + sonar vector), y; valid when range > 0")
+        self.real("correction", 0.0, causality=O, unit="ft/s", min=0.0, description="Magnitude of the latest range update's position change divided by the step")
+        self.real("position_sigma", 0.0, causality=O, unit="ft", min=0.0, description="Filter's position standard deviation, sqrt(P_xx + P_yy)")
+        self.real("rejected", 0.0, causality=O, unit="1", min=0.0, description="Returns rejected so far (gated out, or no modeled surface along the beam)")
+        self.navigator = None
+        self._nan_warnings = 0
+
+    def setup(self):
+        self.navigator = Core.from_parameters(self.parameter_values())
+        self._publish()
+
+    def step(self, t, h):
+        inputs = (self.range, self.bearing, self.speed, self.heading)
+        if any(math.isnan(v) for v in inputs):
+            self._nan_warnings += 1
+            if self._nan_warnings <= 10 or self._nan_warnings % 1000 == 0:
+                names = [n for n, v in zip(("range", "bearing", "speed", "heading"), inputs) if math.isnan(v)]
+                self.warn(f"t = {t:.4f} s: NaN input {', '.join(names)}; estimate held (warning {self._nan_warnings})")
+            return
+        self.navigator.update(self.range, self.bearing, self.speed, self.heading, h)
+        self._publish()
+
+    def _publish(self):
+        n = self.navigator
+        self.x, self.y, self.correction = n.x, n.y, n.correction
+        self.position_sigma = n.position_sigma
+        self.rejected = float(n.rejected)
+        if not math.isnan(n.tip_x):
+            self.border_x, self.border_y = n.tip_x, n.tip_y
+
+    def internal_state(self):
+        return self.navigator.get_state() if self.navigator else None
+
+    def restore_internal_state(self, state):
+        if state is not None:
+            self.navigator.set_state(state)

@@ -1,0 +1,95 @@
+"""Playback FMU: replays a recorded sonar ping log (WITHDATA.m's data, the thesis's format).
+
+A thin slave over :class:`auvnav.playback.Playback`. The log is ``resources/pool_data_pings.csv``
+(bundled from ``fmus/Playback/resources/``: a recording of our own simulation of the 6 x 6 m pool,
+written by ``python -m auvnav.cosim.pinglog``) unless the String parameter ``log_path`` names
+another file (absolute, or relative to the host process's working directory). Each step outputs
+the latest ping at or before the step's end (at initialization: at or before the start time); no
+return is range 0. A log that cannot be read or
+parsed fails the initialization with a message naming the file and line.
+"""
+
+import os
+
+from auvnav_slave import AuvnavSlave
+
+from _auvnav_core.playback import Playback as Core
+from _auvnav_core.playback import PingLog
+
+DEFAULT_LOG = "pool_data_pings.csv"
+
+
+class Playback(AuvnavSlave):
+    """Sonar ping log playback: range and bearing of the latest recorded ping."""
+
+    author = "auvnav"
+    description = "Replays a recorded sonar ping log (time, bearing_deg, range_ft), sample and hold (thesis WITHDATA.m)"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._string("log_path", "", description=f"Ping log CSV (time, bearing_deg, range_ft; # comments); empty = the bundled {DEFAULT_LOG}")
+        self.real("time_offset", 0.0, causality="parameter", unit="s", description="Log time at simulation time 0")
+        O = "output"
+        self.real("range", 0.0, causality=O, unit="ft", min=0.0, description="Range of the latest ping; 0 = no return")
+        self.real("bearing", 0.0, causality=O, unit="deg", description="Bearing of the latest ping, as logged (body axes)")
+        self.real("ping_time", -1.0, causality=O, unit="s", description="Log time of the ping on the outputs; -1 before the first ping")
+        self.playback = None
+        self._start_time = 0.0
+
+    def setup_experiment(self, start_time, *args, **kwargs):
+        self._start_time = float(start_time or 0.0)
+        return super().setup_experiment(start_time, *args, **kwargs)
+
+    def _string(self, name, start, *, description):
+        """A String parameter (the base declares Real/Integer/Boolean only): registered with
+        pythonfmu (or pythonfmu3 when built as FMI 3), recorded in ``meta`` like the others."""
+        if any(c.__name__ == "Fmi3Slave" for c in type(self).__mro__):
+            from pythonfmu3 import String
+            from pythonfmu3.enums import Fmi3Causality as Causality, Fmi3Initial as Initial, \
+                Fmi3Variability as Variability
+        else:
+            from pythonfmu import String
+            from pythonfmu.enums import Fmi2Causality as Causality, Fmi2Initial as Initial, \
+                Fmi2Variability as Variability
+        attr = name
+        if hasattr(self, attr):
+            raise ValueError(f"variable {name!r}: attribute self.{attr} already exists")
+        setattr(self, attr, start)
+
+        def getter(_a=attr):
+            return getattr(self, _a)
+
+        def setter(value, _a=attr):
+            setattr(self, _a, str(value))
+
+        var = String(name, start=start, causality=Causality.parameter, description=description,
+                     variability=Variability.fixed, initial=Initial.exact, getter=getter, setter=setter)
+        self.register_variable(var)
+        self.meta[name] = {"type": "String", "causality": "parameter", "variability": "fixed",
+                           "initial": "exact", "start": start, "unit": None, "min": None, "max": None,
+                           "description": description, "attr": attr,
+                           "value_reference": var.value_reference}
+
+    def setup(self):
+        path = self.log_path.strip()
+        if not path:
+            path = os.path.join(self.resources or "", DEFAULT_LOG)
+        log = PingLog.read(path)
+        self.playback = Core(log, self.time_offset)
+        self.playback.step(self._start_time)    # the latest ping at or before the start
+        self._publish()
+
+    def step(self, t, h):
+        self.playback.step(t + h)
+        self._publish()
+
+    def _publish(self):
+        p = self.playback
+        self.range, self.bearing, self.ping_time = p.range, p.bearing, p.ping_time
+
+    def internal_state(self):
+        return self.playback.get_state() if self.playback else None
+
+    def restore_internal_state(self, state):
+        if state is not None:
+            self.playback.set_state(state)

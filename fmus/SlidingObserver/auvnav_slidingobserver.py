@@ -1,0 +1,84 @@
+"""SlidingObserver FMU: the 2-D sliding-mode observer (Ch. V, SLIDEOBS.m, SMOBS.m).
+
+A thin slave over :class:`auvnav.sliding.SlidingObserver2D`, with the navigator's connectors
+(inputs range, bearing, speed, heading; outputs x, y, border_x, border_y, correction) so it drops
+into a system in the Navigator's place, plus the velocity estimates vx, vy, the sliding error e1,
+the wall code used and an optional ``surface`` input (the Sonar's output, for wall_source = 1).
+The map holds axis-parallel walls only (a rectangle, lines x = c / y = c, axis-parallel segments).
+A NaN on any input holds the estimate for that step and logs a warning.
+"""
+
+import math
+
+from auvnav_slave import AuvnavSlave, declare_environment
+
+from _auvnav_core.sliding import DEFAULTS, SlidingObserver2D
+
+D = DEFAULTS
+
+
+class SlidingObserver(AuvnavSlave):
+    """Sliding-mode position and velocity observer from sonar returns off axis-parallel walls."""
+
+    author = "auvnav"
+    description = "Sliding-mode observer: x and y (position, velocity) pairs corrected by returns off vertical / horizontal walls (thesis Ch. V, SMOBS.m)"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        P = "parameter"
+        declare_environment(self, "map", D, "modeled map (axis-parallel walls only)")
+        self.real("k1", D["k1"], causality=P, unit="ft/s", min=0.0, description="Position gain of the sliding term k1 sign(e1) (Eq. 5.7); sliding needs |e2(0)| < k1 (Eq. 5.9)")
+        self.real("k2", D["k2"], causality=P, unit="ft/s2", min=0.0, description="Velocity gain k2 sign(e1) (Eq. 5.7): rate of convergence")
+        self.real("x0", D["x0"], causality=P, unit="ft", description="Initial estimate, x")
+        self.real("y0", D["y0"], causality=P, unit="ft", description="Initial estimate, y")
+        self.real("vx0", D["vx0"], causality=P, unit="ft/s", description="Initial velocity estimate, x")
+        self.real("vy0", D["vy0"], causality=P, unit="ft/s", description="Initial velocity estimate, y")
+        self.integer("wall_source", D["wall_source"], min=0, max=1, description="Which wall a return comes from: 0 inferred (beam cast from the estimate in the map), 1 the sonar's surface code (map slots numbered as the world's)")
+        self.integer("dead_reckoning", D["dead_reckoning"], min=0, max=1, description="The pair not corrected by a return: 1 dead-reckons on the measured velocity (thesis prose), 0 on its held velocity estimate (SMOBS.m listing)")
+        I = "input"
+        self.real("range", 0.0, causality=I, unit="ft", description="Sonar range; 0 = no return")
+        self.real("bearing", 0.0, causality=I, unit="deg", description="Sonar bearing, body axes")
+        self.real("speed", 0.0, causality=I, unit="ft/s", description="Measured speed (velocimeter)")
+        self.real("heading", 0.0, causality=I, unit="deg", description="Measured heading (compass)")
+        self.real("surface", 0.0, causality=I, unit="1", description="The sonar's surface code (used when wall_source = 1)")
+        O = "output"
+        self.real("x", D["x0"], causality=O, unit="ft", description="Estimated x position")
+        self.real("y", D["y0"], causality=O, unit="ft", description="Estimated y position")
+        self.real("vx", D["vx0"], causality=O, unit="ft/s", description="Estimated x velocity")
+        self.real("vy", D["vy0"], causality=O, unit="ft/s", description="Estimated y velocity")
+        self.real("border_x", D["x0"], causality=O, unit="ft", description="Estimated border point (tip of the sonar vector), x; valid when range > 0")
+        self.real("border_y", D["y0"], causality=O, unit="ft", description="Estimated border point (tip of the sonar vector), y; valid when range > 0")
+        self.real("correction", 0.0, causality=O, unit="ft/s", min=0.0, description="Magnitude of the latest sliding correction k1 |sign(e1)|")
+        self.real("e1", 0.0, causality=O, unit="ft", description="Sliding error of the latest corrected pair: estimate minus measured position")
+        self.real("wall", 0.0, causality=O, unit="1", description="Code (10 i + j, as the sonar's surface) of the wall the latest update used; 0 = none, both pairs dead-reckoned")
+        self.observer = None
+        self._nan_warnings = 0
+
+    def setup(self):
+        self.observer = SlidingObserver2D.from_parameters(self.parameter_values())
+        self._publish()
+
+    def step(self, t, h):
+        inputs = (self.range, self.bearing, self.speed, self.heading, self.surface)
+        if any(math.isnan(v) for v in inputs):
+            self._nan_warnings += 1
+            if self._nan_warnings <= 10 or self._nan_warnings % 1000 == 0:
+                names = [n for n, v in zip(("range", "bearing", "speed", "heading", "surface"), inputs) if math.isnan(v)]
+                self.warn(f"t = {t:.4f} s: NaN input {', '.join(names)}; estimate held (warning {self._nan_warnings})")
+            return
+        self.observer.update(self.range, self.bearing, self.speed, self.heading, h, self.surface)
+        self._publish()
+
+    def _publish(self):
+        o = self.observer
+        self.x, self.y, self.vx, self.vy = o.x, o.y, o.vx, o.vy
+        self.correction, self.e1, self.wall = o.correction, o.e1, float(o.wall)
+        if not math.isnan(o.tip_x):
+            self.border_x, self.border_y = o.tip_x, o.tip_y
+
+    def internal_state(self):
+        return self.observer.get_state() if self.observer else None
+
+    def restore_internal_state(self, state):
+        if state is not None:
+            self.observer.set_state(state)

@@ -1,0 +1,167 @@
+"""Monte Carlo sweeps on Dask (auvnav/cosim/sweep.py, ``auvnav sweep``): rows and summary against
+direct simulate_system runs, a failing combination, an existing cluster, an interrupted sweep."""
+
+import csv
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from auvnav.cosim.master import simulate_system
+from auvnav.cosim.sweep import SweepError, combinations, parse_grid, read_runs, run_sweep, summarize
+from auvnav.metrics import summary
+
+REPO = Path(__file__).resolve().parents[1]
+POOL = REPO / "systems" / "pool"
+
+
+def direct(fmu_dir, seed, parameters, stop_time=None):
+    r = simulate_system(POOL, build_dir=fmu_dir, seed=seed, parameters=parameters, stop_time=stop_time,
+                        echo_log=False)
+    return summary(r.time, r["vehicle.x"], r["vehicle.y"], r["navigator.x"], r["navigator.y"])
+
+
+def read_csv(path):
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_parse_grid_and_combinations():
+    grid = parse_grid(["navigator.mu=2,5", "navigator.lambda = 25, 50 ,100"])
+    assert grid == {"navigator.mu": ["2", "5"], "navigator.lambda": ["25", "50", "100"]}
+    combos = combinations(grid)
+    assert len(combos) == 6 and combos[0] == {"navigator.mu": "2", "navigator.lambda": "25"}
+    assert combos[-1] == {"navigator.mu": "5", "navigator.lambda": "100"}
+    assert combinations({}) == [{}]
+    for bad, match in (["mu=2,5"], "component.variable"), (["navigator.mu="], "empty"), \
+                      (["navigator.mu=2,,5"], "empty"), (["navigator.mu=2", "navigator.mu=3"], "twice"), \
+                      (["navigator.mu=2,2"], "repeated"):
+        with pytest.raises(SweepError, match=match):
+            parse_grid(bad)
+
+
+def test_summary_statistics():
+    rows = [{"combination": 0, "k": "1", "seed": s, "status": "ok", "rms_after_2_scans": v,
+             "convergence_time": c, "wall_time": 1.0} for s, v, c in ((1, 0.1, 2.0), (2, 0.3, math.nan))]
+    rows.append({"combination": 0, "k": "1", "seed": 3, "status": "failed", "rms_after_2_scans": math.nan,
+                 "convergence_time": math.nan, "wall_time": 0.1})
+    _, (s,) = summarize(rows, ["k"])
+    assert (s["n_runs"], s["n_ok"], s["n_failed"], s["n_converged"]) == (3, 2, 1, 1)
+    assert s["rms_after_2_scans_mean"] == pytest.approx(0.2)
+    assert s["rms_after_2_scans_std"] == pytest.approx(np.std([0.1, 0.3], ddof=1))
+    assert (s["rms_after_2_scans_min"], s["rms_after_2_scans_max"]) == (0.1, 0.3)
+    assert s["convergence_time_mean"] == 2.0 and math.isnan(s["convergence_time_std"])
+    assert s["wall_time_mean"] == 1.0                  # the failed run's time is not in it
+
+
+def test_sweep_of_two_values_by_four_seeds_on_a_local_cluster(fmu_dir, tmp_path):
+    grid = parse_grid(["navigator.mu=2,5"])
+    seen = []
+    sweep = run_sweep(POOL, seeds=range(1, 5), grid=grid, workers=2, out_dir=tmp_path, build_dir=fmu_dir,
+                      progress=False, on_row=seen.append)
+    assert sweep.workers == 2 and not sweep.interrupted and sweep.n_failed == 0
+    assert len(seen) == 8
+    rows = read_runs(tmp_path / "runs.csv")
+    assert [(r["navigator.mu"], r["seed"]) for r in rows] == [(m, s) for m in ("2", "5") for s in (1, 2, 3, 4)]
+    assert all(r["status"] == "ok" and r["message"] == "" and r["wall_time"] > 0 for r in rows)
+    assert len({r["worker"] for r in rows}) == 2                  # both worker processes ran tasks
+    assert all(r["worker"].split(":")[-1] != str(os.getpid()) for r in rows)
+
+    ref = {(mu, s): direct(fmu_dir, s, {"navigator.mu": mu}) for mu in ("2", "5") for s in (1, 2, 3, 4)}
+    for r in rows:
+        d = ref[r["navigator.mu"], r["seed"]]
+        for m in ("rms_after_2_scans", "rms_after_1_scan", "final_error", "convergence_time"):
+            assert r[m] == d[m], (r["navigator.mu"], r["seed"], m)    # bit-identical runs
+    summ = read_csv(tmp_path / "summary.csv")
+    assert [s["navigator.mu"] for s in summ] == ["2", "5"]
+    for s in summ:
+        vals = np.array([ref[s["navigator.mu"], seed]["rms_after_2_scans"] for seed in (1, 2, 3, 4)])
+        assert (int(s["n_runs"]), int(s["n_ok"]), int(s["n_failed"])) == (4, 4, 0)
+        assert float(s["rms_after_2_scans_mean"]) == pytest.approx(vals.mean(), rel=1e-14)
+        assert float(s["rms_after_2_scans_std"]) == pytest.approx(vals.std(ddof=1), rel=1e-12)
+        assert float(s["rms_after_2_scans_min"]) == vals.min()
+        assert float(s["rms_after_2_scans_max"]) == vals.max()
+    # the gain matters on the pool: the thesis's mu = 5 and a gentler mu = 2 differ in error
+    assert float(summ[0]["rms_after_2_scans_mean"]) != float(summ[1]["rms_after_2_scans_mean"])
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    import logging
+
+    from distributed import LocalCluster
+
+    c = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                     scheduler_kwargs={"dashboard_address": ":0"}, silence_logs=logging.ERROR)
+    yield c
+    c.close()
+
+
+def test_failing_combination_is_recorded_and_the_sweep_finishes_on_an_existing_cluster(fmu_dir, tmp_path,
+                                                                                        cluster):
+    sweep = run_sweep(POOL, seeds=[1, 2], grid=parse_grid(["navigator.lambda=0,50"]),
+                      scheduler=cluster.scheduler_address, out_dir=tmp_path, build_dir=fmu_dir,
+                      stop_time=20.0, progress=False)
+    assert sweep.workers == 2 and len(sweep.rows) == 4 and sweep.n_failed == 2
+    rows = read_runs(tmp_path / "runs.csv")
+    failed = [r for r in rows if r["status"] == "failed"]
+    assert [(r["navigator.lambda"], r["seed"]) for r in failed] == [("0", 1), ("0", 2)]
+    for r in failed:
+        assert "navigator: initialization failed" in r["message"] and "lambda must be > 0" in r["message"]
+        assert math.isnan(r["rms_after_2_scans"])
+    ok = [r for r in rows if r["status"] == "ok"]
+    assert ok[0]["rms_after_2_scans"] == direct(fmu_dir, 1, {"navigator.lambda": 50.0}, 20.0)["rms_after_2_scans"]
+    summ = read_csv(tmp_path / "summary.csv")
+    assert [(s["n_ok"], s["n_failed"]) for s in summ] == [("0", "2"), ("2", "0")]
+    assert summ[0]["rms_after_2_scans_mean"] == "nan"
+
+
+def _cli(*args, **kw):
+    return subprocess.Popen([sys.executable, "-m", "auvnav", "sweep", *args], cwd=REPO, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, **kw)
+
+
+def test_cli_sweep_writes_rows_summary_and_plots(fmu_dir, tmp_path):
+    p = _cli("pool", "--seeds", "2", "--grid", "navigator.lambda=0,50", "--workers", "2", "--out", str(tmp_path),
+             "--build-dir", str(fmu_dir), "--stop-time", "20", "--no-progress")
+    out, err = p.communicate(timeout=180)
+    assert p.returncode == 0, err
+    assert "4 runs, 2 failed" in out and "failed: navigator.lambda=0, seed 1: navigator: initialization failed" in out
+    assert len(read_csv(tmp_path / "runs.csv")) == 4 and len(read_csv(tmp_path / "summary.csv")) == 2
+    png = (tmp_path / "error_vs_navigator.lambda.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10000
+
+
+def test_cli_sweep_usage_errors(tmp_path):
+    for args, match in ((["pool", "--seeds", "0"], "--seeds must be >= 1"),
+                        (["pool", "--seeds", "2", "--grid", "nosuch.mu=1,2"], "no component 'nosuch'"),
+                        (["pool", "--seeds", "2", "--grid", "navigator.mu"], "component.variable=v1,v2")):
+        p = _cli(*args, "--out", str(tmp_path))
+        out, err = p.communicate(timeout=60)
+        assert p.returncode == 2 and match in err, err
+
+
+def test_interrupted_sweep_keeps_the_finished_rows(fmu_dir, tmp_path):
+    p = _cli("pool", "--seeds", "60", "--workers", "2", "--out", str(tmp_path), "--build-dir", str(fmu_dir),
+             "--no-progress", "--no-plots")
+    runs = tmp_path / "runs.csv"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        if runs.exists() and len(runs.read_text().splitlines()) >= 4:   # header + 3 rows
+            break
+        time.sleep(0.05)
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == 130, err
+    rows = read_runs(runs)
+    assert 3 <= len(rows) < 60 and all(r["status"] == "ok" for r in rows)
+    assert [r["seed"] for r in rows] == sorted(r["seed"] for r in rows)
+    assert "interrupted" in err
+    (s,) = read_csv(tmp_path / "summary.csv")
+    assert int(s["n_runs"]) == len(rows)
