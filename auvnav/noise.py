@@ -11,12 +11,8 @@ import numpy as np
 BLOCK = 4096
 
 
-class GaussianNoise:
-    """A stream of standard normal samples for one sensor.
-
-    ``seed`` is the user's seed; ``stream`` separates the sources that share it (compass,
-    velocimeter, sonar range, ...), so one ``--seed`` gives independent sequences.
-    """
+class _BlockStream:
+    """Samples of one seeded numpy stream, drawn BLOCK at a time and handed out one by one."""
 
     def __init__(self, seed: int, stream: int):
         self.seed = int(seed)
@@ -25,10 +21,13 @@ class GaussianNoise:
         self._block: list[float] = []
         self._i = BLOCK
 
+    def _draw(self, n: int):
+        raise NotImplementedError
+
     def next(self) -> float:
         """The next sample."""
         if self._i >= BLOCK:
-            self._block = self._rng.standard_normal(BLOCK).tolist()
+            self._block = self._draw(BLOCK).tolist()
             self._i = 0
         value = self._block[self._i]
         self._i += 1
@@ -42,3 +41,21 @@ class GaussianNoise:
         self._rng.bit_generator.state = state["rng"]
         self._block = list(state["block"])
         self._i = int(state["i"])
+
+
+class GaussianNoise(_BlockStream):
+    """A stream of standard normal samples for one sensor.
+
+    ``seed`` is the user's seed; ``stream`` separates the sources that share it (compass,
+    velocimeter, sonar range, ...), so one ``--seed`` gives independent sequences.
+    """
+
+    def _draw(self, n: int):
+        return self._rng.standard_normal(n)
+
+
+class UniformNoise(_BlockStream):
+    """A stream of uniform samples in [0, 1) (e.g. the sonar's reverberation events)."""
+
+    def _draw(self, n: int):
+        return self._rng.random(n)

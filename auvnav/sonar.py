@@ -31,10 +31,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
 
 from .environment import SLOTS, Environment, Rectangle
-from .noise import BLOCK, GaussianNoise
+from .noise import GaussianNoise, UniformNoise
 
 STREAM_RANGE = 21
 STREAM_BEARING = 22
@@ -77,31 +76,6 @@ class SonarParameters:
         return self.p_false_in > 0.0 or self.p_false_out > 0.0 or self.p_dropout > 0.0
 
 
-class _Uniform:
-    """Seeded uniforms in [0, 1), drawn in blocks (the reverberation stream)."""
-
-    def __init__(self, seed: int, stream: int):
-        self._rng = np.random.default_rng([int(seed), int(stream)])
-        self._block: list[float] = []
-        self._i = BLOCK
-
-    def next(self) -> float:
-        if self._i >= BLOCK:
-            self._block = self._rng.random(BLOCK).tolist()
-            self._i = 0
-        value = self._block[self._i]
-        self._i += 1
-        return value
-
-    def get_state(self) -> dict:
-        return {"rng": self._rng.bit_generator.state, "block": list(self._block), "i": self._i}
-
-    def set_state(self, state: dict) -> None:
-        self._rng.bit_generator.state = state["rng"]
-        self._block = list(state["block"])
-        self._i = int(state["i"])
-
-
 def surface_casters(world: Environment, slot_ids=None) -> tuple:
     """((code, caster), ...) in the order Environment.ray_cast tries its casters (so the nearest
     hit, ties included, is the same one). ``slot_ids`` are the world slots of world.primitives
@@ -129,7 +103,7 @@ class ScanningSonar:
         self.head = params.head_start % 360.0
         self.range_noise = GaussianNoise(seed, STREAM_RANGE)
         self.bearing_noise = GaussianNoise(seed, STREAM_BEARING)
-        self.reverb = _Uniform(seed, STREAM_REVERB)
+        self.reverb = UniformNoise(seed, STREAM_REVERB)
         self._casters = surface_casters(world, slot_ids)
         self.range = 0.0               # latest ping; 0 = no return (nothing pinged yet)
         self.bearing = self.head

@@ -189,6 +189,7 @@ def _write_project(root: Path, slave: str = GAIN_SLAVE, core_gain: str = CORE_GA
     fmus = root / "fmus"
     (fmus / "_shared").mkdir(parents=True)
     (fmus / "_shared" / "auvnav_slave.py").write_text(SHARED.read_text())
+    (fmus / "_shared" / "auvnav_slave_common.py").write_text((SHARED.parent / "auvnav_slave_common.py").read_text())
     (fmus / "Gain").mkdir()
     (fmus / "Gain" / "auvnav_gain.py").write_text(slave)
     (fmus / "Gain" / "Gain_in.csv").write_text("time,u\n0,1\n")   # test data: not bundled
@@ -287,6 +288,7 @@ def test_zip_layout_and_determinism(gain):
     assert "resources/_auvnav_core/gain.py" in names and "resources/_auvnav_core/util.py" in names
     assert "resources/_auvnav_core/cli.py" not in names          # cli.py, plots.py are not bundled
     assert "resources/auvnav_slave.py" in names and "resources/auvnav_gain.py" in names
+    assert "resources/auvnav_slave_common.py" in names
     assert not [n for n in names if "__pycache__" in n or n.endswith(".csv")]
 
 
@@ -429,9 +431,17 @@ def test_two_builds_in_one_process_warn(tmp_path):
 
 # --------------------------------------------------------------------------- base class
 def _load_base():
-    spec = importlib.util.spec_from_file_location("auvnav_slave_under_test", SHARED)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    """The repo's base class loaded under a private name. It imports auvnav_slave_common from
+    beside it: make that importable for the load only, and leave neither the path nor the module
+    behind (FMUs loaded later in this process must import their own bundled copies)."""
+    sys.path.insert(0, str(SHARED.parent))
+    try:
+        spec = importlib.util.spec_from_file_location("auvnav_slave_under_test", SHARED)
+        mod = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(mod)
+    finally:
+        sys.path.remove(str(SHARED.parent))
+        sys.modules.pop("auvnav_slave_common", None)
     return mod
 
 

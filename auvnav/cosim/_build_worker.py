@@ -26,7 +26,7 @@ import importlib.util  # noqa: E402
 
 from pythonfmu import builder  # noqa: E402
 
-_SHARED_MODULES = ("auvnav_slave", "auvnav_slave3", "_auvnav_core")
+_SHARED_MODULES = ("auvnav_slave", "auvnav_slave3", "auvnav_slave_common", "_auvnav_core")
 
 
 def _purge(script_stem):

@@ -65,6 +65,8 @@ CORE_EXCLUDE = frozenset({"cli.py", "__main__.py"})
 SHARED_DIR_NAME = "_shared"
 BASE_MODULE = "auvnav_slave.py"
 BASE_MODULE3 = "auvnav_slave3.py"
+#: what the two bases share, bundled beside either
+COMMON_MODULE = "auvnav_slave_common.py"
 FMI_VERSIONS = (2, 3)
 #: sub-folder of a build folder that holds the FMI 3.0 FMUs
 FMI3_SUBDIR = "fmi3"
@@ -240,7 +242,7 @@ def fmi3_script(text: str, label: str = "slave script") -> str:
 
 def _stage(name: str, script: Path, shared: Path, core: list[Path], core_dir: Path,
            root: Path, fmi_version: int = 2) -> dict:
-    """Stage one FMU: the slave script, ``auvnav_slave.py`` and ``_auvnav_core/``
+    """Stage one FMU: the slave script, ``auvnav_slave.py``, ``auvnav_slave_common.py`` and ``_auvnav_core/``
     (FMI 3: ``auvnav_<model>_fmi3.py`` from :func:`fmi3_script` and ``auvnav_slave3.py``), and the
     entries of ``fmus/<Model>/resources/`` (:func:`resource_files`).
 
@@ -252,28 +254,22 @@ def _stage(name: str, script: Path, shared: Path, core: list[Path], core_dir: Pa
         staged = stage / f"{script.stem}_fmi3.py"
         staged.write_text(fmi3_script(script.read_text(encoding="utf-8"), f"FMU {name}: {script}"),
                           encoding="utf-8")
-        shutil.copy2(shared, stage / BASE_MODULE3)
-        pkg = stage / CORE_PACKAGE
-        pkg.mkdir()
-        for f in core:
-            shutil.copy2(f, pkg / f.name)
-        if not (pkg / "__init__.py").exists():
-            (pkg / "__init__.py").write_text(f'"""auvnav core copied from {core_dir}."""\n')
-        return {"name": name, "script": str(staged), "fmi_version": 3,
-                "project_files": [str(stage / BASE_MODULE3), str(pkg)]
-                + _stage_resources(name, script, stage / "_resources", {staged.name, BASE_MODULE3})}
-    shutil.copy2(script, stage / script.name)
-    shutil.copy2(shared, stage / BASE_MODULE)
+        base = BASE_MODULE3
+    else:
+        staged = stage / script.name
+        shutil.copy2(script, staged)
+        base = BASE_MODULE
+    shutil.copy2(shared, stage / base)
+    shutil.copy2(shared.parent / COMMON_MODULE, stage / COMMON_MODULE)
     pkg = stage / CORE_PACKAGE
     pkg.mkdir()
     for f in core:
         shutil.copy2(f, pkg / f.name)
     if not (pkg / "__init__.py").exists():
         (pkg / "__init__.py").write_text(f'"""auvnav core copied from {core_dir}."""\n')
-    project = [str(stage / BASE_MODULE), str(pkg)]
-    project += _stage_resources(name, script, stage / "_resources", {script.name, BASE_MODULE})
-    return {"name": name, "script": str(stage / script.name), "fmi_version": 2,
-            "project_files": project}
+    project = [str(stage / base), str(stage / COMMON_MODULE), str(pkg)]
+    project += _stage_resources(name, script, stage / "_resources", {staged.name, base, COMMON_MODULE})
+    return {"name": name, "script": str(staged), "fmi_version": fmi_version, "project_files": project}
 
 
 def resource_files(script: Path) -> list[Path]:
