@@ -26,3 +26,13 @@ def run_figures(result, params: dict, out_dir, title: str = "") -> list[Path]:
         if make is not None:
             written += make(result, params, Path(out_dir), title) or []
     return written
+
+
+def save_figure(fig, path: Path) -> Path:
+    """Lay out, write (PNG, 110 dpi) and close a figure."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -11,7 +11,8 @@ import numpy as np
 
 from ..environment import Environment
 from ..potential import Potential, map_bounds
-from .navigation import _save, draw_environment
+from . import save_figure
+from .navigation import draw_environment
 
 
 def map_figures(map_: Environment, lam: float, mu: float, out_dir, *, title: str = "", world: Environment | None = None,
@@ -39,7 +40,7 @@ def map_figures(map_: Environment, lam: float, mu: float, out_dir, *, title: str
     ax = fig.add_subplot(projection="3d")
     ax.plot_surface(X, Y, V, cmap="viridis", linewidth=0, antialiased=True, rstride=1, cstride=1)
     ax.set(xlabel="x (ft)", ylabel="y (ft)", zlabel="V", title=f"{name}potential function V, lambda = {lam:g}")
-    written.append(_save(fig, out_dir / "potential_surface.png"))
+    written.append(save_figure(fig, out_dir / "potential_surface.png"))
 
     fig, ax = plt.subplots(figsize=(7, 7))
     cs = ax.contour(X, Y, V, levels=np.linspace(-0.95, 0.95, 11), cmap="coolwarm", linewidths=0.8)
@@ -56,7 +57,7 @@ def map_figures(map_: Environment, lam: float, mu: float, out_dir, *, title: str
         ax.legend(loc="upper right", fontsize=8)
     ax.set(xlim=(x0, x1), ylim=(y0, y1), aspect="equal", xlabel="x (ft)", ylabel="y (ft)",
            title=f"{name}contours of V and the attractive field -mu V grad V (mu = {mu:g})")
-    written.append(_save(fig, out_dir / "potential_contours.png"))
+    written.append(save_figure(fig, out_dir / "potential_contours.png"))
     return written
 
 
@@ -75,4 +76,4 @@ def correction_figure(x, corr, numbers: dict, lams, widths, out_dir) -> list[Pat
     b.loglog(lams, widths, "o-", ms=3)
     b.set(xlabel="lambda", ylabel="width of the attractive region (ft)", title="width against lambda (Fig. 2.5)")
     b.grid(True, which="both", alpha=0.3)
-    return [_save(fig, out_dir / "correction.png")]
+    return [save_figure(fig, out_dir / "correction.png")]

@@ -9,6 +9,7 @@ import numpy as np  # noqa: E402
 
 from ..environment import Circle, Environment, Line, Rectangle, Segment  # noqa: E402
 from ..metrics import position_error, track_distance  # noqa: E402
+from . import save_figure  # noqa: E402
 
 
 def draw_environment(ax, env: Environment, bounds, **style) -> None:
@@ -107,7 +108,7 @@ def navigation_figures(result, out_dir, *, world: Environment | None = None, map
            title=f"{title}: actual and estimated track (Fig. 3.1)".strip(": "))
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper right", fontsize=8)
-    written.append(_save(fig, out_dir / "track.png"))
+    written.append(save_figure(fig, out_dir / "track.png"))
 
     if "smoother.x" in result:
         xs, ys = result["smoother.x"], result["smoother.y"]
@@ -120,7 +121,7 @@ def navigation_figures(result, out_dir, *, world: Environment | None = None, map
                title=f"{title}: smoothed and actual track (Fig. 3.2)".strip(": "))
         ax.grid(True, alpha=0.3)
         ax.legend(loc="upper right", fontsize=8)
-        written.append(_save(fig, out_dir / "smoothed.png"))
+        written.append(save_figure(fig, out_dir / "smoothed.png"))
 
     fig, ax = plt.subplots(figsize=(8, 4))
     ax.plot(t, position_error(t, xa, ya, xe, ye), color="tab:red", lw=0.8, label="raw estimate")
@@ -134,15 +135,10 @@ def navigation_figures(result, out_dir, *, world: Environment | None = None, map
            title=f"{title}: position error (grey lines: one sonar scan each)".strip(": "))
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
-    written.append(_save(fig, out_dir / "error.png"))
+    written.append(save_figure(fig, out_dir / "error.png"))
     return written
 
 
-def _save(fig, path: Path) -> Path:
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
 
 
 def environments(params: dict):

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 
-from .navigation import _save
+from . import save_figure
 
 
 def is_one_dimensional(params: dict) -> bool:
@@ -44,4 +44,4 @@ def figures(result, params, out_dir, title=""):
         ax.set(xlabel="time (s)", ylabel="velocity (ft/s)", xlim=(t[0], t[-1]), ylim=(-0.4, 0.4))
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
-    return [_save(fig, out_dir / "position_1d.png")]
+    return [save_figure(fig, out_dir / "position_1d.png")]

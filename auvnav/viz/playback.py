@@ -14,6 +14,7 @@ import numpy as np  # noqa: E402
 
 from ..playback import estimate_walls, wall_distance  # noqa: E402
 from .navigation import draw_environment, environments  # noqa: E402
+from . import save_figure  # noqa: E402
 
 
 def truth_file(params: dict) -> Path | None:
@@ -57,7 +58,7 @@ def figures(result, params, out_dir, title=""):
            title=f"{title}: recorded pings, no velocity or heading (Fig. 3.3, 3.4)".strip(": "))
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper right", fontsize=8)
-    written.append(_save(fig, out_dir / "pooldata_track.png"))
+    written.append(save_figure(fig, out_dir / "pooldata_track.png"))
 
     if rect is not None:
         d = wall_distance(bx, by, rect.x1, rect.y1, rect.x2, rect.y2)
@@ -71,12 +72,5 @@ def figures(result, params, out_dir, title=""):
                                      f"{rect.y2 - rect.y1:g} ft)".strip(": "))
         ax.legend(fontsize=8)
         ax.grid(True, alpha=0.3)
-        written.append(_save(fig, out_dir / "pooldata_walls.png"))
+        written.append(save_figure(fig, out_dir / "pooldata_walls.png"))
     return written
-
-
-def _save(fig, path: Path) -> Path:
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from . import save_figure  # noqa: E402
 
 
 def _axes_of(result):
@@ -47,7 +48,7 @@ def sliding_figures(result, out_dir, *, k1: float | None = None, title: str = ""
         ax.legend(fontsize=8)
         ax.grid(True, alpha=0.3)
     fig.suptitle(f"{title}: actual and estimated states (Fig. 5.2, 5.5)".strip(": "), fontsize=10)
-    written.append(_save(fig, out_dir / "sliding_states.png"))
+    written.append(save_figure(fig, out_dir / "sliding_states.png"))
 
     fig, grid = plt.subplots(1, len(axes), figsize=(6 * len(axes), 5), squeeze=False)
     for j, (name, p, v, ph, vh) in enumerate(axes):
@@ -65,15 +66,10 @@ def sliding_figures(result, out_dir, *, k1: float | None = None, title: str = ""
         ax.legend(fontsize=8)
         ax.grid(True, alpha=0.3)
     fig.suptitle(f"{title}: error phase plane".strip(": "))
-    written.append(_save(fig, out_dir / "sliding_phase.png"))
+    written.append(save_figure(fig, out_dir / "sliding_phase.png"))
     return written
 
 
-def _save(fig, path: Path) -> Path:
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
 
 
 def figures(result, params, out_dir, title=""):
