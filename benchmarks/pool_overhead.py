@@ -59,8 +59,8 @@ def main() -> None:
     print(f"  in-process (core classes, no FMI)     {i * 1e3:8.1f} ms   {i / n_steps * 1e6:6.2f} us/step")
     print(f"  co-simulation step loop               {l * 1e3:8.1f} ms   {l / n_steps * 1e6:6.2f} us/step")
     print(f"  co-simulation incl. load + init       {c * 1e3:8.1f} ms")
-    print(f"  ratio co-simulation loop / in-process {l / i:8.2f}x     (target <= 3x)")
-    print(f"  FMI overhead per FMU per macro step   {(l - i) / (n_fmus * n_steps) * 1e6:8.2f} us   (target <= 15 us)")
+    print(f"  ratio co-simulation loop / in-process {l / i:8.2f}x     (targets: issue 2 <= 3x, issue 5 <= 2x)")
+    print(f"  FMI overhead per FMU per macro step   {(l - i) / (n_fmus * n_steps) * 1e6:8.2f} us   (targets: issue 2 <= 15 us, issue 5 <= 10 us)")
 
 
 if __name__ == "__main__":

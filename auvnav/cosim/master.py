@@ -326,7 +326,10 @@ class Simulation:
         names = [f"{c.name}.{p.name}" for c in comps for p in c.outputs]
         names += [f"{c.name}.{p.name}" for c in comps for p in c.inputs]
         times: list[float] = []
-        rows: list[list] = []        # per step: [outputs of each component..., inputs of each component...]
+        # per communication point a tuple of lists: (outputs of each component..., inputs of each
+        # component...); each list is made fresh by the step that read it, so keeping references
+        # is safe, and flattening waits for the end (Result.from_rows)
+        rows: list[tuple] = []
         meta = {"system": self.system.name, "algorithm": algorithm, "step_size": h, "start_time": t0,
                 "stop_time": t_end, "seed": seed,
                 "fmi_versions": {c.name: 3 if c.fmi3 else 2 for c in self.components}}
@@ -403,7 +406,7 @@ class Simulation:
             raise CosimError(msg, partial(msg)) from None
 
         times.append(t0)
-        rows.append([v for o in outs for v in o] + [v for i in ins for v in i])
+        rows.append((*outs, *ins))
 
         # Hot loop set-up: raw C functions and argument arrays, built once.
         real_t, vr_t = ctypes.c_double, ctypes.c_uint
@@ -426,7 +429,7 @@ class Simulation:
             for k in range(n_steps):
                 t = t0 + k * h
                 if jacobi:
-                    prev = [o for o in outs]
+                    prev = outs[:]
                 for ci, c, inst, do_step, set_real, get_real, in_vr, in_val, n_in, srcs, out_vr, out_val, n_out in plan:
                     if n_in:
                         src = prev if jacobi else outs
@@ -442,7 +445,7 @@ class Simulation:
                             raise _StepFailure(c, "fmi2GetReal", t)
                         outs[ci] = out_val[:]
                 times.append(t0 + (k + 1) * h)
-                rows.append([v for o in outs for v in o] + [v for i in ins for v in i])
+                rows.append((*outs, *ins))
                 if show and (k & 255) == 0 and time.perf_counter() > next_report:
                     next_report = time.perf_counter() + 1.0
                     print(f"\r  t = {t:8.2f} / {t_end:g} s ({100.0 * k / n_steps:5.1f} %)", end="", file=sys.stderr)

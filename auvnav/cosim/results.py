@@ -18,7 +18,13 @@ class Result:
 
     @classmethod
     def from_rows(cls, times, rows, components, names, meta) -> "Result":
-        data = np.array(rows, dtype=float) if rows else np.empty((0, len(names)))
+        """From the master's rows: per communication point a flat sequence of values, or a tuple
+        of per-component lists (flattened here, in the order of ``names``)."""
+        if rows and isinstance(rows[0], tuple):
+            parts = [np.array([r[j] for r in rows], dtype=float).reshape(len(rows), -1) for j in range(len(rows[0]))]
+            data = np.hstack(parts) if parts else np.empty((len(rows), 0))
+        else:
+            data = np.array(rows, dtype=float) if rows else np.empty((0, len(names)))
         return cls(np.array(times, dtype=float), {n: data[:, i] for i, n in enumerate(names)}, dict(meta))
 
     def __getitem__(self, name: str) -> np.ndarray:
