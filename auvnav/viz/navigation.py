@@ -105,7 +105,7 @@ def navigation_figures(result, out_dir, *, world: Environment | None = None, map
     ax.plot(xa[0], ya[0], "o", color="tab:blue")
     ax.plot(xe[0], ye[0], "o", color="tab:red")
     ax.set(xlim=bounds[:2], ylim=bounds[2:], xlabel="x (ft)", ylabel="y (ft)", aspect="equal",
-           title=f"{title}: actual and estimated track (Fig. 3.1)".strip(": "))
+           title=f"{title}: actual and estimated track, estimated border points".strip(": "))
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper right", fontsize=8)
     written.append(save_figure(fig, out_dir / "track.png"))
@@ -118,7 +118,7 @@ def navigation_figures(result, out_dir, *, world: Environment | None = None, map
         ax.plot(xa, ya, "-.", color="tab:blue", label="actual track")
         ax.plot(xs, ys, "-", color="tab:green", label="smoothed estimate")
         ax.set(xlim=bounds[:2], ylim=bounds[2:], xlabel="x (ft)", ylabel="y (ft)", aspect="equal",
-               title=f"{title}: smoothed and actual track (Fig. 3.2)".strip(": "))
+               title=f"{title}: smoothed and actual track".strip(": "))
         ax.grid(True, alpha=0.3)
         ax.legend(loc="upper right", fontsize=8)
         written.append(save_figure(fig, out_dir / "smoothed.png"))
