@@ -15,6 +15,8 @@ class _BlockStream:
     """Samples of one seeded numpy stream, drawn BLOCK at a time and handed out one by one."""
 
     def __init__(self, seed: int, stream: int):
+        if int(seed) != seed or seed < 0:
+            raise ValueError(f"seed must be a whole number >= 0, got {seed!r}")
         self.seed = int(seed)
         self.stream = int(stream)
         self._rng = np.random.default_rng([self.seed, self.stream])

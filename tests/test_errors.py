@@ -92,6 +92,7 @@ def test_missing_fmu(pool_copy, tmp_path):
     ("navigator.mu=-1", "mu must be >= 0"),
     ("vehicle.a1=0", "a1 must be > 0"),
     ("navigator.map[1].kind=9", "map[1].kind must be"),
+    ("sonar.seed=-4", "seed must be a whole number >= 0"),
 ])
 def test_out_of_range_parameters_are_refused_at_initialization(setting, expected, fmu_dir, tmp_path):
     p = run_system(POOL, fmu_dir, tmp_path, "--set", setting)

@@ -32,7 +32,7 @@ class Sonar(AuvnavSlave):
         self.real("p_false_in", D["p_false_in"], causality=P, unit="1", min=0.0, max=1.0, description="Reverberation: probability per ping of a false return inside the walls (range uniform in [range_min, true range))")
         self.real("p_false_out", D["p_false_out"], causality=P, unit="1", min=0.0, max=1.0, description="Multipath: probability per ping of a return beyond the wall (range uniform in (rho, 2 rho])")
         self.real("p_dropout", D["p_dropout"], causality=P, unit="1", min=0.0, max=1.0, description="Probability per ping of no return (range 0); the three probabilities sum to <= 1")
-        self.integer("seed", D["seed"], description="Seed of the range and bearing noise and of the reverberation (separate streams)")
+        self.integer("seed", D["seed"], min=0, description="Seed of the range and bearing noise and of the reverberation (separate streams)")
         I = "input"
         self.real("x", 0.0, causality=I, unit="ft", description="Actual vehicle x position")
         self.real("y", 0.0, causality=I, unit="ft", description="Actual vehicle y position")

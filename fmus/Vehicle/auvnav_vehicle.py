@@ -39,7 +39,7 @@ class Vehicle(AuvnavSlave):
             self.real(f"turn{i}_rudder", D[f"turn{i}_rudder"], causality=P, unit="deg", min=-30.0, max=30.0, description=f"Turn {i}: rudder angle, + left")
         self.real("speed_noise", D["speed_noise"], causality=P, unit="1", min=0.0, description="Velocimeter relative error sigma: v (1 + sigma n)")
         self.real("heading_noise", D["heading_noise"], causality=P, unit="deg", min=0.0, description="Compass error sigma: theta + sigma n")
-        self.integer("seed", D["seed"], description="Seed of the compass and velocimeter noise")
+        self.integer("seed", D["seed"], min=0, description="Seed of the compass and velocimeter noise")
         I = "input"
         self.real("rpm_command", 0.0, causality=I, unit="rpm", description="Motor speed command (when use_schedule is false)")
         self.real("rudder_command", 0.0, causality=I, unit="deg", description="Rudder command, + left (when use_schedule is false)")
