@@ -41,14 +41,43 @@ def track_distance(x_true, y_true, x_est, y_est):
     return out
 
 
-def summary(t, x_true, y_true, x_est, y_est, scan: float = 9.0) -> dict:
-    """Start error, RMS after the first scan and after two, final error, convergence time (0.3 ft)."""
+def summary(t, x_true, y_true, x_est, y_est, scan: float = 9.0, correction=None) -> dict:
+    """Start error, RMS after the first scan and after two, final error, the largest error after
+    the first scan, and the convergence and settling times of :func:`figures_of_merit`."""
+    t = np.asarray(t)
     e = position_error(t, x_true, y_true, x_est, y_est)
-    return {
+    late = t >= scan - 1e-9
+    out = {
         "start_error": float(e[0]),
         "rms_after_1_scan": rms_after(t, e, scan),
         "rms_after_2_scans": rms_after(t, e, 2 * scan),
         "final_error": float(e[-1]),
-        "max_after_1_scan": float(np.max(e[np.asarray(t) >= scan - 1e-9])) if np.any(np.asarray(t) >= scan - 1e-9) else float("nan"),
-        "convergence_time": convergence_time(t, e, 0.3),
+        "max_after_1_scan": float(np.max(e[late])) if np.any(late) else float("nan"),
     }
+    fm = figures_of_merit(t, x_true, y_true, x_est, y_est, correction)
+    out.update({k: fm[k] for k in ("convergence_time", "settling_time", "first_correction")})
+    return out
+
+
+SCAN = 9.0          # one 360-deg sonar scan [s]
+THRESHOLD = 0.3     # convergence threshold [ft]
+
+
+def figures_of_merit(t, x_true, y_true, x_est, y_est, correction=None, threshold: float = THRESHOLD) -> dict:
+    """RMS error after two scans and from 5 s on, the convergence time (the first time after
+    which the error stays at or below ``threshold``, :func:`auvnav.metrics.convergence_time`), the
+    settling time (the same on the error's trailing 1-s running median, which ignores single-ping spikes
+    such as an unmodeled cylinder's returns) and the time of the first correction."""
+    t = np.asarray(t)
+    e = position_error(t, x_true, y_true, x_est, y_est)
+    n = max(1, int(round(1.0 / (t[1] - t[0])))) if len(t) > 1 else 1
+    padded = np.concatenate([np.full(n - 1, e[0]), e])       # trailing window: the median of the last second
+    median = np.median(np.lib.stride_tricks.sliding_window_view(padded, n), axis=1)
+    out = {"rms_after_2_scans": rms_after(t, e, 2 * SCAN), "rms_from_5s": rms_after(t, e, 5.0),
+           "convergence_time": convergence_time(t, e, threshold), "settling_time": convergence_time(t, median, threshold),
+           "first_correction": float("nan")}
+    if correction is not None:
+        c = np.asarray(correction)
+        if np.any(c > 0):
+            out["first_correction"] = float(t[np.argmax(c > 0)])
+    return out

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from auvnav.commands.scenarios import figures_of_merit
+from auvnav.metrics import figures_of_merit
 from auvnav.cosim.master import simulate_system
 
 REPO = Path(__file__).resolve().parents[1]

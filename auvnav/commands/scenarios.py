@@ -1,7 +1,7 @@
 """``auvnav plot-map SYSTEM`` (the potential function of a system's map, Fig. 2.1/2.2, 3.9,
 4.1/4.2, 4.7/4.8) and ``auvnav correction --lambda L --mu M`` (CORRCALC.m, Fig. 2.5).
 
-Also the figures of merit the scenario readmes and tests use (:func:`figures_of_merit`).
+The figures of merit of the scenario readmes and tests are :func:`auvnav.metrics.figures_of_merit`.
 """
 
 from __future__ import annotations
@@ -14,30 +14,7 @@ import numpy as np
 
 from . import UsageError, run_parameters, system_path
 
-SCAN = 9.0          # one 360-deg sonar scan [s]
-THRESHOLD = 0.3     # convergence threshold [ft]
-
-
-def figures_of_merit(t, x_true, y_true, x_est, y_est, correction=None, threshold: float = THRESHOLD) -> dict:
-    """RMS error after two scans and from 5 s on, the convergence time (the first time after
-    which the error stays at or below ``threshold``, :func:`auvnav.metrics.convergence_time`), the
-    settling time (the same on the error's trailing 1-s running median, which ignores single-ping spikes
-    such as an unmodeled cylinder's returns) and the time of the first correction."""
-    from ..metrics import convergence_time, position_error, rms_after
-
-    t = np.asarray(t)
-    e = position_error(t, x_true, y_true, x_est, y_est)
-    n = max(1, int(round(1.0 / (t[1] - t[0])))) if len(t) > 1 else 1
-    padded = np.concatenate([np.full(n - 1, e[0]), e])       # trailing window: the median of the last second
-    median = np.median(np.lib.stride_tricks.sliding_window_view(padded, n), axis=1)
-    out = {"rms_after_2_scans": rms_after(t, e, 2 * SCAN), "rms_from_5s": rms_after(t, e, 5.0),
-           "convergence_time": convergence_time(t, e, threshold), "settling_time": convergence_time(t, median, threshold),
-           "first_correction": float("nan")}
-    if correction is not None:
-        c = np.asarray(correction)
-        if np.any(c > 0):
-            out["first_correction"] = float(t[np.argmax(c > 0)])
-    return out
+from ..metrics import SCAN, THRESHOLD, figures_of_merit  # noqa: F401  (re-exported)
 
 
 def _map_of(system_arg, overrides):

@@ -17,7 +17,8 @@ Outputs (in ``out_dir``):
   keeps what finished), rewritten sorted by (combination, seed) at the end: ``combination``, the
   grid's parameters, ``seed``, ``status`` (ok / failed), ``rms_after_2_scans`` [ft] (the position
   error of ``navigator.x/y`` against ``vehicle.x/y``, t >= 18 s), ``rms_after_1_scan``,
-  ``convergence_time`` [s] (error stays <= 0.3 ft from then on; NaN if never),
+  ``convergence_time`` [s] (error stays <= 0.3 ft from then on; NaN if never), ``settling_time``
+  [s] (the same for the error's 1-s running median, :func:`auvnav.metrics.figures_of_merit`),
   ``final_error`` [ft], ``wall_time`` [s] (the whole task: load, initialization, the run),
   ``cpu_time`` [s] (the task thread's CPU time: wall_time much larger means a busy machine),
   ``message`` (the failure, one line), ``worker`` (host:pid).
@@ -48,7 +49,7 @@ __all__ = ["SweepError", "METRICS", "parse_grid", "combinations", "run_one", "ru
            "Sweep", "read_runs"]
 
 #: the figures of merit of a run, in runs.csv order
-METRICS = ("rms_after_2_scans", "rms_after_1_scan", "convergence_time", "final_error")
+METRICS = ("rms_after_2_scans", "rms_after_1_scan", "convergence_time", "settling_time", "final_error")
 #: summarized over the seeds of a combination
 SUMMARY_FIELDS = ("rms_after_2_scans", "convergence_time", "wall_time")
 STATUS_OK, STATUS_FAILED = "ok", "failed"
