@@ -8,14 +8,18 @@ descriptions, the ``_auvnav_core`` path fix-up, the module fingerprints behind t
 
 from __future__ import annotations
 
+import base64
 import hashlib
 import keyword
+import operator
 import os
+import pickle
 import re
 import sys
 import traceback
+from typing import Any
 
-__all__ = ["CAUSALITIES", "SLOTS", "KINDS", "attr_name", "declare_environment", "register_fingerprint"]
+__all__ = ["CAUSALITIES", "SLOTS", "KINDS", "SlaveBase", "attr_name", "declare_environment", "register_fingerprint"]
 
 CAUSALITIES = ("parameter", "input", "output")
 
@@ -180,3 +184,267 @@ def register_fingerprint(module_name: str, path: str) -> None:
     fp = _fingerprint([os.path.abspath(path)])
     if fp is not None:
         _LOADED_FINGERPRINTS[module_name] = (fp, os.path.dirname(os.path.abspath(path)))
+
+
+class SlaveBase:
+    """The behaviour both bases share, mixed in before pythonfmu's Fmi2Slave / pythonfmu3's
+    Fmi3Slave: declared variables with metadata, setup/step hooks, error logging that never kills
+    the instance, FMU state with hidden state, cached Real access, the module cache check.
+
+    A version supplies ``_BASE_MODULE`` (its module name), ``_STATUS`` ({"ok", "warning",
+    "error"} -> its status enum values) and :meth:`_make_variable`; it may override
+    :meth:`_real_attr` (which references a cached Real read may use), :meth:`_after_step` and
+    :meth:`_restore_value`.
+    """
+
+    _BASE_MODULE = "auvnav_slave"
+    _STATUS: dict = {}
+
+    def _init_common(self) -> None:
+        self.meta: dict[str, dict[str, Any]] = {}
+        self._real_cache: dict[tuple, tuple] = {}
+        self._attr_by_vr: dict[int, str] = {}
+        self._failure: str | None = None
+
+    def _describe_from_doc(self) -> None:
+        """The model description from the class docstring's first paragraph, if none is set."""
+        if self.description is None and getattr(type(self), "description", None) is None:
+            doc = (type(self).__doc__ or "").strip()
+            if doc:
+                self.description = " ".join(doc.split("\n\n")[0].split())
+
+    # ------------------------------------------------------------------ declaring variables
+    def real(self, name: str, start: float, *, causality: str, description: str,
+             unit: str | None = None, min: float | None = None, max: float | None = None,
+             variability: str | None = None) -> str:
+        """Declare a Real variable (FMI 3: Float64) held in ``self.<attr_name(name)>`` (set to
+        ``start``).
+
+        ``causality``: "parameter" (default variability "fixed", initial "exact"), "input"
+        ("continuous") or "output" ("continuous", initial "exact" with the start value).
+        ``unit`` is a unit name of ``auvnav build``'s table ("ft", "deg", "1", ...).
+        Returns the attribute name.
+        """
+        return self._declare("Real", float, name, float(start), causality, description,
+                             unit, min, max, variability)
+
+    def integer(self, name: str, start: int, *, causality: str = "parameter", description: str,
+                min: int | None = None, max: int | None = None) -> str:
+        """Declare an Integer variable (FMI 3: Int32; parameter by default; inputs/outputs are discrete)."""
+        if isinstance(start, bool) or int(start) != start:
+            raise ValueError(f"Integer variable {name!r}: start {start!r} is not an integer")
+        return self._declare("Integer", int, name, int(start), causality, description,
+                             None, min, max, None)
+
+    def boolean(self, name: str, start: bool, *, causality: str = "parameter",
+                description: str) -> str:
+        """Declare a Boolean variable (parameter by default; inputs/outputs are discrete)."""
+        return self._declare("Boolean", bool, name, bool(start), causality, description,
+                             None, None, None, None)
+
+    def parameter_values(self) -> dict[str, Any]:
+        """Current values of all declared parameters, by FMI name (``{"world[1].kind": 4, ...}``)."""
+        return {name: getattr(self, m["attr"]) for name, m in self.meta.items()
+                if m["causality"] == "parameter"}
+
+    def values(self, causality: str | None = None) -> dict[str, Any]:
+        """Current values of the declared variables (of one causality if given), by FMI name."""
+        return {name: getattr(self, m["attr"]) for name, m in self.meta.items()
+                if causality is None or m["causality"] == causality}
+
+    def _declare(self, type_name, convert, name, start, causality, description,
+                 unit, min_, max_, variability):
+        if name in self.meta:
+            raise ValueError(f"variable {name!r} declared twice")
+        if causality not in CAUSALITIES:
+            raise ValueError(f"variable {name!r}: causality {causality!r} is not one of {CAUSALITIES}")
+        if not description:
+            raise ValueError(f"variable {name!r}: a description is required")
+        allowed = _VARIABILITIES[(type_name, causality)]
+        if variability is None:
+            variability = allowed[0]
+        elif variability not in allowed:
+            raise ValueError(f"variable {name!r}: variability {variability!r} is not allowed for a "
+                             f"{type_name} {causality} (allowed: {', '.join(allowed)})")
+        if min_ is not None and max_ is not None and min_ > max_:
+            raise ValueError(f"variable {name!r}: min {min_} > max {max_}")
+        if min_ is not None and start < min_:
+            raise ValueError(f"variable {name!r}: start {start} < min {min_}")
+        if max_ is not None and start > max_:
+            raise ValueError(f"variable {name!r}: start {start} > max {max_}")
+        attr = attr_name(name)
+        if hasattr(self, attr):
+            raise ValueError(f"variable {name!r} maps to attribute self.{attr}, which already "
+                             f"exists (rename the variable or the attribute)")
+        initial = None if causality == "input" else "exact"
+        setattr(self, attr, start)
+
+        def getter(_attr=attr):
+            return getattr(self, _attr)
+
+        def setter(value, _attr=attr, _convert=convert):
+            setattr(self, _attr, _convert(value))
+
+        var = self._make_variable(type_name, name, start=start, causality=causality, description=description,
+                                  variability=variability, initial=initial, unit=unit,
+                                  getter=getter, setter=setter)
+        self._attr_by_vr[var.value_reference] = attr
+        self.meta[name] = {
+            "type": type_name,
+            **self._extra_meta(type_name),
+            "causality": causality,
+            "variability": variability,
+            "initial": initial,
+            "start": start,
+            "unit": unit,
+            "min": min_,
+            "max": max_,
+            "description": description,
+            "attr": attr,
+            "value_reference": var.value_reference,
+        }
+        return attr
+
+    def _make_variable(self, type_name, name, **kw):
+        """Create and register the pythonfmu variable; return it (the version's part)."""
+        raise NotImplementedError
+
+    def _extra_meta(self, type_name) -> dict:
+        return {}
+
+    # ------------------------------------------------------------------ fast Real access
+    # pythonfmu's get/set of Reals look every value reference up, type-check it and call a
+    # getter closure per variable. A co-simulation master asks for the same list of references
+    # every step, so cache, per list, the attribute names (type-checked once) and read them with
+    # one operator.attrgetter / write them with one dict update. Same values, same errors for
+    # a reference that is not a Real.
+    def _real_attr(self, vr) -> str:
+        """The attribute behind a Real value reference; TypeError if it is not a Real (the version's part)."""
+        raise NotImplementedError
+
+    def _real_attrs(self, vrs) -> tuple:
+        key = tuple(vrs)
+        attrs = self._real_cache.get(key)
+        if attrs is None:
+            names = [self._real_attr(vr) for vr in key]
+            getter = operator.attrgetter(*names) if names else (lambda obj: ())
+            attrs = (tuple(names), getter, len(names) == 1)
+            self._real_cache[key] = attrs
+        return attrs
+
+    def _get_reals(self, vrs):
+        names, getter, single = self._real_attrs(vrs)
+        return [getter(self)] if single else list(getter(self))
+
+    def _set_reals(self, vrs, values):
+        names, _, _ = self._real_attrs(vrs)
+        self.__dict__.update(zip(names, map(float, values)))
+
+    # ------------------------------------------------------------------ logging
+    def info(self, msg: str) -> None:
+        """Log ``msg`` with OK status (category logAll)."""
+        self.log(str(msg).replace("%", "%%"), self._STATUS["ok"], "logAll")
+
+    def warn(self, msg: str) -> None:
+        """Log ``msg`` with Warning status, category logStatusWarning."""
+        self.log(str(msg).replace("%", "%%"), self._STATUS["warning"], "logStatusWarning")
+
+    def error(self, msg: str) -> None:
+        """Log ``msg`` with Error status, category logStatusError."""
+        self.log(str(msg).replace("%", "%%"), self._STATUS["error"], "logStatusError")
+
+    # ------------------------------------------------------------------ subclass hooks
+    def setup(self) -> None:
+        """Build the core objects from the parameters (called at exitInitializationMode).
+
+        Raise ``ValueError`` naming the parameter for out-of-range values.
+        """
+
+    def step(self, t: float, h: float) -> bool | None:
+        """Advance from ``t`` to ``t + h`` and set the outputs (return ``False`` to discard)."""
+        raise NotImplementedError(f"{type(self).__name__} must implement step(t, h)")
+
+    def internal_state(self) -> Any:
+        """Hidden state (core objects, RNG state, buffers) for the FMU state; must be picklable."""
+        return None
+
+    def restore_internal_state(self, obj: Any) -> None:
+        """Restore what :meth:`internal_state` returned (a fresh unpickled copy)."""
+
+    @property
+    def failed(self) -> str | None:
+        """The logged failure message once setup or a step failed, else ``None``."""
+        return self._failure
+
+    # ------------------------------------------------------------------ FMI calls
+    def exit_initialization_mode(self):
+        try:
+            self.setup()
+        except Exception as exc:  # never let it escape: that is Fatal in pythonfmu
+            self._failure = (f"{self.instance_name}: setup failed at exitInitializationMode: "
+                             f"{_describe(exc)}")
+            self.error(self._failure)
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        if self._failure is not None:
+            self.error(f"{self.instance_name}: doStep at t={current_time:.9g} refused after an "
+                       f"earlier failure: {self._failure}")
+            return False
+        try:
+            result = self.step(current_time, step_size)
+        except Exception as exc:
+            self._failure = (f"{self.instance_name}: step failed at t={current_time:.9g} "
+                             f"(h={step_size:.9g}): {_describe(exc)}")
+            self.error(self._failure)
+            return False
+        self._after_step(current_time, step_size)
+        return result is not False
+
+    def _after_step(self, t: float, h: float) -> None:
+        pass
+
+    # ------------------------------------------------------------------ FMU state
+    def _get_fmu_state(self) -> dict[str, Any]:
+        values = {var.name: var.getter() for var in self.vars.values()}
+        blob = pickle.dumps((_STATE_VERSION, values, self._failure, self.internal_state()),
+                            protocol=pickle.HIGHEST_PROTOCOL)
+        return {_STATE_KEY: base64.b64encode(blob).decode("ascii")}
+
+    def _set_fmu_state(self, state: dict[str, Any]) -> None:
+        version, values, failure, internal = pickle.loads(base64.b64decode(state[_STATE_KEY]))
+        if version != _STATE_VERSION:
+            raise ValueError(f"FMU state version {version} is not {_STATE_VERSION}")
+        by_name = {var.name: var for var in self.vars.values()}
+        for name, value in values.items():
+            if self._restore_value(name, value):
+                continue
+            var = by_name.get(name)
+            if var is not None and var.setter is not None:
+                var.setter(value)
+        self._failure = failure
+        self.restore_internal_state(internal)
+
+    def _restore_value(self, name: str, value) -> bool:
+        """Restore a variable the ordinary setters do not cover; True if handled."""
+        return False
+
+    # ------------------------------------------------------------------ module cache check
+    def _check_shadowing(self) -> None:
+        """Warn when this FMU runs another build's ``_auvnav_core`` / base module.
+
+        All FMUs in one process share one ``sys.modules``: the first FMU loaded provides
+        ``_auvnav_core`` and the base module for all. Harmless for FMUs of one build (identical
+        copies), wrong when builds differ: compare this FMU's copies with the fingerprints taken
+        when the modules were loaded (the first FMU's folder may be gone by now).
+        """
+        if not self.resources or not os.path.isdir(self.resources):
+            return
+        base = self._BASE_MODULE
+        own = {base: _fingerprint([os.path.join(self.resources, f"{base}.py")]),
+               "_auvnav_core": _fingerprint_tree(os.path.join(self.resources, "_auvnav_core"))}
+        for modname, fp in own.items():
+            loaded = _LOADED_FINGERPRINTS.get(modname)
+            if fp is not None and loaded is not None and fp != loaded[0]:
+                self.warn(f"{self.instance_name}: module {modname} was loaded from {loaded[1]} "
+                          f"(another FMU) and differs from this FMU's copy in {self.resources}: "
+                          f"two different builds share one process, so results may be wrong")
