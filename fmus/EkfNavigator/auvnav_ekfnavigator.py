@@ -7,7 +7,7 @@ that step and logs a warning (as the Navigator does). The filter is deterministi
 
 import math
 
-from auvnav_slave import AuvnavSlave, declare_environment
+from auvnav_slave import AuvnavSlave, declare_environment, declare_navigation_inputs
 
 from _auvnav_core.ekf import DEFAULTS, EkfNavigator as Core
 
@@ -37,11 +37,7 @@ class EkfNavigator(AuvnavSlave):
         self.real("speed_noise", D["speed_noise"], causality=P, unit="1", min=0.0, description="Relative velocimeter noise sigma, v (1 + sigma n); >= 0")
         self.real("gate", D["gate"], causality=P, unit="1", min=0.0, description="Innovation gate: returns with nu^2 / S above it (chi-square, 1 dof; 9 = 3 sigma) are rejected; > 0")
         self.boolean("tip_fallback", D["tip_fallback"], description="For returns the map does not predict along the beam, measure the sonar tip's distance to the nearest modeled surface instead of rejecting them")
-        I = "input"
-        self.real("range", 0.0, causality=I, unit="ft", description="Sonar range; 0 = no return")
-        self.real("bearing", 0.0, causality=I, unit="deg", description="Sonar bearing, body axes")
-        self.real("speed", 0.0, causality=I, unit="ft/s", description="Measured speed (velocimeter)")
-        self.real("heading", 0.0, causality=I, unit="deg", description="Measured heading (compass)")
+        declare_navigation_inputs(self)
         O = "output"
         self.real("x", D["x0"], causality=O, unit="ft", description="Estimated x position")
         self.real("y", D["y0"], causality=O, unit="ft", description="Estimated y position")
@@ -51,19 +47,13 @@ class EkfNavigator(AuvnavSlave):
         self.real("position_sigma", 0.0, causality=O, unit="ft", min=0.0, description="Filter's position standard deviation, sqrt(P_xx + P_yy)")
         self.real("rejected", 0.0, causality=O, unit="1", min=0.0, description="Returns rejected so far (gated out, or no modeled surface along the beam)")
         self.navigator = None
-        self._nan_warnings = 0
 
     def setup(self):
         self.navigator = Core.from_parameters(self.parameter_values())
         self._publish()
 
     def step(self, t, h):
-        inputs = (self.range, self.bearing, self.speed, self.heading)
-        if any(math.isnan(v) for v in inputs):
-            self._nan_warnings += 1
-            if self._nan_warnings <= 10 or self._nan_warnings % 1000 == 0:
-                names = [n for n, v in zip(("range", "bearing", "speed", "heading"), inputs) if math.isnan(v)]
-                self.warn(f"t = {t:.4f} s: NaN input {', '.join(names)}; estimate held (warning {self._nan_warnings})")
+        if self.nan_inputs(t):
             return
         self.navigator.update(self.range, self.bearing, self.speed, self.heading, h)
         self._publish()

@@ -14,7 +14,7 @@ speed and heading unconnected. ``weighting`` 0 plain, 1 wall orientation, 2 surf
 
 import math
 
-from auvnav_slave import AuvnavSlave, declare_environment
+from auvnav_slave import AuvnavSlave, declare_environment, declare_navigation_inputs
 
 from _auvnav_core.navigator import DEFAULTS, LmsNavigator
 
@@ -44,10 +44,7 @@ class Navigator(AuvnavSlave):
         self.real("x0", D["x0"], causality=P, unit="ft", description="Initial estimate, x")
         self.real("y0", D["y0"], causality=P, unit="ft", description="Initial estimate, y")
         I = "input"
-        self.real("range", 0.0, causality=I, unit="ft", description="Sonar range; 0 = no return")
-        self.real("bearing", 0.0, causality=I, unit="deg", description="Sonar bearing, body axes")
-        self.real("speed", 0.0, causality=I, unit="ft/s", description="Measured speed (velocimeter)")
-        self.real("heading", 0.0, causality=I, unit="deg", description="Measured heading (compass)")
+        declare_navigation_inputs(self)
         self.real("acceleration", 0.0, causality=I, unit="ft/s2", description="Measured surge acceleration, body x (mode 1)")
         self.real("acceleration_lateral", 0.0, causality=I, unit="ft/s2", description="Measured sway acceleration, body y (mode 1)")
         O = "output"
@@ -59,20 +56,13 @@ class Navigator(AuvnavSlave):
         self.real("vx", D["vx0"], causality=O, unit="ft/s", description="Velocity used to dead-reckon: the measured one (mode 0) or the estimate (mode 1), x")
         self.real("vy", D["vy0"], causality=O, unit="ft/s", description="Velocity used to dead-reckon: the measured one (mode 0) or the estimate (mode 1), y")
         self.navigator = None
-        self._nan_warnings = 0
 
     def setup(self):
         self.navigator = LmsNavigator.from_parameters(self.parameter_values())
         self._publish()
 
     def step(self, t, h):
-        inputs = (self.range, self.bearing, self.speed, self.heading, self.acceleration, self.acceleration_lateral)
-        if any(math.isnan(v) for v in inputs):
-            self._nan_warnings += 1
-            if self._nan_warnings <= 10 or self._nan_warnings % 1000 == 0:
-                names = [n for n, v in zip(("range", "bearing", "speed", "heading", "acceleration",
-                                            "acceleration_lateral"), inputs) if math.isnan(v)]
-                self.warn(f"t = {t:.4f} s: NaN input {', '.join(names)}; estimate held (warning {self._nan_warnings})")
+        if self.nan_inputs(t):
             return
         self.navigator.update(self.range, self.bearing, self.speed, self.heading, h,
                               self.acceleration, self.acceleration_lateral)

@@ -10,7 +10,7 @@ A NaN on any input holds the estimate for that step and logs a warning.
 
 import math
 
-from auvnav_slave import AuvnavSlave, declare_environment
+from auvnav_slave import AuvnavSlave, declare_environment, declare_navigation_inputs
 
 from _auvnav_core.sliding import DEFAULTS, SlidingObserver2D
 
@@ -36,10 +36,7 @@ class SlidingObserver(AuvnavSlave):
         self.integer("wall_source", D["wall_source"], min=0, max=1, description="Which wall a return comes from: 0 inferred (beam cast from the estimate in the map), 1 the sonar's surface code (map slots numbered as the world's)")
         self.integer("dead_reckoning", D["dead_reckoning"], min=0, max=1, description="The pair not corrected by a return: 1 dead-reckons on the measured velocity (thesis prose), 0 on its held velocity estimate (SMOBS.m listing)")
         I = "input"
-        self.real("range", 0.0, causality=I, unit="ft", description="Sonar range; 0 = no return")
-        self.real("bearing", 0.0, causality=I, unit="deg", description="Sonar bearing, body axes")
-        self.real("speed", 0.0, causality=I, unit="ft/s", description="Measured speed (velocimeter)")
-        self.real("heading", 0.0, causality=I, unit="deg", description="Measured heading (compass)")
+        declare_navigation_inputs(self)
         self.real("surface", 0.0, causality=I, unit="1", description="The sonar's surface code (used when wall_source = 1)")
         O = "output"
         self.real("x", D["x0"], causality=O, unit="ft", description="Estimated x position")
@@ -52,19 +49,13 @@ class SlidingObserver(AuvnavSlave):
         self.real("e1", 0.0, causality=O, unit="ft", description="Sliding error of the latest corrected pair: estimate minus measured position")
         self.real("wall", 0.0, causality=O, unit="1", description="Code (10 i + j, as the sonar's surface) of the wall the latest update used; 0 = none, both pairs dead-reckoned")
         self.observer = None
-        self._nan_warnings = 0
 
     def setup(self):
         self.observer = SlidingObserver2D.from_parameters(self.parameter_values())
         self._publish()
 
     def step(self, t, h):
-        inputs = (self.range, self.bearing, self.speed, self.heading, self.surface)
-        if any(math.isnan(v) for v in inputs):
-            self._nan_warnings += 1
-            if self._nan_warnings <= 10 or self._nan_warnings % 1000 == 0:
-                names = [n for n, v in zip(("range", "bearing", "speed", "heading", "surface"), inputs) if math.isnan(v)]
-                self.warn(f"t = {t:.4f} s: NaN input {', '.join(names)}; estimate held (warning {self._nan_warnings})")
+        if self.nan_inputs(t):
             return
         self.observer.update(self.range, self.bearing, self.speed, self.heading, h, self.surface)
         self._publish()

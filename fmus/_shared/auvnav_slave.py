@@ -82,7 +82,8 @@ from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variabil
 __all__ = ["AuvnavSlave", "attr_name", "declare_environment", "CAUSALITIES", "SLOTS", "KINDS"]
 
 from auvnav_slave_common import (  # noqa: F401  (re-exported for the slaves)
-    CAUSALITIES, KINDS, SLOTS, SlaveBase, attr_name, declare_environment, register_fingerprint,
+    CAUSALITIES, KINDS, SLOTS, SlaveBase, attr_name, declare_environment, declare_navigation_inputs,
+    register_fingerprint,
 )
 
 class AuvnavSlave(SlaveBase, Fmi2Slave):

@@ -42,7 +42,8 @@ __all__ = ["AuvnavSlave", "Fmi3Slave", "attr_name", "declare_environment", "CAUS
            "KINDS"]
 
 from auvnav_slave_common import (  # noqa: F401  (re-exported for the slaves)
-    CAUSALITIES, KINDS, SLOTS, SlaveBase, attr_name, declare_environment, register_fingerprint,
+    CAUSALITIES, KINDS, SLOTS, SlaveBase, attr_name, declare_environment, declare_navigation_inputs,
+    register_fingerprint,
 )
 
 _FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}

@@ -19,7 +19,8 @@ import sys
 import traceback
 from typing import Any
 
-__all__ = ["CAUSALITIES", "SLOTS", "KINDS", "SlaveBase", "attr_name", "declare_environment", "register_fingerprint"]
+__all__ = ["CAUSALITIES", "SLOTS", "KINDS", "SlaveBase", "attr_name", "declare_environment",
+           "declare_navigation_inputs", "register_fingerprint"]
 
 CAUSALITIES = ("parameter", "input", "output")
 
@@ -177,6 +178,15 @@ def declare_environment(slave, prefix: str, defaults: dict | None = None,
                            ("c", "x2 / radius / line c"), ("d", "y2")):
             slave.real(f"{p}.{f}", float(defaults.get(f"{p}.{f}", 0.0)), causality="parameter",
                        unit="ft", description=f"{head}slot {i} coefficient {f} ({meaning})")
+
+
+def declare_navigation_inputs(slave) -> None:
+    """The inputs every navigator (LMS, sliding-mode, EKF) takes: sonar range and bearing,
+    velocimeter speed, compass heading (docs/interfaces.md)."""
+    slave.real("range", 0.0, causality="input", unit="ft", description="Sonar range; 0 = no return")
+    slave.real("bearing", 0.0, causality="input", unit="deg", description="Sonar bearing, body axes")
+    slave.real("speed", 0.0, causality="input", unit="ft/s", description="Measured speed (velocimeter)")
+    slave.real("heading", 0.0, causality="input", unit="deg", description="Measured heading (compass)")
 
 
 def register_fingerprint(module_name: str, path: str) -> None:
@@ -339,6 +349,24 @@ class SlaveBase:
     def _set_reals(self, vrs, values):
         names, _, _ = self._real_attrs(vrs)
         self.__dict__.update(zip(names, map(float, values)))
+
+    # ------------------------------------------------------------------ NaN inputs
+    def nan_inputs(self, t: float) -> bool:
+        """True when a Real input is NaN this step. Logs a warning naming the inputs (the first
+        ten, then one in a thousand, so a NaN source cannot flood the log); the caller then holds
+        its state for the step (the navigators: "estimate held")."""
+        attrs = getattr(self, "_real_input_attrs", None)
+        if attrs is None:
+            attrs = self._real_input_attrs = tuple(
+                (name, m["attr"]) for name, m in self.meta.items() if m["causality"] == "input" and m["type"] == "Real")
+        d = self.__dict__
+        bad = [name for name, a in attrs if d[a] != d[a]]
+        if not bad:
+            return False
+        self._nan_warnings = n = getattr(self, "_nan_warnings", 0) + 1
+        if n <= 10 or n % 1000 == 0:
+            self.warn(f"t = {t:.4f} s: NaN input {', '.join(bad)}; estimate held (warning {n})")
+        return True
 
     # ------------------------------------------------------------------ logging
     def info(self, msg: str) -> None:
