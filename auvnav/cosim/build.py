@@ -434,12 +434,12 @@ def _num(value, type_name: str) -> str:
     return repr(float(value))
 
 
-def _place(root, element) -> None:
-    """Insert ``element`` among the root's children in FMI 2.0 schema order."""
-    rank = _ROOT_ORDER.index(element.tag)
+def _place(root, element, order=None) -> None:
+    """Insert ``element`` among the root's children in schema order (default FMI 2.0's)."""
+    order = _ROOT_ORDER if order is None else order
+    rank = order.index(element.tag)
     for i, child in enumerate(root):
-        if isinstance(child.tag, str) and child.tag in _ROOT_ORDER \
-                and _ROOT_ORDER.index(child.tag) > rank:
+        if isinstance(child.tag, str) and child.tag in order and order.index(child.tag) > rank:
             root.insert(i, element)
             return
     root.append(element)
@@ -586,13 +586,7 @@ def complete_model_description3(xml: bytes, meta: Mapping[str, Mapping],
                 used_units.append(unit)
 
     def place(element):
-        rank = _ROOT_ORDER3.index(element.tag)
-        for i, child in enumerate(root):
-            if isinstance(child.tag, str) and child.tag in _ROOT_ORDER3 \
-                    and _ROOT_ORDER3.index(child.tag) > rank:
-                root.insert(i, element)
-                return
-        root.append(element)
+        _place(root, element, _ROOT_ORDER3)
 
     old_units = root.find("UnitDefinitions")
     if old_units is not None:
