@@ -403,6 +403,10 @@ def test_ensure_fmus_rebuilds_only_when_needed(tmp_path):
     mtime = fmu.stat().st_mtime_ns
     assert ensure_fmus(out, fmus_dir=fmus, core_dir=core) == paths
     assert fmu.stat().st_mtime_ns == mtime                       # up to date: not rebuilt
+    (fmus / "Gain" / "Gain_in.csv").write_text("time,u\n0,2\n")   # not bundled: no rebuild
+    (fmus / "Gain" / "README.md").write_text("# Gain\n")
+    assert ensure_fmus(out, fmus_dir=fmus, core_dir=core) == paths
+    assert fmu.stat().st_mtime_ns == mtime
     fmu.unlink()
     ensure_fmus(out, fmus_dir=fmus, core_dir=core)               # missing: rebuilt
     assert fmu.is_file()

@@ -191,9 +191,10 @@ def _tree_files(folder: Path) -> list[Path]:
 
 def fmu_sources_digest(fmus_dir: Path | str | None = None,
                        core_dir: Path | str | None = None, fmi_version: int = 2) -> str:
-    """SHA-256 over everything an FMU is made of: fmus/** (slaves and _shared), the bundled core
-    files, the pythonfmu (FMI 2) or pythonfmu3 (FMI 3) version and this build code itself (it
-    writes the model descriptions)."""
+    """SHA-256 over everything an FMU is made of: the Python files of fmus/ (slaves and _shared)
+    and every fmus/<Model>/resources/ entry, the bundled core files, the pythonfmu (FMI 2) or
+    pythonfmu3 (FMI 3) version and this build code itself (it writes the model descriptions).
+    Readmes, reference CSVs and plots in fmus/ are not bundled, so they do not count."""
     _check_version(fmi_version)
     if fmi_version == 3:
         import pythonfmu3 as tool
@@ -204,7 +205,8 @@ def fmu_sources_digest(fmus_dir: Path | str | None = None,
     h = hashlib.sha256()
     h.update(f"{tool.__name__} {tool.__version__} fmi{fmi_version}\n".encode())
     entries = [("fmus/" + p.relative_to(fmus_dir).as_posix(), p)
-               for p in (_tree_files(fmus_dir) if fmus_dir.is_dir() else [])]
+               for p in (_tree_files(fmus_dir) if fmus_dir.is_dir() else [])
+               if p.suffix == ".py" or RESOURCES_DIR_NAME in p.relative_to(fmus_dir).parts[1:2]]
     entries += [(f"core/{p.name}", p) for p in core_files(core_dir)]
     entries += [(f"build/{p.name}", p) for p in (Path(__file__), WORKER)]
     for rel, path in entries:

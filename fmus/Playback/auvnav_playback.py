@@ -27,7 +27,7 @@ class Playback(AuvnavSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self._string("log_path", "", description=f"Ping log CSV (time, bearing_deg, range_ft; # comments); empty = the bundled {DEFAULT_LOG}")
+        self.string("log_path", "", description=f"Ping log CSV (time, bearing_deg, range_ft; # comments); empty = the bundled {DEFAULT_LOG}")
         self.real("time_offset", 0.0, causality="parameter", unit="s", description="Log time at simulation time 0")
         O = "output"
         self.real("range", 0.0, causality=O, unit="ft", min=0.0, description="Range of the latest ping; 0 = no return")
@@ -39,36 +39,6 @@ class Playback(AuvnavSlave):
     def setup_experiment(self, start_time, *args, **kwargs):
         self._start_time = float(start_time or 0.0)
         return super().setup_experiment(start_time, *args, **kwargs)
-
-    def _string(self, name, start, *, description):
-        """A String parameter (the base declares Real/Integer/Boolean only): registered with
-        pythonfmu (or pythonfmu3 when built as FMI 3), recorded in ``meta`` like the others."""
-        if any(c.__name__ == "Fmi3Slave" for c in type(self).__mro__):
-            from pythonfmu3 import String
-            from pythonfmu3.enums import Fmi3Causality as Causality, Fmi3Initial as Initial, \
-                Fmi3Variability as Variability
-        else:
-            from pythonfmu import String
-            from pythonfmu.enums import Fmi2Causality as Causality, Fmi2Initial as Initial, \
-                Fmi2Variability as Variability
-        attr = name
-        if hasattr(self, attr):
-            raise ValueError(f"variable {name!r}: attribute self.{attr} already exists")
-        setattr(self, attr, start)
-
-        def getter(_a=attr):
-            return getattr(self, _a)
-
-        def setter(value, _a=attr):
-            setattr(self, _a, str(value))
-
-        var = String(name, start=start, causality=Causality.parameter, description=description,
-                     variability=Variability.fixed, initial=Initial.exact, getter=getter, setter=setter)
-        self.register_variable(var)
-        self.meta[name] = {"type": "String", "causality": "parameter", "variability": "fixed",
-                           "initial": "exact", "start": start, "unit": None, "min": None, "max": None,
-                           "description": description, "attr": attr,
-                           "value_reference": var.value_reference}
 
     def setup(self):
         path = self.log_path.strip()

@@ -76,7 +76,7 @@ from __future__ import annotations
 
 from abc import abstractmethod
 
-from pythonfmu import Boolean, Fmi2Slave, Integer, Real
+from pythonfmu import Boolean, Fmi2Slave, Integer, Real, String
 from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
 
 __all__ = ["AuvnavSlave", "attr_name", "declare_environment", "CAUSALITIES", "SLOTS", "KINDS"]
@@ -98,7 +98,7 @@ class AuvnavSlave(SlaveBase, Fmi2Slave):
 
     _BASE_MODULE = "auvnav_slave"
     _STATUS = {"ok": Fmi2Status.ok, "warning": Fmi2Status.warning, "error": Fmi2Status.error}
-    _CLASSES = {"Real": Real, "Integer": Integer, "Boolean": Boolean}
+    _CLASSES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)

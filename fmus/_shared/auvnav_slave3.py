@@ -35,7 +35,7 @@ from __future__ import annotations
 
 from abc import abstractmethod
 
-from pythonfmu3 import Boolean, Fmi3Slave, Float64, Int32
+from pythonfmu3 import Boolean, Fmi3Slave, Float64, Int32, String
 from pythonfmu3.enums import Fmi3Causality, Fmi3Initial, Fmi3Status, Fmi3Variability
 
 __all__ = ["AuvnavSlave", "Fmi3Slave", "attr_name", "declare_environment", "CAUSALITIES", "SLOTS",
@@ -46,7 +46,7 @@ from auvnav_slave_common import (  # noqa: F401  (re-exported for the slaves)
     register_fingerprint,
 )
 
-_FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
+_FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "String": "String"}
 TIME_ATTR = "_fmi3_time"
 
 class AuvnavSlave(SlaveBase, Fmi3Slave):
@@ -99,6 +99,8 @@ class AuvnavSlave(SlaveBase, Fmi3Slave):
             var = Float64(name, unit=unit, **kwargs)
         elif type_name == "Integer":
             var = Int32(name, **kwargs)
+        elif type_name == "String":
+            var = String(name, **kwargs)
         else:
             var = Boolean(name, **kwargs)
         self.register_variable(var, nested=False)

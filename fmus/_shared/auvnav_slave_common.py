@@ -35,6 +35,7 @@ _VARIABILITIES = {
     ("Boolean", "parameter"): ("fixed", "tunable"),
     ("Boolean", "input"): ("discrete",),
     ("Boolean", "output"): ("discrete",),
+    ("String", "parameter"): ("fixed", "tunable"),
 }
 
 _STATE_KEY = "auvnav_state"
@@ -250,6 +251,12 @@ class SlaveBase:
                 description: str) -> str:
         """Declare a Boolean variable (parameter by default; inputs/outputs are discrete)."""
         return self._declare("Boolean", bool, name, bool(start), causality, description,
+                             None, None, None, None)
+
+    def string(self, name: str, start: str, *, description: str) -> str:
+        """Declare a String parameter (e.g. a file path). fmpy.ssp cannot set Strings; our master
+        and libcosim can."""
+        return self._declare("String", str, name, str(start), "parameter", description,
                              None, None, None, None)
 
     def parameter_values(self) -> dict[str, Any]:
