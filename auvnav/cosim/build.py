@@ -447,6 +447,19 @@ def _place(root, element, order=None) -> None:
     root.append(element)
 
 
+def _parse_described(xml: bytes, description: str | None):
+    """Parse a modelDescription.xml and give its root a description (``description``, else a
+    generic one) when pythonfmu wrote none."""
+    from lxml import etree
+
+    root = etree.fromstring(xml, etree.XMLParser(remove_blank_text=True))
+    if description and not root.get("description"):
+        root.set("description", description)
+    if not root.get("description"):
+        root.set("description", f"auvnav {root.get('modelName')} FMU")
+    return root
+
+
 def complete_model_description(xml: bytes, meta: Mapping[str, Mapping],
                                description: str | None = None) -> bytes:
     """Add what pythonfmu leaves out of ``modelDescription.xml`` and return the new document.
@@ -463,11 +476,7 @@ def complete_model_description(xml: bytes, meta: Mapping[str, Mapping],
     """
     from lxml import etree
 
-    root = etree.fromstring(xml, etree.XMLParser(remove_blank_text=True))
-    if description and not root.get("description"):
-        root.set("description", description)
-    if not root.get("description"):
-        root.set("description", f"auvnav {root.get('modelName')} FMU")
+    root = _parse_described(xml, description)
 
     model_vars = root.find("ModelVariables")
     svs = [] if model_vars is None else model_vars.findall("ScalarVariable")
@@ -562,11 +571,7 @@ def complete_model_description3(xml: bytes, meta: Mapping[str, Mapping],
     """
     from lxml import etree
 
-    root = etree.fromstring(xml, etree.XMLParser(remove_blank_text=True))
-    if description and not root.get("description"):
-        root.set("description", description)
-    if not root.get("description"):
-        root.set("description", f"auvnav {root.get('modelName')} FMU")
+    root = _parse_described(xml, description)
     model_vars = root.find("ModelVariables")
     variables = [] if model_vars is None else [v for v in model_vars if isinstance(v.tag, str)]
     used_units: list[str] = []
