@@ -32,6 +32,7 @@ import math
 from dataclasses import dataclass
 
 
+from .collision import ClearanceMonitor
 from .environment import SLOTS, Environment, Rectangle
 from .noise import GaussianNoise, UniformNoise
 
@@ -108,6 +109,8 @@ class ScanningSonar:
         self.range = 0.0               # latest ping; 0 = no return (nothing pinged yet)
         self.bearing = self.head
         self.surface = 0               # surface code of the latest ping (module docstring)
+        # clearance of the actual vehicle from the true world (auvnav.collision): set by locate/step
+        self.clearance_monitor = ClearanceMonitor(self._casters)
 
     def true_range(self, x: float, y: float, theta_deg: float, head_deg: float) -> float:
         """Noise-free range along the beam, inf when it hits nothing."""
@@ -162,9 +165,25 @@ class ScanningSonar:
         return rng
 
     def step(self, x: float, y: float, theta_deg: float, dt: float) -> None:
-        """Ping at the current head angle (sets ``range``, ``bearing``, ``surface``), then turn the head."""
+        """Ping at the current head angle (sets ``range``, ``bearing``, ``surface``), then turn the head.
+        The vehicle has moved to (x, y): its clearance is updated (no noise drawn)."""
+        self.clearance_monitor.update(x, y)
         self.range, self.bearing = self.ping(x, y, theta_deg)
         self.advance(dt)
+
+    def locate(self, x: float, y: float) -> None:
+        """The vehicle's initial position, for its clearance (:mod:`auvnav.collision`)."""
+        self.clearance_monitor.start(x, y)
+
+    @property
+    def clearance(self) -> float:
+        """Distance [ft] from the vehicle to the nearest true surface; < 0 once it hit one."""
+        return self.clearance_monitor.clearance
+
+    @property
+    def clearance_surface(self) -> int:
+        """Surface code of the nearest true surface, or of the one hit."""
+        return self.clearance_monitor.surface
 
     def advance(self, dt: float) -> None:
         """Turn the head by scan_rate * dt."""
@@ -173,7 +192,7 @@ class ScanningSonar:
     def get_state(self) -> dict:
         return {"head": self.head, "ping": (self.range, self.bearing, self.surface),
                 "range": self.range_noise.get_state(), "bearing": self.bearing_noise.get_state(),
-                "reverb": self.reverb.get_state()}
+                "reverb": self.reverb.get_state(), "clearance": self.clearance_monitor.get_state()}
 
     def set_state(self, state: dict) -> None:
         self.head = state["head"]
@@ -181,6 +200,8 @@ class ScanningSonar:
         self.range_noise.set_state(state["range"])
         self.bearing_noise.set_state(state["bearing"])
         self.reverb.set_state(state["reverb"])
+        if "clearance" in state:
+            self.clearance_monitor.set_state(state["clearance"])
 
 
     @classmethod

@@ -249,7 +249,7 @@ def test_unknown_connector_in_connection(pool):
     assert msg.startswith(f"{ssd}:{line_of(ssd, 'thetta')}: ")
     assert "connection vehicle.theta -> sonar.thetta" in msg
     assert "component 'sonar' has no connector 'thetta'" in msg
-    assert "(its connectors: x, y, theta, range, bearing, head)" in msg
+    assert "(its connectors: x, y, theta, range, bearing, head, clearance)" in msg
 
 
 def test_input_fed_twice(pool):

@@ -5,6 +5,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from ..cosim.paths import DEFAULT_BUILD_DIR, SYSTEMS_DIR
 from . import UsageError, parse_set, run_parameters, system_path
 
@@ -31,8 +33,10 @@ def cmd_build(args) -> int:
     return 0
 
 
-def print_summary(result, file=sys.stdout) -> dict:
-    """The figures of merit of a navigation run (nothing for other runs) and the timings."""
+def print_summary(result, file=sys.stdout, params: dict | None = None) -> dict:
+    """The figures of merit of a navigation run (nothing for other runs), of a closed-loop mission
+    (a ``guidance`` component; ``params`` component -> {variable: value} give its path) and the
+    timings."""
     from ..metrics import rms_after, summary, track_distance
 
     t = result["time"]
@@ -52,12 +56,52 @@ def print_summary(result, file=sys.stdout) -> dict:
             fig["smoothed_track_distance_rms"] = rms_after(t, d, 9.0)
             print(f"  smoothed: RMS distance to the actual track after 1 scan "
                   f"{fig['smoothed_track_distance_rms']:.3f} ft", file=file)
+    if "guidance.element" in result and "vehicle.x" in result and "navigator.x" in result:
+        fig.update(print_mission(result, (params or {}).get("guidance", {}), file))
     m = result.meta
     if "wall_time" in m:
         print(f"  wall time {m['wall_time']:.2f} s for {t[-1] - t[0]:g} s simulated "
               f"({len(t) - 1} steps of {m['step_size']:g} s): real-time factor {m['real_time_factor']:.0f}x",
               file=file)
     return fig
+
+
+def _guided_on(result) -> str:
+    """Which position the guidance's x input follows (this step's or, Jacobi, the previous one's)."""
+    if "guidance.x" not in result:
+        return "its x, y inputs"
+    g = result["guidance.x"][1:]
+    for column, what in (("vehicle.x", "the true position"), ("navigator.x", "the estimate"),
+                         ("smoother.x", "the smoothed estimate")):
+        if column in result:
+            c = result[column]
+            if np.array_equal(g, c[1:]) or np.array_equal(g, c[:-1]):
+                return what
+    return "its x, y inputs"
+
+
+def print_mission(result, guidance_params: dict, file=sys.stdout) -> dict:
+    """Figures of merit of a closed-loop mission (auvnav.metrics.mission_figures)."""
+    from ..guidance import build_path
+    from ..metrics import mission_figures
+
+    path = build_path(guidance_params)
+    f = mission_figures(result["time"], path, result["vehicle.x"], result["vehicle.y"], result["navigator.x"],
+                        result["navigator.y"], result["guidance.element"], result["guidance.on_leg"],
+                        result["guidance.progress"],
+                        result["sonar.clearance"] if "sonar.clearance" in result else None)
+    print(f"  mission (guided on {_guided_on(result)}):", file=file)
+    print(f"  cross-track error on the legs  RMS {f['cross_track_rms']:.3f} ft, max {f['cross_track_max']:.3f} ft"
+          "  (actual track against the planned path, t >= 9 s)", file=file)
+    print(f"  navigation error               RMS {f['navigation_rms']:.3f} ft, max {f['navigation_max']:.3f} ft"
+          "  (t >= 9 s)", file=file)
+    if f["min_clearance"] == f["min_clearance"]:
+        print(f"  minimum clearance              {f['min_clearance']:.3f} ft  (from the true world)", file=file)
+    mt = f["mission_time"]
+    print(f"  mission time                   " + ("not completed" if mt != mt else f"{mt:.1f} s")
+          + f"  (path of {f['path_length']:.1f} ft" + (", first lap)" if path.closed else ")"), file=file)
+    print(f"  path completed                 {f['path_completed']:.2f}" + (" laps" if path.closed else ""), file=file)
+    return {f"mission_{k}": v for k, v in f.items()}
 
 
 def cmd_run(args) -> int:
@@ -75,6 +119,11 @@ def cmd_run(args) -> int:
 
         ensure_fmus(fmu_dir(build_dir, version), fmi_version=version)
     overrides = parse_set(args.set)
+    params = run_parameters(system, overrides)
+    if args.seed is not None:
+        for comp in params.values():
+            if "seed" in comp:
+                comp["seed"] = args.seed
     print(f"running {system.name} ({path}) with {args.algorithm}"
           + (f", seed {args.seed}" if args.seed is not None else ""), flush=True)
     try:
@@ -85,19 +134,16 @@ def cmd_run(args) -> int:
         if e.result is not None and len(e.result):
             csv = e.result.to_csv(out / "results.csv")
             print(f"error: {e}\n(partial results up to t = {e.result.time[-1]:g} s written to {csv})", file=sys.stderr)
+            if "stop" in e.result.meta:       # a collision: the run up to it is a result too
+                print_summary(e.result, params=params)
         else:
             print(f"error: {e}", file=sys.stderr)
         return 1
     print(f"wrote {result.to_csv(out / 'results.csv')}")
-    print_summary(result)
+    print_summary(result, params=params)
     if not args.no_plots:
         from ..viz import run_figures
 
-        params = run_parameters(system, overrides)
-        if args.seed is not None:
-            for comp in params.values():
-                if "seed" in comp:
-                    comp["seed"] = args.seed
         for p in run_figures(result, params, out, system.name):
             print(f"wrote {p}")
     return 0

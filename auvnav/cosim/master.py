@@ -5,13 +5,24 @@ Fixed step, two algorithms:
 * ``gauss-seidel`` (default): the components step one after the other in the order of the
   connections (upstream first: vehicle, sonar, navigator, smoother, as the SIMULINK diagram
   evaluates its blocks), and each sets its inputs from the outputs its upstream components have
-  just computed for the end of this step. Feedback connections (none in our systems) see the
-  previous step's values.
+  just computed for the end of this step. Feedback connections see the previous step's values.
+  The closed-loop systems (vehicle -> sonar -> navigator -> guidance -> vehicle) are a cycle:
+  :func:`ssp.topological_order` then starts with the component that comes first in the SSD, the
+  vehicle, so the loop is broken at guidance -> vehicle. The vehicle flies the step from t to
+  t + h with the command the guidance computed at t from the estimate of t (a zero-order hold of
+  the command: a sampled controller, as on board, and no algebraic loop), and sonar, navigator
+  and guidance each see this step's values. The vehicle is the one place the loop must wait a
+  step anyway (its command acts over the step); breaking it elsewhere would add a second delay
+  (the sonar pinging from the previous pose, or the guidance steering on the previous estimate).
 * ``jacobi``: every component sets its inputs from the outputs of the previous communication
   point, then all step; every coupling is one step late (what libcosim and fmpy.ssp do).
 
 Initialization goes component by component in the same order: parameters, then the inputs from
 the upstream components' initialized outputs, then exitInitializationMode.
+
+A run stops at the first step where the vehicle hits a true surface (the Sonar's recorded
+``clearance`` below 0, :mod:`auvnav.cosim.stops`): CosimError "vehicle hit <surface> at t = ... s"
+with every step up to and including that one in its result.
 
 The step loop is the hot path: value references and ctypes argument arrays are built once, each
 component costs one fmi2SetReal, one fmi2DoStep and one fmi2GetReal a step (calls to the C
@@ -50,6 +61,7 @@ from fmpy.fmi3 import FMU3Slave
 
 from . import ssp
 from .results import Result
+from .stops import SURFACE, collision_stop
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
 STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
@@ -420,6 +432,7 @@ class Simulation:
                 (vr_t * n_out)(*[p.vr for p in c.outputs]), (real_t * n_out)(), n_out,
             ))
         jacobi = algorithm == "jacobi"
+        stop = collision_stop(comps, values)
         show = progress if progress is not None else (n_steps > 20000 and sys.stderr.isatty())
         wall0 = time.perf_counter()
         next_report = wall0 + 1.0
@@ -446,12 +459,19 @@ class Simulation:
                         outs[ci] = out_val[:]
                 times.append(t0 + (k + 1) * h)
                 rows.append((*outs, *ins))
+                if stop is not None and stop.hit(outs):
+                    raise _Collision(stop, t0 + (k + 1) * h)
                 if show and (k & 255) == 0 and time.perf_counter() > next_report:
                     next_report = time.perf_counter() + 1.0
                     print(f"\r  t = {t:8.2f} / {t_end:g} s ({100.0 * k / n_steps:5.1f} %)", end="", file=sys.stderr)
         except _StepFailure as e:
             msg = (f"{e.component.name}: {e.call} failed at t = {e.time:.4f} s (step {k + 1} of {n_steps}): "
                    f"{self._messages(e.component)}; results keep the {len(times)} communication points before it")
+            self._free()
+            raise CosimError(msg, partial(msg)) from None
+        except _Collision as e:
+            msg = self._collision_message(e.stop, e.time)
+            meta["stop"] = {"reason": "collision", "time": e.time, "message": msg}
             self._free()
             raise CosimError(msg, partial(msg)) from None
         except KeyboardInterrupt:
@@ -465,6 +485,18 @@ class Simulation:
         meta["wall_time"] = wall
         meta["real_time_factor"] = (t_end - t0) / wall if wall > 0 else float("inf")
         return Result.from_rows(times, rows, comps, names, meta)
+
+    def _collision_message(self, stop, t: float) -> str:
+        """The stop's message, with the surface code read from the FMU (its clearance_surface)."""
+        c = self.components[stop.component]
+        v = c.variables.get(SURFACE)
+        code = None
+        if v is not None and c.slave is not None:
+            try:
+                code = (c.slave.getFloat64 if c.fmi3 else c.slave.getReal)([v.valueReference])[0]
+            except Exception:
+                code = None
+        return stop.message(code, t)
 
     def _free(self, terminate: bool = False) -> None:
         for c in self.components:
@@ -545,6 +577,11 @@ def _hot_functions3(slave: FMU3Slave) -> dict:
 
 class _InitFailure(Exception):
     pass
+
+
+class _Collision(Exception):
+    def __init__(self, stop, t):
+        self.stop, self.time = stop, t
 
 
 class _StepFailure(Exception):

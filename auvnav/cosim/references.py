@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..guidance import Guidance
 from ..navigator import LmsNavigator
 from ..pipeline import NavigationChain
 from ..smoother import TrackSmoother
@@ -31,12 +32,15 @@ INPUTS = {
     "Navigator": {"range": "sonar.range", "bearing": "sonar.bearing", "speed": "vehicle.speed_measured",
                   "heading": "vehicle.heading_measured"},
     "Smoother": {"x_in": "navigator.x", "y_in": "navigator.y"},
+    "Guidance": {"x": "navigator.x", "y": "navigator.y", "heading": "vehicle.heading_measured",
+                 "speed": "vehicle.speed_measured"},
 }
 OUTPUTS = {
     "Vehicle": ("x", "y", "v", "theta", "r", "speed_measured", "heading_measured", "rpm_applied", "rudder_applied"),
     "Sonar": ("range", "bearing", "head"),
     "Navigator": ("x", "y", "border_x", "border_y", "correction"),
     "Smoother": ("x", "y"),
+    "Guidance": Guidance.OUTPUTS,
 }
 
 
@@ -80,6 +84,16 @@ def reference_outputs(model: str, inputs: dict[str, np.ndarray]) -> dict[str, np
             if k:
                 sm.update(inputs["x_in"][k], inputs["y_in"][k])
             rows.append((sm.x, sm.y))
+    elif model == "Guidance":
+        g = Guidance.from_parameters({})
+        for k in range(n):
+            args = (inputs["x"][k], inputs["y"][k], inputs["heading"][k], inputs["speed"][k])
+            if k:
+                g.step(STEP, *args)
+            else:
+                g.start(*args)
+            o = g.outputs()
+            rows.append(tuple(o[name] for name in OUTPUTS[model]))
     else:
         raise KeyError(model)
     data = np.array(rows)

@@ -3,7 +3,8 @@
 A thin slave over :class:`auvnav.sonar.ScanningSonar`. The true world is eight primitive slots
 ``world[i].kind/a/b/c/d`` (see auvnav.environment), set from the SSP, so one FMU serves every
 scenario. Reverberation (false returns inside and beyond the walls, dropouts; off by default) and
-the ``surface`` code of the wall the beam is on are documented in auvnav.sonar.
+the ``surface`` code of the wall the beam is on are documented in auvnav.sonar; the vehicle's
+``clearance`` from the true world and collisions in auvnav.collision.
 """
 
 from auvnav_slave import AuvnavSlave, declare_environment
@@ -42,10 +43,13 @@ class Sonar(AuvnavSlave):
         self.real("bearing", D["head_start"], causality=O, unit="deg", description="Bearing of the latest ping relative to the vehicle's x-axis, with noise")
         self.real("head", D["head_start"], causality=O, unit="deg", description="Head angle for the next ping, body axes")
         self.real("surface", 0.0, causality=O, unit="1", description="Surface the beam is on: 10 i + j for world slot i, j = 0 (line, segment, circle) or a rectangle's wall 1 right, 2 top, 3 left, 4 bottom (SONARSM.m flags); 0 = nothing in range")
+        self.real("clearance", 0.0, causality=O, unit="ft", description="Distance from the vehicle (x, y) to the nearest true surface; negative once the vehicle has hit a surface (a master stops the run there)")
+        self.real("clearance_surface", 0.0, causality=O, unit="1", description="Surface code (as surface) of the nearest true surface, or of the surface hit")
         self.sonar = None
 
     def setup(self):
         self.sonar = ScanningSonar.from_parameters(self.parameter_values())
+        self.sonar.locate(self.x, self.y)
         self._publish()
 
     def step(self, t, h):
@@ -56,6 +60,7 @@ class Sonar(AuvnavSlave):
         s = self.sonar
         self.range, self.bearing, self.head = s.range, s.bearing, s.head
         self.surface = float(s.surface)
+        self.clearance, self.clearance_surface = s.clearance, float(s.clearance_surface)
 
     def internal_state(self):
         return self.sonar.get_state() if self.sonar else None

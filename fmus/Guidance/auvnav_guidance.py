@@ -1,0 +1,147 @@
+"""Guidance FMU: path, line-of-sight following, sliding-mode heading autopilot, speed loop and
+obstacle avoidance on the modeled map (the closed loop of thesis Ch. VI.C).
+
+A thin slave over :class:`auvnav.guidance.Guidance`. Inputs: the guided position (the
+navigator's or smoother's estimate, or the vehicle's true position, by the wiring), the compass
+heading and the measured speed; outputs ``rudder_command`` and ``rpm_command`` for the Vehicle's
+command inputs (use_schedule false). The path is eight waypoint slots ``wp[i].x/y`` (``path`` 0)
+or a lawnmower survey (``path`` 1); the modeled map for avoidance is eight slots
+``map[i].kind/a/b/c/d`` like the Navigator's.
+
+Outputs are computed in doStep from the inputs set before it (no direct feedthrough in the step
+loop). In Initialization Mode they are computed when read, from the parameters and the inputs
+set so far, so a host that reads them there (libcosim does) passes on the command the first step
+will apply. A NaN on any input holds the command for that step and logs a warning.
+"""
+
+from auvnav_slave import AuvnavSlave, declare_environment
+
+from _auvnav_core.guidance import DEFAULTS, WAYPOINTS, Guidance as GuidanceCore
+
+D = DEFAULTS
+#: start values of the inputs: the pool scenario's start (3, 3) ft, heading 0, 0.328 ft/s
+INPUT_START = {"x": 3.0, "y": 3.0, "heading": 0.0, "speed": 0.328}
+
+
+class Guidance(AuvnavSlave):
+    """Rudder and rpm commands that fly a path on the guided position."""
+
+    author = "auvnav"
+    description = ("Guidance: waypoint or lawnmower path, line-of-sight following, sliding-mode heading autopilot "
+                   "(Healey and Lienard 1993), speed loop, obstacle avoidance on the map's potential (thesis Ch. VI.C)")
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        P = "parameter"
+        self.integer("path", D["path"], min=0, max=1, description="Path: 0 waypoints wp[1..waypoints], 1 lawnmower survey (survey_*)")
+        self.boolean("repeat", D["repeat"], description="Fly the path again when it is done (waypoints: back from the last to the first; survey: a return leg half a spacing behind the start side, needs an even number of legs); false: rudder and rpm 0 once done")
+        self.integer("waypoints", D["waypoints"], min=2, max=WAYPOINTS, description=f"Number of waypoints used, 2..{WAYPOINTS} (path 0)")
+        for i in range(1, WAYPOINTS + 1):
+            self.real(f"wp[{i}].x", D[f"wp[{i}].x"], causality=P, unit="ft", description=f"Waypoint {i}, x (a corner: the path turns inside it)")
+            self.real(f"wp[{i}].y", D[f"wp[{i}].y"], causality=P, unit="ft", description=f"Waypoint {i}, y")
+        self.real("survey_x0", D["survey_x0"], causality=P, unit="ft", description="Survey: start of the first leg, x")
+        self.real("survey_y0", D["survey_y0"], causality=P, unit="ft", description="Survey: start of the first leg, y")
+        self.real("survey_heading", D["survey_heading"], causality=P, unit="deg", description="Survey: heading of the first leg, from the x-axis counter-clockwise")
+        self.real("survey_length", D["survey_length"], causality=P, unit="ft", min=0.0, description="Survey: leg length; > 0")
+        self.real("survey_spacing", D["survey_spacing"], causality=P, unit="ft", min=0.0, description="Survey: distance between legs, the next leg to the left of the first; >= 2 turning radii")
+        self.integer("survey_legs", D["survey_legs"], min=1, description="Survey: number of legs (even when repeat is true)")
+        self.real("cruise_speed", D["cruise_speed"], causality=P, unit="ft/s", min=0.0, description="Commanded speed through the water; > 0")
+        self.real("turn_rudder", D["turn_rudder"], causality=P, unit="deg", min=0.0, max=90.0, description="Rudder the path's turns are planned with: turning radius v a2 / (b2 turn_rudder) (Eq. 2.3); in (0, rudder_limit]")
+        self.real("rudder_limit", D["rudder_limit"], causality=P, unit="deg", min=0.0, max=90.0, description="Largest rudder command, +- (the vehicle's rudder limit)")
+        self.real("rpm_max", D["rpm_max"], causality=P, unit="rpm", min=0.0, description="Largest rpm command")
+        self.real("a1", D["a1"], causality=P, unit="1/s", min=0.0, description="Vehicle model: speed channel pole (Eq. 2.3), for the rpm feedforward")
+        self.real("b1", D["b1"], causality=P, unit="ft/s2/rpm", min=0.0, description="Vehicle model: speed channel gain (Eq. 2.3)")
+        self.real("a2", D["a2"], causality=P, unit="1/s", min=0.0, description="Vehicle model: heading-rate channel pole (Eq. 2.3), for the autopilot and the turning radius")
+        self.real("b2", D["b2"], causality=P, unit="1/s2", description="Vehicle model: heading-rate channel gain per degree of rudder (Eq. 2.3); != 0")
+        self.real("r0", D["r0"], causality=P, unit="deg/s", description="Heading rate at the start (initial value of the autopilot's rate observer)")
+        self.real("lookahead", D["lookahead"], causality=P, unit="ft", min=0.0, description="Line-of-sight lookahead distance Delta: psi_d = psi_path - atan(e / Delta); > 0")
+        self.real("sm_lambda", D["sm_lambda"], causality=P, unit="1/s", min=0.0, description="Sliding surface sigma = r~ + sm_lambda theta~: heading error decay rate on the surface; > 0")
+        self.real("sm_eta", D["sm_eta"], causality=P, unit="deg/s2", min=0.0, description="Reaching gain: sigma' = -sm_eta tanh(sigma / sm_phi); > 0")
+        self.real("sm_phi", D["sm_phi"], causality=P, unit="deg/s", min=0.0, description="Boundary layer thickness of the tanh (against rudder chattering); > 0")
+        self.real("speed_kp", D["speed_kp"], causality=P, unit="1", min=0.0, description="Speed loop proportional gain: rpm = rpm0 (1 + (speed_kp e + speed_ki int e) / cruise_speed), e = cruise_speed - speed, rpm0 the steady-state rpm (Eq. 2.3)")
+        self.real("speed_ki", D["speed_ki"], causality=P, unit="1/s", min=0.0, description="Speed loop integral gain (see speed_kp)")
+        declare_environment(self, "map", D, "modeled map (obstacle avoidance on its potential)")
+        self.real("safety_distance", D["safety_distance"], causality=P, unit="ft", min=0.0, description="Distance to a modeled surface (estimated from the potential, |B| / |grad B|) inside which the heading is bent away from it; 0 = no avoidance")
+        self.real("avoid_angle", D["avoid_angle"], causality=P, unit="deg", min=0.0, max=90.0, description="Angle away from a surface the heading must keep on the surface itself (the constraint grows from 0 at safety_distance)")
+        I = "input"
+        self.real("x", INPUT_START["x"], causality=I, unit="ft", description="Guided position x: the estimate (navigator or smoother) or the true position")
+        self.real("y", INPUT_START["y"], causality=I, unit="ft", description="Guided position y")
+        self.real("heading", INPUT_START["heading"], causality=I, unit="deg", description="Measured heading (compass)")
+        self.real("speed", INPUT_START["speed"], causality=I, unit="ft/s", description="Measured speed through the water (velocimeter)")
+        start = _initial_outputs(D, INPUT_START)
+        O = "output"
+        self.real("rudder_command", start["rudder_command"], causality=O, unit="deg", description="Rudder command for the Vehicle, + left, within +-rudder_limit")
+        self.real("rpm_command", start["rpm_command"], causality=O, unit="rpm", min=0.0, description="Motor speed command for the Vehicle")
+        self.real("heading_command", start["heading_command"], causality=O, unit="deg", description="Heading the autopilot steers to: line of sight, bent by avoidance (on the branch of the measured heading)")
+        self.real("cross_track", start["cross_track"], causality=O, unit="ft", description="Cross-track error of the guided position from the current path element, + left of it")
+        self.real("element", start["element"], causality=O, unit="1", description="Index of the path element being flown (0, 1, ...; legs and turns alternate)")
+        self.real("on_leg", start["on_leg"], causality=O, unit="1", description="1 while the element is a straight leg, 0 in a turn")
+        self.real("progress", start["progress"], causality=O, unit="ft", description="Distance flown along the path, laps included")
+        self.real("surface_distance", start["surface_distance"], causality=O, unit="ft", description="Distance from the guided position to the nearest modeled surface, estimated from the potential")
+        self.real("avoidance", start["avoidance"], causality=O, unit="1", min=0.0, max=1.0, description="Avoidance weight 1 - d / safety_distance inside the safety distance, else 0")
+        self.real("rate_estimate", start["rate_estimate"], causality=O, unit="deg/s", description="Heading rate of the autopilot's observer (the rate channel of Eq. 2.3 driven by the rudder command)")
+        self.real("complete", start["complete"], causality=O, unit="1", min=0.0, max=1.0, description="1 once a path without repeat is done")
+        self.guidance = None
+        self._initializing = False
+
+    # -- Initialization Mode: outputs from the parameters and the inputs set so far -----------
+    def enter_initialization_mode(self):
+        super().enter_initialization_mode()
+        self._initializing = True
+
+    def exit_initialization_mode(self):
+        self._initializing = False
+        return super().exit_initialization_mode()
+
+    def get_real(self, vrs):
+        if self._initializing:
+            self._initial_publish()
+        return self._get_reals(vrs)
+
+    get_float64 = get_real
+
+    def _initial_publish(self):
+        try:
+            out = _initial_outputs(self.parameter_values(), self._inputs())
+        except Exception:        # an invalid parameter: setup reports it at exitInitializationMode
+            return
+        for name, value in out.items():
+            setattr(self, name, value)
+
+    def _inputs(self):
+        return {"x": self.x, "y": self.y, "heading": self.heading, "speed": self.speed}
+
+    # -- setup and step ----------------------------------------------------------------------
+    def setup(self):
+        self.guidance = GuidanceCore.from_parameters(self.parameter_values())
+        self.guidance.start(self.x, self.y, self.heading, self.speed)
+        self._publish()
+
+    def step(self, t, h):
+        if self.nan_inputs(t):
+            self.guidance.hold(h)
+            self._publish()
+            return
+        self.guidance.step(h, self.x, self.y, self.heading, self.speed)
+        self._publish()
+
+    def _publish(self):
+        g = self.guidance
+        self.rudder_command, self.rpm_command, self.heading_command = g.rudder_command, g.rpm_command, g.heading_command
+        self.cross_track, self.element, self.on_leg, self.progress = g.cross_track, g.element, g.on_leg, g.progress
+        self.surface_distance, self.avoidance, self.rate_estimate = g.surface_distance, g.avoidance_weight, g.rate_estimate
+        self.complete = g.complete
+
+    def internal_state(self):
+        return self.guidance.get_state() if self.guidance else None
+
+    def restore_internal_state(self, state):
+        if state is not None:
+            self.guidance.set_state(state)
+
+
+def _initial_outputs(parameters, inputs):
+    """The outputs the core computes at the start for these parameters and inputs."""
+    g = GuidanceCore.from_parameters(parameters)
+    g.start(inputs["x"], inputs["y"], inputs["heading"], inputs["speed"])
+    return g.outputs()
