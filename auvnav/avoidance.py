@@ -8,17 +8,25 @@ grad B does. At the guided position p:
 
 * away-from-surface direction n = sign(B) grad B / |grad B| (= sign(V) grad V / |grad V|);
 * distance to the nearest surface, to first order d = |B| / |grad B| (one Newton step to the zero
-  level set; exact for a line, and for a circle (rho - r)(rho + r) / (2 rho), about rho - r near
-  it). B rather than V: F saturates far from the surfaces and grad V underflows there.
+  level set). Exact for a line; for a circle (rho^2 - r^2) / (2 rho): rho - r close to the rim,
+  about half the distance farther out (rho >> r); about 0.7 of the distance in a rectangle's
+  corner: it errs on the safe side. B rather than V: F saturates far from the surfaces and
+  grad V underflows there.
 
 Inside the safety distance d_s the commanded heading's component along n is held at or above
 
     a_min(w) = -1 + w (1 + sin(avoid_angle)),   w = 1 - d / d_s
 
-keeping its component along the surface: at d = d_s nothing is constrained; at d = d_s / 3
-(w = 2/3, with avoid_angle 30 deg) the vehicle may at most run parallel to the surface; on the
-surface it must head away from it at avoid_angle or more. The constraint is continuous in d, so
-the heading command has no jumps for the autopilot.
+at d = d_s nothing is constrained; at d = d_s / 3 (w = 2/3, with avoid_angle 30 deg) the vehicle
+may at most run parallel to the surface; on the surface it must head away from it at avoid_angle
+or more. A desired heading that violates the constraint, or that the vehicle could only reach by
+turning through the forbidden headings (those pointing at the surface), is replaced by the
+boundary heading a_min n + sqrt(1 - a_min^2) t on the side of the surface normal the desired
+heading is on (t the unit tangent that side); a desired heading within about 11 deg of head-on
+keeps the side chosen before (first: the side the vehicle points to), so a head-on approach
+cannot dither between left and right. A vehicle already pointing into the forbidden headings
+turns out of them the way it points. Where the shorter turn to the target would sweep the bow
+across the surface, the vehicle is first turned round on the free side (commanded along n).
 
 The map is what the vehicle knows: surfaces missing from it (unmodeled obstacles) are not
 avoided, and the distance is from the estimated position.
@@ -29,6 +37,9 @@ from __future__ import annotations
 import math
 
 from .environment import Environment
+
+#: |tangential component| of a desired heading below which it counts as head-on (about 11.5 deg)
+HEAD_ON = 0.2
 
 
 class PotentialAvoidance:
@@ -45,6 +56,7 @@ class PotentialAvoidance:
         self._sin = math.sin(math.radians(avoid_angle))
         self.distance = math.inf
         self.weight = 0.0
+        self.side = 0               # +1 / -1: the side of the surface normal the vehicle turns to
 
     def surface(self, x: float, y: float):
         """(d, nx, ny): estimated distance to the nearest modeled surface and the unit direction
@@ -58,29 +70,59 @@ class PotentialAvoidance:
         s = 1.0 if b >= 0.0 else -1.0
         return abs(b) / g, s * bx / g, s * by / g
 
-    def adjust(self, x: float, y: float, heading: float) -> float:
-        """The heading [deg] to command at (x, y) instead of ``heading``; sets ``distance`` and
-        ``weight``."""
+    def adjust(self, x: float, y: float, heading: float, vehicle_heading: float | None = None) -> float:
+        """The heading [deg] to command at (x, y) instead of the desired ``heading``, for a vehicle
+        heading ``vehicle_heading`` (default: the desired one); sets ``distance`` and ``weight``."""
         d, nx, ny = self.surface(x, y)
         self.distance = d
         ds = self.safety_distance
         if not d < ds:
             self.weight = 0.0
+            self.side = 0
             return heading
         w = 1.0 - d / ds
         self.weight = w
         a_min = -1.0 + w * (1.0 + self._sin)
-        h = math.radians(heading)
-        ux, uy = math.cos(h), math.sin(h)
-        a = ux * nx + uy * ny
-        if a >= a_min:
+        if vehicle_heading is None:
+            vehicle_heading = heading
+        if not a_min > -1.0:
             return heading
-        tx, ty = ux - a * nx, uy - a * ny            # the heading's component along the surface
-        t = math.hypot(tx, ty)
-        if t < 1e-12:                                # heading straight at it: turn left along it
-            tx, ty, t = -ny, nx, 1.0
-        tx, ty = tx / t, ty / t
+        hd, hv = math.radians(heading), math.radians(vehicle_heading)
+        ud, uv = (math.cos(hd), math.sin(hd)), (math.cos(hv), math.sin(hv))
+        tl = (-ny, nx)                                   # tangent to the left of n
+        a_d = ud[0] * nx + ud[1] * ny
+        a_v = uv[0] * nx + uv[1] * ny
+        t_d = ud[0] * tl[0] + ud[1] * tl[1]
+        if abs(t_d) >= HEAD_ON:
+            self.side = 1 if t_d > 0.0 else -1           # the side the desired heading is on
+        elif self.side == 0:                             # head-on: the side the vehicle points to
+            t_v = uv[0] * tl[0] + uv[1] * tl[1]
+            self.side = -1 if t_v < 0.0 else 1
+        if a_v < a_min:                                  # pointing into the forbidden headings
+            side = 1 if uv[0] * tl[0] + uv[1] * tl[1] >= 0.0 else -1
+            return self._boundary(heading, a_min, nx, ny, tl, side)
+        if a_d >= a_min:
+            target, bx, by = heading, ud[0], ud[1]
+        else:
+            target = self._boundary(heading, a_min, nx, ny, tl, self.side)
+            bx, by = math.cos(math.radians(target)), math.sin(math.radians(target))
+        if self._turns_through_surface(hv, math.atan2(by, bx), nx, ny):
+            out = math.degrees(math.atan2(ny, nx))     # turn round on the free side first
+            return heading + ((out - heading + 180.0) % 360.0 - 180.0)
+        return target
+
+    @staticmethod
+    def _boundary(heading, a_min, nx, ny, tl, side):
+        """The allowed heading closest to the surface on ``side`` of n, on the branch of ``heading``."""
         c = math.sqrt(max(0.0, 1.0 - a_min * a_min))
-        vx, vy = a_min * nx + c * tx, a_min * ny + c * ty
-        out = math.degrees(math.atan2(vy, vx))
-        return heading + ((out - heading + 180.0) % 360.0 - 180.0)   # same branch as the input
+        bx, by = a_min * nx + c * side * tl[0], a_min * ny + c * side * tl[1]
+        out = math.degrees(math.atan2(by, bx))
+        return heading + ((out - heading + 180.0) % 360.0 - 180.0)
+
+    @staticmethod
+    def _turns_through_surface(hv: float, hd: float, nx: float, ny: float) -> bool:
+        """Whether the shorter turn from heading hv to hd [rad] passes the heading -n (straight
+        at the surface)."""
+        delta = (hd - hv + math.pi) % (2.0 * math.pi) - math.pi
+        e = (math.atan2(-ny, -nx) - hv + math.pi) % (2.0 * math.pi) - math.pi
+        return (e > 0.0) == (delta > 0.0) and abs(e) < abs(delta)

@@ -76,7 +76,7 @@ class Guidance:
             self.avoidance.distance, self.avoidance.weight = self.avoidance.surface(x, y)[0], 0.0
             self._diagnostics()
             return
-        safe = self.avoidance.adjust(x, y, wanted)
+        safe = self.avoidance.adjust(x, y, wanted, heading)
         rate = los.rate if safe == wanted else 0.0
         self.heading_command = heading + ((safe - heading + 180.0) % 360.0 - 180.0)
         self.rudder_command = self.autopilot.command(heading, safe, rate)
@@ -109,7 +109,7 @@ class Guidance:
         return {"los": self.los.get_state(), "los_out": (self.los.heading, self.los.rate, self.los.cross_track,
                                                         self.los.along),
                 "rate": a.rate, "sigma": a.sigma, "speed": (s.integral, s.saturated),
-                "avoid": (v.distance, v.weight),
+                "avoid": (v.distance, v.weight, v.side),
                 "command": (self.rudder_command, self.rpm_command, self.heading_command)}
 
     def set_state(self, st: dict) -> None:
@@ -117,7 +117,7 @@ class Guidance:
         self.los.heading, self.los.rate, self.los.cross_track, self.los.along = st["los_out"]
         self.autopilot.rate, self.autopilot.sigma = st["rate"], st["sigma"]
         self.speed_loop.integral, self.speed_loop.saturated = st["speed"]
-        self.avoidance.distance, self.avoidance.weight = st["avoid"]
+        self.avoidance.distance, self.avoidance.weight, self.avoidance.side = st["avoid"]
         self.rudder_command, self.rpm_command, self.heading_command = st["command"]
         self._diagnostics()
 
@@ -127,14 +127,18 @@ class Guidance:
         """From the Guidance FMU's parameter names (docs/interfaces.md); missing names take DEFAULTS.
         ValueError names the parameter that is out of range."""
         q = {**DEFAULTS, **p}
+        path_radius(q)                       # checks cruise_speed, turn_rudder, rudder_limit, a2 first
+        speed = float(q["cruise_speed"])
+        if not (math.isfinite(q["b1"]) and q["b1"] > 0.0 and math.isfinite(q["a1"]) and q["a1"] > 0.0):
+            raise ValueError(f"a1 and b1 must be > 0, got {q['a1']!r}, {q['b1']!r}")
+        if cruise_rpm(speed, q["a1"], q["b1"]) > q["rpm_max"]:
+            raise ValueError(f"cruise_speed {speed:g} ft/s needs {cruise_rpm(speed, q['a1'], q['b1']):.0f} rpm, "
+                             f"more than rpm_max {q['rpm_max']:g}")
         path = build_path(q)
         los = LineOfSight(path, float(q["lookahead"]), float(q["cruise_speed"]))
         autopilot = SlidingModeHeading(q["a2"], q["b2"], q["sm_lambda"], q["sm_eta"], q["sm_phi"],
                                        q["rudder_limit"], q["r0"])
         speed_loop = SpeedLoop(q["a1"], q["b1"], q["speed_kp"], q["speed_ki"], q["rpm_max"])
-        if cruise_rpm(q["cruise_speed"], q["a1"], q["b1"]) > q["rpm_max"]:
-            raise ValueError(f"cruise_speed {q['cruise_speed']:g} ft/s needs {cruise_rpm(q['cruise_speed'], q['a1'], q['b1']):.0f} rpm, "
-                             f"more than rpm_max {q['rpm_max']:g}")
         world = Environment.from_slots(slots_from_parameters(q, "map"), "map")
         avoidance = PotentialAvoidance(world, float(q["safety_distance"]), float(q["avoid_angle"]))
         return cls(path, los, autopilot, speed_loop, avoidance, q["cruise_speed"])
@@ -200,6 +204,6 @@ DEFAULTS = {
     "cruise_speed": 0.328, "turn_rudder": 20.0, "rudder_limit": 30.0, "rpm_max": 300.0,
     "a1": 0.5084, "b1": 0.001667, "a2": 1.0, "b2": 1.0, "r0": 0.0,
     "lookahead": 1.0, "sm_lambda": 1.0, "sm_eta": 30.0, "sm_phi": 10.0,
-    "speed_kp": 0.3, "speed_ki": 0.1,
-    **slot_defaults("map", POOL), "safety_distance": 1.0, "avoid_angle": 30.0,
+    "speed_kp": 0.3, "speed_ki": 0.2,
+    **slot_defaults("map", POOL), "safety_distance": 1.5, "avoid_angle": 30.0,
 }

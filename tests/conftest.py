@@ -12,6 +12,10 @@ from auvnav.cosim.build import build_fmus
 REPO = Path(__file__).resolve().parents[1]
 
 
+def pytest_configure(config):
+    config.addinivalue_line("markers", "slow: long studies (many seeds of a long mission); deselect with -m 'not slow'")
+
+
 @pytest.fixture(scope="session")
 def fmu_dir(tmp_path_factory) -> Path:
     """A build folder with every FMU of fmus/, built from the working tree."""
