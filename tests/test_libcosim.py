@@ -6,7 +6,8 @@
   libcosim's observer shows the inputs as set during initialization mode (the upstream start
   values), our master the inputs set from the upstream outputs after their exitInitializationMode.
   The stepping itself is the same: the first doStep sees the initialized outputs in both.
-* Every system of systems/ runs to its end in libcosim without error.
+* Every system of systems/ runs to its end in libcosim without error (the closed-loop missions:
+  tests/test_closed_loop_libcosim.py).
 
 libcosim runs in one child process for all systems (auvnav.cosim.engines.run_libcosim_isolated):
 it unloads the FMUs' pythonfmu libraries and calls in from its own threads, which the test
@@ -23,7 +24,9 @@ from auvnav.cosim.engines import run_libcosim_isolated
 from auvnav.cosim.master import simulate_system
 
 REPO = Path(__file__).resolve().parents[1]
-SYSTEMS = sorted(d.name for d in (REPO / "systems").iterdir() if (d / "SystemStructure.ssd").is_file())
+# the closed-loop systems (missions of 600-1800 s) are compared in tests/test_closed_loop_libcosim.py
+SYSTEMS = sorted(d.name for d in (REPO / "systems").iterdir() if (d / "SystemStructure.ssd").is_file()
+                 and "guidance" not in ssp.read_system(d).components)
 TOL = 1e-9
 
 
