@@ -16,11 +16,14 @@ command from the start values, and the runs part by about 1e-3. So:
 * the six closed-loop systems as they are, over 30 s: expected to fail (strict) while the
   Vehicle's speed_measured is declared initial="exact"; the marker goes when that changes.
 
-Why not longer: libcosim steps with h = 22 500 000 ns = 0.022500000000000003 s, one ulp off our
-0.0225 s, so the two runs differ in the last bit from the first steps on (the vehicle's exact
-discretization uses h), and a closed loop amplifies that. Measured with outputs computed in
-Initialization Mode: pool-survey and harbour-patrol stay within 1e-10 over 60 s; open-transit,
-where the estimate jumps at each buoy return, reaches 1e-9 at about 41 s and 7e-8 at 59 s.
+Why not longer: libcosim keeps time in integer nanoseconds and hands doStep the difference of
+two of them converted to seconds, t_(k+1) - t_k, which differs from 0.0225 s in the last bit at
+most steps (from the third on: 0.0675 - 0.045 = 0.022500000000000006), so the vehicle's exact
+discretization differs in the last bit from there, and a closed loop amplifies it. Measured with
+outputs computed in Initialization Mode: pool-survey and harbour-patrol stay within 1e-10 over
+60 s (6e-9 over pool-survey's 600 s, 1.4e-9 over harbour-patrol's 1800 s); open-transit, where
+the estimate jumps at each buoy return, reaches 1e-9 at about 41 s and 7e-8 at 59 s, and its
+track parts from ours later on (a beam that grazes a buoy returns in one run and not the other).
 """
 
 import shutil
