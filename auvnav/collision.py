@@ -92,7 +92,7 @@ class ClearanceMonitor:
             return
         dx, dy = x - x0, y - y0
         move = math.hypot(dx, dy)
-        if move >= self.clearance:
+        if move > 0.0 and move >= self.clearance:
             ux, uy = dx / move, dy / move
             best, code = math.inf, 0
             for c, p in self.casters:

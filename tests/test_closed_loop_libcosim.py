@@ -135,4 +135,5 @@ def test_closed_loop_systems_run_to_their_end_in_libcosim(packed):
         r = runs[name]
         assert not isinstance(r, str), f"{name}: {r}"
         stop = ssp.read_system(packed[name]).default_experiment[1]
-        assert r.meta["end_time"] == pytest.approx(stop)
+        steps = round(stop * 1e9) // 22_500_000          # libcosim floors: 600 s is 26 666 steps
+        assert r.meta["end_time"] == pytest.approx(steps * 0.0225)

@@ -219,6 +219,10 @@ def test_clearance_monitor_sees_a_crossing_even_in_one_long_step():
     assert mon.hit and mon.surface == 11 and mon.clearance == pytest.approx(-1.0)
     mon.update(11.0, 6.0)                          # stays negative once hit
     assert mon.clearance < 0.0
+    still = ClearanceMonitor(surface_casters(POOL))
+    still.start(0.0, 0.0)                          # at rest in a corner (an FMU's default inputs)
+    still.update(0.0, 0.0)
+    assert still.clearance == 0.0 and not still.hit
     touch = ClearanceMonitor(surface_casters(POOL))
     touch.start(6.0, 1.0)
     touch.update(6.0, 0.0)                         # exactly onto the bottom wall: a touch counts
