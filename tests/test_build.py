@@ -89,8 +89,9 @@ HOST = r'''
 import json, sys
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, calloc, free)
+from fmpy.fmi2 import FMU2Slave
+
+from auvnav.cosim.fmi import fmi2_callbacks
 
 fmu, case = sys.argv[1], json.loads(sys.argv[2])
 md = read_model_description(fmu)
@@ -99,15 +100,12 @@ vr = {v.name: v.valueReference for v in md.modelVariables}
 logs, call = [], ["instantiate"]
 
 
-def logger(env, instance, status, category, message):
-    logs.append({"call": call[0], "instance": instance.decode(), "status": status,
-                 "category": category.decode() if category else None, "msg": message.decode()})
+def logger(instance, status, category, message):
+    logs.append({"call": call[0], "instance": instance, "status": status, "category": category or None,
+                 "msg": message})
 
 
-callbacks = fmi2CallbackFunctions()
-callbacks.logger = fmi2CallbackLoggerTYPE(logger)
-callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+callbacks = fmi2_callbacks(logger)
 
 
 def run(fn, name, *args):

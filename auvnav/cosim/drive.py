@@ -10,9 +10,10 @@ import shutil
 import tempfile
 
 import numpy as np
-from fmpy import calloc, extract, free, read_model_description
-from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
-                       fmi2CallbackLoggerTYPE)
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+
+from .fmi import fmi2_callbacks
 
 
 def drive_fmu(fmu_path, inputs: dict, *, parameters: dict | None = None, step: float = 0.0225,
@@ -41,16 +42,11 @@ def drive_fmu(fmu_path, inputs: dict, *, parameters: dict | None = None, step: f
                     instanceName=instance_name)
     out = np.empty((n_rows, len(names)))
     try:
-        if log is not None:
-            def _log(env, name, status, category, message):
-                log.append((status, (category or b"").decode(), (message or b"").decode()))
-            callbacks = fmi2CallbackFunctions()
-            callbacks.logger = fmi2CallbackLoggerTYPE(_log)
-            callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-            callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-            fmu.instantiate(callbacks=callbacks, loggingOn=True)
-        else:
-            fmu.instantiate()
+        def record(_instance, status, category, message):
+            if log is not None:
+                log.append((status, category, message))
+
+        fmu.instantiate(callbacks=fmi2_callbacks(record), loggingOn=log is not None)
         fmu.setupExperiment(startTime=0.0)
         fmu.enterInitializationMode()
         by_type = {"Real": ([], []), "Integer": ([], []), "Boolean": ([], [])}

@@ -43,16 +43,14 @@ from pathlib import Path
 
 import numpy as np
 from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2CallbackAllocateMemoryTYPE, \
-    fmi2CallbackFreeMemoryTYPE
-from fmpy import calloc, free
+from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
 from . import ssp
+from .fmi import FmuLog
 from .results import Result
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
-STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
 FMI2_ERROR = 3
 # pythonfmu cannot return fmi2Error from Python: a failing doStep returns fmi2Discard (see
 # fmus/_shared/auvnav_slave.py). For a fixed-step master a discarded step is a failed one.
@@ -97,38 +95,6 @@ class _Component:
     messages: list = field(default_factory=list)      # (status, category, message) from the FMU's logger
 
 
-class _Logger:
-    """Collects the FMUs' log messages per instance; warnings and errors also go to stderr."""
-
-    def __init__(self, echo: bool = True):
-        self.by_instance: dict[str, list] = {}
-        self.echo = echo
-        self.callback = fmi2CallbackLoggerTYPE(self._log)
-        self._fmi3_callbacks: dict[str, object] = {}
-
-    def fmi3_callback(self, instance_name: str):
-        """A Python log function for one FMI 3 instance (fmi3's logger gets no instance name).
-
-        Give it to ``FMU3Slave.instantiate(logMessage=...)``: fmpy wraps it in an
-        fmi3LogMessageCallback and keeps that alive as long as the slave.
-        """
-        name = instance_name.encode("utf-8")
-
-        def log(env, status, category, message):
-            self._log(env, name, status, category, message)
-
-        self._fmi3_callbacks[instance_name] = log
-        return log
-
-    def _log(self, env, instance_name, status, category, message):
-        name = instance_name.decode("utf-8", "replace") if instance_name else "?"
-        text = message.decode("utf-8", "replace") if message else ""
-        cat = category.decode("utf-8", "replace") if category else ""
-        self.by_instance.setdefault(name, []).append((status, cat, text))
-        if self.echo and status >= 1:
-            print(f"{STATUS[status] if status < len(STATUS) else status}: {name}: {text}", file=sys.stderr)
-
-
 def _coerce(value, vtype: str, where: str):
     """A parameter value in the variable's FMI type, or CosimError naming it."""
     vtype = _TYPE_ALIAS.get(vtype, vtype)
@@ -167,7 +133,7 @@ class Simulation:
         self.fmi_version = fmi_version
         self.system = system
         self.build_dir = Path(build_dir) if build_dir else None
-        self.logger = _Logger(echo_log)
+        self.logger = FmuLog(echo_log)
         self.components: list[_Component] = []
         self._tmp = None
 
@@ -339,16 +305,7 @@ class Simulation:
             return Result.from_rows(times, rows, comps, names, meta)
 
         # Instantiate, then initialize in topological order.
-        callbacks = fmi2CallbackFunctions()
-        callbacks.logger = self.logger.callback
-        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        try:
-            from fmpy.logging import addLoggerProxy
-            addLoggerProxy(ctypes.byref(callbacks))
-        except Exception:  # the proxy only formats printf-style messages
-            pass
-        self._callbacks = callbacks
+        callbacks = self.logger.fmi2_callbacks()
         outs = [[0.0] * len(c.outputs) for c in comps]
         ins = [[0.0] * len(c.inputs) for c in comps]
         stage = "instantiate"
@@ -361,7 +318,7 @@ class Simulation:
                     c.slave = FMU3Slave(guid=md.guid, unzipDirectory=c.unzip_dir,
                                         modelIdentifier=md.coSimulation.modelIdentifier, instanceName=c.name)
                     c.slave._auvnav_generation_tool = md.generationTool
-                    c.slave.instantiate(loggingOn=True, logMessage=self.logger.fmi3_callback(c.name))
+                    c.slave.instantiate(loggingOn=True, logMessage=self.logger.fmi3(c.name))
                 else:
                     c.slave = FMU2Slave(guid=md.guid, unzipDirectory=c.unzip_dir,
                                         modelIdentifier=md.coSimulation.modelIdentifier, instanceName=c.name)
