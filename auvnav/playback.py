@@ -19,6 +19,8 @@ import math
 
 import numpy as np
 
+from .columns import format_columns, parse_columns
+
 HEADER = ("time", "bearing_deg", "range_ft")
 #: tolerance on "at or before the step's end" (float sums of the step size)
 TIME_TOL = 1e-9
@@ -44,31 +46,8 @@ class PingLog:
     @classmethod
     def parse(cls, text: str, source: str = "ping log") -> "PingLog":
         """From the log's text; ValueError naming ``source`` and the line for a malformed line."""
-        times, bearings, ranges = [], [], []
-        seen_data = False
-        for lineno, raw in enumerate(text.splitlines(), 1):
-            line = raw.strip()
-            if not line or line.startswith("#"):
-                continue
-            fields = [f.strip() for f in line.split(",")]
-            if not seen_data and tuple(f.lower() for f in fields) == HEADER:
-                seen_data = True
-                continue
-            seen_data = True
-            if len(fields) != 3:
-                raise ValueError(f"{source}:{lineno}: expected 3 values 'time, bearing_deg, range_ft', "
-                                 f"got {len(fields)}: {line!r}")
-            try:
-                t, b, r = (float(f) for f in fields)
-            except ValueError:
-                raise ValueError(f"{source}:{lineno}: expected numbers 'time, bearing_deg, range_ft', "
-                                 f"got {line!r}") from None
-            if not (math.isfinite(t) and math.isfinite(b) and math.isfinite(r)):
-                raise ValueError(f"{source}:{lineno}: values must be finite, got {line!r}")
-            times.append(t)
-            bearings.append(b)
-            ranges.append(r)
-        return cls(times, bearings, ranges, source)
+        cols = parse_columns(text, source, names=HEADER, header=None, comment="#", finite=True)
+        return cls(*(cols[name] for name in HEADER), source)
 
     @classmethod
     def read(cls, path) -> "PingLog":
@@ -105,10 +84,7 @@ class PingLog:
 
 def format_log(times, bearings, ranges, comments=()) -> str:
     """The text of a log in the format above (full float precision, comment lines first)."""
-    lines = [f"# {c}" if c else "#" for c in comments]
-    lines.append(",".join(HEADER))
-    lines += [f"{float(t)!r},{float(b)!r},{float(r)!r}" for t, b, r in zip(times, bearings, ranges)]
-    return "\n".join(lines) + "\n"
+    return format_columns(dict(zip(HEADER, (times, bearings, ranges))), comments)
 
 
 class Playback:

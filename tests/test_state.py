@@ -11,7 +11,6 @@ The pool system as a whole, through fmpy's low-level API: a hand-written Gauss-S
 four FMUs (checked equal to our master), all four states saved at t1 and restored after t2.
 """
 
-import csv
 import shutil
 import tempfile
 from pathlib import Path
@@ -21,7 +20,7 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from auvnav.cosim import ssp
+from auvnav.cosim import references, ssp
 from auvnav.cosim.build import discover_slaves
 from auvnav.cosim.master import simulate_system
 
@@ -49,10 +48,9 @@ def _system_inputs(model, fmu_dir):
 def _inputs(model, fmu_dir):
     path = REPO / "fmus" / model / f"{model}_in.csv"
     if path.is_file():
-        with open(path, newline="") as f:
-            rows = list(csv.reader(f))
-        header, data = rows[0], np.array(rows[1:], dtype=float)
-        return {n: data[:, i] for i, n in enumerate(header) if n != "time"}
+        inputs = references.read_csv(path)
+        inputs.pop("time")
+        return inputs
     return _system_inputs(model, fmu_dir)
 
 

@@ -21,11 +21,11 @@ Folders of ``fmus/`` starting with ``_`` are not FMUs. :func:`check_readme` says
 from __future__ import annotations
 
 import argparse
-import csv
 import re
 import sys
 from pathlib import Path
 
+from ..columns import read_columns
 from .paths import DEFAULT_BUILD_DIR, FMUS_DIR
 
 __all__ = ["EQUATIONS", "render_readme", "write_readme", "plot_reference", "generate",
@@ -166,17 +166,6 @@ def _variables(md) -> list[dict]:
     return rows
 
 
-def _read_csv(path: Path) -> dict[str, list[float]]:
-    with open(path, newline="") as f:
-        r = csv.reader(f)
-        header = next(r)
-        cols: dict[str, list[float]] = {h: [] for h in header}
-        for row in r:
-            for h, v in zip(header, row):
-                cols[h].append(float(v))
-    return cols
-
-
 def _seed_equations(name: str, folder: Path) -> str:
     if name in EQUATIONS:
         return EQUATIONS[name]
@@ -208,7 +197,7 @@ def plot_reference(name: str, ref_csv: Path, png: Path) -> Path | None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    cols = _read_csv(ref_csv)
+    cols = read_columns(ref_csv)
     t = cols.pop("time", None)
     if t is None or not cols:
         return None

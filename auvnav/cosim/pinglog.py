@@ -26,9 +26,9 @@ and sonar ``seed``): the same seed gives the same file byte for byte.
 from __future__ import annotations
 
 import argparse
-import csv
 from pathlib import Path
 
+from ..columns import read_columns, write_columns
 from ..playback import format_log
 from ..sonar import ScanningSonar
 from ..vehicle import Auv
@@ -39,6 +39,7 @@ PING_INTERVAL = 0.045      # s
 N_PINGS = 1201
 LOG_FILE = FMUS_DIR / "Playback" / "resources" / "pool_data_pings.csv"
 TRUTH_FILE = REPO / "systems" / "pool-data" / "truth.csv"
+TRUTH_COLUMNS = ("time", "x", "y", "theta")
 
 VEHICLE = {"x0": 6.0, "y0": 5.0, "theta0": 0.0, "v0": 30.0 * 0.001667 / 0.5084, "use_schedule": True, "rpm": 30.0,
            "turn1_rudder": 0.0, "turn2_rudder": 0.0, "current_x": 0.0, "current_y": 0.05}
@@ -74,40 +75,31 @@ def comments(seed: int) -> list[str]:
         "auvnav pool-data ping log, the thesis's format (WITHDATA.m): time [s], bearing [deg, body axes], range [ft]",
         "range 0 = no return. NOT the thesis's recording (unavailable): our own simulation, regenerate with",
         f"  python -m auvnav.cosim.pinglog --seed {seed}",
-        f"pool {POOL_SIZE} x {POOL_SIZE} ft (6 x 6 m); unmodeled cylinder r = {OBSTACLE[2]} ft at ({OBSTACLE[0]}, {OBSTACLE[1]}) ft",
-        f"vehicle {VEHICLE['x0']}, {VEHICLE['y0']} ft, heading 0 deg, {VEHICLE['rpm']} rpm, current (0, {VEHICLE['current_y']}) ft/s",
+        f"pool {POOL_SIZE} x {POOL_SIZE} ft (6 x 6 m); "
+        f"unmodeled cylinder r = {OBSTACLE[2]} ft at ({OBSTACLE[0]}, {OBSTACLE[1]}) ft",
+        f"vehicle {VEHICLE['x0']}, {VEHICLE['y0']} ft, heading 0 deg, {VEHICLE['rpm']} rpm, "
+        f"current (0, {VEHICLE['current_y']}) ft/s",
         f"sonar 40 deg/s, a ping every {PING_INTERVAL} s; range noise 2.25 %, bearing noise 0.45 deg;",
-        f"reverberation p_false_in {SONAR['p_false_in']}, p_false_out {SONAR['p_false_out']}, p_dropout {SONAR['p_dropout']}; seed {seed}",
+        f"reverberation p_false_in {SONAR['p_false_in']}, p_false_out {SONAR['p_false_out']}, "
+        f"p_dropout {SONAR['p_dropout']}; seed {seed}",
     ]
 
 
-def write(seed: int = 1, out: Path | str = LOG_FILE, truth_out: Path | str | None = TRUTH_FILE) -> tuple[Path, Path | None]:
+def write(seed: int = 1, out: Path | str = LOG_FILE,
+          truth_out: Path | str | None = TRUTH_FILE) -> tuple[Path, Path | None]:
     """Write the log (and the simulated truth, t, x, y, theta) for ``seed``."""
     times, bearings, ranges, truth = record(seed)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(format_log(times, bearings, ranges, comments(seed)), encoding="utf-8")
+    out.write_text(format_log(times, bearings, ranges, comments(seed)), encoding="utf-8", newline="")
     if truth_out is not None:
-        truth_out = Path(truth_out)
-        truth_out.parent.mkdir(parents=True, exist_ok=True)
-        with open(truth_out, "w", newline="") as f:
-            w = csv.writer(f, lineterminator="\n")
-            w.writerow(["time", "x", "y", "theta"])
-            for row in truth:
-                w.writerow([repr(float(v)) for v in row])
-    return out, (Path(truth_out) if truth_out is not None else None)
+        truth_out = write_columns(truth_out, dict(zip(TRUTH_COLUMNS, zip(*truth))))
+    return out, truth_out
 
 
 def read_truth(path: Path | str = TRUTH_FILE):
     """{time, x, y, theta} lists of a truth file."""
-    with open(path, newline="") as f:
-        r = csv.reader(f)
-        header = next(r)
-        cols = {h: [] for h in header}
-        for row in r:
-            for h, v in zip(header, row):
-                cols[h].append(float(v))
-    return cols
+    return {name: col.tolist() for name, col in read_columns(path, names=TRUTH_COLUMNS).items()}
 
 
 def main(argv=None) -> int:

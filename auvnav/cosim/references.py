@@ -10,11 +10,11 @@ tests drive each built FMU through fmpy with the inputs and compare with the ref
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 
 import numpy as np
 
+from ..columns import read_columns, write_columns
 from ..navigator import LmsNavigator
 from ..pipeline import NavigationChain
 from ..smoother import TrackSmoother
@@ -87,19 +87,12 @@ def reference_outputs(model: str, inputs: dict[str, np.ndarray]) -> dict[str, np
 
 
 def write_csv(path: Path, time: np.ndarray, columns: dict[str, np.ndarray]) -> None:
-    with open(path, "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["time", *columns])
-        for k in range(len(time)):
-            w.writerow([repr(float(time[k]))] + [repr(float(c[k])) for c in columns.values()])
+    write_columns(path, {"time": time, **columns})
 
 
 def read_csv(path: Path) -> dict[str, np.ndarray]:
-    with open(path, newline="") as f:
-        r = csv.reader(f)
-        header = next(r)
-        data = np.array([[float(v) for v in row] for row in r])
-    return {name: data[:, i] for i, name in enumerate(header)}
+    """name -> column (``time`` first) of a recorded-inputs or reference file."""
+    return read_columns(path)
 
 
 def main() -> None:

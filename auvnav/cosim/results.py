@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-import csv
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from ..columns import read_columns, write_columns
 
 
 @dataclass
@@ -17,7 +18,7 @@ class Result:
     meta: dict = field(default_factory=dict)
 
     @classmethod
-    def from_rows(cls, times, rows, components, names, meta) -> "Result":
+    def from_rows(cls, times, rows, components, names, meta) -> Result:
         """From the master's rows: per communication point a flat sequence of values, or a tuple
         of per-component lists (flattened here, in the order of ``names``)."""
         if rows and isinstance(rows[0], tuple):
@@ -43,32 +44,18 @@ class Result:
 
     def to_csv(self, path) -> Path:
         """Write results.csv (full float precision) and, beside it, the run's metadata as JSON."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        names = list(self.columns)
-        with open(path, "w", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(["time", *names])
-            cols = [self.time] + [self.columns[n] for n in names]
-            for row in zip(*cols):
-                w.writerow([repr(float(v)) for v in row])
-        meta_path = path.with_suffix(".json")
-        meta_path.write_text(json.dumps(self.meta, indent=2, default=str) + "\n")
+        path = write_columns(path, {"time": self.time, **self.columns})
+        path.with_suffix(".json").write_text(json.dumps(self.meta, indent=2, default=str) + "\n")
         return path
 
     @classmethod
-    def read_csv(cls, path) -> "Result":
+    def read_csv(cls, path) -> Result:
+        """A results.csv (and its JSON metadata, if beside it); ValueError naming the file and line."""
         path = Path(path)
-        with open(path, newline="") as f:
-            r = csv.reader(f)
-            try:
-                header = next(r)
-            except StopIteration:
-                raise ValueError(f"{path}: empty file, expected a header line starting with 'time'") from None
-            if not header or header[0] != "time":
-                raise ValueError(f"{path}: the first column must be 'time', got {header[:1]}")
-            rows = [[float(v) for v in row] for row in r if row]
-        data = np.array(rows, dtype=float).reshape(-1, len(header))
+        cols = read_columns(path)
+        if next(iter(cols)) != "time":
+            raise ValueError(f"{path}: the first column must be 'time', got {next(iter(cols))!r}")
         meta_path = path.with_suffix(".json")
         meta = json.loads(meta_path.read_text()) if meta_path.exists() else {}
-        return cls(data[:, 0], {n: data[:, i] for i, n in enumerate(header) if i > 0}, meta)
+        time = cols.pop("time")
+        return cls(time, cols, meta)
