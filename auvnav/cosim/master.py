@@ -13,10 +13,27 @@ Fixed step, two algorithms:
 Initialization goes component by component in the same order: parameters, then the inputs from
 the upstream components' initialized outputs, then exitInitializationMode.
 
+A run (:meth:`Simulation.run`) is three parts: ``_experiment`` (start, stop, step from the call or
+the SSD), ``_initialize`` (instantiate all, then initialize each as above) and ``_step_loop``. Every
+way a run ends early (an FMU call failing, a component refusing its parameters, Ctrl-C) raises
+``_Abort(message)``, and ``run`` hands it to ``_abort``, the one place that frees the instances,
+writes the message to ``meta["error"]`` and raises CosimError with the partial Result.
+
 The step loop is the hot path: value references and ctypes argument arrays are built once, each
 component costs one fmi2SetReal, one fmi2DoStep and one fmi2GetReal a step (calls to the C
-functions through ctypes, without fmpy's per-call wrappers), and rows are kept as lists until
-the end.
+functions through a ``ctypes.PyDLL`` view of the FMU's library, without fmpy's per-call wrappers),
+and each communication point goes to a record sink as one tuple ``(t, outputs of each component...,
+inputs of each component...)`` through its ``append`` (:class:`~auvnav.cosim.results.ResultRows`
+keeps them in memory; its ``close(meta)`` flattens them into the Result). Where later needs fit:
+
+* streaming results to results.csv in blocks: another sink with the same ``append``, ``__len__``
+  and ``close(meta)`` (writing every n records), made in ``run`` instead of ResultRows;
+* stop conditions after each step (a NaN or inf on a connector, an output such as a sonar
+  clearance below 0, SIGINT/SIGTERM): a list of checks ``check(t, outs, ins) -> message | None``
+  run after ``record(...)``, each message raised as ``_Abort`` (SIGINT already arrives as
+  KeyboardInterrupt and ends that way; a SIGTERM handler can raise KeyboardInterrupt too);
+* recording every k-th step: ``record(...)`` under ``if (k + 1) % every == 0`` (or a sink that
+  keeps every k-th record).
 
 FMI 3.0 FMUs (``auvnav build --fmi-version 3``, pythonfmu3) run through fmpy's ``FMU3Slave`` and
 may be mixed with FMI 2.0 ones: ``fmi3InstantiateCoSimulation``, ``fmi3EnterInitializationMode``
@@ -41,14 +58,13 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
 from . import ssp
 from .fmi import FmuLog
-from .results import Result
+from .results import Result, ResultRows
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
 FMI2_ERROR = 3
@@ -119,7 +135,8 @@ def _coerce(value, vtype: str, where: str):
         if vtype == "String":
             return str(value)
     except (TypeError, ValueError) as e:
-        raise CosimError(f"{where}: expected a {vtype} value, got {value!r} ({e})") from None
+        article = "an" if vtype[:1] in ("A", "E", "I", "O", "U") else "a"
+        raise CosimError(f"{where}: expected {article} {vtype} value, got {value!r} ({e})") from None
     raise CosimError(f"{where}: variables of type {vtype} are not supported")
 
 
@@ -269,6 +286,40 @@ class Simulation:
     def run(self, *, start_time: float | None = None, stop_time: float | None = None, step_size: float | None = None,
             algorithm: str = "gauss-seidel", parameters: dict | None = None, seed: int | None = None,
             progress: bool | None = None) -> Result:
+        """Initialize every component, step the system to the stop time, free the instances and
+        return the Result; on failure raise CosimError whose ``result`` keeps every completed step."""
+        exp = self._experiment(start_time, stop_time, step_size, algorithm)
+        if not self.components:
+            self.load()
+        values = self._parameter_values(parameters or {}, seed)
+        comps = self.components
+        names = [f"{c.name}.{p.name}" for c in comps for p in c.outputs]
+        names += [f"{c.name}.{p.name}" for c in comps for p in c.inputs]
+        meta = {"system": self.system.name, "algorithm": algorithm, "step_size": exp.h, "start_time": exp.t0,
+                "stop_time": exp.t_end, "seed": seed,
+                "fmi_versions": {c.name: 3 if c.fmi3 else 2 for c in comps}}
+        sink = ResultRows(names)
+        try:
+            outs, ins = self._initialize(exp, values)
+            sink.append((exp.t0, *outs, *ins))
+            show = progress if progress is not None else (exp.n_steps > 20000 and sys.stderr.isatty())
+            wall = self._step_loop(exp, outs, ins, sink, show)
+        except _Abort as e:
+            raise self._abort(str(e), sink, meta) from None
+        self._free(terminate=True)
+        meta["wall_time"] = wall
+        meta["real_time_factor"] = (exp.t_end - exp.t0) / wall if wall > 0 else float("inf")
+        return sink.close(meta)
+
+    def _abort(self, reason: str, sink, meta: dict) -> CosimError:
+        """The one way a run ends early: free every instance, record the reason in the metadata,
+        and give the CosimError (to raise) that carries the partial Result."""
+        self._free()
+        meta["error"] = reason
+        return CosimError(reason, sink.close(meta))
+
+    def _experiment(self, start_time, stop_time, step_size, algorithm) -> _Experiment:
+        """Start, stop, step and algorithm from the call, else from the SSD's DefaultExperiment."""
         if algorithm not in ALGORITHMS:
             raise CosimError(f"algorithm must be one of {', '.join(ALGORITHMS)}, got '{algorithm}'")
         de_start, de_stop, de_step = self.system.default_experiment
@@ -283,92 +334,69 @@ class Simulation:
             raise CosimError(f"step size must be > 0, got {h}")
         if not t_end > t0:
             raise CosimError(f"stop time ({t_end}) must be after the start time ({t0})")
-        n_steps = int(round((t_end - t0) / h))
-        if not self.components:
-            self.load()
-        values = self._parameter_values(parameters or {}, seed)
+        return _Experiment(t0, t_end, h, int(round((t_end - t0) / h)), algorithm)
 
+    def _initialize(self, exp: _Experiment, values: dict) -> tuple[list, list]:
+        """Instantiate every component, then initialize them in order: (setupExperiment,)
+        enterInitializationMode, parameters, inputs from the upstream components' initialized
+        outputs, exitInitializationMode. Returns the outputs and inputs at the start time, one
+        list per component; raises _Abort naming the component and the call that failed."""
         comps = self.components
-        names = [f"{c.name}.{p.name}" for c in comps for p in c.outputs]
-        names += [f"{c.name}.{p.name}" for c in comps for p in c.inputs]
-        times: list[float] = []
-        # per communication point a tuple of lists: (outputs of each component..., inputs of each
-        # component...); each list is made fresh by the step that read it, so keeping references
-        # is safe, and flattening waits for the end (Result.from_rows)
-        rows: list[tuple] = []
-        meta = {"system": self.system.name, "algorithm": algorithm, "step_size": h, "start_time": t0,
-                "stop_time": t_end, "seed": seed,
-                "fmi_versions": {c.name: 3 if c.fmi3 else 2 for c in self.components}}
-
-        def partial(reason):
-            meta["error"] = reason
-            return Result.from_rows(times, rows, comps, names, meta)
-
-        # Instantiate, then initialize in topological order.
-        callbacks = self.logger.fmi2_callbacks()
         outs = [[0.0] * len(c.outputs) for c in comps]
         ins = [[0.0] * len(c.inputs) for c in comps]
-        stage = "instantiate"
-        current = None
+        t0, t_end = exp.t0, exp.t_end
+        callbacks = self.logger.fmi2_callbacks()
+        stage, c = "instantiate", None
         try:
             for c in comps:
-                current = c
                 md = c.model_description
+                cls = FMU3Slave if c.fmi3 else FMU2Slave
+                c.slave = cls(guid=md.guid, unzipDirectory=c.unzip_dir,
+                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName=c.name)
+                c.slave._auvnav_generation_tool = md.generationTool
                 if c.fmi3:
-                    c.slave = FMU3Slave(guid=md.guid, unzipDirectory=c.unzip_dir,
-                                        modelIdentifier=md.coSimulation.modelIdentifier, instanceName=c.name)
-                    c.slave._auvnav_generation_tool = md.generationTool
                     c.slave.instantiate(loggingOn=True, logMessage=self.logger.fmi3(c.name))
                 else:
-                    c.slave = FMU2Slave(guid=md.guid, unzipDirectory=c.unzip_dir,
-                                        modelIdentifier=md.coSimulation.modelIdentifier, instanceName=c.name)
-                    c.slave._auvnav_generation_tool = md.generationTool
                     c.slave.instantiate(callbacks=callbacks, loggingOn=True)
-            for c in comps:
-                current = c
+            for ci, c in enumerate(comps):
+                s = c.slave
                 if c.fmi3:
                     stage = "enterInitializationMode"
-                    c.slave.enterInitializationMode(startTime=t0, stopTime=t_end)
+                    s.enterInitializationMode(startTime=t0, stopTime=t_end)
                 else:
                     stage = "setupExperiment"
-                    c.slave.setupExperiment(startTime=t0, stopTime=t_end)
+                    s.setupExperiment(startTime=t0, stopTime=t_end)
                     stage = "enterInitializationMode"
-                    c.slave.enterInitializationMode()
+                    s.enterInitializationMode()
                 stage = "setting parameters"
                 self._apply_parameters(c, values[c.name])
                 if c.inputs:
-                    vals = [outs[ci][oi] for ci, oi in c.input_sources]
-                    (c.slave.setFloat64 if c.fmi3 else c.slave.setReal)([p.vr for p in c.inputs], vals)
-                    ins[comps.index(c)] = vals
+                    vals = [outs[a][b] for a, b in c.input_sources]
+                    (s.setFloat64 if c.fmi3 else s.setReal)([p.vr for p in c.inputs], vals)
+                    ins[ci] = vals
                 stage = "exitInitializationMode"
                 n_before = len(self.logger.by_instance.get(c.name, []))
-                c.slave.exitInitializationMode()
-                errors = [m for st, cat, m in self.logger.by_instance.get(c.name, [])[n_before:] if st >= FMI2_ERROR]
+                s.exitInitializationMode()
+                errors = [m for st, _, m in self.logger.by_instance.get(c.name, [])[n_before:] if st >= FMI2_ERROR]
                 if errors:
-                    raise _InitFailure("; ".join(errors))
+                    raise _Abort(f"{c.name}: initialization failed: {'; '.join(errors)}")
                 if c.outputs:
-                    outs[comps.index(c)] = (c.slave.getFloat64 if c.fmi3 else c.slave.getReal)(
-                        [p.vr for p in c.outputs])
+                    outs[ci] = (s.getFloat64 if c.fmi3 else s.getReal)([p.vr for p in c.outputs])
+        except _Abort:
+            raise
         except CosimError as e:
-            self._free()
-            raise CosimError(str(e), partial(str(e))) from None
-        except _InitFailure as e:
-            msg = f"{current.name}: initialization failed: {e}"
-            self._free()
-            raise CosimError(msg, partial(msg)) from None
+            raise _Abort(str(e)) from None
         except Exception as e:
-            msg = (f"{current.name if current else '?'}: {stage} failed at t = {t0:g} s: "
-                   f"{self._messages(current) if current else e}")
-            self._free()
-            raise CosimError(msg, partial(msg)) from None
+            raise _Abort(f"{c.name if c else '?'}: {stage} failed at t = {t0:g} s: "
+                         f"{self._messages(c) if c else e}") from None
+        return outs, ins
 
-        times.append(t0)
-        rows.append((*outs, *ins))
-
-        # Hot loop set-up: raw C functions and argument arrays, built once.
+    def _step_plan(self) -> list[tuple]:
+        """Per component, what the step loop needs: the raw C functions and prebuilt ctypes
+        argument arrays (value references, values) of its inputs and outputs."""
         real_t, vr_t = ctypes.c_double, ctypes.c_uint
         plan = []
-        for ci, c in enumerate(comps):
+        for ci, c in enumerate(self.components):
             f = _hot_functions3(c.slave) if c.fmi3 else _hot_functions(c.slave)
             n_in, n_out = len(c.inputs), len(c.outputs)
             plan.append((
@@ -376,8 +404,17 @@ class Simulation:
                 (vr_t * n_in)(*[p.vr for p in c.inputs]), (real_t * n_in)(), n_in, tuple(c.input_sources),
                 (vr_t * n_out)(*[p.vr for p in c.outputs]), (real_t * n_out)(), n_out,
             ))
-        jacobi = algorithm == "jacobi"
-        show = progress if progress is not None else (n_steps > 20000 and sys.stderr.isatty())
+        return plan
+
+    def _step_loop(self, exp: _Experiment, outs: list, ins: list, sink, show: bool) -> float:
+        """Step every component from the start to the stop time, handing ``sink`` one record
+        ``(t, outputs..., inputs...)`` per communication point; the wall time [s] of the loop.
+        A failing FMI call or Ctrl-C raises _Abort (the records so far stay in the sink)."""
+        plan = self._step_plan()
+        t0, h, n_steps, t_end = exp.t0, exp.h, exp.n_steps, exp.t_end
+        record = sink.append
+        jacobi = exp.algorithm == "jacobi"
+        prev = outs
         wall0 = time.perf_counter()
         next_report = wall0 + 1.0
         t = t0
@@ -401,27 +438,21 @@ class Simulation:
                         if get_real(inst, out_vr, n_out, out_val) >= FMI2_ERROR:
                             raise _StepFailure(c, "fmi2GetReal", t)
                         outs[ci] = out_val[:]
-                times.append(t0 + (k + 1) * h)
-                rows.append((*outs, *ins))
+                record((t0 + (k + 1) * h, *outs, *ins))
                 if show and (k & 255) == 0 and time.perf_counter() > next_report:
                     next_report = time.perf_counter() + 1.0
                     print(f"\r  t = {t:8.2f} / {t_end:g} s ({100.0 * k / n_steps:5.1f} %)", end="", file=sys.stderr)
         except _StepFailure as e:
-            msg = (f"{e.component.name}: {e.call} failed at t = {e.time:.4f} s (step {k + 1} of {n_steps}): "
-                   f"{self._messages(e.component)}; results keep the {len(times)} communication points before it")
-            self._free()
-            raise CosimError(msg, partial(msg)) from None
+            raise _Abort(f"{e.component.name}: {e.call} failed at t = {e.time:.4f} s (step {k + 1} of {n_steps}): "
+                         f"{self._messages(e.component)}; results keep the {len(sink)} communication points "
+                         "before it") from None
         except KeyboardInterrupt:
-            msg = f"interrupted at t = {t:.4f} s; results keep the {len(times)} communication points before it"
-            self._free()
-            raise CosimError(msg, partial(msg)) from None
+            raise _Abort(f"interrupted at t = {t:.4f} s; results keep the {len(sink)} communication points "
+                         "before it") from None
+        wall = time.perf_counter() - wall0
         if show:
             print("\r" + " " * 60 + "\r", end="", file=sys.stderr)
-        wall = time.perf_counter() - wall0
-        self._free(terminate=True)
-        meta["wall_time"] = wall
-        meta["real_time_factor"] = (t_end - t0) / wall if wall > 0 else float("inf")
-        return Result.from_rows(times, rows, comps, names, meta)
+        return wall
 
     def _free(self, terminate: bool = False) -> None:
         for c in self.components:
@@ -500,8 +531,17 @@ def _hot_functions3(slave: FMU3Slave) -> dict:
     return out
 
 
-class _InitFailure(Exception):
-    pass
+@dataclass(frozen=True)
+class _Experiment:
+    t0: float
+    t_end: float
+    h: float
+    n_steps: int
+    algorithm: str
+
+
+class _Abort(Exception):
+    """A run ending early; its message is the CosimError's (see Simulation._abort)."""
 
 
 class _StepFailure(Exception):

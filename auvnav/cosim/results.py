@@ -18,15 +18,19 @@ class Result:
     meta: dict = field(default_factory=dict)
 
     @classmethod
-    def from_rows(cls, times, rows, components, names, meta) -> Result:
-        """From the master's rows: per communication point a flat sequence of values, or a tuple
-        of per-component lists (flattened here, in the order of ``names``)."""
-        if rows and isinstance(rows[0], tuple):
-            parts = [np.array([r[j] for r in rows], dtype=float).reshape(len(rows), -1) for j in range(len(rows[0]))]
-            data = np.hstack(parts) if parts else np.empty((len(rows), 0))
+    def from_records(cls, records, names, meta) -> Result:
+        """From the master's records: per communication point a tuple ``(t, values, values, ...)``
+        of the time and one sequence per block of columns, flattened here in the order of ``names``."""
+        n = len(records)
+        if n:
+            parts = [np.array([r[j] for r in records], dtype=float).reshape(n, -1) for j in range(1, len(records[0]))]
+            data = np.hstack(parts) if parts else np.empty((n, 0))
         else:
-            data = np.array(rows, dtype=float) if rows else np.empty((0, len(names)))
-        return cls(np.array(times, dtype=float), {n: data[:, i] for i, n in enumerate(names)}, dict(meta))
+            data = np.empty((0, len(names)))
+        if data.shape[1] != len(names):
+            raise ValueError(f"records hold {data.shape[1]} values a row, expected {len(names)} (one per name)")
+        time = np.array([r[0] for r in records], dtype=float)
+        return cls(time, {name: data[:, i] for i, name in enumerate(names)}, dict(meta))
 
     def __getitem__(self, name: str) -> np.ndarray:
         if name == "time":
@@ -59,3 +63,23 @@ class Result:
         meta = json.loads(meta_path.read_text()) if meta_path.exists() else {}
         time = cols.pop("time")
         return cls(time, cols, meta)
+
+
+class ResultRows:
+    """The master's record sink that keeps every record in memory; :meth:`close` makes the Result.
+
+    ``append((t, values, values, ...))`` takes one communication point (the sequences are kept,
+    not copied: the master makes fresh ones every step). A sink that streams to a file instead
+    offers the same ``append``, ``__len__`` and ``close(meta) -> Result``.
+    """
+
+    def __init__(self, names: list[str]):
+        self.names = list(names)
+        self.records: list[tuple] = []
+        self.append = self.records.append    # the step loop's call: a bound list.append, no Python frame
+
+    def __len__(self) -> int:
+        return len(self.records)
+
+    def close(self, meta: dict) -> Result:
+        return Result.from_records(self.records, self.names, meta)
