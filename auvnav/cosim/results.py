@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-import csv
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from ..columns import read_columns, write_columns
 
 
 @dataclass
@@ -17,15 +18,19 @@ class Result:
     meta: dict = field(default_factory=dict)
 
     @classmethod
-    def from_rows(cls, times, rows, components, names, meta) -> "Result":
-        """From the master's rows: per communication point a flat sequence of values, or a tuple
-        of per-component lists (flattened here, in the order of ``names``)."""
-        if rows and isinstance(rows[0], tuple):
-            parts = [np.array([r[j] for r in rows], dtype=float).reshape(len(rows), -1) for j in range(len(rows[0]))]
-            data = np.hstack(parts) if parts else np.empty((len(rows), 0))
+    def from_records(cls, records, names, meta) -> Result:
+        """From the master's records: per communication point a tuple ``(t, values, values, ...)``
+        of the time and one sequence per block of columns, flattened here in the order of ``names``."""
+        n = len(records)
+        if n:
+            parts = [np.array([r[j] for r in records], dtype=float).reshape(n, -1) for j in range(1, len(records[0]))]
+            data = np.hstack(parts) if parts else np.empty((n, 0))
         else:
-            data = np.array(rows, dtype=float) if rows else np.empty((0, len(names)))
-        return cls(np.array(times, dtype=float), {n: data[:, i] for i, n in enumerate(names)}, dict(meta))
+            data = np.empty((0, len(names)))
+        if data.shape[1] != len(names):
+            raise ValueError(f"records hold {data.shape[1]} values a row, expected {len(names)} (one per name)")
+        time = np.array([r[0] for r in records], dtype=float)
+        return cls(time, {name: data[:, i] for i, name in enumerate(names)}, dict(meta))
 
     def __getitem__(self, name: str) -> np.ndarray:
         if name == "time":
@@ -43,32 +48,38 @@ class Result:
 
     def to_csv(self, path) -> Path:
         """Write results.csv (full float precision) and, beside it, the run's metadata as JSON."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        names = list(self.columns)
-        with open(path, "w", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(["time", *names])
-            cols = [self.time] + [self.columns[n] for n in names]
-            for row in zip(*cols):
-                w.writerow([repr(float(v)) for v in row])
-        meta_path = path.with_suffix(".json")
-        meta_path.write_text(json.dumps(self.meta, indent=2, default=str) + "\n")
+        path = write_columns(path, {"time": self.time, **self.columns})
+        path.with_suffix(".json").write_text(json.dumps(self.meta, indent=2, default=str) + "\n")
         return path
 
     @classmethod
-    def read_csv(cls, path) -> "Result":
+    def read_csv(cls, path) -> Result:
+        """A results.csv (and its JSON metadata, if beside it); ValueError naming the file and line."""
         path = Path(path)
-        with open(path, newline="") as f:
-            r = csv.reader(f)
-            try:
-                header = next(r)
-            except StopIteration:
-                raise ValueError(f"{path}: empty file, expected a header line starting with 'time'") from None
-            if not header or header[0] != "time":
-                raise ValueError(f"{path}: the first column must be 'time', got {header[:1]}")
-            rows = [[float(v) for v in row] for row in r if row]
-        data = np.array(rows, dtype=float).reshape(-1, len(header))
+        cols = read_columns(path)
+        if next(iter(cols)) != "time":
+            raise ValueError(f"{path}: the first column must be 'time', got {next(iter(cols))!r}")
         meta_path = path.with_suffix(".json")
         meta = json.loads(meta_path.read_text()) if meta_path.exists() else {}
-        return cls(data[:, 0], {n: data[:, i] for i, n in enumerate(header) if i > 0}, meta)
+        time = cols.pop("time")
+        return cls(time, cols, meta)
+
+
+class ResultRows:
+    """The master's record sink that keeps every record in memory; :meth:`close` makes the Result.
+
+    ``append((t, values, values, ...))`` takes one communication point (the sequences are kept,
+    not copied: the master makes fresh ones every step). A sink that streams to a file instead
+    offers the same ``append``, ``__len__`` and ``close(meta) -> Result``.
+    """
+
+    def __init__(self, names: list[str]):
+        self.names = list(names)
+        self.records: list[tuple] = []
+        self.append = self.records.append    # the step loop's call: a bound list.append, no Python frame
+
+    def __len__(self) -> int:
+        return len(self.records)
+
+    def close(self, meta: dict) -> Result:
+        return Result.from_records(self.records, self.names, meta)
