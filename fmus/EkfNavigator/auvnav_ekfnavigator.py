@@ -5,9 +5,7 @@ A thin slave over :class:`auvnav.ekf.EkfNavigator`. A NaN on any input holds the
 that step and logs a warning (as the Navigator does). The filter is deterministic: no seed.
 """
 
-import math
-
-from auvnav_slave import AuvnavSlave, declare_environment, declare_navigation_inputs
+from auvnav_slave import AuvnavSlave, declare_environment, declare_navigation_inputs, held
 
 from _auvnav_core.ekf import DEFAULTS, EkfNavigator as Core
 
@@ -20,6 +18,10 @@ class EkfNavigator(AuvnavSlave):
     author = "auvnav"
     description = ("EKF navigator: state position and velocity, sonar range along the beam ray-cast "
                    "against the map, Joseph-form updates, chi-square gating (baseline for the LMS navigator)")
+    core_class = Core
+    publish = {"x": "x", "y": "y", "correction": "correction", "position_sigma": "position_sigma",
+               "rejected": "rejected", "border_x": held("tip_x"), "border_y": held("tip_y")}
+    hold_on_nan = True
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -46,29 +48,6 @@ class EkfNavigator(AuvnavSlave):
         self.real("correction", 0.0, causality=O, unit="ft/s", min=0.0, description="Magnitude of the latest range update's position change divided by the step")
         self.real("position_sigma", 0.0, causality=O, unit="ft", min=0.0, description="Filter's position standard deviation, sqrt(P_xx + P_yy)")
         self.real("rejected", 0.0, causality=O, unit="1", min=0.0, description="Returns rejected so far (gated out, or no modeled surface along the beam)")
-        self.navigator = None
 
-    def setup(self):
-        self.navigator = Core.from_parameters(self.parameter_values())
-        self._publish()
-
-    def step(self, t, h):
-        if self.nan_inputs(t):
-            return
-        self.navigator.update(self.range, self.bearing, self.speed, self.heading, h)
-        self._publish()
-
-    def _publish(self):
-        n = self.navigator
-        self.x, self.y, self.correction = n.x, n.y, n.correction
-        self.position_sigma = n.position_sigma
-        self.rejected = float(n.rejected)
-        if not math.isnan(n.tip_x):
-            self.border_x, self.border_y = n.tip_x, n.tip_y
-
-    def internal_state(self):
-        return self.navigator.get_state() if self.navigator else None
-
-    def restore_internal_state(self, state):
-        if state is not None:
-            self.navigator.set_state(state)
+    def advance(self, t, h):
+        self.core.update(self.range, self.bearing, self.speed, self.heading, h)

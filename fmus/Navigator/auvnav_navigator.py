@@ -12,9 +12,7 @@ speed and heading unconnected. ``weighting`` 0 plain, 1 wall orientation, 2 surf
 ``table_margin``) and interpolated bilinearly.
 """
 
-import math
-
-from auvnav_slave import AuvnavSlave, declare_environment, declare_navigation_inputs
+from auvnav_slave import AuvnavSlave, declare_environment, declare_navigation_inputs, held
 
 from _auvnav_core.navigator import DEFAULTS, LmsNavigator
 
@@ -26,6 +24,10 @@ class Navigator(AuvnavSlave):
 
     author = "auvnav"
     description = "LMS navigator: gradient descent on V^2 of the potential-function map at the sonar tip (thesis Eq. 2.11-2.15)"
+    core_class = LmsNavigator
+    publish = {"x": "x", "y": "y", "correction": "correction", "vx": "vx", "vy": "vy",
+               "border_x": held("tip_x"), "border_y": held("tip_y")}
+    hold_on_nan = True
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -55,29 +57,7 @@ class Navigator(AuvnavSlave):
         self.real("correction", 0.0, causality=O, unit="ft/s", min=0.0, description="Magnitude of the latest correction mu V grad V")
         self.real("vx", D["vx0"], causality=O, unit="ft/s", description="Velocity used to dead-reckon: the measured one (mode 0) or the estimate (mode 1), x")
         self.real("vy", D["vy0"], causality=O, unit="ft/s", description="Velocity used to dead-reckon: the measured one (mode 0) or the estimate (mode 1), y")
-        self.navigator = None
 
-    def setup(self):
-        self.navigator = LmsNavigator.from_parameters(self.parameter_values())
-        self._publish()
-
-    def step(self, t, h):
-        if self.nan_inputs(t):
-            return
-        self.navigator.update(self.range, self.bearing, self.speed, self.heading, h,
-                              self.acceleration, self.acceleration_lateral)
-        self._publish()
-
-    def _publish(self):
-        n = self.navigator
-        self.x, self.y, self.correction = n.x, n.y, n.correction
-        self.vx, self.vy = n.vx, n.vy
-        if not math.isnan(n.tip_x):
-            self.border_x, self.border_y = n.tip_x, n.tip_y
-
-    def internal_state(self):
-        return self.navigator.get_state() if self.navigator else None
-
-    def restore_internal_state(self, state):
-        if state is not None:
-            self.navigator.set_state(state)
+    def advance(self, t, h):
+        self.core.update(self.range, self.bearing, self.speed, self.heading, h,
+                         self.acceleration, self.acceleration_lateral)

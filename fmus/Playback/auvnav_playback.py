@@ -24,6 +24,7 @@ class Playback(AuvnavSlave):
 
     author = "auvnav"
     description = "Replays a recorded sonar ping log (time, bearing_deg, range_ft), sample and hold (thesis WITHDATA.m)"
+    publish = {"range": "range", "bearing": "bearing", "ping_time": "ping_time"}
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -33,33 +34,17 @@ class Playback(AuvnavSlave):
         self.real("range", 0.0, causality=O, unit="ft", min=0.0, description="Range of the latest ping; 0 = no return")
         self.real("bearing", 0.0, causality=O, unit="deg", description="Bearing of the latest ping, as logged (body axes)")
         self.real("ping_time", -1.0, causality=O, unit="s", description="Log time of the ping on the outputs; -1 before the first ping")
-        self.playback = None
         self._start_time = 0.0
 
     def setup_experiment(self, start_time, *args, **kwargs):
         self._start_time = float(start_time or 0.0)
         return super().setup_experiment(start_time, *args, **kwargs)
 
-    def setup(self):
-        path = self.log_path.strip()
-        if not path:
-            path = os.path.join(self.resources or "", DEFAULT_LOG)
-        log = PingLog.read(path)
-        self.playback = Core(log, self.time_offset)
-        self.playback.step(self._start_time)    # the latest ping at or before the start
-        self._publish()
+    def make_core(self):
+        path = self.log_path.strip() or os.path.join(self.resources or "", DEFAULT_LOG)
+        playback = Core(PingLog.read(path), self.time_offset)
+        playback.step(self._start_time)    # the latest ping at or before the start
+        return playback
 
-    def step(self, t, h):
-        self.playback.step(t + h)
-        self._publish()
-
-    def _publish(self):
-        p = self.playback
-        self.range, self.bearing, self.ping_time = p.range, p.bearing, p.ping_time
-
-    def internal_state(self):
-        return self.playback.get_state() if self.playback else None
-
-    def restore_internal_state(self, state):
-        if state is not None:
-            self.playback.set_state(state)
+    def advance(self, t, h):
+        self.core.step(t + h)

@@ -8,9 +8,7 @@ The map holds axis-parallel walls only (a rectangle, lines x = c / y = c, axis-p
 A NaN on any input holds the estimate for that step and logs a warning.
 """
 
-import math
-
-from auvnav_slave import AuvnavSlave, declare_environment, declare_navigation_inputs
+from auvnav_slave import AuvnavSlave, declare_environment, declare_navigation_inputs, held
 
 from _auvnav_core.sliding import DEFAULTS, SlidingObserver2D
 
@@ -22,6 +20,10 @@ class SlidingObserver(AuvnavSlave):
 
     author = "auvnav"
     description = "Sliding-mode observer: x and y (position, velocity) pairs corrected by returns off vertical / horizontal walls (thesis Ch. V, SMOBS.m)"
+    core_class = SlidingObserver2D
+    publish = {"x": "x", "y": "y", "vx": "vx", "vy": "vy", "correction": "correction", "e1": "e1",
+               "wall": "wall", "border_x": held("tip_x"), "border_y": held("tip_y")}
+    hold_on_nan = True
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -48,28 +50,6 @@ class SlidingObserver(AuvnavSlave):
         self.real("correction", 0.0, causality=O, unit="ft/s", min=0.0, description="Magnitude of the latest sliding correction k1 |sign(e1)|")
         self.real("e1", 0.0, causality=O, unit="ft", description="Sliding error of the latest corrected pair: estimate minus measured position")
         self.real("wall", 0.0, causality=O, unit="1", description="Code (10 i + j, as the sonar's surface) of the wall the latest update used; 0 = none, both pairs dead-reckoned")
-        self.observer = None
 
-    def setup(self):
-        self.observer = SlidingObserver2D.from_parameters(self.parameter_values())
-        self._publish()
-
-    def step(self, t, h):
-        if self.nan_inputs(t):
-            return
-        self.observer.update(self.range, self.bearing, self.speed, self.heading, h, self.surface)
-        self._publish()
-
-    def _publish(self):
-        o = self.observer
-        self.x, self.y, self.vx, self.vy = o.x, o.y, o.vx, o.vy
-        self.correction, self.e1, self.wall = o.correction, o.e1, float(o.wall)
-        if not math.isnan(o.tip_x):
-            self.border_x, self.border_y = o.tip_x, o.tip_y
-
-    def internal_state(self):
-        return self.observer.get_state() if self.observer else None
-
-    def restore_internal_state(self, state):
-        if state is not None:
-            self.observer.set_state(state)
+    def advance(self, t, h):
+        self.core.update(self.range, self.bearing, self.speed, self.heading, h, self.surface)

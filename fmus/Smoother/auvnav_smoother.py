@@ -14,6 +14,7 @@ class Smoother(AuvnavSlave):
 
     author = "auvnav"
     description = "One-scan moving-average smoothing filter of the position estimate (thesis Appendix D)"
+    publish = {"x": "x", "y": "y"}
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -22,22 +23,9 @@ class Smoother(AuvnavSlave):
         self.real("y_in", 0.0, causality="input", unit="ft", description="Raw estimate, y")
         self.real("x", 0.0, causality="output", unit="ft", description="Smoothed estimate, x")
         self.real("y", 0.0, causality="output", unit="ft", description="Smoothed estimate, y")
-        self.smoother = None
 
-    def setup(self):
-        window = self.window
-        if window < 1:
-            raise ValueError(f"window must be >= 1, got {window}")
-        self.smoother = TrackSmoother(window, self.x_in, self.y_in)
-        self.x, self.y = self.smoother.x, self.smoother.y
+    def make_core(self):
+        return TrackSmoother(self.window, self.x_in, self.y_in)    # the window starts full of the first input
 
-    def step(self, t, h):
-        self.smoother.update(self.x_in, self.y_in)
-        self.x, self.y = self.smoother.x, self.smoother.y
-
-    def internal_state(self):
-        return self.smoother.get_state() if self.smoother else None
-
-    def restore_internal_state(self, state):
-        if state is not None:
-            self.smoother.set_state(state)
+    def advance(self, t, h):
+        self.core.update(self.x_in, self.y_in)

@@ -18,6 +18,8 @@ class Sonar(AuvnavSlave):
 
     author = "auvnav"
     description = "Scanning sonar with range and bearing noise, ray cast against the true world (thesis Appendix B)"
+    core_class = ScanningSonar
+    publish = {"range": "range", "bearing": "bearing", "head": "head", "surface": "surface"}
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -42,24 +44,6 @@ class Sonar(AuvnavSlave):
         self.real("bearing", D["head_start"], causality=O, unit="deg", description="Bearing of the latest ping relative to the vehicle's x-axis, with noise")
         self.real("head", D["head_start"], causality=O, unit="deg", description="Head angle for the next ping, body axes")
         self.real("surface", 0.0, causality=O, unit="1", description="Surface the beam is on: 10 i + j for world slot i, j = 0 (line, segment, circle) or a rectangle's wall 1 right, 2 top, 3 left, 4 bottom (SONARSM.m flags); 0 = nothing in range")
-        self.sonar = None
 
-    def setup(self):
-        self.sonar = ScanningSonar.from_parameters(self.parameter_values())
-        self._publish()
-
-    def step(self, t, h):
-        self.sonar.step(self.x, self.y, self.theta, h)
-        self._publish()
-
-    def _publish(self):
-        s = self.sonar
-        self.range, self.bearing, self.head = s.range, s.bearing, s.head
-        self.surface = float(s.surface)
-
-    def internal_state(self):
-        return self.sonar.get_state() if self.sonar else None
-
-    def restore_internal_state(self, state):
-        if state is not None:
-            self.sonar.set_state(state)
+    def advance(self, t, h):
+        self.core.step(self.x, self.y, self.theta, h)

@@ -16,6 +16,11 @@ class Vehicle(AuvnavSlave):
 
     author = "auvnav"
     description = "AUV horizontal-plane dynamics (thesis Eq. 2.1-2.3) with compass and velocimeter"
+    core_class = Auv
+    publish = {"x": "model.x", "y": "model.y", "v": "model.v", "theta": "model.theta", "r": "model.r",
+               "speed_measured": "speed_measured", "heading_measured": "heading_measured",
+               "rpm_applied": "rpm_applied", "rudder_applied": "rudder_applied",
+               ("acceleration", "acceleration_lateral"): Auv.acceleration}
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -55,26 +60,6 @@ class Vehicle(AuvnavSlave):
         self.real("rudder_applied", 0.0, causality=O, unit="deg", description="Rudder applied over the last step")
         self.real("acceleration", 0.0, causality=O, unit="ft/s2", description="Surge acceleration v' = -a1 v + b1 rpm, body x, noise-free (for the acceleration-measured navigator, Eq. 2.12)")
         self.real("acceleration_lateral", 0.0, causality=O, unit="ft/s2", description="Sway (centripetal) acceleration v r, body y, noise-free")
-        self.auv = None
 
-    def setup(self):
-        self.auv = Auv.from_parameters(self.parameter_values())
-        self._publish()
-
-    def step(self, t, h):
-        self.auv.step(t, h, self.rpm_command, self.rudder_command)
-        self._publish()
-
-    def _publish(self):
-        a, m = self.auv, self.auv.model
-        self.x, self.y, self.v, self.theta, self.r = m.x, m.y, m.v, m.theta, m.r
-        self.speed_measured, self.heading_measured = a.speed_measured, a.heading_measured
-        self.rpm_applied, self.rudder_applied = a.rpm_applied, a.rudder_applied
-        self.acceleration, self.acceleration_lateral = a.acceleration()
-
-    def internal_state(self):
-        return self.auv.get_state() if self.auv else None
-
-    def restore_internal_state(self, state):
-        if state is not None:
-            self.auv.set_state(state)
+    def advance(self, t, h):
+        self.core.step(t, h, self.rpm_command, self.rudder_command)

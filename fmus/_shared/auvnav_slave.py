@@ -2,27 +2,39 @@
 
 A slave script ``fmus/<Model>/auvnav_<model>.py`` subclasses :class:`AuvnavSlave`, declares its
 variables in ``__init__`` with :meth:`AuvnavSlave.real` / :meth:`~AuvnavSlave.integer` /
-:meth:`~AuvnavSlave.boolean`, builds its core objects in :meth:`~AuvnavSlave.setup` and advances
-them in :meth:`~AuvnavSlave.step`::
+:meth:`~AuvnavSlave.boolean` / :meth:`~AuvnavSlave.string`, names its core class, says which
+output shows which attribute of the core object and advances the core object in
+:meth:`~AuvnavSlave.advance`; the base builds the core object from the parameters at
+exitInitializationMode, publishes the outputs after every step and saves the core object's state
+with the FMU state (:class:`auvnav_slave_common.SlaveBase`)::
 
     from auvnav_slave import AuvnavSlave
-    from _auvnav_core.smoother import Smoother as Core
+    from _auvnav_core.sonar import DEFAULTS, ScanningSonar
 
-    class Smoother(AuvnavSlave):
-        "Moving-average smoother of the navigator's estimate (Appendix D, FILTXY.m)."
+    class Sonar(AuvnavSlave):
+        "Range and bearing of the first surface along the scanning beam (Appendix B)."
+        core_class = ScanningSonar        # ScanningSonar.from_parameters(self.parameter_values())
+        publish = {"range": "range", "bearing": "bearing"}   # output -> attribute of the core
+
         def __init__(self, **kwargs):
             super().__init__(**kwargs)
-            self.integer("window", 400, description="samples averaged", min=1)
-            self.real("x_in", 0.0, causality="input", unit="ft", description="raw x")
-            self.real("x", 0.0, causality="output", unit="ft", description="smoothed x")
-        def setup(self):
-            self.core = Core(window=self.window)      # ValueError names the parameter
-        def step(self, t, h):
-            self.x = self.core.update(self.x_in)
-        def internal_state(self):
-            return self.core                          # pickled right away by the base
-        def restore_internal_state(self, obj):
-            self.core = obj
+            self.real("range_max", DEFAULTS["range_max"], causality="parameter", unit="ft",
+                      min=0.0, description="Maximum range")
+            self.real("x", 0.0, causality="input", unit="ft", description="Vehicle x")
+            ...
+            self.real("range", 0.0, causality="output", unit="ft", description="Range")
+            ...
+
+        def advance(self, t, h):
+            self.core.step(self.x, self.y, self.theta, h)
+
+A ``publish`` value is an attribute name of the core object (dotted for a nested one,
+``"model.x"``), :func:`held` of one (the output keeps its last value while the attribute is NaN)
+or a function of the core object (a tuple of output names takes a function returning a tuple).
+``hold_on_nan = True`` skips the step (core object not advanced, outputs held, a warning logged)
+when a Real input is NaN. A slave whose core object is not ``core_class.from_parameters(...)``
+overrides :meth:`~AuvnavSlave.make_core` (the Playback reads its log there); one without a core
+object overrides :meth:`~AuvnavSlave.step` instead.
 
 Variable -> attribute rule (:func:`attr_name`): every character of the FMI name that is not an
 ASCII letter, digit or underscore becomes ``_``; a leading digit gets a ``_`` prefix, a Python
@@ -37,7 +49,7 @@ start, unit, min, max, description, attr, value_reference); ``auvnav build`` use
 units, min/max and ModelStructure into modelDescription.xml (pythonfmu writes none of these).
 Unit ``"1"`` means dimensionless by declaration; ``None`` means "no unit".
 
-Error handling, as measured with pythonfmu 0.7.0 and fmpy 0.3.32 (see the build report):
+Error handling, as measured with pythonfmu 0.7.0 and fmpy 0.3.32:
 
 * A Python exception escaping any slave method is turned by pythonfmu's C++ wrapper into
   ``fmi2Fatal`` (the wrapper also releases its reference to the Python instance). fmi2Error cannot
@@ -74,16 +86,15 @@ class whose MRO has ``Fmi2Slave`` deepest is taken, so the subclass wins over th
 
 from __future__ import annotations
 
-from abc import abstractmethod
-
 from pythonfmu import Boolean, Fmi2Slave, Integer, Real, String
 from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
 
-__all__ = ["AuvnavSlave", "attr_name", "declare_environment", "CAUSALITIES", "SLOTS", "KINDS"]
+__all__ = ["AuvnavSlave", "attr_name", "declare_environment", "declare_navigation_inputs", "held",
+           "CAUSALITIES", "SLOTS", "KINDS"]
 
 from auvnav_slave_common import (  # noqa: F401  (re-exported for the slaves)
     CAUSALITIES, KINDS, SLOTS, SlaveBase, attr_name, declare_environment, declare_navigation_inputs,
-    register_fingerprint,
+    held, register_fingerprint,
 )
 
 class AuvnavSlave(SlaveBase, Fmi2Slave):
@@ -92,8 +103,8 @@ class AuvnavSlave(SlaveBase, Fmi2Slave):
 
     The behaviour is :class:`auvnav_slave_common.SlaveBase`'s; this class adds pythonfmu's FMI 2
     variable types and status values. See the module docstring for the measured pythonfmu
-    behaviour behind these choices. Subclasses implement :meth:`step` and usually :meth:`setup`,
-    :meth:`internal_state` and :meth:`restore_internal_state`.
+    behaviour behind these choices. Subclasses set ``core_class`` and ``publish`` and implement
+    :meth:`advance` (or, without a core object, :meth:`step`).
     """
 
     _BASE_MODULE = "auvnav_slave"
@@ -128,10 +139,6 @@ class AuvnavSlave(SlaveBase, Fmi2Slave):
 
     get_real = SlaveBase._get_reals
     set_real = SlaveBase._set_reals
-
-    @abstractmethod
-    def step(self, t: float, h: float) -> bool | None:
-        """Advance from ``t`` to ``t + h`` and set the outputs (return ``False`` to discard)."""
 
 
 register_fingerprint('auvnav_slave', __file__)

@@ -20,7 +20,7 @@ FMI 3.0 terms:
 * Real -> ``Float64``, Integer -> ``Int32``, Boolean -> ``Boolean``; ``meta[name]["type"]`` keeps
   the declaration type (Real/Integer/Boolean), ``meta[name]["fmi_type"]`` has the FMI 3 one.
 * A ``time`` variable (causality independent, Float64, unit s) is registered first: fmpy refuses
-  an FMI 3 FMU without exactly one independent variable (FMI-NOTES). It is held in
+  an FMI 3 FMU without exactly one independent variable (measured with fmpy 0.3.32). It is held in
   ``self._fmi3_time`` (the attribute ``time`` stays free for slaves).
 * A failing :meth:`setup` or :meth:`step` is logged with fmi3Error status and makes every
   ``fmi3DoStep`` return fmi3Discard (pythonfmu3 maps ``do_step`` returning False to Discard),
@@ -33,17 +33,15 @@ FMI 3.0 terms:
 
 from __future__ import annotations
 
-from abc import abstractmethod
-
 from pythonfmu3 import Boolean, Fmi3Slave, Float64, Int32, String
 from pythonfmu3.enums import Fmi3Causality, Fmi3Initial, Fmi3Status, Fmi3Variability
 
-__all__ = ["AuvnavSlave", "Fmi3Slave", "attr_name", "declare_environment", "CAUSALITIES", "SLOTS",
-           "KINDS"]
+__all__ = ["AuvnavSlave", "Fmi3Slave", "attr_name", "declare_environment", "declare_navigation_inputs",
+           "held", "CAUSALITIES", "SLOTS", "KINDS"]
 
 from auvnav_slave_common import (  # noqa: F401  (re-exported for the slaves)
     CAUSALITIES, KINDS, SLOTS, SlaveBase, attr_name, declare_environment, declare_navigation_inputs,
-    register_fingerprint,
+    held, register_fingerprint,
 )
 
 _FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "String": "String"}
@@ -136,10 +134,6 @@ class AuvnavSlave(SlaveBase, Fmi3Slave):
             setattr(self, TIME_ATTR, float(value))
             return True
         return False
-
-    @abstractmethod
-    def step(self, t: float, h: float) -> bool | None:
-        """Advance from ``t`` to ``t + h`` and set the outputs (return ``False`` to discard)."""
 
 
 register_fingerprint('auvnav_slave3', __file__)

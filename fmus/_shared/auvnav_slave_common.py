@@ -1,9 +1,10 @@
 """What the FMI 2 and FMI 3 slave bases share (bundled into each FMU as ``resources/auvnav_slave_common.py``).
 
 ``auvnav_slave.py`` (pythonfmu, FMI 2.0) and ``auvnav_slave3.py`` (pythonfmu3, FMI 3.0) differ only
-in their FMI types and calls; the variable-name rule, the allowed variabilities, error
-descriptions, the ``_auvnav_core`` path fix-up, the module fingerprints behind the
-"two builds in one process" warning and :func:`declare_environment` live here once.
+in their FMI types and calls; the slave skeleton (core object from the parameters, published
+outputs, FMU state), the variable-name rule, the allowed variabilities, error descriptions, the
+``_auvnav_core`` path fix-up, the module fingerprints behind the "two builds in one process"
+warning and :func:`declare_environment` live here once.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import traceback
 from typing import Any
 
 __all__ = ["CAUSALITIES", "SLOTS", "KINDS", "SlaveBase", "attr_name", "declare_environment",
-           "declare_navigation_inputs", "register_fingerprint"]
+           "declare_navigation_inputs", "held", "register_fingerprint"]
 
 CAUSALITIES = ("parameter", "input", "output")
 
@@ -40,6 +41,7 @@ _VARIABILITIES = {
 
 _STATE_KEY = "auvnav_state"
 _STATE_VERSION = 1
+_CONVERT = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
 
 
 def attr_name(name: str) -> str:
@@ -67,6 +69,10 @@ def _where(exc: BaseException) -> str:
 
 def _describe(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc}{_where(exc)}"
+
+
+def _apply(convert, value):
+    return convert(value)
 
 def _fingerprint(files) -> str | None:
     h = hashlib.sha256()
@@ -190,6 +196,25 @@ def declare_navigation_inputs(slave) -> None:
     slave.real("heading", 0.0, causality="input", unit="deg", description="Measured heading (compass)")
 
 
+class Held:
+    """A :attr:`SlaveBase.publish` entry made by :func:`held`."""
+
+    __slots__ = ("path",)
+
+    def __init__(self, path: str):
+        self.path = path
+
+    def __repr__(self) -> str:
+        return f"held({self.path!r})"
+
+
+def held(path: str) -> Held:
+    """A :attr:`SlaveBase.publish` entry: the core object's attribute ``path``, published only when
+    it is not NaN, so the output holds its last value otherwise (the navigators' border point,
+    NaN for a ping without a return)."""
+    return Held(path)
+
+
 def register_fingerprint(module_name: str, path: str) -> None:
     """Record the fingerprint of a base module as loaded in this process (see _check_shadowing)."""
     fp = _fingerprint([os.path.abspath(path)])
@@ -199,8 +224,22 @@ def register_fingerprint(module_name: str, path: str) -> None:
 
 class SlaveBase:
     """The behaviour both bases share, mixed in before pythonfmu's Fmi2Slave / pythonfmu3's
-    Fmi3Slave: declared variables with metadata, setup/step hooks, error logging that never kills
-    the instance, FMU state with hidden state, cached Real access, the module cache check.
+    Fmi3Slave: declared variables with metadata, the slave skeleton, error logging that never
+    kills the instance, FMU state with hidden state, cached Real access, the module cache check.
+
+    The skeleton: a slave declares its variables in ``__init__``, names its core class in
+    :attr:`core_class`, says which output shows which attribute of the core object in
+    :attr:`publish` and advances the core object in :meth:`advance`. The base does the rest:
+
+    * :meth:`setup` (at exitInitializationMode): ``self.core = self.make_core()``, by default
+      ``core_class.from_parameters(self.parameter_values())``, then :meth:`publish_outputs`;
+    * :meth:`step`: skip the step if :attr:`hold_on_nan` and a Real input is NaN
+      (:meth:`nan_inputs`), else :meth:`advance` and :meth:`publish_outputs`;
+    * :meth:`internal_state` / :meth:`restore_internal_state`: the core object's
+      ``get_state()`` / ``set_state(state)``.
+
+    A slave without a core object (a test fixture) overrides :meth:`step` (and :meth:`setup`,
+    :meth:`internal_state`, :meth:`restore_internal_state` as needed) instead.
 
     A version supplies ``_BASE_MODULE`` (its module name), ``_STATUS`` ({"ok", "warning",
     "error"} -> its status enum values) and :meth:`_make_variable`; it may override
@@ -211,11 +250,25 @@ class SlaveBase:
     _BASE_MODULE = "auvnav_slave"
     _STATUS: dict = {}
 
+    #: the core class: :meth:`make_core` calls ``core_class.from_parameters(parameter_values())``
+    core_class: Any = None
+    #: output name -> what it shows of the core object: an attribute name (dotted for a nested
+    #: one, ``"model.x"``), :func:`held` of one (not published while NaN), or a function of the core
+    #: object; a tuple of output names takes a function that returns a tuple of values
+    publish: dict = {}
+    #: skip a step whose Real inputs hold a NaN (the core object is not advanced, the outputs hold)
+    hold_on_nan = False
+
     def _init_common(self) -> None:
         self.meta: dict[str, dict[str, Any]] = {}
         self._real_cache: dict[tuple, tuple] = {}
         self._attr_by_vr: dict[int, str] = {}
         self._failure: str | None = None
+        self._publishers: tuple | None = None
+        self.core: Any = None
+        cls = type(self)
+        if cls.step is SlaveBase.step and cls.advance is SlaveBase.advance:
+            raise TypeError(f"{cls.__name__} must implement advance(t, h) (or step(t, h))")
 
     def _describe_from_doc(self) -> None:
         """The model description from the class docstring's first paragraph, if none is set."""
@@ -388,23 +441,100 @@ class SlaveBase:
         """Log ``msg`` with Error status, category logStatusError."""
         self.log(str(msg).replace("%", "%%"), self._STATUS["error"], "logStatusError")
 
-    # ------------------------------------------------------------------ subclass hooks
-    def setup(self) -> None:
-        """Build the core objects from the parameters (called at exitInitializationMode).
+    # ------------------------------------------------------------------ the slave skeleton
+    def make_core(self) -> Any:
+        """The core object for the current parameters: ``core_class.from_parameters(
+        self.parameter_values())`` (None without a core class). Override for anything else (a
+        file to read, an input's initial value); raise ``ValueError`` naming the parameter for
+        out-of-range values."""
+        if self.core_class is None:
+            return None
+        return self.core_class.from_parameters(self.parameter_values())
 
-        Raise ``ValueError`` naming the parameter for out-of-range values.
-        """
+    def setup(self) -> None:
+        """Build the core object from the parameters and publish the outputs: one step, called at
+        exitInitializationMode. It may be called again (it starts over from the current
+        parameters), so that a host reading outputs in Initialization Mode can get them early."""
+        self.core = self.make_core()
+        self.publish_outputs()
+
+    def advance(self, t: float, h: float) -> None:
+        """Advance the core object from ``t`` to ``t + h`` (the slave's part)."""
+        raise NotImplementedError(f"{type(self).__name__} must implement advance(t, h)")
 
     def step(self, t: float, h: float) -> bool | None:
         """Advance from ``t`` to ``t + h`` and set the outputs (return ``False`` to discard)."""
-        raise NotImplementedError(f"{type(self).__name__} must implement step(t, h)")
-
-    def internal_state(self) -> Any:
-        """Hidden state (core objects, RNG state, buffers) for the FMU state; must be picklable."""
+        if self.hold_on_nan and self.nan_inputs(t):
+            return None
+        self.advance(t, h)
+        self.publish_outputs()
         return None
 
-    def restore_internal_state(self, obj: Any) -> None:
-        """Restore what :meth:`internal_state` returned (a fresh unpickled copy)."""
+    def publish_outputs(self) -> None:
+        """Set the outputs from the core object as :attr:`publish` says (nothing without one)."""
+        core = self.core
+        if core is None:
+            return
+        groups, calls, helds = self._publishers or self._compile_publish()
+        d = self.__dict__
+        for names, getter, single, convert in groups:
+            values = getter(core)
+            d.update(zip(names, map(convert, (values,) if single else values)))
+        for names, func, converts in calls:
+            d.update(zip(names, map(_apply, converts, func(core))))
+        for name, get, convert in helds:
+            value = get(core)
+            if value == value:
+                d[name] = convert(value)
+
+    def _compile_publish(self) -> tuple:
+        """:attr:`publish` as getters, once per instance; every name must be a declared output.
+        Attribute outputs are read with one ``operator.attrgetter`` per output type."""
+        cls = type(self).__name__
+        outputs = {n: m for n, m in self.meta.items() if m["causality"] == "output"}
+
+        def target(name):
+            m = outputs.get(name)
+            if m is None:
+                raise ValueError(f"{cls}.publish names {name!r}, which is not a declared output "
+                                 f"(outputs: {', '.join(outputs) or 'none'})")
+            return m["attr"], _CONVERT[m["type"]]
+
+        by_type: dict = {}
+        calls, helds = [], []
+        for key, what in self.publish.items():
+            targets = [target(k) for k in (key if isinstance(key, tuple) else (key,))]
+            if isinstance(key, tuple) and not callable(what):
+                raise ValueError(f"{cls}.publish[{key!r}]: several outputs need a function that returns "
+                                 f"their values, got {what!r}")
+            if isinstance(what, Held):
+                helds.append((targets[0][0], operator.attrgetter(what.path), targets[0][1]))
+            elif isinstance(what, str):
+                by_type.setdefault(targets[0][1], []).append((targets[0][0], what))
+            elif callable(what):
+                func = what if isinstance(key, tuple) else (lambda core, _f=what: (_f(core),))
+                calls.append((tuple(a for a, _ in targets), func, tuple(c for _, c in targets)))
+            else:
+                raise ValueError(f"{cls}.publish[{key!r}]: expected an attribute name, held(name) or a "
+                                 f"function of the core object, got {what!r}")
+        groups = tuple((tuple(a for a, _ in pairs), operator.attrgetter(*(w for _, w in pairs)),
+                        len(pairs) == 1, convert) for convert, pairs in by_type.items())
+        self._publishers = (groups, tuple(calls), tuple(helds))
+        return self._publishers
+
+    def internal_state(self) -> Any:
+        """Hidden state for the FMU state, picklable: the core object's ``get_state()`` (None
+        before setup)."""
+        return None if self.core is None else self.core.get_state()
+
+    def restore_internal_state(self, state: Any) -> None:
+        """Restore what :meth:`internal_state` returned (a fresh unpickled copy); builds the core
+        object first if this instance has none yet (a state restored before initialization)."""
+        if state is None:
+            return
+        if self.core is None:
+            self.core = self.make_core()
+        self.core.set_state(state)
 
     @property
     def failed(self) -> str | None:
