@@ -59,8 +59,7 @@ from __future__ import annotations
 
 import math
 
-from .environment import Circle, Environment, Rectangle
-from .sonar import POOL, slot_defaults, slots_from_parameters
+from .environment import POOL, Circle, Environment, Rectangle, slot_defaults
 
 _DEG = math.pi / 180.0
 _MIN_SPEED_SIGMA = 1e-3      # ft/s: keeps the along-track R > 0 when the vehicle stands still
@@ -346,7 +345,7 @@ class EkfNavigator:
     def from_parameters(cls, p: dict) -> "EkfNavigator":
         """From the EkfNavigator FMU's parameter names; missing names take DEFAULTS."""
         q = {**DEFAULTS, **p}
-        env = Environment.from_slots(slots_from_parameters(q, "map"), "map")
+        env = Environment.from_parameters(q, "map")
         return cls(env, **{k: q[k] for k in PARAMETERS})
 
 

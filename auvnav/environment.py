@@ -16,7 +16,10 @@ kind  primitive                    parameters                              P(x, 
 4     rectangle (pool)             corners (a, b), (c, d)                  (x-a)(x-c)(y-b)(y-d)
 ====  ===========================  ======================================  ======================
 
-``evaluate`` works on floats and on numpy arrays alike (plain arithmetic only).
+``evaluate`` works on floats and on numpy arrays alike (plain arithmetic only). The FMU parameters
+of slot i are named ``<prefix>[i].kind`` and ``<prefix>[i].a`` .. ``.d`` (prefix ``world`` for the
+sonar's true world, ``map`` for a navigator's map): :func:`slots_from_parameters`,
+:func:`slot_defaults`, :meth:`Environment.from_parameters`.
 """
 
 from __future__ import annotations
@@ -223,5 +226,31 @@ class Environment:
             b = b * v
         return b, bx, by
 
+    @classmethod
+    def from_parameters(cls, q: dict, prefix: str) -> "Environment":
+        """From FMU parameters named prefix[i].kind, prefix[i].a, ... (missing: 0, an empty slot)."""
+        return cls.from_slots(slots_from_parameters(q, prefix), prefix)
+
     def __repr__(self) -> str:
         return f"Environment({list(self.primitives)})"
+
+
+SLOT_FIELDS = ("kind", "a", "b", "c", "d")
+
+
+def slots_from_parameters(q: dict, prefix: str):
+    """[(kind, a, b, c, d)] from parameters named prefix[i].kind, prefix[i].a, ... (i = 1..8)."""
+    return [tuple(q.get(f"{prefix}[{i}].{f}", 0) for f in SLOT_FIELDS) for i in range(1, SLOTS + 1)]
+
+
+def slot_defaults(prefix: str, environment: Environment) -> dict:
+    """Parameter values prefix[i].kind/a/b/c/d for an environment."""
+    out = {}
+    for i, slot in enumerate(environment.to_slots(), 1):
+        for f, v in zip(SLOT_FIELDS, slot):
+            out[f"{prefix}[{i}].{f}"] = int(v) if f == "kind" else float(v)
+    return out
+
+
+#: the 12 x 12 ft pool of the thesis's pool experiment (Ch. III, Fig. 3.1): the default world and map
+POOL = Environment.from_slots([(4, 0.0, 0.0, 12.0, 12.0)], "world")

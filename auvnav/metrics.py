@@ -1,4 +1,6 @@
-"""Figures of merit of a run: position error of an estimate against the actual track."""
+"""Figures of merit of a run: position error of an estimate against the actual track, and, for a
+run on recorded pings without a track (pool-data, Fig. 3.3, 3.4), how the estimated border points
+cluster on the pool's walls."""
 
 from __future__ import annotations
 
@@ -30,7 +32,7 @@ def convergence_time(t, error, threshold: float) -> float:
 
 def track_distance(x_true, y_true, x_est, y_est):
     """For each estimated point, the distance to the nearest point of the actual track: how a
-    lagging smoothed track is judged (DIGEST 7), independent of the time alignment."""
+    lagging smoothed track is judged (it lags by about 4.5 s, App. D), independent of the time alignment."""
     xt, yt = np.asarray(x_true), np.asarray(y_true)
     xe, ye = np.asarray(x_est), np.asarray(y_est)
     out = np.empty(len(xe))
@@ -59,6 +61,23 @@ def summary(t, x_true, y_true, x_est, y_est, scan: float = 9.0, correction=None)
     return out
 
 
+def run_summary(result) -> dict:
+    """:func:`summary` of a run's ``navigator.x/y`` against ``vehicle.x/y`` (with
+    ``navigator.correction`` if recorded) and, with a smoother, ``smoothed_track_distance_rms``: the
+    RMS distance of ``smoother.x/y`` to the actual track after the first scan. ``result`` maps
+    column names to arrays (a results file's ``component.variable`` columns and ``time``); {} for
+    a run without a vehicle and a navigator."""
+    if not all(c in result for c in ("vehicle.x", "vehicle.y", "navigator.x", "navigator.y")):
+        return {}
+    t = result["time"]
+    out = summary(t, result["vehicle.x"], result["vehicle.y"], result["navigator.x"], result["navigator.y"],
+                  correction=result["navigator.correction"] if "navigator.correction" in result else None)
+    if "smoother.x" in result:
+        d = track_distance(result["vehicle.x"], result["vehicle.y"], result["smoother.x"], result["smoother.y"])
+        out["smoothed_track_distance_rms"] = rms_after(t, d, SCAN)
+    return out
+
+
 SCAN = 9.0          # one 360-deg sonar scan [s]
 THRESHOLD = 0.3     # convergence threshold [ft]
 
@@ -81,3 +100,28 @@ def figures_of_merit(t, x_true, y_true, x_est, y_est, correction=None, threshold
         if np.any(c > 0):
             out["first_correction"] = float(t[np.argmax(c > 0)])
     return out
+
+
+def wall_distance(x, y, x1: float, y1: float, x2: float, y2: float):
+    """Distance of points (floats or numpy arrays) to the nearest wall line of the rectangle
+    (x1, y1)-(x2, y2): how close estimated border points cluster on a pool's walls."""
+    return np.minimum.reduce([np.abs(np.asarray(x, dtype=float) - x1), np.abs(np.asarray(x, dtype=float) - x2),
+                              np.abs(np.asarray(y, dtype=float) - y1), np.abs(np.asarray(y, dtype=float) - y2)])
+
+
+def estimate_walls(bx, by, bin_width: float = 0.1):
+    """The pool's walls as the border points show them, with no map: the densest bin of the border
+    points' x below and above their median (left, right wall) and the same for y (bottom, top).
+    Returns (left, bottom, right, top) [ft]."""
+    bx = np.asarray(bx, dtype=float)
+    by = np.asarray(by, dtype=float)
+
+    def mode(v):
+        v = v[np.isfinite(v)]
+        edges = np.arange(v.min(), v.max() + 2 * bin_width, bin_width)
+        counts, edges = np.histogram(v, edges)
+        i = int(np.argmax(counts))
+        return 0.5 * (edges[i] + edges[i + 1])
+
+    mx, my = np.median(bx), np.median(by)
+    return mode(bx[bx < mx]), mode(by[by < my]), mode(bx[bx >= mx]), mode(by[by >= my])

@@ -48,9 +48,8 @@ from __future__ import annotations
 
 import math
 
-from .environment import Circle, Environment, Line, Rectangle, Segment
+from .environment import POOL, Circle, Environment, Line, Rectangle, Segment, slot_defaults
 from .potential import Potential, TablePotential
-from .sonar import POOL, slot_defaults, slots_from_parameters
 
 WEIGHT_PLAIN = 0
 WEIGHT_WALL = 1
@@ -193,7 +192,7 @@ class LmsNavigator:
     def from_parameters(cls, p: dict) -> "LmsNavigator":
         """From the Navigator FMU's parameter names (docs/interfaces.md); missing names take DEFAULTS."""
         q = {**DEFAULTS, **p}
-        env = Environment.from_slots(slots_from_parameters(q, "map"), "map")
+        env = Environment.from_parameters(q, "map")
         potential = Potential(env, q["lambda"])
         if q["table"]:
             potential = TablePotential.for_map(potential, q["table_step"], q["table_margin"],

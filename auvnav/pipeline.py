@@ -1,7 +1,8 @@
 """The navigation chain run in-process, without FMUs: vehicle -> sonar -> navigator -> smoother
 (Fig. 1.2), stepped in the same order and with the same semantics as the co-simulation master's
 Gauss-Seidel mode, so the two give the same numbers. The reference for the benchmarks and for
-the co-simulation's regression tests.
+the co-simulation's regression tests. Parameters are FMU-style dicts, component -> {variable:
+value}, with the components named as in the systems: vehicle, sonar, navigator, smoother.
 """
 
 from __future__ import annotations
@@ -10,15 +11,29 @@ import math
 
 import numpy as np
 
-from .navigator import LmsNavigator
+from .environment import Environment
+from .navigator import DEFAULTS as NAVIGATOR_DEFAULTS, LmsNavigator
 from .smoother import TrackSmoother
-from .sonar import ScanningSonar
+from .sonar import DEFAULTS as SONAR_DEFAULTS, ScanningSonar
 from .vehicle import Auv
 
 COLUMNS = ("vehicle.x", "vehicle.y", "vehicle.v", "vehicle.theta", "vehicle.r",
            "vehicle.speed_measured", "vehicle.heading_measured",
            "sonar.range", "sonar.bearing", "navigator.x", "navigator.y",
            "navigator.border_x", "navigator.border_y", "smoother.x", "smoother.y")
+
+
+def environments(params: dict) -> tuple[Environment | None, Environment | None]:
+    """(true world, modeled map) of a run: the sonar's ``world[i]`` and the navigator's ``map[i]``
+    slots over their FMUs' defaults; None for slots that do not describe an environment."""
+
+    def env(component, prefix, defaults):
+        try:
+            return Environment.from_parameters({**defaults, **params.get(component, {})}, prefix)
+        except ValueError:
+            return None
+
+    return env("sonar", "world", SONAR_DEFAULTS), env("navigator", "map", NAVIGATOR_DEFAULTS)
 
 
 class NavigationChain:

@@ -17,8 +17,6 @@ from __future__ import annotations
 import bisect
 import math
 
-import numpy as np
-
 HEADER = ("time", "bearing_deg", "range_ft")
 #: tolerance on "at or before the step's end" (float sums of the step size)
 TIME_TOL = 1e-9
@@ -133,29 +131,3 @@ class Playback:
 
     def set_state(self, state) -> None:
         self.range, self.bearing, self.ping_time, self.index = state
-
-
-# ----------------------------------------------------------------------------- figures of merit
-def wall_distance(x, y, x1: float, y1: float, x2: float, y2: float):
-    """Distance of points (floats or numpy arrays) to the nearest wall line of the rectangle
-    (x1, y1)-(x2, y2): how close estimated border points cluster on a pool's walls."""
-    return np.minimum.reduce([np.abs(np.asarray(x, dtype=float) - x1), np.abs(np.asarray(x, dtype=float) - x2),
-                              np.abs(np.asarray(y, dtype=float) - y1), np.abs(np.asarray(y, dtype=float) - y2)])
-
-
-def estimate_walls(bx, by, bin_width: float = 0.1):
-    """The pool's walls as the border points show them, with no map: the densest bin of the border
-    points' x below and above their median (left, right wall) and the same for y (bottom, top).
-    Returns (left, bottom, right, top) [ft]."""
-    bx = np.asarray(bx, dtype=float)
-    by = np.asarray(by, dtype=float)
-
-    def mode(v):
-        v = v[np.isfinite(v)]
-        edges = np.arange(v.min(), v.max() + 2 * bin_width, bin_width)
-        counts, edges = np.histogram(v, edges)
-        i = int(np.argmax(counts))
-        return 0.5 * (edges[i] + edges[i + 1])
-
-    mx, my = np.median(bx), np.median(by)
-    return mode(bx[bx < mx]), mode(by[by < my]), mode(bx[bx >= mx]), mode(by[by >= my])

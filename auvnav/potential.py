@@ -166,3 +166,40 @@ class TablePotential:
         for t in (self._v, self._vx, self._vy):
             out.append(w00 * t[k00] + w01 * t[k00 + 1] + w10 * t[k10] + w11 * t[k10 + 1])
         return out[0], out[1], out[2]
+
+
+# ----------------------------------------------------------------------------- CORRCALC.m
+def correction_numbers(lam: float, mu: float, y: float = 6.0, span: float = 3.0, step: float = 0.005):
+    """CORRCALC.m (flag 1, x-correction; Fig. 2.5): the correction factor mu V dV/dx along y = ``y``
+    across the x = 12 ft wall of the 12 x 12 ft pool map (VGRAD.m), on [12 - span, 12 + span], and
+    the width of the attractive region around the wall, taken as the distance between the
+    correction's two extrema either side of it (between them the correction grows with the
+    error, beyond them it fades away).
+
+    Returns (x, correction, {"lambda", "mu", "peak_correction", "width", "peak_at"}); ValueError
+    naming ``lambda``, ``mu`` or ``span`` for a value out of range.
+    """
+    from .environment import Rectangle
+
+    if not (math.isfinite(lam) and lam > 0):
+        raise ValueError(f"lambda must be > 0, got {lam}")
+    if not (math.isfinite(mu) and mu >= 0):
+        raise ValueError(f"mu must be >= 0, got {mu}")
+    if not (math.isfinite(span) and span > 0):
+        raise ValueError(f"span must be > 0, got {span}")
+    pot = Potential(Environment([Rectangle(0.0, 0.0, 12.0, 12.0)]), lam)
+    x = np.arange(12.0 - span, 12.0 + span + step / 2, step)
+    v, vx, _ = pot.value_and_gradient(x, np.full_like(x, y))
+    corr = mu * v * vx
+    inside, outside = x <= 12.0, x >= 12.0
+    i_in = int(np.argmax(np.abs(np.where(inside, corr, 0.0))))
+    i_out = int(np.argmax(np.abs(np.where(outside, corr, 0.0))))
+    width = float(x[i_out] - x[i_in])
+    return x, corr, {"lambda": lam, "mu": mu, "peak_correction": float(np.max(np.abs(corr))), "width": width,
+                     "peak_at": (float(x[i_in]), float(x[i_out]))}
+
+
+def width_curve(lams, span: float = 6.0):
+    """Attractive-region width against lambda (Fig. 2.5) across the pool's x = 12 wall at y = 6."""
+    return np.array([correction_numbers(float(l), 1.0, span=span, step=min(0.002, 1e-4 * float(l)))[2]["width"]
+                     for l in lams])

@@ -33,8 +33,8 @@ from __future__ import annotations
 
 import math
 
-from .environment import Environment, Line, Rectangle, Segment, make_primitive
-from .sonar import RECTANGLE_WALL_CODES, slot_defaults, slots_from_parameters
+from .environment import Environment, Line, Rectangle, Segment, make_primitive, slot_defaults, slots_from_parameters
+from .sonar import RECTANGLE_WALL_CODES
 
 AXIS_X, AXIS_Y = 0, 1
 WALL_INFERRED, WALL_FROM_SONAR = 0, 1

@@ -32,7 +32,7 @@ import math
 from dataclasses import dataclass
 
 
-from .environment import SLOTS, Environment, Rectangle
+from .environment import POOL, Environment, Rectangle, slot_defaults, slots_from_parameters
 from .noise import GaussianNoise, UniformNoise
 
 STREAM_RANGE = 21
@@ -195,22 +195,6 @@ class ScanningSonar:
                                  q["p_dropout"])
         return cls(world, params, int(q["seed"]), ids)
 
-
-def slots_from_parameters(q: dict, prefix: str):
-    """[(kind, a, b, c, d)] from parameters named prefix[i].kind, prefix[i].a, ... (i = 1..8)."""
-    return [tuple(q.get(f"{prefix}[{i}].{f}", 0) for f in ("kind", "a", "b", "c", "d")) for i in range(1, SLOTS + 1)]
-
-
-def slot_defaults(prefix: str, environment: Environment) -> dict:
-    """Parameter values prefix[i].kind/a/b/c/d for an environment."""
-    out = {}
-    for i, slot in enumerate(environment.to_slots(), 1):
-        for f, v in zip(("kind", "a", "b", "c", "d"), slot):
-            out[f"{prefix}[{i}].{f}"] = int(v) if f == "kind" else float(v)
-    return out
-
-
-POOL = Environment.from_slots([(4, 0.0, 0.0, 12.0, 12.0)], "world")
 
 #: Defaults of the Sonar FMU's parameters: the 12 x 12 ft pool, ST1000 noise figures.
 DEFAULTS = {**slot_defaults("world", POOL),

@@ -10,7 +10,7 @@ from auvnav.cosim.master import CosimError, simulate_system
 from auvnav.environment import Circle, Environment, Line, Rectangle
 from auvnav.navigator import LmsNavigator, surface_weights
 from auvnav.potential import Potential, TablePotential, map_bounds
-from auvnav.commands.scenarios import correction_numbers
+from auvnav.potential import correction_numbers
 
 from pathlib import Path
 

@@ -19,7 +19,8 @@ from auvnav.cosim.master import CosimError, simulate_system
 from auvnav.cosim.paths import FMUS_DIR
 from auvnav.environment import Circle, Environment, Rectangle
 from auvnav.metrics import rms_after, track_distance
-from auvnav.playback import Playback, PingLog, estimate_walls, format_log, wall_distance
+from auvnav.metrics import estimate_walls, wall_distance
+from auvnav.playback import Playback, PingLog, format_log
 from auvnav.sonar import ScanningSonar, SonarParameters
 
 REPO = Path(__file__).resolve().parents[1]

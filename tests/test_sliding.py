@@ -18,7 +18,8 @@ from auvnav.cosim.master import CosimError, simulate_system
 from auvnav.environment import Environment, Rectangle
 from auvnav.metrics import convergence_time, position_error, rms_after, track_distance
 from auvnav.sliding import (AXIS_X, AXIS_Y, SlidingObserver1D, SlidingObserver2D, map_walls)
-from auvnav.sonar import ScanningSonar, SonarParameters, slots_from_parameters
+from auvnav.environment import slots_from_parameters
+from auvnav.sonar import ScanningSonar, SonarParameters
 
 REPO = Path(__file__).resolve().parents[1]
 SLIDING_1D = REPO / "systems" / "sliding-1d"

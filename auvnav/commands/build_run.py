@@ -32,14 +32,13 @@ def cmd_build(args) -> int:
 
 
 def print_summary(result, file=sys.stdout) -> dict:
-    """The figures of merit of a navigation run (nothing for other runs) and the timings."""
-    from ..metrics import rms_after, summary, track_distance
+    """Print the figures of merit of a navigation run (:func:`auvnav.metrics.run_summary`; nothing
+    for other runs) and the timings; returns the figures."""
+    from ..metrics import run_summary
 
     t = result["time"]
-    fig = {}
-    if all(c in result for c in ("vehicle.x", "vehicle.y", "navigator.x", "navigator.y")):
-        fig = summary(t, result["vehicle.x"], result["vehicle.y"], result["navigator.x"], result["navigator.y"],
-                      correction=result["navigator.correction"] if "navigator.correction" in result else None)
+    fig = run_summary(result)
+    if fig:
         print(f"  start error             {fig['start_error']:.3f} ft", file=file)
         print(f"  RMS error after 1 scan  {fig['rms_after_1_scan']:.3f} ft  (t >= 9 s)", file=file)
         print(f"  RMS error after 2 scans {fig['rms_after_2_scans']:.3f} ft  (t >= 18 s)", file=file)
@@ -47,9 +46,7 @@ def print_summary(result, file=sys.stdout) -> dict:
         settle = fig["settling_time"]
         print(f"  settling time           " + ("never" if settle != settle else f"{settle:.2f} s")
               + "  (the error's 1-s running median stays <= 0.3 ft from then on)", file=file)
-        if "smoother.x" in result:
-            d = track_distance(result["vehicle.x"], result["vehicle.y"], result["smoother.x"], result["smoother.y"])
-            fig["smoothed_track_distance_rms"] = rms_after(t, d, 9.0)
+        if "smoothed_track_distance_rms" in fig:
             print(f"  smoothed: RMS distance to the actual track after 1 scan "
                   f"{fig['smoothed_track_distance_rms']:.3f} ft", file=file)
     m = result.meta

@@ -1,4 +1,5 @@
-"""``auvnav identify RESULTS.csv``: the vehicle's parameters from a run (PARAMEST.m, Appendix A)."""
+"""``auvnav identify RESULTS.csv``: the vehicle's parameters from a run (PARAMEST.m, Appendix A;
+:func:`auvnav.cosim.identify.identify_file`, the figure :mod:`auvnav.viz.identify`)."""
 
 from __future__ import annotations
 
@@ -6,64 +7,15 @@ import json
 import sys
 from pathlib import Path
 
+from ..cosim.identify import COLUMNS
 from . import UsageError
-
-COLUMNS = {"speed": "vehicle.v", "rpm": "vehicle.rpm_applied", "rate": "vehicle.r",
-           "rudder": "vehicle.rudder_applied"}
-
-
-def identify_file(path, columns: dict | None = None, keep_history: bool = False) -> dict:
-    """{"speed": ArxFit, "heading_rate": ArxFit, "columns": ..., "file": ...} of a results CSV."""
-    from ..cosim.results import Result
-    from ..identify import identify_vehicle
-
-    path = Path(path)
-    if not path.is_file():
-        raise UsageError(f"{path}: no such results file")
-    cols = {**COLUMNS, **(columns or {})}
-    try:
-        result = Result.read_csv(path)
-    except ValueError as e:
-        raise ValueError(f"{path}: cannot read the results: {e}") from None
-    missing = [c for c in cols.values() if c not in result]
-    if missing:
-        have = ", ".join(n for n in result.columns if n.startswith("vehicle.")) or "none"
-        raise ValueError(f"{path}: no column {', '.join(repr(m) for m in missing)} (vehicle columns: {have}); "
-                         f"record the vehicle's v, r, rpm_applied and rudder_applied connectors, or name the "
-                         f"columns with --speed/--rpm/--rate/--rudder")
-    try:
-        fits = identify_vehicle(result.time, result[cols["speed"]], result[cols["rpm"]], result[cols["rate"]],
-                                result[cols["rudder"]], keep_history=keep_history)
-    except ValueError as e:
-        raise ValueError(f"{path}: {e}") from None
-    return {**fits, "columns": cols, "file": str(path), "time": result.time}
-
-
-def _plot(fits: dict, out: Path) -> Path:
-    """PARAMEST.m's Fig. A.2: the discrete parameters against time."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    t = fits["time"][1:]
-    fig, axes = plt.subplots(2, 2, figsize=(9, 6), sharex=True)
-    for row, key in enumerate(("speed", "heading_rate")):
-        hist = fits[key].history
-        for col, (i, name) in enumerate(((0, "a"), (1, "b"))):
-            ax = axes[row][col]
-            ax.plot(t[:len(hist)], [h[i] for h in hist], color="tab:blue")
-            ax.set(title=f"{key.replace('_', ' ')}: discrete {name}", xlabel="time (s)")
-            ax.grid(True, alpha=0.3)
-    fig.suptitle("RLS parameter trajectories (PARAMEST.m, Fig. A.2)")
-    fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
 
 
 def cmd_identify(args) -> int:
+    from ..cosim.identify import identify_file
+
+    if not Path(args.results).is_file():
+        raise UsageError(f"{args.results}: no such results file")
     columns = {k: getattr(args, k) for k in COLUMNS if getattr(args, k)}
     fits = identify_file(args.results, columns, keep_history=bool(args.plot))
     s, h = fits["speed"], fits["heading_rate"]
@@ -82,7 +34,9 @@ def cmd_identify(args) -> int:
         print(f"a2 = {h.a_c:.6g} 1/s")
         print(f"b2 = {h.b_c:.6g} 1/s2")
     if args.plot:
-        print(f"wrote {_plot(fits, Path(args.plot))}", file=sys.stderr if args.json else sys.stdout)
+        from ..viz.identify import parameter_trajectories
+
+        print(f"wrote {parameter_trajectories(fits, args.plot)}", file=sys.stderr if args.json else sys.stdout)
     return 0
 
 

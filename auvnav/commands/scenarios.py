@@ -1,25 +1,20 @@
 """``auvnav plot-map SYSTEM`` (the potential function of a system's map, Fig. 2.1/2.2, 3.9,
-4.1/4.2, 4.7/4.8) and ``auvnav correction --lambda L --mu M`` (CORRCALC.m, Fig. 2.5).
-
-The figures of merit of the scenario readmes and tests are :func:`auvnav.metrics.figures_of_merit`.
+4.1/4.2, 4.7/4.8) and ``auvnav correction --lambda L --mu M`` (CORRCALC.m, Fig. 2.5: the numbers
+are :func:`auvnav.potential.correction_numbers`, the figure :func:`auvnav.viz.maps.correction_figure`).
 """
 
 from __future__ import annotations
 
-import math
-import sys
 from pathlib import Path
 
 import numpy as np
 
 from . import UsageError, run_parameters, system_path
 
-from ..metrics import SCAN, THRESHOLD, figures_of_merit  # noqa: F401  (re-exported)
-
 
 def _map_of(system_arg, overrides):
     from ..cosim import ssp
-    from ..viz.navigation import environments
+    from ..pipeline import environments
 
     path = system_path(system_arg)
     try:
@@ -54,43 +49,14 @@ def cmd_plot_map(args) -> int:
     return 0
 
 
-def correction_numbers(lam: float, mu: float, y: float = 6.0, span: float = 3.0, step: float = 0.005):
-    """CORRCALC.m (flag 1, x-correction): the correction factor mu V dV/dx along y = ``y`` across
-    the x = 12 ft wall of the 12 x 12 ft pool map (VGRAD.m), on [12 - span, 12 + span], and the width
-    of the attractive region around the wall, taken as the distance between the correction's two
-    extrema either side of it (between them the correction grows with the error, beyond them it
-    fades away)."""
-    from ..environment import Environment, Rectangle
-    from ..potential import Potential
-
-    if not (math.isfinite(lam) and lam > 0):
-        raise UsageError(f"--lambda must be > 0, got {lam}")
-    if not (math.isfinite(mu) and mu >= 0):
-        raise UsageError(f"--mu must be >= 0, got {mu}")
-    if not (math.isfinite(span) and span > 0):
-        raise UsageError(f"--span must be > 0, got {span}")
-    pot = Potential(Environment([Rectangle(0.0, 0.0, 12.0, 12.0)]), lam)
-    x = np.arange(12.0 - span, 12.0 + span + step / 2, step)
-    v, vx, _ = pot.value_and_gradient(x, np.full_like(x, y))
-    corr = mu * v * vx
-    inside, outside = x <= 12.0, x >= 12.0
-    i_in = int(np.argmax(np.abs(np.where(inside, corr, 0.0))))
-    i_out = int(np.argmax(np.abs(np.where(outside, corr, 0.0))))
-    width = float(x[i_out] - x[i_in])
-    return x, corr, {"lambda": lam, "mu": mu, "peak_correction": float(np.max(np.abs(corr))), "width": width,
-                     "peak_at": (float(x[i_in]), float(x[i_out]))}
-
-
-def width_curve(lams, span: float = 6.0):
-    """Attractive-region width against lambda (Fig. 2.5) across the pool's x = 12 wall at y = 6."""
-    return np.array([correction_numbers(float(l), 1.0, span=span, step=min(0.002, 1e-4 * float(l)))[2]["width"]
-                     for l in lams])
-
-
 def cmd_correction(args) -> int:
+    from ..potential import correction_numbers, width_curve
     from ..viz.maps import correction_figure
 
-    x, corr, num = correction_numbers(args.lam, args.mu, span=args.span)
+    try:
+        x, corr, num = correction_numbers(args.lam, args.mu, span=args.span)
+    except ValueError as e:         # names lambda, mu or span: the options --lambda, --mu, --span
+        raise UsageError(f"--{e}") from None
     lams = np.geomspace(1.0, 2000.0, 25)
     widths = width_curve(lams)
     print(f"lambda {num['lambda']:g}, mu {num['mu']:g} (across the x = 12 ft wall of the 12 x 12 ft pool map, y = 6 ft)")

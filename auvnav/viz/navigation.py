@@ -9,6 +9,7 @@ import numpy as np  # noqa: E402
 
 from ..environment import Circle, Environment, Line, Rectangle, Segment  # noqa: E402
 from ..metrics import position_error, track_distance  # noqa: E402
+from ..pipeline import environments  # noqa: E402
 from . import save_figure  # noqa: E402
 
 
@@ -126,7 +127,7 @@ def navigation_figures(result, out_dir, *, world: Environment | None = None, map
     fig, ax = plt.subplots(figsize=(8, 4))
     ax.plot(t, position_error(t, xa, ya, xe, ye), color="tab:red", lw=0.8, label="raw estimate")
     if "smoother.x" in result:
-        # the smoothed track lags by about 4.5 s: judge it by its distance to the actual track (DIGEST 7)
+        # the smoothed track lags by about 4.5 s (App. D): judge it by its distance to the actual track
         ax.plot(t, track_distance(xa, ya, result["smoother.x"], result["smoother.y"]), color="tab:green",
                 lw=1, label="smoothed: distance to the actual track")
     for k in range(1, int(t[-1] // 9) + 1):
@@ -139,20 +140,6 @@ def navigation_figures(result, out_dir, *, world: Environment | None = None, map
     return written
 
 
-
-
-def environments(params: dict):
-    """The true world (sonar) and the modeled map (navigator) of a run, from its parameters."""
-    from .. import navigator, sonar
-
-    def env(component, prefix, defaults):
-        values = {**defaults, **params.get(component, {})}
-        try:
-            return Environment.from_slots(sonar.slots_from_parameters(values, prefix), prefix)
-        except ValueError:
-            return None
-
-    return env("sonar", "world", sonar.DEFAULTS), env("navigator", "map", navigator.DEFAULTS)
 
 
 def figures(result, params, out_dir, title=""):

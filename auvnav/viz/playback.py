@@ -12,8 +12,9 @@ from pathlib import Path
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..playback import estimate_walls, wall_distance  # noqa: E402
-from .navigation import draw_environment, environments  # noqa: E402
+from ..metrics import estimate_walls, wall_distance  # noqa: E402
+from ..pipeline import environments  # noqa: E402
+from .navigation import draw_environment  # noqa: E402
 from . import save_figure  # noqa: E402
 
 
