@@ -70,10 +70,6 @@ def _where(exc: BaseException) -> str:
 def _describe(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc}{_where(exc)}"
 
-
-def _apply(convert, value):
-    return convert(value)
-
 def _fingerprint(files) -> str | None:
     h = hashlib.sha256()
     try:
@@ -264,7 +260,7 @@ class SlaveBase:
         self._real_cache: dict[tuple, tuple] = {}
         self._attr_by_vr: dict[int, str] = {}
         self._failure: str | None = None
-        self._publishers: tuple | None = None
+        self._nan_check: tuple | None = None
         self.core: Any = None
         cls = type(self)
         if cls.step is SlaveBase.step and cls.advance is SlaveBase.advance:
@@ -415,11 +411,19 @@ class SlaveBase:
         """True when a Real input is NaN this step. Logs a warning naming the inputs (the first
         ten, then one in a thousand, so a NaN source cannot flood the log); the caller then holds
         its state for the step (the navigators: "estimate held")."""
-        attrs = getattr(self, "_real_input_attrs", None)
-        if attrs is None:
-            attrs = self._real_input_attrs = tuple(
-                (name, m["attr"]) for name, m in self.meta.items() if m["causality"] == "input" and m["type"] == "Real")
+        check = self._nan_check
+        if check is None:
+            attrs = tuple((name, m["attr"]) for name, m in self.meta.items()
+                          if m["causality"] == "input" and m["type"] == "Real")
+            get = operator.itemgetter(*(a for _, a in attrs)) if attrs else None
+            check = self._nan_check = (attrs, get, len(attrs) == 1)
+        attrs, get, single = check
+        if get is None:
+            return False
         d = self.__dict__
+        total = get(d) if single else sum(get(d))     # NaN if an input is NaN (or for inf - inf)
+        if total == total:
+            return False
         bad = [name for name, a in attrs if d[a] != d[a]]
         if not bad:
             return False
@@ -467,29 +471,24 @@ class SlaveBase:
         if self.hold_on_nan and self.nan_inputs(t):
             return None
         self.advance(t, h)
-        self.publish_outputs()
+        self._publish(self.core)
         return None
 
     def publish_outputs(self) -> None:
         """Set the outputs from the core object as :attr:`publish` says (nothing without one)."""
-        core = self.core
-        if core is None:
-            return
-        groups, calls, helds = self._publishers or self._compile_publish()
-        d = self.__dict__
-        for names, getter, single, convert in groups:
-            values = getter(core)
-            d.update(zip(names, map(convert, (values,) if single else values)))
-        for names, func, converts in calls:
-            d.update(zip(names, map(_apply, converts, func(core))))
-        for name, get, convert in helds:
-            value = get(core)
-            if value == value:
-                d[name] = convert(value)
+        if self.core is not None:
+            self._publish(self.core)
 
-    def _compile_publish(self) -> tuple:
-        """:attr:`publish` as getters, once per instance; every name must be a declared output.
-        Attribute outputs are read with one ``operator.attrgetter`` per output type."""
+    def _publish(self, core) -> None:
+        """Compile :attr:`publish` (:meth:`_compile_publish`), then publish; the compiled function
+        takes this method's place on the instance."""
+        self._compile_publish()(core)
+
+    def _compile_publish(self):
+        """:attr:`publish` as one generated function of the core object that sets the output
+        attributes, once per instance: as fast as hand-written assignments (it runs every step).
+        Every name must be a declared output; each value is converted to the output's declared
+        type."""
         cls = type(self).__name__
         outputs = {n: m for n, m in self.meta.items() if m["causality"] == "output"}
 
@@ -498,29 +497,46 @@ class SlaveBase:
             if m is None:
                 raise ValueError(f"{cls}.publish names {name!r}, which is not a declared output "
                                  f"(outputs: {', '.join(outputs) or 'none'})")
-            return m["attr"], _CONVERT[m["type"]]
+            return repr(m["attr"]), _CONVERT[m["type"]].__name__
 
-        by_type: dict = {}
-        calls, helds = [], []
-        for key, what in self.publish.items():
-            targets = [target(k) for k in (key if isinstance(key, tuple) else (key,))]
+        def path(text):
+            parts = text.split(".") if isinstance(text, str) else []
+            if not parts or not all(p.isidentifier() and not keyword.iskeyword(p) for p in parts):
+                raise ValueError(f"{cls}.publish: {text!r} is not an attribute name of the core object")
+            return "core." + text
+
+        lines, names = [], {}
+        for i, (key, what) in enumerate(self.publish.items()):
+            keys = key if isinstance(key, tuple) else (key,)
+            targets = [target(k) for k in keys]
             if isinstance(key, tuple) and not callable(what):
                 raise ValueError(f"{cls}.publish[{key!r}]: several outputs need a function that returns "
                                  f"their values, got {what!r}")
             if isinstance(what, Held):
-                helds.append((targets[0][0], operator.attrgetter(what.path), targets[0][1]))
+                (attr, conv), = targets
+                lines += [f"v = {path(what.path)}", f"if v == v: d[{attr}] = {conv}(v)"]
             elif isinstance(what, str):
-                by_type.setdefault(targets[0][1], []).append((targets[0][0], what))
+                (attr, conv), = targets
+                lines.append(f"d[{attr}] = {conv}({path(what)})")
             elif callable(what):
-                func = what if isinstance(key, tuple) else (lambda core, _f=what: (_f(core),))
-                calls.append((tuple(a for a, _ in targets), func, tuple(c for _, c in targets)))
+                names[f"_f{i}"] = what
+                if isinstance(key, tuple):
+                    values = [f"v{i}_{j}" for j in range(len(keys))]
+                    lines.append(f"{', '.join(values)}, = _f{i}(core)")
+                    lines += [f"d[{attr}] = {conv}({v})" for (attr, conv), v in zip(targets, values)]
+                else:
+                    (attr, conv), = targets
+                    lines.append(f"d[{attr}] = {conv}(_f{i}(core))")
             else:
                 raise ValueError(f"{cls}.publish[{key!r}]: expected an attribute name, held(name) or a "
                                  f"function of the core object, got {what!r}")
-        groups = tuple((tuple(a for a, _ in pairs), operator.attrgetter(*(w for _, w in pairs)),
-                        len(pairs) == 1, convert) for convert, pairs in by_type.items())
-        self._publishers = (groups, tuple(calls), tuple(helds))
-        return self._publishers
+        # the instance's attributes and the converters as defaults: local names, the fastest lookup
+        source = ("def publish(core, d=_d, float=float, int=int, bool=bool, str=str):\n"
+                  + "".join(f"    {line}\n" for line in lines or ["pass"]))
+        namespace = {**names, "_d": self.__dict__}
+        exec(compile(source, f"<{cls}.publish>", "exec"), namespace)
+        self._publish = namespace["publish"]
+        return self._publish
 
     def internal_state(self) -> Any:
         """Hidden state for the FMU state, picklable: the core object's ``get_state()`` (None
