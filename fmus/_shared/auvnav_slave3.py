@@ -12,10 +12,11 @@ clash) and rewrites exactly two things in that staged copy (:func:`auvnav.cosim.
   the MRO is unchanged since AuvnavSlave already derives from Fmi3Slave).
 
 This module is bundled as ``resources/auvnav_slave3.py``. It offers what ``auvnav_slave.py``
-offers (:meth:`AuvnavSlave.real` / ``integer`` / ``boolean``, ``parameter_values``, ``values``,
-``meta``, ``setup``/``step``/``internal_state``/``restore_internal_state``, ``info``/``warn``/
-``error``, ``failed``, :func:`attr_name`, :func:`declare_environment`) with the same behaviour, in
-FMI 3.0 terms:
+offers (:meth:`AuvnavSlave.real` / ``integer`` / ``boolean`` / ``string``, ``parameter_values``,
+``values``, ``meta``, the skeleton ``core_class`` / ``publish`` / ``hold_on_nan`` / ``advance`` /
+``make_core`` / ``setup`` / ``step`` / ``internal_state`` / ``restore_internal_state``,
+``info``/``warn``/``error``, ``failed``, :func:`attr_name`, :func:`declare_environment`,
+:func:`held`) with the same behaviour, in FMI 3.0 terms:
 
 * Real -> ``Float64``, Integer -> ``Int32``, Boolean -> ``Boolean``; ``meta[name]["type"]`` keeps
   the declaration type (Real/Integer/Boolean), ``meta[name]["fmi_type"]`` has the FMI 3 one.
