@@ -8,8 +8,8 @@ State s = [x, y, vx, vy] (position and velocity over ground, ft and ft/s). Model
 
     predict   s <- F s,  P <- F P F^T + Q        F: constant velocity (x += vx dt)
               Q: white acceleration (velocity random walk q_v [ft/s per sqrt(s)]) and a position
-              random walk q_p [ft per sqrt(s)] for what the velocity misses (currents, DIGEST 2)
-    velocity  the velocimeter and compass (DIGEST 3: v (1 + 0.05 n), theta + 0.5 deg n) as two
+              random walk q_p [ft per sqrt(s)] for what the velocity misses (a current, Ch. IV.B.1)
+    velocity  the velocimeter and compass (MAIN*.m: v (1 + 0.05 n), theta + 0.5 deg n) as two
               scalar measurements in the measured heading's axes:
                 along  = v_m      = vx cos th_m + vy sin th_m,   sigma = speed_noise * |v_m|
                 across = 0        = -vx sin th_m + vy cos th_m,  sigma = |v_m| heading_noise
@@ -48,8 +48,8 @@ A ping with range 0 (no return) only predicts and takes the velocity measurement
 
 Why velocity in the state rather than as an input: the velocimeter's 5 % noise is white per
 step; filtering it in the state (instead of dead-reckoning on each raw sample, as the LMS
-navigator does) is what a Kalman filter adds, and it is what the issue asks for. It costs two
-scalar updates a step.
+navigator does) is what a Kalman filter adds over the LMS estimator. It costs two scalar updates
+a step.
 
 Deterministic: no noise is drawn, so the filter takes no seed. Scalar ``math`` code throughout
 (the filter runs every 0.0225 s step inside an FMU).
@@ -354,10 +354,10 @@ PARAMETERS = ("x0", "y0", "sigma_p0", "sigma_v0", "velocity_walk", "position_wal
               "bearing_noise", "heading_noise", "speed_noise", "gate", "tip_fallback")
 
 #: Defaults of the EkfNavigator FMU: the pool map, the pool's initial estimate (3.5, 2.5) ft, the
-#: sensor noise figures of DIGEST 3 (range 2.25 %, bearing 0.45 deg, compass 0.5 deg, velocimeter
-#: 5 %), an initial position sigma of 1 ft (the pool's start error is 0.71 ft), 0.5 ft/s on the
-#: velocity (unknown at start; the vehicle's top speed is ~0.33 ft/s), process noise from the
-#: pool's turns (7.5 deg/s at 0.33 ft/s = 0.043 ft/s^2 of centripetal acceleration), 3-sigma gate.
+#: sensor noise figures of the thesis's pool runs (MAIN*.m, App. B: range 2.25 %, bearing 0.45 deg,
+#: compass 0.5 deg, velocimeter 5 %), an initial position sigma of 1 ft (the pool's start error is
+#: 0.71 ft), 0.5 ft/s on the velocity (unknown at start; the vehicle's top speed is ~0.33 ft/s),
+#: process noise from the pool's turns (7.5 deg/s at 0.33 ft/s = 0.043 ft/s^2 of centripetal acceleration), 3-sigma gate.
 DEFAULTS = {**slot_defaults("map", POOL), "x0": 3.5, "y0": 2.5, "sigma_p0": 1.0, "sigma_v0": 0.5,
             "velocity_walk": 0.05, "position_walk": 0.01, "range_noise": 0.0225, "bearing_noise": 0.45,
             "heading_noise": 0.5, "speed_noise": 0.05, "gate": 9.0,

@@ -16,8 +16,8 @@ inertial axes (T s, Eq. 2.8-2.10, turned with the compass heading); a return off
 
 * Dead-reckoning of the other pair (``dead_reckoning``): 1 (default) on the measured velocity
   component v_m [cos theta_m, sin theta_m], and its velocity estimate set to that component, as
-  the thesis's prose ("dead-reckoning of position with the sensed velocity component") and the
-  digest say; 0 as the SMOBS.m listing does it, on the pair's own held velocity estimate.
+  the thesis's prose says ("dead-reckoning of position with the sensed velocity component"); 0 as
+  the SMOBS.m listing does it, on the pair's own held velocity estimate.
 * Which wall a return comes from (``wall_source``): 0 (default) inferred: the beam is cast from
   the current estimate in the map and the first wall it meets is taken, so the observer needs no
   more than the navigator's inputs; 1 from the sonar's ``surface`` code (SONARSM.m's flag, see

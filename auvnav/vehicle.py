@@ -21,8 +21,9 @@ from dataclasses import dataclass, field
 
 @dataclass(frozen=True)
 class VehicleParameters:
-    """Identified coefficients (Appendix A). Digest reading: a1 = 0.5084 1/s, b1 = 0.001667
-    ft/s^2 per rpm (the scan's 508.4 / 1.6677 have the same ratio, v = 0.00328 ft/s per rpm)."""
+    """Identified coefficients (Appendix A). The reading chosen: a1 = 0.5084 1/s, b1 = 0.001667
+    ft/s^2 per rpm (a 2 s time constant). The scan's Eq. 2.3 prints 5084 / 1.667 and AUVPOSIT.m
+    508.4 / 1.6677, decimal points lost; all give the same steady state, v = 0.00328 ft/s per rpm."""
 
     a1: float = 0.5084
     b1: float = 0.001667
@@ -192,7 +193,8 @@ class Auv:
         self._steps = s.get("steps", 1)
 
 
-#: Defaults of the Vehicle FMU's parameters: the pool scenario's vehicle (DIGEST 10).
+#: Defaults of the Vehicle FMU's parameters: the pool scenario's vehicle (Fig. 3.1): from (3, 3) ft,
+#: heading 0, 100 rpm from the start at steady speed, rudder 7.5 deg during [12, 36) s and [48, 72) s.
 DEFAULTS = {
     "x0": 3.0, "y0": 3.0, "theta0": 0.0, "v0": 0.328, "r0": 0.0,
     "a1": VehicleParameters.a1, "b1": VehicleParameters.b1, "a2": VehicleParameters.a2, "b2": VehicleParameters.b2,

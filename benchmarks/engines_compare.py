@@ -14,7 +14,7 @@ for the pool's 72 s at 0.0225 s (3200 macro steps) and record every output:
   (it ignores the SSD's ParameterBindings).
 
 "total" is load + initialization + run (what a user waits for); "loop" is the stepping alone
-where the engine lets us time it (fmpy.ssp does not). Targets (issue 5): ours >= 3x faster
+where the engine lets us time it (fmpy.ssp does not). Targets: ours >= 3x faster
 than libcosim and >= 1.5x faster than fmpy.ssp.
 """
 

@@ -15,7 +15,7 @@ seeds 1..``--seeds`` on pool (LMS: systems/pool; EKF: systems/pool-ekf) and open
 systems/open-ekf), run in-process with the core classes (bit-identical to the co-simulation:
 tests/test_pool_system.py, tests/test_ekf.py).
 
-Verdict (issue 5): the thesis's claim holds on a scenario if LMS's error is within 1.5x of the
+Verdict: the thesis's claim holds on a scenario if LMS's error is within 1.5x of the
 EKF's at one fifth of its cost or less.
 """
 

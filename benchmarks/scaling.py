@@ -10,7 +10,7 @@ gives the fixed cost a, the cost per simulated second b, and R^2 (expect linear:
 
 Sweep: ``run_sweep`` of systems/pool over ``--runs`` seeds on a LocalCluster of 1 and of 2
 worker processes (one thread each), alternating 1, 2, 1, 2, ...; throughput = runs / (first
-submit to last result), the cluster start excluded (and printed). Target (issue 5): 2 workers
+submit to last result), the cluster start excluded (and printed). Target: 2 workers
 >= 1.8x the throughput of 1 (the machine has 2 cores). Each task's CPU time over its wall time
 ("tasks got N % of a core") shows how much other load on the machine took; the speed-up scaled
 by the two shares is what the same CPU share per task would have given.

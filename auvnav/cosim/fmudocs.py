@@ -45,15 +45,16 @@ identified in Appendix A), driven by motor speed u1 [rpm] and rudder u2 [deg, + 
 
 Discretised exactly with a zero-order hold over the step (c2d in AUVPOSIT.m; an Euler step is
 unstable for the scan's reading a1 = 508.4). Defaults: a1 = 0.5084 1/s, b1 = 0.001667 ft/s^2/rpm
-(the digest's reading of Eq. 2.3: v = 0.00328 ft/s per rpm), a2 = b2 = 1.
+(the reading chosen of Eq. 2.3, whose decimal points the scan lost: v = 0.00328 ft/s per rpm),
+a2 = b2 = 1.
 On board (MAIN*.m): velocimeter `speed_measured = v (1 + 0.05 n)`, compass
 `heading_measured = theta + 0.5 deg n`, n ~ N(0, 1) from the `seed`.
 With `use_schedule` the inputs come from the built-in schedule (rpm, two commanded turns, as the
 SIMULINK model allowed); otherwise from `rpm_command` and `rudder_command`.
 """,
     "Sonar": """\
-The Tritech ST1000 scanning sonar of the simulations (thesis **Appendix B**, SONAR*.m, Sec. 3 of
-the digest): the head turns 0.9 deg per 0.0225 s step (40 deg/s, one 360 deg scan = 400 pings =
+The Tritech ST1000 scanning sonar of the simulations (thesis **Appendix B**, SONAR*.m): the
+head turns 0.9 deg per 0.0225 s step (40 deg/s, one 360 deg scan = 400 pings =
 9 s) from 0 deg, relative to the vehicle. Each ping casts the beam against the true world
 (`world[i]` slots, describing functions of **Eq. 2.4, 4.2-4.4**, Fig. 4.6) and returns
 
