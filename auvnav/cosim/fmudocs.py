@@ -48,7 +48,10 @@ unstable for the scan's reading a1 = 508.4). Defaults: a1 = 0.5084 1/s, b1 = 0.0
 (the reading chosen of Eq. 2.3, whose decimal points the scan lost: v = 0.00328 ft/s per rpm),
 a2 = b2 = 1.
 On board (MAIN*.m): velocimeter `speed_measured = v (1 + 0.05 n)`, compass
-`heading_measured = theta + 0.5 deg n`, n ~ N(0, 1) from the `seed`.
+`heading_measured = theta + 0.5 deg n`, n ~ N(0, 1) from the `seed`. `rpm_applied`,
+`rudder_applied` are the inputs applied over the last step; `acceleration` (v') and
+`acceleration_lateral` (v r) are the noise-free body-axis accelerations for the
+acceleration-measured navigator (**Eq. 2.12**).
 With `use_schedule` the inputs come from the built-in schedule (rpm, two commanded turns, as the
 SIMULINK model allowed); otherwise from `rpm_command` and `rudder_command`.
 """,
@@ -62,7 +65,11 @@ head turns 0.9 deg per 0.0225 s step (40 deg/s, one 360 deg scan = 400 pings =
     bearing = head + sigma_b n           (sigma_b = 0.45 deg)
 
 Nothing within [range_min, range_max] = [1, 160] ft gives range 0 (no return). The navigator
-turns (range, bearing) into inertial axes with the compass (**Eq. 2.8-2.10**).
+turns (range, bearing) into inertial axes with the compass (**Eq. 2.8-2.10**). Reverberation
+(the thesis's real pool data, **Ch. III.C**): per ping, with probabilities `p_dropout`,
+`p_false_in`, `p_false_out` (all 0 by default), no return, a false return short of the wall or a
+multipath return beyond it. `head` is the head angle of the next ping, `surface` the code of the
+surface the beam is on (10 i + j: world slot i, j a rectangle's wall; 0 nothing in range).
 """,
     "Navigator": """\
 The LMS estimator on the potential-function map (thesis **Eq. 2.11-2.15**, MAINSQ.m,
@@ -74,9 +81,16 @@ V = F(B / lambda), F(z) = (1 - e^-z) / (1 + e^-z) (**Eq. 2.5, 2.6**). Each ping:
     c     = -mu V(s_hat) grad V(s_hat) (.) w         (gradient descent on V^2, Eq. 2.11)
     p_hat[n] = p_hat[n-1] + Ts (pdot + c)
 
-w = [1, 1] (`weighting` 0, MAINOPEN) or [sin a, cos a], a = atan(|dy| / |dx|) between consecutive
-tips (`weighting` 1, MAINSQ: the wall's orientation). Local convergence: **Eq. 2.13-2.15**.
-Outputs: the estimate (x, y), the estimated border point s_hat and |c|.
+w = [1, 1] (`weighting` 0, MAINOPEN), [sin a, cos a], a = atan(|dy| / |dx|) between consecutive
+tips (`weighting` 1, MAINSQ: the wall's orientation), or from the orientation of the nearest
+modeled surface (`weighting` 2, MODELSIM). Local convergence: **Eq. 2.13-2.15**.
+`mode` 1 (**Eq. 2.12**, CONVTEST.m case 2) measures acceleration instead of velocity: a velocity
+estimate v_hat' = a_m - mu2 V grad V (inputs `acceleration`, `acceleration_lateral`, start
+`vx0`, `vy0`) replaces pdot. `table` looks V and grad V up in a grid pre-computed over the map
+(MODELSIM.m), interpolated bilinearly.
+Outputs: the estimate (x, y), the velocity it dead-reckoned with (vx, vy), the estimated border
+point s_hat of the latest return (border_x, border_y; their start values until the first
+return) and |c| (correction).
 """,
     "Smoother": """\
 The one-scan smoothing filter (thesis **Appendix D**, FILTXY.m) on both coordinates:
@@ -100,14 +114,17 @@ interval as the listing does. SMOBS.m (2-D): returns off the left/right walls up
 off the top/bottom walls the y pair; the other pair dead-reckons on the measured velocity
 (`dead_reckoning` 1) or on its own velocity estimate (0, as the listing). `wall_source` says
 whether the wall is inferred by casting the beam in the map (0) or taken from the sonar's
-`surface` code (1). The map holds axis-parallel walls only.
+`surface` code (1). The map holds axis-parallel walls only. Outputs: the estimates x, y, vx, vy,
+the border point of the latest return (border_x, border_y), |k1 sign(e1)| (correction), the
+sliding error e1 of the latest corrected pair and the code of the wall it used (wall).
 """,
     "Playback": """\
 Replays a recorded sonar ping log in the Sonar's place: the real-data run of the thesis
 (**Fig. 3.3, 3.4**, WITHDATA.m: bearing and range every 0.045 s from the NPS Phoenix in the
 6 x 6 m test pool, no velocity or heading). Log: CSV `time, bearing_deg, range_ft`, range 0 = no
-return. Each step outputs the latest ping at or before the step's end (sample and hold); before
-the first ping, no return. No equations of its own: run it at the log's interval (0.045 s).
+return. Each step outputs the latest ping at or before the step's end (sample and hold) and its
+log time `ping_time`; before the first ping, no return and `ping_time` -1. No equations of its
+own: run it at the log's interval (0.045 s).
 """,
     "EkfNavigator": """\
 An extended Kalman filter in the LMS Navigator's place: the baseline the thesis compares its
@@ -122,6 +139,8 @@ s = [x, y, vx, vy]; per step dt:
 
 Joseph-form updates with chi-square gating; buoys (circles) are handled as point targets. The
 same map parameters `map[i].*` as the Navigator; deterministic (no seed). See auvnav/ekf.py.
+Outputs as the Navigator's (x, y, border_x, border_y, correction) plus the filter's position
+standard deviation `position_sigma` and the count of `rejected` returns.
 """,
 }
 

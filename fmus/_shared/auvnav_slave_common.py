@@ -207,7 +207,7 @@ class Held:
 def held(path: str) -> Held:
     """A :attr:`SlaveBase.publish` entry: the core object's attribute ``path``, published only when
     it is not NaN, so the output holds its last value otherwise (the navigators' border point,
-    NaN for a ping without a return)."""
+    NaN until the first return)."""
     return Held(path)
 
 
