@@ -7,7 +7,6 @@ value}, with the components named as in the systems: vehicle, sonar, navigator, 
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 

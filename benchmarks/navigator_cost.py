@@ -22,7 +22,6 @@ EKF's at one fifth of its cost or less.
 from __future__ import annotations
 
 import argparse
-import statistics
 import sys
 import time
 

@@ -20,7 +20,7 @@ from auvnav.cosim.paths import FMUS_DIR
 from auvnav.environment import Circle, Environment, Rectangle
 from auvnav.metrics import rms_after, track_distance
 from auvnav.metrics import estimate_walls, wall_distance
-from auvnav.playback import Playback, PingLog, format_log
+from auvnav.playback import PingLog, format_log
 from auvnav.sonar import ScanningSonar, SonarParameters
 
 REPO = Path(__file__).resolve().parents[1]

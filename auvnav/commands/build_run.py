@@ -44,7 +44,7 @@ def print_summary(result, file=sys.stdout) -> dict:
         print(f"  RMS error after 2 scans {fig['rms_after_2_scans']:.3f} ft  (t >= 18 s)", file=file)
         print(f"  final error             {fig['final_error']:.3f} ft", file=file)
         settle = fig["settling_time"]
-        print(f"  settling time           " + ("never" if settle != settle else f"{settle:.2f} s")
+        print("  settling time           " + ("never" if settle != settle else f"{settle:.2f} s")
               + "  (the error's 1-s running median stays <= 0.3 ft from then on)", file=file)
         if "smoothed_track_distance_rms" in fig:
             print(f"  smoothed: RMS distance to the actual track after 1 scan "
