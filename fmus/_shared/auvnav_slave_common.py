@@ -1,9 +1,10 @@
 """What the FMI 2 and FMI 3 slave bases share (bundled into each FMU as ``resources/auvnav_slave_common.py``).
 
 ``auvnav_slave.py`` (pythonfmu, FMI 2.0) and ``auvnav_slave3.py`` (pythonfmu3, FMI 3.0) differ only
-in their FMI types and calls; the variable-name rule, the allowed variabilities, error
-descriptions, the ``_auvnav_core`` path fix-up, the module fingerprints behind the
-"two builds in one process" warning and :func:`declare_environment` live here once.
+in their FMI types and calls; the slave skeleton (core object from the parameters, published
+outputs, FMU state), the variable-name rule, the allowed variabilities, error descriptions, the
+``_auvnav_core`` path fix-up, the module fingerprints behind the "two builds in one process"
+warning and :func:`declare_environment` live here once.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import traceback
 from typing import Any
 
 __all__ = ["CAUSALITIES", "SLOTS", "KINDS", "SlaveBase", "attr_name", "declare_environment",
-           "declare_navigation_inputs", "register_fingerprint"]
+           "declare_navigation_inputs", "held", "register_fingerprint"]
 
 CAUSALITIES = ("parameter", "input", "output")
 
@@ -40,6 +41,7 @@ _VARIABILITIES = {
 
 _STATE_KEY = "auvnav_state"
 _STATE_VERSION = 1
+_CONVERT = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
 
 
 def attr_name(name: str) -> str:
@@ -190,6 +192,25 @@ def declare_navigation_inputs(slave) -> None:
     slave.real("heading", 0.0, causality="input", unit="deg", description="Measured heading (compass)")
 
 
+class Held:
+    """A :attr:`SlaveBase.publish` entry made by :func:`held`."""
+
+    __slots__ = ("path",)
+
+    def __init__(self, path: str):
+        self.path = path
+
+    def __repr__(self) -> str:
+        return f"held({self.path!r})"
+
+
+def held(path: str) -> Held:
+    """A :attr:`SlaveBase.publish` entry: the core object's attribute ``path``, published only when
+    it is not NaN, so the output holds its last value otherwise (the navigators' border point,
+    NaN until the first return)."""
+    return Held(path)
+
+
 def register_fingerprint(module_name: str, path: str) -> None:
     """Record the fingerprint of a base module as loaded in this process (see _check_shadowing)."""
     fp = _fingerprint([os.path.abspath(path)])
@@ -199,8 +220,22 @@ def register_fingerprint(module_name: str, path: str) -> None:
 
 class SlaveBase:
     """The behaviour both bases share, mixed in before pythonfmu's Fmi2Slave / pythonfmu3's
-    Fmi3Slave: declared variables with metadata, setup/step hooks, error logging that never kills
-    the instance, FMU state with hidden state, cached Real access, the module cache check.
+    Fmi3Slave: declared variables with metadata, the slave skeleton, error logging that never
+    kills the instance, FMU state with hidden state, cached Real access, the module cache check.
+
+    The skeleton: a slave declares its variables in ``__init__``, names its core class in
+    :attr:`core_class`, says which output shows which attribute of the core object in
+    :attr:`publish` and advances the core object in :meth:`advance`. The base does the rest:
+
+    * :meth:`setup` (at exitInitializationMode): ``self.core = self.make_core()``, by default
+      ``core_class.from_parameters(self.parameter_values())``, then :meth:`publish_outputs`;
+    * :meth:`step`: skip the step if :attr:`hold_on_nan` and a Real input is NaN
+      (:meth:`nan_inputs`), else :meth:`advance` and :meth:`publish_outputs`;
+    * :meth:`internal_state` / :meth:`restore_internal_state`: the core object's
+      ``get_state()`` / ``set_state(state)``.
+
+    A slave without a core object (a test fixture) overrides :meth:`step` (and :meth:`setup`,
+    :meth:`internal_state`, :meth:`restore_internal_state` as needed) instead.
 
     A version supplies ``_BASE_MODULE`` (its module name), ``_STATUS`` ({"ok", "warning",
     "error"} -> its status enum values) and :meth:`_make_variable`; it may override
@@ -211,11 +246,25 @@ class SlaveBase:
     _BASE_MODULE = "auvnav_slave"
     _STATUS: dict = {}
 
+    #: the core class: :meth:`make_core` calls ``core_class.from_parameters(parameter_values())``
+    core_class: Any = None
+    #: output name -> what it shows of the core object: an attribute name (dotted for a nested
+    #: one, ``"model.x"``), :func:`held` of one (not published while NaN), or a function of the core
+    #: object; a tuple of output names takes a function that returns a tuple of values
+    publish: dict = {}
+    #: skip a step whose Real inputs hold a NaN (the core object is not advanced, the outputs hold)
+    hold_on_nan = False
+
     def _init_common(self) -> None:
         self.meta: dict[str, dict[str, Any]] = {}
         self._real_cache: dict[tuple, tuple] = {}
         self._attr_by_vr: dict[int, str] = {}
         self._failure: str | None = None
+        self._nan_check: tuple | None = None
+        self.core: Any = None
+        cls = type(self)
+        if cls.step is SlaveBase.step and cls.advance is SlaveBase.advance:
+            raise TypeError(f"{cls.__name__} must implement advance(t, h) (or step(t, h))")
 
     def _describe_from_doc(self) -> None:
         """The model description from the class docstring's first paragraph, if none is set."""
@@ -362,11 +411,19 @@ class SlaveBase:
         """True when a Real input is NaN this step. Logs a warning naming the inputs (the first
         ten, then one in a thousand, so a NaN source cannot flood the log); the caller then holds
         its state for the step (the navigators: "estimate held")."""
-        attrs = getattr(self, "_real_input_attrs", None)
-        if attrs is None:
-            attrs = self._real_input_attrs = tuple(
-                (name, m["attr"]) for name, m in self.meta.items() if m["causality"] == "input" and m["type"] == "Real")
+        check = self._nan_check
+        if check is None:
+            attrs = tuple((name, m["attr"]) for name, m in self.meta.items()
+                          if m["causality"] == "input" and m["type"] == "Real")
+            get = operator.itemgetter(*(a for _, a in attrs)) if attrs else None
+            check = self._nan_check = (attrs, get, len(attrs) == 1)
+        attrs, get, single = check
+        if get is None:
+            return False
         d = self.__dict__
+        total = get(d) if single else sum(get(d))     # NaN if an input is NaN (or for inf - inf)
+        if total == total:
+            return False
         bad = [name for name, a in attrs if d[a] != d[a]]
         if not bad:
             return False
@@ -388,23 +445,112 @@ class SlaveBase:
         """Log ``msg`` with Error status, category logStatusError."""
         self.log(str(msg).replace("%", "%%"), self._STATUS["error"], "logStatusError")
 
-    # ------------------------------------------------------------------ subclass hooks
-    def setup(self) -> None:
-        """Build the core objects from the parameters (called at exitInitializationMode).
+    # ------------------------------------------------------------------ the slave skeleton
+    def make_core(self) -> Any:
+        """The core object for the current parameters: ``core_class.from_parameters(
+        self.parameter_values())`` (None without a core class). Override for anything else (a
+        file to read, an input's initial value); raise ``ValueError`` naming the parameter for
+        out-of-range values."""
+        if self.core_class is None:
+            return None
+        return self.core_class.from_parameters(self.parameter_values())
 
-        Raise ``ValueError`` naming the parameter for out-of-range values.
-        """
+    def setup(self) -> None:
+        """Build the core object from the parameters and publish the outputs: one step, called at
+        exitInitializationMode. It may be called again (it starts over from the current
+        parameters), so that a host reading outputs in Initialization Mode can get them early."""
+        self.core = self.make_core()
+        self.publish_outputs()
+
+    def advance(self, t: float, h: float) -> None:
+        """Advance the core object from ``t`` to ``t + h`` (the slave's part)."""
+        raise NotImplementedError(f"{type(self).__name__} must implement advance(t, h)")
 
     def step(self, t: float, h: float) -> bool | None:
         """Advance from ``t`` to ``t + h`` and set the outputs (return ``False`` to discard)."""
-        raise NotImplementedError(f"{type(self).__name__} must implement step(t, h)")
-
-    def internal_state(self) -> Any:
-        """Hidden state (core objects, RNG state, buffers) for the FMU state; must be picklable."""
+        if self.hold_on_nan and self.nan_inputs(t):
+            return None
+        self.advance(t, h)
+        self._publish(self.core)
         return None
 
-    def restore_internal_state(self, obj: Any) -> None:
-        """Restore what :meth:`internal_state` returned (a fresh unpickled copy)."""
+    def publish_outputs(self) -> None:
+        """Set the outputs from the core object as :attr:`publish` says (nothing without one)."""
+        if self.core is not None:
+            self._publish(self.core)
+
+    def _publish(self, core) -> None:
+        """Compile :attr:`publish` (:meth:`_compile_publish`), then publish; the compiled function
+        takes this method's place on the instance."""
+        self._compile_publish()(core)
+
+    def _compile_publish(self):
+        """:attr:`publish` as one generated function of the core object that sets the output
+        attributes, once per instance: as fast as hand-written assignments (it runs every step).
+        Every name must be a declared output; each value is converted to the output's declared
+        type."""
+        cls = type(self).__name__
+        outputs = {n: m for n, m in self.meta.items() if m["causality"] == "output"}
+
+        def target(name):
+            m = outputs.get(name)
+            if m is None:
+                raise ValueError(f"{cls}.publish names {name!r}, which is not a declared output "
+                                 f"(outputs: {', '.join(outputs) or 'none'})")
+            return repr(m["attr"]), _CONVERT[m["type"]].__name__
+
+        def path(text):
+            parts = text.split(".") if isinstance(text, str) else []
+            if not parts or not all(p.isidentifier() and not keyword.iskeyword(p) for p in parts):
+                raise ValueError(f"{cls}.publish: {text!r} is not an attribute name of the core object")
+            return "core." + text
+
+        lines, names = [], {}
+        for i, (key, what) in enumerate(self.publish.items()):
+            keys = key if isinstance(key, tuple) else (key,)
+            targets = [target(k) for k in keys]
+            if isinstance(key, tuple) and not callable(what):
+                raise ValueError(f"{cls}.publish[{key!r}]: several outputs need a function that returns "
+                                 f"their values, got {what!r}")
+            if isinstance(what, Held):
+                (attr, conv), = targets
+                lines += [f"v = {path(what.path)}", f"if v == v: d[{attr}] = {conv}(v)"]
+            elif isinstance(what, str):
+                (attr, conv), = targets
+                lines.append(f"d[{attr}] = {conv}({path(what)})")
+            elif callable(what):
+                names[f"_f{i}"] = what
+                if isinstance(key, tuple):
+                    values = [f"v{i}_{j}" for j in range(len(keys))]
+                    lines.append(f"{', '.join(values)}, = _f{i}(core)")
+                    lines += [f"d[{attr}] = {conv}({v})" for (attr, conv), v in zip(targets, values)]
+                else:
+                    (attr, conv), = targets
+                    lines.append(f"d[{attr}] = {conv}(_f{i}(core))")
+            else:
+                raise ValueError(f"{cls}.publish[{key!r}]: expected an attribute name, held(name) or a "
+                                 f"function of the core object, got {what!r}")
+        # the instance's attributes and the converters as defaults: local names, the fastest lookup
+        source = ("def publish(core, d=_d, float=float, int=int, bool=bool, str=str):\n"
+                  + "".join(f"    {line}\n" for line in lines or ["pass"]))
+        namespace = {**names, "_d": self.__dict__}
+        exec(compile(source, f"<{cls}.publish>", "exec"), namespace)
+        self._publish = namespace["publish"]
+        return self._publish
+
+    def internal_state(self) -> Any:
+        """Hidden state for the FMU state, picklable: the core object's ``get_state()`` (None
+        before setup)."""
+        return None if self.core is None else self.core.get_state()
+
+    def restore_internal_state(self, state: Any) -> None:
+        """Restore what :meth:`internal_state` returned (a fresh unpickled copy); builds the core
+        object first if this instance has none yet (a state restored before initialization)."""
+        if state is None:
+            return
+        if self.core is None:
+            self.core = self.make_core()
+        self.core.set_state(state)
 
     @property
     def failed(self) -> str | None:
