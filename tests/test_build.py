@@ -1,8 +1,9 @@
 """Tests of the FMU build (auvnav.cosim.build) and of the slave base class (fmus/_shared).
 
 A throwaway slave (``Gain``) over a throwaway core package is built into a temporary folder; every
-FMU run happens in a subprocess started in tmp_path (never in the pytest process: module cache
-clash, see /work/shared/FMI-NOTES.md), with a logger callback that records the FMI call in progress.
+FMU run happens in a subprocess started in tmp_path (never in the pytest process: two FMUs whose
+scripts share a module name would share one module in ``sys.modules``), with a logger callback
+that records the FMI call in progress.
 """
 
 from __future__ import annotations
@@ -13,14 +14,20 @@ import os
 import subprocess
 import sys
 import textwrap
+import threading
+import tomllib
+import uuid
 import zipfile
 from pathlib import Path
 
 import pytest
 
-from auvnav.cosim import build
+from auvnav.cli import main as cli_main
+from auvnav.cosim import archive, build
 from auvnav.cosim.build import BuildError, build_fmus, ensure_fmus, validate_fmus
-from auvnav.cosim.paths import FMUS_DIR, REPO
+from auvnav.cosim.paths import FMUS_DIR
+
+REPO = Path(__file__).resolve().parents[1]
 
 SHARED = FMUS_DIR / "_shared" / "auvnav_slave.py"
 
@@ -284,12 +291,102 @@ def test_zip_layout_and_determinism(gain):
         infos = z.infolist()
     names = [i.filename for i in infos]
     assert names[0] == "modelDescription.xml" and names[1:] == sorted(names[1:])
-    assert {i.date_time for i in infos} == {(1980, 1, 1, 0, 0, 0)}
+    assert {i.date_time for i in infos} == {archive.source_date().timetuple()[:6]}
+    assert {i.external_attr >> 16 for i in infos} == {0o100644, 0o100755}   # 0755: the binaries
+    assert {i.compress_type for i in infos} == {zipfile.ZIP_DEFLATED}
     assert "resources/_auvnav_core/gain.py" in names and "resources/_auvnav_core/util.py" in names
     assert "resources/_auvnav_core/cli.py" not in names          # cli.py, plots.py are not bundled
     assert "resources/auvnav_slave.py" in names and "resources/auvnav_gain.py" in names
     assert "resources/auvnav_slave_common.py" in names
     assert not [n for n in names if "__pycache__" in n or n.endswith(".csv")]
+
+
+# --------------------------------------------------------------------------- reproducibility
+def _guid(fmu: Path) -> str:
+    from fmpy import read_model_description
+
+    return read_model_description(str(fmu)).guid
+
+
+def test_guid_is_a_name_based_uuid_of_the_model_and_its_sources(gain):
+    guid = _guid(gain["fmu"])
+    assert guid.startswith("{") and guid.endswith("}")
+    parsed = uuid.UUID(guid[1:-1])
+    assert parsed.version == 5 and parsed.variant == uuid.RFC_4122
+    with zipfile.ZipFile(gain["fmu"]) as z:
+        xml = z.read("modelDescription.xml").decode()
+    assert 'generationDateAndTime="1980-01-01T00:00:00Z"' in xml or os.environ.get("SOURCE_DATE_EPOCH")
+
+
+def test_same_sources_elsewhere_give_a_byte_identical_fmu(gain, tmp_path):
+    """Another checkout path, another build folder, other file times: the same bytes."""
+    fmus, core = _write_project(tmp_path / "elsewhere")
+    for f in list(fmus.rglob("*")) + list(core.rglob("*")):
+        os.utime(f, (1_000_000_000, 1_000_000_000))
+    again = build_fmus(tmp_path / "elsewhere" / "other-out", fmus_dir=fmus, core_dir=core)["Gain"]
+    assert again.read_bytes() == gain["fmu"].read_bytes()
+    # files that are not bundled change nothing
+    (fmus / "Gain" / "README.md").write_text("# Gain\n")
+    (fmus / "Gain" / "Gain_in.csv").write_text("time,u\n0,5\n")
+    third = build_fmus(tmp_path / "third", fmus_dir=fmus, core_dir=core)["Gain"]
+    assert third.read_bytes() == gain["fmu"].read_bytes()
+
+
+def test_a_changed_source_changes_the_guid(gain, tmp_path):
+    fmus, core = _write_project(tmp_path, core_gain=CORE_GAIN + "\n# a comment only\n")
+    changed = build_fmus(tmp_path / "out", fmus_dir=fmus, core_dir=core)["Gain"]
+    assert _guid(changed) != _guid(gain["fmu"])
+    fmus2, core2 = _write_project(tmp_path / "slave", slave=GAIN_SLAVE + "\n# a comment only\n")
+    assert _guid(build_fmus(tmp_path / "out2", fmus_dir=fmus2, core_dir=core2)["Gain"]) \
+        not in (_guid(gain["fmu"]), _guid(changed))
+
+
+def test_source_date_epoch_sets_the_date_not_the_guid(gain, tmp_path, monkeypatch):
+    from fmpy import read_model_description
+
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "1700000000")
+    fmus, core = _write_project(tmp_path)
+    fmu = build_fmus(tmp_path / "out", fmus_dir=fmus, core_dir=core)["Gain"]
+    md = read_model_description(str(fmu))
+    assert md.generationDateAndTime == "2023-11-14T22:13:20Z"
+    assert md.guid == _guid(gain["fmu"])
+    with zipfile.ZipFile(fmu) as z:
+        assert {i.date_time for i in z.infolist()} == {(2023, 11, 14, 22, 13, 20)}
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "yesterday")
+    with pytest.raises(ValueError, match="SOURCE_DATE_EPOCH='yesterday': expected a whole number"):
+        build_fmus(tmp_path / "out3", fmus_dir=fmus, core_dir=core)
+    assert not (tmp_path / "out3" / "Gain.fmu").exists()
+
+
+def test_concurrent_builds_into_one_folder_do_not_collide(gain, tmp_path):
+    fmus, core = _write_project(tmp_path)
+    out = tmp_path / "out"
+    errors = []
+
+    def one():
+        try:
+            build_fmus(out, fmus_dir=fmus, core_dir=core)
+        except Exception as e:  # noqa: BLE001 - collected, asserted below
+            errors.append(e)
+
+    threads = [threading.Thread(target=one) for _ in range(3)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert errors == []
+    assert (out / "Gain.fmu").read_bytes() == gain["fmu"].read_bytes()
+    assert sorted(p.name for p in out.iterdir()) == [build.BUILD_INFO, "Gain.fmu"]   # no temporaries left
+
+
+def test_missing_fmi3_extra_is_one_line_naming_the_extra(tmp_path, monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "pythonfmu3", None)        # import pythonfmu3 -> ImportError
+    with pytest.raises(BuildError, match=r"pythonfmu3, which is not installed: pip install 'auvnav\[fmi3\]'"):
+        build.fmu_sources_digest(fmi_version=3)
+    assert cli_main(["build", "--fmi-version", "3", "--out", str(tmp_path / "b")]) == 1
+    err = capsys.readouterr().err
+    assert err == "error: FMI 3.0 builds need pythonfmu3, which is not installed: pip install 'auvnav[fmi3]'\n"
+    assert not (tmp_path / "b" / "fmi3").exists() or not list((tmp_path / "b" / "fmi3").iterdir())
 
 
 # --------------------------------------------------------------------------- running
@@ -545,3 +642,71 @@ def test_real_fmus_run_one_after_another(real_fmus, tmp_path):
     out = _python(script, *(str(real_fmus[n]) for n in REAL_SLAVES), cwd=tmp_path)
     out.pop("_stdout")
     assert set(out.values()) == {21}
+
+
+@pytest.mark.skipif(not REAL_SLAVES, reason="no fmus/*/auvnav_*.py yet")
+def test_real_fmus_two_builds_are_byte_identical(real_fmus, fmu_dir):
+    """This module's build and the session's build (conftest), two folders: the same bytes."""
+    assert sorted(real_fmus) == REAL_SLAVES
+    differ = [n for n in REAL_SLAVES if real_fmus[n].read_bytes() != (fmu_dir / f"{n}.fmu").read_bytes()]
+    assert differ == []
+    assert len({_guid(p) for p in real_fmus.values()}) == len(REAL_SLAVES)
+
+
+@pytest.mark.skipif(not REAL_SLAVES, reason="no fmus/*/auvnav_*.py yet")
+def test_real_fmi3_fmus_two_builds_are_byte_identical_and_validate(tmp_path):
+    a = build_fmus(tmp_path / "a", fmi_version=3)
+    b = build_fmus(tmp_path / "b", fmi_version=3)
+    assert sorted(a) == sorted(b) == REAL_SLAVES
+    assert [n for n in REAL_SLAVES if a[n].read_bytes() != b[n].read_bytes()] == []
+    assert validate_fmus(a) == {n: [] for n in REAL_SLAVES}
+    from fmpy import read_model_description
+
+    md = read_model_description(str(a["Playback"]))
+    log_path = next(v for v in md.modelVariables if v.type == "String")
+    assert log_path.start == ""                              # <Start value=""/>, not an attribute
+    vehicle = {v.name: v for v in read_model_description(str(a["Vehicle"])).modelVariables}
+    assert (vehicle["turn1_rudder"].min, vehicle["turn1_rudder"].max) == ("-30.0", "30.0")
+
+
+# --------------------------------------------------------------------------- archives
+def test_write_zip_is_deterministic_sorted_and_fixed(tmp_path):
+    src = tmp_path / "lib.so"
+    src.write_bytes(b"\x7fELF")
+    entries = {"b.txt": b"b" * 1000, "a/inner.fmu": b"PK-not-really", "modelDescription.xml": b"<x/>",
+               "binaries/lib.so": src}
+    one = archive.write_zip(tmp_path / "one.zip", entries, first=("modelDescription.xml",))
+    os.utime(src, (1_000_000_000, 1_000_000_000))
+    two = archive.write_zip(tmp_path / "two.zip", dict(reversed(list(entries.items()))),
+                            first=("modelDescription.xml",))
+    assert one.read_bytes() == two.read_bytes()
+    with zipfile.ZipFile(one) as z:
+        infos = {i.filename: i for i in z.infolist()}
+        assert list(infos) == ["modelDescription.xml", "a/inner.fmu", "b.txt", "binaries/lib.so"]
+        assert z.read("binaries/lib.so") == b"\x7fELF"
+    assert infos["a/inner.fmu"].compress_type == zipfile.ZIP_STORED
+    assert infos["b.txt"].compress_type == zipfile.ZIP_DEFLATED
+    assert infos["binaries/lib.so"].external_attr >> 16 == 0o100755
+    assert infos["b.txt"].external_attr >> 16 == 0o100644
+
+
+def test_write_zip_failure_keeps_the_old_archive(tmp_path):
+    target = archive.write_zip(tmp_path / "x.zip", {"a": b"1"})
+    before = target.read_bytes()
+    with pytest.raises(FileNotFoundError):
+        archive.write_zip(target, {"a": b"2", "b": tmp_path / "missing"})
+    assert target.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["x.zip"]        # no temporary left behind
+
+
+# --------------------------------------------------------------------------- the package
+def test_pyproject_ships_every_package_and_the_data():
+    """A subpackage missing from [tool.setuptools] packages would be missing from the wheel."""
+    config = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["setuptools"]
+    packages = set(config["packages"])
+    found = {".".join(p.parent.relative_to(REPO).parts) for p in (REPO / "auvnav").rglob("__init__.py")}
+    assert found <= packages, f"not in pyproject packages: {sorted(found - packages)}"
+    assert config["package-dir"] == {"auvnav": "auvnav", "auvnav.fmus": "fmus", "auvnav.systems": "systems"}
+    assert {"auvnav.fmus", "auvnav.systems"} <= packages
+    assert (REPO / "fmus" / "__init__.py").is_file() and (REPO / "systems" / "__init__.py").is_file()
+    assert FMUS_DIR.resolve() == (REPO / "fmus").resolve()   # this checkout is what is installed

@@ -7,6 +7,7 @@ import subprocess
 import sys
 import textwrap
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,9 +18,10 @@ from auvnav.cosim import ssp
 from auvnav.cosim.build import discover_slaves
 from auvnav.cosim.export import export, fmu_requirements
 from auvnav.cosim.fmudocs import BEGIN, END, check_readme, model_folders
-from auvnav.cosim.paths import FMUS_DIR, REPO, SYSTEMS_DIR
+from auvnav.cosim.paths import FMUS_DIR, SYSTEMS_DIR
 from auvnav.cosim.references import read_csv
 
+REPO = Path(__file__).resolve().parents[1]
 MODELS = sorted(discover_slaves())
 SYSTEMS = sorted(d.name for d in SYSTEMS_DIR.iterdir() if (d / "SystemStructure.ssd").is_file())
 

@@ -31,7 +31,7 @@ def system_path(arg: str | None) -> Path:
     if not p.exists() and (SYSTEMS_DIR / arg).exists():
         p = SYSTEMS_DIR / arg
     if not p.exists():
-        known = sorted(d.name for d in SYSTEMS_DIR.iterdir() if d.is_dir()) if SYSTEMS_DIR.is_dir() else []
+        known = sorted(d.name for d in SYSTEMS_DIR.iterdir() if (d / "SystemStructure.ssd").is_file())
         raise UsageError(f"{arg}: no such system folder, .ssd or .ssp (systems: {', '.join(known)})")
     return p
 

@@ -1,16 +1,15 @@
-"""Build-subprocess worker of :mod:`auvnav.cosim.build` (stdlib and pythonfmu only).
+"""Build-subprocess worker of :mod:`auvnav.cosim.build` (stdlib and pythonfmu/pythonfmu3 only).
 
 Run as ``python _build_worker.py JOBS.json``; never import it into a process that also runs FMUs.
 JOBS.json: ``{"dest": DIR, "result": FILE, "fmus": [{"name", "script", "project_files",
-"fmi_version"}]}``. For each FMU it runs exactly ``pythonfmu build -f SCRIPT -d DEST --handle-state
---serialize-state PROJECT_FILES...`` (``pythonfmu3 build ...`` for fmi_version 3; the tool's own
-argument parser, in this process), then instantiates the slave class and records its ``meta``,
-``modelName`` and ``description``. RESULT (JSON):
-``{"fmus": {name: {"fmu", "model_name", "description", "meta", "seconds"}},
-"errors": {name: message}, "seconds": total}``. Tracebacks go to stderr; exit code 1 on any error.
+"fmi_version"}]}``. For each FMU it calls ``FmuBuilder.build_FMU(SCRIPT, DEST, PROJECT_FILES,
+**STATE_OPTIONS)`` of pythonfmu (pythonfmu3 for fmi_version 3; the options declare that the FMU
+can get, set and serialize its state), then instantiates the slave class and records its
+``meta`` and ``modelName``. RESULT (JSON): ``{"fmus": {name: {"fmu", "model_name",
+"class_name", "meta", "seconds"}}, "errors": {name: message}, "seconds": total}``. Tracebacks
+go to stderr; exit code 1 on any error.
 """
 
-import argparse
 import json
 import os
 import sys
@@ -36,13 +35,13 @@ def _purge(script_stem):
             del sys.modules[name]
 
 
-def _pythonfmu_build(args, tool=builder):
-    parser = argparse.ArgumentParser(prog=tool.__name__.split(".")[0])
-    sub = parser.add_subparsers()
-    tool.create_command_parser(sub.add_parser("build"))
-    options = vars(parser.parse_args(args))
-    execute = options.pop("execute")
-    return Path(execute(**options))
+#: FmuBuilder.build_FMU options: FMU state get/set and serialization (pythonfmu3 spells them
+#: "State"; its builder writes canHandleVariableCommunicationStepSize only when given)
+STATE_OPTIONS = {
+    2: {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True},
+    3: {"canGetAndSetFMUState": True, "canSerializeFMUState": True,
+        "canHandleVariableCommunicationStepSize": True},
+}
 
 
 def _model_class3(script, builder3):
@@ -61,15 +60,14 @@ def build_one(job, dest):
     _purge(script.stem)
     path_before = list(sys.path)
     try:
-        args = ["build", "-f", str(script), "-d", str(dest), "--handle-state", "--serialize-state",
-                *job["project_files"]]
-        if job.get("fmi_version", 2) == 3:
+        version = job.get("fmi_version", 2)
+        if version == 3:
             from pythonfmu3 import builder as builder3
 
-            fmu = _pythonfmu_build(args, builder3)
+            fmu = builder3.FmuBuilder.build_FMU(script, dest, job["project_files"], **STATE_OPTIONS[3])
             cls = _model_class3(script, builder3)
         else:
-            fmu = _pythonfmu_build(args)
+            fmu = builder.FmuBuilder.build_FMU(script, dest, job["project_files"], **STATE_OPTIONS[2])
             cls = builder.get_model_class(script)
         instance = cls(instance_name="auvnav_build_meta", resources=str(stage))
         meta = getattr(instance, "meta", None)
@@ -80,7 +78,6 @@ def build_one(job, dest):
             "fmu": str(fmu),
             "model_name": instance.modelName,
             "class_name": cls.__name__,
-            "description": instance.description,
             "meta": meta,
         }
     finally:

@@ -1,9 +1,10 @@
 """Build the auvnav FMUs: ``fmus/<Model>/auvnav_<model>.py`` -> ``<out_dir>/<Model>.fmu``.
 
 Each FMU's ``resources/`` holds the slave script, ``auvnav_slave.py`` (the base class from
-``fmus/_shared``) and a copy of the core package ``auvnav/``
-(its top-level ``*.py`` except ``cli.py`` and ``__main__.py``; subpackages such as ``cosim``, ``viz`` and ``commands`` are never bundled) named ``_auvnav_core``,
-so an FMU never imports the checkout or an installed ``auvnav`` at run time.
+``fmus/_shared``) and a copy of the core package ``auvnav/`` (its top-level ``*.py`` except
+``cli.py`` and ``__main__.py``; subpackages such as ``cosim``, ``viz`` and ``commands`` are never
+bundled) named ``_auvnav_core``, so an FMU never imports the checkout or an installed ``auvnav``
+at run time.
 
 Per-FMU resource files: every file of ``fmus/<Model>/resources/`` (top level; sub-folders are
 copied whole) is bundled into that FMU's ``resources/`` under its own name, where the slave finds it
@@ -11,30 +12,49 @@ at ``os.path.join(self.resources, name)`` (e.g. the Playback FMU's default ping 
 of ``fmus/<Model>/`` is bundled. A resource may not be named like the script, ``auvnav_slave.py``,
 ``_auvnav_core`` or ``pythonfmu`` (BuildError).
 
-pythonfmu runs in ONE subprocess for all FMUs (:mod:`auvnav.cosim._build_worker`), never in the
-calling process: a process that imported a slave module would run that copy in every FMU of the
-same module name afterwards (``sys.modules`` clash). The model description that pythonfmu writes
-is then completed (units, min/max, DefaultExperiment, ModelStructure dependencies, description)
-and every FMU zip is rewritten deterministically (sorted entries, fixed timestamps).
+pythonfmu (``FmuBuilder.build_FMU``, FMI 2) and pythonfmu3 (FMI 3) run in ONE subprocess for
+all FMUs (:mod:`auvnav.cosim._build_worker`), never in the calling process: a process that
+imported a slave module would run that copy in every FMU of the same module name afterwards
+(``sys.modules`` clash). The worker also collects each slave's ``meta`` (its declared variables:
+type, causality, unit, min, max, start, description).
 
-FMI 3.0 (``fmi_version=3``, ``auvnav build --fmi-version 3``): the same slave scripts and core are
-built with pythonfmu3. Each FMU stages ``fmus/_shared/auvnav_slave3.py`` (the FMI 3 twin of the
-base class, same declaration API) and a copy of the script named ``auvnav_<model>_fmi3.py`` whose
-base-class import and class line are rewritten by :func:`fmi3_script` (see the docstring of
-auvnav_slave3.py for why both). The completed model description follows the FMI 3.0 schema
-(``<Float64>``/``<Int32>`` variables, ``<Output dependencies="">`` in ModelStructure). FMI 3 FMUs
+Model descriptions: :func:`complete_model_description` turns pythonfmu's description (read by
+fmpy) and ``meta`` into the complete one on fmpy's object model (units, min/max,
+DefaultExperiment, ModelStructure, description, GUID, date); :func:`model_description_xml`
+writes it with fmpy's writer. Another builder (an FMU that is not a pythonfmu slave) calls the
+same two functions. fmpy's FMI 3 writer (fmpy 0.3.32) writes no ``min``/``max`` and writes a
+String's start as an attribute where FMI 3 wants a ``<Start value=""/>`` element (schema-invalid:
+the Playback FMU's String parameter), so for FMI 3 :func:`model_description_xml` adds exactly
+those two things to what the writer wrote; everything else comes from the writer, for both
+versions.
+
+Reproducible: two builds of the same sources give byte-identical FMUs. The GUID (FMI 3: the
+instantiationToken) is a name-based UUID of the model name and the digest of everything staged
+into that FMU (:func:`fmu_guid`), so it changes exactly when the FMU's content does;
+generationDateAndTime and every zip timestamp are :func:`auvnav.cosim.archive.source_date`
+(``SOURCE_DATE_EPOCH`` or 1980-01-01); the zip is written by
+:func:`auvnav.cosim.archive.write_zip` (sorted entries, fixed permissions and compression).
+
+FMI 3.0 (``fmi_version=3``, ``auvnav build --fmi-version 3``, extra ``auvnav[fmi3]``): the same
+slave scripts and core are built with pythonfmu3. Each FMU stages
+``fmus/_shared/auvnav_slave3.py`` (the FMI 3 twin of the base class, same declaration API) and a
+copy of the script named ``auvnav_<model>_fmi3.py`` whose base-class import and class line are
+rewritten by :func:`fmi3_script` (see the docstring of auvnav_slave3.py for why both). FMI 3 FMUs
 go to their own folder, by convention ``<build>/fmi3/`` (:func:`fmu_dir`, :data:`FMI3_SUBDIR`),
 since they have the same file names as the FMI 2 ones; a build folder's ``.auvnav-build.json``
 records the FMI version it holds.
 
 Functions: :func:`build_fmus`, :func:`ensure_fmus`, :func:`validate_fmus`,
 :func:`fmu_sources_digest`, :func:`discover_slaves`, :func:`core_files`,
-:func:`complete_model_description`, :func:`fmi3_script`, :func:`fmu_dir`.
+:func:`complete_model_description`, :func:`model_description_xml`, :func:`fmu_guid`,
+:func:`fmi3_script`, :func:`fmu_dir`.
 """
 
 from __future__ import annotations
 
 import hashlib
+import importlib
+import io
 import json
 import math
 import os
@@ -44,16 +64,19 @@ import subprocess
 import sys
 import tempfile
 import time
+import uuid
 import zipfile
 from pathlib import Path
 from typing import Iterable, Mapping
 
+from .archive import atomic_write, source_date, write_zip
 from .paths import CORE_DIR, DEFAULT_BUILD_DIR, FMUS_DIR
 
 __all__ = [
     "BuildError", "UNITS", "DEFAULT_EXPERIMENT", "BUILD_INFO", "build_fmus", "ensure_fmus",
     "validate_fmus", "fmu_sources_digest", "discover_slaves", "core_files",
-    "complete_model_description", "fmi3_script", "fmu_dir", "FMI_VERSIONS", "FMI3_SUBDIR",
+    "complete_model_description", "model_description_xml", "fmu_guid", "fmi3_script", "fmu_dir",
+    "FMI_VERSIONS", "FMI3_SUBDIR",
 ]
 
 #: file in out_dir recording the sources digest and the FMUs built from it
@@ -74,6 +97,10 @@ CORE_PACKAGE = "_auvnav_core"
 #: folder of fmus/<Model>/ whose entries are bundled into the FMU's resources/ (module docstring)
 RESOURCES_DIR_NAME = "resources"
 WORKER = Path(__file__).with_name("_build_worker.py")
+MODEL_DESCRIPTION = "modelDescription.xml"
+ARCHIVE = Path(__file__).with_name("archive.py")
+#: the build tool of each FMI version: (module, the extra that installs it)
+_TOOLS = {2: ("pythonfmu", None), 3: ("pythonfmu3", "fmi3")}
 
 _DEG = math.pi / 180.0
 _RPM = 2.0 * math.pi / 60.0
@@ -97,18 +124,10 @@ UNITS: dict[str, dict[str, float]] = {
     # b1 of the vehicle: acceleration per shaft speed, (m/s2)/(rad/s) = m s-1 rad-1
     "ft/s2/rpm": {"m": 1, "s": -1, "rad": -1, "factor": 0.3048 / _RPM},
 }
-_BASE_UNIT_ORDER = ("kg", "m", "s", "A", "K", "mol", "cd", "rad", "factor", "offset")
-# fmiModelDescription children in FMI 2.0 schema order
-_ROOT_ORDER = ("ModelExchange", "CoSimulation", "UnitDefinitions", "TypeDefinitions",
-               "LogCategories", "DefaultExperiment", "VendorAnnotations", "ModelVariables",
-               "ModelStructure")
-# fmiModelDescription children in FMI 3.0 schema order
-_ROOT_ORDER3 = ("ModelExchange", "CoSimulation", "ScheduledExecution", "UnitDefinitions",
-                "TypeDefinitions", "LogCategories", "DefaultExperiment", "ModelVariables",
-                "ModelStructure")
-_FMI3_REAL = ("Float64", "Float32")
-_FMI3_INT = ("Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64")
-_ZIP_DATE = (1980, 1, 1, 0, 0, 0)
+#: variable types with a unit (FMI 2, FMI 3) and with min/max
+_REAL_TYPES = ("Real", "Float64", "Float32")
+_NUMBER_TYPES = _REAL_TYPES + ("Integer", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32",
+                               "Int64", "UInt64")
 
 
 def fmu_dir(build_dir: Path | str = DEFAULT_BUILD_DIR, fmi_version: int = 2) -> Path:
@@ -189,31 +208,64 @@ def _tree_files(folder: Path) -> list[Path]:
                   if p.is_file() and "__pycache__" not in p.parts and p.suffix != ".pyc")
 
 
+def _tool(fmi_version: int):
+    """The build tool module of an FMI version; BuildError naming the extra when it is missing."""
+    _check_version(fmi_version)
+    name, extra = _TOOLS[fmi_version]
+    try:
+        return importlib.import_module(name)
+    except ImportError:
+        hint = f"pip install 'auvnav[{extra}]'" if extra else "pip install auvnav"
+        raise BuildError(f"FMI {fmi_version}.0 builds need {name}, which is not installed: "
+                         f"{hint}") from None
+
+
+def _hash_files(h, entries: Iterable[tuple[str, Path]]) -> None:
+    for rel, path in entries:
+        data = path.read_bytes()
+        h.update(f"{rel}\0{len(data)}\0".encode())
+        h.update(data)
+
+
+def _build_code_entries() -> list[tuple[str, Path]]:
+    """This build code itself: it writes the model descriptions and the zips."""
+    return [(f"build/{p.name}", p) for p in (Path(__file__), WORKER, ARCHIVE)]
+
+
 def fmu_sources_digest(fmus_dir: Path | str | None = None,
                        core_dir: Path | str | None = None, fmi_version: int = 2) -> str:
-    """SHA-256 over everything an FMU is made of: the Python files of fmus/ (slaves and _shared)
-    and every fmus/<Model>/resources/ entry, the bundled core files, the pythonfmu (FMI 2) or
-    pythonfmu3 (FMI 3) version and this build code itself (it writes the model descriptions).
-    Readmes, reference CSVs and plots in fmus/ are not bundled, so they do not count."""
-    _check_version(fmi_version)
-    if fmi_version == 3:
-        import pythonfmu3 as tool
-    else:
-        import pythonfmu as tool
-
+    """SHA-256 over everything the FMUs are made of: the Python files of fmus/<Model>/ and
+    fmus/_shared/ and every fmus/<Model>/resources/ entry, the bundled core files, the pythonfmu
+    (FMI 2) or pythonfmu3 (FMI 3) version and this build code. Readmes, reference CSVs and
+    plots in fmus/ are not bundled, so they do not count. :func:`ensure_fmus` rebuilds when it
+    changes."""
+    tool = _tool(fmi_version)
     fmus_dir = Path(fmus_dir) if fmus_dir is not None else FMUS_DIR
     h = hashlib.sha256()
     h.update(f"{tool.__name__} {tool.__version__} fmi{fmi_version}\n".encode())
     entries = [("fmus/" + p.relative_to(fmus_dir).as_posix(), p)
                for p in (_tree_files(fmus_dir) if fmus_dir.is_dir() else [])
-               if p.suffix == ".py" or RESOURCES_DIR_NAME in p.relative_to(fmus_dir).parts[1:2]]
+               if len(p.relative_to(fmus_dir).parts) > 1
+               and (p.suffix == ".py" or RESOURCES_DIR_NAME in p.relative_to(fmus_dir).parts[1:2])]
     entries += [(f"core/{p.name}", p) for p in core_files(core_dir)]
-    entries += [(f"build/{p.name}", p) for p in (Path(__file__), WORKER)]
-    for rel, path in entries:
-        data = path.read_bytes()
-        h.update(f"{rel}\0{len(data)}\0".encode())
-        h.update(data)
+    _hash_files(h, entries + _build_code_entries())
     return h.hexdigest()
+
+
+def _staged_digest(stage: Path, fmi_version: int) -> str:
+    """SHA-256 over what one FMU is built from: its staged files, the build tool's version and
+    this build code (the GUID of :func:`fmu_guid` comes from it)."""
+    tool = _tool(fmi_version)
+    h = hashlib.sha256(f"{tool.__name__} {tool.__version__} fmi{fmi_version}\n".encode())
+    _hash_files(h, [(p.relative_to(stage).as_posix(), p) for p in _tree_files(stage)]
+                + _build_code_entries())
+    return h.hexdigest()
+
+
+def fmu_guid(model_name: str, digest: str) -> str:
+    """The FMU's GUID (FMI 3: instantiationToken), ``{...}``: a name-based (version 5) UUID of
+    the model name and the digest of its sources; same sources, same GUID."""
+    return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"auvnav-fmu:{model_name}:{digest}")) + "}"
 
 
 # --------------------------------------------------------------------------- build
@@ -242,8 +294,8 @@ def fmi3_script(text: str, label: str = "slave script") -> str:
     return new
 
 
-def _stage(name: str, script: Path, shared: Path, core: list[Path], core_dir: Path,
-           root: Path, fmi_version: int = 2) -> dict:
+def _stage(name: str, script: Path, shared: Path, core: list[Path], root: Path,
+           fmi_version: int = 2) -> dict:
     """Stage one FMU: the slave script, ``auvnav_slave.py``, ``auvnav_slave_common.py`` and ``_auvnav_core/``
     (FMI 3: ``auvnav_<model>_fmi3.py`` from :func:`fmi3_script` and ``auvnav_slave3.py``), and the
     entries of ``fmus/<Model>/resources/`` (:func:`resource_files`).
@@ -268,7 +320,7 @@ def _stage(name: str, script: Path, shared: Path, core: list[Path], core_dir: Pa
     for f in core:
         shutil.copy2(f, pkg / f.name)
     if not (pkg / "__init__.py").exists():
-        (pkg / "__init__.py").write_text(f'"""auvnav core copied from {core_dir}."""\n')
+        (pkg / "__init__.py").write_text('"""The auvnav core, bundled into this FMU."""\n')
     project = [str(stage / base), str(stage / COMMON_MODULE), str(pkg)]
     project += _stage_resources(name, script, stage / "_resources", {staged.name, base, COMMON_MODULE})
     return {"name": name, "script": str(staged), "fmi_version": fmi_version, "project_files": project}
@@ -313,19 +365,19 @@ def build_fmus(out_dir: Path | str = DEFAULT_BUILD_DIR, names: Iterable[str] | N
     ``<build>/fmi3``, see :func:`fmu_dir`); everything else is as for FMI 2.
 
     Stages each FMU (its script, ``auvnav_slave.py``, ``_auvnav_core/``, the files of
-    ``fmus/<Model>/resources/``; other files of ``fmus/<Model>/`` are not bundled),
-    runs ``pythonfmu build -f SCRIPT -d DIR --handle-state --serialize-state FILES...`` for all of
-    them in one subprocess that also dumps each slave's ``meta``, completes every
-    modelDescription.xml (:func:`complete_model_description`), rewrites the zips
-    deterministically, moves them to ``out_dir/<Model>.fmu`` and records
-    :func:`fmu_sources_digest` in ``out_dir/.auvnav-build.json``.
+    ``fmus/<Model>/resources/``; other files of ``fmus/<Model>/`` are not bundled), builds all
+    of them with pythonfmu's ``FmuBuilder.build_FMU`` (FMU state: get/set and serialize) in one
+    subprocess that also dumps each slave's ``meta``, completes every modelDescription.xml
+    (:func:`complete_model_description`), writes every zip deterministically to
+    ``out_dir/<Model>.fmu`` (a unique temporary name, then ``os.replace``: concurrent builds do
+    not collide) and records :func:`fmu_sources_digest` in ``out_dir/.auvnav-build.json``.
 
-    ``fmus_dir`` / ``core_dir`` default to the checkout's ``fmus/`` and ``auvnav/`` (tests point
-    them elsewhere). Returns ``{model folder name: FMU path}``. Raises :class:`BuildError` naming
+    ``fmus_dir`` / ``core_dir`` default to the installed package's ``fmus/`` and ``auvnav/``
+    (tests point them elsewhere). Returns ``{model folder name: FMU path}``. Raises :class:`BuildError` naming
     the FMU (with the subprocess's stderr tail) when a slave fails to import or pythonfmu fails.
     """
     t_start = time.perf_counter()
-    _check_version(fmi_version)
+    _tool(fmi_version)
     fmus_dir = Path(fmus_dir) if fmus_dir is not None else FMUS_DIR
     core_dir = Path(core_dir) if core_dir is not None else CORE_DIR
     out_dir = Path(out_dir)
@@ -344,8 +396,9 @@ def build_fmus(out_dir: Path | str = DEFAULT_BUILD_DIR, names: Iterable[str] | N
         root = Path(tmp)
         raw = root / "raw"
         jobs = {"dest": str(raw), "result": str(root / "result.json"),
-                "fmus": [_stage(n, s, shared, core, core_dir, root / "stage", fmi_version)
+                "fmus": [_stage(n, s, shared, core, root / "stage", fmi_version)
                          for n, s in slaves.items()]}
+        staged = {n: _staged_digest(root / "stage" / n, fmi_version) for n in slaves}
         (root / "jobs.json").write_text(json.dumps(jobs, indent=1))
         env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
         proc = subprocess.run([sys.executable, str(WORKER), str(root / "jobs.json")],
@@ -361,16 +414,17 @@ def build_fmus(out_dir: Path | str = DEFAULT_BUILD_DIR, names: Iterable[str] | N
             msgs = "; ".join(f"FMU {n}: {m}" for n, m in result["errors"].items())
             raise BuildError(f"building failed for {msgs}\n--- build stderr (tail) ---\n"
                              f"{_tail(proc.stderr)}")
-        built: dict[str, Path] = {}
+        finished: dict[str, dict] = {}
         for name, info in result["fmus"].items():
             if info["model_name"] != name:
                 raise BuildError(f"FMU {name}: slave class {info['class_name']} has modelName "
                                  f"{info['model_name']!r}; it must equal the folder name {name!r}")
             try:
-                _finish_fmu(Path(info["fmu"]), out_dir / f"{name}.fmu", info, fmi_version)
+                finished[name] = _finished_entries(Path(info["fmu"]), info["meta"], staged[name])
             except BuildError as exc:
                 raise BuildError(f"FMU {name}: {exc}") from None
-            built[name] = out_dir / f"{name}.fmu"
+        built = {name: write_zip(out_dir / f"{name}.fmu", entries, first=(MODEL_DESCRIPTION,))
+                 for name, entries in finished.items()}
 
     _write_build_info(out_dir, digest, built, seconds=time.perf_counter() - t_start,
                       worker_seconds=result.get("seconds"), fmi_version=fmi_version)
@@ -388,9 +442,7 @@ def _write_build_info(out_dir: Path, digest: str, built: Mapping[str, Path], **e
         pass
     fmus.update({n: p.name for n, p in built.items()})
     info = {"digest": digest, "fmus": dict(sorted(fmus.items())), **extra}
-    tmp = info_file.with_name(info_file.name + ".tmp")
-    tmp.write_text(json.dumps(info, indent=1) + "\n")
-    os.replace(tmp, info_file)
+    atomic_write(info_file, (json.dumps(info, indent=1) + "\n").encode())
 
 
 def ensure_fmus(out_dir: Path | str = DEFAULT_BUILD_DIR, *, fmus_dir: Path | str | None = None,
@@ -430,210 +482,96 @@ def validate_fmus(paths: Mapping[str, Path | str] | Iterable[Path | str]) -> dic
 
 
 # --------------------------------------------------------------------------- model description
-def _num(value, type_name: str) -> str:
-    if type_name == "Integer":
-        return str(int(value))
-    return repr(float(value))
+def _literal(value, type_name: str) -> str:
+    """A min/max value as the FMI literal of the variable's type."""
+    return repr(float(value)) if type_name in _REAL_TYPES else str(int(value))
 
 
-def _place(root, element, order=None) -> None:
-    """Insert ``element`` among the root's children in schema order (default FMI 2.0's)."""
-    order = _ROOT_ORDER if order is None else order
-    rank = order.index(element.tag)
-    for i, child in enumerate(root):
-        if isinstance(child.tag, str) and child.tag in order and order.index(child.tag) > rank:
-            root.insert(i, element)
-            return
-    root.append(element)
+def complete_model_description(md, meta: Mapping[str, Mapping], digest: str):
+    """Complete a model description (fmpy's ``ModelDescription``, FMI 2 or 3, as the build
+    tool wrote it) from ``meta`` (variable name -> the slave's declaration: ``unit``, ``min``,
+    ``max``) and the sources' ``digest``; returns ``md``, changed in place.
 
-
-def _parse_described(xml: bytes, description: str | None):
-    """Parse a modelDescription.xml and give its root a description (``description``, else a
-    generic one) when pythonfmu wrote none."""
-    from lxml import etree
-
-    root = etree.fromstring(xml, etree.XMLParser(remove_blank_text=True))
-    if description and not root.get("description"):
-        root.set("description", description)
-    if not root.get("description"):
-        root.set("description", f"auvnav {root.get('modelName')} FMU")
-    return root
-
-
-def complete_model_description(xml: bytes, meta: Mapping[str, Mapping],
-                               description: str | None = None) -> bytes:
-    """Add what pythonfmu leaves out of ``modelDescription.xml`` and return the new document.
-
-    * ``description`` on fmiModelDescription (the slave's docstring) if absent;
-    * ``UnitDefinitions`` with exactly the units used (table :data:`UNITS`; unknown -> BuildError);
-    * ``unit``/``min``/``max`` on each <Real> and ``min``/``max`` on each <Integer> from ``meta``;
-    * ``DefaultExperiment`` (:data:`DEFAULT_EXPERIMENT`) if absent;
-    * ``ModelStructure``: every output in ``Outputs`` with ``dependencies=""`` (outputs change only
-      in doStep: no direct feedthrough, no algebraic loops for importers) and ``InitialUnknowns``
-      with the outputs whose initial is approx/calculated (none for auvnav slaves, whose outputs
-      are initial="exact").
-    The GUID and everything else pythonfmu wrote is kept; children follow the FMI 2.0 order.
+    * ``description``: kept, else ``"auvnav <model> FMU"``;
+    * GUID / instantiationToken :func:`fmu_guid`; generationDateAndTime
+      :func:`auvnav.cosim.archive.source_date`;
+    * ``unit`` (Reals) and ``min``/``max`` (Reals and integers) from ``meta``;
+      ``UnitDefinitions`` with exactly the units used (table :data:`UNITS`; a unit not in it is
+      a BuildError naming the variable);
+    * ``DefaultExperiment`` :data:`DEFAULT_EXPERIMENT` if there is none;
+    * ModelStructure: every output with no dependencies (outputs change only in doStep: no
+      direct feedthrough, no algebraic loops for importers); initial unknowns: the outputs whose
+      initial is not exact and the calculated parameters (none for auvnav slaves).
     """
-    from lxml import etree
+    from fmpy.model_description import BaseUnit, DefaultExperiment, Unit, Unknown
 
-    root = _parse_described(xml, description)
-
-    model_vars = root.find("ModelVariables")
-    svs = [] if model_vars is None else model_vars.findall("ScalarVariable")
-    used_units: list[str] = []
-    for sv in svs:
-        m = meta.get(sv.get("name"))
-        if m is None:
-            continue
-        typed = sv[0]
-        if typed.tag == "Real":
-            unit = m.get("unit")
-            if unit is not None:
-                if unit not in UNITS:
-                    raise BuildError(f"variable {sv.get('name')!r}: unit {unit!r} is not in the "
-                                     f"unit table (known: {', '.join(UNITS)})")
-                typed.set("unit", unit)
-                if unit not in used_units:
-                    used_units.append(unit)
-        if typed.tag in ("Real", "Integer"):
+    md.description = md.description or f"auvnav {md.modelName} FMU"
+    md.guid = fmu_guid(md.modelName, digest)
+    md.generationDateAndTime = source_date().strftime("%Y-%m-%dT%H:%M:%SZ")
+    variables = [v for v in md.modelVariables if v.alias is None]
+    used: set[str] = set()
+    for var in variables:
+        m = meta.get(var.name) or {}
+        if var.type in _REAL_TYPES and m.get("unit") is not None:
+            var.unit = m["unit"]
+        if var.type in _NUMBER_TYPES:
             for key in ("min", "max"):
                 if m.get(key) is not None:
-                    typed.set(key, _num(m[key], typed.tag))
-        if typed.tag in ("Real", "Integer") and typed.get("start") is not None:
-            # keep attribute order as in the schema: declaredType..max before start
-            start = typed.attrib.pop("start")
-            typed.set("start", start)
-
-    old_units = root.find("UnitDefinitions")
-    if old_units is not None:
-        root.remove(old_units)
-    if used_units:
-        units = etree.Element("UnitDefinitions")
-        for name in sorted(used_units):
-            unit_el = etree.SubElement(units, "Unit", name=name)
-            base = etree.SubElement(unit_el, "BaseUnit")
-            for key in _BASE_UNIT_ORDER:
-                if key in UNITS[name]:
-                    value = UNITS[name][key]
-                    base.set(key, repr(float(value)) if key in ("factor", "offset")
-                             else str(int(value)))
-        _place(root, units)
-
-    if root.find("DefaultExperiment") is None:
-        _place(root, etree.Element("DefaultExperiment", DEFAULT_EXPERIMENT))
-
-    old_structure = root.find("ModelStructure")
-    if old_structure is not None:
-        root.remove(old_structure)
-    structure = etree.Element("ModelStructure")
-    outputs = [(i, sv) for i, sv in enumerate(svs, start=1) if sv.get("causality") == "output"]
-    if outputs:
-        out_el = etree.SubElement(structure, "Outputs")
-        for i, _sv in outputs:
-            etree.SubElement(out_el, "Unknown", index=str(i), dependencies="")
-    initial_unknowns = [
-        i for i, sv in enumerate(svs, start=1)
-        if (sv.get("causality") == "output" and sv.get("initial", "calculated") != "exact")
-        or sv.get("causality") == "calculatedParameter"
-    ]
-    if initial_unknowns:
-        iu = etree.SubElement(structure, "InitialUnknowns")
-        for i in initial_unknowns:
-            etree.SubElement(iu, "Unknown", index=str(i))  # no dependencies attr: depends on all
-    _place(root, structure)
-    return (b'<?xml version="1.0" encoding="UTF-8"?>\n'
-            + etree.tostring(root, encoding="UTF-8", xml_declaration=False, pretty_print=True))
-
-
-def _unit_definitions(used_units: Iterable[str]):
-    from lxml import etree
-
-    units = etree.Element("UnitDefinitions")
-    for name in sorted(used_units):
-        unit_el = etree.SubElement(units, "Unit", name=name)
-        base = etree.SubElement(unit_el, "BaseUnit")
-        for key in _BASE_UNIT_ORDER:
-            if key in UNITS[name]:
-                value = UNITS[name][key]
-                base.set(key, repr(float(value)) if key in ("factor", "offset") else str(int(value)))
-    return units
-
-
-def complete_model_description3(xml: bytes, meta: Mapping[str, Mapping],
-                                description: str | None = None) -> bytes:
-    """:func:`complete_model_description` for an FMI 3.0 description written by pythonfmu3.
-
-    Same additions in FMI 3.0 terms: ``unit``/``min``/``max`` on ``<Float64>``, ``min``/``max``
-    on the integer types, ``UnitDefinitions`` (every unit used, the ``time`` variable's ``s``
-    included), ``DefaultExperiment``, ``ModelStructure`` with ``<Output valueReference=..
-    dependencies=""/>`` per output and ``<InitialUnknown>`` for approx/calculated outputs. The
-    instantiationToken and the rest are kept; children follow the FMI 3.0 order.
-    """
-    from lxml import etree
-
-    root = _parse_described(xml, description)
-    model_vars = root.find("ModelVariables")
-    variables = [] if model_vars is None else [v for v in model_vars if isinstance(v.tag, str)]
-    used_units: list[str] = []
-    for var in variables:
-        m = meta.get(var.get("name"))
-        if m is not None:
-            if var.tag in _FMI3_REAL and m.get("unit") is not None:
-                var.set("unit", m["unit"])
-            if var.tag in _FMI3_REAL + _FMI3_INT:
-                for key in ("min", "max"):
-                    if m.get(key) is not None:
-                        var.set(key, _num(m[key], "Real" if var.tag in _FMI3_REAL else "Integer"))
-        unit = var.get("unit")
-        if unit is not None:
-            if unit not in UNITS:
-                raise BuildError(f"variable {var.get('name')!r}: unit {unit!r} is not in the unit "
+                    setattr(var, key, _literal(m[key], var.type))
+        if var.unit is not None:
+            if var.unit not in UNITS:
+                raise BuildError(f"variable {var.name!r}: unit {var.unit!r} is not in the unit "
                                  f"table (known: {', '.join(UNITS)})")
-            if unit not in used_units:
-                used_units.append(unit)
-
-    def place(element):
-        _place(root, element, _ROOT_ORDER3)
-
-    old_units = root.find("UnitDefinitions")
-    if old_units is not None:
-        root.remove(old_units)
-    if used_units:
-        place(_unit_definitions(used_units))
-    if root.find("DefaultExperiment") is None:
-        place(etree.Element("DefaultExperiment", DEFAULT_EXPERIMENT))
-    old_structure = root.find("ModelStructure")
-    if old_structure is not None:
-        root.remove(old_structure)
-    structure = etree.Element("ModelStructure")
-    for var in variables:
-        if var.get("causality") == "output":
-            etree.SubElement(structure, "Output", valueReference=var.get("valueReference"),
-                             dependencies="")
-    for var in variables:
-        if (var.get("causality") == "output" and var.get("initial", "calculated") != "exact") \
-                or var.get("causality") == "calculatedParameter":
-            etree.SubElement(structure, "InitialUnknown", valueReference=var.get("valueReference"))
-    place(structure)
-    return (b'<?xml version="1.0" encoding="UTF-8"?>\n'
-            + etree.tostring(root, encoding="UTF-8", xml_declaration=False, pretty_print=True))
+            used.add(var.unit)
+        if var.causality in ("input", "independent"):
+            var.initial = None  # FMI 2 allows none here (FMI 3: exact, the default); fmpy's reader fills one in
+        if md.fmiMajorVersion == 2:
+            # ModelExchange-only attribute; fmpy's reader defaults it to True, its writer would
+            # then write it on every variable
+            var.canHandleMultipleSetPerTimeInstant = False
+    md.unitDefinitions = [Unit(name=u, baseUnit=BaseUnit(**UNITS[u])) for u in sorted(used)]
+    if md.defaultExperiment is None:
+        md.defaultExperiment = DefaultExperiment(**DEFAULT_EXPERIMENT)
+    md.outputs = [Unknown(variable=v, dependencies=[]) for v in variables if v.causality == "output"]
+    md.initialUnknowns = [
+        Unknown(variable=v) for v in variables  # no dependencies: depends on all
+        if (v.causality == "output" and v.initial not in ("exact", None))
+        or v.causality == "calculatedParameter"]
+    return md
 
 
-def _finish_fmu(raw: Path, final: Path, info: Mapping, fmi_version: int = 2) -> None:
-    """Complete the model description of ``raw`` and write it as a deterministic zip ``final``."""
+def model_description_xml(md) -> bytes:
+    """``modelDescription.xml`` of ``md`` written by fmpy's writer (for FMI 3 with the
+    ``min``/``max`` and String ``<Start>`` the writer leaves out, module docstring)."""
+    from fmpy.model_description import write_model_description
+
+    buf = io.BytesIO()
+    write_model_description(md, buf)
+    if md.fmiMajorVersion != 3:
+        return buf.getvalue()
+    from lxml import etree
+
+    root = etree.fromstring(buf.getvalue())
+    by_vr = {v.valueReference: v for v in md.modelVariables if v.alias is None}
+    for element in root.find("ModelVariables"):
+        var = by_vr[int(element.get("valueReference"))]
+        for key in ("min", "max"):
+            if getattr(var, key) is not None:
+                element.set(key, getattr(var, key))
+        if var.type == "String" and element.get("start") is not None:
+            etree.SubElement(element, "Start", value=element.attrib.pop("start"))
+    return etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
+
+
+def _finished_entries(raw: Path, meta: Mapping[str, Mapping], digest: str) -> dict[str, bytes]:
+    """The entries of the built FMU ``raw`` with its model description completed."""
+    from fmpy import read_model_description
+
     with zipfile.ZipFile(raw) as zin:
         entries = {zi.filename: zin.read(zi) for zi in zin.infolist() if not zi.is_dir()}
-    if "modelDescription.xml" not in entries:
-        raise BuildError(f"{raw.name} has no modelDescription.xml")
-    complete = complete_model_description3 if fmi_version == 3 else complete_model_description
-    entries["modelDescription.xml"] = complete(
-        entries["modelDescription.xml"], info["meta"], info.get("description"))
-    tmp = final.with_name(final.name + ".tmp")
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
-        for name in sorted(entries, key=lambda n: (n != "modelDescription.xml", n)):
-            zi = zipfile.ZipInfo(name, date_time=_ZIP_DATE)
-            zi.compress_type = zipfile.ZIP_DEFLATED
-            zi.external_attr = 0o100644 << 16
-            zi.create_system = 3
-            zout.writestr(zi, entries[name])
-    os.replace(tmp, final)
+    if MODEL_DESCRIPTION not in entries:
+        raise BuildError(f"{raw.name} has no {MODEL_DESCRIPTION}")
+    # validate=False: pythonfmu3 writes units without UnitDefinitions; the completion adds them
+    md = complete_model_description(read_model_description(str(raw), validate=False), meta, digest)
+    entries[MODEL_DESCRIPTION] = model_description_xml(md)
+    return entries

@@ -39,7 +39,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import shutil
 import tempfile
 import uuid
@@ -47,6 +46,7 @@ import zipfile
 from pathlib import Path
 
 from . import ssp
+from .archive import folder_entries, write_zip
 from .paths import DEFAULT_BUILD_DIR
 
 __all__ = ["ContainerError", "build_container", "container_variables", "default_container_path",
@@ -54,7 +54,6 @@ __all__ = ["ContainerError", "build_container", "container_variables", "default_
 
 #: the configuration format written here (fmpy.container_fmu 0.1.0)
 CONTAINER_VERSION = "0.1.0"
-_ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 #: FMI 2 type -> the container's variable type names (serde variants of its Rust enum)
 _TYPE3 = {"Real": "Float64", "Float64": "Float64", "Integer": "Int32", "Int32": "Int32",
           "Boolean": "Boolean", "Enumeration": "Int32"}
@@ -222,19 +221,6 @@ def _configuration(components: list[tuple[str, Path, object]], variables: list[d
     return data
 
 
-def _write_zip(root: Path, out_path: Path) -> None:
-    files = sorted(p for p in root.rglob("*") if p.is_file())
-    tmp = out_path.with_name(out_path.name + ".tmp")
-    with zipfile.ZipFile(tmp, "w") as zf:
-        for p in files:
-            info = zipfile.ZipInfo(p.relative_to(root).as_posix(), date_time=_ZIP_DATE)
-            info.create_system = 3
-            info.external_attr = (0o755 if p.suffix in (".so", ".dylib", ".dll") else 0o644) << 16
-            info.compress_type = zipfile.ZIP_DEFLATED
-            zf.writestr(info, p.read_bytes(), compresslevel=6)
-    os.replace(tmp, out_path)
-
-
 def build_container(system, out_path=None, *, build_dir=DEFAULT_BUILD_DIR,
                     step_size: float | None = None, ensure: bool = True) -> Path:
     """Pack ``system`` (a folder, .ssd or .ssp, or a system name of ``systems/``) into one FMI 3
@@ -306,5 +292,5 @@ def build_container(system, out_path=None, *, build_dir=DEFAULT_BUILD_DIR,
                 shutil.copyfile(src, root / "binaries" / platform / lib)
         if not (root / "binaries").is_dir():
             raise ContainerError(f"fmpy {binaries} holds no container binaries")
-        _write_zip(root, out_path)
+        write_zip(out_path, folder_entries(root), first=("modelDescription.xml",))
     return out_path

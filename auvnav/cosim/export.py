@@ -16,21 +16,18 @@ from __future__ import annotations
 
 import ast
 import importlib.metadata
-import io
-import os
-import shutil
 import sys
 import sysconfig
 import zipfile
 from pathlib import Path
 
+from .archive import write_zip
 from .paths import DEFAULT_BUILD_DIR, FMUS_DIR, SYSTEMS_DIR
 
 __all__ = ["export", "fmu_requirements", "requirements_text", "BUNDLED_MODULES"]
 
 #: importable inside every FMU without installing anything
 BUNDLED_MODULES = frozenset({"_auvnav_core", "auvnav_slave", "pythonfmu"})
-_ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 
 
 def _imports(path: Path) -> set[str]:
@@ -89,21 +86,10 @@ def requirements_text(reqs: dict[str, str | None]) -> str:
 
 def _with_requirements(src: Path, dst: Path, text: str) -> None:
     """Copy FMU ``src`` to ``dst`` adding ``resources/requirements.txt`` (deterministic zip)."""
-    buf = io.BytesIO()
-    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(buf, "w") as zout:
-        entries = {i.filename: i for i in zin.infolist() if i.filename != "resources/requirements.txt"}
-        data = {n: zin.read(n) for n in entries}
-        data["resources/requirements.txt"] = text.encode()
-        for name in sorted(data):
-            old = entries.get(name)
-            info = zipfile.ZipInfo(name, date_time=_ZIP_DATE)
-            info.create_system = 3
-            info.external_attr = old.external_attr if old is not None and old.external_attr else 0o644 << 16
-            info.compress_type = zipfile.ZIP_DEFLATED
-            zout.writestr(info, data[name], compresslevel=6)
-    tmp = dst.with_name(dst.name + ".tmp")
-    tmp.write_bytes(buf.getvalue())
-    os.replace(tmp, dst)
+    with zipfile.ZipFile(src) as zin:
+        data = {i.filename: zin.read(i) for i in zin.infolist() if not i.is_dir()}
+    data["resources/requirements.txt"] = text.encode()
+    write_zip(dst, data, first=("modelDescription.xml",))
 
 
 def _systems(systems_dir: Path) -> list[Path]:

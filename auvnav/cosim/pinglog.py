@@ -32,13 +32,13 @@ from pathlib import Path
 from ..playback import format_log
 from ..sonar import ScanningSonar
 from ..vehicle import Auv
-from .paths import FMUS_DIR, REPO
+from .paths import FMUS_DIR, SYSTEMS_DIR
 
 POOL_SIZE = 19.68          # ft, 6 m
 PING_INTERVAL = 0.045      # s
 N_PINGS = 1201
 LOG_FILE = FMUS_DIR / "Playback" / "resources" / "pool_data_pings.csv"
-TRUTH_FILE = REPO / "systems" / "pool-data" / "truth.csv"
+TRUTH_FILE = SYSTEMS_DIR / "pool-data" / "truth.csv"
 
 VEHICLE = {"x0": 6.0, "y0": 5.0, "theta0": 0.0, "v0": 30.0 * 0.001667 / 0.5084, "use_schedule": True, "rpm": 30.0,
            "turn1_rudder": 0.0, "turn2_rudder": 0.0, "current_x": 0.0, "current_y": 0.05}

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import functools
 import heapq
-import io
 import os
 import posixpath
 import shutil
@@ -25,6 +24,8 @@ from pathlib import Path
 from urllib.parse import unquote, urlsplit
 
 from lxml import etree
+
+from .archive import write_zip
 
 __all__ = [
     "SspError", "Connector", "Geometry", "Component", "Connection", "System",
@@ -53,7 +54,6 @@ _SCHEMAS = {
 
 _TYPES = ("Real", "Integer", "Boolean", "String")
 _OSP_ANNOTATION = "com.opensimulationplatform"
-_FIXED_TIME = (1980, 1, 1, 0, 0, 0)  # earliest zip timestamp: deterministic archives
 
 
 class SspError(Exception):
@@ -592,19 +592,7 @@ def pack_system(folder, fmu_dirs, out_path) -> Path:
         files[_arcname(_uri_path(comp.source), f"component {name!r} source", str(folder))] = fmu
     out_path = Path(out_path)
     out_path.parent.mkdir(parents=True, exist_ok=True)
-    buf = io.BytesIO()
-    with zipfile.ZipFile(buf, "w") as zf:
-        for arcname in sorted(files):
-            info = zipfile.ZipInfo(arcname, date_time=_FIXED_TIME)
-            info.create_system = 3
-            info.external_attr = 0o644 << 16
-            # FMUs are zips already: store them; deflate the XML and text
-            info.compress_type = zipfile.ZIP_STORED if arcname.lower().endswith(".fmu") \
-                else zipfile.ZIP_DEFLATED
-            zf.writestr(info, files[arcname].read_bytes(), compresslevel=9)
-    tmp = out_path.with_name(out_path.name + ".tmp")
-    tmp.write_bytes(buf.getvalue())
-    os.replace(tmp, out_path)
+    write_zip(out_path, files)
     return out_path
 
 
