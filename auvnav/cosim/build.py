@@ -373,11 +373,13 @@ def build_fmus(out_dir: Path | str = DEFAULT_BUILD_DIR, names: Iterable[str] | N
     not collide) and records :func:`fmu_sources_digest` in ``out_dir/.auvnav-build.json``.
 
     ``fmus_dir`` / ``core_dir`` default to the installed package's ``fmus/`` and ``auvnav/``
-    (tests point them elsewhere). Returns ``{model folder name: FMU path}``. Raises :class:`BuildError` naming
-    the FMU (with the subprocess's stderr tail) when a slave fails to import or pythonfmu fails.
+    (tests point them elsewhere). Returns ``{model folder name: FMU path}``. Raises
+    :class:`BuildError` naming the FMU (with the subprocess's stderr tail) when a slave fails to
+    import or pythonfmu fails, or naming the extra when the FMI 3 build tool is missing.
     """
     t_start = time.perf_counter()
     _tool(fmi_version)
+    source_date()  # a bad SOURCE_DATE_EPOCH fails here, not after the build
     fmus_dir = Path(fmus_dir) if fmus_dir is not None else FMUS_DIR
     core_dir = Path(core_dir) if core_dir is not None else CORE_DIR
     out_dir = Path(out_dir)
