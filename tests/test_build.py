@@ -313,9 +313,12 @@ def test_guid_is_a_name_based_uuid_of_the_model_and_its_sources(gain):
     assert guid.startswith("{") and guid.endswith("}")
     parsed = uuid.UUID(guid[1:-1])
     assert parsed.version == 5 and parsed.variant == uuid.RFC_4122
-    with zipfile.ZipFile(gain["fmu"]) as z:
-        xml = z.read("modelDescription.xml").decode()
-    assert 'generationDateAndTime="1980-01-01T00:00:00Z"' in xml or os.environ.get("SOURCE_DATE_EPOCH")
+    from fmpy import read_model_description
+
+    date = read_model_description(str(gain["fmu"])).generationDateAndTime
+    assert date == archive.source_date().strftime("%Y-%m-%dT%H:%M:%SZ")
+    if not os.environ.get("SOURCE_DATE_EPOCH"):
+        assert date == "1980-01-01T00:00:00Z"
 
 
 def test_same_sources_elsewhere_give_a_byte_identical_fmu(gain, tmp_path):
