@@ -426,22 +426,36 @@ def test_failure_is_sticky(gain, tmp_path):
 
 def test_valueerror_in_setup_is_logged_at_exit_initialization_mode(gain, tmp_path):
     out = _host(gain["fmu"], tmp_path, real={"k": 70.0}, steps=2)
-    # exitInitializationMode itself returns OK (pythonfmu ignores the return value; raising
-    # would be fmi2Fatal), the message arrives during the call, then every doStep is discarded
-    assert out["exit"] == "ok"
+    # the reason is logged with Error status, then exitInitializationMode raises: fmi2Fatal (4),
+    # pythonfmu's only non-OK status there (it ignores the return value); fmpy raises on it
+    assert out["exit"] == 4
     at_exit = [m for m in out["logs"] if m["call"] == "exitInitializationMode"]
-    assert len(at_exit) == 1
-    m = at_exit[0]
-    assert (m["status"], m["category"]) == (3, "logStatusError")
+    errors = [m for m in at_exit if m["status"] == 3]
+    assert len(errors) == 1
+    m = errors[0]
+    assert m["category"] == "logStatusError"
     assert m["msg"].startswith("g1: setup failed at exitInitializationMode: ValueError: ")
     assert "parameter k = 70.0 is out of range [0, 50]" in m["msg"]
+    # pythonfmu's own message (loggingOn only) names the call, not the reason: ours does that
+    fatal = [m for m in at_exit if m["status"] == 4]
+    assert len(fatal) == 1 and fatal[0]["msg"].startswith("Fatal py exception encountered: [exitInitializationMode]")
+    # the host went on against the standard: the instance stays alive and refuses every step
     assert out["steps"] == [2, 2]
     assert all("parameter k = 70.0" in m["msg"] for m in out["logs"] if m["call"] == "doStep")
 
 
-def test_no_messages_without_logging_on(gain, tmp_path):
+def test_errors_reach_the_host_without_logging_on(gain, tmp_path):
+    """pythonfmu drops every message with loggingOn=False; the base hands Error messages to the
+    host's logger itself (FMI: errors are logged whatever loggingOn says)."""
     out = _host(gain["fmu"], tmp_path, real={"fail_at": 0.0}, steps=1, logging=False)
-    assert out["steps"] == [2] and out["logs"] == []
+    assert out["steps"] == [2]
+    assert [(m["call"], m["status"], m["category"], m["instance"]) for m in out["logs"]] == [
+        ("doStep", 3, "logStatusError", "g1")]
+    assert out["logs"][0]["msg"].replace("%%", "%").startswith("g1: step failed at t=0 (h=0.1): RuntimeError: planned failure 50%")
+    out = _host(gain["fmu"], tmp_path, real={"k": 70.0}, steps=1, logging=False)
+    assert out["exit"] == 4
+    assert [(m["call"], m["status"]) for m in out["logs"]][:1] == [("exitInitializationMode", 3)]
+    assert "parameter k = 70.0 is out of range" in out["logs"][0]["msg"]
 
 
 def test_simulate_fmu_stops_at_a_failed_step_and_prints_percent(gain, tmp_path):

@@ -141,11 +141,49 @@ def test_fmu_state_holds_the_core_state_and_restores_into_a_fresh_instance():
 
 
 def test_a_failing_core_fails_the_setup_with_the_parameter_named():
+    """exitInitializationMode raises (pythonfmu: fmi2Fatal, the only non-OK status it gives
+    there) after logging the reason with Error status."""
     s = TankSlave(instance_name="s")
     s.gain = -1.0
-    s.exit_initialization_mode()
+    with pytest.raises(RuntimeError, match="setup failed at exitInitializationMode: ValueError: gain must be >= 0"):
+        s.exit_initialization_mode()
     assert "setup failed at exitInitializationMode: ValueError: gain must be >= 0, got -1.0" in s.failed
+    assert (s.log_queue[-1].category, s.log_queue[-1].status) == ("logStatusError", base.Fmi2Status.error)
     assert s.do_step(0.0, 0.1) is False
+
+
+def _vr(s, name):
+    return s.meta[name]["value_reference"]
+
+
+def test_outputs_read_in_initialization_mode_follow_the_parameters():
+    """A parameter set before exitInitializationMode makes the core stale; the next read builds it."""
+    s = TankSlave(instance_name="s")
+    s.set_real([_vr(s, "start")], [4.0])                # Instantiated: before enterInitializationMode
+    s.enter_initialization_mode()
+    assert s.get_real([_vr(s, "value")]) == [4.0]
+    s.set_real([_vr(s, "start")], [6.5])                # again, in Initialization Mode
+    assert s.get_real([_vr(s, "value"), _vr(s, "double")]) == [6.5, 13.0]
+    core = s.core
+    s.set_real([_vr(s, "start")], [6.5])                # the same value: nothing to rebuild
+    s.get_real([_vr(s, "value")])
+    assert s.core is core
+    s.exit_initialization_mode()
+    assert s.core is core and s.get_real([_vr(s, "value")]) == [6.5]
+    s.set_real([_vr(s, "u")], [1.0])                   # after initialization an input is just an input
+    assert s.core is core and s.do_step(0.0, 0.1) is True and s.value == 6.5 + 1.0 * 1.0
+
+
+def test_a_failing_setup_in_initialization_mode_waits_for_exit():
+    """A read while the parameters are bad keeps the old values (a get may not raise: that is
+    fmi2Fatal); exitInitializationMode reports it."""
+    s = TankSlave(instance_name="s")
+    s.enter_initialization_mode()
+    s.set_real([_vr(s, "gain")], [-1.0])
+    assert s.get_real([_vr(s, "value")]) == [-1.0]      # the declared start value
+    s.set_real([_vr(s, "gain")], [1.0])                 # fixed before exit: no failure
+    s.exit_initialization_mode()
+    assert s.failed is None and s.core.gain == 1.0
 
 
 @pytest.mark.parametrize("publish, match", [
@@ -156,7 +194,8 @@ def test_a_failing_core_fails_the_setup_with_the_parameter_named():
 ])
 def test_a_wrong_publish_entry_is_named(publish, match):
     s = type("Bad", (TankSlave,), {"publish": publish})(instance_name="s")
-    s.exit_initialization_mode()
+    with pytest.raises(RuntimeError, match=match):
+        s.exit_initialization_mode()
     assert s.failed is not None and match in s.failed
 
 

@@ -5,8 +5,8 @@ JOBS.json: ``{"dest": DIR, "result": FILE, "fmus": [{"name", "script", "project_
 "fmi_version"}]}``. For each FMU it calls ``FmuBuilder.build_FMU(SCRIPT, DEST, PROJECT_FILES,
 **STATE_OPTIONS)`` of pythonfmu (pythonfmu3 for fmi_version 3; the options declare that the FMU
 can get, set and serialize its state), then instantiates the slave class and records its
-``meta`` and ``modelName``. RESULT (JSON): ``{"fmus": {name: {"fmu", "model_name",
-"class_name", "meta", "seconds"}}, "errors": {name: message}, "seconds": total}``. Tracebacks
+``meta``, ``modelName`` and ``step_rule``. RESULT (JSON): ``{"fmus": {name: {"fmu", "model_name",
+"class_name", "meta", "step_rule", "seconds"}}, "errors": {name: message}, "seconds": total}``. Tracebacks
 go to stderr; exit code 1 on any error.
 """
 
@@ -79,6 +79,7 @@ def build_one(job, dest):
             "model_name": instance.modelName,
             "class_name": cls.__name__,
             "meta": meta,
+            "step_rule": getattr(cls, "step_rule", None),
         }
     finally:
         sys.path[:] = path_before

@@ -20,13 +20,20 @@ type, causality, unit, min, max, start, description).
 
 Model descriptions: :func:`complete_model_description` turns pythonfmu's description (read by
 fmpy) and ``meta`` into the complete one on fmpy's object model (units, min/max,
-DefaultExperiment, ModelStructure, description, GUID, date); :func:`model_description_xml`
+DefaultExperiment, ModelStructure with the initial unknowns and their dependencies, the
+variable-step flag, description, GUID, date); :func:`model_description_xml`
 writes it with fmpy's writer. Another builder (an FMU that is not a pythonfmu slave) calls the
 same two functions. fmpy's FMI 3 writer (fmpy 0.3.32) writes no ``min``/``max`` and writes a
 String's start as an attribute where FMI 3 wants a ``<Start value=""/>`` element (schema-invalid:
 the Playback FMU's String parameter), so for FMI 3 :func:`model_description_xml` adds exactly
 those two things to what the writer wrote; everything else comes from the writer, for both
 versions.
+
+Requirements: every FMU carries ``resources/requirements.txt`` with the packages its Python code
+imports and does not carry (:func:`fmu_requirements_of`: numpy where the core modules the slave
+reaches use it; for FMI 3 also pythonfmu3), unpinned so the bytes do not depend on the builder's
+versions; ``pythonfmu deploy -f X.fmu`` installs them into the host's Python, and the base module
+checks them when the FMU loads (a missing numpy is named, with the fix).
 
 Reproducible: two builds of the same sources give byte-identical FMUs. The GUID (FMI 3: the
 instantiationToken) is a name-based UUID of the model name and the digest of everything staged
@@ -52,8 +59,10 @@ Functions: :func:`build_fmus`, :func:`ensure_fmus`, :func:`validate_fmus`,
 
 from __future__ import annotations
 
+import ast
 import hashlib
 import importlib
+import importlib.metadata
 import io
 import json
 import math
@@ -76,7 +85,7 @@ __all__ = [
     "BuildError", "UNITS", "DEFAULT_EXPERIMENT", "BUILD_INFO", "build_fmus", "ensure_fmus",
     "validate_fmus", "fmu_sources_digest", "discover_slaves", "core_files",
     "complete_model_description", "model_description_xml", "fmu_guid", "fmi3_script", "fmu_dir",
-    "FMI_VERSIONS", "FMI3_SUBDIR",
+    "FMI_VERSIONS", "FMI3_SUBDIR", "fmu_imports", "fmu_requirements_of", "requirements_file",
 ]
 
 #: file in out_dir recording the sources digest and the FMUs built from it
@@ -98,6 +107,10 @@ CORE_PACKAGE = "_auvnav_core"
 RESOURCES_DIR_NAME = "resources"
 WORKER = Path(__file__).with_name("_build_worker.py")
 MODEL_DESCRIPTION = "modelDescription.xml"
+#: resources/ entry with the packages an FMU imports and does not carry
+REQUIREMENTS = "requirements.txt"
+#: the FMI 2 runtime: pythonfmu's builder bundles it whole into every FMU, nothing to install
+BUNDLED_RUNTIME = {2: "pythonfmu", 3: None}
 ARCHIVE = Path(__file__).with_name("archive.py")
 #: the build tool of each FMI version: (module, the extra that installs it)
 _TOOLS = {2: ("pythonfmu", None), 3: ("pythonfmu3", "fmi3")}
@@ -268,6 +281,94 @@ def fmu_guid(model_name: str, digest: str) -> str:
     return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"auvnav-fmu:{model_name}:{digest}")) + "}"
 
 
+# --------------------------------------------------------------------------- requirements
+def _imported(path: Path) -> list[tuple[int, str | None, list[str]]]:
+    """(level, module, names) of every import statement of a Python file (lazy ones included)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out += [(0, a.name, []) for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            out.append((node.level, node.module, [a.name for a in node.names]))
+    return out
+
+
+def fmu_imports(script: Path | str, fmi_version: int = 2, *, fmus_dir: Path | str | None = None,
+                core_dir: Path | str | None = None) -> set[str]:
+    """Top-level names of the modules one FMU's Python code imports: its slave script, the base
+    module of its FMI version with ``auvnav_slave_common.py``, and the core modules the script
+    reaches (``_auvnav_core.X`` and, from there, their relative imports), lazy imports included."""
+    script = Path(script)
+    fmus_dir = Path(fmus_dir) if fmus_dir is not None else FMUS_DIR
+    core_dir = Path(core_dir) if core_dir is not None else CORE_DIR
+    shared = fmus_dir / SHARED_DIR_NAME
+    core = {p.stem: p for p in core_files(core_dir)}
+    todo = [script, shared / (BASE_MODULE3 if fmi_version == 3 else BASE_MODULE), shared / COMMON_MODULE]
+    seen: set[Path] = set()
+    names: set[str] = set()
+
+    def reach(stem):
+        if stem in core:
+            todo.append(core[stem])
+
+    while todo:
+        f = todo.pop()
+        if f in seen or not f.is_file():
+            continue
+        seen.add(f)
+        in_core = f in core.values()
+        for level, module, imported in _imported(f):
+            parts = (module or "").split(".")
+            if level == 0:
+                names.add(parts[0])
+                if parts[0] == CORE_PACKAGE:
+                    reach("__init__")
+                    if len(parts) > 1:
+                        reach(parts[1])
+                    else:
+                        for n in imported:
+                            reach(n)
+            elif in_core and level == 1:
+                reach("__init__")
+                if module:
+                    reach(parts[0])
+                else:
+                    for n in imported:
+                        reach(n)
+    return names
+
+
+def fmu_requirements_of(script: Path | str, fmi_version: int = 2, **dirs) -> list[str]:
+    """The distributions one FMU needs installed in the host's Python, sorted: the third-party
+    modules of :func:`fmu_imports`, less what the FMU carries (the core package, the base modules,
+    its script and, for FMI 2, pythonfmu, which pythonfmu's builder bundles whole); pythonfmu3 is
+    listed for FMI 3."""
+    local = {CORE_PACKAGE, Path(script).stem, Path(BASE_MODULE).stem, Path(BASE_MODULE3).stem,
+             Path(COMMON_MODULE).stem, "__future__"}
+    runtime = BUNDLED_RUNTIME.get(fmi_version)
+    if runtime:
+        local.add(runtime)
+    third = sorted(m for m in fmu_imports(script, fmi_version, **dirs) - local
+                   if m not in sys.stdlib_module_names)
+    dists = importlib.metadata.packages_distributions()
+    out = []
+    for m in third:
+        for dist in dists.get(m, [m]):
+            if dist not in out:
+                out.append(dist)
+    return sorted(out, key=str.lower)
+
+
+def requirements_file(reqs: Iterable[str], model: str) -> bytes:
+    """``resources/requirements.txt`` of one FMU (for ``pip install -r`` / ``pythonfmu deploy``)."""
+    lines = [f"# Python packages the {model} FMU imports and does not carry: it runs in the host's",
+             "# own Python (>= 3.11). pip install -r requirements.txt, or: pythonfmu deploy -f <this FMU>"]
+    reqs = list(reqs)
+    lines += reqs or ["# (none: the standard library is enough)"]
+    return ("\n".join(lines) + "\n").encode()
+
+
 # --------------------------------------------------------------------------- build
 _BASE_IMPORT = re.compile(r"^from[ \t]+auvnav_slave[ \t]+import[ \t]+(\([^)]*\)|[^\n#;]*[^\s#;])",
                           re.MULTILINE)
@@ -336,7 +437,7 @@ def resource_files(script: Path) -> list[Path]:
 
 def _stage_resources(name: str, script: Path, dest: Path, reserved: set) -> list[str]:
     """Copy the resource entries of ``script``'s FMU folder to ``dest``; their staged paths."""
-    reserved = set(reserved) | {CORE_PACKAGE, "pythonfmu", "pythonfmu3"}
+    reserved = set(reserved) | {CORE_PACKAGE, "pythonfmu", "pythonfmu3", REQUIREMENTS}
     out = []
     for src in resource_files(script):
         if src.name in reserved:
@@ -422,7 +523,10 @@ def build_fmus(out_dir: Path | str = DEFAULT_BUILD_DIR, names: Iterable[str] | N
                 raise BuildError(f"FMU {name}: slave class {info['class_name']} has modelName "
                                  f"{info['model_name']!r}; it must equal the folder name {name!r}")
             try:
-                finished[name] = _finished_entries(Path(info["fmu"]), info["meta"], staged[name])
+                reqs = fmu_requirements_of(slaves[name], fmi_version, fmus_dir=fmus_dir, core_dir=core_dir)
+                finished[name] = _finished_entries(Path(info["fmu"]), info["meta"], staged[name],
+                                                   step_rule=info.get("step_rule"),
+                                                   requirements=requirements_file(reqs, name))
             except BuildError as exc:
                 raise BuildError(f"FMU {name}: {exc}") from None
         built = {name: write_zip(out_dir / f"{name}.fmu", entries, first=(MODEL_DESCRIPTION,))
@@ -489,10 +593,12 @@ def _literal(value, type_name: str) -> str:
     return repr(float(value)) if type_name in _REAL_TYPES else str(int(value))
 
 
-def complete_model_description(md, meta: Mapping[str, Mapping], digest: str):
+def complete_model_description(md, meta: Mapping[str, Mapping], digest: str, *,
+                               variable_step: bool | None = None):
     """Complete a model description (fmpy's ``ModelDescription``, FMI 2 or 3, as the build
     tool wrote it) from ``meta`` (variable name -> the slave's declaration: ``unit``, ``min``,
-    ``max``) and the sources' ``digest``; returns ``md``, changed in place.
+    ``max``, ``initial``, ``setup_input``) and the sources' ``digest``; returns ``md``, changed in
+    place.
 
     * ``description``: kept, else ``"auvnav <model> FMU"``;
     * GUID / instantiationToken :func:`fmu_guid`; generationDateAndTime
@@ -501,9 +607,15 @@ def complete_model_description(md, meta: Mapping[str, Mapping], digest: str):
       ``UnitDefinitions`` with exactly the units used (table :data:`UNITS`; a unit not in it is
       a BuildError naming the variable);
     * ``DefaultExperiment`` :data:`DEFAULT_EXPERIMENT` if there is none;
+    * ``initial``: an output the slave declares ``calculated`` (its value is set by setup from the
+      parameters) has no start value;
     * ModelStructure: every output with no dependencies (outputs change only in doStep: no
       direct feedthrough, no algebraic loops for importers); initial unknowns: the outputs whose
-      initial is not exact and the calculated parameters (none for auvnav slaves).
+      initial is not exact and the calculated parameters (none for auvnav slaves), each with
+      its dependencies: the knowns FMI 2.0 (2.2.8) and FMI 3.0 allow there, i.e. every parameter
+      (initial exact) and the inputs ``meta`` marks ``setup_input`` (the Smoother's);
+    * ``canHandleVariableCommunicationStepSize``: ``variable_step`` when given (False for a slave
+      that refuses any step but its sample period), else as the build tool wrote it.
     """
     from fmpy.model_description import BaseUnit, DefaultExperiment, Unit, Unknown
 
@@ -527,6 +639,8 @@ def complete_model_description(md, meta: Mapping[str, Mapping], digest: str):
             used.add(var.unit)
         if var.causality in ("input", "independent"):
             var.initial = None  # FMI 2 allows none here (FMI 3: exact, the default); fmpy's reader fills one in
+        if var.causality == "output" and m.get("initial") == "calculated":
+            var.initial, var.start = "calculated", None
         if md.fmiMajorVersion == 2:
             # ModelExchange-only attribute; fmpy's reader defaults it to True, its writer would
             # then write it on every variable
@@ -535,25 +649,37 @@ def complete_model_description(md, meta: Mapping[str, Mapping], digest: str):
     if md.defaultExperiment is None:
         md.defaultExperiment = DefaultExperiment(**DEFAULT_EXPERIMENT)
     md.outputs = [Unknown(variable=v, dependencies=[]) for v in variables if v.causality == "output"]
+    knowns = [v for v in variables
+              if (v.causality == "parameter" and v.initial in ("exact", None))
+              or (v.causality == "input" and (meta.get(v.name) or {}).get("setup_input"))]
     md.initialUnknowns = [
-        Unknown(variable=v) for v in variables  # no dependencies: depends on all
+        Unknown(variable=v, dependencies=list(knowns)) for v in variables
         if (v.causality == "output" and v.initial not in ("exact", None))
         or v.causality == "calculatedParameter"]
+    if variable_step is not None and md.coSimulation is not None:
+        md.coSimulation.canHandleVariableCommunicationStepSize = bool(variable_step)
     return md
 
 
 def model_description_xml(md) -> bytes:
     """``modelDescription.xml`` of ``md`` written by fmpy's writer (for FMI 3 with the
-    ``min``/``max`` and String ``<Start>`` the writer leaves out, module docstring)."""
+    ``min``/``max`` and String ``<Start>`` the writer leaves out, module docstring; for a slave
+    that refuses other step sizes with ``canHandleVariableCommunicationStepSize="false"`` written
+    out, which the writer omits as the default)."""
     from fmpy.model_description import write_model_description
 
     buf = io.BytesIO()
     write_model_description(md, buf)
-    if md.fmiMajorVersion != 3:
+    fixed_step = md.coSimulation is not None and not md.coSimulation.canHandleVariableCommunicationStepSize
+    if md.fmiMajorVersion != 3 and not fixed_step:
         return buf.getvalue()
     from lxml import etree
 
     root = etree.fromstring(buf.getvalue())
+    if fixed_step:   # the writer leaves the default out; a host reading the file should see it
+        root.find("CoSimulation").set("canHandleVariableCommunicationStepSize", "false")
+    if md.fmiMajorVersion != 3:
+        return etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
     by_vr = {v.valueReference: v for v in md.modelVariables if v.alias is None}
     for element in root.find("ModelVariables"):
         var = by_vr[int(element.get("valueReference"))]
@@ -565,8 +691,10 @@ def model_description_xml(md) -> bytes:
     return etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
 
 
-def _finished_entries(raw: Path, meta: Mapping[str, Mapping], digest: str) -> dict[str, bytes]:
-    """The entries of the built FMU ``raw`` with its model description completed."""
+def _finished_entries(raw: Path, meta: Mapping[str, Mapping], digest: str, *,
+                      step_rule: str | None = None, requirements: bytes | None = None) -> dict[str, bytes]:
+    """The entries of the built FMU ``raw`` with its model description completed (variable step
+    sizes unless the slave's ``step_rule`` is "refuse") and ``resources/requirements.txt``."""
     from fmpy import read_model_description
 
     with zipfile.ZipFile(raw) as zin:
@@ -574,6 +702,9 @@ def _finished_entries(raw: Path, meta: Mapping[str, Mapping], digest: str) -> di
     if MODEL_DESCRIPTION not in entries:
         raise BuildError(f"{raw.name} has no {MODEL_DESCRIPTION}")
     # validate=False: pythonfmu3 writes units without UnitDefinitions; the completion adds them
-    md = complete_model_description(read_model_description(str(raw), validate=False), meta, digest)
+    md = complete_model_description(read_model_description(str(raw), validate=False), meta, digest,
+                                    variable_step=step_rule != "refuse")
     entries[MODEL_DESCRIPTION] = model_description_xml(md)
+    if requirements is not None:
+        entries[f"resources/{REQUIREMENTS}"] = requirements
     return entries

@@ -376,10 +376,16 @@ class Simulation:
                     ins[ci] = vals
                 stage = "exitInitializationMode"
                 n_before = len(self.logger.by_instance.get(c.name, []))
-                s.exitInitializationMode()
+                try:
+                    s.exitInitializationMode()
+                    refused = None
+                except Exception as e:  # our slaves end a failed setup with fmi2Fatal / fmi3Fatal
+                    refused = e
                 errors = [m for st, _, m in self.logger.by_instance.get(c.name, [])[n_before:] if st >= FMI2_ERROR]
-                if errors:
-                    raise _Abort(f"{c.name}: initialization failed: {'; '.join(errors)}")
+                # pythonfmu's own fatal message repeats the slave's reason: show the slave's
+                errors = [m for m in errors if not m.startswith("Fatal py exception")] or errors
+                if errors or refused is not None:
+                    raise _Abort(f"{c.name}: initialization failed: {'; '.join(errors) or refused}")
                 if c.outputs:
                     outs[ci] = (s.getFloat64 if c.fmi3 else s.getReal)([p.vr for p in c.outputs])
         except _Abort:

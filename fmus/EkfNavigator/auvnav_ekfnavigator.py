@@ -5,7 +5,7 @@ A thin slave over :class:`auvnav.ekf.EkfNavigator`. A NaN on any input holds the
 that step and logs a warning (as the Navigator does). The filter is deterministic: no seed.
 """
 
-from auvnav_slave import AuvnavSlave, declare_environment, declare_navigation_inputs, held
+from auvnav_slave import AuvnavSlave, declare_environment, declare_navigation_inputs, held, declare_sample_period
 
 from _auvnav_core.ekf import DEFAULTS, EkfNavigator as Core
 
@@ -22,6 +22,7 @@ class EkfNavigator(AuvnavSlave):
     publish = {"x": "x", "y": "y", "correction": "correction", "position_sigma": "position_sigma",
                "rejected": "rejected", "border_x": held("tip_x"), "border_y": held("tip_y")}
     hold_on_nan = True
+    step_rule = "refuse"     # one ping per step (sample_period)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -39,6 +40,7 @@ class EkfNavigator(AuvnavSlave):
         self.real("speed_noise", D["speed_noise"], causality=P, unit="1", min=0.0, description="Relative velocimeter noise sigma, v (1 + sigma n); >= 0")
         self.real("gate", D["gate"], causality=P, unit="1", min=0.0, description="Innovation gate: returns with nu^2 / S above it (chi-square, 1 dof; 9 = 3 sigma) are rejected; > 0")
         self.boolean("tip_fallback", D["tip_fallback"], description="For returns the map does not predict along the beam, measure the sonar tip's distance to the nearest modeled surface instead of rejecting them")
+        declare_sample_period(self, "the time between the pings it is fed, one per communication step")
         declare_navigation_inputs(self)
         O = "output"
         self.real("x", D["x0"], causality=O, unit="ft", description="Estimated x position")

@@ -12,7 +12,7 @@ speed and heading unconnected. ``weighting`` 0 plain, 1 wall orientation, 2 surf
 ``table_margin``) and interpolated bilinearly.
 """
 
-from auvnav_slave import AuvnavSlave, declare_environment, declare_navigation_inputs, held
+from auvnav_slave import AuvnavSlave, declare_environment, declare_navigation_inputs, held, declare_sample_period
 
 from _auvnav_core.navigator import DEFAULTS, LmsNavigator
 
@@ -28,6 +28,7 @@ class Navigator(AuvnavSlave):
     publish = {"x": "x", "y": "y", "correction": "correction", "vx": "vx", "vy": "vy",
                "border_x": held("tip_x"), "border_y": held("tip_y")}
     hold_on_nan = True
+    step_rule = "refuse"     # one ping per step: the gains are per ping (sample_period)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -45,6 +46,7 @@ class Navigator(AuvnavSlave):
         self.real("table_margin", D["table_margin"], causality=P, unit="ft", min=0.0, description="How far the table reaches beyond the map's surfaces, crossings and the initial estimate; outside it V is evaluated")
         self.real("x0", D["x0"], causality=P, unit="ft", description="Initial estimate, x")
         self.real("y0", D["y0"], causality=P, unit="ft", description="Initial estimate, y")
+        declare_sample_period(self, "the time between the pings it is fed, one per communication step")
         I = "input"
         declare_navigation_inputs(self)
         self.real("acceleration", 0.0, causality=I, unit="ft/s2", description="Measured surge acceleration, body x (mode 1)")

@@ -8,7 +8,7 @@ The map holds axis-parallel walls only (a rectangle, lines x = c / y = c, axis-p
 A NaN on any input holds the estimate for that step and logs a warning.
 """
 
-from auvnav_slave import AuvnavSlave, declare_environment, declare_navigation_inputs, held
+from auvnav_slave import AuvnavSlave, declare_environment, declare_navigation_inputs, held, declare_sample_period
 
 from _auvnav_core.sliding import DEFAULTS, SlidingObserver2D
 
@@ -24,6 +24,7 @@ class SlidingObserver(AuvnavSlave):
     publish = {"x": "x", "y": "y", "vx": "vx", "vy": "vy", "correction": "correction", "e1": "e1",
                "wall": "wall", "border_x": held("tip_x"), "border_y": held("tip_y")}
     hold_on_nan = True
+    step_rule = "refuse"     # one ping per step (sample_period)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -37,6 +38,7 @@ class SlidingObserver(AuvnavSlave):
         self.real("vy0", D["vy0"], causality=P, unit="ft/s", description="Initial velocity estimate, y")
         self.integer("wall_source", D["wall_source"], min=0, max=1, description="Which wall a return comes from: 0 inferred (beam cast from the estimate in the map), 1 the sonar's surface code (map slots numbered as the world's)")
         self.integer("dead_reckoning", D["dead_reckoning"], min=0, max=1, description="The pair not corrected by a return: 1 dead-reckons on the measured velocity (thesis prose), 0 on its held velocity estimate (SMOBS.m listing)")
+        declare_sample_period(self, "the time between the pings it is fed, one per communication step")
         I = "input"
         declare_navigation_inputs(self)
         self.real("surface", 0.0, causality=I, unit="1", description="The sonar's surface code (used when wall_source = 1)")

@@ -4,7 +4,7 @@ A thin slave over :class:`auvnav.smoother.TrackSmoother`. The window is filled w
 at initialization (the navigator's initial estimate, as FILTXY.m fills it with phat(:, 1)).
 """
 
-from auvnav_slave import AuvnavSlave
+from auvnav_slave import AuvnavSlave, declare_sample_period
 
 from _auvnav_core.smoother import DEFAULTS, TrackSmoother
 
@@ -15,10 +15,13 @@ class Smoother(AuvnavSlave):
     author = "auvnav"
     description = "One-scan moving-average smoothing filter of the position estimate (thesis Appendix D)"
     publish = {"x": "x", "y": "y"}
+    setup_inputs = ("x_in", "y_in")   # the window starts full of the first input
+    step_rule = "refuse"     # the window counts samples: one per step (sample_period)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.integer("window", DEFAULTS["window"], min=1, description="Window length N in samples (400 = one scan)")
+        declare_sample_period(self, "the time between the samples it averages, one per communication step (window * sample_period is the averaging time)")
         self.real("x_in", 0.0, causality="input", unit="ft", description="Raw estimate, x")
         self.real("y_in", 0.0, causality="input", unit="ft", description="Raw estimate, y")
         self.real("x", 0.0, causality="output", unit="ft", description="Smoothed estimate, x")

@@ -6,7 +6,7 @@ scenario. Reverberation (false returns inside and beyond the walls, dropouts; of
 the ``surface`` code of the wall the beam is on are documented in auvnav.sonar.
 """
 
-from auvnav_slave import AuvnavSlave, declare_environment
+from auvnav_slave import AuvnavSlave, declare_environment, declare_sample_period
 
 from _auvnav_core.sonar import DEFAULTS, ScanningSonar
 
@@ -20,6 +20,7 @@ class Sonar(AuvnavSlave):
     description = "Scanning sonar with range and bearing noise, ray cast against the true world (thesis Appendix B)"
     core_class = ScanningSonar
     publish = {"range": "range", "bearing": "bearing", "head": "head", "surface": "surface"}
+    step_rule = "refuse"     # one ping per step, the head turning scan_rate * sample_period
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -35,6 +36,7 @@ class Sonar(AuvnavSlave):
         self.real("p_false_out", D["p_false_out"], causality=P, unit="1", min=0.0, max=1.0, description="Multipath: probability per ping of a return beyond the wall (range uniform in (rho, 2 rho])")
         self.real("p_dropout", D["p_dropout"], causality=P, unit="1", min=0.0, max=1.0, description="Probability per ping of no return (range 0); the three probabilities sum to <= 1")
         self.integer("seed", D["seed"], min=0, description="Seed of the range and bearing noise and of the reverberation (separate streams)")
+        declare_sample_period(self, "the time between pings, one per communication step (the head turns scan_rate * sample_period a ping)")
         I = "input"
         self.real("x", 0.0, causality=I, unit="ft", description="Actual vehicle x position")
         self.real("y", 0.0, causality=I, unit="ft", description="Actual vehicle y position")

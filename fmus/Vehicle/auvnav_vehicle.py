@@ -4,7 +4,7 @@ A thin slave over :class:`auvnav.vehicle.Auv`; the algorithm lives in the core p
 into the FMU as ``_auvnav_core``.
 """
 
-from auvnav_slave import AuvnavSlave
+from auvnav_slave import AuvnavSlave, declare_sample_period
 
 from _auvnav_core.vehicle import DEFAULTS, Auv
 
@@ -21,6 +21,7 @@ class Vehicle(AuvnavSlave):
                "speed_measured": "speed_measured", "heading_measured": "heading_measured",
                "rpm_applied": "rpm_applied", "rudder_applied": "rudder_applied",
                ("acceleration", "acceleration_lateral"): Auv.acceleration}
+    step_rule = "substep"    # the dynamics and the sensors at sample_period, whatever the host's step
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -45,6 +46,7 @@ class Vehicle(AuvnavSlave):
         self.real("speed_noise", D["speed_noise"], causality=P, unit="1", min=0.0, description="Velocimeter relative error sigma: v (1 + sigma n)")
         self.real("heading_noise", D["heading_noise"], causality=P, unit="deg", min=0.0, description="Compass error sigma: theta + sigma n")
         self.integer("seed", D["seed"], min=0, description="Seed of the compass and velocimeter noise")
+        declare_sample_period(self, "the step of the discretised dynamics (Eq. 2.3) and the compass and velocimeter sample time; outputs show the state after the last whole period")
         I = "input"
         self.real("rpm_command", 0.0, causality=I, unit="rpm", description="Motor speed command (when use_schedule is false)")
         self.real("rudder_command", 0.0, causality=I, unit="deg", description="Rudder command, + left (when use_schedule is false)")

@@ -52,25 +52,33 @@ Unit ``"1"`` means dimensionless by declaration; ``None`` means "no unit".
 Error handling, as measured with pythonfmu 0.7.0 and fmpy 0.3.32:
 
 * A Python exception escaping any slave method is turned by pythonfmu's C++ wrapper into
-  ``fmi2Fatal`` (the wrapper also releases its reference to the Python instance). fmi2Error cannot
-  be produced from Python at all: ``do_step`` returning ``False`` gives ``fmi2Discard``, and the
-  return value of ``exit_initialization_mode`` is ignored (always ``fmi2OK``).
-* So the base never lets an exception escape ``exit_initialization_mode`` / ``do_step``: it logs
-  the error through :meth:`error` (status fmi2Error, category ``logStatusError``, message with the
-  instance name, the exception and where it was raised) and:
+  ``fmi2Fatal`` (the wrapper also releases its references to the Python instance, and releases
+  them again in fmi2FreeInstance: the base keeps such an instance alive so that the host does not
+  crash). fmi2Error cannot be produced from Python at all: ``do_step`` returning ``False`` gives
+  ``fmi2Discard`` (and pythonfmu's fmi2GetBooleanStatus(fmi2Terminated) then says true, so fmpy's
+  ``simulate_fmu`` ends the run early without raising), and the return value of
+  ``exit_initialization_mode`` is ignored.
+* So the base logs every error through :meth:`error` (status fmi2Error, category
+  ``logStatusError``, message with the instance name, the exception and where it was raised) and:
 
-  - ``exit_initialization_mode``: a failing :meth:`setup` is logged during
-    ``fmi2ExitInitializationMode`` (which still returns fmi2OK, pythonfmu cannot do otherwise); the
-    instance is marked failed and every later ``fmi2DoStep`` logs the failure again and returns
-    ``fmi2Discard``, so no host can run on with a half-built slave.
+  - ``exit_initialization_mode``: a failing :meth:`setup` (a parameter out of range, a log that
+    cannot be read) is logged, then raised: ``fmi2ExitInitializationMode`` returns
+    ``fmi2Fatal``, on which every host stops (fmpy raises). The instance is dead.
+  - ``do_step`` with a communication step other than ``sample_period`` in a "refuse" slave: the
+    same (logged, then ``fmi2Fatal``).
   - ``do_step``: an exception in :meth:`step` is logged (message includes the time) and
-    ``fmi2DoStep`` returns ``fmi2Discard``; the failure is sticky (also part of the FMU state).
+    ``fmi2DoStep`` returns ``fmi2Discard``; the failure is sticky (also part of the FMU state):
+    every later ``fmi2DoStep`` logs it again and is discarded.
 
-* Messages reach the host only if it instantiated with ``loggingOn=True`` (fmpy:
+* pythonfmu passes messages on only if the host instantiated with ``loggingOn=True`` (fmpy:
   ``FMU2Slave.instantiate(callbacks=..., loggingOn=True)`` or ``simulate_fmu(...,
-  debug_logging=True, logger=...)``); with ``loggingOn=False`` pythonfmu drops every message,
-  its own fatal ones included. Hosts treat the message as a printf format (fmpy does: a bare
-  ``%s`` segfaults it), so :meth:`warn` / :meth:`error` / :meth:`info` escape ``%`` as ``%%``.
+  debug_logging=True, logger=...)``). Error messages reach the host's logger all the same: with
+  logging off :meth:`error` calls the host's ``fmi2CallbackLogger`` itself, found through the
+  logger object pythonfmu 0.7 hands to the slave (``kwargs["logger"]``), after checking that
+  object's layout (its instance name must read back; else the message is dropped as before).
+  Warnings and info messages follow loggingOn. pythonfmu's own fatal message ("Fatal py exception
+  encountered ...") follows loggingOn too. Hosts treat the message as a printf format (fmpy does:
+  a bare ``%s`` segfaults it), so :meth:`warn` / :meth:`error` / :meth:`info` escape ``%`` as ``%%``.
 
 FMU state (``--handle-state --serialize-state``): pythonfmu keeps the object returned by
 ``_get_fmu_state`` as the fmi2FMUstate and serializes it with ``json``. The base returns
@@ -86,16 +94,74 @@ class whose MRO has ``Fmi2Slave`` deepest is taken, so the subclass wins over th
 
 from __future__ import annotations
 
+import ctypes
+import os
+import sys
+
 from pythonfmu import Boolean, Fmi2Slave, Integer, Real, String
 from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
 
-__all__ = ["AuvnavSlave", "attr_name", "declare_environment", "declare_navigation_inputs", "held",
+__all__ = ["AuvnavSlave", "attr_name", "declare_environment", "declare_navigation_inputs", "declare_sample_period", "held",
            "CAUSALITIES", "SLOTS", "KINDS"]
 
 from auvnav_slave_common import (  # noqa: F401  (re-exported for the slaves)
     CAUSALITIES, KINDS, SLOTS, SlaveBase, attr_name, declare_environment, declare_navigation_inputs,
-    held, register_fingerprint,
+    declare_sample_period, held, register_fingerprint,
 )
+
+#: fmi2CallbackLogger(componentEnvironment, instanceName, status, category, message, ...)
+_FMI2_LOGGER = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p,
+                                ctypes.c_char_p)
+
+
+def _read_process_memory(address: int, size: int) -> bytes | None:
+    """``size`` bytes at ``address`` of this process, or None where nothing is mapped (reads
+    /proc/self/mem: a wrong address gives an error, never a crash)."""
+    try:
+        fd = os.open("/proc/self/mem", os.O_RDONLY)
+    except OSError:
+        return None
+    try:
+        data = os.pread(fd, size, address)
+    except (OSError, OverflowError, ValueError):
+        return None
+    finally:
+        os.close(fd)
+    return data if len(data) == size else None
+
+
+def _host_logger(logger_address, instance_name: str):
+    """The host's fmi2CallbackLogger and componentEnvironment behind pythonfmu 0.7's Fmi2Logger
+    object at ``logger_address``, with that object's debug-logging flag:
+    ``(log(status, category, message), logging_on)``, or None if the object does not look as
+    measured (pythonfmu 0.7.0, Linux x86-64: vtable pointer, the ``bool`` debug flag at +8, the
+    instance name as a ``std::string`` at +16, the categories vector at +48, the
+    ``fmi2CallbackFunctions*`` at +72, whose logger is its first member and componentEnvironment
+    its fifth)."""
+    if not logger_address or not sys.platform.startswith("linux") or ctypes.sizeof(ctypes.c_void_p) != 8:
+        return None
+    head = _read_process_memory(int(logger_address), 80)
+    if head is None:
+        return None
+    word = lambda off: int.from_bytes(head[off:off + 8], "little")   # noqa: E731
+    name = instance_name.encode("utf-8")
+    if word(24) != len(name) or _read_process_memory(word(16), len(name)) != name:
+        return None
+    callbacks = word(72)
+    table = _read_process_memory(callbacks, 40) if callbacks else None
+    if table is None:
+        return None
+    fn, env = int.from_bytes(table[0:8], "little"), int.from_bytes(table[32:40], "little")
+    if not fn:
+        return None
+    logger = _FMI2_LOGGER(fn)
+
+    def log(status: int, category: str, message: str) -> None:
+        logger(env or None, name, status, category.encode("utf-8"), message.encode("utf-8", "replace"))
+
+    flag_address = int(logger_address) + 8
+    return log, (lambda: bool(ctypes.c_bool.from_address(flag_address).value))
+
 
 class AuvnavSlave(SlaveBase, Fmi2Slave):
     """Base of the auvnav slaves: declared variables with metadata, setup/step hooks, error
@@ -114,8 +180,23 @@ class AuvnavSlave(SlaveBase, Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self._init_common()
+        self._logger_address = kwargs.get("logger")     # pythonfmu's C++ Fmi2Logger (0.7)
+        self._host_log = None
         self._describe_from_doc()
         self._check_shadowing()
+
+    def error(self, msg: str) -> None:
+        """Log ``msg`` with Error status, category logStatusError: through pythonfmu when the
+        host turned logging on, else straight to the host's fmi2CallbackLogger (module docstring)."""
+        text = str(msg).replace("%", "%%")
+        if self._host_log is None and self._logger_address:
+            self._host_log = _host_logger(self._logger_address, self.instance_name) or False
+        if self._host_log:
+            log, logging_on = self._host_log
+            if not logging_on():
+                log(int(Fmi2Status.error), "logStatusError", text)
+                return
+        self.log(text, Fmi2Status.error, "logStatusError")
 
     def _make_variable(self, type_name, name, *, start, causality, description, variability, initial,
                        unit, getter, setter):

@@ -23,9 +23,14 @@ offers (:meth:`AuvnavSlave.real` / ``integer`` / ``boolean`` / ``string``, ``par
 * A ``time`` variable (causality independent, Float64, unit s) is registered first: fmpy refuses
   an FMI 3 FMU without exactly one independent variable (measured with fmpy 0.3.32). It is held in
   ``self._fmi3_time`` (the attribute ``time`` stays free for slaves).
-* A failing :meth:`setup` or :meth:`step` is logged with fmi3Error status and makes every
-  ``fmi3DoStep`` return fmi3Discard (pythonfmu3 maps ``do_step`` returning False to Discard),
-  sticky and part of the FMU state, as in FMI 2.
+* A failing :meth:`setup` is logged with fmi3Error status and raised:
+  ``fmi3ExitInitializationMode`` returns fmi3Fatal (pythonfmu3's only non-OK status there). A
+  doStep whose step size is not ``sample_period`` in a "refuse" slave is logged and returns
+  fmi3Error (pythonfmu3 takes the status of a returned ``Fmi3StepResult``). A failing
+  :meth:`step` is logged and makes every ``fmi3DoStep`` return fmi3Discard (pythonfmu3 maps
+  ``do_step`` returning False to Discard), sticky and part of the FMU state, as in FMI 2.
+  pythonfmu3 passes messages that are not debug messages on whatever loggingOn says, so errors
+  reach the host's logger with logging off too.
 * FMU state (``--handle-state --serialize-state``): the same pickled snapshot
   ``{"auvnav_state": base64(pickle(...))}``; pythonfmu3 serializes it with ``json`` too. The
   ``time`` variable is part of the snapshot.
@@ -34,15 +39,15 @@ offers (:meth:`AuvnavSlave.real` / ``integer`` / ``boolean`` / ``string``, ``par
 
 from __future__ import annotations
 
-from pythonfmu3 import Boolean, Fmi3Slave, Float64, Int32, String
+from pythonfmu3 import Boolean, Fmi3Slave, Fmi3StepResult, Float64, Int32, String
 from pythonfmu3.enums import Fmi3Causality, Fmi3Initial, Fmi3Status, Fmi3Variability
 
 __all__ = ["AuvnavSlave", "Fmi3Slave", "attr_name", "declare_environment", "declare_navigation_inputs",
-           "held", "CAUSALITIES", "SLOTS", "KINDS"]
+           "declare_sample_period", "held", "CAUSALITIES", "SLOTS", "KINDS"]
 
 from auvnav_slave_common import (  # noqa: F401  (re-exported for the slaves)
     CAUSALITIES, KINDS, SLOTS, SlaveBase, attr_name, declare_environment, declare_navigation_inputs,
-    held, register_fingerprint,
+    declare_sample_period, held, register_fingerprint,
 )
 
 _FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "String": "String"}
@@ -123,9 +128,24 @@ class AuvnavSlave(SlaveBase, Fmi3Slave):
             raise TypeError("the independent variable 'time' cannot be set")
         self._set_reals(vrs, values)
 
+    # Int32 parameters: a set before exitInitializationMode marks the core stale, a read while
+    # stale rebuilds it (as set_integer / get_integer in FMI 2)
+    def set_int32(self, vrs, values):
+        self._mark_other_set()
+        return super().set_int32(vrs, values)
+
+    def get_int32(self, vrs):
+        if self._stale:
+            self._lazy_setup()
+        return super().get_int32(vrs)
+
     # ------------------------------------------------------------------ FMI calls
     def enter_initialization_mode(self):
+        SlaveBase.enter_initialization_mode(self)
         setattr(self, TIME_ATTR, 0.0)
+
+    def _refuse_step(self, message: str):
+        return Fmi3StepResult(status=Fmi3Status.error)
 
     def _after_step(self, t: float, h: float) -> None:
         setattr(self, TIME_ATTR, t + h)

@@ -5,13 +5,20 @@ in their FMI types and calls; the slave skeleton (core object from the parameter
 outputs, FMU state), the variable-name rule, the allowed variabilities, error descriptions, the
 ``_auvnav_core`` path fix-up, the module fingerprints behind the "two builds in one process"
 warning and :func:`declare_environment` live here once.
+
+It also checks, when an FMU loads it, that the packages of the FMU's ``resources/requirements.txt``
+(what the FMU imports and does not carry itself: numpy) are importable in the host's Python, so a
+host without numpy gets that reason, with the fix, instead of a bare import error from deep inside
+the core.
 """
 
 from __future__ import annotations
 
 import base64
 import hashlib
+import importlib.util
 import keyword
+import math
 import operator
 import os
 import pickle
@@ -21,7 +28,8 @@ import traceback
 from typing import Any
 
 __all__ = ["CAUSALITIES", "SLOTS", "KINDS", "SlaveBase", "attr_name", "declare_environment",
-           "declare_navigation_inputs", "held", "register_fingerprint"]
+           "declare_navigation_inputs", "declare_sample_period", "held", "register_fingerprint",
+           "SAMPLE_PERIOD", "STEP_TOLERANCE"]
 
 CAUSALITIES = ("parameter", "input", "output")
 
@@ -40,7 +48,17 @@ _VARIABILITIES = {
 }
 
 _STATE_KEY = "auvnav_state"
-_STATE_VERSION = 1
+_STATE_VERSION = 2
+#: the sonar's ping period of the thesis's runs [s]: the default ``sample_period``
+SAMPLE_PERIOD = 0.0225
+#: |h - sample_period| [s] a "refuse" slave still takes as one period (hosts that count time in
+#: integer nanoseconds hand over h off by about 1e-14 s)
+STEP_TOLERANCE = 1e-9
+#: instances that raised out of an FMI call (fmi2Fatal / fmi3Fatal), and their class and log
+#: queue, twice each: pythonfmu's C++ wrapper drops its references to them when a Python call
+#: raises and drops them again in fmi2FreeInstance (a double decrement that crashes the host
+#: within a few instances, measured with pythonfmu 0.7.0); these references keep them alive
+_KEEP_ALIVE: list = []
 _CONVERT = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
 
 
@@ -154,6 +172,41 @@ def _install_core_path(package: str = "_auvnav_core") -> None:
 
 _install_core_path()
 
+
+def _requirement_names(path: str) -> list[str]:
+    """Module names of the requirements in a requirements.txt (comments and versions dropped)."""
+    try:
+        with open(path, encoding="utf-8") as f:
+            lines = f.read().splitlines()
+    except OSError:
+        return []
+    names = []
+    for line in lines:
+        line = line.split("#", 1)[0].strip()
+        if line:
+            names.append(re.split(r"[<>=!~;\[ ]", line, maxsplit=1)[0].strip().replace("-", "_").lower())
+    return names
+
+
+def check_requirements(resources: str | None = None) -> None:
+    """ImportError naming every package of ``resources/requirements.txt`` (default: the folder of
+    this module, the FMU's resources/) that the running Python cannot import, with the fix; the
+    same text goes to stderr, since a host that turned logging off never sees pythonfmu's message."""
+    folder = resources or os.path.dirname(os.path.abspath(__file__))
+    req = os.path.join(folder, "requirements.txt")
+    missing = [n for n in _requirement_names(req) if importlib.util.find_spec(n) is None]
+    if missing:
+        v = sys.version_info
+        msg = (f"auvnav FMU: {', '.join(missing)} {'is' if len(missing) == 1 else 'are'} not installed in the "
+               f"Python that runs this FMU ({sys.executable or 'embedded'}, Python {v.major}.{v.minor}.{v.micro}); "
+               f"the FMU runs in the host's own Python and needs {req}: install it there with "
+               f"`pip install -r requirements.txt` or `pythonfmu deploy -f <this FMU>`")
+        print(msg, file=sys.stderr, flush=True)
+        raise ImportError(msg)
+
+
+check_requirements()
+
 #: slots of a world/map description (docs/interfaces.md)
 SLOTS = 8
 #: primitive kinds of a slot
@@ -192,6 +245,22 @@ def declare_navigation_inputs(slave) -> None:
     slave.real("heading", 0.0, causality="input", unit="deg", description="Measured heading (compass)")
 
 
+def declare_sample_period(slave, what: str = "one ping per communication step") -> None:
+    """The fixed parameter ``sample_period`` [s] (default the sonar's 0.0225 s ping period) of a
+    slave whose behaviour is tied to it (:attr:`SlaveBase.step_rule`); ``what`` says how."""
+    rule = getattr(type(slave), "step_rule", None)
+    if rule == "refuse":
+        how = ("doStep refuses any other communication step size "
+               "(canHandleVariableCommunicationStepSize = false)")
+    elif rule == "substep":
+        how = "a doStep of any size advances whole periods and carries the remainder to the next step"
+    else:
+        raise ValueError(f"{type(slave).__name__}: declare_sample_period needs step_rule 'refuse' or "
+                         f"'substep', got {rule!r}")
+    slave.real("sample_period", SAMPLE_PERIOD, causality="parameter", unit="s", min=0.0,
+               description=f"Sample period: {what}; {how}; > 0")
+
+
 class Held:
     """A :attr:`SlaveBase.publish` entry made by :func:`held`."""
 
@@ -227,10 +296,22 @@ class SlaveBase:
     :attr:`core_class`, says which output shows which attribute of the core object in
     :attr:`publish` and advances the core object in :meth:`advance`. The base does the rest:
 
-    * :meth:`setup` (at exitInitializationMode): ``self.core = self.make_core()``, by default
-      ``core_class.from_parameters(self.parameter_values())``, then :meth:`publish_outputs`;
+    * :meth:`setup`: ``self.core = self.make_core()``, by default
+      ``core_class.from_parameters(self.parameter_values())``, then :meth:`publish_outputs`.
+      Lazily, as FMI 2.0 (4.2.4) and FMI 3.0 let a host read outputs in Initialization Mode:
+      setting a parameter (or one of :attr:`setup_inputs`) before exitInitializationMode marks
+      the core stale, reading any variable while it is stale rebuilds it, and
+      exitInitializationMode builds it if it is still stale. So every published output
+      (``initial="calculated"``, listed in InitialUnknowns with the parameters and setup inputs
+      as its dependencies) shows its initialized value whenever a host may read it. A failing
+      setup ends exitInitializationMode with an exception (fmi2Fatal / fmi3Fatal: pythonfmu
+      cannot return fmi2Error there), the reason logged with Error status first;
     * :meth:`step`: skip the step if :attr:`hold_on_nan` and a Real input is NaN
       (:meth:`nan_inputs`), else :meth:`advance` and :meth:`publish_outputs`;
+    * :attr:`step_rule` with the ``sample_period`` parameter (:func:`declare_sample_period`):
+      "refuse" takes only doSteps of one period (any other is refused: logged, then fmi2Fatal /
+      fmi3Error), "substep" advances whole periods inside a doStep of any size and carries the
+      remainder;
     * :meth:`internal_state` / :meth:`restore_internal_state`: the core object's
       ``get_state()`` / ``set_state(state)``.
 
@@ -254,6 +335,15 @@ class SlaveBase:
     publish: dict = {}
     #: skip a step whose Real inputs hold a NaN (the core object is not advanced, the outputs hold)
     hold_on_nan = False
+    #: inputs that :meth:`make_core` reads (the Smoother fills its window with them): set before
+    #: exitInitializationMode they rebuild the core like a parameter, and they are dependencies
+    #: of the initial unknowns
+    setup_inputs: tuple = ()
+    #: how doStep treats the ``sample_period`` parameter (:func:`declare_sample_period`): None (no
+    #: such parameter, any step is right), "refuse" (canHandleVariableCommunicationStepSize false:
+    #: only steps of one period, the nominal period handed to the core) or "substep" (whole
+    #: periods inside any step, the remainder carried to the next)
+    step_rule: str | None = None
 
     def _init_common(self) -> None:
         self.meta: dict[str, dict[str, Any]] = {}
@@ -262,9 +352,21 @@ class SlaveBase:
         self._failure: str | None = None
         self._nan_check: tuple | None = None
         self.core: Any = None
+        #: "instantiated", "initialization" (enterInitializationMode) or "stepping" (exit)
+        self._phase = "instantiated"
+        #: the core must be (re)built before a variable is read: a parameter or setup input changed
+        self._stale = False
+        self._setup_attrs: frozenset | None = None
+        self._setup_error: str | None = None
+        self._setup_ok = False               # the core was built since the last change
+        self._period: float | None = None
+        self._ticks = 0                      # whole periods done ("substep")
+        self._t_first: float | None = None   # time of the first doStep
         cls = type(self)
         if cls.step is SlaveBase.step and cls.advance is SlaveBase.advance:
             raise TypeError(f"{cls.__name__} must implement advance(t, h) (or step(t, h))")
+        if cls.step_rule not in (None, "refuse", "substep"):
+            raise TypeError(f"{cls.__name__}.step_rule must be None, 'refuse' or 'substep', got {cls.step_rule!r}")
 
     def _describe_from_doc(self) -> None:
         """The model description from the class docstring's first paragraph, if none is set."""
@@ -343,6 +445,8 @@ class SlaveBase:
             raise ValueError(f"variable {name!r} maps to attribute self.{attr}, which already "
                              f"exists (rename the variable or the attribute)")
         initial = None if causality == "input" else "exact"
+        if causality == "output" and name in self._published_names():
+            initial = "calculated"      # set by setup from the parameters: an initial unknown
         setattr(self, attr, start)
 
         def getter(_attr=attr):
@@ -361,6 +465,7 @@ class SlaveBase:
             "causality": causality,
             "variability": variability,
             "initial": initial,
+            "setup_input": causality == "input" and name in self.setup_inputs,
             "start": start,
             "unit": unit,
             "min": min_,
@@ -374,6 +479,13 @@ class SlaveBase:
     def _make_variable(self, type_name, name, **kw):
         """Create and register the pythonfmu variable; return it (the version's part)."""
         raise NotImplementedError
+
+    @classmethod
+    def _published_names(cls) -> set:
+        out = set()
+        for key in cls.publish:
+            out.update(key if isinstance(key, tuple) else (key,))
+        return out
 
     def _extra_meta(self, type_name) -> dict:
         return {}
@@ -399,12 +511,74 @@ class SlaveBase:
         return attrs
 
     def _get_reals(self, vrs):
+        if self._stale:
+            self._lazy_setup()
         names, getter, single = self._real_attrs(vrs)
         return [getter(self)] if single else list(getter(self))
 
     def _set_reals(self, vrs, values):
         names, _, _ = self._real_attrs(vrs)
-        self.__dict__.update(zip(names, map(float, values)))
+        values = list(map(float, values))
+        if self._phase != "stepping":
+            self._note_sets(names, values)
+        self.__dict__.update(zip(names, values))
+
+    # ------------------------------------------------------------------ lazy initialization
+    def _note_sets(self, attrs, values) -> None:
+        """Before exitInitializationMode: a changed parameter or setup input makes the core stale."""
+        watched = self._setup_attrs
+        if watched is None:
+            watched = self._setup_attrs = frozenset(
+                m["attr"] for m in self.meta.values()
+                if m["causality"] == "parameter" or m.get("setup_input"))
+        d = self.__dict__
+        for a, v in zip(attrs, values):
+            if a in watched and not (d.get(a) == v or (v != v and d.get(a) != d.get(a))):
+                self._stale = True
+                return
+
+    def _lazy_setup(self) -> None:
+        """Rebuild the core for a read before exitInitializationMode. A failure is kept for
+        exitInitializationMode to report (the outputs keep their values meanwhile)."""
+        self._stale = False
+        try:
+            self.setup()
+            self._setup_error, self._setup_ok = None, True
+        except Exception as exc:  # never let it escape a get: that is Fatal in pythonfmu
+            self._setup_error, self._setup_ok = _describe(exc), False
+
+    def _mark_other_set(self) -> None:
+        if self._phase != "stepping":
+            self._stale = True
+
+    # Integer, Boolean and String variables are parameters here: any set before
+    # exitInitializationMode marks the core stale; any read while stale rebuilds it.
+    def set_integer(self, vrs, values):
+        self._mark_other_set()
+        return super().set_integer(vrs, values)
+
+    def set_boolean(self, vrs, values):
+        self._mark_other_set()
+        return super().set_boolean(vrs, values)
+
+    def set_string(self, vrs, values):
+        self._mark_other_set()
+        return super().set_string(vrs, values)
+
+    def get_integer(self, vrs):
+        if self._stale:
+            self._lazy_setup()
+        return super().get_integer(vrs)
+
+    def get_boolean(self, vrs):
+        if self._stale:
+            self._lazy_setup()
+        return super().get_boolean(vrs)
+
+    def get_string(self, vrs):
+        if self._stale:
+            self._lazy_setup()
+        return super().get_string(vrs)
 
     # ------------------------------------------------------------------ NaN inputs
     def nan_inputs(self, t: float) -> bool:
@@ -456,9 +630,18 @@ class SlaveBase:
         return self.core_class.from_parameters(self.parameter_values())
 
     def setup(self) -> None:
-        """Build the core object from the parameters and publish the outputs: one step, called at
-        exitInitializationMode. It may be called again (it starts over from the current
-        parameters), so that a host reading outputs in Initialization Mode can get them early."""
+        """Build the core object from the parameters and publish the outputs. Called lazily (a
+        read before exitInitializationMode after a parameter changed) and at
+        exitInitializationMode; it starts over from the current parameters every time."""
+        if self.step_rule is not None:
+            period = getattr(self, "sample_period", None)
+            if period is None:
+                raise TypeError(f"{type(self).__name__}: step_rule {self.step_rule!r} needs the sample_period "
+                                f"parameter (declare_sample_period)")
+            if not (math.isfinite(period) and period > 0.0):
+                raise ValueError(f"sample_period must be > 0 s, got {period!r}")
+            self._period = float(period)
+        self._ticks, self._t_first = 0, None
         self.core = self.make_core()
         self.publish_outputs()
 
@@ -558,27 +741,75 @@ class SlaveBase:
         return self._failure
 
     # ------------------------------------------------------------------ FMI calls
-    def exit_initialization_mode(self):
-        try:
-            self.setup()
-        except Exception as exc:  # never let it escape: that is Fatal in pythonfmu
-            self._failure = (f"{self.instance_name}: setup failed at exitInitializationMode: "
-                             f"{_describe(exc)}")
-            self.error(self._failure)
+    def enter_initialization_mode(self):
+        self._phase = "initialization"
+        self._stale = True          # the first read in Initialization Mode builds the core
 
-    def do_step(self, current_time: float, step_size: float) -> bool:
+    def exit_initialization_mode(self):
+        self._phase = "stepping"
+        if self._stale or not self._setup_ok:
+            self._lazy_setup()
+        if self._setup_error is not None:
+            self._failure = (f"{self.instance_name}: setup failed at exitInitializationMode: "
+                             f"{self._setup_error}")
+            self.error(self._failure)
+            self._raise_fatal(self._failure)
+
+    def _raise_fatal(self, message: str):
+        """End the current FMI call with an exception (pythonfmu: fmi2Fatal / fmi3Fatal, its only
+        non-OK status from Python there), keeping this instance alive (see _KEEP_ALIVE)."""
+        _KEEP_ALIVE.extend((self, self, type(self), type(self), self.log_queue, self.log_queue))
+        raise RuntimeError(message)
+
+    def _refuse_step(self, message: str):
+        """What a refused doStep returns (the version's part: FMI 2 raises, FMI 3 returns Error)."""
+        self._raise_fatal(message)
+
+    def do_step(self, current_time: float, step_size: float):
         if self._failure is not None:
             self.error(f"{self.instance_name}: doStep at t={current_time:.9g} refused after an "
                        f"earlier failure: {self._failure}")
             return False
+        rule = self.step_rule
+        if rule is not None and self._period is None:      # a state saved before any setup
+            self._period = float(self.sample_period)
+        if rule == "refuse":
+            period = self._period
+            if abs(step_size - period) > STEP_TOLERANCE:
+                self._failure = (
+                    f"{self.instance_name}: doStep at t={current_time:.9g} with communication step "
+                    f"{step_size:.9g} s refused: {type(self).__name__} takes one sample every "
+                    f"sample_period = {period:.9g} s (canHandleVariableCommunicationStepSize = false); "
+                    f"step the system at {period:.9g} s, or set sample_period to the step")
+                self.error(self._failure)
+                return self._refuse_step(self._failure)
+            ok = self._run_step(current_time, period, current_time, step_size)
+        elif rule == "substep":
+            period = self._period
+            if self._t_first is None:
+                self._t_first = current_time
+            target = math.floor((current_time + step_size - self._t_first) / period + 1e-6)
+            ok = True
+            while ok and self._ticks < target:
+                tick = self._t_first + self._ticks * period
+                ok = self._run_step(tick, period, current_time, step_size)
+                self._ticks += 1
+        else:
+            ok = self._run_step(current_time, step_size, current_time, step_size)
+        if ok:
+            self._after_step(current_time, step_size)
+        return ok
+
+    def _run_step(self, t: float, h: float, t_call: float, h_call: float) -> bool:
+        """:meth:`step` from t to t + h inside the doStep (t_call, h_call); False if it failed."""
         try:
-            result = self.step(current_time, step_size)
+            result = self.step(t, h)
         except Exception as exc:
-            self._failure = (f"{self.instance_name}: step failed at t={current_time:.9g} "
-                             f"(h={step_size:.9g}): {_describe(exc)}")
+            where = f"t={t_call:.9g} (h={h_call:.9g})" if (t, h) == (t_call, h_call) else \
+                f"t={t:.9g} (period {h:.9g} inside the doStep at t={t_call:.9g}, h={h_call:.9g})"
+            self._failure = f"{self.instance_name}: step failed at {where}: {_describe(exc)}"
             self.error(self._failure)
             return False
-        self._after_step(current_time, step_size)
         return result is not False
 
     def _after_step(self, t: float, h: float) -> None:
@@ -587,14 +818,17 @@ class SlaveBase:
     # ------------------------------------------------------------------ FMU state
     def _get_fmu_state(self) -> dict[str, Any]:
         values = {var.name: var.getter() for var in self.vars.values()}
-        blob = pickle.dumps((_STATE_VERSION, values, self._failure, self.internal_state()),
+        clock = (self._period, self._ticks, self._t_first)
+        blob = pickle.dumps((_STATE_VERSION, values, self._failure, self.internal_state(), clock),
                             protocol=pickle.HIGHEST_PROTOCOL)
         return {_STATE_KEY: base64.b64encode(blob).decode("ascii")}
 
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
-        version, values, failure, internal = pickle.loads(base64.b64decode(state[_STATE_KEY]))
-        if version != _STATE_VERSION:
+        version, values, failure, internal, *rest = pickle.loads(base64.b64decode(state[_STATE_KEY]))
+        if version not in (1, _STATE_VERSION):
             raise ValueError(f"FMU state version {version} is not {_STATE_VERSION}")
+        if rest:
+            self._period, self._ticks, self._t_first = rest[0]
         by_name = {var.name: var for var in self.vars.values()}
         for name, value in values.items():
             if self._restore_value(name, value):
