@@ -21,6 +21,14 @@ def fmu_dir(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="session")
+def fmu3_dir(tmp_path_factory) -> Path:
+    """A build folder's fmi3/ with every FMU of fmus/ built as FMI 3.0 (pythonfmu3)."""
+    out = tmp_path_factory.mktemp("build") / "fmi3"
+    build_fmus(out, fmi_version=3)
+    return out
+
+
+@pytest.fixture(scope="session")
 def faulty_fmu(tmp_path_factory) -> Path:
     """tests/fixtures/Faulty built into an FMU: fails in doStep from its fail_time on."""
     src = tmp_path_factory.mktemp("faulty-src")

@@ -30,13 +30,6 @@ EXPECTED_UNITS = {"ft": ({"m": 1}, FT), "ft/s": ({"m": 1, "s": -1}, FT), "deg": 
                   "deg/s": ({"rad": 1, "s": -1}, DEG), "rpm": ({"rad": 1, "s": -1}, RPM), "s": ({"s": 1}, 1.0)}
 
 
-@pytest.fixture(scope="session")
-def fmu3_dir(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("build") / "fmi3"
-    build_fmus(out, fmi_version=3)
-    return out
-
-
 @pytest.fixture(params=[2, 3], ids=["fmi2", "fmi3"])
 def built(request, fmu_dir, fmu3_dir):
     return request.param, (fmu_dir if request.param == 2 else fmu3_dir)
