@@ -68,6 +68,7 @@ def test_requirements_parse_and_match_what_the_fmus_import(exported):
     names = {r.name.lower() for r in reqs}
     assert "numpy" in names                               # the core uses numpy
     assert "pythonfmu" not in names                       # bundled in every FMU
+    assert "pythonfmu3" not in names                      # FMI 3 only: not for these FMI 2 FMUs
     assert not names & {"fmpy", "matplotlib", "lxml", "auvnav"}   # host tools, not FMU needs
     from importlib.metadata import version
     for r in reqs:                                        # the tested versions, installed here

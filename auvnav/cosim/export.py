@@ -6,15 +6,16 @@
     DIR/requirements.txt        the Python packages the FMUs import (pinned to the tested versions)
     DIR/IMPORTING.md            how to run them: fmpy, libcosim, other tools, libpython preload
 
-The requirements are found, not listed by hand: every module the bundled code imports (slave
-scripts, auvnav_slave.py, the core package) that is neither the standard library, nor bundled in
-the FMU (``_auvnav_core``, ``auvnav_slave``, ``pythonfmu``), is mapped to its distribution and
-pinned to the installed version. Today that is numpy alone.
+The requirements are found, not listed by hand: the union over the FMI 2 FMUs of what each one
+imports and does not carry (:func:`auvnav.cosim.build.fmu_requirements_of`: its slave script,
+auvnav_slave.py and the core modules it reaches; not the FMI 3 base, so no pythonfmu3), mapped to
+distributions and pinned to the installed version. Today that is numpy alone. Every built FMU
+also carries its own, unpinned list (``resources/requirements.txt`` of ``auvnav build``); the
+exported copies carry this pinned one instead.
 """
 
 from __future__ import annotations
 
-import ast
 import importlib.metadata
 import sys
 import sysconfig
@@ -26,47 +27,28 @@ from .paths import DEFAULT_BUILD_DIR, FMUS_DIR, SYSTEMS_DIR
 
 __all__ = ["export", "fmu_requirements", "requirements_text", "BUNDLED_MODULES"]
 
-#: importable inside every FMU without installing anything
-BUNDLED_MODULES = frozenset({"_auvnav_core", "auvnav_slave", "pythonfmu"})
+#: importable inside every FMI 2 FMU without installing anything
+BUNDLED_MODULES = frozenset({"_auvnav_core", "auvnav_slave", "auvnav_slave_common", "pythonfmu"})
 
 
-def _imports(path: Path) -> set[str]:
-    """Top-level names of the absolute imports of one Python file."""
-    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+def fmu_requirements(fmus_dir: Path | str | None = None, core_dir: Path | str | None = None,
+                     fmi_version: int = 2) -> dict[str, str | None]:
+    """``{distribution: installed version or None}`` of the third-party modules the FMUs of one
+    FMI version import: the union of :func:`auvnav.cosim.build.fmu_requirements_of` over the
+    slaves (each slave script with the base module of that version, never the other version's:
+    FMI 2 users are not asked for pythonfmu3)."""
+    from .build import discover_slaves, fmu_requirements_of
+
     names: set[str] = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            names.update(a.name.split(".")[0] for a in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            names.add(node.module.split(".")[0])
-    return names
-
-
-def fmu_requirements(fmus_dir: Path | str | None = None, core_dir: Path | str | None = None) -> dict[str, str | None]:
-    """``{distribution: installed version or None}`` of the third-party modules the FMUs import.
-
-    Scans what :mod:`auvnav.cosim.build` bundles: each slave script, ``fmus/_shared/*.py`` and
-    the core files. The slave scripts' own module names count as bundled too.
-    """
-    from .build import core_files, discover_slaves
-
-    fmus_dir = Path(fmus_dir) if fmus_dir is not None else FMUS_DIR
-    slaves = discover_slaves(fmus_dir)
-    files = list(slaves.values()) + sorted((fmus_dir / "_shared").glob("*.py")) + core_files(core_dir)
-    local = set(BUNDLED_MODULES) | {p.stem for p in files}
-    modules: set[str] = set()
-    for f in files:
-        modules |= _imports(f)
-    third = sorted(m for m in modules - local if m not in sys.stdlib_module_names and m != "__future__")
-    dists = importlib.metadata.packages_distributions()
+    for script in discover_slaves(fmus_dir).values():
+        names.update(fmu_requirements_of(script, fmi_version, fmus_dir=fmus_dir, core_dir=core_dir))
     out: dict[str, str | None] = {}
-    for m in third:
-        for dist in dists.get(m, [m]):
-            try:
-                out[dist] = importlib.metadata.version(dist)
-            except importlib.metadata.PackageNotFoundError:
-                out[dist] = None
-    return dict(sorted(out.items(), key=lambda kv: kv[0].lower()))
+    for dist in sorted(names, key=str.lower):
+        try:
+            out[dist] = importlib.metadata.version(dist)
+        except importlib.metadata.PackageNotFoundError:
+            out[dist] = None
+    return out
 
 
 def requirements_text(reqs: dict[str, str | None]) -> str:

@@ -263,6 +263,18 @@ def plot_reference(name: str, ref_csv: Path, png: Path) -> Path | None:
     return png
 
 
+def _requirements(fmu_path: Path) -> list[str]:
+    """The package lines of the FMU's resources/requirements.txt (none when it has none)."""
+    import zipfile
+
+    with zipfile.ZipFile(fmu_path) as z:
+        try:
+            text = z.read("resources/requirements.txt").decode()
+        except KeyError:
+            return []
+    return [ln.strip() for ln in text.splitlines() if ln.strip() and not ln.strip().startswith("#")]
+
+
 def render_readme(name: str, fmu_path: Path, folder: Path, equations: str | None = None) -> str:
     """The readme text of FMU ``name`` (``fmu_path`` the built FMU, ``folder`` = fmus/<name>)."""
     from fmpy import read_model_description
@@ -278,6 +290,8 @@ def render_readme(name: str, fmu_path: Path, folder: Path, equations: str | None
     cs = md.coSimulation
     de = md.defaultExperiment
     counts = {c: sum(1 for r in rows if r["causality"] == c) for c in ("parameter", "input", "output")}
+    init_inputs = sorted({d.name for u in md.initialUnknowns for d in (u.dependencies or [])
+                          if d.causality == "input"})
     out: list[str] = []
     w = out.append
     w(f"# {name}\n")
@@ -291,7 +305,24 @@ def render_readme(name: str, fmu_path: Path, folder: Path, equations: str | None
         w(f"| default experiment | start {de.startTime} s, stop {de.stopTime} s, step {de.stepSize} s |")
     w(f"| variables | {counts['parameter']} parameters, {counts['input']} inputs, {counts['output']} outputs |")
     w(f"| FMU state | get/set {'yes' if cs.canGetAndSetFMUstate else 'no'}, serialize {'yes' if cs.canSerializeFMUstate else 'no'} |")
-    w("| runs on | the host's Python >= 3.11 with numpy (pythonfmu bundles no interpreter; see `auvnav export`) |")
+    reqs = _requirements(fmu_path)
+    needs = f"with {', '.join(reqs)}" if reqs else "(standard library only: no numpy)"
+    w(f"| runs on | the host's Python >= 3.11 {needs} (pythonfmu bundles no interpreter; `resources/requirements.txt`, "
+      "`pythonfmu deploy -f`) |")
+    period = next((v for v in md.modelVariables if v.name == "sample_period"), None)
+    if period is None:
+        step_text = "any (variable communication step sizes)"
+    elif cs.canHandleVariableCommunicationStepSize:
+        step_text = (f"any: it advances whole `sample_period`s ({period.start} s) inside each doStep and carries "
+                     "the remainder")
+    else:
+        step_text = (f"`sample_period` ({period.start} s) only: canHandleVariableCommunicationStepSize=\"false\"; "
+                     "any other step is refused, logged with Error status, then fmi2Fatal (FMI 2) / fmi3Error (FMI 3)")
+    w(f"| communication step | {step_text} |")
+    w("| initialization | outputs are `initial=\"calculated\"`: correct in Initialization Mode as soon as the "
+      "parameters are set; a failed setup (a parameter out of range) ends exitInitializationMode with "
+      "fmi2Fatal / fmi3Fatal (pythonfmu gives no fmi2Error), the reason logged with Error status even "
+      "with logging off |")
     w("")
     w("## Equations\n")
     w(BEGIN)
@@ -305,7 +336,9 @@ def render_readme(name: str, fmu_path: Path, folder: Path, equations: str | None
           f"`{in_csv.name}` with the default parameters (the pool scenario), one row per 0.0225 s step.\n")
     w("## Variables\n")
     w("Outputs are computed in doStep only (no direct feedthrough: ModelStructure lists every output "
-      "with `dependencies=\"\"`). Unit `1` is dimensionless by declaration.\n")
+      "with `dependencies=\"\"`) and, at initialization, from the parameters (InitialUnknowns: every "
+      "output, depending on the parameters" + (" and the inputs " + ", ".join(f"`{x}`" for x in init_inputs)
+                                               if init_inputs else "") + "). Unit `1` is dimensionless by declaration.\n")
     w("| name | causality | type | unit | start | min .. max | description |")
     w("|---|---|---|---|---|---|---|")
     order = {"input": 0, "output": 1, "parameter": 2}
