@@ -1,12 +1,12 @@
 """The pool system as ONE FMU (fmpy's container FMU, auvnav.cosim.container), run under fmpy.
 
 The container's master (fmpy 0.3.32, measured here) is fixed-step Jacobi: every step it calls
-doStep on every component, then copies every connection. It differs from our runner's Jacobi mode
-in one place only: the copy for the first step happens in exitInitializationMode BEFORE the
-components leave initialization mode, so the first step's inputs are the outputs' start values
-instead of their initialized values. ``_init_mode_jacobi`` is that scheme written out with fmpy;
-the container equals it to 1e-12, and equals our runner's Jacobi run where the first step does
-not matter (the vehicle, fed by nothing).
+doStep on every component, then copies every connection. The copy for the first step happens in
+exitInitializationMode BEFORE the components leave initialization mode, so the first step's
+inputs are the outputs as read in Initialization Mode; our components give their initialized
+values there (initial="calculated", set up on the first read), so the container equals our
+runner's Jacobi run. ``_init_mode_jacobi`` is that scheme written out with fmpy; the container
+equals it and our runner's Jacobi run to 1e-12.
 """
 
 import shutil
@@ -128,15 +128,9 @@ def test_container_matches_the_runner(pool_container, container_run, fmu_dir):
     print("\ncontainer vs simulate_system(jacobi), max |difference|:")
     for n, d in diff.items():
         print(f"  {n:16s} {d:.3g}")
-    # the vehicle is fed by nothing: identical
-    for n in ("vehicle.x", "vehicle.y", "vehicle.theta"):
+    # the first step sees the initialized outputs, read in Initialization Mode: identical
+    for n in RECORDED:
         assert diff[n] <= 1e-12, n
-    # the navigator's first step sees the velocimeter/compass start values instead of their
-    # initialized (noisy) values: a small offset the LMS estimator corrects within the run
-    for n in ("navigator.x", "navigator.y", "smoother.x", "smoother.y"):
-        assert diff[n] < 0.01, n
-    final = np.hypot(jac["navigator.x"][-1] - r["navigator.x"][-1], jac["navigator.y"][-1] - r["navigator.y"][-1])
-    assert final < 1e-3
 
     # against the matching master mode (Jacobi, first coupling in initialization mode): equal
     system = ssp.read_system(POOL)
@@ -168,13 +162,13 @@ def test_container_bindings_and_overrides_reach_the_components(tmp_path, fmu_dir
     r2 = simulate_fmu(str(fmu), stop_time=0.45, output_interval=H, output=["vehicle.x"],
                       start_values={"vehicle.x0": 5.5})
     assert r2["vehicle.x"][0] == 5.5
-    # the sonar sees the moved vehicle: the returns off the right wall (x = 12) are 1.25 ft shorter.
-    # (Not in the first step: the container couples in initialization mode, where the vehicle's
-    # x is still its declared start, 3 ft.)
+    # the sonar sees the moved vehicle: the returns off the right wall (x = 12) are 1.25 ft shorter,
+    # from the first step on (the container couples in initialization mode, where the vehicle's x
+    # already follows x0)
     base = simulate_fmu(str(fmu), stop_time=0.45, output_interval=H, output=["sonar.range"],
                         start_values={"vehicle.x0": 3.0})
-    assert base["sonar.range"][1] == r["sonar.range"][1]
-    assert abs((base["sonar.range"][2] - r["sonar.range"][2]) - 1.25) < 0.1
+    for k in (1, 2):
+        assert abs((base["sonar.range"][k] - r["sonar.range"][k]) - 1.25) < 0.1, k
 
 
 def test_container_cli(fmu_dir, tmp_path, capsys):

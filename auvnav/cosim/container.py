@@ -27,12 +27,11 @@ Two facts about fmpy 0.3.32's container (measured, see tests/test_container.py):
 * Its master is fixed-step Jacobi: every step it calls doStep on every component (in
   configuration order), THEN copies every connection's source output to its destination input.
   So each input sees the previous communication point's outputs, as in
-  ``simulate_system(..., algorithm="jacobi")``. One difference at t = 0: the container copies the
-  connections once in exitInitializationMode *before* the components leave initialization mode,
-  so the inputs of the first step are the outputs' start values, not the values the components
-  compute in exitInitializationMode (our master and libcosim use the latter). For the pool the
-  only start that differs is vehicle.speed_measured/heading_measured (noisy at t = 0); see the
-  test for the size of the effect.
+  ``simulate_system(..., algorithm="jacobi")``. At t = 0 the container copies the connections
+  once in exitInitializationMode *before* the components leave initialization mode, so the
+  inputs of the first step are the outputs as read in Initialization Mode: our components give
+  their initialized values there (initial="calculated"), so the container equals our master's
+  Jacobi run (tests/test_container.py).
 """
 
 from __future__ import annotations

@@ -1,0 +1,128 @@
+"""Every system in every engine against our Jacobi run, and the pool's wall time in each, from one run.
+
+    python benchmarks/engines_table.py [--build-dir build] [--repeat 1]
+
+Packs every system of systems/ with the FMUs of one build and runs it in
+
+* ours: ``auvnav.cosim.master.simulate_system``, Jacobi (the reference of the table);
+* libcosim and Ecos: ``auvnav.cosim.engines.run_isolated`` (one child process per engine for all
+  systems, every Real connector recorded at every step);
+* fmpy.ssp: ``run_fmpy_ssp`` with the system's parameters as its parameter set (it ignores the
+  ParameterBindings); its rows are stamped one step early, so its row k is compared with our
+  row k + 1, and its first step sees every input at 0.0 (docs/engines.md).
+
+It prints two markdown tables: the largest |engine - ours| over every column our master records
+(every output connector and every connected input) and every row, per system and engine; and the
+pool's wall time per engine, stepping alone ("loop", nothing recorded where the engine lets us)
+and with loading and initialization ("total"), the median of ``--repeat`` runs, with the ratio to
+ours. The C host column is left for a native host to fill in. The machine is shared: say so.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from common import REPO, machine, median, system_parameters
+
+from auvnav.cosim import ssp
+from auvnav.cosim.build import ensure_fmus
+from auvnav.cosim.engines import ecos_missing, run_fmpy_ssp, run_isolated
+from auvnav.cosim.master import simulate_system
+
+
+def largest_difference(r, ours, shift: int = 0) -> float:
+    """max |r - ours| over our columns and the rows both have (``r``'s row k against our row
+    k + shift); inf if a column is missing."""
+    worst = 0.0
+    n = min(len(r), len(ours) - shift)
+    for c in ours.columns:
+        if c not in r.columns:
+            return float("inf")
+        d = np.abs(np.asarray(r[c][:n]) - np.asarray(ours[c][shift:shift + n]))
+        worst = max(worst, float(np.max(d)) if len(d) else 0.0)
+    return worst
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--build-dir", default=str(REPO / "build"))
+    ap.add_argument("--repeat", type=int, default=1, help="timing runs of the pool per engine (median)")
+    args = ap.parse_args()
+
+    build = Path(args.build_dir)
+    ensure_fmus(build)
+    tmp = Path(tempfile.mkdtemp(prefix="auvnav-engines-"))
+    systems = sorted(d.name for d in (REPO / "systems").iterdir() if (d / "SystemStructure.ssd").is_file())
+    packed = {s: ssp.pack_system(REPO / "systems" / s, [build], tmp / f"{s}.ssp") for s in systems}
+    ecos_reason = ecos_missing()
+
+    ours = {s: simulate_system(p, build_dir=None, algorithm="jacobi", echo_log=False) for s, p in packed.items()}
+    runs = {"libcosim": run_isolated("libcosim", {s: (p, {}) for s, p in packed.items()})}
+    runs["Ecos"] = run_isolated("ecos", {s: (p, {}) for s, p in packed.items()}) if not ecos_reason else {}
+    runs["fmpy.ssp"] = {}
+    for s, p in packed.items():
+        system = ssp.read_system(p)
+        flat = {f"{c}.{k}": v for c, q in system_parameters(system).items() for k, v in q.items()
+                if not isinstance(v, str)}
+        try:
+            runs["fmpy.ssp"][s] = run_fmpy_ssp(p, parameters=flat)
+        except Exception as e:      # noqa: BLE001 - a row of the table, not a crash
+            runs["fmpy.ssp"][s] = f"{type(e).__name__}: {e}"
+
+    # timing: the pool, nothing recorded where the engine allows it
+    pool = packed["pool"]
+    times = {"ours": [], "libcosim": [], "Ecos": [], "fmpy.ssp": []}
+    flat = {f"{c}.{k}": v for c, q in system_parameters(ssp.read_system(pool)).items() for k, v in q.items()}
+    for _ in range(args.repeat):
+        t0 = time.perf_counter()
+        r = simulate_system(pool, build_dir=None, algorithm="jacobi", echo_log=False)
+        times["ours"].append((r.meta["wall_time"], time.perf_counter() - t0))
+        for engine, key in (("libcosim", "libcosim"), ("ecos", "Ecos")):
+            if engine == "ecos" and ecos_reason:
+                continue
+            r = run_isolated(engine, {"pool": (pool, {"record": False})})["pool"]
+            times[key].append((r.meta["wall_time"], r.meta["wall_time"] + r.meta["setup_time"]))
+        t0 = time.perf_counter()
+        r = run_fmpy_ssp(pool, parameters=flat)
+        times["fmpy.ssp"].append((None, time.perf_counter() - t0))
+
+    print(f"machine: {machine()}")
+    print(f"{len(systems)} systems, FMUs of {build}; Ecos: {ecos_reason or 'available'}\n")
+    print("| system | libcosim | Ecos | fmpy.ssp | C host |")
+    print("|---|---|---|---|---|")
+    for s in systems:
+        cells = []
+        for engine in ("libcosim", "Ecos", "fmpy.ssp"):
+            r = runs[engine].get(s)
+            if r is None:
+                cells.append("not run")
+            elif isinstance(r, str):
+                cells.append(f"failed: {r.splitlines()[0][:60]}")
+            else:
+                cells.append(f"{largest_difference(r, ours[s], shift=1 if engine == 'fmpy.ssp' else 0):.3g}")
+        print(f"| {s} | {' | '.join(cells)} | (C host) |")
+    base_loop, base_total = (median([t[i] for t in times["ours"]]) for i in (0, 1))
+    print(f"\npool, {len(ours['pool']) - 1} steps, median of {args.repeat}:\n")
+    print("| engine | loop [ms] | total [ms] | total / ours |")
+    print("|---|---|---|---|")
+    for engine, ts in times.items():
+        if not ts:
+            print(f"| {engine} | not run | | |")
+            continue
+        loops = [t[0] for t in ts if t[0] is not None]
+        loop = f"{median(loops) * 1e3:.0f}" if loops else ""
+        total = median([t[1] for t in ts])
+        print(f"| {engine} | {loop} | {total * 1e3:.0f} | {total / base_total:.2f} |")
+    print("| C host | (C host) | | |")
+    sys.stdout.flush()
+    os._exit(0)     # pythonfmu may abort at interpreter exit (see tests/conftest.py)
+
+
+if __name__ == "__main__":
+    main()
