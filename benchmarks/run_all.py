@@ -2,7 +2,7 @@
 
     python benchmarks/run_all.py [--build-dir build] [--quick]
 
-Runs pool_overhead.py, engines_compare.py, navigator_cost.py and scaling.py and prints their
+Runs pool_overhead.py, engines_compare.py, engines_table.py, navigator_cost.py and scaling.py and prints their
 output; ``--quick`` takes fewer repeats (a smoke run, not the documented figures).
 """
 
@@ -25,6 +25,7 @@ def main() -> int:
     runs = [
         ["pool_overhead.py", "--repeat", "3" if q else "9", "--build-dir", args.build_dir],
         ["engines_compare.py", "--repeat", "2" if q else "7", "--build-dir", args.build_dir],
+        ["engines_table.py", "--repeat", "1" if q else "3", "--build-dir", args.build_dir],
         ["navigator_cost.py", "--repeat", "3" if q else "21", "--seeds", "4" if q else "20"],
         ["scaling.py", "--repeat", "1" if q else "3", "--runs", "6" if q else "32", "--build-dir", args.build_dir],
     ]

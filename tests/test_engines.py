@@ -102,7 +102,8 @@ def test_ecos_equals_our_jacobi_run(system, ecos_runs, jacobi):
 @pytest.mark.slow
 def test_ecos_step_until_drops_the_last_step_of_some_runs(ecos_runs, packed):
     """step(n) reaches every stop time (checked by run_ecos); step_until(stop) ends one step
-    short when the accumulated time overshoots: 36 s at 0.0225 s (1599 of 1600 steps)."""
+    short when the accumulated time overshoots: 36 s at 0.0225 s (1599 of 1600 steps) and 54 s
+    at 0.045 s, not 72 s or 90 s at 0.0225 s."""
     short = {}
     for key, r in ecos_runs.items():
         if key.endswith(":until"):
@@ -111,8 +112,8 @@ def test_ecos_step_until_drops_the_last_step_of_some_runs(ecos_runs, packed):
             n = int(round(stop / step))
             assert r.meta["steps"] in (n - 1, n), (key, r.meta)
             short[(stop, step)] = n - r.meta["steps"]
-    assert short[(36.0, 0.0225)] == 1
-    assert short[(72.0, 0.0225)] == 0
+    assert short[(36.0, 0.0225)] == 1 and short[(54.0, 0.045)] == 1     # convergence-1d, pool-data
+    assert short[(72.0, 0.0225)] == 0 and short[(90.0, 0.0225)] == 0
     for name, r in ecos_runs.items():
         if not name.endswith(":until"):
             _, stop, step = ssp.read_system(packed[name]).default_experiment
