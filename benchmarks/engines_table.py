@@ -8,11 +8,13 @@ Packs every system of systems/ with the FMUs of one build and runs it in
 * libcosim and Ecos: ``auvnav.cosim.engines.run_isolated`` (one child process per engine for all
   systems, every Real connector recorded at every step);
 * fmpy.ssp: ``run_fmpy_ssp`` with the system's parameters as its parameter set (it ignores the
-  ParameterBindings); its rows are stamped one step early, so its row k is compared with our
-  row k + 1, and its first step sees every input at 0.0 (docs/engines.md).
+  ParameterBindings); its rows are stamped one step early and recorded after the connections
+  are copied, so its row k is compared with our row k + 1 (outputs) and k + 2 (inputs: they hold
+  what the next step uses); its first step sees every input at 0.0 (docs/engines.md).
 
 It prints two markdown tables: the largest |engine - ours| over every column our master records
-(every output connector and every connected input) and every row, per system and engine; and the
+(every output connector and every connected input; angles modulo 360 deg) and every row, per
+system and engine, with the column where it is; and the
 pool's wall time per engine, stepping alone ("loop", nothing recorded where the engine lets us)
 and with loading and initialization ("total"), the median of ``--repeat`` runs, with the ratio to
 ours. The C host column is left for a native host to fill in. The machine is shared: say so.
@@ -36,17 +38,33 @@ from auvnav.cosim.engines import ecos_missing, run_fmpy_ssp, run_isolated
 from auvnav.cosim.master import simulate_system
 
 
-def largest_difference(r, ours, shift: int = 0) -> float:
-    """max |r - ours| over our columns and the rows both have (``r``'s row k against our row
-    k + shift); inf if a column is missing."""
-    worst = 0.0
-    n = min(len(r), len(ours) - shift)
+def largest_difference(r, ours, degrees: set, shift: int = 0, inputs: set = frozenset(),
+                       input_shift: int = 0) -> tuple[float, str]:
+    """(max |r - ours|, the column) over our columns and the rows both have (``r``'s row k
+    against our row k + shift, + input_shift for ``inputs``); angles (``degrees``) modulo 360
+    deg; inf if a column is missing."""
+    worst, where = 0.0, ""
     for c in ours.columns:
         if c not in r.columns:
-            return float("inf")
-        d = np.abs(np.asarray(r[c][:n]) - np.asarray(ours[c][shift:shift + n]))
-        worst = max(worst, float(np.max(d)) if len(d) else 0.0)
-    return worst
+            return float("inf"), c
+        k = shift + (input_shift if c in inputs else 0)
+        n = min(len(r), len(ours) - k)
+        d = np.abs(np.asarray(r[c][:n]) - np.asarray(ours[c][k:k + n]))
+        if c in degrees:
+            d = np.abs(d - 360.0 * np.round(d / 360.0))
+        if len(d) and float(np.max(d)) > worst:
+            worst, where = float(np.max(d)), c
+    return worst, where
+
+
+def input_columns(system) -> set:
+    return {f"{c}.{n}" for c, comp in system.components.items() for n, conn in comp.connectors.items()
+            if conn.kind == "input"}
+
+
+def degree_columns(system) -> set:
+    return {f"{c}.{n}" for c, comp in system.components.items() for n, conn in comp.connectors.items()
+            if getattr(conn, "unit", None) == "deg"}
 
 
 def main() -> None:
@@ -105,7 +123,11 @@ def main() -> None:
             elif isinstance(r, str):
                 cells.append(f"failed: {r.splitlines()[0][:60]}")
             else:
-                cells.append(f"{largest_difference(r, ours[s], shift=1 if engine == 'fmpy.ssp' else 0):.3g}")
+                system = ssp.read_system(packed[s])
+                fs = engine == "fmpy.ssp"
+                d, col = largest_difference(r, ours[s], degree_columns(system), shift=1 if fs else 0,
+                                            inputs=input_columns(system), input_shift=1 if fs else 0)
+                cells.append(f"{d:.3g}" + (f" ({col})" if d > 0 else ""))
         print(f"| {s} | {' | '.join(cells)} | (C host) |")
     base_loop, base_total = (median([t[i] for t in times["ours"]]) for i in (0, 1))
     print(f"\npool, {len(ours['pool']) - 1} steps, median of {args.repeat}:\n")
