@@ -22,15 +22,14 @@ import os
 import subprocess
 import sys
 import zipfile
-from pathlib import Path
 
 import pytest
 from fmpy import extract, simulate_fmu
 from fmpy.fmi1 import FMICallException
 
-from auvnav.cosim.build import fmu_requirements_of, discover_slaves
+from auvnav.cosim.build import discover_slaves, fmu_requirements_of
 
-MODELS = sorted(discover_slaves())
+
 
 # FMI 2 host on ctypes and the standard library alone; prints one JSON line
 CTYPES_HOST = r'''

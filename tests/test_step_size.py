@@ -143,3 +143,18 @@ def test_vehicle_substeps_with_the_remainder_carried(fmu_dir):
         j = int(np.floor(t / 0.0225 + 1e-6))
         for n in ("x", "y", "theta"):
             assert odd[n][i] == ref[n][j], (t, n)
+
+
+def test_a_system_run_at_another_step_is_refused_with_the_reason(fmu_dir):
+    from auvnav.cosim.master import CosimError
+
+    with pytest.raises(CosimError) as info:
+        simulate_system(REPO / "systems" / "pool", build_dir=fmu_dir, step_size=0.045, stop_time=1.0, echo_log=False)
+    msg = str(info.value)
+    assert msg.startswith("sonar: fmi2DoStep failed at t = 0.0000 s (step 1 of 22): sonar: doStep at t=0 with "
+                          "communication step 0.045 s refused: Sonar takes one sample every sample_period = 0.0225 s")
+    assert "Fatal py exception" not in msg
+    # with the periods set to the step, the same system runs
+    r = simulate_system(REPO / "systems" / "pool", build_dir=fmu_dir, step_size=0.045, stop_time=1.0, echo_log=False,
+                        parameters={f"{c}.sample_period": 0.045 for c in ("vehicle", "sonar", "navigator", "smoother")})
+    assert len(r) == 23

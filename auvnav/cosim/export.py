@@ -23,7 +23,7 @@ import zipfile
 from pathlib import Path
 
 from .archive import write_zip
-from .paths import DEFAULT_BUILD_DIR, FMUS_DIR, SYSTEMS_DIR
+from .paths import DEFAULT_BUILD_DIR, SYSTEMS_DIR
 
 __all__ = ["export", "fmu_requirements", "requirements_text", "BUNDLED_MODULES"]
 

@@ -279,8 +279,10 @@ class Simulation:
             s.setString(*strs)
 
     def _messages(self, c: _Component, since: int = 0) -> str:
-        msgs = self.logger.by_instance.get(c.name, [])[since:]
-        return "; ".join(m for status, cat, m in msgs if status >= 1) or "no message from the FMU"
+        msgs = [m for status, cat, m in self.logger.by_instance.get(c.name, [])[since:] if status >= 1]
+        # pythonfmu's own fatal message only repeats that a Python call raised: the slave's says why
+        msgs = [m for m in msgs if not m.startswith("Fatal py exception")] or msgs
+        return "; ".join(msgs) or "no message from the FMU"
 
     # -- run --------------------------------------------------------------------------------
     def run(self, *, start_time: float | None = None, stop_time: float | None = None, step_size: float | None = None,
@@ -382,7 +384,7 @@ class Simulation:
                 except Exception as e:  # our slaves end a failed setup with fmi2Fatal / fmi3Fatal
                     refused = e
                 errors = [m for st, _, m in self.logger.by_instance.get(c.name, [])[n_before:] if st >= FMI2_ERROR]
-                # pythonfmu's own fatal message repeats the slave's reason: show the slave's
+                # pythonfmu's own fatal message only repeats that a Python call raised: show the slave's
                 errors = [m for m in errors if not m.startswith("Fatal py exception")] or errors
                 if errors or refused is not None:
                     raise _Abort(f"{c.name}: initialization failed: {'; '.join(errors) or refused}")
