@@ -24,10 +24,9 @@ import math
 
 from .autopilot import SlidingModeHeading, SpeedLoop
 from .avoidance import PotentialAvoidance
-from .environment import Environment
+from .environment import POOL, Environment, slot_defaults
 from .los import LineOfSight
 from .path import Path, cruise_rpm, lawnmower, polyline, turning_radius
-from .sonar import POOL, slot_defaults, slots_from_parameters
 
 PATH_WAYPOINTS = 0
 PATH_SURVEY = 1
@@ -139,7 +138,7 @@ class Guidance:
         autopilot = SlidingModeHeading(q["a2"], q["b2"], q["sm_lambda"], q["sm_eta"], q["sm_phi"],
                                        q["rudder_limit"], q["r0"])
         speed_loop = SpeedLoop(q["a1"], q["b1"], q["speed_kp"], q["speed_ki"], q["rpm_max"])
-        world = Environment.from_slots(slots_from_parameters(q, "map"), "map")
+        world = Environment.from_parameters(q, "map")
         avoidance = PotentialAvoidance(world, float(q["safety_distance"]), float(q["avoid_angle"]))
         return cls(path, los, autopilot, speed_loop, avoidance, q["cruise_speed"])
 

@@ -1,6 +1,8 @@
-"""Figures of merit of a run: position error of an estimate against the actual track and, for
-the closed-loop missions, cross-track error against the planned path, clearance, mission time
-and path completed. Every figure is linear (or n log n) in the number of steps."""
+"""Figures of merit of a run: position error of an estimate against the actual track; for a run
+on recorded pings without a track (pool-data, Fig. 3.3, 3.4), how the estimated border points
+cluster on the pool's walls; for the closed-loop missions, cross-track error against the planned
+path, clearance, mission time and path completed. Every figure is linear (or n log n) in the
+number of steps."""
 
 from __future__ import annotations
 
@@ -32,19 +34,99 @@ def convergence_time(t, error, threshold: float) -> float:
 
 def track_distance(x_true, y_true, x_est, y_est):
     """For each estimated point, the distance to the nearest point of the actual track: how a
-    lagging smoothed track is judged (Appendix D), independent of the time alignment. A k-d tree
-    over the track (scipy's cKDTree): O(n log n) for n points, so long missions stay cheap."""
-    from scipy.spatial import cKDTree
-
+    lagging smoothed track is judged (it lags by about 4.5 s, App. D), independent of the time
+    alignment. Exact (the brute-force minimum, bit for bit) and O(n log n) for n points through a
+    k-d tree over the track (:func:`_nearest_squared`), so long missions stay cheap; NaN for an
+    estimated point that is not finite."""
     xt, yt = np.asarray(x_true, dtype=float), np.asarray(y_true, dtype=float)
     xe, ye = np.asarray(x_est, dtype=float), np.asarray(y_est, dtype=float)
-    track = np.column_stack([xt, yt])
-    track = track[np.all(np.isfinite(track), axis=1)]
+    keep = np.isfinite(xt) & np.isfinite(yt)
+    xt, yt = xt[keep], yt[keep]
     out = np.full(len(xe), np.nan)
-    points = np.column_stack([xe, ye])
-    ok = np.all(np.isfinite(points), axis=1)
-    if len(track) and np.any(ok):
-        out[ok] = cKDTree(track).query(points[ok])[0]
+    ok = np.isfinite(xe) & np.isfinite(ye)
+    if len(xt) and np.any(ok):
+        out[ok] = np.sqrt(_nearest_squared(xt, yt, xe[ok], ye[ok]))
+    return out
+
+
+_LEAF = 32
+
+
+def _kd_tree(x, y):
+    """A k-d tree over the points (x, y): the point order (leaves are contiguous runs of it) and,
+    per node, its run [lo, hi), bounding box, split axis and value, and children (-1: a leaf).
+    Split at the median of the wider side, down to runs of at most ``_LEAF`` points."""
+    order = np.arange(len(x))
+    lo, hi, box, axis, split, left, right = [], [], [], [], [], [], []
+    stack = [(0, len(x), -1, 0)]
+    while stack:
+        a, b, parent, side = stack.pop()
+        node = len(lo)
+        if parent >= 0:
+            (left if side == 0 else right)[parent] = node
+        px, py = x[order[a:b]], y[order[a:b]]
+        bb = (px.min(), px.max(), py.min(), py.max())
+        lo.append(a), hi.append(b), box.append(bb), left.append(-1), right.append(-1)
+        if b - a <= _LEAF:
+            axis.append(0), split.append(0.0)
+            continue
+        k = 0 if bb[1] - bb[0] >= bb[3] - bb[2] else 1
+        m = (a + b) // 2
+        coord = px if k == 0 else py
+        part = np.argpartition(coord, m - a)
+        order[a:b] = order[a:b][part]
+        axis.append(k), split.append(float((x if k == 0 else y)[order[m]]))
+        stack.append((m, b, node, 1))
+        stack.append((a, m, node, 0))
+    return (order, np.array(lo), np.array(hi), np.array(box, dtype=float).reshape(-1, 4), np.array(axis),
+            np.array(split), np.array(left), np.array(right))
+
+
+def _nearest_squared(xt, yt, xq, yq, chunk: int = 20000):
+    """Squared distance from each query point to the nearest track point, computed as the brute
+    force does (dx * dx + dy * dy, then the minimum). First the run of the leaf each query falls
+    into gives an upper bound; then the tree is walked breadth first with every (query, node) pair
+    whose bounding box is nearer than the query's best so far, the leaves' points compared."""
+    order, lo, hi, box, axis, split, left, right = _kd_tree(xt, yt)
+    px, py = xt[order], yt[order]
+    slot = np.arange(_LEAF)
+    out = np.empty(len(xq))
+    for c in range(0, len(xq), chunk):
+        qx, qy = xq[c:c + chunk], yq[c:c + chunk]
+        nq = len(qx)
+        best = np.full(nq, np.inf)
+
+        def visit(q, leaf):
+            """Compare the queries q with the points of their leaves, keep the minima."""
+            idx = lo[leaf][:, None] + slot[None, :]
+            valid = idx < hi[leaf][:, None]
+            idx = np.where(valid, idx, 0)
+            dx = qx[q][:, None] - px[idx]
+            dy = qy[q][:, None] - py[idx]
+            d = np.where(valid, dx * dx + dy * dy, np.inf).min(axis=1)
+            np.minimum.at(best, q, d)
+
+        node = np.zeros(nq, dtype=int)                   # the leaf each query falls into
+        inner = left[node] >= 0
+        while np.any(inner):
+            n = node[inner]
+            coord = np.where(axis[n] == 0, qx[inner], qy[inner])
+            node[inner] = np.where(coord < split[n], left[n], right[n])
+            inner = left[node] >= 0
+        visit(np.arange(nq), node)
+        q, n = np.arange(nq), np.zeros(nq, dtype=int)    # the walk, from the root
+        while len(q):
+            b = box[n]
+            gx = np.maximum(np.maximum(b[:, 0] - qx[q], qx[q] - b[:, 1]), 0.0)
+            gy = np.maximum(np.maximum(b[:, 2] - qy[q], qy[q] - b[:, 3]), 0.0)
+            near = gx * gx + gy * gy <= best[q]
+            q, n = q[near], n[near]
+            leaf = left[n] < 0
+            if np.any(leaf):
+                visit(q[leaf], n[leaf])
+            q, n = q[~leaf], n[~leaf]
+            q, n = np.concatenate([q, q]), np.concatenate([left[n], right[n]])
+        out[c:c + chunk] = best
     return out
 
 
@@ -64,6 +146,43 @@ def summary(t, x_true, y_true, x_est, y_est, scan: float = 9.0, correction=None)
     fm = figures_of_merit(t, x_true, y_true, x_est, y_est, correction)
     out.update({k: fm[k] for k in ("convergence_time", "settling_time", "first_correction")})
     return out
+
+
+def run_summary(result, params: dict | None = None) -> dict:
+    """:func:`summary` of a run's ``navigator.x/y`` against ``vehicle.x/y`` (with
+    ``navigator.correction`` if recorded) and, with a smoother, ``smoothed_track_distance_rms``: the
+    RMS distance of ``smoother.x/y`` to the actual track after the first scan; for a closed-loop
+    mission (a recorded ``guidance.element``), :func:`mission_summary` with the guidance's
+    parameters ``params["guidance"]`` (``params``: component -> {variable: value}, the run's).
+    ``result`` maps column names to arrays (a results file's ``component.variable`` columns and
+    ``time``); {} for a run without a vehicle and a navigator."""
+    if not all(c in result for c in ("vehicle.x", "vehicle.y", "navigator.x", "navigator.y")):
+        return {}
+    t = result["time"]
+    out = summary(t, result["vehicle.x"], result["vehicle.y"], result["navigator.x"], result["navigator.y"],
+                  correction=result["navigator.correction"] if "navigator.correction" in result else None)
+    if "smoother.x" in result:
+        d = track_distance(result["vehicle.x"], result["vehicle.y"], result["smoother.x"], result["smoother.y"])
+        out["smoothed_track_distance_rms"] = rms_after(t, d, SCAN)
+    if "guidance.element" in result:
+        out.update(mission_summary(result, (params or {}).get("guidance", {})))
+    return out
+
+
+def mission_summary(result, guidance_params: dict) -> dict:
+    """:func:`mission_figures` of a closed-loop run, keys prefixed ``mission_``: the actual track
+    (``vehicle.x/y``) against the path the guidance's parameters plan, the estimate
+    ``navigator.x/y``, the element, leg flag and progress the guidance recorded and the sonar's
+    ``clearance`` if recorded."""
+    from .guidance import build_path
+
+    path = build_path(guidance_params)
+    f = mission_figures(result["time"], path, result["vehicle.x"], result["vehicle.y"], result["navigator.x"],
+                        result["navigator.y"], result["guidance.element"], result["guidance.on_leg"],
+                        result["guidance.progress"],
+                        result["sonar.clearance"] if "sonar.clearance" in result else None)
+    f["path_closed"] = bool(path.closed)
+    return {f"mission_{k}": v for k, v in f.items()}
 
 
 SCAN = 9.0          # one 360-deg sonar scan [s]
@@ -88,6 +207,31 @@ def figures_of_merit(t, x_true, y_true, x_est, y_est, correction=None, threshold
         if np.any(c > 0):
             out["first_correction"] = float(t[np.argmax(c > 0)])
     return out
+
+
+def wall_distance(x, y, x1: float, y1: float, x2: float, y2: float):
+    """Distance of points (floats or numpy arrays) to the nearest wall line of the rectangle
+    (x1, y1)-(x2, y2): how close estimated border points cluster on a pool's walls."""
+    return np.minimum.reduce([np.abs(np.asarray(x, dtype=float) - x1), np.abs(np.asarray(x, dtype=float) - x2),
+                              np.abs(np.asarray(y, dtype=float) - y1), np.abs(np.asarray(y, dtype=float) - y2)])
+
+
+def estimate_walls(bx, by, bin_width: float = 0.1):
+    """The pool's walls as the border points show them, with no map: the densest bin of the border
+    points' x below and above their median (left, right wall) and the same for y (bottom, top).
+    Returns (left, bottom, right, top) [ft]."""
+    bx = np.asarray(bx, dtype=float)
+    by = np.asarray(by, dtype=float)
+
+    def mode(v):
+        v = v[np.isfinite(v)]
+        edges = np.arange(v.min(), v.max() + 2 * bin_width, bin_width)
+        counts, edges = np.histogram(v, edges)
+        i = int(np.argmax(counts))
+        return 0.5 * (edges[i] + edges[i + 1])
+
+    mx, my = np.median(bx), np.median(by)
+    return mode(bx[bx < mx]), mode(by[by < my]), mode(bx[bx >= mx]), mode(by[by >= my])
 
 
 def cross_track_error(path, x, y, element):

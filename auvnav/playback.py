@@ -17,7 +17,7 @@ from __future__ import annotations
 import bisect
 import math
 
-import numpy as np
+from .columns import format_columns, parse_columns
 
 HEADER = ("time", "bearing_deg", "range_ft")
 #: tolerance on "at or before the step's end" (float sums of the step size)
@@ -44,31 +44,8 @@ class PingLog:
     @classmethod
     def parse(cls, text: str, source: str = "ping log") -> "PingLog":
         """From the log's text; ValueError naming ``source`` and the line for a malformed line."""
-        times, bearings, ranges = [], [], []
-        seen_data = False
-        for lineno, raw in enumerate(text.splitlines(), 1):
-            line = raw.strip()
-            if not line or line.startswith("#"):
-                continue
-            fields = [f.strip() for f in line.split(",")]
-            if not seen_data and tuple(f.lower() for f in fields) == HEADER:
-                seen_data = True
-                continue
-            seen_data = True
-            if len(fields) != 3:
-                raise ValueError(f"{source}:{lineno}: expected 3 values 'time, bearing_deg, range_ft', "
-                                 f"got {len(fields)}: {line!r}")
-            try:
-                t, b, r = (float(f) for f in fields)
-            except ValueError:
-                raise ValueError(f"{source}:{lineno}: expected numbers 'time, bearing_deg, range_ft', "
-                                 f"got {line!r}") from None
-            if not (math.isfinite(t) and math.isfinite(b) and math.isfinite(r)):
-                raise ValueError(f"{source}:{lineno}: values must be finite, got {line!r}")
-            times.append(t)
-            bearings.append(b)
-            ranges.append(r)
-        return cls(times, bearings, ranges, source)
+        cols = parse_columns(text, source, names=HEADER, header=None, comment="#", finite=True)
+        return cls(*(cols[name] for name in HEADER), source)
 
     @classmethod
     def read(cls, path) -> "PingLog":
@@ -105,10 +82,7 @@ class PingLog:
 
 def format_log(times, bearings, ranges, comments=()) -> str:
     """The text of a log in the format above (full float precision, comment lines first)."""
-    lines = [f"# {c}" if c else "#" for c in comments]
-    lines.append(",".join(HEADER))
-    lines += [f"{float(t)!r},{float(b)!r},{float(r)!r}" for t, b, r in zip(times, bearings, ranges)]
-    return "\n".join(lines) + "\n"
+    return format_columns(dict(zip(HEADER, (times, bearings, ranges))), comments)
 
 
 class Playback:
@@ -133,29 +107,3 @@ class Playback:
 
     def set_state(self, state) -> None:
         self.range, self.bearing, self.ping_time, self.index = state
-
-
-# ----------------------------------------------------------------------------- figures of merit
-def wall_distance(x, y, x1: float, y1: float, x2: float, y2: float):
-    """Distance of points (floats or numpy arrays) to the nearest wall line of the rectangle
-    (x1, y1)-(x2, y2): how close estimated border points cluster on a pool's walls."""
-    return np.minimum.reduce([np.abs(np.asarray(x, dtype=float) - x1), np.abs(np.asarray(x, dtype=float) - x2),
-                              np.abs(np.asarray(y, dtype=float) - y1), np.abs(np.asarray(y, dtype=float) - y2)])
-
-
-def estimate_walls(bx, by, bin_width: float = 0.1):
-    """The pool's walls as the border points show them, with no map: the densest bin of the border
-    points' x below and above their median (left, right wall) and the same for y (bottom, top).
-    Returns (left, bottom, right, top) [ft]."""
-    bx = np.asarray(bx, dtype=float)
-    by = np.asarray(by, dtype=float)
-
-    def mode(v):
-        v = v[np.isfinite(v)]
-        edges = np.arange(v.min(), v.max() + 2 * bin_width, bin_width)
-        counts, edges = np.histogram(v, edges)
-        i = int(np.argmax(counts))
-        return 0.5 * (edges[i] + edges[i + 1])
-
-    mx, my = np.median(bx), np.median(by)
-    return mode(bx[bx < mx]), mode(by[by < my]), mode(bx[bx >= mx]), mode(by[by >= my])

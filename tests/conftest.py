@@ -12,15 +12,19 @@ from auvnav.cosim.build import build_fmus
 REPO = Path(__file__).resolve().parents[1]
 
 
-def pytest_configure(config):
-    config.addinivalue_line("markers", "slow: long studies (many seeds of a long mission); deselect with -m 'not slow'")
-
-
 @pytest.fixture(scope="session")
 def fmu_dir(tmp_path_factory) -> Path:
     """A build folder with every FMU of fmus/, built from the working tree."""
     out = tmp_path_factory.mktemp("fmus")
     build_fmus(out)
+    return out
+
+
+@pytest.fixture(scope="session")
+def fmu3_dir(tmp_path_factory) -> Path:
+    """A build folder's fmi3/ with every FMU of fmus/ built as FMI 3.0 (pythonfmu3)."""
+    out = tmp_path_factory.mktemp("build") / "fmi3"
+    build_fmus(out, fmi_version=3)
     return out
 
 

@@ -4,9 +4,6 @@ world (the Sonar's clearance) for open- and closed-loop systems, the run summary
 over 20 seeds (slow)."""
 
 import re
-import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +11,7 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
+from auvnav.cli import main as cli_main
 from auvnav.closed_loop import ClosedLoopChain
 from auvnav.cosim import ssp
 from auvnav.cosim.master import CosimError, simulate_system
@@ -68,8 +66,7 @@ def test_guidance_outputs_are_computed_in_initialization_mode(fmu_dir, tmp_path)
         want = core.outputs()
         assert got == pytest.approx(want, abs=1e-12)
         assert got["avoidance"] > 0.0 and got["rudder_command"] != 0.0    # 1.5 ft from the wall x = 12
-        start = {x: float(v[x].start) for x in outs}
-        assert got["rudder_command"] != start["rudder_command"]          # not the start value
+        assert all(v[x].initial == "calculated" and v[x].start is None for x in outs)   # no start value to read
         # a changed input in Initialization Mode changes the outputs read next
         slave.setReal([v["heading"].valueReference], [60.0])
         again = dict(zip(outs, slave.getReal([v[k].valueReference for k in outs])))
@@ -141,7 +138,7 @@ def test_systems_pin_their_mission_length_and_wiring():
             assert base.parameters == s.parameters
 
 
-def test_every_system_with_a_sonar_records_the_clearance():
+def test_every_system_with_a_sonar_records_the_clearance_and_its_surface():
     for folder in sorted(SYSTEMS.iterdir()):
         if not (folder / "SystemStructure.ssd").is_file():
             continue
@@ -149,6 +146,8 @@ def test_every_system_with_a_sonar_records_the_clearance():
         for name, comp in s.components.items():
             if Path(comp.source).stem == "Sonar":
                 assert comp.connectors.get("clearance") == ssp.Connector("clearance", "output", "Real", "ft"), folder.name
+                assert comp.connectors.get("clearance_surface") == ssp.Connector(
+                    "clearance_surface", "output", "Real", "1"), folder.name      # names the surface hit
 
 
 # ------------------------------------------------------------------ collisions
@@ -170,18 +169,19 @@ def test_open_loop_pool_past_72_s_stops_at_the_wall(fmu_dir, algorithm):
     assert c[-1] < 0.0 and np.all(c[:-1] >= 0.0)
     x = r["sonar.x"]                                                    # where the sonar saw the vehicle
     assert x[-2] < 12.0 <= x[-1] and r["vehicle.x"].max() < 12.0 + 2 * 0.0075   # a step is 0.0074 ft
-    assert r.meta["stop"]["reason"] == "collision"
+    assert r.meta["stop"] == {"time": r.time[-1], "message": msg} and r.meta["error"] == msg
 
 
-def test_cli_run_pool_past_the_wall_exits_non_zero_with_the_steps_up_to_it(fmu_dir, tmp_path):
-    p = subprocess.run([sys.executable, "-m", "auvnav", "run", "pool", "--build-dir", str(fmu_dir), "--out",
-                        str(tmp_path), "--stop-time", "600"], capture_output=True, text=True, cwd=REPO, timeout=600)
-    assert p.returncode == 1
-    assert "error: vehicle hit world[1] rectangle, right wall x = 12 at t = 99." in p.stderr
-    assert "Traceback" not in p.stderr
+def test_cli_run_pool_past_the_wall_exits_non_zero_with_the_steps_up_to_it(fmu_dir, tmp_path, capsys):
+    code = cli_main(["run", "pool", "--build-dir", str(fmu_dir), "--out", str(tmp_path), "--stop-time", "600"])
+    out, err = capsys.readouterr()
+    assert code == 1
+    assert "error: vehicle hit world[1] rectangle, right wall x = 12 at t = 99." in err
+    assert "Traceback" not in err
     r = Result.read_csv(tmp_path / "results.csv")
     assert 99.0 < r.time[-1] < 100.0 and r["sonar.clearance"][-1] < 0.0
-    assert f"partial results up to t = {r.time[-1]:g} s" in p.stderr
+    assert f"partial results up to t = {r.time[-1]:g} s" in err
+    assert "RMS error after 1 scan" in out           # the run up to the wall is summarised
 
 
 def test_guided_collision_without_avoidance_names_the_wall(fmu_dir):
@@ -201,14 +201,13 @@ def test_guided_collision_without_avoidance_names_the_wall(fmu_dir):
 
 
 # ------------------------------------------------------------------ the run summary
-def test_cli_run_pool_survey_prints_the_mission_figures(fmu_dir, tmp_path):
-    p = subprocess.run([sys.executable, "-m", "auvnav", "run", "pool-survey", "--build-dir", str(fmu_dir), "--out",
-                        str(tmp_path), "--stop-time", "150", "--seed", "2"], capture_output=True, text=True, cwd=REPO,
-                       timeout=600)
-    assert p.returncode == 0, p.stderr
+def test_cli_run_pool_survey_prints_the_mission_figures(fmu_dir, tmp_path, capsys):
+    code = cli_main(["run", "pool-survey", "--build-dir", str(fmu_dir), "--out", str(tmp_path), "--stop-time", "150",
+                     "--seed", "2"])
+    out, err = capsys.readouterr()
+    assert code == 0, err
     r = Result.read_csv(tmp_path / "results.csv")
     f = figures(r, "pool-survey")
-    out = p.stdout
     assert "mission (guided on the estimate):" in out
     assert f"cross-track error on the legs  RMS {f['cross_track_rms']:.3f} ft, max {f['cross_track_max']:.3f} ft" in out
     assert f"navigation error               RMS {f['navigation_rms']:.3f} ft" in out

@@ -14,7 +14,8 @@ from auvnav.environment import Environment, Line, Rectangle
 from auvnav.guidance import DEFAULTS, Guidance, build_path
 from auvnav.metrics import cross_track_error, mission_figures, track_distance
 from auvnav.path import Leg, Turn, cruise_speed, lawnmower, polyline, turning_radius
-from auvnav.sonar import POOL, surface_casters
+from auvnav.environment import POOL
+from auvnav.sonar import surface_casters
 from auvnav.vehicle import VehicleModel, VehicleParameters
 
 H = 0.0225

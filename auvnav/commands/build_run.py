@@ -33,31 +33,30 @@ def cmd_build(args) -> int:
     return 0
 
 
-def print_summary(result, file=sys.stdout, params: dict | None = None) -> dict:
-    """The figures of merit of a navigation run (nothing for other runs), of a closed-loop mission
-    (a ``guidance`` component; ``params`` component -> {variable: value} give its path) and the
-    timings."""
-    from ..metrics import rms_after, summary, track_distance
+def print_summary(result, file=None, params: dict | None = None) -> dict:
+    """Print the figures of merit of a navigation run and of a closed-loop mission
+    (:func:`auvnav.metrics.run_summary`; ``params`` component -> {variable: value} give the
+    guidance's path; nothing for other runs) and the timings to ``file`` (default: the
+    current sys.stdout); returns the figures."""
+    from ..metrics import run_summary
+
+    file = file or sys.stdout
 
     t = result["time"]
-    fig = {}
-    if all(c in result for c in ("vehicle.x", "vehicle.y", "navigator.x", "navigator.y")):
-        fig = summary(t, result["vehicle.x"], result["vehicle.y"], result["navigator.x"], result["navigator.y"],
-                      correction=result["navigator.correction"] if "navigator.correction" in result else None)
+    fig = run_summary(result, params)
+    if fig:
         print(f"  start error             {fig['start_error']:.3f} ft", file=file)
         print(f"  RMS error after 1 scan  {fig['rms_after_1_scan']:.3f} ft  (t >= 9 s)", file=file)
         print(f"  RMS error after 2 scans {fig['rms_after_2_scans']:.3f} ft  (t >= 18 s)", file=file)
         print(f"  final error             {fig['final_error']:.3f} ft", file=file)
         settle = fig["settling_time"]
-        print(f"  settling time           " + ("never" if settle != settle else f"{settle:.2f} s")
+        print("  settling time           " + ("never" if settle != settle else f"{settle:.2f} s")
               + "  (the error's 1-s running median stays <= 0.3 ft from then on)", file=file)
-        if "smoother.x" in result:
-            d = track_distance(result["vehicle.x"], result["vehicle.y"], result["smoother.x"], result["smoother.y"])
-            fig["smoothed_track_distance_rms"] = rms_after(t, d, 9.0)
+        if "smoothed_track_distance_rms" in fig:
             print(f"  smoothed: RMS distance to the actual track after 1 scan "
                   f"{fig['smoothed_track_distance_rms']:.3f} ft", file=file)
-    if "guidance.element" in result and "vehicle.x" in result and "navigator.x" in result:
-        fig.update(print_mission(result, (params or {}).get("guidance", {}), file))
+    if "mission_path_length" in fig:
+        print_mission(result, fig, file)
     m = result.meta
     if "wall_time" in m:
         print(f"  wall time {m['wall_time']:.2f} s for {t[-1] - t[0]:g} s simulated "
@@ -80,16 +79,11 @@ def _guided_on(result) -> str:
     return "its x, y inputs"
 
 
-def print_mission(result, guidance_params: dict, file=sys.stdout) -> dict:
-    """Figures of merit of a closed-loop mission (auvnav.metrics.mission_figures)."""
-    from ..guidance import build_path
-    from ..metrics import mission_figures
-
-    path = build_path(guidance_params)
-    f = mission_figures(result["time"], path, result["vehicle.x"], result["vehicle.y"], result["navigator.x"],
-                        result["navigator.y"], result["guidance.element"], result["guidance.on_leg"],
-                        result["guidance.progress"],
-                        result["sonar.clearance"] if "sonar.clearance" in result else None)
+def print_mission(result, fig: dict, file=None) -> None:
+    """Print the closed-loop mission's figures of merit (the ``mission_*`` of
+    :func:`auvnav.metrics.run_summary`)."""
+    file = file or sys.stdout
+    f = {k[len("mission_"):]: v for k, v in fig.items() if k.startswith("mission_")}
     print(f"  mission (guided on {_guided_on(result)}):", file=file)
     print(f"  cross-track error on the legs  RMS {f['cross_track_rms']:.3f} ft, max {f['cross_track_max']:.3f} ft"
           "  (actual track against the planned path, t >= 9 s)", file=file)
@@ -97,11 +91,10 @@ def print_mission(result, guidance_params: dict, file=sys.stdout) -> dict:
           "  (t >= 9 s)", file=file)
     if f["min_clearance"] == f["min_clearance"]:
         print(f"  minimum clearance              {f['min_clearance']:.3f} ft  (from the true world)", file=file)
-    mt = f["mission_time"]
-    print(f"  mission time                   " + ("not completed" if mt != mt else f"{mt:.1f} s")
-          + f"  (path of {f['path_length']:.1f} ft" + (", first lap)" if path.closed else ")"), file=file)
-    print(f"  path completed                 {f['path_completed']:.2f}" + (" laps" if path.closed else ""), file=file)
-    return {f"mission_{k}": v for k, v in f.items()}
+    mt, closed = f["mission_time"], f["path_closed"]
+    print("  mission time                   " + ("not completed" if mt != mt else f"{mt:.1f} s")
+          + f"  (path of {f['path_length']:.1f} ft" + (", first lap)" if closed else ")"), file=file)
+    print(f"  path completed                 {f['path_completed']:.2f}" + (" laps" if closed else ""), file=file)
 
 
 def cmd_run(args) -> int:

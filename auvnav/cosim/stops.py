@@ -1,53 +1,60 @@
-"""Per-step stop conditions of a run: the vehicle hitting a true surface.
+"""The collision stop: a step check that ends a run when the vehicle hits a true surface.
 
-The Sonar holds the true world and outputs the vehicle's ``clearance`` (auvnav.collision); a
-system that records it (a ``clearance`` output connector) stops at the first step where it is
-below 0, with the message "vehicle hit <surface> at t = ... s": the surface named as the Sonar's
-``world[i]`` slots describe it (auvnav.collision.surface_name), from its ``clearance_surface``
-output, read from the FMU once at the stop.
+The Sonar holds the true world and outputs the vehicle's ``clearance`` and the code of the
+nearest surface, ``clearance_surface`` (auvnav.collision). A system that records the clearance
+(a ``clearance`` output connector on a Sonar component) stops at the first communication point
+where it is below 0, with the message "vehicle hit <surface> at t = ... s": the surface named as
+the Sonar's ``world[i]`` slots describe it (auvnav.collision.surface_name), from the recorded
+``clearance_surface`` ("a surface" when that connector is not recorded).
+
+A step check is a function ``check(t, outs, ins) -> None | message`` of the time and the
+master's per-component lists of output and input values, called after every communication
+point (the initial one included); :func:`collision_check` makes this one.
 """
 
 from __future__ import annotations
 
 from ..collision import surface_name
-from ..environment import SLOTS
+from ..environment import SLOT_FIELDS, SLOTS
+from ..sonar import DEFAULTS as SONAR_DEFAULTS
 
+#: the model name of the FMU whose components get the check
+MODEL = "Sonar"
 CLEARANCE = "clearance"
 SURFACE = "clearance_surface"
 
 
-class CollisionStop:
-    """Watches one component's recorded ``clearance`` output (index ``component``, ``output`` in
-    the master's per-component output lists)."""
+class CollisionCheck:
+    """``check(t, outs, ins)``: the message once the clearance at ``outs[component][output]`` is
+    below 0, else None. ``surface`` is the index of the recorded ``clearance_surface`` (or
+    None), ``slots`` the true world's (kind, a, b, c, d) per slot."""
 
-    def __init__(self, component: int, output: int, name: str, slots):
-        self.component, self.output, self.name, self.slots = component, output, name, slots
+    def __init__(self, component: int, output: int, surface: int | None, slots):
+        self.component, self.output, self.surface, self.slots = component, output, surface, slots
 
-    def hit(self, outs) -> bool:
-        """True when the clearance of this communication point is below 0."""
-        return outs[self.component][self.output] < 0.0
+    def __call__(self, t: float, outs, ins) -> str | None:
+        values = outs[self.component]
+        if not values[self.output] < 0.0:
+            return None
+        code = values[self.surface] if self.surface is not None else None
+        where = surface_name(int(code), self.slots) if code is not None else "a surface"
+        return f"vehicle hit {where} at t = {t:.4f} s"
 
-    def message(self, code: float | None, t: float) -> str:
-        surface = surface_name(int(code), self.slots) if code is not None else "a surface"
-        return f"vehicle hit {surface} at t = {t:.4f} s"
 
-
-def collision_stop(components, values: dict) -> CollisionStop | None:
-    """The stop condition for a run of ``components`` (the master's, with ``outputs`` and
-    ``variables``) and parameter ``values`` (component -> {variable: value}); None when no
-    component records a clearance."""
-    for ci, c in enumerate(components):
-        names = [p.name for p in c.outputs]
-        if CLEARANCE not in names:
-            continue
-        params = values.get(c.name, {})
-
-        def value(var, default=0.0):
-            if var in params:
-                return float(params[var])
-            v = c.variables.get(var)
-            return float(v.start) if v is not None and v.start is not None else default
-
-        slots = [tuple(value(f"world[{i}].{f}") for f in ("kind", "a", "b", "c", "d")) for i in range(1, SLOTS + 1)]
-        return CollisionStop(ci, names.index(CLEARANCE), c.name, slots)
-    return None
+def collision_check(system, component: str, names: list[list[str]],
+                    parameters: dict | None = None) -> CollisionCheck | None:
+    """The collision check of Sonar ``component`` of ``system`` (an :class:`auvnav.cosim.ssp.System`),
+    or None when it records no clearance. ``names[ci]`` are component ci's recorded output
+    connectors as ``component.connector``; ``parameters`` the component's parameter values as the
+    run sets them (variable -> value; default: the SSD's bindings), the Sonar's defaults for the
+    slots they leave out."""
+    where = {n: (ci, j) for ci, comp in enumerate(names) for j, n in enumerate(comp)}
+    clearance = where.get(f"{component}.{CLEARANCE}")
+    if clearance is None:
+        return None
+    surface = where.get(f"{component}.{SURFACE}")
+    if parameters is None:
+        parameters = {var: value for var, (_, value) in system.parameters.get(component, {}).items()}
+    values = {**SONAR_DEFAULTS, **parameters}
+    slots = [tuple(float(values.get(f"world[{i}].{f}", 0.0)) for f in SLOT_FIELDS) for i in range(1, SLOTS + 1)]
+    return CollisionCheck(clearance[0], clearance[1], surface[1] if surface is not None else None, slots)

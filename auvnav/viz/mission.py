@@ -11,7 +11,8 @@ import numpy as np  # noqa: E402
 from ..guidance import build_path  # noqa: E402
 from ..metrics import cross_track_error, position_error  # noqa: E402
 from . import save_figure  # noqa: E402
-from .navigation import _bounds, draw_environment, environments  # noqa: E402
+from ..pipeline import environments  # noqa: E402
+from .navigation import _bounds, draw_environment  # noqa: E402
 
 
 def mission_figures(result, path, out_dir, *, world=None, title: str = "") -> list[Path]:

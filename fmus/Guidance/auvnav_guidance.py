@@ -9,18 +9,24 @@ or a lawnmower survey (``path`` 1); the modeled map for avoidance is eight slots
 ``map[i].kind/a/b/c/d`` like the Navigator's.
 
 Outputs are computed in doStep from the inputs set before it (no direct feedthrough in the step
-loop). In Initialization Mode they are computed when read, from the parameters and the inputs
-set so far, so a host that reads them there (libcosim does) passes on the command the first step
-will apply. A NaN on any input holds the command for that step and logs a warning.
+loop). The first command follows from the parameters and the first inputs: the inputs are setup
+inputs (the core is built from them, lazily in Initialization Mode) and dependencies of the
+initial unknowns, so a host that reads the outputs there (libcosim, Ecos) passes on the command
+the first step applies. One command per ``sample_period``: the autopilot's rate observer assumes
+the vehicle applied each command over one period, so any other communication step is refused. A
+NaN on any input holds the command for that step (the rate observer still advances) and logs a
+warning.
 """
 
-from auvnav_slave import AuvnavSlave, declare_environment
+from auvnav_slave import AuvnavSlave, declare_environment, declare_sample_period
 
 from _auvnav_core.guidance import DEFAULTS, WAYPOINTS, Guidance as GuidanceCore
 
 D = DEFAULTS
 #: start values of the inputs: the pool scenario's start (3, 3) ft, heading 0, 0.328 ft/s
 INPUT_START = {"x": 3.0, "y": 3.0, "heading": 0.0, "speed": 0.328}
+#: output -> the core's attribute (Guidance.OUTPUTS)
+PUBLISH = {name: ("avoidance_weight" if name == "avoidance" else name) for name in GuidanceCore.OUTPUTS}
 
 
 class Guidance(AuvnavSlave):
@@ -29,6 +35,11 @@ class Guidance(AuvnavSlave):
     author = "auvnav"
     description = ("Guidance: waypoint or lawnmower path, line-of-sight following, sliding-mode heading autopilot "
                    "(Healey and Lienard 1993), speed loop, obstacle avoidance on the map's potential (thesis Ch. VI.C)")
+    core_class = GuidanceCore
+    publish = PUBLISH
+    setup_inputs = ("x", "y", "heading", "speed")   # the first command follows from the first inputs
+    step_rule = "refuse"     # one command per period: the rate observer assumes each was applied
+    nan_held = "command"
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -63,85 +74,32 @@ class Guidance(AuvnavSlave):
         declare_environment(self, "map", D, "modeled map (obstacle avoidance on its potential)")
         self.real("safety_distance", D["safety_distance"], causality=P, unit="ft", min=0.0, description="Distance to a modeled surface (estimated from the potential, |B| / |grad B|) inside which the heading is bent away from it; 0 = no avoidance")
         self.real("avoid_angle", D["avoid_angle"], causality=P, unit="deg", min=0.0, max=90.0, description="Angle away from a surface the heading must keep on the surface itself (the constraint grows from 0 at safety_distance)")
+        declare_sample_period(self, "the controller's sample time, one command per communication step (the autopilot's rate observer advances one period with each command)")
         I = "input"
         self.real("x", INPUT_START["x"], causality=I, unit="ft", description="Guided position x: the estimate (navigator or smoother) or the true position")
         self.real("y", INPUT_START["y"], causality=I, unit="ft", description="Guided position y")
         self.real("heading", INPUT_START["heading"], causality=I, unit="deg", description="Measured heading (compass)")
         self.real("speed", INPUT_START["speed"], causality=I, unit="ft/s", description="Measured speed through the water (velocimeter)")
-        start = _initial_outputs(D, INPUT_START)
         O = "output"
-        self.real("rudder_command", start["rudder_command"], causality=O, unit="deg", description="Rudder command for the Vehicle, + left, within +-rudder_limit")
-        self.real("rpm_command", start["rpm_command"], causality=O, unit="rpm", min=0.0, description="Motor speed command for the Vehicle")
-        self.real("heading_command", start["heading_command"], causality=O, unit="deg", description="Heading the autopilot steers to: line of sight, bent by avoidance (on the branch of the measured heading)")
-        self.real("cross_track", start["cross_track"], causality=O, unit="ft", description="Cross-track error of the guided position from the current path element, + left of it")
-        self.real("element", start["element"], causality=O, unit="1", description="Index of the path element being flown (0, 1, ...; legs and turns alternate)")
-        self.real("on_leg", start["on_leg"], causality=O, unit="1", description="1 while the element is a straight leg, 0 in a turn")
-        self.real("progress", start["progress"], causality=O, unit="ft", description="Distance flown along the path, laps included")
-        self.real("surface_distance", start["surface_distance"], causality=O, unit="ft", description="Distance from the guided position to the nearest modeled surface, estimated from the potential")
-        self.real("avoidance", start["avoidance"], causality=O, unit="1", min=0.0, max=1.0, description="Avoidance weight 1 - d / safety_distance inside the safety distance, else 0")
-        self.real("rate_estimate", start["rate_estimate"], causality=O, unit="deg/s", description="Heading rate of the autopilot's observer (the rate channel of Eq. 2.3 driven by the rudder command)")
-        self.real("complete", start["complete"], causality=O, unit="1", min=0.0, max=1.0, description="1 once a path without repeat is done")
-        self.guidance = None
-        self._initializing = False
+        self.real("rudder_command", 0.0, causality=O, unit="deg", description="Rudder command for the Vehicle, + left, within +-rudder_limit")
+        self.real("rpm_command", 0.0, causality=O, unit="rpm", min=0.0, description="Motor speed command for the Vehicle")
+        self.real("heading_command", 0.0, causality=O, unit="deg", description="Heading the autopilot steers to: line of sight, bent by avoidance (on the branch of the measured heading)")
+        self.real("cross_track", 0.0, causality=O, unit="ft", description="Cross-track error of the guided position from the current path element, + left of it")
+        self.real("element", 0.0, causality=O, unit="1", description="Index of the path element being flown (0, 1, ...; legs and turns alternate)")
+        self.real("on_leg", 0.0, causality=O, unit="1", description="1 while the element is a straight leg, 0 in a turn")
+        self.real("progress", 0.0, causality=O, unit="ft", description="Distance flown along the path, laps included")
+        self.real("surface_distance", 0.0, causality=O, unit="ft", description="Distance from the guided position to the nearest modeled surface, estimated from the potential")
+        self.real("avoidance", 0.0, causality=O, unit="1", min=0.0, max=1.0, description="Avoidance weight 1 - d / safety_distance inside the safety distance, else 0")
+        self.real("rate_estimate", 0.0, causality=O, unit="deg/s", description="Heading rate of the autopilot's observer (the rate channel of Eq. 2.3 driven by the rudder command)")
+        self.real("complete", 0.0, causality=O, unit="1", min=0.0, max=1.0, description="1 once a path without repeat is done")
 
-    # -- Initialization Mode: outputs from the parameters and the inputs set so far -----------
-    def enter_initialization_mode(self):
-        super().enter_initialization_mode()
-        self._initializing = True
+    def make_core(self):
+        core = GuidanceCore.from_parameters(self.parameter_values())
+        core.start(self.x, self.y, self.heading, self.speed)
+        return core
 
-    def exit_initialization_mode(self):
-        self._initializing = False
-        return super().exit_initialization_mode()
-
-    def get_real(self, vrs):
-        if self._initializing:
-            self._initial_publish()
-        return self._get_reals(vrs)
-
-    get_float64 = get_real
-
-    def _initial_publish(self):
-        try:
-            out = _initial_outputs(self.parameter_values(), self._inputs())
-        except Exception:        # an invalid parameter: setup reports it at exitInitializationMode
-            return
-        for name, value in out.items():
-            setattr(self, name, value)
-
-    def _inputs(self):
-        return {"x": self.x, "y": self.y, "heading": self.heading, "speed": self.speed}
-
-    # -- setup and step ----------------------------------------------------------------------
-    def setup(self):
-        self.guidance = GuidanceCore.from_parameters(self.parameter_values())
-        self.guidance.start(self.x, self.y, self.heading, self.speed)
-        self._publish()
-
-    def step(self, t, h):
+    def advance(self, t, h):
         if self.nan_inputs(t):
-            self.guidance.hold(h)
-            self._publish()
-            return
-        self.guidance.step(h, self.x, self.y, self.heading, self.speed)
-        self._publish()
-
-    def _publish(self):
-        g = self.guidance
-        self.rudder_command, self.rpm_command, self.heading_command = g.rudder_command, g.rpm_command, g.heading_command
-        self.cross_track, self.element, self.on_leg, self.progress = g.cross_track, g.element, g.on_leg, g.progress
-        self.surface_distance, self.avoidance, self.rate_estimate = g.surface_distance, g.avoidance_weight, g.rate_estimate
-        self.complete = g.complete
-
-    def internal_state(self):
-        return self.guidance.get_state() if self.guidance else None
-
-    def restore_internal_state(self, state):
-        if state is not None:
-            self.guidance.set_state(state)
-
-
-def _initial_outputs(parameters, inputs):
-    """The outputs the core computes at the start for these parameters and inputs."""
-    g = GuidanceCore.from_parameters(parameters)
-    g.start(inputs["x"], inputs["y"], inputs["heading"], inputs["speed"])
-    return g.outputs()
+            self.core.hold(h)
+        else:
+            self.core.step(h, self.x, self.y, self.heading, self.speed)

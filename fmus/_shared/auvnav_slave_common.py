@@ -1,16 +1,24 @@
 """What the FMI 2 and FMI 3 slave bases share (bundled into each FMU as ``resources/auvnav_slave_common.py``).
 
 ``auvnav_slave.py`` (pythonfmu, FMI 2.0) and ``auvnav_slave3.py`` (pythonfmu3, FMI 3.0) differ only
-in their FMI types and calls; the variable-name rule, the allowed variabilities, error
-descriptions, the ``_auvnav_core`` path fix-up, the module fingerprints behind the
-"two builds in one process" warning and :func:`declare_environment` live here once.
+in their FMI types and calls; the slave skeleton (core object from the parameters, published
+outputs, FMU state), the variable-name rule, the allowed variabilities, error descriptions, the
+``_auvnav_core`` path fix-up, the module fingerprints behind the "two builds in one process"
+warning and :func:`declare_environment` live here once.
+
+It also checks, when an FMU loads it, that the packages of the FMU's ``resources/requirements.txt``
+(what the FMU imports and does not carry itself: numpy) are importable in the host's Python, so a
+host without numpy gets that reason, with the fix, instead of a bare import error from deep inside
+the core.
 """
 
 from __future__ import annotations
 
 import base64
 import hashlib
+import importlib.util
 import keyword
+import math
 import operator
 import os
 import pickle
@@ -20,7 +28,8 @@ import traceback
 from typing import Any
 
 __all__ = ["CAUSALITIES", "SLOTS", "KINDS", "SlaveBase", "attr_name", "declare_environment",
-           "declare_navigation_inputs", "register_fingerprint"]
+           "declare_navigation_inputs", "declare_sample_period", "held", "register_fingerprint",
+           "SAMPLE_PERIOD", "STEP_TOLERANCE"]
 
 CAUSALITIES = ("parameter", "input", "output")
 
@@ -39,7 +48,18 @@ _VARIABILITIES = {
 }
 
 _STATE_KEY = "auvnav_state"
-_STATE_VERSION = 1
+_STATE_VERSION = 2
+#: the sonar's ping period of the thesis's runs [s]: the default ``sample_period``
+SAMPLE_PERIOD = 0.0225
+#: |h - sample_period| [s] a "refuse" slave still takes as one period (hosts that count time in
+#: integer nanoseconds hand over h off by about 1e-14 s)
+STEP_TOLERANCE = 1e-9
+#: instances that raised out of an FMI call (fmi2Fatal / fmi3Fatal), and their class and log
+#: queue, twice each: pythonfmu's C++ wrapper drops its references to them when a Python call
+#: raises and drops them again in fmi2FreeInstance (a double decrement that crashes the host
+#: within a few instances, measured with pythonfmu 0.7.0); these references keep them alive
+_KEEP_ALIVE: list = []
+_CONVERT = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
 
 
 def attr_name(name: str) -> str:
@@ -152,6 +172,41 @@ def _install_core_path(package: str = "_auvnav_core") -> None:
 
 _install_core_path()
 
+
+def _requirement_names(path: str) -> list[str]:
+    """Module names of the requirements in a requirements.txt (comments and versions dropped)."""
+    try:
+        with open(path, encoding="utf-8") as f:
+            lines = f.read().splitlines()
+    except OSError:
+        return []
+    names = []
+    for line in lines:
+        line = line.split("#", 1)[0].strip()
+        if line:
+            names.append(re.split(r"[<>=!~;\[ ]", line, maxsplit=1)[0].strip().replace("-", "_").lower())
+    return names
+
+
+def check_requirements(resources: str | None = None) -> None:
+    """ImportError naming every package of ``resources/requirements.txt`` (default: the folder of
+    this module, the FMU's resources/) that the running Python cannot import, with the fix; the
+    same text goes to stderr, since a host that turned logging off never sees pythonfmu's message."""
+    folder = resources or os.path.dirname(os.path.abspath(__file__))
+    req = os.path.join(folder, "requirements.txt")
+    missing = [n for n in _requirement_names(req) if importlib.util.find_spec(n) is None]
+    if missing:
+        v = sys.version_info
+        msg = (f"auvnav FMU: {', '.join(missing)} {'is' if len(missing) == 1 else 'are'} not installed in the "
+               f"Python that runs this FMU ({sys.executable or 'embedded'}, Python {v.major}.{v.minor}.{v.micro}); "
+               f"the FMU runs in the host's own Python and needs {req}: install it there with "
+               f"`pip install -r requirements.txt` or `pythonfmu deploy -f <this FMU>`")
+        print(msg, file=sys.stderr, flush=True)
+        raise ImportError(msg)
+
+
+check_requirements()
+
 #: slots of a world/map description (docs/interfaces.md)
 SLOTS = 8
 #: primitive kinds of a slot
@@ -190,6 +245,41 @@ def declare_navigation_inputs(slave) -> None:
     slave.real("heading", 0.0, causality="input", unit="deg", description="Measured heading (compass)")
 
 
+def declare_sample_period(slave, what: str = "one ping per communication step") -> None:
+    """The fixed parameter ``sample_period`` [s] (default the sonar's 0.0225 s ping period) of a
+    slave whose behaviour is tied to it (:attr:`SlaveBase.step_rule`); ``what`` says how."""
+    rule = getattr(type(slave), "step_rule", None)
+    if rule == "refuse":
+        how = ("doStep refuses any other communication step size "
+               "(canHandleVariableCommunicationStepSize = false)")
+    elif rule == "substep":
+        how = "a doStep of any size advances whole periods and carries the remainder to the next step"
+    else:
+        raise ValueError(f"{type(slave).__name__}: declare_sample_period needs step_rule 'refuse' or "
+                         f"'substep', got {rule!r}")
+    slave.real("sample_period", SAMPLE_PERIOD, causality="parameter", unit="s", min=0.0,
+               description=f"Sample period: {what}; {how}; > 0")
+
+
+class Held:
+    """A :attr:`SlaveBase.publish` entry made by :func:`held`."""
+
+    __slots__ = ("path",)
+
+    def __init__(self, path: str):
+        self.path = path
+
+    def __repr__(self) -> str:
+        return f"held({self.path!r})"
+
+
+def held(path: str) -> Held:
+    """A :attr:`SlaveBase.publish` entry: the core object's attribute ``path``, published only when
+    it is not NaN, so the output holds its last value otherwise (the navigators' border point,
+    NaN until the first return)."""
+    return Held(path)
+
+
 def register_fingerprint(module_name: str, path: str) -> None:
     """Record the fingerprint of a base module as loaded in this process (see _check_shadowing)."""
     fp = _fingerprint([os.path.abspath(path)])
@@ -199,8 +289,34 @@ def register_fingerprint(module_name: str, path: str) -> None:
 
 class SlaveBase:
     """The behaviour both bases share, mixed in before pythonfmu's Fmi2Slave / pythonfmu3's
-    Fmi3Slave: declared variables with metadata, setup/step hooks, error logging that never kills
-    the instance, FMU state with hidden state, cached Real access, the module cache check.
+    Fmi3Slave: declared variables with metadata, the slave skeleton, error logging that never
+    kills the instance, FMU state with hidden state, cached Real access, the module cache check.
+
+    The skeleton: a slave declares its variables in ``__init__``, names its core class in
+    :attr:`core_class`, says which output shows which attribute of the core object in
+    :attr:`publish` and advances the core object in :meth:`advance`. The base does the rest:
+
+    * :meth:`setup`: ``self.core = self.make_core()``, by default
+      ``core_class.from_parameters(self.parameter_values())``, then :meth:`publish_outputs`.
+      Lazily, as FMI 2.0 (4.2.4) and FMI 3.0 let a host read outputs in Initialization Mode:
+      setting a parameter (or one of :attr:`setup_inputs`) before exitInitializationMode marks
+      the core stale, reading any variable while it is stale rebuilds it, and
+      exitInitializationMode builds it if it is still stale. So every published output
+      (``initial="calculated"``, listed in InitialUnknowns with the parameters and setup inputs
+      as its dependencies) shows its initialized value whenever a host may read it. A failing
+      setup ends exitInitializationMode with an exception (fmi2Fatal / fmi3Fatal: pythonfmu
+      cannot return fmi2Error there), the reason logged with Error status first;
+    * :meth:`step`: skip the step if :attr:`hold_on_nan` and a Real input is NaN
+      (:meth:`nan_inputs`), else :meth:`advance` and :meth:`publish_outputs`;
+    * :attr:`step_rule` with the ``sample_period`` parameter (:func:`declare_sample_period`):
+      "refuse" takes only doSteps of one period (any other is refused: logged, then fmi2Fatal /
+      fmi3Error), "substep" advances whole periods inside a doStep of any size and carries the
+      remainder;
+    * :meth:`internal_state` / :meth:`restore_internal_state`: the core object's
+      ``get_state()`` / ``set_state(state)``.
+
+    A slave without a core object (a test fixture) overrides :meth:`step` (and :meth:`setup`,
+    :meth:`internal_state`, :meth:`restore_internal_state` as needed) instead.
 
     A version supplies ``_BASE_MODULE`` (its module name), ``_STATUS`` ({"ok", "warning",
     "error"} -> its status enum values) and :meth:`_make_variable`; it may override
@@ -211,11 +327,48 @@ class SlaveBase:
     _BASE_MODULE = "auvnav_slave"
     _STATUS: dict = {}
 
+    #: the core class: :meth:`make_core` calls ``core_class.from_parameters(parameter_values())``
+    core_class: Any = None
+    #: output name -> what it shows of the core object: an attribute name (dotted for a nested
+    #: one, ``"model.x"``), :func:`held` of one (not published while NaN), or a function of the core
+    #: object; a tuple of output names takes a function that returns a tuple of values
+    publish: dict = {}
+    #: skip a step whose Real inputs hold a NaN (the core object is not advanced, the outputs hold)
+    hold_on_nan = False
+    #: what a step with a NaN input holds, for the warning of :meth:`nan_inputs`
+    nan_held = "estimate"
+    #: inputs that :meth:`make_core` reads (the Smoother fills its window with them): set before
+    #: exitInitializationMode they rebuild the core like a parameter, and they are dependencies
+    #: of the initial unknowns
+    setup_inputs: tuple = ()
+    #: how doStep treats the ``sample_period`` parameter (:func:`declare_sample_period`): None (no
+    #: such parameter, any step is right), "refuse" (canHandleVariableCommunicationStepSize false:
+    #: only steps of one period, the nominal period handed to the core) or "substep" (whole
+    #: periods inside any step, the remainder carried to the next)
+    step_rule: str | None = None
+
     def _init_common(self) -> None:
         self.meta: dict[str, dict[str, Any]] = {}
         self._real_cache: dict[tuple, tuple] = {}
         self._attr_by_vr: dict[int, str] = {}
         self._failure: str | None = None
+        self._nan_check: tuple | None = None
+        self.core: Any = None
+        #: "instantiated", "initialization" (enterInitializationMode) or "stepping" (exit)
+        self._phase = "instantiated"
+        #: the core must be (re)built before a variable is read: a parameter or setup input changed
+        self._stale = False
+        self._setup_attrs: frozenset | None = None
+        self._setup_error: str | None = None
+        self._setup_ok = False               # the core was built since the last change
+        self._period: float | None = None
+        self._ticks = 0                      # whole periods done ("substep")
+        self._t_first: float | None = None   # time of the first doStep
+        cls = type(self)
+        if cls.step is SlaveBase.step and cls.advance is SlaveBase.advance:
+            raise TypeError(f"{cls.__name__} must implement advance(t, h) (or step(t, h))")
+        if cls.step_rule not in (None, "refuse", "substep"):
+            raise TypeError(f"{cls.__name__}.step_rule must be None, 'refuse' or 'substep', got {cls.step_rule!r}")
 
     def _describe_from_doc(self) -> None:
         """The model description from the class docstring's first paragraph, if none is set."""
@@ -294,6 +447,8 @@ class SlaveBase:
             raise ValueError(f"variable {name!r} maps to attribute self.{attr}, which already "
                              f"exists (rename the variable or the attribute)")
         initial = None if causality == "input" else "exact"
+        if causality == "output" and name in self._published_names():
+            initial = "calculated"      # set by setup from the parameters: an initial unknown
         setattr(self, attr, start)
 
         def getter(_attr=attr):
@@ -312,6 +467,7 @@ class SlaveBase:
             "causality": causality,
             "variability": variability,
             "initial": initial,
+            "setup_input": causality == "input" and name in self.setup_inputs,
             "start": start,
             "unit": unit,
             "min": min_,
@@ -325,6 +481,13 @@ class SlaveBase:
     def _make_variable(self, type_name, name, **kw):
         """Create and register the pythonfmu variable; return it (the version's part)."""
         raise NotImplementedError
+
+    @classmethod
+    def _published_names(cls) -> set:
+        out = set()
+        for key in cls.publish:
+            out.update(key if isinstance(key, tuple) else (key,))
+        return out
 
     def _extra_meta(self, type_name) -> dict:
         return {}
@@ -350,29 +513,99 @@ class SlaveBase:
         return attrs
 
     def _get_reals(self, vrs):
+        if self._stale:
+            self._lazy_setup()
         names, getter, single = self._real_attrs(vrs)
         return [getter(self)] if single else list(getter(self))
 
     def _set_reals(self, vrs, values):
         names, _, _ = self._real_attrs(vrs)
-        self.__dict__.update(zip(names, map(float, values)))
+        values = list(map(float, values))
+        if self._phase != "stepping":
+            self._note_sets(names, values)
+        self.__dict__.update(zip(names, values))
+
+    # ------------------------------------------------------------------ lazy initialization
+    def _note_sets(self, attrs, values) -> None:
+        """Before exitInitializationMode: a changed parameter or setup input makes the core stale."""
+        watched = self._setup_attrs
+        if watched is None:
+            watched = self._setup_attrs = frozenset(
+                m["attr"] for m in self.meta.values()
+                if m["causality"] == "parameter" or m.get("setup_input"))
+        d = self.__dict__
+        for a, v in zip(attrs, values):
+            if a in watched and not (d.get(a) == v or (v != v and d.get(a) != d.get(a))):
+                self._stale = True
+                return
+
+    def _lazy_setup(self) -> None:
+        """Rebuild the core for a read before exitInitializationMode. A failure is kept for
+        exitInitializationMode to report (the outputs keep their values meanwhile)."""
+        self._stale = False
+        try:
+            self.setup()
+            self._setup_error, self._setup_ok = None, True
+        except Exception as exc:  # never let it escape a get: that is Fatal in pythonfmu
+            self._setup_error, self._setup_ok = _describe(exc), False
+
+    def _mark_other_set(self) -> None:
+        if self._phase != "stepping":
+            self._stale = True
+
+    # Integer, Boolean and String variables are parameters here: any set before
+    # exitInitializationMode marks the core stale; any read while stale rebuilds it.
+    def set_integer(self, vrs, values):
+        self._mark_other_set()
+        return super().set_integer(vrs, values)
+
+    def set_boolean(self, vrs, values):
+        self._mark_other_set()
+        return super().set_boolean(vrs, values)
+
+    def set_string(self, vrs, values):
+        self._mark_other_set()
+        return super().set_string(vrs, values)
+
+    def get_integer(self, vrs):
+        if self._stale:
+            self._lazy_setup()
+        return super().get_integer(vrs)
+
+    def get_boolean(self, vrs):
+        if self._stale:
+            self._lazy_setup()
+        return super().get_boolean(vrs)
+
+    def get_string(self, vrs):
+        if self._stale:
+            self._lazy_setup()
+        return super().get_string(vrs)
 
     # ------------------------------------------------------------------ NaN inputs
     def nan_inputs(self, t: float) -> bool:
         """True when a Real input is NaN this step. Logs a warning naming the inputs (the first
         ten, then one in a thousand, so a NaN source cannot flood the log); the caller then holds
-        its state for the step (the navigators: "estimate held")."""
-        attrs = getattr(self, "_real_input_attrs", None)
-        if attrs is None:
-            attrs = self._real_input_attrs = tuple(
-                (name, m["attr"]) for name, m in self.meta.items() if m["causality"] == "input" and m["type"] == "Real")
+        its state for the step (the navigators: "estimate held"; :attr:`nan_held` names what)."""
+        check = self._nan_check
+        if check is None:
+            attrs = tuple((name, m["attr"]) for name, m in self.meta.items()
+                          if m["causality"] == "input" and m["type"] == "Real")
+            get = operator.itemgetter(*(a for _, a in attrs)) if attrs else None
+            check = self._nan_check = (attrs, get, len(attrs) == 1)
+        attrs, get, single = check
+        if get is None:
+            return False
         d = self.__dict__
+        total = get(d) if single else sum(get(d))     # NaN if an input is NaN (or for inf - inf)
+        if total == total:
+            return False
         bad = [name for name, a in attrs if d[a] != d[a]]
         if not bad:
             return False
         self._nan_warnings = n = getattr(self, "_nan_warnings", 0) + 1
         if n <= 10 or n % 1000 == 0:
-            self.warn(f"t = {t:.4f} s: NaN input {', '.join(bad)}; estimate held (warning {n})")
+            self.warn(f"t = {t:.4f} s: NaN input {', '.join(bad)}; {self.nan_held} held (warning {n})")
         return True
 
     # ------------------------------------------------------------------ logging
@@ -388,23 +621,121 @@ class SlaveBase:
         """Log ``msg`` with Error status, category logStatusError."""
         self.log(str(msg).replace("%", "%%"), self._STATUS["error"], "logStatusError")
 
-    # ------------------------------------------------------------------ subclass hooks
-    def setup(self) -> None:
-        """Build the core objects from the parameters (called at exitInitializationMode).
+    # ------------------------------------------------------------------ the slave skeleton
+    def make_core(self) -> Any:
+        """The core object for the current parameters: ``core_class.from_parameters(
+        self.parameter_values())`` (None without a core class). Override for anything else (a
+        file to read, an input's initial value); raise ``ValueError`` naming the parameter for
+        out-of-range values."""
+        if self.core_class is None:
+            return None
+        return self.core_class.from_parameters(self.parameter_values())
 
-        Raise ``ValueError`` naming the parameter for out-of-range values.
-        """
+    def setup(self) -> None:
+        """Build the core object from the parameters and publish the outputs. Called lazily (a
+        read before exitInitializationMode after a parameter changed) and at
+        exitInitializationMode; it starts over from the current parameters every time."""
+        if self.step_rule is not None:
+            period = getattr(self, "sample_period", None)
+            if period is None:
+                raise TypeError(f"{type(self).__name__}: step_rule {self.step_rule!r} needs the sample_period "
+                                f"parameter (declare_sample_period)")
+            if not (math.isfinite(period) and period > 0.0):
+                raise ValueError(f"sample_period must be > 0 s, got {period!r}")
+            self._period = float(period)
+        self._ticks, self._t_first = 0, None
+        self.core = self.make_core()
+        self.publish_outputs()
+
+    def advance(self, t: float, h: float) -> None:
+        """Advance the core object from ``t`` to ``t + h`` (the slave's part)."""
+        raise NotImplementedError(f"{type(self).__name__} must implement advance(t, h)")
 
     def step(self, t: float, h: float) -> bool | None:
         """Advance from ``t`` to ``t + h`` and set the outputs (return ``False`` to discard)."""
-        raise NotImplementedError(f"{type(self).__name__} must implement step(t, h)")
-
-    def internal_state(self) -> Any:
-        """Hidden state (core objects, RNG state, buffers) for the FMU state; must be picklable."""
+        if self.hold_on_nan and self.nan_inputs(t):
+            return None
+        self.advance(t, h)
+        self._publish(self.core)
         return None
 
-    def restore_internal_state(self, obj: Any) -> None:
-        """Restore what :meth:`internal_state` returned (a fresh unpickled copy)."""
+    def publish_outputs(self) -> None:
+        """Set the outputs from the core object as :attr:`publish` says (nothing without one)."""
+        if self.core is not None:
+            self._publish(self.core)
+
+    def _publish(self, core) -> None:
+        """Compile :attr:`publish` (:meth:`_compile_publish`), then publish; the compiled function
+        takes this method's place on the instance."""
+        self._compile_publish()(core)
+
+    def _compile_publish(self):
+        """:attr:`publish` as one generated function of the core object that sets the output
+        attributes, once per instance: as fast as hand-written assignments (it runs every step).
+        Every name must be a declared output; each value is converted to the output's declared
+        type."""
+        cls = type(self).__name__
+        outputs = {n: m for n, m in self.meta.items() if m["causality"] == "output"}
+
+        def target(name):
+            m = outputs.get(name)
+            if m is None:
+                raise ValueError(f"{cls}.publish names {name!r}, which is not a declared output "
+                                 f"(outputs: {', '.join(outputs) or 'none'})")
+            return repr(m["attr"]), _CONVERT[m["type"]].__name__
+
+        def path(text):
+            parts = text.split(".") if isinstance(text, str) else []
+            if not parts or not all(p.isidentifier() and not keyword.iskeyword(p) for p in parts):
+                raise ValueError(f"{cls}.publish: {text!r} is not an attribute name of the core object")
+            return "core." + text
+
+        lines, names = [], {}
+        for i, (key, what) in enumerate(self.publish.items()):
+            keys = key if isinstance(key, tuple) else (key,)
+            targets = [target(k) for k in keys]
+            if isinstance(key, tuple) and not callable(what):
+                raise ValueError(f"{cls}.publish[{key!r}]: several outputs need a function that returns "
+                                 f"their values, got {what!r}")
+            if isinstance(what, Held):
+                (attr, conv), = targets
+                lines += [f"v = {path(what.path)}", f"if v == v: d[{attr}] = {conv}(v)"]
+            elif isinstance(what, str):
+                (attr, conv), = targets
+                lines.append(f"d[{attr}] = {conv}({path(what)})")
+            elif callable(what):
+                names[f"_f{i}"] = what
+                if isinstance(key, tuple):
+                    values = [f"v{i}_{j}" for j in range(len(keys))]
+                    lines.append(f"{', '.join(values)}, = _f{i}(core)")
+                    lines += [f"d[{attr}] = {conv}({v})" for (attr, conv), v in zip(targets, values)]
+                else:
+                    (attr, conv), = targets
+                    lines.append(f"d[{attr}] = {conv}(_f{i}(core))")
+            else:
+                raise ValueError(f"{cls}.publish[{key!r}]: expected an attribute name, held(name) or a "
+                                 f"function of the core object, got {what!r}")
+        # the instance's attributes and the converters as defaults: local names, the fastest lookup
+        source = ("def publish(core, d=_d, float=float, int=int, bool=bool, str=str):\n"
+                  + "".join(f"    {line}\n" for line in lines or ["pass"]))
+        namespace = {**names, "_d": self.__dict__}
+        exec(compile(source, f"<{cls}.publish>", "exec"), namespace)
+        self._publish = namespace["publish"]
+        return self._publish
+
+    def internal_state(self) -> Any:
+        """Hidden state for the FMU state, picklable: the core object's ``get_state()`` (None
+        before setup)."""
+        return None if self.core is None else self.core.get_state()
+
+    def restore_internal_state(self, state: Any) -> None:
+        """Restore what :meth:`internal_state` returned (a fresh unpickled copy); builds the core
+        object first if this instance has none yet (a state restored before initialization)."""
+        if state is None:
+            return
+        if self.core is None:
+            self.core = self.make_core()
+        self.core.set_state(state)
 
     @property
     def failed(self) -> str | None:
@@ -412,27 +743,75 @@ class SlaveBase:
         return self._failure
 
     # ------------------------------------------------------------------ FMI calls
-    def exit_initialization_mode(self):
-        try:
-            self.setup()
-        except Exception as exc:  # never let it escape: that is Fatal in pythonfmu
-            self._failure = (f"{self.instance_name}: setup failed at exitInitializationMode: "
-                             f"{_describe(exc)}")
-            self.error(self._failure)
+    def enter_initialization_mode(self):
+        self._phase = "initialization"
+        self._stale = True          # the first read in Initialization Mode builds the core
 
-    def do_step(self, current_time: float, step_size: float) -> bool:
+    def exit_initialization_mode(self):
+        self._phase = "stepping"
+        if self._stale or not self._setup_ok:
+            self._lazy_setup()
+        if self._setup_error is not None:
+            self._failure = (f"{self.instance_name}: setup failed at exitInitializationMode: "
+                             f"{self._setup_error}")
+            self.error(self._failure)
+            self._raise_fatal(self._failure)
+
+    def _raise_fatal(self, message: str):
+        """End the current FMI call with an exception (pythonfmu: fmi2Fatal / fmi3Fatal, its only
+        non-OK status from Python there), keeping this instance alive (see _KEEP_ALIVE)."""
+        _KEEP_ALIVE.extend((self, self, type(self), type(self), self.log_queue, self.log_queue))
+        raise RuntimeError(message)
+
+    def _refuse_step(self, message: str):
+        """What a refused doStep returns (the version's part: FMI 2 raises, FMI 3 returns Error)."""
+        self._raise_fatal(message)
+
+    def do_step(self, current_time: float, step_size: float):
         if self._failure is not None:
             self.error(f"{self.instance_name}: doStep at t={current_time:.9g} refused after an "
                        f"earlier failure: {self._failure}")
             return False
+        rule = self.step_rule
+        if rule is not None and self._period is None:      # a state saved before any setup
+            self._period = float(self.sample_period)
+        if rule == "refuse":
+            period = self._period
+            if abs(step_size - period) > STEP_TOLERANCE:
+                self._failure = (
+                    f"{self.instance_name}: doStep at t={current_time:.9g} with communication step "
+                    f"{step_size:.9g} s refused: {type(self).__name__} takes one sample every "
+                    f"sample_period = {period:.9g} s (canHandleVariableCommunicationStepSize = false); "
+                    f"step the system at {period:.9g} s, or set sample_period to the step")
+                self.error(self._failure)
+                return self._refuse_step(self._failure)
+            ok = self._run_step(current_time, period, current_time, step_size)
+        elif rule == "substep":
+            period = self._period
+            if self._t_first is None:
+                self._t_first = current_time
+            target = math.floor((current_time + step_size - self._t_first) / period + 1e-6)
+            ok = True
+            while ok and self._ticks < target:
+                tick = self._t_first + self._ticks * period
+                ok = self._run_step(tick, period, current_time, step_size)
+                self._ticks += 1
+        else:
+            ok = self._run_step(current_time, step_size, current_time, step_size)
+        if ok:
+            self._after_step(current_time, step_size)
+        return ok
+
+    def _run_step(self, t: float, h: float, t_call: float, h_call: float) -> bool:
+        """:meth:`step` from t to t + h inside the doStep (t_call, h_call); False if it failed."""
         try:
-            result = self.step(current_time, step_size)
+            result = self.step(t, h)
         except Exception as exc:
-            self._failure = (f"{self.instance_name}: step failed at t={current_time:.9g} "
-                             f"(h={step_size:.9g}): {_describe(exc)}")
+            where = f"t={t_call:.9g} (h={h_call:.9g})" if (t, h) == (t_call, h_call) else \
+                f"t={t:.9g} (period {h:.9g} inside the doStep at t={t_call:.9g}, h={h_call:.9g})"
+            self._failure = f"{self.instance_name}: step failed at {where}: {_describe(exc)}"
             self.error(self._failure)
             return False
-        self._after_step(current_time, step_size)
         return result is not False
 
     def _after_step(self, t: float, h: float) -> None:
@@ -441,14 +820,17 @@ class SlaveBase:
     # ------------------------------------------------------------------ FMU state
     def _get_fmu_state(self) -> dict[str, Any]:
         values = {var.name: var.getter() for var in self.vars.values()}
-        blob = pickle.dumps((_STATE_VERSION, values, self._failure, self.internal_state()),
+        clock = (self._period, self._ticks, self._t_first)
+        blob = pickle.dumps((_STATE_VERSION, values, self._failure, self.internal_state(), clock),
                             protocol=pickle.HIGHEST_PROTOCOL)
         return {_STATE_KEY: base64.b64encode(blob).decode("ascii")}
 
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
-        version, values, failure, internal = pickle.loads(base64.b64decode(state[_STATE_KEY]))
-        if version != _STATE_VERSION:
+        version, values, failure, internal, *rest = pickle.loads(base64.b64decode(state[_STATE_KEY]))
+        if version not in (1, _STATE_VERSION):
             raise ValueError(f"FMU state version {version} is not {_STATE_VERSION}")
+        if rest:
+            self._period, self._ticks, self._t_first = rest[0]
         by_name = {var.name: var for var in self.vars.values()}
         for name, value in values.items():
             if self._restore_value(name, value):
