@@ -70,6 +70,13 @@ turns (range, bearing) into inertial axes with the compass (**Eq. 2.8-2.10**). R
 `p_false_in`, `p_false_out` (all 0 by default), no return, a false return short of the wall or a
 multipath return beyond it. `head` is the head angle of the next ping, `surface` the code of the
 surface the beam is on (10 i + j: world slot i, j a rectangle's wall; 0 nothing in range).
+
+The sonar holds the true world, so it also gives the vehicle's `clearance`: the distance from
+(x, y) to the nearest true surface (a line, a wall segment, a circle's rim, a rectangle's walls),
+with `clearance_surface` its surface code. A step whose straight move reaches a surface (a ray
+cast along the move) is a collision: from then on the clearance is negative (minus the distance
+to the surface hit, at least 1e-12 ft) and our master stops the run ("vehicle hit <surface> at
+t = ... s"). No noise is drawn for it.
 """,
     "Navigator": """\
 The LMS estimator on the potential-function map (thesis **Eq. 2.11-2.15**, MAINSQ.m,
