@@ -109,10 +109,10 @@ def test_pool_connectors_typed_and_recorded_outputs_present():
     s = ssp.read_system(POOL)
     for comp in s.components.values():
         for c in comp.connectors.values():
-            assert c.type == "Real" and c.unit in {"ft", "ft/s", "deg", "deg/s"}, (comp.name, c)
+            assert c.type == "Real" and c.unit in {"ft", "ft/s", "deg", "deg/s", "1"}, (comp.name, c)
     recorded = {"vehicle": {"v": "ft/s", "theta": "deg", "r": "deg/s"},
                 "navigator": {"border_x": "ft", "border_y": "ft", "correction": "ft/s"},
-                "sonar": {"head": "deg"}, "smoother": {"x": "ft", "y": "ft"}}
+                "sonar": {"head": "deg", "clearance": "ft", "clearance_surface": "1"}, "smoother": {"x": "ft", "y": "ft"}}
     for comp, outs in recorded.items():
         for name, unit in outs.items():
             assert s.components[comp].connectors[name] == ssp.Connector(name, "output", "Real", unit)
@@ -249,7 +249,7 @@ def test_unknown_connector_in_connection(pool):
     assert msg.startswith(f"{ssd}:{line_of(ssd, 'thetta')}: ")
     assert "connection vehicle.theta -> sonar.thetta" in msg
     assert "component 'sonar' has no connector 'thetta'" in msg
-    assert "(its connectors: x, y, theta, range, bearing, head, clearance)" in msg
+    assert "(its connectors: x, y, theta, range, bearing, head, clearance, clearance_surface)" in msg
 
 
 def test_input_fed_twice(pool):
