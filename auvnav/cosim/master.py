@@ -18,7 +18,10 @@ Fixed step, two algorithms:
   point, then all step; every coupling is one step late (what libcosim and fmpy.ssp do).
 
 Initialization goes component by component in the same order: parameters, then the inputs from
-the upstream components' initialized outputs, then exitInitializationMode.
+the upstream components' initialized outputs, then exitInitializationMode. A feedback input (the
+vehicle's commands in a closed loop) keeps its start value there; results record at the start
+time the value the first step sets, the initialized output of its source (as libcosim and Ecos
+show it).
 
 A run (:meth:`Simulation.run`) is three parts: ``_experiment`` (start, stop, step from the call or
 the SSD), ``_initialize`` (instantiate all, then initialize each as above) and ``_step_loop``. Every
@@ -364,11 +367,11 @@ class Simulation:
     def _initialize(self, exp: _Experiment, values: dict) -> tuple[list, list]:
         """Instantiate every component, then initialize them in order: (setupExperiment,)
         enterInitializationMode, parameters, inputs from the upstream components' initialized
-        outputs, exitInitializationMode. Returns the outputs and inputs at the start time, one
-        list per component; raises _Abort naming the component and the call that failed."""
+        outputs (not the feedback inputs), exitInitializationMode. Returns the outputs and inputs
+        at the start time, one list per component; raises _Abort naming the component and the
+        call that failed."""
         comps = self.components
         outs = [[0.0] * len(c.outputs) for c in comps]
-        ins = [[0.0] * len(c.inputs) for c in comps]
         t0, t_end = exp.t0, exp.t_end
         callbacks = self.logger.fmi2_callbacks()
         stage, c = "instantiate", None
@@ -395,10 +398,11 @@ class Simulation:
                     s.enterInitializationMode()
                 stage = "setting parameters"
                 self._apply_parameters(c, values[c.name])
-                if c.inputs:
-                    vals = [outs[a][b] for a, b in c.input_sources]
-                    (s.setFloat64 if c.fmi3 else s.setReal)([p.vr for p in c.inputs], vals)
-                    ins[ci] = vals
+                # inputs from the components initialized before this one; a feedback input (its
+                # source comes later in the order) keeps its start value until the first step
+                fed = [(p.vr, outs[a][b]) for p, (a, b) in zip(c.inputs, c.input_sources) if a < ci]
+                if fed:
+                    (s.setFloat64 if c.fmi3 else s.setReal)([vr for vr, _ in fed], [v for _, v in fed])
                 stage = "exitInitializationMode"
                 n_before = len(self.logger.by_instance.get(c.name, []))
                 try:
@@ -420,6 +424,8 @@ class Simulation:
         except Exception as e:
             raise _Abort(f"{c.name if c else '?'}: {stage} failed at t = {t0:g} s: "
                          f"{self._messages(c) if c else e}") from None
+        # the inputs at the start time: what the first step sets (feedback inputs included)
+        ins = [[outs[a][b] for a, b in c.input_sources] for c in comps]
         return outs, ins
 
     def _step_plan(self) -> list[tuple]:
