@@ -1,6 +1,6 @@
 """Every system in every engine against our Jacobi run, and the pool's wall time in each, from one run.
 
-    python benchmarks/engines_table.py [--build-dir build] [--repeat 1]
+    python benchmarks/engines_table.py [--build-dir build] [--repeat 1] [SYSTEM ...]
 
 Packs every system of systems/ with the FMUs of one build and runs it in
 
@@ -18,6 +18,7 @@ system and engine, with the column where it is; and the
 pool's wall time per engine, stepping alone ("loop", nothing recorded where the engine lets us)
 and with loading and initialization ("total"), the median of ``--repeat`` runs, with the ratio to
 ours. The C host column is left for a native host to fill in. The machine is shared: say so.
+Given system names, only those rows are run (the pool is still timed).
 """
 
 from __future__ import annotations
@@ -71,13 +72,16 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--build-dir", default=str(REPO / "build"))
     ap.add_argument("--repeat", type=int, default=1, help="timing runs of the pool per engine (median)")
+    ap.add_argument("systems", nargs="*", help="the systems of the first table (default: every one of systems/)")
     args = ap.parse_args()
 
     build = Path(args.build_dir)
     ensure_fmus(build)
     tmp = Path(tempfile.mkdtemp(prefix="auvnav-engines-"))
-    systems = sorted(d.name for d in (REPO / "systems").iterdir() if (d / "SystemStructure.ssd").is_file())
+    systems = args.systems or sorted(d.name for d in (REPO / "systems").iterdir()
+                                     if (d / "SystemStructure.ssd").is_file())
     packed = {s: ssp.pack_system(REPO / "systems" / s, [build], tmp / f"{s}.ssp") for s in systems}
+    pool = packed.get("pool") or ssp.pack_system(REPO / "systems" / "pool", [build], tmp / "pool.ssp")
     ecos_reason = ecos_missing()
 
     ours = {s: simulate_system(p, build_dir=None, algorithm="jacobi", echo_log=False) for s, p in packed.items()}
@@ -94,7 +98,6 @@ def main() -> None:
             runs["fmpy.ssp"][s] = f"{type(e).__name__}: {e}"
 
     # timing: the pool, nothing recorded where the engine allows it
-    pool = packed["pool"]
     times = {"ours": [], "libcosim": [], "Ecos": [], "fmpy.ssp": []}
     flat = {f"{c}.{k}": v for c, q in system_parameters(ssp.read_system(pool)).items() for k, v in q.items()}
     for _ in range(args.repeat):
@@ -130,7 +133,8 @@ def main() -> None:
                 cells.append(f"{d:.3g}" + (f" ({col})" if d > 0 else ""))
         print(f"| {s} | {' | '.join(cells)} | (C host) |")
     base_loop, base_total = (median([t[i] for t in times["ours"]]) for i in (0, 1))
-    print(f"\npool, {len(ours['pool']) - 1} steps, median of {args.repeat}:\n")
+    _, pool_stop, pool_step = ssp.read_system(pool).default_experiment
+    print(f"\npool, {int(round(pool_stop / pool_step))} steps, median of {args.repeat}:\n")
     print("| engine | loop [ms] | total [ms] | total / ours |")
     print("|---|---|---|---|")
     for engine, ts in times.items():

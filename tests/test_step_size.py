@@ -125,7 +125,8 @@ def test_default_simulate_fmu_is_right_or_refused(model, version, fmu_dir, fmu3_
 
 
 @pytest.mark.parametrize("model, rule", [("Vehicle", "substep"), ("Sonar", "refuse"), ("Navigator", "refuse"),
-                                         ("Smoother", "refuse"), ("Playback", None)])
+                                         ("Smoother", "refuse"), ("Playback", None),
+                                         ("Guidance", "refuse")])
 def test_which_fmus_sub_step_and_which_refuse(model, rule, fmu_dir):
     md = read_model_description(str(fmu_dir / f"{model}.fmu"))
     has_period = any(v.name == "sample_period" for v in md.modelVariables)
