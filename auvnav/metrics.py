@@ -32,21 +32,54 @@ def convergence_time(t, error, threshold: float) -> float:
     return float(t[above[-1] + 1])
 
 
-def track_distance(x_true, y_true, x_est, y_est):
+#: time window [s] of :func:`track_distance` in the run summary: every estimated point is judged
+#: against the actual track flown within at least this long either side of it, so a long mission
+#: that flies the same path many times costs the same per step (a run shorter than twice the
+#: window is judged against its whole track)
+TRACK_WINDOW = 120.0
+
+
+def track_distance(x_true, y_true, x_est, y_est, *, t_true=None, t_est=None, window: float | None = None):
     """For each estimated point, the distance to the nearest point of the actual track: how a
     lagging smoothed track is judged (it lags by about 4.5 s, App. D), independent of the time
-    alignment. Exact (the brute-force minimum, bit for bit) and O(n log n) for n points through a
-    k-d tree over the track (:func:`_nearest_squared`), so long missions stay cheap; NaN for an
-    estimated point that is not finite."""
+    alignment. Exact (the brute-force minimum, bit for bit) through a k-d tree over the track
+    (:func:`_nearest_squared`); NaN for an estimated point that is not finite.
+
+    With ``window`` [s] (and the times ``t_true``, ``t_est`` of both, increasing), the estimate is
+    cut into blocks of ``window`` from the first estimated time and each block is judged against
+    the track flown from one window before it to one window after it: every track point within
+    ``window`` of an estimated point is a candidate, and the cost stays linear in the number of
+    points however often the path is flown again (on a repeating path the whole-track search
+    meets every lap near each point)."""
     xt, yt = np.asarray(x_true, dtype=float), np.asarray(y_true, dtype=float)
     xe, ye = np.asarray(x_est, dtype=float), np.asarray(y_est, dtype=float)
+    out = np.full(len(xe), np.nan)
+    if window is None:
+        _nearest_into(out, np.arange(len(xe)), xt, yt, xe, ye)
+        return out
+    if t_true is None or t_est is None or not window > 0.0:
+        raise ValueError("track_distance: a window needs t_true, t_est and window > 0")
+    tt, te = np.asarray(t_true, dtype=float), np.asarray(t_est, dtype=float)
+    if len(te) == 0:
+        return out
+    start = te[0]
+    block = np.floor((te - start) / window).astype(int)
+    for b in range(int(block[-1]) + 1):
+        q = np.nonzero(block == b)[0]
+        if not len(q):
+            continue
+        lo, hi = np.searchsorted(tt, [start + (b - 1) * window, start + (b + 2) * window])
+        _nearest_into(out, q, xt[lo:hi], yt[lo:hi], xe, ye)
+    return out
+
+
+def _nearest_into(out, q, xt, yt, xe, ye) -> None:
+    """out[q] = distance from (xe, ye)[q] to the nearest finite point of (xt, yt)."""
     keep = np.isfinite(xt) & np.isfinite(yt)
     xt, yt = xt[keep], yt[keep]
-    out = np.full(len(xe), np.nan)
-    ok = np.isfinite(xe) & np.isfinite(ye)
-    if len(xt) and np.any(ok):
-        out[ok] = np.sqrt(_nearest_squared(xt, yt, xe[ok], ye[ok]))
-    return out
+    q = q[np.isfinite(xe[q]) & np.isfinite(ye[q])]
+    if len(xt) and len(q):
+        out[q] = np.sqrt(_nearest_squared(xt, yt, xe[q], ye[q]))
 
 
 _LEAF = 32
@@ -151,7 +184,8 @@ def summary(t, x_true, y_true, x_est, y_est, scan: float = 9.0, correction=None)
 def run_summary(result, params: dict | None = None) -> dict:
     """:func:`summary` of a run's ``navigator.x/y`` against ``vehicle.x/y`` (with
     ``navigator.correction`` if recorded) and, with a smoother, ``smoothed_track_distance_rms``: the
-    RMS distance of ``smoother.x/y`` to the actual track after the first scan; for a closed-loop
+    RMS distance of ``smoother.x/y`` to the actual track (:func:`track_distance` within
+    :data:`TRACK_WINDOW`) after the first scan; for a closed-loop
     mission (a recorded ``guidance.element``), :func:`mission_summary` with the guidance's
     parameters ``params["guidance"]`` (``params``: component -> {variable: value}, the run's).
     ``result`` maps column names to arrays (a results file's ``component.variable`` columns and
@@ -162,7 +196,8 @@ def run_summary(result, params: dict | None = None) -> dict:
     out = summary(t, result["vehicle.x"], result["vehicle.y"], result["navigator.x"], result["navigator.y"],
                   correction=result["navigator.correction"] if "navigator.correction" in result else None)
     if "smoother.x" in result:
-        d = track_distance(result["vehicle.x"], result["vehicle.y"], result["smoother.x"], result["smoother.y"])
+        d = track_distance(result["vehicle.x"], result["vehicle.y"], result["smoother.x"], result["smoother.y"],
+                           t_true=t, t_est=t, window=TRACK_WINDOW)
         out["smoothed_track_distance_rms"] = rms_after(t, d, SCAN)
     if "guidance.element" in result:
         out.update(mission_summary(result, (params or {}).get("guidance", {})))

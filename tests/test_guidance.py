@@ -249,6 +249,31 @@ def test_track_distance_equals_the_brute_force_minimum():
     assert np.array_equal(track_distance(xt, yt, xe, ye), brute)
 
 
+def test_track_distance_in_a_time_window_is_the_brute_force_minimum_over_the_window():
+    """Blocks of the window from the first estimated time, each against the track from one window
+    before to one window after it; a run shorter than two windows sees its whole track."""
+    rng = np.random.default_rng(5)
+    t = np.arange(4000) * 0.1                               # 400 s, windows of 50 s: 8 blocks
+    xt, yt = rng.uniform(0, 12, len(t)), rng.uniform(0, 12, len(t))
+    xe, ye = rng.uniform(0, 12, len(t)), rng.uniform(0, 12, len(t))
+    xe[7] = np.nan
+    got = track_distance(xt, yt, xe, ye, t_true=t, t_est=t, window=50.0)
+    want = np.full(len(t), np.nan)
+    for i in range(len(t)):
+        if i == 7:
+            continue
+        b = np.floor(t[i] / 50.0)
+        m = (t >= (b - 1) * 50.0) & (t < (b + 2) * 50.0)
+        want[i] = np.sqrt(((xe[i] - xt[m]) ** 2 + (ye[i] - yt[m]) ** 2).min())
+    assert np.array_equal(got, want, equal_nan=True)
+    short = slice(0, 999)                                   # 99.8 s < 2 windows
+    assert np.array_equal(track_distance(xt[short], yt[short], xe[short], ye[short], t_true=t[short],
+                                         t_est=t[short], window=50.0),
+                          track_distance(xt[short], yt[short], xe[short], ye[short]), equal_nan=True)
+    with pytest.raises(ValueError, match="window needs t_true, t_est"):
+        track_distance(xt, yt, xe, ye, window=50.0)
+
+
 def test_cross_track_error_and_mission_figures():
     path = build_path({})
     g = Guidance.from_parameters({"map[1].kind": 0})
