@@ -19,7 +19,7 @@ from auvnav.cosim.master import CosimError, simulate_system
 from auvnav.cosim.paths import FMUS_DIR
 from auvnav.environment import Circle, Environment, Rectangle
 from auvnav.metrics import rms_after, track_distance
-from auvnav.playback import Playback, PingLog, estimate_walls, format_log, wall_distance
+from auvnav.playback import PingLog, estimate_walls, format_log, wall_distance
 from auvnav.sonar import ScanningSonar, SonarParameters
 
 REPO = Path(__file__).resolve().parents[1]
