@@ -1,8 +1,17 @@
-"""Shared fixtures: the real FMUs, built once per test session with pythonfmu (in a subprocess)."""
+"""Shared fixtures: the real FMUs, built once per test session with pythonfmu (in a subprocess),
+the pool runs several test files compare against, and ``cli``: the ``auvnav`` command in this
+process.
+
+Every FMU this process loads comes from ONE build, ``fmu_dir`` (or ``fmu3_dir`` in test_fmi3.py for
+FMI 3): FMUs of different builds in one process share the modules ``_auvnav_core`` and
+``auvnav_slave`` in sys.modules. So in-process CLI runs take ``--build-dir`` with the session's
+folder, and tests of other builds run those FMUs in a child process (tests/test_build.py).
+"""
 
 import os
 import shutil
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -10,6 +19,7 @@ import pytest
 from auvnav.cosim.build import build_fmus
 
 REPO = Path(__file__).resolve().parents[1]
+POOL = REPO / "systems" / "pool"
 
 
 @pytest.fixture(scope="session")
@@ -28,6 +38,87 @@ def faulty_fmu(tmp_path_factory) -> Path:
     shutil.copytree(REPO / "fmus" / "_shared", src / "_shared")
     out = tmp_path_factory.mktemp("faulty")
     return build_fmus(out, fmus_dir=src)["Faulty"]
+
+
+class RunCache(dict):
+    """Runs shared by several tests: a missing key is computed with ``make(key)`` on first use and
+    kept, so a selection of tests (``-m "not slow"`` keeps seed 1) costs only the runs it reads.
+    The results are shared: tests read them and never change them."""
+
+    def __init__(self, make):
+        super().__init__()
+        self._make = make
+
+    def __missing__(self, key):
+        self[key] = value = self._make(key)
+        return value
+
+
+@pytest.fixture(scope="session")
+def pool_runs(fmu_dir) -> RunCache:
+    """The pool system (Gauss-Seidel, the SSD's stop time) by seed: ``pool_runs[seed]`` is its Result.
+    Shared by the pool, FMI 3 and scenario tests; a test that needs a fresh run makes its own."""
+    from auvnav.cosim.master import simulate_system
+
+    return RunCache(lambda seed: simulate_system(POOL, build_dir=fmu_dir, seed=seed, echo_log=False))
+
+
+@pytest.fixture(scope="session")
+def run_cache():
+    """:class:`RunCache`, for a test module's own shared runs."""
+    return RunCache
+
+
+@pytest.fixture(scope="session")
+def pool_jacobi(fmu_dir):
+    """The pool system in Jacobi mode with the SSD's own parameters (read-only, shared)."""
+    from auvnav.cosim.master import simulate_system
+
+    return simulate_system(POOL, build_dir=fmu_dir, algorithm="jacobi", echo_log=False)
+
+
+@dataclass
+class CliRun:
+    """What ``auvnav ARGS`` gave: exit status and the text it wrote."""
+
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+@pytest.fixture
+def cli(capsys, monkeypatch):
+    """``cli(*args, cwd=REPO)`` runs ``auvnav ARGS`` in this process through auvnav.cli.main, as
+    ``python -m auvnav`` would from ``cwd``, and returns a :class:`CliRun`. An exception that
+    main lets through (a traceback for the user) fails the test. What only a child process shows
+    (the console entry point's os._exit, a real Ctrl-C) is tested with one: see
+    test_pool_system.py and test_sweep.py."""
+    import inspect
+
+    from auvnav.cli import main, make_parser
+
+    make_parser()                                 # imports every command module
+    # A default argument ``file=sys.stdout`` is bound once, at import, to the stream of that moment
+    # (here: an earlier test's capture, closed by now); in this process the commands print to the
+    # stream of now, as a child process's would.
+    for name, module in list(sys.modules.items()):
+        if name.startswith("auvnav.commands") and module is not None:
+            for fn in vars(module).values():
+                if inspect.isfunction(fn) and any(hasattr(d, "write") for d in fn.__defaults__ or ()):
+                    monkeypatch.setattr(fn, "__defaults__",
+                                        tuple(None if hasattr(d, "write") else d for d in fn.__defaults__))
+
+    def run(*args, cwd=REPO) -> CliRun:
+        monkeypatch.chdir(cwd)
+        capsys.readouterr()                       # drop what the test printed before
+        try:
+            code = main([str(a) for a in args])
+        except SystemExit as e:                   # argparse's usage errors and --help
+            code = e.code if isinstance(e.code, int) else (0 if e.code is None else 1)
+        out, err = capsys.readouterr()
+        return CliRun(code, out, err)
+
+    return run
 
 
 # pythonfmu 0.7's shared library corrupts the heap while the interpreter finalizes (valgrind:

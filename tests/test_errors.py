@@ -4,8 +4,6 @@ no traceback; nothing already computed is lost."""
 import math
 import re
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -20,11 +18,15 @@ REPO = Path(__file__).resolve().parents[1]
 POOL = REPO / "systems" / "pool"
 
 
-def run_cli(*args, cwd=None):
-    p = subprocess.run([sys.executable, "-m", "auvnav", *map(str, args)], capture_output=True, text=True,
-                       cwd=cwd or REPO, timeout=300)
-    assert "Traceback" not in p.stderr and "Traceback" not in p.stdout, p.stderr
-    return p
+@pytest.fixture
+def run_system(cli):
+    """``auvnav run SYSTEM --build-dir FMU_DIR --out TMP/out --no-plots EXTRA...`` in this process
+    (the conftest ``cli``; an escaping exception fails the test)."""
+    def run(system, fmu_dir, tmp_path, *extra):
+        p = cli("run", system, "--build-dir", fmu_dir, "--out", tmp_path / "out", "--no-plots", *extra)
+        assert "Traceback" not in p.stderr and "Traceback" not in p.stdout, p.stderr
+        return p
+    return run
 
 
 @pytest.fixture
@@ -40,11 +42,7 @@ def edit(path: Path, old: str, new: str):
     path.write_text(text.replace(old, new, 1))
 
 
-def run_system(system, fmu_dir, tmp_path, *extra):
-    return run_cli("run", system, "--build-dir", fmu_dir, "--out", tmp_path / "out", "--no-plots", *extra)
-
-
-def test_schema_invalid_ssd_names_file_and_line(pool_copy, fmu_dir, tmp_path):
+def test_schema_invalid_ssd_names_file_and_line(pool_copy, fmu_dir, tmp_path, run_system):
     ssd = pool_copy / "SystemStructure.ssd"
     text = ssd.read_text()
     m = re.search(r'endConnector="[^"]+"', text)
@@ -55,7 +53,7 @@ def test_schema_invalid_ssd_names_file_and_line(pool_copy, fmu_dir, tmp_path):
     assert f"SystemStructure.ssd:{line}:" in p.stderr and "endConnector" in p.stderr
 
 
-def test_malformed_xml_names_file_and_line(pool_copy, fmu_dir, tmp_path):
+def test_malformed_xml_names_file_and_line(pool_copy, fmu_dir, tmp_path, run_system):
     ssv = pool_copy / "navigator.ssv"
     lines = ssv.read_text().splitlines()
     lines.insert(3, "<ssv:Parameter name='broken'")
@@ -65,13 +63,13 @@ def test_malformed_xml_names_file_and_line(pool_copy, fmu_dir, tmp_path):
     assert "navigator.ssv:" in p.stderr and "well-formed" in p.stderr
 
 
-def test_unknown_component_in_connection(pool_copy, fmu_dir, tmp_path):
+def test_unknown_component_in_connection(pool_copy, fmu_dir, tmp_path, run_system):
     edit(pool_copy / "SystemStructure.ssd", 'endElement="smoother"', 'endElement="smoothr"')
     p = run_system(pool_copy, fmu_dir, tmp_path)
     assert p.returncode != 0 and "smoothr" in p.stderr and "navigator" in p.stderr
 
 
-def test_connector_the_fmu_does_not_have(pool_copy, fmu_dir, tmp_path):
+def test_connector_the_fmu_does_not_have(pool_copy, fmu_dir, tmp_path, run_system):
     ssd = pool_copy / "SystemStructure.ssd"
     edit(ssd, 'name="correction"', 'name="corection"')
     p = run_system(pool_copy, fmu_dir, tmp_path)
@@ -80,9 +78,9 @@ def test_connector_the_fmu_does_not_have(pool_copy, fmu_dir, tmp_path):
     assert "correction" in p.stderr  # the suggestion
 
 
-def test_missing_fmu(pool_copy, tmp_path):
+def test_missing_fmu(pool_copy, fmu_dir, tmp_path, run_system):
     edit(pool_copy / "SystemStructure.ssd", 'source="resources/Sonar.fmu"', 'source="resources/Sonr.fmu"')
-    p = run_system(pool_copy, tmp_path / "empty-build", tmp_path)
+    p = run_system(pool_copy, fmu_dir, tmp_path)          # the session's build has no Sonr.fmu either
     assert p.returncode != 0 and "sonar" in p.stderr and "Sonr.fmu" in p.stderr and "auvnav build" in p.stderr
 
 
@@ -94,14 +92,14 @@ def test_missing_fmu(pool_copy, tmp_path):
     ("navigator.map[1].kind=9", "map[1].kind must be"),
     ("sonar.seed=-4", "seed must be a whole number >= 0"),
 ])
-def test_out_of_range_parameters_are_refused_at_initialization(setting, expected, fmu_dir, tmp_path):
+def test_out_of_range_parameters_are_refused_at_initialization(setting, expected, fmu_dir, tmp_path, run_system):
     p = run_system(POOL, fmu_dir, tmp_path, "--set", setting)
     assert p.returncode != 0
     component = setting.split(".")[0]
     assert f"{component}: initialization failed" in p.stderr and expected in p.stderr
 
 
-def test_unknown_parameter_suggests_the_right_name(fmu_dir, tmp_path):
+def test_unknown_parameter_suggests_the_right_name(fmu_dir, tmp_path, run_system):
     p = run_system(POOL, fmu_dir, tmp_path, "--set", "navigator.lamda=3")
     assert p.returncode != 0 and "lamda" in p.stderr and "did you mean lambda" in p.stderr
     p = run_system(POOL, fmu_dir, tmp_path, "--set", "navigatr.mu=3")
@@ -125,7 +123,7 @@ def test_nan_inputs_hold_the_estimate_and_warn(fmu_dir):
     assert len(warnings) == 10 and "NaN input speed" in warnings[0] and "t = 2.2275 s" in warnings[0]
 
 
-def test_fmu_failing_mid_run_keeps_results(pool_copy, fmu_dir, faulty_fmu, tmp_path):
+def test_fmu_failing_mid_run_keeps_results(pool_copy, fmu_dir, faulty_fmu, tmp_path, run_system):
     (pool_copy / "resources").mkdir()
     shutil.copy(faulty_fmu, pool_copy / "resources" / "Faulty.fmu")
     edit(pool_copy / "SystemStructure.ssd", 'source="resources/Smoother.fmu"', 'source="resources/Faulty.fmu"')

@@ -11,9 +11,8 @@ from auvnav.metrics import figures_of_merit
 from auvnav.cosim.master import simulate_system
 
 REPO = Path(__file__).resolve().parents[1]
-SEEDS = (1, 2, 3)
-SCENARIOS = ("convergence-1d", "convergence-1d-accel", "pool-unmodeled", "pool-unmodeled-near", "pool-marker",
-             "open", "open-current", "harbour")
+# every scenario over three seeds; seed 1 in the quick loop (-m "not slow"), 2 and 3 in the full suite
+SEEDS = (1, pytest.param(2, marks=pytest.mark.slow), pytest.param(3, marks=pytest.mark.slow))
 
 
 def _run(fmu_dir, name, seed, **parameters):
@@ -26,8 +25,10 @@ def _fom(r):
 
 
 @pytest.fixture(scope="module")
-def runs(fmu_dir):
-    return {(name, seed): _run(fmu_dir, name, seed) for name in SCENARIOS for seed in SEEDS}
+def runs(fmu_dir, pool_runs, run_cache):
+    """runs[(name, seed)]: each scenario run once per seed, when a test first reads it (the pool's
+    runs are the session's)."""
+    return run_cache(lambda key: pool_runs[key[1]] if key[0] == "pool" else _run(fmu_dir, *key))
 
 
 @pytest.mark.parametrize("seed", SEEDS)
@@ -128,47 +129,40 @@ def test_harbour_converges_within_a_scan_of_its_first_correction(runs, seed):
 @pytest.mark.parametrize("name", ["pool", "pool-marker", "open", "harbour"])
 def test_table_gives_the_analytic_track(runs, fmu_dir, name):
     seed = 1
-    analytic = runs[(name, seed)] if (name, seed) in runs else _run(fmu_dir, name, seed)
+    analytic = runs[(name, seed)]
     table = _run(fmu_dir, name, seed, **{"navigator.table": True})
     d = np.hypot(analytic["navigator.x"] - table["navigator.x"], analytic["navigator.y"] - table["navigator.y"])
     assert np.sqrt(np.mean(d * d)) <= 0.02                 # measured 0.0003 (harbour) - 0.009 (open, 0.05 ft step)
     assert not np.array_equal(analytic["navigator.x"], table["navigator.x"])   # the table was used
 
 
-def _cli(*args, cwd=REPO):
-    import subprocess
-    import sys
-
-    return subprocess.run([sys.executable, "-m", "auvnav", *args], capture_output=True, text=True, cwd=cwd, timeout=300)
-
-
-def test_cli_correction_prints_the_width_and_draws_it(tmp_path):
-    p = _cli("correction", "--lambda", "50", "--mu", "5", "--out", str(tmp_path))
+def test_cli_correction_prints_the_width_and_draws_it(cli, tmp_path):
+    p = cli("correction", "--lambda", "50", "--mu", "5", "--out", str(tmp_path))
     assert p.returncode == 0, p.stderr
     assert "width of the attractive region  0.305 ft" in p.stdout       # 2.634 * 50 / 432 = 0.305
     assert (tmp_path / "correction.png").stat().st_size > 10_000
-    bad = _cli("correction", "--lambda", "-1", "--mu", "5", "--out", str(tmp_path))
+    bad = cli("correction", "--lambda", "-1", "--mu", "5", "--out", str(tmp_path))
     assert bad.returncode == 2 and "--lambda must be > 0" in bad.stderr and "Traceback" not in bad.stderr
 
 
 @pytest.mark.parametrize("name", ["harbour", "pool-marker"])
-def test_cli_plot_map_draws_surface_and_contours(tmp_path, name):
-    p = _cli("plot-map", name, "--out", str(tmp_path))
+def test_cli_plot_map_draws_surface_and_contours(cli, tmp_path, name):
+    p = cli("plot-map", name, "--out", str(tmp_path))
     assert p.returncode == 0, p.stderr
     for f in ("potential_surface.png", "potential_contours.png"):
         assert (tmp_path / f).stat().st_size > 20_000
 
 
-def test_cli_plot_map_unknown_system_is_one_line(tmp_path):
-    p = _cli("plot-map", "no-such-system", "--out", str(tmp_path))
+def test_cli_plot_map_unknown_system_is_one_line(cli, tmp_path):
+    p = cli("plot-map", "no-such-system", "--out", str(tmp_path))
     assert p.returncode == 2 and "no-such-system" in p.stderr and "Traceback" not in p.stderr
 
 
-def test_cli_run_one_dimensional_draws_position_and_velocity(fmu_dir, tmp_path):
-    p = _cli("run", "convergence-1d-accel", "--build-dir", str(fmu_dir), "--out", str(tmp_path), "--stop-time", "9")
+def test_cli_run_one_dimensional_draws_position_and_velocity(cli, fmu_dir, tmp_path):
+    p = cli("run", "convergence-1d-accel", "--build-dir", str(fmu_dir), "--out", str(tmp_path), "--stop-time", "9")
     assert p.returncode == 0, p.stderr
     assert (tmp_path / "position_1d.png").stat().st_size > 20_000
     # the 2-D pool run draws no 1-D figure
-    q = _cli("run", "pool", "--build-dir", str(fmu_dir), "--out", str(tmp_path / "pool"), "--stop-time", "2")
+    q = cli("run", "pool", "--build-dir", str(fmu_dir), "--out", str(tmp_path / "pool"), "--stop-time", "2")
     assert q.returncode == 0, q.stderr
     assert not (tmp_path / "pool" / "position_1d.png").exists()
