@@ -20,7 +20,6 @@ from fmpy.validation import validate_fmu
 from auvnav.cli import main as cli_main
 from auvnav.cosim import ssp
 from auvnav.cosim.container import build_container
-from auvnav.cosim.master import simulate_system
 from auvnav.cosim.paths import SYSTEMS_DIR
 
 POOL = SYSTEMS_DIR / "pool"
@@ -119,10 +118,10 @@ def test_container_is_valid_and_exposes_the_system(pool_container):
     assert len(conf["connections"]) == len(system.connections)
 
 
-def test_container_matches_the_runner(pool_container, container_run, fmu_dir):
+def test_container_matches_the_runner(pool_container, container_run, fmu_dir, pool_jacobi):
     r = container_run
     assert len(r) == 3201 and abs(r["time"][-1] - 72.0) < 1e-9
-    jac = simulate_system(POOL, build_dir=fmu_dir, algorithm="jacobi", echo_log=False)
+    jac = pool_jacobi
     assert np.array_equal(jac.time, r["time"])
     diff = {n: float(np.max(np.abs(jac[n] - r[n]))) for n in RECORDED}
     print("\ncontainer vs simulate_system(jacobi), max |difference|:")

@@ -9,8 +9,6 @@
 """
 
 import math
-import subprocess
-import sys
 import zipfile
 from pathlib import Path
 
@@ -18,7 +16,7 @@ import numpy as np
 import pytest
 from lxml import etree
 
-from auvnav.cosim.build import UNITS, build_fmus, discover_slaves, fmu_dir as fmu_folder, validate_fmus
+from auvnav.cosim.build import UNITS, discover_slaves, fmu_dir as fmu_folder, validate_fmus
 from auvnav.cosim.master import simulate_system
 
 REPO = Path(__file__).resolve().parents[1]
@@ -32,9 +30,16 @@ EXPECTED_UNITS = {"ft": ({"m": 1}, FT), "ft/s": ({"m": 1, "s": -1}, FT), "deg": 
 
 @pytest.fixture(scope="session")
 def fmu3_dir(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("build") / "fmi3"
-    build_fmus(out, fmi_version=3)
-    return out
+    """The FMI 3 FMUs as ``auvnav build --fmi-version 3 --out OUT`` writes them (OUT/fmi3/), run
+    from a folder outside the checkout, once per session: every FMI 3 test uses this one build,
+    and test_cli_build_fmi3_goes_to_its_own_folder checks what the command wrote."""
+    from auvnav.cli import main
+
+    out = tmp_path_factory.mktemp("build")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.chdir(out.parent)
+        assert main(["build", "--fmi-version", "3", "--out", str(out)]) == 0
+    return out / "fmi3"
 
 
 @pytest.fixture(params=[2, 3], ids=["fmi2", "fmi3"])
@@ -130,9 +135,9 @@ def test_fmi3_fmus_have_one_independent_time_variable(fmu3_dir):
         assert [(v[0], v[4].get("unit")) for v in independent] == [("time", "s")], model
 
 
-@pytest.mark.parametrize("seed", [1, 2, 3])
-def test_pool_with_fmi3_fmus_equals_fmi2(fmu_dir, fmu3_dir, seed):
-    r2 = simulate_system(POOL, build_dir=fmu_dir, seed=seed, echo_log=False)
+@pytest.mark.parametrize("seed", [1, pytest.param(2, marks=pytest.mark.slow), pytest.param(3, marks=pytest.mark.slow)])
+def test_pool_with_fmi3_fmus_equals_fmi2(pool_runs, fmu3_dir, seed):
+    r2 = pool_runs[seed]
     r3 = simulate_system(POOL, build_dir=fmu3_dir.parent, fmi_version=3, seed=seed, echo_log=False)
     assert set(r3.meta["fmi_versions"].values()) == {3} and set(r2.meta["fmi_versions"].values()) == {2}
     assert len(r2) == len(r3) == 3201 and list(r2.columns) == list(r3.columns)
@@ -142,8 +147,8 @@ def test_pool_with_fmi3_fmus_equals_fmi2(fmu_dir, fmu3_dir, seed):
     assert np.ptp(r3["navigator.x"]) > 0.5
 
 
-def test_pool_fmi3_jacobi_equals_fmi2_jacobi(fmu_dir, fmu3_dir):
-    r2 = simulate_system(POOL, build_dir=fmu_dir, algorithm="jacobi", echo_log=False)
+def test_pool_fmi3_jacobi_equals_fmi2_jacobi(pool_jacobi, fmu3_dir):
+    r2 = pool_jacobi
     r3 = simulate_system(POOL, build_dir=fmu3_dir.parent, fmi_version=3, algorithm="jacobi", echo_log=False)
     for name in r2.columns:
         assert np.nanmax(np.abs(r2[name] - r3[name])) <= 1e-12, name
@@ -165,11 +170,8 @@ def test_fmi3_failure_is_reported_like_fmi2(fmu3_dir):
                         stop_time=1.0, echo_log=False)
 
 
-def test_cli_build_fmi3_goes_to_its_own_folder(tmp_path):
-    out = tmp_path / "b"
-    proc = subprocess.run([sys.executable, "-m", "auvnav", "build", "--fmi-version", "3", "--out", str(out)],
-                          capture_output=True, text=True, cwd=tmp_path, timeout=300)
-    assert proc.returncode == 0, proc.stderr
+def test_cli_build_fmi3_goes_to_its_own_folder(fmu3_dir, cli, tmp_path):
+    out = fmu3_dir.parent                     # `auvnav build --fmi-version 3 --out OUT` (the fixture)
     assert sorted(p.stem for p in (out / "fmi3").glob("*.fmu")) == MODELS
     assert not list(out.glob("*.fmu"))
     assert (out / "fmi3" / "pool.ssp").is_file()
@@ -178,9 +180,8 @@ def test_cli_build_fmi3_goes_to_its_own_folder(tmp_path):
 
     # `auvnav run --fmi-version 3` takes the FMUs of <build>/fmi3 (up to date: no rebuild)
     before = {p.name: p.stat().st_mtime_ns for p in (out / "fmi3").glob("*.fmu")}
-    proc = subprocess.run([sys.executable, "-m", "auvnav", "run", str(POOL), "--fmi-version", "3",
-                           "--build-dir", str(out), "--stop-time", "9", "--no-plots", "--out", str(tmp_path / "o")],
-                          capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    proc = cli("run", POOL, "--fmi-version", "3", "--build-dir", out, "--stop-time", "9", "--no-plots",
+               "--out", tmp_path / "o", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert {p.name: p.stat().st_mtime_ns for p in (out / "fmi3").glob("*.fmu")} == before
     import json
@@ -218,7 +219,7 @@ def test_every_slave_script_has_the_lines_the_fmi3_build_rewrites():
         fmi3_script(script.read_text(encoding="utf-8"), model)
 
 
-def test_system_mixing_fmi2_and_fmi3_fmus(fmu_dir, fmu3_dir, tmp_path):
+def test_system_mixing_fmi2_and_fmi3_fmus(fmu_dir, fmu3_dir, pool_runs, tmp_path):
     """An FMU next to the SSD wins over the build folder: an FMI 3 navigator among FMI 2 FMUs."""
     import shutil
 
@@ -228,7 +229,7 @@ def test_system_mixing_fmi2_and_fmi3_fmus(fmu_dir, fmu3_dir, tmp_path):
     shutil.copy(fmu3_dir / "Navigator.fmu", pool / "resources" / "Navigator.fmu")
     mixed = simulate_system(pool, build_dir=fmu_dir, seed=2, echo_log=False)
     assert mixed.meta["fmi_versions"] == {"vehicle": 2, "sonar": 2, "navigator": 3, "smoother": 2}
-    ref = simulate_system(POOL, build_dir=fmu_dir, seed=2, echo_log=False)
+    ref = pool_runs[2]
     for name in ref.columns:
         assert np.array_equal(ref[name], mixed[name], equal_nan=True), name
 

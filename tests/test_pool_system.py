@@ -26,12 +26,17 @@ def pool_parameters(seed):
     return params
 
 
+# seed 1 in the quick loop (-m "not slow"), 2 and 3 in the full suite
+SEEDS = (1, pytest.param(2, marks=pytest.mark.slow), pytest.param(3, marks=pytest.mark.slow))
+
+
 @pytest.fixture(scope="module")
-def runs(fmu_dir):
-    return {seed: simulate_system(POOL, build_dir=fmu_dir, seed=seed, echo_log=False) for seed in (1, 2, 3)}
+def runs(pool_runs):
+    """runs[seed]: the session's pool runs (conftest), each made when first read."""
+    return pool_runs
 
 
-@pytest.mark.parametrize("seed", [1, 2, 3])
+@pytest.mark.parametrize("seed", SEEDS)
 def test_pool_accuracy(runs, seed):
     r = runs[seed]
     assert r.time[-1] == pytest.approx(72.0) and len(r) == 3201
@@ -42,7 +47,7 @@ def test_pool_accuracy(runs, seed):
     assert min(r["vehicle.x"].min(), r["vehicle.y"].min(), 12 - r["vehicle.x"].max(), 12 - r["vehicle.y"].max()) >= 0.8
 
 
-@pytest.mark.parametrize("seed", [1, 2, 3])
+@pytest.mark.parametrize("seed", SEEDS)
 def test_gauss_seidel_cosimulation_equals_the_in_process_chain(runs, seed):
     ref = NavigationChain(pool_parameters(seed)).run(72.0, 0.0225)
     r = runs[seed]
@@ -76,6 +81,9 @@ def test_packed_ssp_runs_like_the_folder(runs, fmu_dir, tmp_path):
 
 
 def test_cli_run_writes_results_plots_and_summary(fmu_dir, tmp_path):
+    # The one `auvnav run` in a child process, as a user starts it: through the console entry point,
+    # which ends the process with os._exit once the output is flushed (a process that loaded
+    # pythonfmu FMUs can abort while the interpreter finalizes). The other CLI tests run in-process.
     p = subprocess.run([sys.executable, "-m", "auvnav", "run", "--build-dir", str(fmu_dir), "--out", str(tmp_path),
                         "--stop-time", "18", "--seed", "3"], capture_output=True, text=True, cwd=REPO, timeout=300)
     assert p.returncode == 0, p.stderr
