@@ -1,5 +1,11 @@
 """Monte Carlo sweeps on Dask (auvnav/cosim/sweep.py, ``auvnav sweep``): rows and summary against
-direct simulate_system runs, a failing combination, an existing cluster, an interrupted sweep."""
+direct simulate_system runs, a failing combination, an existing cluster, an interrupted sweep.
+
+What is tested here is the sweep's mechanics (rows, summary, failures, interrupts), not the
+navigation: the runs stop at 20 s (past the 18 s from which rms_after_2_scans counts). One
+cluster of two worker processes serves the module; test_sweep_of_two_values_by_four_seeds_on_a_local_cluster
+starts its own through run_sweep(workers=2) and the interrupted sweep's command its own.
+"""
 
 import csv
 import math
@@ -60,11 +66,15 @@ def test_summary_statistics():
     assert s["wall_time_mean"] == 1.0                  # the failed run's time is not in it
 
 
+STOP = 20.0
+
+
+@pytest.mark.slow
 def test_sweep_of_two_values_by_four_seeds_on_a_local_cluster(fmu_dir, tmp_path):
     grid = parse_grid(["navigator.mu=2,5"])
     seen = []
     sweep = run_sweep(POOL, seeds=range(1, 5), grid=grid, workers=2, out_dir=tmp_path, build_dir=fmu_dir,
-                      progress=False, on_row=seen.append)
+                      stop_time=STOP, progress=False, on_row=seen.append)
     assert sweep.workers == 2 and not sweep.interrupted and sweep.n_failed == 0
     assert len(seen) == 8
     rows = read_runs(tmp_path / "runs.csv")
@@ -73,7 +83,7 @@ def test_sweep_of_two_values_by_four_seeds_on_a_local_cluster(fmu_dir, tmp_path)
     assert len({r["worker"] for r in rows}) == 2                  # both worker processes ran tasks
     assert all(r["worker"].split(":")[-1] != str(os.getpid()) for r in rows)
 
-    ref = {(mu, s): direct(fmu_dir, s, {"navigator.mu": mu}) for mu in ("2", "5") for s in (1, 2, 3, 4)}
+    ref = {(mu, s): direct(fmu_dir, s, {"navigator.mu": mu}, STOP) for mu in ("2", "5") for s in (1, 2, 3, 4)}
     for r in rows:
         d = ref[r["navigator.mu"], r["seed"]]
         for m in ("rms_after_2_scans", "rms_after_1_scan", "final_error", "convergence_time"):
@@ -103,11 +113,12 @@ def cluster():
     c.close()
 
 
+@pytest.mark.slow
 def test_failing_combination_is_recorded_and_the_sweep_finishes_on_an_existing_cluster(fmu_dir, tmp_path,
                                                                                         cluster):
     sweep = run_sweep(POOL, seeds=[1, 2], grid=parse_grid(["navigator.lambda=0,50"]),
                       scheduler=cluster.scheduler_address, out_dir=tmp_path, build_dir=fmu_dir,
-                      stop_time=20.0, progress=False)
+                      stop_time=STOP, progress=False)
     assert sweep.workers == 2 and len(sweep.rows) == 4 and sweep.n_failed == 2
     rows = read_runs(tmp_path / "runs.csv")
     failed = [r for r in rows if r["status"] == "failed"]
@@ -116,21 +127,19 @@ def test_failing_combination_is_recorded_and_the_sweep_finishes_on_an_existing_c
         assert "navigator: initialization failed" in r["message"] and "lambda must be > 0" in r["message"]
         assert math.isnan(r["rms_after_2_scans"])
     ok = [r for r in rows if r["status"] == "ok"]
-    assert ok[0]["rms_after_2_scans"] == direct(fmu_dir, 1, {"navigator.lambda": 50.0}, 20.0)["rms_after_2_scans"]
+    assert ok[0]["rms_after_2_scans"] == direct(fmu_dir, 1, {"navigator.lambda": 50.0}, STOP)["rms_after_2_scans"]
     summ = read_csv(tmp_path / "summary.csv")
     assert [(s["n_ok"], s["n_failed"]) for s in summ] == [("0", "2"), ("2", "0")]
     assert summ[0]["rms_after_2_scans_mean"] == "nan"
 
 
-def _cli(*args, **kw):
-    return subprocess.Popen([sys.executable, "-m", "auvnav", "sweep", *args], cwd=REPO, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, **kw)
-
-
-def test_cli_sweep_writes_rows_summary_and_plots(fmu_dir, tmp_path):
-    p = _cli("pool", "--seeds", "2", "--grid", "navigator.lambda=0,50", "--workers", "2", "--out", str(tmp_path),
-             "--build-dir", str(fmu_dir), "--stop-time", "20", "--no-progress")
-    out, err = p.communicate(timeout=180)
+@pytest.mark.slow
+def test_cli_sweep_writes_rows_summary_and_plots(cli, fmu_dir, tmp_path, cluster):
+    # in-process, on the module's cluster (the interrupted sweep below starts one with --workers)
+    p = cli("sweep", "pool", "--seeds", "2", "--grid", "navigator.lambda=0,50", "--scheduler",
+            cluster.scheduler_address, "--out", str(tmp_path), "--build-dir", str(fmu_dir), "--stop-time", str(STOP),
+            "--no-progress")
+    out, err = p.stdout, p.stderr
     assert p.returncode == 0, err
     assert "4 runs, 2 failed" in out and "failed: navigator.lambda=0, seed 1: navigator: initialization failed" in out
     assert len(read_csv(tmp_path / "runs.csv")) == 4 and len(read_csv(tmp_path / "summary.csv")) == 2
@@ -138,18 +147,23 @@ def test_cli_sweep_writes_rows_summary_and_plots(fmu_dir, tmp_path):
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10000
 
 
-def test_cli_sweep_usage_errors(tmp_path):
+def test_cli_sweep_usage_errors(cli, tmp_path):
     for args, match in ((["pool", "--seeds", "0"], "--seeds must be >= 1"),
                         (["pool", "--seeds", "2", "--grid", "nosuch.mu=1,2"], "no component 'nosuch'"),
                         (["pool", "--seeds", "2", "--grid", "navigator.mu"], "component.variable=v1,v2")):
-        p = _cli(*args, "--out", str(tmp_path))
-        out, err = p.communicate(timeout=60)
+        p = cli("sweep", *args, "--out", str(tmp_path))
+        err = p.stderr
         assert p.returncode == 2 and match in err, err
 
 
+@pytest.mark.slow
 def test_interrupted_sweep_keeps_the_finished_rows(fmu_dir, tmp_path):
-    p = _cli("pool", "--seeds", "60", "--workers", "2", "--out", str(tmp_path), "--build-dir", str(fmu_dir),
-             "--no-progress", "--no-plots")
+    # A child process: a real Ctrl-C (SIGINT) to `python -m auvnav sweep`, through the console entry
+    # point, on the cluster it starts with --workers.
+    p = subprocess.Popen([sys.executable, "-m", "auvnav", "sweep", "pool", "--seeds", "200", "--workers", "2",
+                          "--out", str(tmp_path), "--build-dir", str(fmu_dir), "--stop-time", str(STOP),
+                          "--no-progress", "--no-plots"], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True)
     runs = tmp_path / "runs.csv"
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline:
@@ -160,7 +174,7 @@ def test_interrupted_sweep_keeps_the_finished_rows(fmu_dir, tmp_path):
     out, err = p.communicate(timeout=60)
     assert p.returncode == 130, err
     rows = read_runs(runs)
-    assert 3 <= len(rows) < 60 and all(r["status"] == "ok" for r in rows)
+    assert 3 <= len(rows) < 200 and all(r["status"] == "ok" for r in rows)
     assert [r["seed"] for r in rows] == sorted(r["seed"] for r in rows)
     assert "interrupted" in err
     (s,) = read_csv(tmp_path / "summary.csv")
