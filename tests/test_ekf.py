@@ -185,16 +185,17 @@ def test_costs_more_than_lms_but_same_interface():
 
 
 # --------------------------------------------------------------------------- the systems
+# seed 1 in the quick loop (-m "not slow"), 2 and 3 in the full suite
+SEEDS = (1, pytest.param(2, marks=pytest.mark.slow), pytest.param(3, marks=pytest.mark.slow))
+
+
 @pytest.fixture(scope="module")
-def ekf_runs(fmu_dir):
-    runs = {}
-    for name in ("pool-ekf", "open-ekf"):
-        for seed in (1, 2, 3):
-            runs[name, seed] = simulate_system(SYSTEMS / name, build_dir=fmu_dir, seed=seed, echo_log=False)
-    return runs
+def ekf_runs(fmu_dir, run_cache):
+    """ekf_runs[name, seed]: pool-ekf and open-ekf, each seed run when a test first reads it."""
+    return run_cache(lambda key: simulate_system(SYSTEMS / key[0], build_dir=fmu_dir, seed=key[1], echo_log=False))
 
 
-@pytest.mark.parametrize("seed", [1, 2, 3])
+@pytest.mark.parametrize("seed", SEEDS)
 def test_pool_ekf_accuracy(ekf_runs, seed):
     r = ekf_runs["pool-ekf", seed]
     assert r.time[-1] == pytest.approx(72.0)
@@ -206,7 +207,7 @@ def test_pool_ekf_accuracy(ekf_runs, seed):
     assert 0.005 <= r["navigator.position_sigma"][-1] <= 0.1   # its own uncertainty, same order
 
 
-@pytest.mark.parametrize("seed", [1, 2, 3])
+@pytest.mark.parametrize("seed", SEEDS)
 def test_open_ekf_accuracy(ekf_runs, seed):
     r = ekf_runs["open-ekf", seed]
     assert r.time[-1] == pytest.approx(90.0)

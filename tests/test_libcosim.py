@@ -22,6 +22,8 @@ from auvnav.cosim import ssp
 from auvnav.cosim.engines import run_libcosim_isolated
 from auvnav.cosim.master import simulate_system
 
+pytestmark = pytest.mark.slow             # an engine in a child process: every system of systems/
+
 REPO = Path(__file__).resolve().parents[1]
 SYSTEMS = sorted(d.name for d in (REPO / "systems").iterdir() if (d / "SystemStructure.ssd").is_file())
 TOL = 1e-9

@@ -202,16 +202,19 @@ def _log_for(seed, tmp):
 
 
 @pytest.fixture(scope="module")
-def data_runs(fmu_dir, tmp_path_factory):
+def data_runs(fmu_dir, tmp_path_factory, run_cache):
+    """data_runs[seed]: (result, truth, parameters) of pool-data on that seed's recorded log, made
+    when a test first reads the seed."""
     tmp = tmp_path_factory.mktemp("pinglogs")
-    out = {}
-    for seed in (1, 2, 3):
+
+    def run(seed):
         params, truth = _log_for(seed, tmp)
-        out[seed] = (simulate_system(POOL_DATA, build_dir=fmu_dir, echo_log=False, parameters=params), truth, params)
-    return out
+        return simulate_system(POOL_DATA, build_dir=fmu_dir, echo_log=False, parameters=params), truth, params
+
+    return run_cache(run)
 
 
-@pytest.mark.parametrize("seed", [1, 2, 3])
+@pytest.mark.parametrize("seed", [1, pytest.param(2, marks=pytest.mark.slow), pytest.param(3, marks=pytest.mark.slow)])
 def test_pool_data_recovers_the_pool_and_the_track(data_runs, seed):
     """No velocity, no heading (WITHDATA.m). Measured over seeds 1-3: median border-point distance to
     the nearest wall 0.21-0.23 ft, 75 % within 0.5 ft, walls from the points alone 19.43-19.66 ft

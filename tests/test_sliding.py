@@ -23,7 +23,8 @@ from auvnav.sonar import ScanningSonar, SonarParameters, slots_from_parameters
 REPO = Path(__file__).resolve().parents[1]
 SLIDING_1D = REPO / "systems" / "sliding-1d"
 SLIDING_POOL = REPO / "systems" / "sliding-pool"
-SEEDS = (1, 2, 3)
+# seed 1 in the quick loop (-m "not slow"), 2 and 3 in the full suite
+SEEDS = (1, pytest.param(2, marks=pytest.mark.slow), pytest.param(3, marks=pytest.mark.slow))
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
 POOL20 = {"map[1].kind": 4, "map[1].a": 0.0, "map[1].b": 0.0, "map[1].c": 20.0, "map[1].d": 20.0}
@@ -213,10 +214,11 @@ def _lms_variant(dst: Path) -> Path:
 
 
 @pytest.fixture(scope="module")
-def pool_runs(fmu_dir, tmp_path_factory):
+def pool_runs(fmu_dir, tmp_path_factory, run_cache):
+    """pool_runs[seed]: (sliding-pool, its LMS variant), run when a test first reads the seed."""
     lms = _lms_variant(tmp_path_factory.mktemp("lms") / "lms-pool")
-    return {seed: (simulate_system(SLIDING_POOL, build_dir=fmu_dir, seed=seed, echo_log=False),
-                   simulate_system(lms, build_dir=fmu_dir, seed=seed, echo_log=False)) for seed in SEEDS}
+    return run_cache(lambda seed: (simulate_system(SLIDING_POOL, build_dir=fmu_dir, seed=seed, echo_log=False),
+                                   simulate_system(lms, build_dir=fmu_dir, seed=seed, echo_log=False)))
 
 
 @pytest.mark.parametrize("seed", SEEDS)
