@@ -179,6 +179,25 @@ def test_malformed_xml_names_file_and_line(pool):
         assert msg.startswith(f"{ssd}:{line}: not well-formed XML: "), msg
 
 
+def test_malformed_xml_after_a_schema_error_names_its_own_line(pool, tmp_path):
+    """lxml's global error log keeps the schema errors of earlier files: in a process that read a
+    schema-invalid file before (the test session, a Dask worker), a malformed file still gets its
+    own line and message."""
+    from lxml import etree
+
+    etree.clear_error_log()                   # the same start whatever ran before in this process
+    invalid = tmp_path / "invalid"
+    shutil.copytree(pool, invalid)
+    edit(invalid / "SystemStructure.ssd", 'endElement="navigator" endConnector="bearing"', 'endElement="navigator"')
+    assert "'endConnector' is required but missing" in raises(ssp.read_system, invalid)
+    ssd = pool / "SystemStructure.ssd"
+    edit(ssd, '<ssd:Connection startElement="sonar" startConnector="range"',
+         '<ssd:Connection startElement="sonar" <<startConnector="range"')
+    msg = raises(ssp.read_system, pool)
+    assert msg.startswith(f"{ssd}:{line_of(ssd, '<<startConnector')}: not well-formed XML: "), msg
+    assert "endConnector" not in msg, msg
+
+
 def test_malformed_ssv_names_file_and_line(pool):
     ssv = pool / "navigator.ssv"
     edit(ssv, '<ssv:Parameter name="lambda"><ssv:Real value="50"/></ssv:Parameter>',

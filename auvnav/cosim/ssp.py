@@ -163,7 +163,8 @@ def _parse(data: bytes, label: str) -> etree._ElementTree:
     try:
         return etree.ElementTree(etree.fromstring(data, parser))
     except etree.XMLSyntaxError as e:
-        entry = e.error_log[0] if len(e.error_log) else None
+        # the parser's own log: e.error_log also holds earlier schema errors of this process
+        entry = parser.error_log[0] if len(parser.error_log) else None
         line = entry.line if entry is not None else e.lineno
         msg = entry.message if entry is not None else str(e)
         raise _error(label, line, f"not well-formed XML: {msg}") from None
