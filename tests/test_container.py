@@ -118,6 +118,7 @@ def test_container_is_valid_and_exposes_the_system(pool_container):
     assert len(conf["connections"]) == len(system.connections)
 
 
+@pytest.mark.slow                 # the container FMU's own master (an engine) runs the pool
 def test_container_matches_the_runner(pool_container, container_run, fmu_dir, pool_jacobi):
     r = container_run
     assert len(r) == 3201 and abs(r["time"][-1] - 72.0) < 1e-9
@@ -150,6 +151,7 @@ def test_container_matches_the_runner(pool_container, container_run, fmu_dir, po
     assert np.sqrt(np.mean(err[r["time"] >= 9.0] ** 2)) < 0.2
 
 
+@pytest.mark.slow
 def test_container_bindings_and_overrides_reach_the_components(tmp_path, fmu_dir):
     """A changed .ssv changes the container's start value and the run; start_values override it."""
     sys_dir = tmp_path / "pool-moved"
