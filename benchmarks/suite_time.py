@@ -52,7 +52,9 @@ def run_suite(folder: Path, *extra: str) -> dict:
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     lines = [ln for ln in proc.stdout.splitlines() if ln.strip()]
-    return {"wall": wall, "cpu": cpu, "load": load, "rc": proc.returncode, "last": lines[-1] if lines else ""}
+    failed = [ln for ln in lines if ln.startswith(("FAILED", "ERROR"))]
+    return {"wall": wall, "cpu": cpu, "load": load, "rc": proc.returncode, "last": lines[-1] if lines else "",
+            "failed": failed}
 
 
 def main() -> int:
@@ -73,6 +75,8 @@ def main() -> int:
                 runs[name].append(r)
                 print(f"round {k + 1} {name:10s}  wall {r['wall']:6.1f} s  cpu {r['cpu']:6.1f} s  "
                       f"load before {r['load']:4.2f}  exit {r['rc']}  | {r['last']}", flush=True)
+                for line in r["failed"]:
+                    print(f"    {line}", flush=True)
     med = {name: (statistics.median(r["wall"] for r in rs), statistics.median(r["cpu"] for r in rs))
            for name, rs in runs.items()}
     print("\nmedian            wall [s]   cpu [s]   wall / base full")

@@ -5,7 +5,8 @@ process.
 Every FMU this process loads comes from ONE build, ``fmu_dir`` (or ``fmu3_dir`` in test_fmi3.py for
 FMI 3): FMUs of different builds in one process share the modules ``_auvnav_core`` and
 ``auvnav_slave`` in sys.modules. So in-process CLI runs take ``--build-dir`` with the session's
-folder, and tests of other builds run those FMUs in a child process (tests/test_build.py).
+folder, and tests of other builds run those FMUs in a child process (tests/test_build.py). Each
+pytest-xdist worker process is a session of its own, with its own build.
 """
 
 import os
@@ -124,7 +125,8 @@ def cli(capsys, monkeypatch):
 # pythonfmu 0.7's shared library corrupts the heap while the interpreter finalizes (valgrind:
 # finalizePythonInterpreter touches memory exit() already freed), so a process that loaded its
 # FMUs sometimes aborts *after* all work is done. The suite loads FMUs in-process; end the process
-# with pytest's own exit status once everything is reported, before finalization can abort it.
+# with pytest's own exit status once everything is reported, before finalization can abort it
+# (an xdist worker too: it has sent its results when its session finished).
 _exit_status = {}
 
 
