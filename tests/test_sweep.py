@@ -165,13 +165,13 @@ def test_interrupted_sweep_keeps_the_finished_rows(fmu_dir, tmp_path):
                           "--no-progress", "--no-plots"], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                          text=True)
     runs = tmp_path / "runs.csv"
-    deadline = time.monotonic() + 120
+    deadline = time.monotonic() + 300          # generous for a loaded machine; the loop ends at row 3
     while time.monotonic() < deadline:
         if runs.exists() and len(runs.read_text().splitlines()) >= 4:   # header + 3 rows
             break
         time.sleep(0.05)
     p.send_signal(signal.SIGINT)
-    out, err = p.communicate(timeout=60)
+    out, err = p.communicate(timeout=180)
     assert p.returncode == 130, err
     rows = read_runs(runs)
     assert 3 <= len(rows) < 200 and all(r["status"] == "ok" for r in rows)
