@@ -159,11 +159,13 @@ def test_cli_sweep_usage_errors(cli, tmp_path):
 @pytest.mark.slow
 def test_interrupted_sweep_keeps_the_finished_rows(fmu_dir, tmp_path):
     # A child process: a real Ctrl-C (SIGINT) to `python -m auvnav sweep`, through the console entry
-    # point, on the cluster it starts with --workers.
+    # point, on the cluster it starts with --workers. The child takes SIGINT's default action as a
+    # terminal's foreground process does, even when this test run was started in the background
+    # (`&`, nohup), which ignores SIGINT: an ignored signal would be inherited and the sweep run on.
     p = subprocess.Popen([sys.executable, "-m", "auvnav", "sweep", "pool", "--seeds", "200", "--workers", "2",
                           "--out", str(tmp_path), "--build-dir", str(fmu_dir), "--stop-time", str(STOP),
                           "--no-progress", "--no-plots"], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                         text=True)
+                         text=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     runs = tmp_path / "runs.csv"
     deadline = time.monotonic() + 300          # generous for a loaded machine; the loop ends at row 3
     while time.monotonic() < deadline:
