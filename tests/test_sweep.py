@@ -3,8 +3,8 @@ direct simulate_system runs, a failing combination, an existing cluster, an inte
 
 What is tested here is the sweep's mechanics (rows, summary, failures, interrupts), not the
 navigation: the runs stop at 20 s (past the 18 s from which rms_after_2_scans counts). One
-cluster of two worker processes serves the module; test_sweep_of_two_values_by_four_seeds_on_a_local_cluster
-starts its own through run_sweep(workers=2) and the interrupted sweep's command its own.
+local cluster of two worker processes serves the module; the interrupted sweep's command starts its
+own (``--workers 2``), which is how run_sweep's own cluster is tested.
 """
 
 import csv
@@ -66,15 +66,28 @@ def test_summary_statistics():
     assert s["wall_time_mean"] == 1.0                  # the failed run's time is not in it
 
 
+@pytest.fixture(scope="module")
+def cluster():
+    """A LocalCluster of two worker processes (each loads the FMUs itself), shared by the module."""
+    import logging
+
+    from distributed import LocalCluster
+
+    c = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                     scheduler_kwargs={"dashboard_address": ":0"}, silence_logs=logging.ERROR)
+    yield c
+    c.close()
+
+
 STOP = 20.0
 
 
 @pytest.mark.slow
-def test_sweep_of_two_values_by_four_seeds_on_a_local_cluster(fmu_dir, tmp_path):
+def test_sweep_of_two_values_by_four_seeds_on_a_local_cluster(fmu_dir, tmp_path, cluster):
     grid = parse_grid(["navigator.mu=2,5"])
     seen = []
-    sweep = run_sweep(POOL, seeds=range(1, 5), grid=grid, workers=2, out_dir=tmp_path, build_dir=fmu_dir,
-                      stop_time=STOP, progress=False, on_row=seen.append)
+    sweep = run_sweep(POOL, seeds=range(1, 5), grid=grid, scheduler=cluster.scheduler_address, out_dir=tmp_path,
+                      build_dir=fmu_dir, stop_time=STOP, progress=False, on_row=seen.append)
     assert sweep.workers == 2 and not sweep.interrupted and sweep.n_failed == 0
     assert len(seen) == 8
     rows = read_runs(tmp_path / "runs.csv")
@@ -99,18 +112,6 @@ def test_sweep_of_two_values_by_four_seeds_on_a_local_cluster(fmu_dir, tmp_path)
         assert float(s["rms_after_2_scans_max"]) == vals.max()
     # the gain matters on the pool: the thesis's mu = 5 and a gentler mu = 2 differ in error
     assert float(summ[0]["rms_after_2_scans_mean"]) != float(summ[1]["rms_after_2_scans_mean"])
-
-
-@pytest.fixture(scope="module")
-def cluster():
-    import logging
-
-    from distributed import LocalCluster
-
-    c = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
-                     scheduler_kwargs={"dashboard_address": ":0"}, silence_logs=logging.ERROR)
-    yield c
-    c.close()
 
 
 @pytest.mark.slow
