@@ -56,6 +56,9 @@ class PingLog:
                 text = f.read()
         except OSError as e:
             raise ValueError(f"ping log {path}: cannot read it: {e.strerror or e}") from None
+        except UnicodeDecodeError as e:
+            raise ValueError(f"ping log {path}: cannot read it: not UTF-8 text (byte 0x{e.object[e.start]:02x} "
+                             f"at offset {e.start})") from None
         return cls.parse(text, str(path))
 
     def __len__(self) -> int:

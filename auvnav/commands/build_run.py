@@ -31,10 +31,11 @@ def cmd_build(args) -> int:
     return 0
 
 
-def print_summary(result, file=sys.stdout) -> dict:
+def print_summary(result, file=None) -> dict:
     """The figures of merit of a navigation run (nothing for other runs) and the timings."""
     from ..metrics import rms_after, summary, track_distance
 
+    file = file or sys.stdout
     t = result["time"]
     fig = {}
     if all(c in result for c in ("vehicle.x", "vehicle.y", "navigator.x", "navigator.y")):

@@ -93,7 +93,12 @@ def fmi3_log_message(log: LogFunction, instance_name: str):
 
 class FmuLog:
     """The log messages of a run's instances: ``by_instance[name]`` lists (status, category,
-    message); warnings and worse also go to stderr when ``echo``."""
+    message); warnings and discards also go to stderr when ``echo``. Errors (fmi2Error and worse)
+    are not echoed: they end the run, and the host reports them once, in its error message
+    (:meth:`errors` gives them to a host whose run went on regardless)."""
+
+    #: statuses echoed as they arrive: Warning, Discard
+    ECHO = (1, 2)
 
     def __init__(self, echo: bool = True):
         self.by_instance: dict[str, list] = {}
@@ -101,8 +106,12 @@ class FmuLog:
 
     def add(self, instance_name: str, status: int, category: str, message: str) -> None:
         self.by_instance.setdefault(instance_name, []).append((status, category, message))
-        if self.echo and status >= 1:
+        if self.echo and status in self.ECHO:
             print(f"{status_name(status)}: {instance_name}: {message}", file=sys.stderr)
+
+    def errors(self) -> list[str]:
+        """Every fmi2Error/fmi2Fatal message so far, as ``instance: message``."""
+        return [f"{name}: {m}" for name, msgs in self.by_instance.items() for st, _, m in msgs if st >= 3]
 
     def fmi2_callbacks(self) -> fmi2CallbackFunctions:
         """Callbacks for FMI 2 instances (see :func:`fmi2_callbacks`); make them just before

@@ -55,6 +55,7 @@ import shutil
 import sys
 import tempfile
 import time
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -111,18 +112,61 @@ class _Component:
     messages: list = field(default_factory=list)      # (status, category, message) from the FMU's logger
 
 
+#: value range of each FMI integer type (FMI 2.0 Integer and Enumeration are 32-bit)
+INTEGER_RANGES = {"Integer": (-2 ** 31, 2 ** 31 - 1), "Enumeration": (-2 ** 31, 2 ** 31 - 1),
+                  "Int8": (-2 ** 7, 2 ** 7 - 1), "UInt8": (0, 2 ** 8 - 1), "Int16": (-2 ** 15, 2 ** 15 - 1),
+                  "UInt16": (0, 2 ** 16 - 1), "Int32": (-2 ** 31, 2 ** 31 - 1), "UInt32": (0, 2 ** 32 - 1),
+                  "Int64": (-2 ** 63, 2 ** 63 - 1), "UInt64": (0, 2 ** 64 - 1)}
+#: the seeds ``seed=`` / ``--seed`` may set: what every seed parameter (an FMI Integer) can hold, >= 0
+SEED_RANGE = (0, 2 ** 31 - 1)
+
+
+def _whole(value) -> int:
+    """An integer from an int, a whole float or their text, exactly (no float rounding of big ints)."""
+    if isinstance(value, bool):
+        return int(value)
+    if isinstance(value, int):
+        return value
+    if isinstance(value, str):
+        text = value.strip()
+        try:
+            return int(text)
+        except ValueError:
+            value = float(text)
+    f = float(value)
+    if not math.isfinite(f) or f != int(f):
+        raise ValueError("not a whole number")
+    return int(f)
+
+
+def check_seed(seed) -> int:
+    """``seed`` as an int if every component's seed parameter (an FMI Integer, 32-bit, >= 0) can hold
+    it; CosimError otherwise. Never wraps."""
+    try:
+        value = _whole(seed)
+    except (TypeError, ValueError):
+        raise CosimError(f"seed {seed!r}: expected a whole number") from None
+    lo, hi = SEED_RANGE
+    if not lo <= value <= hi:
+        raise CosimError(f"seed {value} does not fit an FMI Integer (32-bit): seeds are {lo} to {hi}")
+    return value
+
+
 def _coerce(value, vtype: str, where: str):
-    """A parameter value in the variable's FMI type, or CosimError naming it."""
+    """A parameter value in the variable's FMI type, or CosimError naming it. An integer outside
+    its type's range is refused, never wrapped (fmpy's ctypes arrays would wrap it silently)."""
+    itype = vtype
     vtype = _TYPE_ALIAS.get(vtype, vtype)
     try:
         if vtype == "Real":
             return float(value)
         if vtype in ("Integer", "Enumeration"):
-            if isinstance(value, str):
-                value = float(value)
-            if float(value) != int(float(value)):
-                raise ValueError("not a whole number")
-            return int(float(value))
+            number = _whole(value)
+            lo, hi = INTEGER_RANGES.get(itype, INTEGER_RANGES["Integer"])
+            if not lo <= number <= hi:
+                kind = f"an FMI {itype} (32-bit)" if itype in ("Integer", "Enumeration") else f"an FMI 3 {itype}"
+                raise CosimError(f"{where}: {number} does not fit {kind}: expected {lo} to {hi}")
+            return number
         if vtype == "Boolean":
             if isinstance(value, str):
                 low = value.strip().lower()
@@ -153,6 +197,8 @@ class Simulation:
         self.logger = FmuLog(echo_log)
         self.components: list[_Component] = []
         self._tmp = None
+        #: component -> the value its ``seed`` parameter holds after initialization (read back)
+        self.seeds: dict[str, int] = {}
 
     # -- set-up -----------------------------------------------------------------------------
     def load(self) -> None:
@@ -170,9 +216,9 @@ class Simulation:
             except ssp.SspError as e:
                 raise CosimError(str(e)) from None
             c = _Component(name, Path(path))
-            c.unzip_dir = extract(str(path), unzipdir=str(Path(self._tmp) / name))
-            md = read_model_description(c.unzip_dir)
-            c.model_description = md
+            c.unzip_dir, c.model_description = _open_fmu(c.fmu_path, Path(self._tmp) / name,
+                                                         f"{system.source}: component '{name}'")
+            md = c.model_description
             c.fmi3 = (md.fmiVersion or "").startswith("3.")
             if c.fmi3 and md.coSimulation is None:
                 raise CosimError(f"{system.source}: component '{name}': {c.fmu_path.name} is an FMI 3.0 FMU "
@@ -228,9 +274,10 @@ class Simulation:
             for var, (vtype, value) in params.items():
                 values[comp_name][var] = value
         if seed is not None:
+            seed = check_seed(seed)
             for c in self.components:
                 if "seed" in c.variables:
-                    values[c.name]["seed"] = int(seed)
+                    values[c.name]["seed"] = seed
         for key, value in (overrides or {}).items():
             comp_name, _, var = key.partition(".")
             if comp_name not in values or not var:
@@ -278,9 +325,24 @@ class Simulation:
         if strs[0]:
             s.setString(*strs)
 
-    def _messages(self, c: _Component, since: int = 0) -> str:
+    def _read_back(self, c: _Component, name: str):
+        """The value an initialized instance holds for a variable (as the FMU reports it)."""
+        v = c.variables[name]
+        vt = _TYPE_ALIAS.get(v.type, v.type)
+        s = c.slave
+        if c.fmi3:
+            get = {"Real": s.getFloat64, "Boolean": s.getBoolean}.get(vt) or {
+                "Int64": s.getInt64, "UInt64": s.getUInt64}.get(v.type, s.getInt32)
+        else:
+            get = {"Real": s.getReal, "Boolean": s.getBoolean}.get(vt, s.getInteger)
+        return get([v.valueReference])[0]
+
+    def _messages(self, c: _Component, since: int = 0, min_status: int = 1) -> str:
+        """The FMU's log messages of at least ``min_status`` since message ``since``, joined, each
+        without the instance name our slaves put in front (the caller names the component)."""
         msgs = self.logger.by_instance.get(c.name, [])[since:]
-        return "; ".join(m for status, cat, m in msgs if status >= 1) or "no message from the FMU"
+        return "; ".join(_unprefixed(m, c.name) for status, cat, m in msgs if status >= min_status) \
+            or "no message from the FMU"
 
     # -- run --------------------------------------------------------------------------------
     def run(self, *, start_time: float | None = None, stop_time: float | None = None, step_size: float | None = None,
@@ -301,6 +363,7 @@ class Simulation:
         sink = ResultRows(names)
         try:
             outs, ins = self._initialize(exp, values)
+            meta["seeds"] = dict(self.seeds)
             sink.append((exp.t0, *outs, *ins))
             show = progress if progress is not None else (exp.n_steps > 20000 and sys.stderr.isatty())
             wall = self._step_loop(exp, outs, ins, sink, show)
@@ -325,6 +388,9 @@ class Simulation:
         de_start, de_stop, de_step = self.system.default_experiment
         t0 = float(start_time if start_time is not None else (de_start or 0.0))
         t_end = float(stop_time if stop_time is not None else (de_stop if de_stop is not None else 72.0))
+        for what, value in (("start time", t0), ("stop time", t_end)):
+            if not math.isfinite(value):
+                raise CosimError(f"{what} must be a finite number of seconds, got {value:g}")
         h = step_size if step_size is not None else de_step
         if h is None:
             raise CosimError(f"{self.system.source}: no step size: give --step-size or the OSP FixedStepAlgorithm "
@@ -333,8 +399,12 @@ class Simulation:
         if not (h > 0 and math.isfinite(h)):
             raise CosimError(f"step size must be > 0, got {h}")
         if not t_end > t0:
-            raise CosimError(f"stop time ({t_end}) must be after the start time ({t0})")
-        return _Experiment(t0, t_end, h, int(round((t_end - t0) / h)), algorithm)
+            raise CosimError(f"stop time ({t_end:g} s) must be after the start time ({t0:g} s)")
+        n_steps = int(round((t_end - t0) / h))
+        if n_steps < 1:
+            raise CosimError(f"stop time {t_end:g} s is less than one step ({h:g} s) after the start time "
+                             f"({t0:g} s)")
+        return _Experiment(t0, t_end, h, n_steps, algorithm)
 
     def _initialize(self, exp: _Experiment, values: dict) -> tuple[list, list]:
         """Instantiate every component, then initialize them in order: (setupExperiment,)
@@ -377,11 +447,14 @@ class Simulation:
                 stage = "exitInitializationMode"
                 n_before = len(self.logger.by_instance.get(c.name, []))
                 s.exitInitializationMode()
-                errors = [m for st, _, m in self.logger.by_instance.get(c.name, [])[n_before:] if st >= FMI2_ERROR]
-                if errors:
-                    raise _Abort(f"{c.name}: initialization failed: {'; '.join(errors)}")
+                if any(st >= FMI2_ERROR for st, _, _ in self.logger.by_instance.get(c.name, [])[n_before:]):
+                    raise _Abort(f"{c.name}: initialization failed: "
+                                 f"{self._messages(c, n_before, FMI2_ERROR)}")
                 if c.outputs:
                     outs[ci] = (s.getFloat64 if c.fmi3 else s.getReal)([p.vr for p in c.outputs])
+                stage = "reading the seed back"
+                if "seed" in c.variables:
+                    self.seeds[c.name] = self._read_back(c, "seed")
         except _Abort:
             raise
         except CosimError as e:
@@ -471,6 +544,30 @@ class Simulation:
         if self._tmp:
             shutil.rmtree(self._tmp, ignore_errors=True)
             self._tmp = None
+
+
+def _unprefixed(message: str, name: str) -> str:
+    return message[len(name) + 2:] if message.startswith(name + ": ") else message
+
+
+def _open_fmu(path: Path, unzip_dir: Path, where: str):
+    """(extraction folder, model description) of an FMU file; CosimError naming the file when it
+    is not a zip archive or has no (readable) modelDescription.xml."""
+    try:
+        with zipfile.ZipFile(path) as zf:
+            names = set(zf.namelist())
+    except (zipfile.BadZipFile, OSError, ValueError) as e:
+        raise CosimError(f"{where}: {path} is not a readable FMU (zip archive): {e}") from None
+    if "modelDescription.xml" not in names:
+        raise CosimError(f"{where}: {path} has no modelDescription.xml at its root (not an FMU)")
+    try:
+        folder = extract(str(path), unzipdir=str(unzip_dir))
+    except (zipfile.BadZipFile, OSError, ValueError) as e:
+        raise CosimError(f"{where}: {path} is not a readable FMU (zip archive): {e}") from None
+    try:
+        return folder, read_model_description(folder)
+    except Exception as e:  # noqa: BLE001 - fmpy raises plain Exception for an invalid description
+        raise CosimError(f"{where}: {path}: cannot read its modelDescription.xml: {e}") from None
 
 
 def _hot_functions(slave: FMU2Slave) -> dict:
