@@ -18,9 +18,10 @@ def rms_after(t, error, t0: float) -> float:
 
 
 def convergence_time(t, error, threshold: float) -> float:
-    """The first time after which the error stays at or below threshold (NaN if it never does)."""
+    """The first time after which the error stays at or below threshold (NaN if it never does;
+    a NaN error is above every threshold)."""
     t = np.asarray(t)
-    above = np.nonzero(np.asarray(error) > threshold)[0]
+    above = np.nonzero(~(np.asarray(error) <= threshold))[0]      # NaN is never converged
     if above.size == 0:
         return float(t[0])
     if above[-1] == len(t) - 1:

@@ -3,7 +3,7 @@
 ``docs/reliability.md`` lists every bad input and fault tried as a table; :func:`row` reads one
 row by its id, and :func:`check_row` asserts that what a test saw (exit status, stderr) is what
 that row says the user sees: the exit status of its ``exit`` column and every backquoted text of
-its ``what the user sees`` column, in stderr. So the table cannot drift from the code:
+its ``what the user sees`` column, in stderr (or stdout). So the table cannot drift from the code:
 ``test_reliability_table.py`` checks that every row has its test and every such test its row.
 """
 
@@ -49,14 +49,15 @@ def row(rid: str) -> dict:
     return rows()[rid]
 
 
-def check_row(rid: str, code: int | None, err: str) -> None:
-    """Assert the exit status and the stderr texts that row ``rid`` of docs/reliability.md states."""
+def check_row(rid: str, code: int | None, err: str, out: str = "") -> None:
+    """Assert the exit status and the texts that row ``rid`` of docs/reliability.md states (in
+    stderr, or in stdout when given: what the user sees on the terminal)."""
     r = row(rid)
     if r["exit"] not in ("-", ""):
         assert code == int(r["exit"]), f"{rid}: exit status {code}, the table says {r['exit']}\n{err}"
     for fragment in r["fragments"]:
-        assert fragment in err, f"{rid}: {fragment!r} not in stderr:\n{err}"
-    assert "Traceback" not in err, err
+        assert fragment in err or fragment in out, f"{rid}: {fragment!r} not in stderr:\n{err}\nnor stdout:\n{out}"
+    assert "Traceback" not in err and "Traceback" not in out, err
 
 
 def cli(capsys, *args) -> tuple[int, str, str]:

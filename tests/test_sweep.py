@@ -131,7 +131,8 @@ def test_cli_sweep_writes_rows_summary_and_plots(fmu_dir, tmp_path):
     p = _cli("pool", "--seeds", "2", "--grid", "navigator.lambda=0,50", "--workers", "2", "--out", str(tmp_path),
              "--build-dir", str(fmu_dir), "--stop-time", "20", "--no-progress")
     out, err = p.communicate(timeout=180)
-    assert p.returncode == 0, err
+    assert p.returncode == 1, err                 # a sweep with failed runs is not a success
+    assert "2 of 4 runs did not finish ok (0 diverged, 2 failed)" in err
     assert "4 runs, 2 failed" in out and "failed: navigator.lambda=0, seed 1: navigator: initialization failed" in out
     assert len(read_csv(tmp_path / "runs.csv")) == 4 and len(read_csv(tmp_path / "summary.csv")) == 2
     png = (tmp_path / "error_vs_navigator.lambda.png").read_bytes()

@@ -59,7 +59,7 @@ def cmd_sweep(args) -> int:
     for r in sweep.rows:
         if r["status"] != "ok":
             label = ", ".join(f"{k}={r[k]}" for k in keys)
-            print(f"  failed: {label + ', ' if label else ''}seed {r['seed']}: {r['message']}")
+            print(f"  {r['status']}: {label + ', ' if label else ''}seed {r['seed']}: {r['message']}")
     if not args.no_plots and sweep.rows:
         from ..viz.sweep import error_plots
 
@@ -70,6 +70,10 @@ def cmd_sweep(args) -> int:
     if sweep.interrupted:
         print(f"interrupted: {len(sweep.rows)} of {n} runs kept in {sweep.runs_csv}", file=sys.stderr)
         return 130
+    if sweep.n_failed:
+        print(f"error: {sweep.n_failed} of {len(sweep.rows)} runs did not finish ok ({sweep.n_diverged} diverged, "
+              f"{sweep.n_failed - sweep.n_diverged} failed); see {sweep.runs_csv}", file=sys.stderr)
+        return 1
     return 0
 
 

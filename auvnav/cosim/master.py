@@ -14,26 +14,35 @@ Initialization goes component by component in the same order: parameters, then t
 the upstream components' initialized outputs, then exitInitializationMode.
 
 A run (:meth:`Simulation.run`) is three parts: ``_experiment`` (start, stop, step from the call or
-the SSD), ``_initialize`` (instantiate all, then initialize each as above) and ``_step_loop``. Every
-way a run ends early (an FMU call failing, a component refusing its parameters, Ctrl-C) raises
-``_Abort(message)``, and ``run`` hands it to ``_abort``, the one place that frees the instances,
-writes the message to ``meta["error"]`` and raises CosimError with the partial Result.
+the SSD; a stop time that is not finite or less than one step after the start is refused),
+``_initialize`` (instantiate all, then initialize each as above, then each component's
+initialization check, e.g. the Navigator's LMS gain against the stability bound of the step,
+:mod:`auvnav.cosim.checks`) and ``_step_loop``. Every way a run ends early (an FMU call failing, a
+component refusing its parameters, a step check's message, Ctrl-C) raises ``_Abort(message, kind)``,
+and ``run`` hands it to ``_abort``, the one place that frees the instances, writes the message and
+the kind (``failed``, ``diverged``, ``interrupted``, ``stopped``) to ``meta["error"]`` and
+``meta["status"]`` and raises CosimError with the partial Result.
 
 The step loop is the hot path: value references and ctypes argument arrays are built once, each
 component costs one fmi2SetReal, one fmi2DoStep and one fmi2GetReal a step (calls to the C
 functions through a ``ctypes.PyDLL`` view of the FMU's library, without fmpy's per-call wrappers),
-and each communication point goes to a record sink as one tuple ``(t, outputs of each component...,
-inputs of each component...)`` through its ``append`` (:class:`~auvnav.cosim.results.ResultRows`
-keeps them in memory; its ``close(meta)`` flattens them into the Result). Where later needs fit:
+and each recorded communication point goes to a record sink as one tuple ``(t, outputs of each
+component..., inputs of each component...)`` through its ``append``. After each step:
 
-* streaming results to results.csv in blocks: another sink with the same ``append``, ``__len__``
-  and ``close(meta)`` (writing every n records), made in ``run`` instead of ResultRows;
-* stop conditions after each step (a NaN or inf on a connector, an output such as a sonar
-  clearance below 0, SIGINT/SIGTERM): a list of checks ``check(t, outs, ins) -> message | None``
-  run after ``record(...)``, each message raised as ``_Abort`` (SIGINT already arrives as
-  KeyboardInterrupt and ends that way; a SIGTERM handler can raise KeyboardInterrupt too);
-* recording every k-th step: ``record(...)`` under ``if (k + 1) % every == 0`` (or a sink that
-  keeps every k-th record).
+* recording: every ``output_interval``-th communication point (the step stays h);
+* the step checks, a list of ``check(t, outs, ins) -> None | message``
+  (:func:`auvnav.cosim.checks.step_checks`): the stop signals (SIGINT and SIGTERM only set a flag,
+  :class:`~auvnav.cosim.checks.StopSignals`, so Ctrl-C no longer arrives inside an FMU call as a
+  KeyboardInterrupt that the FMU reports as its failure), a NaN or inf on any output connector,
+  the error bounds the system declares (SSD annotation ``org.auvnav.checks``), and one entry per
+  model name registered in ``checks.STEP_CHECKS`` (the place for a collision check on a Sonar's
+  clearance output: one more entry, no change here). A message is a ``str`` or a
+  :class:`~auvnav.cosim.checks.Stop` carrying its kind; the step it fires on is recorded even when
+  it is not an every-k-th one, then ``_Abort`` ends the run.
+
+Sinks (``sink=`` of :meth:`Simulation.run`, a factory ``names -> sink``):
+:class:`~auvnav.cosim.results.ResultRows` keeps the records in memory (the library's default);
+:class:`~auvnav.cosim.results.ResultStream` streams them to results.csv in blocks (the CLI).
 
 FMI 3.0 FMUs (``auvnav build --fmi-version 3``, pythonfmu3) run through fmpy's ``FMU3Slave`` and
 may be mixed with FMI 2.0 ones: ``fmi3InstantiateCoSimulation``, ``fmi3EnterInitializationMode``
@@ -52,6 +61,7 @@ import ctypes
 import difflib
 import math
 import shutil
+import signal
 import sys
 import tempfile
 import time
@@ -63,7 +73,9 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
+from . import checks as _checks
 from . import ssp
+from .checks import StopSignals
 from .fmi import FmuLog
 from .results import Result, ResultRows
 
@@ -83,11 +95,17 @@ _TYPE_ALIAS = {"Float64": "Real", "Float32": "Real", "Int32": "Integer", "Int64"
 
 
 class CosimError(Exception):
-    """A run that could not start or could not finish. ``result`` holds every step completed."""
+    """A run that could not start or could not finish. ``result`` holds every step recorded;
+    ``kind`` is ``failed`` (an FMU call, a refused parameter, bad input), ``diverged`` (a NaN or
+    inf, a runaway estimate), ``interrupted`` (SIGINT or SIGTERM; ``signal`` is its number) or
+    ``stopped`` (another step check's condition)."""
 
-    def __init__(self, message: str, result: Result | None = None):
+    def __init__(self, message: str, result: Result | None = None, kind: str = "failed",
+                 signal: int | None = None):
         super().__init__(message)
         self.result = result
+        self.kind = kind
+        self.signal = signal
 
 
 @dataclass
@@ -204,6 +222,10 @@ class Simulation:
     def load(self) -> None:
         """Resolve, extract and read every FMU; check every connector against its FMU."""
         system = self.system
+        try:
+            _checks.declared_checks(system)         # a bad annotation is reported before any FMU is read
+        except ssp.SspError as e:
+            raise CosimError(str(e)) from None
         order = ssp.topological_order(system)
         self._tmp = tempfile.mkdtemp(prefix="auvnav-run-")
         search = [self.build_dir / FMI3_SUBDIR if self.fmi_version == 3 else self.build_dir] \
@@ -347,39 +369,72 @@ class Simulation:
     # -- run --------------------------------------------------------------------------------
     def run(self, *, start_time: float | None = None, stop_time: float | None = None, step_size: float | None = None,
             algorithm: str = "gauss-seidel", parameters: dict | None = None, seed: int | None = None,
-            progress: bool | None = None) -> Result:
+            progress: bool | None = None, output_interval: int = 1, sink=None, checks=(),
+            signals: StopSignals | None = None) -> Result:
         """Initialize every component, step the system to the stop time, free the instances and
-        return the Result; on failure raise CosimError whose ``result`` keeps every completed step."""
+        return the Result; on failure raise CosimError whose ``result`` keeps every recorded step.
+
+        ``output_interval`` k records every k-th communication point (t0, t0 + k h, ...; the step
+        stays h, the checks run every step). ``sink`` is a factory ``names -> sink`` (default
+        :class:`ResultRows`; :class:`~auvnav.cosim.results.ResultStream` streams to results.csv).
+        ``checks`` are more step checks (:mod:`auvnav.cosim.checks`); ``signals`` a
+        :class:`StopSignals` the caller has installed (default: installed for the run).
+        ``progress``: a progress bar on stderr (None: on a terminal, for runs longer than a few
+        seconds)."""
         exp = self._experiment(start_time, stop_time, step_size, algorithm)
+        every = _output_interval(output_interval)
         if not self.components:
             self.load()
         values = self._parameter_values(parameters or {}, seed)
         comps = self.components
-        names = [f"{c.name}.{p.name}" for c in comps for p in c.outputs]
+        out_names = [[f"{c.name}.{p.name}" for p in c.outputs] for c in comps]
+        names = [n for comp in out_names for n in comp]
         names += [f"{c.name}.{p.name}" for c in comps for p in c.inputs]
         meta = {"system": self.system.name, "algorithm": algorithm, "step_size": exp.h, "start_time": exp.t0,
-                "stop_time": exp.t_end, "seed": seed,
+                "stop_time": exp.t_end, "seed": None if seed is None else check_seed(seed),
+                "output_interval": every, "status": "running",
                 "fmi_versions": {c.name: 3 if c.fmi3 else 2 for c in comps}}
-        sink = ResultRows(names)
-        try:
-            outs, ins = self._initialize(exp, values)
-            meta["seeds"] = dict(self.seeds)
-            sink.append((exp.t0, *outs, *ins))
-            show = progress if progress is not None else (exp.n_steps > 20000 and sys.stderr.isatty())
-            wall = self._step_loop(exp, outs, ins, sink, show)
-        except _Abort as e:
-            raise self._abort(str(e), sink, meta) from None
+        with StopSignals() if signals is None else _nullcontext(signals) as flag:
+            try:
+                stops = _checks.step_checks(self.system, out_names,
+                                            {c.name: c.model_description.modelName for c in comps}, flag)
+            except ssp.SspError as e:
+                raise CosimError(str(e)) from None
+            stops += list(checks)
+            sink = ResultRows(names) if sink is None else sink(names)
+            try:
+                outs, ins = self._initialize(exp, values)
+                meta["seeds"] = dict(self.seeds)
+                if hasattr(sink, "start"):
+                    sink.start(meta)
+                sink.append((exp.t0, *outs, *ins))
+                for check in stops:
+                    message = check(exp.t0, outs, ins)
+                    if message is not None:
+                        raise _Abort.stop(message, len(sink))
+                wall = self._step_loop(exp, outs, ins, sink, _Progress(exp, progress), every, stops)
+            except _Abort as e:
+                raise self._abort(e, sink, meta) from None
         self._free(terminate=True)
+        meta["status"] = "ok"
         meta["wall_time"] = wall
         meta["real_time_factor"] = (exp.t_end - exp.t0) / wall if wall > 0 else float("inf")
+        errors = self.logger.errors()
+        if errors:      # an FMU that logged an error but went on: not echoed so far (FmuLog)
+            meta["fmu_errors"] = errors
+            if self.logger.echo:
+                for m in errors:
+                    print(f"Error: {m}", file=sys.stderr)
         return sink.close(meta)
 
-    def _abort(self, reason: str, sink, meta: dict) -> CosimError:
-        """The one way a run ends early: free every instance, record the reason in the metadata,
-        and give the CosimError (to raise) that carries the partial Result."""
+    def _abort(self, e: _Abort, sink, meta: dict) -> CosimError:
+        """The one way a run ends early: free every instance, record the reason and the kind of
+        stop in the metadata, and give the CosimError (to raise) that carries the partial Result."""
         self._free()
+        reason = str(e)
         meta["error"] = reason
-        return CosimError(reason, sink.close(meta))
+        meta["status"] = e.kind
+        return CosimError(reason, sink.close(meta), kind=e.kind, signal=e.signal)
 
     def _experiment(self, start_time, stop_time, step_size, algorithm) -> _Experiment:
         """Start, stop, step and algorithm from the call, else from the SSD's DefaultExperiment."""
@@ -450,6 +505,12 @@ class Simulation:
                 if any(st >= FMI2_ERROR for st, _, _ in self.logger.by_instance.get(c.name, [])[n_before:]):
                     raise _Abort(f"{c.name}: initialization failed: "
                                  f"{self._messages(c, n_before, FMI2_ERROR)}")
+                stage = "checking its parameters"
+                init_check = _checks.INITIALIZATION_CHECKS.get(c.model_description.modelName)
+                if init_check is not None:
+                    message = init_check(c.name, lambda name, c=c: self._read_back(c, name), exp.h)
+                    if message is not None:
+                        raise _Abort(f"{c.name}: initialization failed: {message}")
                 if c.outputs:
                     outs[ci] = (s.getFloat64 if c.fmi3 else s.getReal)([p.vr for p in c.outputs])
                 stage = "reading the seed back"
@@ -479,19 +540,22 @@ class Simulation:
             ))
         return plan
 
-    def _step_loop(self, exp: _Experiment, outs: list, ins: list, sink, show: bool) -> float:
+    def _step_loop(self, exp: _Experiment, outs: list, ins: list, sink, bar: _Progress, every: int,
+                   stops: list) -> float:
         """Step every component from the start to the stop time, handing ``sink`` one record
-        ``(t, outputs..., inputs...)`` per communication point; the wall time [s] of the loop.
-        A failing FMI call or Ctrl-C raises _Abort (the records so far stay in the sink)."""
+        ``(t, outputs..., inputs...)`` every ``every`` communication points and running every
+        check of ``stops`` after each step; the wall time [s] of the loop. A failing FMI call, a
+        check's message or Ctrl-C raises _Abort (the records so far stay in the sink; a check's
+        step is recorded even when it is not an every-th one)."""
         plan = self._step_plan()
-        t0, h, n_steps, t_end = exp.t0, exp.h, exp.n_steps, exp.t_end
+        t0, h, n_steps = exp.t0, exp.h, exp.n_steps
         record = sink.append
         jacobi = exp.algorithm == "jacobi"
         prev = outs
         wall0 = time.perf_counter()
-        next_report = wall0 + 1.0
         t = t0
         k = 0
+        countdown = every
         try:
             for k in range(n_steps):
                 t = t0 + k * h
@@ -511,21 +575,29 @@ class Simulation:
                         if get_real(inst, out_vr, n_out, out_val) >= FMI2_ERROR:
                             raise _StepFailure(c, "fmi2GetReal", t)
                         outs[ci] = out_val[:]
-                record((t0 + (k + 1) * h, *outs, *ins))
-                if show and (k & 255) == 0 and time.perf_counter() > next_report:
-                    next_report = time.perf_counter() + 1.0
-                    print(f"\r  t = {t:8.2f} / {t_end:g} s ({100.0 * k / n_steps:5.1f} %)", end="", file=sys.stderr)
+                t_next = t0 + (k + 1) * h
+                countdown -= 1
+                if not countdown:
+                    record((t_next, *outs, *ins))
+                    countdown = every
+                for check in stops:
+                    message = check(t_next, outs, ins)
+                    if message is not None:
+                        if countdown != every:
+                            record((t_next, *outs, *ins))
+                        raise _Abort.stop(message, len(sink))
+                if not k & 255:
+                    bar.update(t_next)
         except _StepFailure as e:
             raise _Abort(f"{e.component.name}: {e.call} failed at t = {e.time:.4f} s (step {k + 1} of {n_steps}): "
                          f"{self._messages(e.component)}; results keep the {len(sink)} communication points "
                          "before it") from None
         except KeyboardInterrupt:
             raise _Abort(f"interrupted at t = {t:.4f} s; results keep the {len(sink)} communication points "
-                         "before it") from None
-        wall = time.perf_counter() - wall0
-        if show:
-            print("\r" + " " * 60 + "\r", end="", file=sys.stderr)
-        return wall
+                         "before it", "interrupted", signal.SIGINT) from None
+        finally:
+            bar.close()
+        return time.perf_counter() - wall0
 
     def _free(self, terminate: bool = False) -> None:
         for c in self.components:
@@ -638,7 +710,74 @@ class _Experiment:
 
 
 class _Abort(Exception):
-    """A run ending early; its message is the CosimError's (see Simulation._abort)."""
+    """A run ending early; its message is the CosimError's (see Simulation._abort), ``kind`` is
+    ``failed``, ``diverged``, ``interrupted`` or ``stopped`` and ``signal`` the signal's number."""
+
+    def __init__(self, message: str, kind: str = "failed", signal_number: int | None = None):
+        super().__init__(message)
+        self.kind = kind
+        self.signal = signal_number
+
+    @classmethod
+    def stop(cls, message, n_records: int) -> "_Abort":
+        """The abort for a step check's message (a str or a :class:`~auvnav.cosim.checks.Stop`)."""
+        return cls(f"{message}; results keep the {n_records} communication points up to it",
+                   getattr(message, "kind", "stopped"), getattr(message, "signal", None))
+
+
+def _output_interval(k) -> int:
+    if isinstance(k, bool) or not isinstance(k, int) or k < 1:
+        raise CosimError(f"output interval must be a whole number of steps >= 1, got {k!r}")
+    return k
+
+
+class _nullcontext:
+    def __init__(self, value):
+        self.value = value
+
+    def __enter__(self):
+        return self.value
+
+    def __exit__(self, *exc):
+        return None
+
+
+class _Progress:
+    """A progress bar on stderr, ``[#####.....] t = 123.4 / 600 s (20.6 %), eta 14 s``, redrawn in
+    place at most twice a second. ``enabled`` True draws from the start; None (the default) only
+    on a terminal and only once the run has taken :attr:`AFTER` seconds (short runs show none)."""
+
+    AFTER = 2.0
+    WIDTH = 30
+
+    def __init__(self, exp: _Experiment, enabled: bool | None, stream=None):
+        self.stream = stream or sys.stderr
+        self.t0, self.t_end = exp.t0, exp.t_end
+        self.enabled = enabled if enabled is not None else bool(getattr(self.stream, "isatty", lambda: False)())
+        self.wall0 = time.perf_counter()
+        self.next_draw = self.wall0 + (0.0 if enabled else self.AFTER)
+        self.drawn = False
+
+    def update(self, t: float) -> None:
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        if now < self.next_draw:
+            return
+        self.next_draw = now + 0.5
+        frac = min(1.0, (t - self.t0) / (self.t_end - self.t0))
+        el = now - self.wall0
+        eta = f", eta {el / frac * (1 - frac):.0f} s" if frac > 0 else ""
+        n = int(self.WIDTH * frac)
+        self.stream.write(f"\r  [{'#' * n}{'.' * (self.WIDTH - n)}] t = {t:.1f} / {self.t_end:g} s "
+                          f"({100 * frac:.1f} %){eta}   ")
+        self.stream.flush()
+        self.drawn = True
+
+    def close(self) -> None:
+        if self.drawn:
+            self.stream.write("\r" + " " * (self.WIDTH + 60) + "\r")
+            self.stream.flush()
 
 
 class _StepFailure(Exception):

@@ -135,6 +135,9 @@ class System:
     parameters: dict[str, dict[str, tuple[str, object]]] = field(default_factory=dict)
     default_experiment: tuple[float, float | None, float | None] = (0.0, None, None)
     # where the SSD's relative URIs resolve: the folder, or the .ssp archive
+    #: (type, ssc:Annotation element, file label) of the annotations of the SSD's root, System and
+    #: DefaultExperiment (auvnav.cosim.checks reads type org.auvnav.checks)
+    annotations: list = field(default_factory=list, repr=False, compare=False)
     _base: Path = field(default=None, repr=False, compare=False)
     _archive: Path | None = field(default=None, repr=False, compare=False)
     _extracted: Path | None = field(default=None, repr=False, compare=False)
@@ -501,6 +504,11 @@ def _read_system(path: Path) -> System:
                          f"{other} (line {other_line}) and {conn}; expected at most one")
         fed_by[key] = (conn, line)
         system.connections.append(conn)
+
+    for parent in (root, sys_el, root.find("ssd:DefaultExperiment", NS)):
+        if parent is not None:
+            system.annotations += [(a.get("type"), a, label)
+                                   for a in parent.findall("ssd:Annotations/ssc:Annotation", NS)]
 
     # default experiment, step size from the OSP annotation
     exp = root.find("ssd:DefaultExperiment", NS)

@@ -15,14 +15,16 @@ Outputs (in ``out_dir``):
 
 * ``runs.csv``: one row per run, appended and flushed as each run completes (an interrupted sweep
   keeps what finished), rewritten sorted by (combination, seed) at the end: ``combination``, the
-  grid's parameters, ``seed``, ``status`` (ok / failed), ``rms_after_2_scans`` [ft] (the position
+  grid's parameters, ``seed``, ``status`` (ok / failed / diverged: stopped by a NaN or a runaway
+  estimate, :mod:`auvnav.cosim.checks`), ``rms_after_2_scans`` [ft] (the position
   error of ``navigator.x/y`` against ``vehicle.x/y``, t >= 18 s), ``rms_after_1_scan``,
   ``convergence_time`` [s] (error stays <= 0.3 ft from then on; NaN if never), ``settling_time``
   [s] (the same for the error's 1-s running median, :func:`auvnav.metrics.figures_of_merit`),
   ``final_error`` [ft], ``wall_time`` [s] (the whole task: load, initialization, the run),
   ``cpu_time`` [s] (the task thread's CPU time: wall_time much larger means a busy machine),
   ``message`` (the failure, one line), ``worker`` (host:pid).
-* ``summary.csv``: per combination, ``n_runs``, ``n_ok``, ``n_failed`` and mean / std (sample,
+* ``summary.csv``: per combination, ``n_runs``, ``n_ok``, ``n_failed`` (diverged included),
+  ``n_diverged``, ``n_converged`` and mean / std (sample,
   n - 1) / min / max over the successful seeds of the RMS error, the convergence time and the
   wall time.
 * ``error_vs_<component.variable>.png``: plots of the error against each swept parameter
@@ -52,7 +54,7 @@ __all__ = ["SweepError", "METRICS", "parse_grid", "combinations", "run_one", "ru
 METRICS = ("rms_after_2_scans", "rms_after_1_scan", "convergence_time", "settling_time", "final_error")
 #: summarized over the seeds of a combination
 SUMMARY_FIELDS = ("rms_after_2_scans", "convergence_time", "wall_time")
-STATUS_OK, STATUS_FAILED = "ok", "failed"
+STATUS_OK, STATUS_FAILED, STATUS_DIVERGED = "ok", "failed", "diverged"
 
 
 class SweepError(Exception):
@@ -116,7 +118,8 @@ def run_one(system: str, build_dir: str | None, parameters: dict, seed: int,
                       result["navigator.y"])
         row.update({"status": STATUS_OK, **{m: fig[m] for m in METRICS}, "message": ""})
     except Exception as e:  # noqa: BLE001 - every failure becomes a row
-        row.update({"status": STATUS_FAILED, **{m: math.nan for m in METRICS},
+        status = STATUS_DIVERGED if getattr(e, "kind", None) == "diverged" and _is_cosim(e) else STATUS_FAILED
+        row.update({"status": status, **{m: math.nan for m in METRICS},
                     "message": _one_line(f"{type(e).__name__}: {e}" if not _is_cosim(e) else str(e))})
     row["wall_time"] = time.perf_counter() - t0
     row["cpu_time"] = time.thread_time() - c0
@@ -197,7 +200,7 @@ def summarize(rows: list[dict], grid_keys: Sequence[str]) -> tuple[list[str], li
     """Per combination: counts and mean / std (n - 1) / min / max over its successful seeds of
     the RMS error after two scans, the convergence time and the wall time. NaN values (a run
     that never converged) are left out of their statistic; ``n_converged`` counts the rest."""
-    columns = ["combination", *grid_keys, "n_runs", "n_ok", "n_failed", "n_converged"]
+    columns = ["combination", *grid_keys, "n_runs", "n_ok", "n_failed", "n_diverged", "n_converged"]
     for f in SUMMARY_FIELDS:
         columns += [f"{f}_{s}" for s in ("mean", "std", "min", "max")]
     by_combo: dict[int, list[dict]] = {}
@@ -209,6 +212,7 @@ def summarize(rows: list[dict], grid_keys: Sequence[str]) -> tuple[list[str], li
         ok = [r for r in rs if r["status"] == STATUS_OK]
         s = {"combination": combo, **{k: rs[0][k] for k in grid_keys},
              "n_runs": len(rs), "n_ok": len(ok), "n_failed": len(rs) - len(ok),
+             "n_diverged": sum(1 for r in rs if r["status"] == STATUS_DIVERGED),
              "n_converged": sum(1 for r in ok if not math.isnan(float(r["convergence_time"])))}
         for f in SUMMARY_FIELDS:
             stats = _stats([float(r[f]) for r in ok])
@@ -236,7 +240,12 @@ class Sweep:
 
     @property
     def n_failed(self) -> int:
+        """Runs that did not end ok (failed or diverged)."""
         return sum(1 for r in self.rows if r["status"] != STATUS_OK)
+
+    @property
+    def n_diverged(self) -> int:
+        return sum(1 for r in self.rows if r["status"] == STATUS_DIVERGED)
 
     @property
     def throughput(self) -> float:

@@ -1,0 +1,279 @@
+"""The master's checks: what stops a run (a NaN, a runaway estimate, a signal) and what a component's
+parameters may not be (an LMS gain past the stability bound of the step).
+
+A *step check* is a function ``check(t, outs, ins) -> None | message``, called after every
+communication point (the initial one included) with the time and the master's per-component lists
+of output and input values; a message (a ``str``, or a :class:`Stop` that also says what kind of
+stop it is) ends the run through the master's one abort path, which keeps every recorded row and
+reports the message. An *initialization check* is ``check(component, read, step) -> None |
+message`` for a component whose FMU has a given model name, called after its
+exitInitializationMode with ``read(variable)``, the value the instance holds.
+
+The checks of a run (:func:`step_checks`): the stop signals (:class:`StopSignals`, SIGINT and
+SIGTERM set a flag), a NaN or inf on any output connector (every connected input is one), the
+checks the system declares in its SSD and those :data:`STEP_CHECKS` registers for the model names
+of its FMUs (e.g. a collision check on the Sonar's clearance). Initialization checks:
+:data:`INITIALIZATION_CHECKS` (the Navigator's gain bound, :mod:`auvnav.stability`).
+
+Declared checks: an SSP 1.0 annotation of type ``org.auvnav.checks`` on the SSD's
+DefaultExperiment or System (other engines ignore annotation types they do not know)::
+
+    <ssc:Annotation type="org.auvnav.checks">
+      <auvnav:Checks xmlns:auvnav="urn:auvnav:ssp:checks">
+        <auvnav:ErrorBound estimate="navigator.x navigator.y" truth="vehicle.x vehicle.y" bound="6" unit="ft"/>
+      </auvnav:Checks>
+    </ssc:Annotation>
+
+``ErrorBound``: the distance between the estimate's and the truth's output connectors (one to
+three of each, in the same order) must stay at or below ``bound`` (``unit`` is only reported).
+A system that declares no checks gets :data:`DEFAULT_ERROR_BOUND` when it has the connectors
+(navigator.x/y and vehicle.x/y, the names the run summary reads).
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+import threading
+from dataclasses import dataclass
+
+from lxml import etree
+
+from . import ssp
+
+#: the annotation type and the namespace of its elements
+ANNOTATION_TYPE = "org.auvnav.checks"
+NAMESPACE = "urn:auvnav:ssp:checks"
+
+
+class Stop(str):
+    """A check's message, with the kind of stop: ``diverged`` (a NaN, a runaway estimate),
+    ``interrupted`` (a signal, ``signal`` its number) or ``stopped`` (any other condition)."""
+
+    kind = "stopped"
+    signal: int | None = None
+
+    def __new__(cls, message: str, kind: str = "stopped", signal_number: int | None = None):
+        s = super().__new__(cls, message)
+        s.kind = kind
+        s.signal = signal_number
+        return s
+
+
+# --------------------------------------------------------------------------- declared checks
+@dataclass(frozen=True)
+class ErrorBound:
+    """|estimate - truth| <= bound, each a tuple of ``component.connector`` names."""
+
+    estimate: tuple[str, ...]
+    truth: tuple[str, ...]
+    bound: float
+    unit: str = ""
+    source: str = "that the system declares"
+
+
+#: the bound of a system that declares none: a navigation error past 100 ft is a runaway estimate
+#: in every charted environment of the thesis (the largest, the harbour, is 36 ft across)
+DEFAULT_ERROR_BOUND = ErrorBound(("navigator.x", "navigator.y"), ("vehicle.x", "vehicle.y"), 100.0, "ft",
+                                 "of the master's default (the system declares none)")
+
+
+def declared_checks(system: ssp.System) -> list[ErrorBound]:
+    """The checks of the system's ``org.auvnav.checks`` annotations (SspError naming the line)."""
+    out = []
+    for atype, element, label in system.annotations:
+        if atype != ANNOTATION_TYPE:
+            continue
+        where = f"{label}:{element.sourceline}"
+        children = [c for c in element if isinstance(c.tag, str)]
+        if len(children) != 1 or children[0].tag != f"{{{NAMESPACE}}}Checks":
+            raise ssp.SspError(f"{where}: {ANNOTATION_TYPE}: expected one <auvnav:Checks "
+                               f"xmlns:auvnav=\"{NAMESPACE}\"> element", label, element.sourceline)
+        for c in children[0]:
+            if not isinstance(c.tag, str):
+                continue
+            line = f"{label}:{c.sourceline}"
+            if c.tag != f"{{{NAMESPACE}}}ErrorBound":
+                raise ssp.SspError(f"{line}: {ANNOTATION_TYPE}: unknown check <{etree.QName(c).localname}> "
+                                   "(known: ErrorBound)", label, c.sourceline)
+            names = {}
+            for key in ("estimate", "truth"):
+                names[key] = tuple((c.get(key) or "").split())
+                if not 1 <= len(names[key]) <= 3:
+                    raise ssp.SspError(f"{line}: {ANNOTATION_TYPE}: ErrorBound {key} must name 1 to 3 "
+                                       "connectors 'component.connector'", label, c.sourceline)
+                for name in names[key]:
+                    comp, _, conn = name.partition(".")
+                    if comp not in system.components:
+                        raise ssp.SspError(f"{line}: {ANNOTATION_TYPE}: ErrorBound {key} '{name}': no component "
+                                           f"'{comp}' (components: {', '.join(system.components)})",
+                                           label, c.sourceline)
+                    connector = system.components[comp].connectors.get(conn)
+                    if connector is None or connector.kind != "output":
+                        raise ssp.SspError(f"{line}: {ANNOTATION_TYPE}: ErrorBound {key} '{name}': expected an "
+                                           f"output connector of '{comp}'", label, c.sourceline)
+            if len(names["estimate"]) != len(names["truth"]):
+                raise ssp.SspError(f"{line}: {ANNOTATION_TYPE}: ErrorBound estimate and truth name different "
+                                   "numbers of connectors", label, c.sourceline)
+            try:
+                bound = float(c.get("bound", ""))
+            except ValueError:
+                bound = math.nan
+            if not (bound > 0 and math.isfinite(bound)):
+                raise ssp.SspError(f"{line}: {ANNOTATION_TYPE}: ErrorBound bound must be a number > 0, got "
+                                   f"{c.get('bound')!r}", label, c.sourceline)
+            out.append(ErrorBound(names["estimate"], names["truth"], bound, c.get("unit", "")))
+    return out
+
+
+def _default_checks(system: ssp.System) -> list[ErrorBound]:
+    b = DEFAULT_ERROR_BOUND
+    for name in (*b.estimate, *b.truth):
+        comp, _, conn = name.partition(".")
+        connector = system.components.get(comp) and system.components[comp].connectors.get(conn)
+        if not connector or connector.kind != "output":
+            return []
+    return [b]
+
+
+# --------------------------------------------------------------------------- step checks
+def nonfinite_check(names: list[list[str]]):
+    """Stops at the first NaN or inf among the outputs; ``names[ci][j]`` names output j of
+    component ci. One ``sum`` per component a step: a NaN or inf makes the sum non-finite."""
+
+    def check(t, outs, ins):
+        for vals in outs:
+            s = sum(vals)
+            if s - s != 0.0:                       # NaN or inf (or a finite sum overflowing)
+                for ci, comp_vals in enumerate(outs):
+                    for j, v in enumerate(comp_vals):
+                        if not math.isfinite(v):
+                            return Stop(f"diverged: {names[ci][j]} = {v!r} at t = {t:.4f} s", "diverged")
+        return None
+
+    return check
+
+
+def error_bound_check(bound: ErrorBound, where: dict[str, tuple[int, int]]):
+    """Stops when the estimate is farther from the truth than ``bound.bound``; ``where`` maps a
+    connector name to (component index, output index)."""
+    pairs = [(where[e], where[t]) for e, t in zip(bound.estimate, bound.truth)]
+    limit2 = bound.bound * bound.bound
+    unit = f" {bound.unit}" if bound.unit else ""
+
+    def check(t, outs, ins):
+        d2 = 0.0
+        for (a, b), (c, d) in pairs:
+            x = outs[a][b] - outs[c][d]
+            d2 += x * x
+        if d2 <= limit2:
+            return None
+        return Stop(f"diverged: {', '.join(bound.estimate)} is {math.sqrt(d2):.4g}{unit} from "
+                    f"{', '.join(bound.truth)} at t = {t:.4f} s, past the bound of {bound.bound:g}{unit} "
+                    f"{bound.source}", "diverged")
+
+    return check
+
+
+class StopSignals:
+    """SIGINT and SIGTERM set :attr:`signum` instead of raising in the middle of an FMU call
+    (where Python's KeyboardInterrupt would become an FMU failure); :meth:`check` is the step
+    check that stops the run at the next communication point. A second signal while one is
+    pending raises KeyboardInterrupt (a way out of an FMU call that never returns).
+
+    ``with StopSignals() as flag:`` installs the handlers (main thread only: elsewhere it is a
+    no-op, since only the main thread may set handlers) and restores the previous ones on exit.
+    Nested uses share one flag.
+    """
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+    _active: "StopSignals | None" = None
+
+    def __init__(self):
+        self.signum: int | None = None
+        self._saved: dict = {}
+        self._outer: StopSignals | None = None
+
+    def __enter__(self) -> "StopSignals":
+        if StopSignals._active is not None:
+            self._outer = StopSignals._active
+            return self._outer
+        if threading.current_thread() is threading.main_thread():
+            for s in self.SIGNALS:
+                self._saved[s] = signal.signal(s, self._handle)
+            StopSignals._active = self
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._outer is not None:
+            return
+        for s, handler in self._saved.items():
+            signal.signal(s, handler)
+        if StopSignals._active is self:
+            StopSignals._active = None
+
+    def _handle(self, signum, frame):
+        if self.signum is not None:
+            raise KeyboardInterrupt
+        self.signum = signum
+
+    def check(self, t, outs, ins):
+        if self.signum is None:
+            return None
+        return Stop(f"interrupted at t = {t:.4f} s ({signal.Signals(self.signum).name})", "interrupted",
+                    self.signum)
+
+
+#: model name -> factory(system, component name, output names) -> step check, for checks that
+#: belong to an FMU (a collision check on a Sonar's ``clearance`` output goes here)
+STEP_CHECKS: dict = {}
+
+
+def step_checks(system: ssp.System, names: list[list[str]], model_names: dict[str, str],
+                signals: StopSignals | None = None) -> list:
+    """The step checks of a run (module docstring); ``names[ci]`` are component ci's output
+    connector names ``component.connector``, ``model_names`` maps component to model name."""
+    where = {n: (ci, j) for ci, comp in enumerate(names) for j, n in enumerate(comp)}
+    out = [signals.check] if signals is not None else []
+    out.append(nonfinite_check(names))
+    bounds = declared_checks(system) or _default_checks(system)
+    out += [error_bound_check(b, where) for b in bounds if all(n in where for n in (*b.estimate, *b.truth))]
+    for comp, model in model_names.items():
+        factory = STEP_CHECKS.get(model)
+        if factory is not None:
+            check = factory(system, comp, names)
+            if check is not None:
+                out.append(check)
+    return out
+
+
+# --------------------------------------------------------------------------- initialization checks
+def lms_gain_check(component: str, read, step: float):
+    """The Navigator's gain against :func:`auvnav.stability.lms_gain_limit` for the run's step
+    (velocity-measured mode; mode 1's two-gain loop has no such one-line bound)."""
+    from ..environment import SLOTS, make_primitive
+    from ..stability import NotStated, lms_gain_limit
+
+    if int(read("mode")) != 0:
+        return None
+    mu, lam = float(read("mu")), float(read("lambda"))
+    surfaces = []
+    try:
+        for i in range(1, SLOTS + 1):
+            label = f"map[{i}]"
+            prim = make_primitive(int(read(f"{label}.kind")), *(float(read(f"{label}.{k}")) for k in "abcd"),
+                                  label=label)
+            surfaces.append((label, prim))
+        lim = lms_gain_limit(surfaces, lam, step)
+    except (NotStated, ValueError, KeyError):
+        return None            # no bound to state (the FMU reports a bad map itself)
+    if mu <= lim.limit:
+        return None
+    return (f"mu = {mu:g} is far past the LMS stability bound for the step of {step:g} s: "
+            f"Ts mu max|grad V|^2 = {lim.loop_gain(mu):.3g} (stable below 2, refused above 8); "
+            f"mu <= {lim.limit:.4g} (linear bound {lim.bound:.4g}; max |grad V| = {lim.gradient:.4g} 1/ft "
+            f"on {lim.where}, lambda = {lam:g}; auvnav.stability)")
+
+
+#: model name -> initialization check
+INITIALIZATION_CHECKS = {"Navigator": lms_gain_check}
