@@ -84,7 +84,7 @@ def subprocess_cli(*args, env=None, cwd=None, timeout=300, **kwargs) -> subproce
                           env=e, cwd=cwd or REPO, timeout=timeout, **kwargs)
 
 
-def popen_cli(*args, env=None, cwd=None) -> subprocess.Popen:
+def popen_cli(*args, env=None, cwd=None, **kwargs) -> subprocess.Popen:
     e = dict(os.environ, **(env or {}))
     return subprocess.Popen([sys.executable, "-m", "auvnav", *map(str, args)], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=e, cwd=cwd or REPO)
+                            stderr=subprocess.PIPE, text=True, env=e, cwd=cwd or REPO, **kwargs)

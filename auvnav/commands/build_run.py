@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import argparse
+import signal
 import sys
 from pathlib import Path
 
@@ -13,14 +15,16 @@ def cmd_build(args) -> int:
     """Build the FMUs (FMI 2 into --out, FMI 3 into --out/fmi3) and pack every system with them."""
     from ..cosim import ssp
     from ..cosim.build import build_fmus, fmu_dir
+    from ..cosim.locks import build_lock
 
     version = int(getattr(args, "fmi_version", 2) or 2)
     out = fmu_dir(Path(args.out), version)
-    for name, path in sorted(build_fmus(out, fmi_version=version).items()):
-        print(f"built {path}")
-    folders = sorted(d for d in SYSTEMS_DIR.iterdir() if (d / "SystemStructure.ssd").exists())
-    for folder in folders:
-        print(f"packed {ssp.pack_system(folder, [out], out / f'{folder.name}.ssp')}")
+    with build_lock(out):       # FMUs and .ssp archives: one `auvnav build` at a time per folder
+        for name, path in sorted(build_fmus(out, fmi_version=version).items()):
+            print(f"built {path}")
+        folders = sorted(d for d in SYSTEMS_DIR.iterdir() if (d / "SystemStructure.ssd").exists())
+        for folder in folders:
+            print(f"packed {ssp.pack_system(folder, [out], out / f'{folder.name}.ssp')}")
     if getattr(args, "container", False):
         from ..cosim.container import build_container
 
@@ -55,52 +59,69 @@ def print_summary(result, file=None) -> dict:
                   f"{fig['smoothed_track_distance_rms']:.3f} ft", file=file)
     m = result.meta
     if "wall_time" in m:
-        print(f"  wall time {m['wall_time']:.2f} s for {t[-1] - t[0]:g} s simulated "
-              f"({len(t) - 1} steps of {m['step_size']:g} s): real-time factor {m['real_time_factor']:.0f}x",
+        steps = int(round((m["stop_time"] - m["start_time"]) / m["step_size"]))
+        print(f"  wall time {m['wall_time']:.2f} s for {m['stop_time'] - m['start_time']:g} s simulated "
+              f"({steps} steps of {m['step_size']:g} s): real-time factor {m['real_time_factor']:.0f}x",
               file=file)
     return fig
 
 
 def cmd_run(args) -> int:
+    """Run a system, streaming results.csv/results.json into --out (locked for the run), then
+    the summary and the plots. Exit 1 on failure or divergence, 128 + N on signal N."""
     from ..cosim import ssp
-    from ..cosim.build import ensure_fmus
+    from ..cosim.build import ensure_fmus, fmu_dir
+    from ..cosim.checks import StopSignals
+    from ..cosim.locks import output_lock
     from ..cosim.master import CosimError, simulate_system
+    from ..cosim.results import RESULTS_CSV, RESULTS_JSON, update_json
 
     path = system_path(args.system)
     system = ssp.read_system(path)
     out = Path(args.out) if args.out else Path("out") / system.name
     build_dir = Path(args.build_dir)
     version = int(getattr(args, "fmi_version", 2) or 2)
-    if path.suffix != ".ssp":
-        from ..cosim.build import fmu_dir
-
-        ensure_fmus(fmu_dir(build_dir, version), fmi_version=version)
     overrides = parse_set(args.set)
-    print(f"running {system.name} ({path}) with {args.algorithm}"
-          + (f", seed {args.seed}" if args.seed is not None else ""), flush=True)
-    try:
-        result = simulate_system(system, build_dir=build_dir, algorithm=args.algorithm, stop_time=args.stop_time,
-                                 step_size=args.step_size, parameters=overrides, seed=args.seed,
-                                 fmi_version=version)
-    except CosimError as e:
-        if e.result is not None and len(e.result):
-            csv = e.result.to_csv(out / "results.csv")
-            print(f"error: {e}\n(partial results up to t = {e.result.time[-1]:g} s written to {csv})", file=sys.stderr)
-        else:
-            print(f"error: {e}", file=sys.stderr)
-        return 1
-    print(f"wrote {result.to_csv(out / 'results.csv')}")
-    print_summary(result)
-    if not args.no_plots:
-        from ..viz import run_figures
+    every = getattr(args, "output_interval", 1)
+    if every < 1:
+        raise UsageError(f"--output-interval must be a whole number of steps >= 1, got {every}")
+    # SIGINT/SIGTERM stop the run at its next step; the --out folder is made, checked and locked
+    # before anything is built or run
+    with StopSignals() as signals, output_lock(out):
+        if path.suffix != ".ssp":
+            ensure_fmus(fmu_dir(build_dir, version), fmi_version=version)
+        print(f"running {system.name} ({path}) with {args.algorithm}"
+              + (f", seed {args.seed}" if args.seed is not None else ""), flush=True)
+        try:
+            result = simulate_system(system, build_dir=build_dir, algorithm=args.algorithm, stop_time=args.stop_time,
+                                     step_size=args.step_size, parameters=overrides, seed=args.seed,
+                                     fmi_version=version, out_dir=out, output_interval=every,
+                                     record=getattr(args, "record", None) or (), signals=signals,
+                                     progress=getattr(args, "progress", None))
+        except CosimError as e:
+            r = e.result
+            kept = f"\n(results up to t = {r.time[-1]:g} s kept in {out / RESULTS_CSV})" if r is not None and len(r) \
+                else ""
+            print(("" if e.kind == "interrupted" else "error: ") + f"{e}{kept}", file=sys.stderr)
+            return 128 + e.signal if e.kind == "interrupted" and e.signal else 1
+        print(f"wrote {out / RESULTS_CSV} ({len(result)} rows) and {out / RESULTS_JSON}")
+        fig = print_summary(result)
+        if fig:
+            update_json(out / RESULTS_JSON, figures=fig)
+        if signals.signum is None and not args.no_plots:
+            from ..viz import run_figures
 
-        params = run_parameters(system, overrides)
-        if args.seed is not None:
-            for comp in params.values():
-                if "seed" in comp:
-                    comp["seed"] = args.seed
-        for p in run_figures(result, params, out, system.name):
-            print(f"wrote {p}")
+            params = run_parameters(system, overrides)
+            if args.seed is not None:
+                for comp in params.values():
+                    if "seed" in comp:
+                        comp["seed"] = args.seed
+            for p in run_figures(result, params, out, system.name):
+                print(f"wrote {p}")
+        if signals.signum is not None:
+            print(f"interrupted after the run ({signal.Signals(signals.signum).name}): results complete, "
+                  "plots not drawn", file=sys.stderr)
+            return 128 + signals.signum
     return 0
 
 
@@ -126,4 +147,11 @@ def register(sub) -> None:
     r.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
                    help="run a system folder with the FMI 3.0 FMUs of BUILD_DIR/fmi3/ (built as needed); default 2")
     r.add_argument("--no-plots", action="store_true", help="write results.csv only")
+    r.add_argument("--output-interval", type=int, default=1, metavar="K",
+                   help="record every K-th step (the step stays the system's; default 1: every step)")
+    r.add_argument("--record", action="append", metavar="COMPONENT.VARIABLE",
+                   help="also record an FMU output the system does not connect (repeatable), "
+                        "e.g. vehicle.rpm_applied")
+    r.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="progress bar on stderr (default: on a terminal, for runs longer than a few seconds)")
     r.set_defaults(func=cmd_run)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import signal
 import sys
 from pathlib import Path
 
@@ -68,8 +69,9 @@ def cmd_sweep(args) -> int:
     print(f"  {len(sweep.rows)} runs in {sweep.wall_time:.1f} s on {sweep.workers} worker(s) "
           f"({sweep.throughput:.2f} runs/s; cluster start {sweep.startup_time:.1f} s)")
     if sweep.interrupted:
-        print(f"interrupted: {len(sweep.rows)} of {n} runs kept in {sweep.runs_csv}", file=sys.stderr)
-        return 130
+        name = signal.Signals(sweep.signal).name if sweep.signal else "SIGINT"
+        print(f"interrupted ({name}): {len(sweep.rows)} of {n} runs kept in {sweep.runs_csv}", file=sys.stderr)
+        return 128 + (sweep.signal or signal.SIGINT)
     if sweep.n_failed:
         print(f"error: {sweep.n_failed} of {len(sweep.rows)} runs did not finish ok ({sweep.n_diverged} diverged, "
               f"{sweep.n_failed - sweep.n_diverged} failed); see {sweep.runs_csv}", file=sys.stderr)

@@ -48,6 +48,7 @@ import zipfile
 from pathlib import Path
 from typing import Iterable, Mapping
 
+from .locks import locked_build_folder
 from .paths import CORE_DIR, DEFAULT_BUILD_DIR, FMUS_DIR
 
 __all__ = [
@@ -304,6 +305,7 @@ def _tail(text: str, lines: int = 40) -> str:
     return "\n".join(text.strip().splitlines()[-lines:])
 
 
+@locked_build_folder          # one build at a time per folder; a second waits (auvnav.cosim.locks)
 def build_fmus(out_dir: Path | str = DEFAULT_BUILD_DIR, names: Iterable[str] | None = None, *,
                fmus_dir: Path | str | None = None,
                core_dir: Path | str | None = None, fmi_version: int = 2) -> dict[str, Path]:
@@ -393,6 +395,7 @@ def _write_build_info(out_dir: Path, digest: str, built: Mapping[str, Path], **e
     os.replace(tmp, info_file)
 
 
+@locked_build_folder          # the check and the build under one lock: a second run waits, then finds them
 def ensure_fmus(out_dir: Path | str = DEFAULT_BUILD_DIR, *, fmus_dir: Path | str | None = None,
                 core_dir: Path | str | None = None, fmi_version: int = 2) -> dict[str, Path]:
     """Return ``{name: FMU path}`` for every slave, building only what is needed.

@@ -77,7 +77,8 @@ from . import checks as _checks
 from . import ssp
 from .checks import StopSignals
 from .fmi import FmuLog
-from .results import Result, ResultRows
+from .locks import output_lock
+from .results import Result, ResultRows, ResultStream
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
 FMI2_ERROR = 3
@@ -219,8 +220,10 @@ class Simulation:
         self.seeds: dict[str, int] = {}
 
     # -- set-up -----------------------------------------------------------------------------
-    def load(self) -> None:
-        """Resolve, extract and read every FMU; check every connector against its FMU."""
+    def load(self, record=()) -> None:
+        """Resolve, extract and read every FMU; check every connector against its FMU.
+        ``record``: more outputs to record, "component.variable" (an FMU output that the SSD
+        does not declare as a connector, e.g. the vehicle's rpm_applied)."""
         system = self.system
         try:
             _checks.declared_checks(system)         # a bad annotation is reported before any FMU is read
@@ -269,6 +272,22 @@ class Simulation:
                                      "this master couples Real connectors only")
                 if v.causality == "output":
                     c.outputs.append(port)
+        by_name = {c.name: c for c in self.components}
+        for item in record or ():
+            comp_name, _, var = str(item).partition(".")
+            c = by_name.get(comp_name)
+            if c is None or not var:
+                raise CosimError(f"record {item}: expected component.variable with a component of "
+                                 f"{system.name} ({', '.join(by_name)})")
+            v = c.variables.get(var)
+            if v is None:
+                close = difflib.get_close_matches(var, c.variables, n=3)
+                hint = f"; did you mean {', '.join(close)}?" if close else ""
+                raise CosimError(f"record {item}: {c.fmu_path.name} has no variable '{var}'{hint}")
+            if v.causality != "output" or v.type not in REAL_TYPES:
+                raise CosimError(f"record {item}: is a {v.type} {v.causality}; only Real outputs can be recorded")
+            if var not in [p.name for p in c.outputs]:
+                c.outputs.append(_Port(var, v.valueReference, v.type, v.causality))
         for c in self.components:
             for conn_name in system.components[c.name].connectors:
                 v = c.variables[conn_name]
@@ -787,23 +806,33 @@ class _StepFailure(Exception):
 
 def simulate_system(system, *, build_dir="build", algorithm="gauss-seidel", start_time=None, stop_time=None,
                     step_size=None, parameters=None, seed=None, progress=None, echo_log=True,
-                    fmi_version: int = 2) -> Result:
+                    fmi_version: int = 2, out_dir=None, output_interval: int = 1, record=(), sink=None,
+                    checks=(), signals=None) -> Result:
     """Run an SSP system (folder, .ssd or .ssp) and return its :class:`Result`.
 
     ``parameters`` maps "component.variable" to a value (applied after the SSD's bindings),
     ``seed`` sets every component's ``seed`` parameter. ``fmi_version=3`` takes the FMUs of a
-    system folder from ``<build_dir>/fmi3/`` (``auvnav build --fmi-version 3``). On failure raises
-    CosimError whose ``result`` holds every communication point completed.
+    system folder from ``<build_dir>/fmi3/`` (``auvnav build --fmi-version 3``). ``out_dir``:
+    stream results.csv and results.json into that folder as the run goes
+    (:class:`~auvnav.cosim.results.ResultStream`, holding its lock, :func:`~auvnav.cosim.locks.output_lock`).
+    ``output_interval`` k records every k-th step; ``record`` names more FMU outputs to record
+    ("component.variable"); ``sink``, ``checks`` and ``signals`` as for :meth:`Simulation.run`.
+    On failure raises CosimError whose ``result`` holds every communication point recorded.
     """
     if not isinstance(system, ssp.System):
         try:
             system = ssp.read_system(system)
         except ssp.SspError as e:
             raise CosimError(str(e)) from None
-    sim = Simulation(system, build_dir=build_dir, echo_log=echo_log, fmi_version=fmi_version)
-    try:
-        sim.load()
-        return sim.run(start_time=start_time, stop_time=stop_time, step_size=step_size, algorithm=algorithm,
-                       parameters=parameters, seed=seed, progress=progress)
-    finally:
-        sim.close()
+    with StopSignals() if signals is None else _nullcontext(signals) as flag:
+        with output_lock(out_dir) if out_dir is not None else _nullcontext(None):
+            if out_dir is not None and sink is None:
+                sink = lambda names: ResultStream(out_dir, names)  # noqa: E731
+            sim = Simulation(system, build_dir=build_dir, echo_log=echo_log, fmi_version=fmi_version)
+            try:
+                sim.load(record=record)
+                return sim.run(start_time=start_time, stop_time=stop_time, step_size=step_size, algorithm=algorithm,
+                               parameters=parameters, seed=seed, progress=progress,
+                               output_interval=output_interval, sink=sink, checks=checks, signals=flag)
+            finally:
+                sim.close()

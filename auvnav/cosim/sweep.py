@@ -40,8 +40,10 @@ import csv
 import itertools
 import math
 import os
+import signal
 import socket
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -237,6 +239,7 @@ class Sweep:
     startup_time: float            # cluster start (or connection) and the workers' imports [s]
     interrupted: bool = False
     meta: dict = field(default_factory=dict)
+    signal: int | None = None      # the signal that interrupted it (SIGINT, SIGTERM)
 
     @property
     def n_failed(self) -> int:
@@ -311,10 +314,18 @@ def _start_cluster(workers: int):
     from distributed import Client, LocalCluster
 
     # no dashboard; the scheduler's HTTP server (health, metrics) on a free port, not 8787, which
-    # another cluster on the machine may hold
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           dashboard_address=None, scheduler_kwargs={"dashboard_address": ":0"},
-                           silence_logs=logging.ERROR)
+    # another cluster on the machine may hold. The worker processes start with SIGINT ignored
+    # (inherited): Ctrl-C reaches the whole process group, and only the sweep itself should
+    # answer it (by closing the cluster), not every worker with its own traceback.
+    main = threading.current_thread() is threading.main_thread()
+    saved = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+    try:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None, scheduler_kwargs={"dashboard_address": ":0"},
+                               silence_logs=logging.ERROR)
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, saved)
     return cluster, Client(cluster)
 
 
@@ -374,9 +385,11 @@ def run_sweep(system, *, seeds: Iterable[int], grid: Mapping[str, Sequence] | No
 
     rows: list[dict] = []
     interrupted = False
+    received: list[int] = []
     bar = _Progress(len(tasks), enabled=True if progress is None else progress)
     t0 = time.perf_counter()
     futures = []
+    saved = _interrupt_on(received)
     try:
         futures = [client.submit(run_one, system, build, combo, seed, stop_time, ci, pure=False,
                                  key=f"auvnav-run-{ci}-{seed}-{os.getpid()}-{time.time_ns()}")
@@ -403,16 +416,50 @@ def run_sweep(system, *, seeds: Iterable[int], grid: Mapping[str, Sequence] | No
         wall = time.perf_counter() - t0
         bar.close()
         writer.close()
-        try:
-            client.close()
-            if cluster is not None:
-                cluster.close()
-        except Exception:  # noqa: BLE001 - shutting down after an interrupt
-            pass
+        _quiet_shutdown(client, cluster)
+        for sig, handler in saved.items():
+            signal.signal(sig, handler)
 
     rows.sort(key=lambda r: (int(r["combination"]), int(r["seed"])))
     _write_csv(runs_csv, columns, rows)
     s_columns, summary = summarize(rows, keys)
     _write_csv(summary_csv, s_columns, summary)
     return Sweep(grid, seeds, rows, summary, runs_csv, summary_csv, n_workers, wall, startup, interrupted,
-                 {"system": system, "build_dir": build, "stop_time": stop_time, "scheduler": scheduler})
+                 {"system": system, "build_dir": build, "stop_time": stop_time, "scheduler": scheduler},
+                 received[0] if received else (signal.SIGINT if interrupted else None))
+
+
+def _interrupt_on(received: list) -> dict:
+    """SIGINT and SIGTERM raise KeyboardInterrupt in the sweep's main thread (noting the signal
+    in ``received``), so a SIGTERM also ends the sweep through its interrupt path (rows kept,
+    summary written, cluster closed). The previous handlers, to restore; {} off the main thread."""
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+
+    def handler(signum, frame):
+        if not received:
+            received.append(signum)
+            raise KeyboardInterrupt
+
+    return {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+
+
+def _quiet_shutdown(client, cluster) -> None:
+    """Close the client and the cluster; what Dask logs while it cancels running tasks and
+    stops its workers (tracebacks of the cancelled tasks, "removing worker" warnings) is not the
+    user's business after an interrupt, so its loggers are silenced for the shutdown."""
+    import logging
+
+    loggers = [logging.getLogger(n) for n in ("distributed", "tornado", "asyncio")]
+    levels = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.setLevel(logging.CRITICAL + 1)
+    try:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    except Exception:  # noqa: BLE001 - shutting down after an interrupt
+        pass
+    finally:
+        for lg, level in zip(loggers, levels):
+            lg.setLevel(level)
