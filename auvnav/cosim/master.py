@@ -60,6 +60,8 @@ from __future__ import annotations
 import ctypes
 import difflib
 import math
+import os
+import re
 import shutil
 import signal
 import sys
@@ -230,7 +232,7 @@ class Simulation:
         except ssp.SspError as e:
             raise CosimError(str(e)) from None
         order = ssp.topological_order(system)
-        self._tmp = tempfile.mkdtemp(prefix="auvnav-run-")
+        self._tmp = tempfile.mkdtemp(prefix="auvnav-run-", dir=extraction_root())
         search = [self.build_dir / FMI3_SUBDIR if self.fmi_version == 3 else self.build_dir] \
             if self.build_dir else []
         index = {}
@@ -635,6 +637,31 @@ class Simulation:
         if self._tmp:
             shutil.rmtree(self._tmp, ignore_errors=True)
             self._tmp = None
+
+
+#: path characters that reach pythonfmu intact through the resource URI fmpy makes (see extraction_root)
+_URI_SAFE = re.compile(r"[A-Za-z0-9/._+~ -]*")
+
+
+def extraction_root() -> str:
+    """The folder the FMUs of a run are extracted under: the temporary folder (TMPDIR), unless
+    its path holds a character pythonfmu cannot take.
+
+    Why: fmpy passes fmi2Instantiate the extracted resources/ folder as a file: URI, percent-
+    encoding a non-ASCII letter, ``%`` or ``#`` in its path; pythonfmu 0.7 turns the URI back into a
+    path without decoding it and crashes (a segfault inside fmi2Instantiate, no message) on such a
+    path (spaces pass; measured with fmpy 0.3.32). So when TMPDIR's path holds anything beyond
+    ASCII letters, digits, spaces and ``/._+~-``, the master extracts under the first of /tmp,
+    /var/tmp, /dev/shm that exists, is writable and is plain; CosimError if none is.
+    """
+    default = tempfile.gettempdir()
+    for folder in (default, "/tmp", "/var/tmp", "/dev/shm"):
+        path = os.path.abspath(folder)
+        if _URI_SAFE.fullmatch(path) and os.path.isdir(path) and os.access(path, os.W_OK | os.X_OK):
+            return path
+    raise CosimError(f"the temporary folder {default} has a character that pythonfmu cannot take in an "
+                     f"FMU's resource path (a non-ASCII letter, '%' or '#'), and neither /tmp nor /var/tmp "
+                     f"can be used instead: set TMPDIR to a writable folder of plain ASCII letters")
 
 
 def _unprefixed(message: str, name: str) -> str:

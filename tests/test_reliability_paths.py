@@ -1,0 +1,45 @@
+"""Paths with spaces, non-ASCII letters, '%' and '#' (docs/reliability.md): TMPDIR (where the FMUs
+are extracted), --out, --build-dir and the system's own folder. Child processes: TMPDIR is read
+once per process."""
+
+import shutil
+
+import numpy as np
+import pytest
+
+from auvnav.cosim.master import simulate_system
+from auvnav.cosim.results import Result
+from reliability import POOL, check_row, subprocess_cli
+
+WEIRD = ["with space", "with ü", "with %41", "with #1"]
+
+
+@pytest.fixture(scope="module")
+def reference(fmu_dir):
+    return simulate_system(POOL, build_dir=fmu_dir, stop_time=2.0, echo_log=False)
+
+
+@pytest.mark.parametrize("name", WEIRD)
+def test_tmpdir_with_any_letters(fmu_dir, tmp_path, reference, name):
+    tmp = tmp_path / name
+    tmp.mkdir()
+    p = subprocess_cli("run", POOL, "--build-dir", fmu_dir, "--out", tmp_path / "out", "--no-plots",
+                       "--stop-time", "2", env={"TMPDIR": str(tmp)})
+    check_row("3.1", p.returncode, p.stderr)
+    r = Result.read_csv(tmp_path / "out" / "results.csv")
+    assert np.array_equal(r["navigator.x"], reference["navigator.x"])
+    assert list(tmp.iterdir()) == []                 # nothing left behind in it either
+
+
+def test_out_build_dir_system_and_tmpdir_all_with_odd_letters(tmp_path, reference):
+    odd = tmp_path / "ü %23 #x"
+    tmp, system = odd / "tmp ü%#", odd / "systems ü%#" / "pool"
+    tmp.mkdir(parents=True)
+    shutil.copytree(POOL, system)
+    p = subprocess_cli("run", system, "--build-dir", odd / "build ü%#", "--out", odd / "out ü%#", "--stop-time", "2",
+                       env={"TMPDIR": str(tmp)})
+    check_row("3.2", p.returncode, p.stderr)
+    r = Result.read_csv(odd / "out ü%#" / "results.csv")
+    assert np.array_equal(r["navigator.x"], reference["navigator.x"])
+    assert (odd / "out ü%#" / "track.png").stat().st_size > 10000
+    assert list(tmp.iterdir()) == []
