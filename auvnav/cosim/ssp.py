@@ -237,27 +237,88 @@ class _Folder:
         return p.read_bytes() if p.is_file() else None
 
 
+#: Limits on a packed .ssp, checked on the archive's directory before anything is unpacked (and
+#: the sizes again while members are read, in streaming): the number of members, their total
+#: uncompressed size, the compression ratio of any member larger than ``ratio_above`` bytes, and
+#: the size of an XML document (SSD, SSV) read into memory. Generous for real systems (ours: 12
+#: members, 3 MB, FMUs stored, XML at 5-10:1); a zip bomb is at 1000:1.
+LIMITS = {"members": 10_000, "total_bytes": 2 << 30, "ratio": 100, "ratio_above": 1 << 20,
+          "xml_bytes": 64 << 20}
+_CHUNK = 1 << 20
+
+
+def _inside(name: str) -> str | None:
+    """A member or source path normalized inside the archive, None if it points outside."""
+    norm = posixpath.normpath(name.replace("\\", "/"))
+    if posixpath.isabs(norm) or norm == ".." or norm.startswith("../") or (len(norm) > 1 and norm[1] == ":"):
+        return None
+    return norm
+
+
 class _Archive:
-    """Reads files from inside a .ssp zip archive."""
+    """Reads files from inside a .ssp zip archive, within :data:`LIMITS`."""
 
     def __init__(self, path: Path):
         self.path = path
         try:
             with zipfile.ZipFile(path) as zf:
-                self.entries = {posixpath.normpath(i.filename): i.filename
-                                for i in zf.infolist() if not i.is_dir()}
-        except (zipfile.BadZipFile, OSError) as e:
+                infos = [i for i in zf.infolist() if not i.is_dir()]
+        except (zipfile.BadZipFile, OSError, ValueError) as e:
             raise _error(str(path), None, f"not a readable .ssp (zip) archive: {e}") from None
+        label = str(path)
+        if len(infos) > LIMITS["members"]:
+            raise _error(label, None, f"{len(infos)} members, more than the limit of {LIMITS['members']} "
+                         "(auvnav.cosim.ssp.LIMITS)")
+        total = 0
+        self.entries: dict[str, zipfile.ZipInfo] = {}
+        for i in infos:
+            norm = _inside(i.filename)
+            if norm is None:
+                raise _error(label, None, f"member {i.filename!r} points outside the archive")
+            if i.file_size > LIMITS["ratio_above"] and i.file_size > LIMITS["ratio"] * max(i.compress_size, 1):
+                raise _error(label, None, f"member {i.filename!r} is compressed "
+                             f"{i.file_size / max(i.compress_size, 1):.0f}:1 ({i.file_size} bytes in "
+                             f"{i.compress_size}), more than the limit of {LIMITS['ratio']}:1 for members over "
+                             f"{LIMITS['ratio_above']} bytes (auvnav.cosim.ssp.LIMITS)")
+            total += i.file_size
+            self.entries[norm] = i
+        if total > LIMITS["total_bytes"]:
+            raise _error(label, None, f"{total} bytes uncompressed, more than the limit of {LIMITS['total_bytes']} "
+                         "bytes (auvnav.cosim.ssp.LIMITS)")
 
     def label(self, rel: str) -> str:
         return f"{self.path}!/{rel}"
 
     def read(self, rel: str) -> bytes | None:
-        name = self.entries.get(posixpath.normpath(rel))
-        if name is None:
+        """An XML member's bytes (at most LIMITS["xml_bytes"]), None if there is none."""
+        info = self.entries.get(posixpath.normpath(rel))
+        if info is None:
             return None
-        with zipfile.ZipFile(self.path) as zf:
-            return zf.read(name)
+        limit = LIMITS["xml_bytes"]
+        if info.file_size > limit:
+            raise _error(self.label(rel), None, f"{info.file_size} bytes, more than the limit of {limit} bytes "
+                         "for an XML document (auvnav.cosim.ssp.LIMITS)")
+        out = io.BytesIO()
+        self.copy(info, out, limit)
+        return out.getvalue()
+
+    def copy(self, info: zipfile.ZipInfo, dst, limit: int) -> int:
+        """Stream one member into the file object ``dst`` in chunks; SspError when it is corrupt
+        or yields more than its declared size or ``limit``. The bytes copied."""
+        n = 0
+        try:
+            with zipfile.ZipFile(self.path) as zf, zf.open(info) as src:
+                while True:
+                    chunk = src.read(_CHUNK)
+                    if not chunk:
+                        break
+                    n += len(chunk)
+                    if n > min(info.file_size, limit):
+                        raise _error(self.label(info.filename), None, "holds more than its declared size")
+                    dst.write(chunk)
+        except (zipfile.BadZipFile, OSError, EOFError, ValueError, NotImplementedError) as e:
+            raise _error(self.label(info.filename), None, f"cannot extract it: {e}") from None
+        return n
 
 
 def _uri_path(uri: str) -> str | None:
@@ -423,6 +484,11 @@ def _read_system(path: Path) -> System:
             raise _error(label, el.sourceline, f"component {name!r} has type {ctype!r}; expected "
                          "application/x-fmu-sharedlibrary (an FMU)")
         comp = Component(name=name, source=el.get("source"))
+        if archive is not None:
+            rel = _uri_path(comp.source or "")
+            if rel is not None and _inside(rel) is None:
+                raise _error(label, el.sourceline, f"component {name!r}: source {comp.source!r} points outside "
+                             "the archive; a packed .ssp must hold its FMUs")
         for c in el.findall("ssd:Connectors/ssd:Connector", NS):
             cname = c.get("name")
             typed = next(iter(t for t in c if etree.QName(t).namespace == NS["ssc"]), None)
@@ -535,14 +601,22 @@ def _read_system(path: Path) -> System:
 
 
 def _extract(system: System) -> Path:
+    """Unpack a packed system once (into a temporary folder removed with the System), member by
+    member in streaming, within :data:`LIMITS` (checked again on the bytes as they come)."""
     if system._extracted is None:
+        arc = _Archive(system._archive)
         tmp = Path(tempfile.mkdtemp(prefix=f"auvnav-ssp-{system.name}-"))
         weakref.finalize(system, shutil.rmtree, tmp, True)
-        try:
-            with zipfile.ZipFile(system._archive) as zf:
-                zf.extractall(tmp)
-        except (zipfile.BadZipFile, OSError) as e:
-            raise _error(str(system._archive), None, f"cannot extract archive: {e}") from None
+        left = LIMITS["total_bytes"]
+        for norm, info in arc.entries.items():
+            target = tmp / norm
+            try:
+                target.parent.mkdir(parents=True, exist_ok=True)
+                with open(target, "wb") as f:
+                    left -= arc.copy(info, f, left)
+            except OSError as e:
+                raise _error(str(system._archive), None, f"cannot unpack {info.filename!r}: {e.strerror or e}") \
+                    from None
         system._extracted = tmp
     return system._extracted
 
@@ -558,9 +632,15 @@ def resolve_fmu(system: System, component_name: str, search_dirs=()) -> Path:
         raise _error(str(system.source), None, f"component {component_name!r}: source "
                      f"{comp.source!r} is not a relative path or file: URI")
     tried: list[Path] = []
-    base = _extract(system) if system._archive is not None else system._base
-    tried.append(base / rel)
-    tried += [Path(d) / posixpath.basename(rel) for d in search_dirs]
+    if system._archive is not None:        # only the archive's own FMUs
+        inside = _inside(rel)
+        if inside is None:
+            raise _error(str(system.source), None, f"component {component_name!r}: source {comp.source!r} "
+                         "points outside the archive; a packed .ssp must hold its FMUs")
+        tried.append(_extract(system) / inside)
+    else:
+        tried.append(system._base / rel)
+        tried += [Path(d) / posixpath.basename(rel) for d in search_dirs]
     for p in tried:
         if p.is_file():
             return p
