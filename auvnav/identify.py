@@ -43,6 +43,34 @@ class ArxFit:
     ts: float
     samples: int
     history: tuple = ()      # (a, b) after each update (Fig. A.2's parameter trajectories)
+    condition: float = 1.0   # of the regressors' normalized information matrix (:func:`excitation`)
+
+    @property
+    def excited(self) -> bool:
+        """Whether the run excited the channel enough to identify it (:data:`EXCITATION_LIMIT`)."""
+        return self.condition <= EXCITATION_LIMIT
+
+
+#: largest condition number of the normalized information matrix at which a channel counts as
+#: excited. Measured: the pool's speed channel (constant rpm at nearly the steady speed: the
+#: regressors almost proportional) 2.8e9, where RLS reports a1 = 338 (true 0.5084); the same run
+#: from rest 292, its heading channel (rudder steps) 124.
+EXCITATION_LIMIT = 1e6
+
+
+def excitation(y, u_prev) -> float:
+    """The condition number of the RLS regressors phi = [-y[t-1], u_prev[t]] (t = 1..n-1): of
+    sum phi phi', each regressor scaled to unit norm first (so units do not count), i.e. of
+    [[1, c], [c, 1]] with c their cosine: (1 + |c|) / (1 - |c|); inf when they are proportional
+    or one is all zero. Large means the data cannot tell a from b: the input did not excite it."""
+    p0 = [-float(v) for v in y[:-1]]
+    p1 = [float(v) for v in u_prev[1:]]
+    r00 = math.fsum(v * v for v in p0)
+    r11 = math.fsum(v * v for v in p1)
+    if r00 == 0.0 or r11 == 0.0:
+        return math.inf
+    c = abs(math.fsum(a * b for a, b in zip(p0, p1))) / math.sqrt(r00 * r11)
+    return math.inf if c >= 1.0 else (1.0 + c) / (1.0 - c)
 
 
 def rls_arx1(y, u_prev, p0: float = P0, keep_history: bool = False):
@@ -89,9 +117,14 @@ def d2c_first_order(a: float, b: float, ts: float, channel: str = "channel") -> 
 
 
 def fit_channel(y, u_prev, ts: float, channel: str = "channel", keep_history: bool = False) -> ArxFit:
+    """The RLS fit of one channel; a channel the data did not excite (:func:`excitation` past
+    :data:`EXCITATION_LIMIT`) gets NaN continuous parameters instead of numbers that mean nothing."""
     a, b, n, hist = rls_arx1(y, u_prev, keep_history=keep_history)
+    cond = excitation(y, u_prev)
+    if cond > EXCITATION_LIMIT:
+        return ArxFit(a, b, math.nan, math.nan, ts, n, hist, cond)
     ac, bc = d2c_first_order(a, b, ts, channel)
-    return ArxFit(a, b, ac, bc, ts, n, hist)
+    return ArxFit(a, b, ac, bc, ts, n, hist, cond)
 
 
 def sample_time(t) -> float:

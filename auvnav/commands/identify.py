@@ -29,8 +29,8 @@ def identify_file(path, columns: dict | None = None, keep_history: bool = False)
     if missing:
         have = ", ".join(n for n in result.columns if n.startswith("vehicle.")) or "none"
         raise ValueError(f"{path}: no column {', '.join(repr(m) for m in missing)} (vehicle columns: {have}); "
-                         f"record the vehicle's v, r, rpm_applied and rudder_applied connectors, or name the "
-                         f"columns with --speed/--rpm/--rate/--rudder")
+                         f"run with --record {' --record '.join(missing)} (or the identification system), or "
+                         f"name the columns with --speed/--rpm/--rate/--rudder")
     try:
         fits = identify_vehicle(result.time, result[cols["speed"]], result[cols["rpm"]], result[cols["rate"]],
                                 result[cols["rudder"]], keep_history=keep_history)
@@ -64,26 +64,40 @@ def _plot(fits: dict, out: Path) -> Path:
 
 
 def cmd_identify(args) -> int:
+    """Print a1, b1, a2, b2; a channel the run did not excite gets a warning instead of numbers
+    (and exit status 1)."""
+    from ..identify import EXCITATION_LIMIT
+
     columns = {k: getattr(args, k) for k in COLUMNS if getattr(args, k)}
     fits = identify_file(args.results, columns, keep_history=bool(args.plot))
     s, h = fits["speed"], fits["heading_rate"]
     values = {"a1": s.a_c, "b1": s.b_c, "a2": h.a_c, "b2": h.b_c}
+    c = fits["columns"]
+    idle = []
+    for fit, what, names, inp in ((s, "speed channel", "a1 and b1", c["rpm"]),
+                                  (h, "heading-rate channel", "a2 and b2", c["rudder"])):
+        if not fit.excited:
+            idle.append(what)
+            print(f"warning: {fits['file']}: the {what} was not excited: the condition number of its regression "
+                  f"is {fit.condition:.3g} (above {EXCITATION_LIMIT:g}), so {names} are not identified from this "
+                  f"run; vary {inp} (or start from rest)", file=sys.stderr)
     if args.json:
-        print(json.dumps({**values, "ts": s.ts, "samples": s.samples,
+        print(json.dumps({**{k: (None if v != v else v) for k, v in values.items()}, "ts": s.ts, "samples": s.samples,
                           "discrete": {"speed": [s.a, s.b], "heading_rate": [h.a, h.b]},
-                          "columns": fits["columns"]}, indent=1))
+                          "condition": {"speed": s.condition, "heading_rate": h.condition},
+                          "not_excited": idle, "columns": c}, indent=1))
     else:
-        c = fits["columns"]
         print(f"{fits['file']}: {s.samples} RLS updates per channel, Ts = {s.ts:g} s, P0 = 1000 I")
-        print(f"  speed        {c['speed']} <- {c['rpm']}: discrete a = {s.a:.8g}, b = {s.b:.8g}")
-        print(f"  heading rate {c['rate']} <- {c['rudder']}: discrete a = {h.a:.8g}, b = {h.b:.8g}")
-        print(f"a1 = {s.a_c:.6g} 1/s")
-        print(f"b1 = {s.b_c:.6g} ft/s2/rpm")
-        print(f"a2 = {h.a_c:.6g} 1/s")
-        print(f"b2 = {h.b_c:.6g} 1/s2")
+        print(f"  speed        {c['speed']} <- {c['rpm']}: discrete a = {s.a:.8g}, b = {s.b:.8g}, "
+              f"condition {s.condition:.3g}")
+        print(f"  heading rate {c['rate']} <- {c['rudder']}: discrete a = {h.a:.8g}, b = {h.b:.8g}, "
+              f"condition {h.condition:.3g}")
+        for name, value, unit in (("a1", s.a_c, "1/s"), ("b1", s.b_c, "ft/s2/rpm"), ("a2", h.a_c, "1/s"),
+                                  ("b2", h.b_c, "1/s2")):
+            print(f"{name} = " + (f"{value:.6g} {unit}" if value == value else "not identified (channel not excited)"))
     if args.plot:
         print(f"wrote {_plot(fits, Path(args.plot))}", file=sys.stderr if args.json else sys.stdout)
-    return 0
+    return 1 if idle else 0
 
 
 def register(sub) -> None:
