@@ -82,3 +82,26 @@ def figures_of_merit(t, x_true, y_true, x_est, y_est, correction=None, threshold
         if np.any(c > 0):
             out["first_correction"] = float(t[np.argmax(c > 0)])
     return out
+
+
+#: The figures of merit of a navigation run, by name: (label, unit, definition). ``auvnav run``
+#: prints them by label with the name, results.json holds them under "figures", and the sweep's
+#: runs.csv (and summary.csv) has a column per name; the README defines them from this table.
+FIGURES = {
+    "start_error": ("start error", "ft", "the position error |p_hat - p| at the start"),
+    "rms_after_1_scan": ("RMS error after 1 scan", "ft",
+                         "RMS of the position error from the end of the first sonar scan on, t >= 9 s"),
+    "rms_after_2_scans": ("RMS error after 2 scans", "ft", "RMS of the position error over t >= 18 s"),
+    "final_error": ("final error", "ft", "the position error at the last recorded step"),
+    "max_after_1_scan": ("largest error after 1 scan", "ft", "the largest position error over t >= 9 s"),
+    "convergence_time": ("convergence time", "s",
+                         "the first time from which the position error stays <= 0.3 ft to the end (strict: one "
+                         "late spike moves it; never if the error ends above, or is NaN)"),
+    "settling_time": ("settling time", "s",
+                      "the convergence time of the error's trailing 1-s running median (single-ping spikes such "
+                      "as an unmodeled cylinder's returns do not move it)"),
+    "smoothed_track_distance_rms": ("smoothed, RMS to the track", "ft",
+                                    "RMS over t >= 9 s of the distance from each smoothed point to the nearest "
+                                    "point of the actual track (the smoother lags, so not time-aligned); "
+                                    "systems with a smoother"),
+}

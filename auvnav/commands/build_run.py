@@ -36,27 +36,20 @@ def cmd_build(args) -> int:
 
 
 def print_summary(result, file=None) -> dict:
-    """The figures of merit of a navigation run (nothing for other runs) and the timings."""
-    from ..metrics import rms_after, summary, track_distance
+    """The figures of merit of a navigation run (:data:`auvnav.metrics.FIGURES`, nothing for other
+    runs), each by its label, value and name, and the timings; the figures by name."""
+    from ..cosim.results import navigation_figures
+    from ..metrics import FIGURES
 
     file = file or sys.stdout
-    t = result["time"]
-    fig = {}
-    if all(c in result for c in ("vehicle.x", "vehicle.y", "navigator.x", "navigator.y")):
-        fig = summary(t, result["vehicle.x"], result["vehicle.y"], result["navigator.x"], result["navigator.y"],
-                      correction=result["navigator.correction"] if "navigator.correction" in result else None)
-        print(f"  start error             {fig['start_error']:.3f} ft", file=file)
-        print(f"  RMS error after 1 scan  {fig['rms_after_1_scan']:.3f} ft  (t >= 9 s)", file=file)
-        print(f"  RMS error after 2 scans {fig['rms_after_2_scans']:.3f} ft  (t >= 18 s)", file=file)
-        print(f"  final error             {fig['final_error']:.3f} ft", file=file)
-        settle = fig["settling_time"]
-        print(f"  settling time           " + ("never" if settle != settle else f"{settle:.2f} s")
-              + "  (the error's 1-s running median stays <= 0.3 ft from then on)", file=file)
-        if "smoother.x" in result:
-            d = track_distance(result["vehicle.x"], result["vehicle.y"], result["smoother.x"], result["smoother.y"])
-            fig["smoothed_track_distance_rms"] = rms_after(t, d, 9.0)
-            print(f"  smoothed: RMS distance to the actual track after 1 scan "
-                  f"{fig['smoothed_track_distance_rms']:.3f} ft", file=file)
+    fig = navigation_figures(result)
+    for name, value in fig.items():
+        label, unit, _ = FIGURES[name]
+        if name == "smoothed_track_distance_rms" and value != value and "smoother.x" not in result:
+            continue
+        shown = "never" if value != value and unit == "s" else f"{value:.3f} {unit}" if unit == "ft" \
+            else f"{value:.2f} {unit}"
+        print(f"  {label:<27} {shown:<10} ({name})", file=file)
     m = result.meta
     if "wall_time" in m:
         steps = int(round((m["stop_time"] - m["start_time"]) / m["step_size"]))

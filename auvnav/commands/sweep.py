@@ -56,7 +56,10 @@ def cmd_sweep(args) -> int:
         label = ", ".join(f"{k}={s[k]}" for k in keys) or "(no grid)"
         m, sd = s["rms_after_2_scans_mean"], s["rms_after_2_scans_std"]
         err = "-" if math.isnan(m) else f"{m:.4f}" + ("" if math.isnan(sd) else f" +- {sd:.4f}")
-        print(f"  {label:40s} RMS error after 2 scans {err} ft  ({s['n_ok']}/{s['n_runs']} ok)")
+        st = s["settling_time_mean"]
+        settle = "never" if math.isnan(st) else f"{st:.2f} s"
+        print(f"  {label:40s} RMS error after 2 scans {err} ft (rms_after_2_scans), settling time {settle} "
+              f"(settling_time, mean)  ({s['n_ok']}/{s['n_runs']} ok)")
     for r in sweep.rows:
         if r["status"] != "ok":
             label = ", ".join(f"{k}={r[k]}" for k in keys)

@@ -26,6 +26,7 @@ fsync: a kill loses nothing that was renamed, a power cut may.
 from __future__ import annotations
 
 import json
+import math
 import os
 import re
 import shutil
@@ -163,6 +164,28 @@ class ResultRows:
 
     def close(self, meta: dict) -> Result:
         return Result.from_records(self.records, self.names, meta)
+
+
+#: the connectors the figures of merit compare (the truth, the estimate, the smoothed estimate)
+TRUTH, ESTIMATE, SMOOTHED = ("vehicle.x", "vehicle.y"), ("navigator.x", "navigator.y"), ("smoother.x", "smoother.y")
+
+
+def navigation_figures(result: Result) -> dict:
+    """The figures of merit (:data:`auvnav.metrics.FIGURES`) of a run that records the vehicle's
+    and the navigator's position ({} otherwise); the smoothed figure only with a smoother (NaN
+    without)."""
+    from ..metrics import FIGURES, rms_after, summary, track_distance
+
+    if not all(c in result for c in (*TRUTH, *ESTIMATE)):
+        return {}
+    t = result.time
+    fig = summary(t, *(result[c] for c in TRUTH), *(result[c] for c in ESTIMATE),
+                  correction=result["navigator.correction"] if "navigator.correction" in result else None)
+    fig["smoothed_track_distance_rms"] = math.nan
+    if all(c in result for c in SMOOTHED):
+        d = track_distance(*(result[c] for c in TRUTH), *(result[c] for c in SMOOTHED))
+        fig["smoothed_track_distance_rms"] = rms_after(t, d, 9.0)
+    return {name: float(fig[name]) for name in FIGURES}
 
 
 def _flat(record) -> list:

@@ -16,17 +16,17 @@ Outputs (in ``out_dir``):
 * ``runs.csv``: one row per run, appended and flushed as each run completes (an interrupted sweep
   keeps what finished), rewritten sorted by (combination, seed) at the end: ``combination``, the
   grid's parameters, ``seed``, ``status`` (ok / failed / diverged: stopped by a NaN or a runaway
-  estimate, :mod:`auvnav.cosim.checks`), ``rms_after_2_scans`` [ft] (the position
-  error of ``navigator.x/y`` against ``vehicle.x/y``, t >= 18 s), ``rms_after_1_scan``,
-  ``convergence_time`` [s] (error stays <= 0.3 ft from then on; NaN if never), ``settling_time``
-  [s] (the same for the error's 1-s running median, :func:`auvnav.metrics.figures_of_merit`),
-  ``final_error`` [ft], ``wall_time`` [s] (the whole task: load, initialization, the run),
-  ``cpu_time`` [s] (the task thread's CPU time: wall_time much larger means a busy machine),
-  ``message`` (the failure, one line), ``worker`` (host:pid).
+  estimate, :mod:`auvnav.cosim.checks`), the figures of merit of ``auvnav run`` by the same names
+  (:data:`auvnav.metrics.FIGURES`, defined in the README: ``start_error``, ``rms_after_1_scan``,
+  ``rms_after_2_scans``, ``final_error``, ``max_after_1_scan``, ``convergence_time`` (strict),
+  ``settling_time`` (on the 1-s running median), ``smoothed_track_distance_rms``), ``wall_time``
+  [s] (the whole task: load, initialization, the run), ``cpu_time`` [s] (the task thread's CPU
+  time: wall_time much larger means a busy machine), ``message`` (the failure, one line),
+  ``worker`` (host:pid).
 * ``summary.csv``: per combination, ``n_runs``, ``n_ok``, ``n_failed`` (diverged included),
-  ``n_diverged``, ``n_converged`` and mean / std (sample,
-  n - 1) / min / max over the successful seeds of the RMS error, the convergence time and the
-  wall time.
+  ``n_diverged``, ``n_converged`` (ok runs with a convergence time) and mean / std (sample,
+  n - 1) / min / max over the successful seeds of ``rms_after_2_scans``, ``settling_time``,
+  ``convergence_time`` and ``wall_time``.
 * ``error_vs_<component.variable>.png``: plots of the error against each swept parameter
   (:mod:`auvnav.viz.sweep`), written by the ``auvnav sweep`` command.
 
@@ -49,13 +49,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Iterable, Mapping, Sequence
 
+from ..metrics import FIGURES
+
 __all__ = ["SweepError", "METRICS", "parse_grid", "combinations", "run_one", "run_sweep", "summarize",
            "Sweep", "read_runs"]
 
-#: the figures of merit of a run, in runs.csv order
-METRICS = ("rms_after_2_scans", "rms_after_1_scan", "convergence_time", "settling_time", "final_error")
+#: the figures of merit of a run, in runs.csv order: those of ``auvnav run``, by the same names
+METRICS = tuple(FIGURES)
 #: summarized over the seeds of a combination
-SUMMARY_FIELDS = ("rms_after_2_scans", "convergence_time", "wall_time")
+SUMMARY_FIELDS = ("rms_after_2_scans", "settling_time", "convergence_time", "wall_time")
 STATUS_OK, STATUS_FAILED, STATUS_DIVERGED = "ok", "failed", "diverged"
 
 
@@ -104,8 +106,8 @@ def run_one(system: str, build_dir: str | None, parameters: dict, seed: int,
             stop_time: float | None = None, combination: int = 0) -> dict:
     """One run, as a sweep task does it in its worker: ``simulate_system`` and the figures of
     merit. Never raises for a failing run: the row has status ``failed`` and the message."""
-    from ..metrics import summary
     from .master import simulate_system
+    from .results import navigation_figures
 
     row = {"combination": combination, **parameters, "seed": int(seed)}
     t0 = time.perf_counter()
@@ -116,8 +118,7 @@ def run_one(system: str, build_dir: str | None, parameters: dict, seed: int,
         missing = [c for c in ("vehicle.x", "vehicle.y", "navigator.x", "navigator.y") if c not in result]
         if missing:
             raise ValueError(f"the system records no {', '.join(missing)}: nothing to measure the error on")
-        fig = summary(result.time, result["vehicle.x"], result["vehicle.y"], result["navigator.x"],
-                      result["navigator.y"])
+        fig = navigation_figures(result)
         row.update({"status": STATUS_OK, **{m: fig[m] for m in METRICS}, "message": ""})
     except Exception as e:  # noqa: BLE001 - every failure becomes a row
         status = STATUS_DIVERGED if getattr(e, "kind", None) == "diverged" and _is_cosim(e) else STATUS_FAILED
@@ -217,7 +218,7 @@ def summarize(rows: list[dict], grid_keys: Sequence[str]) -> tuple[list[str], li
              "n_diverged": sum(1 for r in rs if r["status"] == STATUS_DIVERGED),
              "n_converged": sum(1 for r in ok if not math.isnan(float(r["convergence_time"])))}
         for f in SUMMARY_FIELDS:
-            stats = _stats([float(r[f]) for r in ok])
+            stats = _stats([float(r.get(f, math.nan)) for r in ok])
             s.update({f"{f}_{name}": v for name, v in zip(("mean", "std", "min", "max"), stats)})
         out.append(s)
     return columns, out
