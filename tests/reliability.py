@@ -23,7 +23,8 @@ POOL = REPO / "systems" / "pool"
 
 @functools.lru_cache(maxsize=None)
 def rows() -> dict[str, dict]:
-    """id -> {"id", "fault", "sees", "exit", "kept", "test", "fragments"} of docs/reliability.md."""
+    """id -> {"id", "fault", "sees", "exit", "kept", "tests", "fragments"} of docs/reliability.md
+    (``tests``: every ``file::function`` the row's test column names)."""
     out = {}
     header = None
     for line in TABLE.read_text(encoding="utf-8").splitlines():
@@ -40,7 +41,8 @@ def rows() -> dict[str, dict]:
         rid = rec["id"]
         assert rid not in out, f"{TABLE}: row id {rid} is used twice"
         out[rid] = {"id": rid, "fault": rec["bad input or fault"], "sees": rec["what the user sees"],
-                    "exit": rec["exit"], "kept": rec["what is kept"], "test": rec["test"].strip("`"),
+                    "exit": rec["exit"], "kept": rec["what is kept"],
+                    "tests": re.findall(r"`([^`]+)`", rec["test"]),
                     "fragments": [f.replace("\\|", "|") for f in re.findall(r"`([^`]+)`", rec["what the user sees"])]}
     return out
 

@@ -44,10 +44,11 @@ def test_a_component_source_outside_the_archive_is_refused(capsys, fmu_dir, pack
     assert f"'{source}'" in err and "running pool" not in out
 
 
-def test_a_member_outside_the_archive_is_refused(packed, tmp_path):
+def test_a_member_outside_the_archive_is_refused(capsys, fmu_dir, packed, tmp_path):
     arc = rewrite(packed, tmp_path / "slip.ssp", extra=[("../../evil.txt", b"x", zipfile.ZIP_STORED)])
-    with pytest.raises(CosimError, match=r"member '\.\./\.\./evil\.txt' points outside the archive"):
-        simulate_system(arc, build_dir=None, echo_log=False)
+    code, out, err = cli(capsys, *run_args(fmu_dir, tmp_path / "out", system=arc))
+    check_row("5.3", code, err)
+    assert "'../../evil.txt'" in err
     assert not (tmp_path.parent / "evil.txt").exists()
 
 
@@ -70,18 +71,19 @@ def test_an_xml_bomb_member_is_refused(capsys, fmu_dir, packed, tmp_path):
     assert ssp.SSD_NAME in err
 
 
-def test_too_many_members_and_too_large_in_total_are_refused(packed, tmp_path, monkeypatch):
+def test_too_many_members_and_too_large_in_total_are_refused(capsys, fmu_dir, packed, tmp_path, monkeypatch):
     many = rewrite(packed, tmp_path / "many.ssp",
                    extra=[(f"resources/n{i}.txt", b"", zipfile.ZIP_STORED) for i in range(ssp.LIMITS["members"])])
-    with pytest.raises(ssp.SspError, match=rf"{ssp.LIMITS['members'] + 10} members, more than the limit of "
-                                           rf"{ssp.LIMITS['members']}"):
-        ssp.read_system(many)
+    code, out, err = cli(capsys, *run_args(fmu_dir, tmp_path / "out", system=many))
+    check_row("5.4", code, err)
+    assert f"{ssp.LIMITS['members'] + 10} members, more than the limit of {ssp.LIMITS['members']}" in err
     monkeypatch.setitem(ssp.LIMITS, "total_bytes", 1 << 20)                  # 1 MB: less than our FMUs
-    with pytest.raises(ssp.SspError, match=r"uncompressed, more than the limit of 1048576 bytes"):
-        ssp.read_system(packed)
+    code, out, err = cli(capsys, *run_args(fmu_dir, tmp_path / "out", system=packed))
+    check_row("5.4", code, err)
+    assert "bytes uncompressed, more than the limit of 1048576 bytes" in err
 
 
-def test_a_lying_member_size_is_caught_while_streaming(packed, tmp_path):
+def test_a_lying_member_size_is_caught_while_streaming(capsys, fmu_dir, packed, tmp_path):
     # the central directory says 10 bytes; the data is 1 MB: extraction stops at the CRC/size check
     data = os.urandom(1 << 20)
     buf = io.BytesIO()
@@ -97,9 +99,9 @@ def test_a_lying_member_size_is_caught_while_streaming(packed, tmp_path):
     raw[local + 22:local + 26] = (10).to_bytes(4, "little")
     arc = tmp_path / "liar.ssp"
     arc.write_bytes(bytes(raw))
-    system = ssp.read_system(arc)
-    with pytest.raises(ssp.SspError, match=r"resources/liar.bin: .*(CRC|size)"):
-        ssp.resolve_fmu(system, "vehicle")
+    code, out, err = cli(capsys, *run_args(fmu_dir, tmp_path / "out", system=arc))
+    check_row("5.5", code, err)
+    assert "liar.ssp!/resources/liar.bin: cannot extract it: " in err
 
 
 def test_the_shipped_systems_pack_and_run_within_the_limits(packed, fmu_dir):

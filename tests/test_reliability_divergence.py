@@ -143,4 +143,5 @@ def test_run_summary_of_a_nan_estimate_says_never(capsys, fmu_dir, tmp_path):
     r.columns["navigator.x"][50:] = math.nan
     fig = print_summary(r)
     out = capsys.readouterr().out
-    assert math.isnan(fig["settling_time"]) and "never" in out
+    check_row("1.4", None, "", out)
+    assert math.isnan(fig["settling_time"]) and math.isnan(fig["convergence_time"])

@@ -134,5 +134,6 @@ def test_a_long_run_streamed_without_keeping_has_flat_memory(fmu_dir, tmp_path):
 
     peak(9.0)                                          # imports and caches before measuring
     short, long = peak(36.0), peak(144.0)
+    check_row("2.5", None, "")
     assert long < 1.3 * short, (short, long)
     assert len(Result.read_csv(tmp_path / "o144.0" / "results.csv")) == 6401

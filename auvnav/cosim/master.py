@@ -40,9 +40,22 @@ component..., inputs of each component...)`` through its ``append``. After each 
   :class:`~auvnav.cosim.checks.Stop` carrying its kind; the step it fires on is recorded even when
   it is not an every-k-th one, then ``_Abort`` ends the run.
 
-Sinks (``sink=`` of :meth:`Simulation.run`, a factory ``names -> sink``):
+A collision check (a Sonar ``clearance`` output below 0 stopping the run with "vehicle hit
+<surface> at t = ... s") is such an entry: ``checks.STEP_CHECKS["Sonar"] = factory`` where
+``factory(system, component, names)`` returns the check (or None for a system without the
+connector), and a ``Stop(message, "stopped")`` makes the CLI exit 1 with the rows up to it.
+
+Sinks (``sink=`` of :meth:`Simulation.run`, a factory ``names -> sink``; protocol ``append``,
+``len``, optional ``start(meta)`` once after initialization, ``close(meta) -> Result``):
 :class:`~auvnav.cosim.results.ResultRows` keeps the records in memory (the library's default);
-:class:`~auvnav.cosim.results.ResultStream` streams them to results.csv in blocks (the CLI).
+:class:`~auvnav.cosim.results.ResultStream` streams results.csv and results.json in blocks, each
+published by a rename, and keeps the values as float64 (the CLI, ``simulate_system(out_dir=...)``).
+A progress bar on stderr (:class:`_Progress`) shows on a terminal once a run has taken 2 s, or
+always with ``progress=True``.
+
+The FMUs are extracted under :func:`extraction_root`: TMPDIR unless its path holds a character
+pythonfmu cannot take through fmpy's resource URI (a non-ASCII letter, ``%``, ``#``; it
+segfaults in fmi2Instantiate), else /tmp or /var/tmp.
 
 FMI 3.0 FMUs (``auvnav build --fmi-version 3``, pythonfmu3) run through fmpy's ``FMU3Slave`` and
 may be mixed with FMI 2.0 ones: ``fmi3InstantiateCoSimulation``, ``fmi3EnterInitializationMode``
@@ -455,7 +468,12 @@ class Simulation:
         reason = str(e)
         meta["error"] = reason
         meta["status"] = e.kind
-        return CosimError(reason, sink.close(meta), kind=e.kind, signal=e.signal)
+        try:
+            result = sink.close(meta)
+        except OSError as err:            # the sink cannot write either: what it published stays
+            reason += f" (and the results could not be closed: {err})"
+            result = None
+        return CosimError(reason, result, kind=e.kind, signal=e.signal)
 
     def _experiment(self, start_time, stop_time, step_size, algorithm) -> _Experiment:
         """Start, stop, step and algorithm from the call, else from the SSD's DefaultExperiment."""
@@ -616,6 +634,8 @@ class Simulation:
         except KeyboardInterrupt:
             raise _Abort(f"interrupted at t = {t:.4f} s; results keep the {len(sink)} communication points "
                          "before it", "interrupted", signal.SIGINT) from None
+        except OSError as e:              # the sink could not write (a full disk): the blocks before stay
+            raise _Abort(f"cannot write the results at t = {t:.4f} s: {e}") from None
         finally:
             bar.close()
         return time.perf_counter() - wall0
