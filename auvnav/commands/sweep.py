@@ -42,10 +42,13 @@ def cmd_sweep(args) -> int:
     where = f"scheduler {args.scheduler}" if args.scheduler else f"{args.workers or 'one per CPU'} local workers"
     print(f"sweeping {system.name}: {len(combinations(grid))} combination(s) x {len(seeds)} seed(s) = {n} runs "
           f"on {where}", flush=True)
+    from ..cosim.locks import output_lock
+
     try:
-        sweep = run_sweep(path, seeds=seeds, grid=grid, workers=args.workers, scheduler=args.scheduler,
-                          out_dir=out, build_dir=build_dir, stop_time=args.stop_time,
-                          progress=not args.no_progress)
+        with output_lock(out, "auvnav sweep"):      # one sweep or run at a time writes this folder
+            sweep = run_sweep(path, seeds=seeds, grid=grid, workers=args.workers, scheduler=args.scheduler,
+                              out_dir=out, build_dir=build_dir, stop_time=args.stop_time,
+                              progress=not args.no_progress)
     except SweepError as e:
         print(f"error: {e}", file=sys.stderr)
         return 1

@@ -139,16 +139,17 @@ def _default_checks(system: ssp.System) -> list[ErrorBound]:
 # --------------------------------------------------------------------------- step checks
 def nonfinite_check(names: list[list[str]]):
     """Stops at the first NaN or inf among the outputs; ``names[ci][j]`` names output j of
-    component ci. One ``sum`` per component a step: a NaN or inf makes the sum non-finite."""
+    component ci. One sum of all outputs a step (in C): a NaN or inf makes it non-finite, and
+    only then are the values looked at one by one (a finite sum that overflows finds none)."""
 
     def check(t, outs, ins):
-        for vals in outs:
-            s = sum(vals)
-            if s - s != 0.0:                       # NaN or inf (or a finite sum overflowing)
-                for ci, comp_vals in enumerate(outs):
-                    for j, v in enumerate(comp_vals):
-                        if not math.isfinite(v):
-                            return Stop(f"diverged: {names[ci][j]} = {v!r} at t = {t:.4f} s", "diverged")
+        s = sum(map(sum, outs))
+        if s - s == 0.0:
+            return None
+        for ci, comp_vals in enumerate(outs):
+            for j, v in enumerate(comp_vals):
+                if not math.isfinite(v):
+                    return Stop(f"diverged: {names[ci][j]} = {v!r} at t = {t:.4f} s", "diverged")
         return None
 
     return check
