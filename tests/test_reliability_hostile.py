@@ -87,3 +87,17 @@ def test_malformed_ping_log(capsys, fmu_dir, tmp_path):
                                            system=REPO / "systems" / "pool-data"))
     check_row("0.7", code, err)
     assert f"{log}:20:" in err
+
+
+def test_each_malformed_document_gets_its_own_line(capsys, fmu_dir, pool, tmp_path):
+    first = tmp_path / "first"
+    shutil.copytree(pool, first)
+    _edit(first / "navigator.ssv", "<ssv:Parameters>", "<ssv:Parameters>\n<ssv:Parameter name='broken'")
+    ssd = pool / "SystemStructure.ssd"
+    _edit(ssd, '<ssd:Connection startElement="sonar" startConnector="range"',
+          '<ssd:Connection startElement="sonar" <<startConnector="range"')
+    line = next(i for i, s in enumerate(ssd.read_text().splitlines(), 1) if "<<startConnector" in s)
+    for system, where in ((first, "navigator.ssv:"), (pool, f"SystemStructure.ssd:{line}: ")):
+        code, out, err = cli(capsys, *run_args(fmu_dir, tmp_path / "out", system=system))
+        check_row("0.8", code, err)
+        assert where in err, err

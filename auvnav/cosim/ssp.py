@@ -166,7 +166,10 @@ def _parse(data: bytes, label: str) -> etree._ElementTree:
     try:
         return etree.ElementTree(etree.fromstring(data, parser))
     except etree.XMLSyntaxError as e:
-        entry = e.error_log[0] if len(e.error_log) else None
+        # the parser's own log: the exception's is lxml's per-thread log, whose first entry can be
+        # an earlier document's error
+        log = parser.error_log
+        entry = log[0] if len(log) else None
         line = entry.line if entry is not None else e.lineno
         msg = entry.message if entry is not None else str(e)
         raise _error(label, line, f"not well-formed XML: {msg}") from None
