@@ -81,6 +81,11 @@ def test_streamed_results_are_the_run_bit_for_bit(fmu_dir, tmp_path):
     got = simulate_system(POOL, build_dir=fmu_dir, stop_time=10.0, echo_log=False, out_dir=tmp_path / "o2")
     _same(Result.read_csv(tmp_path / "o2" / "results.csv"), ref)
     assert sorted(p.name for p in (tmp_path / "o2").iterdir()) == [locks.RUN_LOCK, "results.csv", "results.json"]
+    # keeping only some columns in memory; results.csv still has all
+    got = simulate_system(POOL, build_dir=fmu_dir, stop_time=10.0, echo_log=False,
+                          sink=lambda names: ResultStream(tmp_path / "o3", names, keep=["navigator.x", "vehicle.x"]))
+    assert list(got.columns) == ["navigator.x", "vehicle.x"] and np.array_equal(got["navigator.x"], ref["navigator.x"])
+    _same(Result.read_csv(tmp_path / "o3" / "results.csv"), ref)
 
 
 def test_output_interval_records_every_kth_step(capsys, fmu_dir, tmp_path):

@@ -200,8 +200,9 @@ class ResultStream:
     """The master's record sink that streams results.csv and results.json into ``out_dir`` in
     blocks of ``block`` records (the module docstring), so a run of any length holds at most one
     block of records as Python objects. ``keep``: also keep the values as float64 arrays (8 bytes
-    a value) for the Result that :meth:`close` returns (the run summary and plots need them);
-    without, the Result has the metadata and no rows.
+    a value) for the Result that :meth:`close` returns (the run summary and plots need them):
+    True every column, a collection of names only those, False none (the Result has the
+    metadata and no rows).
 
     The sink protocol of the master: ``append(record)``, ``len()``, ``start(meta)`` once after
     initialization (publishes the empty csv and the json of status running) and ``close(meta)``
@@ -216,7 +217,9 @@ class ResultStream:
         self.out = Path(out_dir)
         self.names = list(names)
         self.block = int(block)
-        self.keep = keep
+        if keep is True:
+            keep = self.names
+        self.keep = [0] + [1 + self.names.index(n) for n in (keep or ()) if n in self.names] if keep else None
         self.run_id = run_id or uuid.uuid4().hex
         self.csv = self.out / RESULTS_CSV
         self.json = self.out / RESULTS_JSON
@@ -251,7 +254,7 @@ class ResultStream:
             span = meta.get("stop_time", 0.0) - meta.get("start_time", 0.0)
             n = int(round(span / h)) // every + 2 if h else self.block
             # one contiguous column per name; pages are touched only as rows arrive
-            self._kept = np.empty((n, len(self.names) + 1), order="F")
+            self._kept = np.empty((n, len(self.keep)), order="F")
         _remove(self.json)
         self._link(0)
         self._side = 1
@@ -275,6 +278,8 @@ class ResultStream:
         text = "".join(",".join(map(repr, row)) + "\n" for row in rows)
         if self.keep:
             block = np.array(rows, dtype=float).reshape(len(rows), len(self.names) + 1)
+            if len(self.keep) <= len(self.names):
+                block = block[:, self.keep]
             end = self._n + len(rows)
             if end > len(self._kept):            # more records than the experiment's steps: grow
                 grown = np.empty((len(self._kept) + max(end - len(self._kept), self.block), self._kept.shape[1]),
@@ -305,4 +310,5 @@ class ResultStream:
         if not self.keep:
             return Result(np.empty(0), {n: np.empty(0) for n in self.names}, self.meta)
         data = self._kept[:self._n]
-        return Result(data[:, 0], {name: data[:, i + 1] for i, name in enumerate(self.names)}, self.meta)
+        return Result(data[:, 0], {self.names[j - 1]: data[:, i] for i, j in enumerate(self.keep) if j},
+                      self.meta)

@@ -1,0 +1,98 @@
+"""What streaming results costs, side by side in one run: the pool's step loop with the records kept
+in memory (the library's ResultRows), streamed to results.csv (ResultStream, as ``auvnav run``
+does), streamed without keeping the values, and recording every 10th step; and the peak RSS of
+the run alone (streamed to --out) and of ``auvnav run pool --no-plots`` (the run and its summary)
+for a short and a ten times longer mission, with their ratios.
+
+    python benchmarks/streaming.py [--repeat 3] [--stop 288]
+
+The loop times include writing results.csv (``repr`` of every float). Targets: the peak RSS of
+the long mission within 1.3x the short one's.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from auvnav.cosim.build import ensure_fmus  # noqa: E402
+from auvnav.cosim.master import simulate_system  # noqa: E402
+from auvnav.cosim.results import ResultStream  # noqa: E402
+
+POOL = REPO / "systems" / "pool"
+
+# argv[1] "cli": auvnav run (the run, the summary); "run": simulate_system(out_dir=...) alone
+RSS_CHILD = r'''
+import resource, sys
+if sys.argv[1] == "cli":
+    from auvnav.cli import main
+    code = main(sys.argv[2:])
+else:
+    from auvnav.cosim.master import simulate_system
+    a = sys.argv[2:]
+    simulate_system(a[1], build_dir=a[3], out_dir=a[5], stop_time=float(a[8]), echo_log=False)
+    code = 0
+print("maxrss_kb", resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, flush=True)
+import os; os._exit(code)
+'''
+
+
+def loop_times(build: Path, stop: float, repeat: int, tmp: Path) -> dict[str, float]:
+    modes = {
+        "in memory (ResultRows)": {},
+        "streamed, values kept (auvnav run)": {"sink": lambda n: ResultStream(tmp / "a", n)},
+        "streamed, values not kept": {"sink": lambda n: ResultStream(tmp / "b", n, keep=False)},
+        "in memory, every 10th step": {"output_interval": 10},
+    }
+    simulate_system(POOL, build_dir=build, stop_time=9.0, echo_log=False)            # warm-up
+    out = {k: [] for k in modes}
+    for i in range(repeat):
+        for name, kw in (list(modes.items()) if i % 2 == 0 else list(modes.items())[::-1]):
+            r = simulate_system(POOL, build_dir=build, stop_time=stop, echo_log=False, **kw)
+            out[name].append(r.meta["wall_time"])
+    return {k: statistics.median(v) for k, v in out.items()}
+
+
+def peak_rss(build: Path, stop: float, tmp: Path, mode: str) -> float:
+    p = subprocess.run([sys.executable, "-c", RSS_CHILD, mode, "run", str(POOL), "--build-dir", str(build), "--out",
+                        str(tmp / f"rss{stop:g}"), "--no-plots", "--stop-time", str(stop)],
+                       capture_output=True, text=True, cwd=REPO, timeout=3600)
+    line = [s for s in p.stdout.splitlines() if s.startswith("maxrss_kb")]
+    if p.returncode or not line:
+        raise SystemExit(f"auvnav run failed: {p.stderr[-2000:]}")
+    return int(line[-1].split()[1]) / 1024.0
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--stop", type=float, default=288.0, help="mission length of the loop timings [s]")
+    args = ap.parse_args()
+    build = REPO / "build"
+    ensure_fmus(build)
+    steps = int(round(args.stop / 0.0225))
+    with tempfile.TemporaryDirectory(prefix="auvnav-bench-stream-") as tmp:
+        tmp = Path(tmp)
+        times = loop_times(build, args.stop, args.repeat, tmp)
+        base = times["in memory (ResultRows)"]
+        print(f"pool, {args.stop:g} s = {steps} steps, median of {args.repeat}; load: {os.getloadavg()[0]:.1f}")
+        for name, t in times.items():
+            print(f"  {name:38s} {t:7.3f} s  {t / steps * 1e6:6.1f} us/step  {t / base:5.2f}x")
+        for mode, what in (("run", "the run streamed to --out (simulate_system(out_dir=...))"),
+                           ("cli", "auvnav run pool --no-plots (the run and its summary)")):
+            short, long = peak_rss(build, 72.0, tmp, mode), peak_rss(build, 720.0, tmp, mode)
+            print(f"  peak RSS of {what}: 72 s {short:.0f} MB, 720 s {long:.0f} MB, ratio {long / short:.2f}x "
+                  "(target <= 1.3x)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
