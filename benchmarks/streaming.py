@@ -4,7 +4,7 @@ does), streamed without keeping the values, and recording every 10th step; and t
 the run alone (streamed to --out) and of ``auvnav run pool --no-plots`` (the run and its summary)
 for a short and a ten times longer mission, with their ratios.
 
-    python benchmarks/streaming.py [--repeat 3] [--stop 288]
+    python benchmarks/streaming.py [--repeat 3] [--stop 288] [--build-dir build]
 
 The loop times include writing results.csv (``repr`` of every float). Targets: the peak RSS of
 the long mission within 1.3x the short one's.
@@ -75,8 +75,9 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--stop", type=float, default=288.0, help="mission length of the loop timings [s]")
+    ap.add_argument("--build-dir", default=str(REPO / "build"))
     args = ap.parse_args()
-    build = REPO / "build"
+    build = Path(args.build_dir)
     ensure_fmus(build)
     steps = int(round(args.stop / 0.0225))
     with tempfile.TemporaryDirectory(prefix="auvnav-bench-stream-") as tmp:
