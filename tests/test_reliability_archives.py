@@ -10,7 +10,7 @@ import zipfile
 import pytest
 
 from auvnav.cosim import ssp
-from auvnav.cosim.master import CosimError, simulate_system
+from auvnav.cosim.master import simulate_system
 from reliability import POOL, check_row, cli, run_args
 
 

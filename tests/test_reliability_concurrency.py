@@ -10,12 +10,11 @@ import time
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from auvnav.cosim.build import discover_slaves
 from auvnav.cosim.master import simulate_system
 from auvnav.cosim.results import Result, ResultStream, csv_run_id
-from reliability import POOL, check_row, popen_cli, subprocess_cli
+from reliability import POOL, check_row, popen_cli
 
 
 def _run(fmu_dir, out, *extra):

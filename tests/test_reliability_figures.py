@@ -7,8 +7,6 @@ import json
 import math
 import re
 
-import pytest
-
 from auvnav.cosim.sweep import SUMMARY_FIELDS, read_runs
 from auvnav.metrics import FIGURES
 from reliability import POOL, REPO, check_row, cli, run_args

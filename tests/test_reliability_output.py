@@ -3,13 +3,9 @@ checked before anything runs, results.csv streamed in blocks with results.json o
 every k-th step recorded, flat memory, a progress bar. In-process CLI runs and library calls."""
 
 import json
-import math
-import os
 import tracemalloc
-from pathlib import Path
 
 import numpy as np
-import pytest
 
 from auvnav.cosim import locks
 from auvnav.cosim.master import simulate_system
