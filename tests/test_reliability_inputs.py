@@ -107,3 +107,10 @@ def test_fmu_without_model_description_names_the_file(capsys, fmu_dir, tmp_path)
     code, out, err = cli(capsys, *run_args(fmu_dir, tmp_path / "out", system=system))
     check_row("7.6", code, err)
     assert str(system / "resources" / "Sonar.fmu") in err
+
+
+def test_sweep_seeds_outside_32_bits_are_refused_before_the_sweep(capsys, fmu_dir, tmp_path):
+    code, out, err = cli(capsys, "sweep", POOL, "--seeds", "3", "--seed-start", 2 ** 31 - 2, "--out", tmp_path,
+                         "--build-dir", fmu_dir)
+    check_row("4.3", code, err)
+    assert "seeds 2147483646 to 2147483648" in err and "sweeping" not in out

@@ -20,6 +20,12 @@ def cmd_sweep(args) -> int:
     system = ssp.read_system(path)
     if args.seeds < 1:
         raise UsageError(f"--seeds must be >= 1, got {args.seeds}")
+    from ..cosim.master import SEED_RANGE
+
+    last = args.seed_start + args.seeds - 1
+    if args.seed_start < SEED_RANGE[0] or last > SEED_RANGE[1]:
+        raise UsageError(f"--seed-start {args.seed_start} --seeds {args.seeds}: seeds {args.seed_start} to {last} do not "
+                         f"fit an FMI Integer (32-bit): seeds are {SEED_RANGE[0]} to {SEED_RANGE[1]}")
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers must be >= 1, got {args.workers}")
     if args.workers is not None and args.scheduler:
