@@ -20,9 +20,10 @@ def rms_after(t, error, t0: float) -> float:
 
 
 def convergence_time(t, error, threshold: float) -> float:
-    """The first time after which the error stays at or below threshold (NaN if it never does)."""
+    """The first time after which the error stays at or below threshold (NaN if it never does;
+    a NaN error is above every threshold)."""
     t = np.asarray(t)
-    above = np.nonzero(np.asarray(error) > threshold)[0]
+    above = np.nonzero(~(np.asarray(error) <= threshold))[0]      # NaN is never converged
     if above.size == 0:
         return float(t[0])
     if above[-1] == len(t) - 1:
@@ -62,20 +63,21 @@ def summary(t, x_true, y_true, x_est, y_est, scan: float = 9.0, correction=None)
 
 
 def run_summary(result) -> dict:
-    """:func:`summary` of a run's ``navigator.x/y`` against ``vehicle.x/y`` (with
-    ``navigator.correction`` if recorded) and, with a smoother, ``smoothed_track_distance_rms``: the
-    RMS distance of ``smoother.x/y`` to the actual track after the first scan. ``result`` maps
-    column names to arrays (a results file's ``component.variable`` columns and ``time``); {} for
-    a run without a vehicle and a navigator."""
+    """The figures of merit (:data:`FIGURES`, by name) of a run's ``navigator.x/y`` against
+    ``vehicle.x/y`` (with ``navigator.correction`` if recorded); ``smoothed_track_distance_rms``,
+    the RMS distance of ``smoother.x/y`` to the actual track after the first scan, is NaN without
+    a smoother. ``result`` maps column names to arrays (a results file's ``component.variable``
+    columns and ``time``); {} for a run without a vehicle and a navigator."""
     if not all(c in result for c in ("vehicle.x", "vehicle.y", "navigator.x", "navigator.y")):
         return {}
     t = result["time"]
     out = summary(t, result["vehicle.x"], result["vehicle.y"], result["navigator.x"], result["navigator.y"],
                   correction=result["navigator.correction"] if "navigator.correction" in result else None)
+    out["smoothed_track_distance_rms"] = float("nan")
     if "smoother.x" in result:
         d = track_distance(result["vehicle.x"], result["vehicle.y"], result["smoother.x"], result["smoother.y"])
         out["smoothed_track_distance_rms"] = rms_after(t, d, SCAN)
-    return out
+    return {name: float(out[name]) for name in FIGURES}
 
 
 SCAN = 9.0          # one 360-deg sonar scan [s]
@@ -125,3 +127,26 @@ def estimate_walls(bx, by, bin_width: float = 0.1):
 
     mx, my = np.median(bx), np.median(by)
     return mode(bx[bx < mx]), mode(by[by < my]), mode(bx[bx >= mx]), mode(by[by >= my])
+
+
+#: The figures of merit of a navigation run, by name: (label, unit, definition). ``auvnav run``
+#: prints them by label with the name, results.json holds them under "figures", and the sweep's
+#: runs.csv (and summary.csv) has a column per name; the README defines them from this table.
+FIGURES = {
+    "start_error": ("start error", "ft", "the position error |p_hat - p| at the start"),
+    "rms_after_1_scan": ("RMS error after 1 scan", "ft",
+                         "RMS of the position error from the end of the first sonar scan on, t >= 9 s"),
+    "rms_after_2_scans": ("RMS error after 2 scans", "ft", "RMS of the position error over t >= 18 s"),
+    "final_error": ("final error", "ft", "the position error at the last recorded step"),
+    "max_after_1_scan": ("largest error after 1 scan", "ft", "the largest position error over t >= 9 s"),
+    "convergence_time": ("convergence time", "s",
+                         "the first time from which the position error stays <= 0.3 ft to the end (strict: one "
+                         "late spike moves it; never if the error ends above, or is NaN)"),
+    "settling_time": ("settling time", "s",
+                      "the convergence time of the error's trailing 1-s running median (single-ping spikes such "
+                      "as an unmodeled cylinder's returns do not move it)"),
+    "smoothed_track_distance_rms": ("smoothed, RMS to the track", "ft",
+                                    "RMS over t >= 9 s of the distance from each smoothed point to the nearest "
+                                    "point of the actual track (the smoother lags, so not time-aligned); "
+                                    "systems with a smoother"),
+}

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import signal
 import sys
 from pathlib import Path
 
@@ -19,6 +20,12 @@ def cmd_sweep(args) -> int:
     system = ssp.read_system(path)
     if args.seeds < 1:
         raise UsageError(f"--seeds must be >= 1, got {args.seeds}")
+    from ..cosim.master import SEED_RANGE
+
+    last = args.seed_start + args.seeds - 1
+    if args.seed_start < SEED_RANGE[0] or last > SEED_RANGE[1]:
+        raise UsageError(f"--seed-start {args.seed_start} --seeds {args.seeds}: seeds {args.seed_start} to {last} do not "
+                         f"fit an FMI Integer (32-bit): seeds are {SEED_RANGE[0]} to {SEED_RANGE[1]}")
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers must be >= 1, got {args.workers}")
     if args.workers is not None and args.scheduler:
@@ -41,10 +48,13 @@ def cmd_sweep(args) -> int:
     where = f"scheduler {args.scheduler}" if args.scheduler else f"{args.workers or 'one per CPU'} local workers"
     print(f"sweeping {system.name}: {len(combinations(grid))} combination(s) x {len(seeds)} seed(s) = {n} runs "
           f"on {where}", flush=True)
+    from ..cosim.locks import output_lock
+
     try:
-        sweep = run_sweep(path, seeds=seeds, grid=grid, workers=args.workers, scheduler=args.scheduler,
-                          out_dir=out, build_dir=build_dir, stop_time=args.stop_time,
-                          progress=not args.no_progress)
+        with output_lock(out, "auvnav sweep"):      # one sweep or run at a time writes this folder
+            sweep = run_sweep(path, seeds=seeds, grid=grid, workers=args.workers, scheduler=args.scheduler,
+                              out_dir=out, build_dir=build_dir, stop_time=args.stop_time,
+                              progress=not args.no_progress)
     except SweepError as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
@@ -55,11 +65,14 @@ def cmd_sweep(args) -> int:
         label = ", ".join(f"{k}={s[k]}" for k in keys) or "(no grid)"
         m, sd = s["rms_after_2_scans_mean"], s["rms_after_2_scans_std"]
         err = "-" if math.isnan(m) else f"{m:.4f}" + ("" if math.isnan(sd) else f" +- {sd:.4f}")
-        print(f"  {label:40s} RMS error after 2 scans {err} ft  ({s['n_ok']}/{s['n_runs']} ok)")
+        st = s["settling_time_mean"]
+        settle = "never" if math.isnan(st) else f"{st:.2f} s"
+        print(f"  {label:40s} RMS error after 2 scans {err} ft (rms_after_2_scans), settling time {settle} "
+              f"(settling_time, mean)  ({s['n_ok']}/{s['n_runs']} ok)")
     for r in sweep.rows:
         if r["status"] != "ok":
             label = ", ".join(f"{k}={r[k]}" for k in keys)
-            print(f"  failed: {label + ', ' if label else ''}seed {r['seed']}: {r['message']}")
+            print(f"  {r['status']}: {label + ', ' if label else ''}seed {r['seed']}: {r['message']}")
     if not args.no_plots and sweep.rows:
         from ..viz.sweep import error_plots
 
@@ -68,8 +81,13 @@ def cmd_sweep(args) -> int:
     print(f"  {len(sweep.rows)} runs in {sweep.wall_time:.1f} s on {sweep.workers} worker(s) "
           f"({sweep.throughput:.2f} runs/s; cluster start {sweep.startup_time:.1f} s)")
     if sweep.interrupted:
-        print(f"interrupted: {len(sweep.rows)} of {n} runs kept in {sweep.runs_csv}", file=sys.stderr)
-        return 130
+        name = signal.Signals(sweep.signal).name if sweep.signal else "SIGINT"
+        print(f"interrupted ({name}): {len(sweep.rows)} of {n} runs kept in {sweep.runs_csv}", file=sys.stderr)
+        return 128 + (sweep.signal or signal.SIGINT)
+    if sweep.n_failed:
+        print(f"error: {sweep.n_failed} of {len(sweep.rows)} runs did not finish ok ({sweep.n_diverged} diverged, "
+              f"{sweep.n_failed - sweep.n_diverged} failed); see {sweep.runs_csv}", file=sys.stderr)
+        return 1
     return 0
 
 

@@ -14,26 +14,48 @@ Initialization goes component by component in the same order: parameters, then t
 the upstream components' initialized outputs, then exitInitializationMode.
 
 A run (:meth:`Simulation.run`) is three parts: ``_experiment`` (start, stop, step from the call or
-the SSD), ``_initialize`` (instantiate all, then initialize each as above) and ``_step_loop``. Every
-way a run ends early (an FMU call failing, a component refusing its parameters, Ctrl-C) raises
-``_Abort(message)``, and ``run`` hands it to ``_abort``, the one place that frees the instances,
-writes the message to ``meta["error"]`` and raises CosimError with the partial Result.
+the SSD; a stop time that is not finite or less than one step after the start is refused),
+``_initialize`` (instantiate all, then initialize each as above, then each component's
+initialization check, e.g. the Navigator's LMS gain against the stability bound of the step,
+:mod:`auvnav.cosim.checks`) and ``_step_loop``. Every way a run ends early (an FMU call failing, a
+component refusing its parameters, a step check's message, Ctrl-C) raises ``_Abort(message, kind)``,
+and ``run`` hands it to ``_abort``, the one place that frees the instances, writes the message and
+the kind (``failed``, ``diverged``, ``interrupted``, ``stopped``) to ``meta["error"]`` and
+``meta["status"]`` and raises CosimError with the partial Result.
 
 The step loop is the hot path: value references and ctypes argument arrays are built once, each
 component costs one fmi2SetReal, one fmi2DoStep and one fmi2GetReal a step (calls to the C
 functions through a ``ctypes.PyDLL`` view of the FMU's library, without fmpy's per-call wrappers),
-and each communication point goes to a record sink as one tuple ``(t, outputs of each component...,
-inputs of each component...)`` through its ``append`` (:class:`~auvnav.cosim.results.ResultRows`
-keeps them in memory; its ``close(meta)`` flattens them into the Result). Where later needs fit:
+and each recorded communication point goes to a record sink as one tuple ``(t, outputs of each
+component..., inputs of each component...)`` through its ``append``. After each step:
 
-* streaming results to results.csv in blocks: another sink with the same ``append``, ``__len__``
-  and ``close(meta)`` (writing every n records), made in ``run`` instead of ResultRows;
-* stop conditions after each step (a NaN or inf on a connector, an output such as a sonar
-  clearance below 0, SIGINT/SIGTERM): a list of checks ``check(t, outs, ins) -> message | None``
-  run after ``record(...)``, each message raised as ``_Abort`` (SIGINT already arrives as
-  KeyboardInterrupt and ends that way; a SIGTERM handler can raise KeyboardInterrupt too);
-* recording every k-th step: ``record(...)`` under ``if (k + 1) % every == 0`` (or a sink that
-  keeps every k-th record).
+* recording: every ``output_interval``-th communication point (the step stays h);
+* the step checks, a list of ``check(t, outs, ins) -> None | message``
+  (:func:`auvnav.cosim.checks.step_checks`): the stop signals (SIGINT and SIGTERM only set a flag,
+  :class:`~auvnav.cosim.checks.StopSignals`, so Ctrl-C no longer arrives inside an FMU call as a
+  KeyboardInterrupt that the FMU reports as its failure), a NaN or inf on any output connector,
+  the error bounds the system declares (SSD annotation ``org.auvnav.checks``), and one entry per
+  model name registered in ``checks.STEP_CHECKS`` (the place for a collision check on a Sonar's
+  clearance output: one more entry, no change here). A message is a ``str`` or a
+  :class:`~auvnav.cosim.checks.Stop` carrying its kind; the step it fires on is recorded even when
+  it is not an every-k-th one, then ``_Abort`` ends the run.
+
+A collision check (a Sonar ``clearance`` output below 0 stopping the run with "vehicle hit
+<surface> at t = ... s") is such an entry: ``checks.STEP_CHECKS["Sonar"] = factory`` where
+``factory(system, component, names)`` returns the check (or None for a system without the
+connector), and a ``Stop(message, "stopped")`` makes the CLI exit 1 with the rows up to it.
+
+Sinks (``sink=`` of :meth:`Simulation.run`, a factory ``names -> sink``; protocol ``append``,
+``len``, optional ``start(meta)`` once after initialization, ``close(meta) -> Result``):
+:class:`~auvnav.cosim.results.ResultRows` keeps the records in memory (the library's default);
+:class:`~auvnav.cosim.results.ResultStream` streams results.csv and results.json in blocks, each
+published by a rename, and keeps the values as float64 (the CLI, ``simulate_system(out_dir=...)``).
+A progress bar on stderr (:class:`_Progress`) shows on a terminal once a run has taken 2 s, or
+always with ``progress=True``.
+
+The FMUs are extracted under :func:`extraction_root`: TMPDIR unless its path holds a character
+pythonfmu cannot take through fmpy's resource URI (a non-ASCII letter, ``%``, ``#``; it
+segfaults in fmi2Instantiate), else /tmp or /var/tmp.
 
 FMI 3.0 FMUs (``auvnav build --fmi-version 3``, pythonfmu3) run through fmpy's ``FMU3Slave`` and
 may be mixed with FMI 2.0 ones: ``fmi3InstantiateCoSimulation``, ``fmi3EnterInitializationMode``
@@ -51,10 +73,14 @@ from __future__ import annotations
 import ctypes
 import difflib
 import math
+import os
+import re
 import shutil
+import signal
 import sys
 import tempfile
 import time
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -62,9 +88,12 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
+from . import checks as _checks
 from . import ssp
+from .checks import StopSignals
 from .fmi import FmuLog
-from .results import Result, ResultRows
+from .locks import output_lock
+from .results import Result, ResultRows, ResultStream
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
 FMI2_ERROR = 3
@@ -82,11 +111,17 @@ _TYPE_ALIAS = {"Float64": "Real", "Float32": "Real", "Int32": "Integer", "Int64"
 
 
 class CosimError(Exception):
-    """A run that could not start or could not finish. ``result`` holds every step completed."""
+    """A run that could not start or could not finish. ``result`` holds every step recorded;
+    ``kind`` is ``failed`` (an FMU call, a refused parameter, bad input), ``diverged`` (a NaN or
+    inf, a runaway estimate), ``interrupted`` (SIGINT or SIGTERM; ``signal`` is its number) or
+    ``stopped`` (another step check's condition)."""
 
-    def __init__(self, message: str, result: Result | None = None):
+    def __init__(self, message: str, result: Result | None = None, kind: str = "failed",
+                 signal: int | None = None):
         super().__init__(message)
         self.result = result
+        self.kind = kind
+        self.signal = signal
 
 
 @dataclass
@@ -111,18 +146,61 @@ class _Component:
     messages: list = field(default_factory=list)      # (status, category, message) from the FMU's logger
 
 
+#: value range of each FMI integer type (FMI 2.0 Integer and Enumeration are 32-bit)
+INTEGER_RANGES = {"Integer": (-2 ** 31, 2 ** 31 - 1), "Enumeration": (-2 ** 31, 2 ** 31 - 1),
+                  "Int8": (-2 ** 7, 2 ** 7 - 1), "UInt8": (0, 2 ** 8 - 1), "Int16": (-2 ** 15, 2 ** 15 - 1),
+                  "UInt16": (0, 2 ** 16 - 1), "Int32": (-2 ** 31, 2 ** 31 - 1), "UInt32": (0, 2 ** 32 - 1),
+                  "Int64": (-2 ** 63, 2 ** 63 - 1), "UInt64": (0, 2 ** 64 - 1)}
+#: the seeds ``seed=`` / ``--seed`` may set: what every seed parameter (an FMI Integer) can hold, >= 0
+SEED_RANGE = (0, 2 ** 31 - 1)
+
+
+def _whole(value) -> int:
+    """An integer from an int, a whole float or their text, exactly (no float rounding of big ints)."""
+    if isinstance(value, bool):
+        return int(value)
+    if isinstance(value, int):
+        return value
+    if isinstance(value, str):
+        text = value.strip()
+        try:
+            return int(text)
+        except ValueError:
+            value = float(text)
+    f = float(value)
+    if not math.isfinite(f) or f != int(f):
+        raise ValueError("not a whole number")
+    return int(f)
+
+
+def check_seed(seed) -> int:
+    """``seed`` as an int if every component's seed parameter (an FMI Integer, 32-bit, >= 0) can hold
+    it; CosimError otherwise. Never wraps."""
+    try:
+        value = _whole(seed)
+    except (TypeError, ValueError):
+        raise CosimError(f"seed {seed!r}: expected a whole number") from None
+    lo, hi = SEED_RANGE
+    if not lo <= value <= hi:
+        raise CosimError(f"seed {value} does not fit an FMI Integer (32-bit): seeds are {lo} to {hi}")
+    return value
+
+
 def _coerce(value, vtype: str, where: str):
-    """A parameter value in the variable's FMI type, or CosimError naming it."""
+    """A parameter value in the variable's FMI type, or CosimError naming it. An integer outside
+    its type's range is refused, never wrapped (fmpy's ctypes arrays would wrap it silently)."""
+    itype = vtype
     vtype = _TYPE_ALIAS.get(vtype, vtype)
     try:
         if vtype == "Real":
             return float(value)
         if vtype in ("Integer", "Enumeration"):
-            if isinstance(value, str):
-                value = float(value)
-            if float(value) != int(float(value)):
-                raise ValueError("not a whole number")
-            return int(float(value))
+            number = _whole(value)
+            lo, hi = INTEGER_RANGES.get(itype, INTEGER_RANGES["Integer"])
+            if not lo <= number <= hi:
+                kind = f"an FMI {itype} (32-bit)" if itype in ("Integer", "Enumeration") else f"an FMI 3 {itype}"
+                raise CosimError(f"{where}: {number} does not fit {kind}: expected {lo} to {hi}")
+            return number
         if vtype == "Boolean":
             if isinstance(value, str):
                 low = value.strip().lower()
@@ -153,13 +231,21 @@ class Simulation:
         self.logger = FmuLog(echo_log)
         self.components: list[_Component] = []
         self._tmp = None
+        #: component -> the value its ``seed`` parameter holds after initialization (read back)
+        self.seeds: dict[str, int] = {}
 
     # -- set-up -----------------------------------------------------------------------------
-    def load(self) -> None:
-        """Resolve, extract and read every FMU; check every connector against its FMU."""
+    def load(self, record=()) -> None:
+        """Resolve, extract and read every FMU; check every connector against its FMU.
+        ``record``: more outputs to record, "component.variable" (an FMU output that the SSD
+        does not declare as a connector, e.g. the vehicle's rpm_applied)."""
         system = self.system
+        try:
+            _checks.declared_checks(system)         # a bad annotation is reported before any FMU is read
+        except ssp.SspError as e:
+            raise CosimError(str(e)) from None
         order = ssp.topological_order(system)
-        self._tmp = tempfile.mkdtemp(prefix="auvnav-run-")
+        self._tmp = tempfile.mkdtemp(prefix="auvnav-run-", dir=extraction_root())
         search = [self.build_dir / FMI3_SUBDIR if self.fmi_version == 3 else self.build_dir] \
             if self.build_dir else []
         index = {}
@@ -170,9 +256,9 @@ class Simulation:
             except ssp.SspError as e:
                 raise CosimError(str(e)) from None
             c = _Component(name, Path(path))
-            c.unzip_dir = extract(str(path), unzipdir=str(Path(self._tmp) / name))
-            md = read_model_description(c.unzip_dir)
-            c.model_description = md
+            c.unzip_dir, c.model_description = _open_fmu(c.fmu_path, Path(self._tmp) / name,
+                                                         f"{system.source}: component '{name}'")
+            md = c.model_description
             c.fmi3 = (md.fmiVersion or "").startswith("3.")
             if c.fmi3 and md.coSimulation is None:
                 raise CosimError(f"{system.source}: component '{name}': {c.fmu_path.name} is an FMI 3.0 FMU "
@@ -201,6 +287,22 @@ class Simulation:
                                      "this master couples Real connectors only")
                 if v.causality == "output":
                     c.outputs.append(port)
+        by_name = {c.name: c for c in self.components}
+        for item in record or ():
+            comp_name, _, var = str(item).partition(".")
+            c = by_name.get(comp_name)
+            if c is None or not var:
+                raise CosimError(f"record {item}: expected component.variable with a component of "
+                                 f"{system.name} ({', '.join(by_name)})")
+            v = c.variables.get(var)
+            if v is None:
+                close = difflib.get_close_matches(var, c.variables, n=3)
+                hint = f"; did you mean {', '.join(close)}?" if close else ""
+                raise CosimError(f"record {item}: {c.fmu_path.name} has no variable '{var}'{hint}")
+            if v.causality != "output" or v.type not in REAL_TYPES:
+                raise CosimError(f"record {item}: is a {v.type} {v.causality}; only Real outputs can be recorded")
+            if var not in [p.name for p in c.outputs]:
+                c.outputs.append(_Port(var, v.valueReference, v.type, v.causality))
         for c in self.components:
             for conn_name in system.components[c.name].connectors:
                 v = c.variables[conn_name]
@@ -228,9 +330,10 @@ class Simulation:
             for var, (vtype, value) in params.items():
                 values[comp_name][var] = value
         if seed is not None:
+            seed = check_seed(seed)
             for c in self.components:
                 if "seed" in c.variables:
-                    values[c.name]["seed"] = int(seed)
+                    values[c.name]["seed"] = seed
         for key, value in (overrides or {}).items():
             comp_name, _, var = key.partition(".")
             if comp_name not in values or not var:
@@ -278,47 +381,101 @@ class Simulation:
         if strs[0]:
             s.setString(*strs)
 
-    def _messages(self, c: _Component, since: int = 0) -> str:
-        msgs = [m for status, cat, m in self.logger.by_instance.get(c.name, [])[since:] if status >= 1]
-        # pythonfmu's own fatal message only repeats that a Python call raised: the slave's says why
+    def _read_back(self, c: _Component, name: str):
+        """The value an initialized instance holds for a variable (as the FMU reports it)."""
+        v = c.variables[name]
+        vt = _TYPE_ALIAS.get(v.type, v.type)
+        s = c.slave
+        if c.fmi3:
+            get = {"Real": s.getFloat64, "Boolean": s.getBoolean}.get(vt) or {
+                "Int64": s.getInt64, "UInt64": s.getUInt64}.get(v.type, s.getInt32)
+        else:
+            get = {"Real": s.getReal, "Boolean": s.getBoolean}.get(vt, s.getInteger)
+        return get([v.valueReference])[0]
+
+    def _messages(self, c: _Component, since: int = 0, min_status: int = 1) -> str:
+        """The FMU's log messages of at least ``min_status`` since message ``since``, joined, each
+        without the instance name our slaves put in front (the caller names the component).
+        pythonfmu's own "Fatal py exception" line only repeats that a Python call raised: the
+        slave's message says why, so that line is left out when there is another."""
+        msgs = [m for status, _, m in self.logger.by_instance.get(c.name, [])[since:] if status >= min_status]
         msgs = [m for m in msgs if not m.startswith("Fatal py exception")] or msgs
-        return "; ".join(msgs) or "no message from the FMU"
+        return "; ".join(_unprefixed(m, c.name) for m in msgs) or "no message from the FMU"
 
     # -- run --------------------------------------------------------------------------------
     def run(self, *, start_time: float | None = None, stop_time: float | None = None, step_size: float | None = None,
             algorithm: str = "gauss-seidel", parameters: dict | None = None, seed: int | None = None,
-            progress: bool | None = None) -> Result:
+            progress: bool | None = None, output_interval: int = 1, sink=None, checks=(),
+            signals: StopSignals | None = None) -> Result:
         """Initialize every component, step the system to the stop time, free the instances and
-        return the Result; on failure raise CosimError whose ``result`` keeps every completed step."""
+        return the Result; on failure raise CosimError whose ``result`` keeps every recorded step.
+
+        ``output_interval`` k records every k-th communication point (t0, t0 + k h, ...; the step
+        stays h, the checks run every step). ``sink`` is a factory ``names -> sink`` (default
+        :class:`ResultRows`; :class:`~auvnav.cosim.results.ResultStream` streams to results.csv).
+        ``checks`` are more step checks (:mod:`auvnav.cosim.checks`); ``signals`` a
+        :class:`StopSignals` the caller has installed (default: installed for the run).
+        ``progress``: a progress bar on stderr (None: on a terminal, for runs longer than a few
+        seconds)."""
         exp = self._experiment(start_time, stop_time, step_size, algorithm)
+        every = _output_interval(output_interval)
         if not self.components:
             self.load()
         values = self._parameter_values(parameters or {}, seed)
         comps = self.components
-        names = [f"{c.name}.{p.name}" for c in comps for p in c.outputs]
+        out_names = [[f"{c.name}.{p.name}" for p in c.outputs] for c in comps]
+        names = [n for comp in out_names for n in comp]
         names += [f"{c.name}.{p.name}" for c in comps for p in c.inputs]
         meta = {"system": self.system.name, "algorithm": algorithm, "step_size": exp.h, "start_time": exp.t0,
-                "stop_time": exp.t_end, "seed": seed,
+                "stop_time": exp.t_end, "seed": None if seed is None else check_seed(seed),
+                "output_interval": every, "status": "running",
                 "fmi_versions": {c.name: 3 if c.fmi3 else 2 for c in comps}}
-        sink = ResultRows(names)
-        try:
-            outs, ins = self._initialize(exp, values)
-            sink.append((exp.t0, *outs, *ins))
-            show = progress if progress is not None else (exp.n_steps > 20000 and sys.stderr.isatty())
-            wall = self._step_loop(exp, outs, ins, sink, show)
-        except _Abort as e:
-            raise self._abort(str(e), sink, meta) from None
+        with StopSignals() if signals is None else _nullcontext(signals) as flag:
+            try:
+                stops = _checks.step_checks(self.system, out_names,
+                                            {c.name: c.model_description.modelName for c in comps}, flag)
+            except ssp.SspError as e:
+                raise CosimError(str(e)) from None
+            stops += list(checks)
+            sink = ResultRows(names) if sink is None else sink(names)
+            try:
+                outs, ins = self._initialize(exp, values)
+                meta["seeds"] = dict(self.seeds)
+                if hasattr(sink, "start"):
+                    sink.start(meta)
+                sink.append((exp.t0, *outs, *ins))
+                for check in stops:
+                    message = check(exp.t0, outs, ins)
+                    if message is not None:
+                        raise _Abort.stop(message, len(sink))
+                wall = self._step_loop(exp, outs, ins, sink, _Progress(exp, progress), every, stops)
+            except _Abort as e:
+                raise self._abort(e, sink, meta) from None
         self._free(terminate=True)
+        meta["status"] = "ok"
         meta["wall_time"] = wall
         meta["real_time_factor"] = (exp.t_end - exp.t0) / wall if wall > 0 else float("inf")
+        errors = self.logger.errors()
+        if errors:      # an FMU that logged an error but went on: not echoed so far (FmuLog)
+            meta["fmu_errors"] = errors
+            if self.logger.echo:
+                for m in errors:
+                    print(f"Error: {m}", file=sys.stderr)
         return sink.close(meta)
 
-    def _abort(self, reason: str, sink, meta: dict) -> CosimError:
-        """The one way a run ends early: free every instance, record the reason in the metadata,
-        and give the CosimError (to raise) that carries the partial Result."""
+    def _abort(self, e: _Abort, sink, meta: dict) -> CosimError:
+        """The one way a run ends early: free every instance, record the reason and the kind of
+        stop in the metadata, and give the CosimError (to raise) that carries the partial Result."""
         self._free()
+        reason = str(e)
         meta["error"] = reason
-        return CosimError(reason, sink.close(meta))
+        meta["status"] = e.kind
+        try:
+            result = sink.close(meta)
+        except OSError as err:            # the sink cannot write either: what it published stays
+            reason += f" (and the results could not be closed: {err})"
+            result = None
+        return CosimError(reason, result, kind=e.kind, signal=e.signal)
 
     def _experiment(self, start_time, stop_time, step_size, algorithm) -> _Experiment:
         """Start, stop, step and algorithm from the call, else from the SSD's DefaultExperiment."""
@@ -327,6 +484,9 @@ class Simulation:
         de_start, de_stop, de_step = self.system.default_experiment
         t0 = float(start_time if start_time is not None else (de_start or 0.0))
         t_end = float(stop_time if stop_time is not None else (de_stop if de_stop is not None else 72.0))
+        for what, value in (("start time", t0), ("stop time", t_end)):
+            if not math.isfinite(value):
+                raise CosimError(f"{what} must be a finite number of seconds, got {value:g}")
         h = step_size if step_size is not None else de_step
         if h is None:
             raise CosimError(f"{self.system.source}: no step size: give --step-size or the OSP FixedStepAlgorithm "
@@ -335,8 +495,12 @@ class Simulation:
         if not (h > 0 and math.isfinite(h)):
             raise CosimError(f"step size must be > 0, got {h}")
         if not t_end > t0:
-            raise CosimError(f"stop time ({t_end}) must be after the start time ({t0})")
-        return _Experiment(t0, t_end, h, int(round((t_end - t0) / h)), algorithm)
+            raise CosimError(f"stop time ({t_end:g} s) must be after the start time ({t0:g} s)")
+        n_steps = int(round((t_end - t0) / h))
+        if n_steps < 1:
+            raise CosimError(f"stop time {t_end:g} s is less than one step ({h:g} s) after the start time "
+                             f"({t0:g} s)")
+        return _Experiment(t0, t_end, h, n_steps, algorithm)
 
     def _initialize(self, exp: _Experiment, values: dict) -> tuple[list, list]:
         """Instantiate every component, then initialize them in order: (setupExperiment,)
@@ -383,13 +547,23 @@ class Simulation:
                     refused = None
                 except Exception as e:  # our slaves end a failed setup with fmi2Fatal / fmi3Fatal
                     refused = e
-                errors = [m for st, _, m in self.logger.by_instance.get(c.name, [])[n_before:] if st >= FMI2_ERROR]
-                # pythonfmu's own fatal message only repeats that a Python call raised: show the slave's
-                errors = [m for m in errors if not m.startswith("Fatal py exception")] or errors
-                if errors or refused is not None:
-                    raise _Abort(f"{c.name}: initialization failed: {'; '.join(errors) or refused}")
+                if refused is not None or any(st >= FMI2_ERROR for st, _, _ in
+                                              self.logger.by_instance.get(c.name, [])[n_before:]):
+                    reason = self._messages(c, n_before, FMI2_ERROR)
+                    if reason == "no message from the FMU" and refused is not None:
+                        reason = str(refused)
+                    raise _Abort(f"{c.name}: initialization failed: {reason}")
+                stage = "checking its parameters"
+                init_check = _checks.INITIALIZATION_CHECKS.get(c.model_description.modelName)
+                if init_check is not None:
+                    message = init_check(c.name, lambda name, c=c: self._read_back(c, name), exp.h)
+                    if message is not None:
+                        raise _Abort(f"{c.name}: initialization failed: {message}")
                 if c.outputs:
                     outs[ci] = (s.getFloat64 if c.fmi3 else s.getReal)([p.vr for p in c.outputs])
+                stage = "reading the seed back"
+                if "seed" in c.variables:
+                    self.seeds[c.name] = self._read_back(c, "seed")
         except _Abort:
             raise
         except CosimError as e:
@@ -414,19 +588,22 @@ class Simulation:
             ))
         return plan
 
-    def _step_loop(self, exp: _Experiment, outs: list, ins: list, sink, show: bool) -> float:
+    def _step_loop(self, exp: _Experiment, outs: list, ins: list, sink, bar: _Progress, every: int,
+                   stops: list) -> float:
         """Step every component from the start to the stop time, handing ``sink`` one record
-        ``(t, outputs..., inputs...)`` per communication point; the wall time [s] of the loop.
-        A failing FMI call or Ctrl-C raises _Abort (the records so far stay in the sink)."""
+        ``(t, outputs..., inputs...)`` every ``every`` communication points and running every
+        check of ``stops`` after each step; the wall time [s] of the loop. A failing FMI call, a
+        check's message or Ctrl-C raises _Abort (the records so far stay in the sink; a check's
+        step is recorded even when it is not an every-th one)."""
         plan = self._step_plan()
-        t0, h, n_steps, t_end = exp.t0, exp.h, exp.n_steps, exp.t_end
+        t0, h, n_steps = exp.t0, exp.h, exp.n_steps
         record = sink.append
         jacobi = exp.algorithm == "jacobi"
         prev = outs
         wall0 = time.perf_counter()
-        next_report = wall0 + 1.0
         t = t0
         k = 0
+        countdown = every
         try:
             for k in range(n_steps):
                 t = t0 + k * h
@@ -446,21 +623,31 @@ class Simulation:
                         if get_real(inst, out_vr, n_out, out_val) >= FMI2_ERROR:
                             raise _StepFailure(c, "fmi2GetReal", t)
                         outs[ci] = out_val[:]
-                record((t0 + (k + 1) * h, *outs, *ins))
-                if show and (k & 255) == 0 and time.perf_counter() > next_report:
-                    next_report = time.perf_counter() + 1.0
-                    print(f"\r  t = {t:8.2f} / {t_end:g} s ({100.0 * k / n_steps:5.1f} %)", end="", file=sys.stderr)
+                t_next = t0 + (k + 1) * h
+                countdown -= 1
+                if not countdown:
+                    record((t_next, *outs, *ins))
+                    countdown = every
+                for check in stops:
+                    message = check(t_next, outs, ins)
+                    if message is not None:
+                        if countdown != every:
+                            record((t_next, *outs, *ins))
+                        raise _Abort.stop(message, len(sink))
+                if not k & 255:
+                    bar.update(t_next)
         except _StepFailure as e:
             raise _Abort(f"{e.component.name}: {e.call} failed at t = {e.time:.4f} s (step {k + 1} of {n_steps}): "
                          f"{self._messages(e.component)}; results keep the {len(sink)} communication points "
                          "before it") from None
         except KeyboardInterrupt:
             raise _Abort(f"interrupted at t = {t:.4f} s; results keep the {len(sink)} communication points "
-                         "before it") from None
-        wall = time.perf_counter() - wall0
-        if show:
-            print("\r" + " " * 60 + "\r", end="", file=sys.stderr)
-        return wall
+                         "before it", "interrupted", signal.SIGINT) from None
+        except OSError as e:              # the sink could not write (a full disk): the blocks before stay
+            raise _Abort(f"cannot write the results at t = {t:.4f} s: {e}") from None
+        finally:
+            bar.close()
+        return time.perf_counter() - wall0
 
     def _free(self, terminate: bool = False) -> None:
         for c in self.components:
@@ -479,6 +666,55 @@ class Simulation:
         if self._tmp:
             shutil.rmtree(self._tmp, ignore_errors=True)
             self._tmp = None
+
+
+#: path characters that reach pythonfmu intact through the resource URI fmpy makes (see extraction_root)
+_URI_SAFE = re.compile(r"[A-Za-z0-9/._+~ -]*")
+
+
+def extraction_root() -> str:
+    """The folder the FMUs of a run are extracted under: the temporary folder (TMPDIR), unless
+    its path holds a character pythonfmu cannot take.
+
+    Why: fmpy passes fmi2Instantiate the extracted resources/ folder as a file: URI, percent-
+    encoding a non-ASCII letter, ``%`` or ``#`` in its path; pythonfmu 0.7 turns the URI back into a
+    path without decoding it and crashes (a segfault inside fmi2Instantiate, no message) on such a
+    path (spaces pass; measured with fmpy 0.3.32). So when TMPDIR's path holds anything beyond
+    ASCII letters, digits, spaces and ``/._+~-``, the master extracts under the first of /tmp,
+    /var/tmp, /dev/shm that exists, is writable and is plain; CosimError if none is.
+    """
+    default = tempfile.gettempdir()
+    for folder in (default, "/tmp", "/var/tmp", "/dev/shm"):
+        path = os.path.abspath(folder)
+        if _URI_SAFE.fullmatch(path) and os.path.isdir(path) and os.access(path, os.W_OK | os.X_OK):
+            return path
+    raise CosimError(f"the temporary folder {default} has a character that pythonfmu cannot take in an "
+                     f"FMU's resource path (a non-ASCII letter, '%' or '#'), and neither /tmp nor /var/tmp "
+                     f"can be used instead: set TMPDIR to a writable folder of plain ASCII letters")
+
+
+def _unprefixed(message: str, name: str) -> str:
+    return message[len(name) + 2:] if message.startswith(name + ": ") else message
+
+
+def _open_fmu(path: Path, unzip_dir: Path, where: str):
+    """(extraction folder, model description) of an FMU file; CosimError naming the file when it
+    is not a zip archive or has no (readable) modelDescription.xml."""
+    try:
+        with zipfile.ZipFile(path) as zf:
+            names = set(zf.namelist())
+    except (zipfile.BadZipFile, OSError, ValueError) as e:
+        raise CosimError(f"{where}: {path} is not a readable FMU (zip archive): {e}") from None
+    if "modelDescription.xml" not in names:
+        raise CosimError(f"{where}: {path} has no modelDescription.xml at its root (not an FMU)")
+    try:
+        folder = extract(str(path), unzipdir=str(unzip_dir))
+    except (zipfile.BadZipFile, OSError, ValueError) as e:
+        raise CosimError(f"{where}: {path} is not a readable FMU (zip archive): {e}") from None
+    try:
+        return folder, read_model_description(folder)
+    except Exception as e:  # noqa: BLE001 - fmpy raises plain Exception for an invalid description
+        raise CosimError(f"{where}: {path}: cannot read its modelDescription.xml: {e}") from None
 
 
 def _hot_functions(slave: FMU2Slave) -> dict:
@@ -549,7 +785,74 @@ class _Experiment:
 
 
 class _Abort(Exception):
-    """A run ending early; its message is the CosimError's (see Simulation._abort)."""
+    """A run ending early; its message is the CosimError's (see Simulation._abort), ``kind`` is
+    ``failed``, ``diverged``, ``interrupted`` or ``stopped`` and ``signal`` the signal's number."""
+
+    def __init__(self, message: str, kind: str = "failed", signal_number: int | None = None):
+        super().__init__(message)
+        self.kind = kind
+        self.signal = signal_number
+
+    @classmethod
+    def stop(cls, message, n_records: int) -> "_Abort":
+        """The abort for a step check's message (a str or a :class:`~auvnav.cosim.checks.Stop`)."""
+        return cls(f"{message}; results keep the {n_records} communication points up to it",
+                   getattr(message, "kind", "stopped"), getattr(message, "signal", None))
+
+
+def _output_interval(k) -> int:
+    if isinstance(k, bool) or not isinstance(k, int) or k < 1:
+        raise CosimError(f"output interval must be a whole number of steps >= 1, got {k!r}")
+    return k
+
+
+class _nullcontext:
+    def __init__(self, value):
+        self.value = value
+
+    def __enter__(self):
+        return self.value
+
+    def __exit__(self, *exc):
+        return None
+
+
+class _Progress:
+    """A progress bar on stderr, ``[#####.....] t = 123.4 / 600 s (20.6 %), eta 14 s``, redrawn in
+    place at most twice a second. ``enabled`` True draws from the start; None (the default) only
+    on a terminal and only once the run has taken :attr:`AFTER` seconds (short runs show none)."""
+
+    AFTER = 2.0
+    WIDTH = 30
+
+    def __init__(self, exp: _Experiment, enabled: bool | None, stream=None):
+        self.stream = stream or sys.stderr
+        self.t0, self.t_end = exp.t0, exp.t_end
+        self.enabled = enabled if enabled is not None else bool(getattr(self.stream, "isatty", lambda: False)())
+        self.wall0 = time.perf_counter()
+        self.next_draw = self.wall0 + (0.0 if enabled else self.AFTER)
+        self.drawn = False
+
+    def update(self, t: float) -> None:
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        if now < self.next_draw:
+            return
+        self.next_draw = now + 0.5
+        frac = min(1.0, (t - self.t0) / (self.t_end - self.t0))
+        el = now - self.wall0
+        eta = f", eta {el / frac * (1 - frac):.0f} s" if frac > 0 else ""
+        n = int(self.WIDTH * frac)
+        self.stream.write(f"\r  [{'#' * n}{'.' * (self.WIDTH - n)}] t = {t:.1f} / {self.t_end:g} s "
+                          f"({100 * frac:.1f} %){eta}   ")
+        self.stream.flush()
+        self.drawn = True
+
+    def close(self) -> None:
+        if self.drawn:
+            self.stream.write("\r" + " " * (self.WIDTH + 60) + "\r")
+            self.stream.flush()
 
 
 class _StepFailure(Exception):
@@ -559,23 +862,33 @@ class _StepFailure(Exception):
 
 def simulate_system(system, *, build_dir="build", algorithm="gauss-seidel", start_time=None, stop_time=None,
                     step_size=None, parameters=None, seed=None, progress=None, echo_log=True,
-                    fmi_version: int = 2) -> Result:
+                    fmi_version: int = 2, out_dir=None, output_interval: int = 1, record=(), sink=None,
+                    checks=(), signals=None) -> Result:
     """Run an SSP system (folder, .ssd or .ssp) and return its :class:`Result`.
 
     ``parameters`` maps "component.variable" to a value (applied after the SSD's bindings),
     ``seed`` sets every component's ``seed`` parameter. ``fmi_version=3`` takes the FMUs of a
-    system folder from ``<build_dir>/fmi3/`` (``auvnav build --fmi-version 3``). On failure raises
-    CosimError whose ``result`` holds every communication point completed.
+    system folder from ``<build_dir>/fmi3/`` (``auvnav build --fmi-version 3``). ``out_dir``:
+    stream results.csv and results.json into that folder as the run goes
+    (:class:`~auvnav.cosim.results.ResultStream`, holding its lock, :func:`~auvnav.cosim.locks.output_lock`).
+    ``output_interval`` k records every k-th step; ``record`` names more FMU outputs to record
+    ("component.variable"); ``sink``, ``checks`` and ``signals`` as for :meth:`Simulation.run`.
+    On failure raises CosimError whose ``result`` holds every communication point recorded.
     """
     if not isinstance(system, ssp.System):
         try:
             system = ssp.read_system(system)
         except ssp.SspError as e:
             raise CosimError(str(e)) from None
-    sim = Simulation(system, build_dir=build_dir, echo_log=echo_log, fmi_version=fmi_version)
-    try:
-        sim.load()
-        return sim.run(start_time=start_time, stop_time=stop_time, step_size=step_size, algorithm=algorithm,
-                       parameters=parameters, seed=seed, progress=progress)
-    finally:
-        sim.close()
+    with StopSignals() if signals is None else _nullcontext(signals) as flag:
+        with output_lock(out_dir) if out_dir is not None else _nullcontext(None):
+            if out_dir is not None and sink is None:
+                sink = lambda names: ResultStream(out_dir, names)  # noqa: E731
+            sim = Simulation(system, build_dir=build_dir, echo_log=echo_log, fmi_version=fmi_version)
+            try:
+                sim.load(record=record)
+                return sim.run(start_time=start_time, stop_time=stop_time, step_size=step_size, algorithm=algorithm,
+                               parameters=parameters, seed=seed, progress=progress,
+                               output_interval=output_interval, sink=sink, checks=checks, signals=flag)
+            finally:
+                sim.close()
