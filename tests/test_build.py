@@ -26,6 +26,7 @@ from auvnav.cli import main as cli_main
 from auvnav.cosim import archive, build
 from auvnav.cosim.build import BuildError, build_fmus, ensure_fmus, validate_fmus
 from auvnav.cosim.paths import FMUS_DIR
+from auvnav.cosim.locks import BUILD_LOCK
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -377,7 +378,7 @@ def test_concurrent_builds_into_one_folder_do_not_collide(gain, tmp_path):
         t.join()
     assert errors == []
     assert (out / "Gain.fmu").read_bytes() == gain["fmu"].read_bytes()
-    assert sorted(p.name for p in out.iterdir()) == [build.BUILD_INFO, "Gain.fmu"]   # no temporaries left
+    assert sorted(p.name for p in out.iterdir()) == [build.BUILD_INFO, BUILD_LOCK, "Gain.fmu"]   # no temporaries left
 
 
 def test_missing_fmi3_extra_is_one_line_naming_the_extra(tmp_path, monkeypatch, capsys):

@@ -151,7 +151,7 @@ def test_a_system_run_at_another_step_is_refused_with_the_reason(fmu_dir):
     with pytest.raises(CosimError) as info:
         simulate_system(REPO / "systems" / "pool", build_dir=fmu_dir, step_size=0.045, stop_time=1.0, echo_log=False)
     msg = str(info.value)
-    assert msg.startswith("sonar: fmi2DoStep failed at t = 0.0000 s (step 1 of 22): sonar: doStep at t=0 with "
+    assert msg.startswith("sonar: fmi2DoStep failed at t = 0.0000 s (step 1 of 22): doStep at t=0 with "
                           "communication step 0.045 s refused: Sonar takes one sample every sample_period = 0.0225 s")
     assert "Fatal py exception" not in msg
     # with the periods set to the step, the same system runs

@@ -14,11 +14,12 @@ from . import UsageError, parse_set, run_parameters, system_path
 def cmd_build(args) -> int:
     """Build the FMUs (FMI 2 into --out, FMI 3 into --out/fmi3) and pack every system with them."""
     from ..cosim import ssp
-    from ..cosim.build import build_fmus, fmu_dir
+    from ..cosim.build import build_fmus, build_tool, fmu_dir
     from ..cosim.locks import build_lock
 
     version = int(getattr(args, "fmi_version", 2) or 2)
     out = fmu_dir(Path(args.out), version)
+    build_tool(version)         # a missing extra is named before the folder is made or locked
     with build_lock(out):       # FMUs and .ssp archives: one `auvnav build` at a time per folder
         for name, path in sorted(build_fmus(out, fmi_version=version).items()):
             print(f"built {path}")

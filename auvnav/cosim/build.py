@@ -79,7 +79,7 @@ from pathlib import Path
 from typing import Iterable, Mapping
 
 from .archive import atomic_write, source_date, write_zip
-from .locks import locked_build_folder
+from .locks import build_lock
 from .paths import CORE_DIR, DEFAULT_BUILD_DIR, FMUS_DIR
 
 __all__ = [
@@ -222,8 +222,9 @@ def _tree_files(folder: Path) -> list[Path]:
                   if p.is_file() and "__pycache__" not in p.parts and p.suffix != ".pyc")
 
 
-def _tool(fmi_version: int):
-    """The build tool module of an FMI version; BuildError naming the extra when it is missing."""
+def build_tool(fmi_version: int):
+    """The build tool module of an FMI version (pythonfmu, pythonfmu3); BuildError naming the extra
+    when it is missing."""
     _check_version(fmi_version)
     name, extra = _TOOLS[fmi_version]
     try:
@@ -253,7 +254,7 @@ def fmu_sources_digest(fmus_dir: Path | str | None = None,
     (FMI 2) or pythonfmu3 (FMI 3) version and this build code. Readmes, reference CSVs and
     plots in fmus/ are not bundled, so they do not count. :func:`ensure_fmus` rebuilds when it
     changes."""
-    tool = _tool(fmi_version)
+    tool = build_tool(fmi_version)
     fmus_dir = Path(fmus_dir) if fmus_dir is not None else FMUS_DIR
     h = hashlib.sha256()
     h.update(f"{tool.__name__} {tool.__version__} fmi{fmi_version}\n".encode())
@@ -269,7 +270,7 @@ def fmu_sources_digest(fmus_dir: Path | str | None = None,
 def _staged_digest(stage: Path, fmi_version: int) -> str:
     """SHA-256 over what one FMU is built from: its staged files, the build tool's version and
     this build code (the GUID of :func:`fmu_guid` comes from it)."""
-    tool = _tool(fmi_version)
+    tool = build_tool(fmi_version)
     h = hashlib.sha256(f"{tool.__name__} {tool.__version__} fmi{fmi_version}\n".encode())
     _hash_files(h, [(p.relative_to(stage).as_posix(), p) for p in _tree_files(stage)]
                 + _build_code_entries())
@@ -458,7 +459,6 @@ def _tail(text: str, lines: int = 40) -> str:
     return "\n".join(text.strip().splitlines()[-lines:])
 
 
-@locked_build_folder          # one build at a time per folder; a second waits (auvnav.cosim.locks)
 def build_fmus(out_dir: Path | str = DEFAULT_BUILD_DIR, names: Iterable[str] | None = None, *,
                fmus_dir: Path | str | None = None,
                core_dir: Path | str | None = None, fmi_version: int = 2) -> dict[str, Path]:
@@ -481,7 +481,7 @@ def build_fmus(out_dir: Path | str = DEFAULT_BUILD_DIR, names: Iterable[str] | N
     import or pythonfmu fails, or naming the extra when the FMI 3 build tool is missing.
     """
     t_start = time.perf_counter()
-    _tool(fmi_version)
+    build_tool(fmi_version)
     source_date()  # a bad SOURCE_DATE_EPOCH fails here, not after the build
     fmus_dir = Path(fmus_dir) if fmus_dir is not None else FMUS_DIR
     core_dir = Path(core_dir) if core_dir is not None else CORE_DIR
@@ -495,6 +495,14 @@ def build_fmus(out_dir: Path | str = DEFAULT_BUILD_DIR, names: Iterable[str] | N
     core = core_files(core_dir)
     _check_core(core)
     digest = fmu_sources_digest(fmus_dir, core_dir, fmi_version)
+    # a missing build tool or a bad SOURCE_DATE_EPOCH is reported above, before the folder is made or locked
+    with build_lock(out_dir):     # one build at a time per folder; a second waits (auvnav.cosim.locks)
+        return _build_locked(out_dir, slaves, shared, core, fmus_dir, core_dir, digest, fmi_version, t_start)
+
+
+def _build_locked(out_dir: Path, slaves: dict, shared: Path, core: list, fmus_dir: Path, core_dir: Path,
+                  digest: str, fmi_version: int, t_start: float) -> dict[str, Path]:
+    """The part of :func:`build_fmus` that writes into ``out_dir``, under its build lock."""
     out_dir.mkdir(parents=True, exist_ok=True)
 
     with tempfile.TemporaryDirectory(prefix="auvnav-build-") as tmp:
@@ -553,7 +561,6 @@ def _write_build_info(out_dir: Path, digest: str, built: Mapping[str, Path], **e
     atomic_write(info_file, (json.dumps(info, indent=1) + "\n").encode())
 
 
-@locked_build_folder          # the check and the build under one lock: a second run waits, then finds them
 def ensure_fmus(out_dir: Path | str = DEFAULT_BUILD_DIR, *, fmus_dir: Path | str | None = None,
                 core_dir: Path | str | None = None, fmi_version: int = 2) -> dict[str, Path]:
     """Return ``{name: FMU path}`` for every slave, building only what is needed.
@@ -562,9 +569,17 @@ def ensure_fmus(out_dir: Path | str = DEFAULT_BUILD_DIR, *, fmus_dir: Path | str
     (or that file is missing); with the same digest, builds only FMUs whose file is missing.
     ``out_dir`` is the folder of the FMUs themselves (FMI 3: pass ``fmu_dir(build, 3)``).
     """
+    build_tool(fmi_version)
     out_dir = Path(out_dir)
     slaves = discover_slaves(fmus_dir)
     digest = fmu_sources_digest(fmus_dir, core_dir, fmi_version)
+    # the check and the build under one lock: a second run waits, then finds the FMUs built
+    with build_lock(out_dir):
+        return _ensure_locked(out_dir, slaves, digest, fmus_dir, core_dir, fmi_version)
+
+
+def _ensure_locked(out_dir: Path, slaves: dict, digest: str, fmus_dir, core_dir, fmi_version: int) -> dict[str, Path]:
+    """The part of :func:`ensure_fmus` that reads and builds ``out_dir``, under its build lock."""
     try:
         info = json.loads((out_dir / BUILD_INFO).read_text())
     except (OSError, ValueError):

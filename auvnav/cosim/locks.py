@@ -3,8 +3,9 @@
 A lock is an advisory ``flock`` on a file in the folder (``.auvnav-run.lock``,
 ``.auvnav-build.lock``) that holds the owner's pid and what it is doing. The kernel drops the
 lock when its process ends, however it ends (kill -9 included): a lock is never stale, and the
-file left behind means nothing by itself. Within one process the locks are re-entrant (a CLI run
-that holds its --out folder may call the library, which takes it again).
+file left behind means nothing by itself. Within one thread the locks are re-entrant (a CLI run
+that holds its --out folder may call the library, which takes it again); another thread of the
+same process opens the file again and so waits (or is refused) like another process.
 
 * :func:`output_lock`: a second run into the same --out folder is **refused** at once, with a
   message naming the holder's pid; waiting would let a run overwrite results the user has not
@@ -39,7 +40,7 @@ class LockError(OSError):
     """A folder another process holds (the message names its pid), or one that cannot be locked."""
 
 
-_held: dict[str, list] = {}      # real path of the lock file -> [fd, count]
+_held: dict[tuple, list] = {}    # (real path of the lock file, thread) -> [fd, count]
 _guard = threading.Lock()
 
 
@@ -64,7 +65,7 @@ def folder_lock(folder, name: str, what: str, *, wait: bool, refusal: str = ""):
     except OSError as e:
         raise LockError(f"{folder}: cannot create or write the folder ({e.strerror or e})") from None
     path = folder / name
-    key = os.path.realpath(path)
+    key = (os.path.realpath(path), threading.get_ident())
     with _guard:
         if key in _held:
             _held[key][1] += 1

@@ -26,7 +26,6 @@ fsync: a kill loses nothing that was renamed, a power cut may.
 from __future__ import annotations
 
 import json
-import math
 import os
 import re
 import shutil

@@ -12,6 +12,7 @@ known), the element or connector, and what was expected.
 from __future__ import annotations
 
 import functools
+import io
 import heapq
 import os
 import posixpath
