@@ -22,9 +22,10 @@ def rms_after(t, error, t0: float) -> float:
 
 
 def convergence_time(t, error, threshold: float) -> float:
-    """The first time after which the error stays at or below threshold (NaN if it never does)."""
+    """The first time after which the error stays at or below threshold (NaN if it never does;
+    a NaN error is above every threshold)."""
     t = np.asarray(t)
-    above = np.nonzero(np.asarray(error) > threshold)[0]
+    above = np.nonzero(~(np.asarray(error) <= threshold))[0]      # NaN is never converged
     if above.size == 0:
         return float(t[0])
     if above[-1] == len(t) - 1:
@@ -182,31 +183,33 @@ def summary(t, x_true, y_true, x_est, y_est, scan: float = 9.0, correction=None)
 
 
 def run_summary(result, params: dict | None = None) -> dict:
-    """:func:`summary` of a run's ``navigator.x/y`` against ``vehicle.x/y`` (with
-    ``navigator.correction`` if recorded) and, with a smoother, ``smoothed_track_distance_rms``: the
-    RMS distance of ``smoother.x/y`` to the actual track (:func:`track_distance` within
-    :data:`TRACK_WINDOW`) after the first scan; for a closed-loop
-    mission (a recorded ``guidance.element``), :func:`mission_summary` with the guidance's
-    parameters ``params["guidance"]`` (``params``: component -> {variable: value}, the run's).
-    ``result`` maps column names to arrays (a results file's ``component.variable`` columns and
-    ``time``); {} for a run without a vehicle and a navigator."""
+    """The figures of merit (:data:`FIGURES`, by name) of a run's ``navigator.x/y`` against
+    ``vehicle.x/y`` (with ``navigator.correction`` if recorded); ``smoothed_track_distance_rms``,
+    the RMS distance of ``smoother.x/y`` to the actual track (:func:`track_distance` within
+    :data:`TRACK_WINDOW`) after the first scan, is NaN without a smoother. For a closed-loop
+    mission (a recorded ``guidance.element``) given the run's parameters ``params`` (component ->
+    {variable: value}, the guidance's give its path), also :data:`MISSION_FIGURES`
+    (:func:`mission_summary`). ``result`` maps column names to arrays (a results file's
+    ``component.variable`` columns and ``time``); {} for a run without a vehicle and a navigator."""
     if not all(c in result for c in ("vehicle.x", "vehicle.y", "navigator.x", "navigator.y")):
         return {}
     t = result["time"]
     out = summary(t, result["vehicle.x"], result["vehicle.y"], result["navigator.x"], result["navigator.y"],
                   correction=result["navigator.correction"] if "navigator.correction" in result else None)
+    out["smoothed_track_distance_rms"] = float("nan")
     if "smoother.x" in result:
         d = track_distance(result["vehicle.x"], result["vehicle.y"], result["smoother.x"], result["smoother.y"],
                            t_true=t, t_est=t, window=TRACK_WINDOW)
         out["smoothed_track_distance_rms"] = rms_after(t, d, SCAN)
-    if "guidance.element" in result:
-        out.update(mission_summary(result, (params or {}).get("guidance", {})))
-    return out
+    fig = {name: float(out[name]) for name in FIGURES}
+    if "guidance.element" in result and params is not None and "guidance" in params:
+        fig.update(mission_summary(result, params["guidance"]))
+    return fig
 
 
 def mission_summary(result, guidance_params: dict) -> dict:
-    """:func:`mission_figures` of a closed-loop run, keys prefixed ``mission_``: the actual track
-    (``vehicle.x/y``) against the path the guidance's parameters plan, the estimate
+    """:data:`MISSION_FIGURES` of a closed-loop run (:func:`mission_figures`, by name): the actual
+    track (``vehicle.x/y``) against the path the guidance's parameters plan, the estimate
     ``navigator.x/y``, the element, leg flag and progress the guidance recorded and the sonar's
     ``clearance`` if recorded."""
     from .guidance import build_path
@@ -216,8 +219,8 @@ def mission_summary(result, guidance_params: dict) -> dict:
                         result["navigator.y"], result["guidance.element"], result["guidance.on_leg"],
                         result["guidance.progress"],
                         result["sonar.clearance"] if "sonar.clearance" in result else None)
-    f["path_closed"] = bool(path.closed)
-    return {f"mission_{k}": v for k, v in f.items()}
+    return {name: float(f[name.removeprefix("mission_")] if name != "mission_time" else f["mission_time"])
+            for name in MISSION_FIGURES}
 
 
 SCAN = 9.0          # one 360-deg sonar scan [s]
@@ -319,3 +322,49 @@ def mission_figures(t, path, x_true, y_true, x_est, y_est, element, on_leg, prog
         c = np.asarray(clearance, dtype=float)
         out["min_clearance"] = float(np.min(c)) if len(c) else float("nan")
     return out
+
+
+#: The figures of merit of a navigation run, by name: (label, unit, definition). ``auvnav run``
+#: prints them by label with the name, results.json holds them under "figures", and the sweep's
+#: runs.csv (and summary.csv) has a column per name; the README defines them from this table.
+FIGURES = {
+    "start_error": ("start error", "ft", "the position error |p_hat - p| at the start"),
+    "rms_after_1_scan": ("RMS error after 1 scan", "ft",
+                         "RMS of the position error from the end of the first sonar scan on, t >= 9 s"),
+    "rms_after_2_scans": ("RMS error after 2 scans", "ft", "RMS of the position error over t >= 18 s"),
+    "final_error": ("final error", "ft", "the position error at the last recorded step"),
+    "max_after_1_scan": ("largest error after 1 scan", "ft", "the largest position error over t >= 9 s"),
+    "convergence_time": ("convergence time", "s",
+                         "the first time from which the position error stays <= 0.3 ft to the end (strict: one "
+                         "late spike moves it; never if the error ends above, or is NaN)"),
+    "settling_time": ("settling time", "s",
+                      "the convergence time of the error's trailing 1-s running median (single-ping spikes such "
+                      "as an unmodeled cylinder's returns do not move it)"),
+    "smoothed_track_distance_rms": ("smoothed, RMS to the track", "ft",
+                                    "RMS over t >= 9 s of the distance from each smoothed point to the nearest "
+                                    "point of the actual track (the smoother lags, so not time-aligned; in runs "
+                                    "over 240 s the track flown within 120 s of the point); systems with a "
+                                    "smoother"),
+}
+
+
+#: The figures of merit of a closed-loop mission (a ``guidance`` component), by name: (label,
+#: unit, definition), as :data:`FIGURES`; ``auvnav run`` prints and writes them after those.
+MISSION_FIGURES = {
+    "mission_cross_track_rms": ("cross-track RMS on the legs", "ft",
+                                "RMS over t >= 9 s, on the straight legs, of the actual track's signed distance "
+                                "from the planned path element the guidance was flying"),
+    "mission_cross_track_max": ("cross-track max on the legs", "ft", "the largest of those distances, unsigned"),
+    "mission_navigation_rms": ("navigation RMS", "ft",
+                               "RMS over t >= 9 s of the navigator's position error (the estimate the mission "
+                               "can be guided on)"),
+    "mission_navigation_max": ("navigation max", "ft", "the largest navigator position error over t >= 9 s"),
+    "mission_min_clearance": ("minimum clearance", "ft",
+                              "the smallest distance from the vehicle to the true world (the Sonar's clearance; "
+                              "nan when not recorded)"),
+    "mission_time": ("mission time", "s",
+                     "when the path was first completed (a repeating path: its first lap); never if it was not"),
+    "mission_path_completed": ("path completed", "laps",
+                               "distance flown along the path over its length (laps of a repeating path)"),
+    "mission_path_length": ("path length", "ft", "the planned path's length (one lap)"),
+}

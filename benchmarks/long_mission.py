@@ -46,7 +46,7 @@ def run(system: str, stop: float, build: Path, out: Path) -> dict:
         pass
     code = os.waitstatus_to_exitcode(status)
     return {"wall": wall, "loop": meta.get("wall_time", float("nan")), "rss_mb": usage.ru_maxrss / 1024.0,
-            "code": code, "stop": meta.get("stop", {}).get("message") if code else None,
+            "code": code, "stop": meta.get("error") if code else None,
             "steps": round((meta.get("stop_time", stop) - meta.get("start_time", 0.0)) / 0.0225)}
 
 

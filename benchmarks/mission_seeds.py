@@ -40,7 +40,7 @@ def one(system: str, seed: int, build: Path) -> dict:
         r = simulate_system(folder, build_dir=build, seed=seed, echo_log=False)
         hit = None
     except CosimError as e:
-        if e.result is None or "stop" not in e.result.meta:
+        if e.result is None or e.kind != "stopped":         # a collision stops the run: figures up to it
             raise
         r, hit = e.result, str(e)
     f = mission_figures(r["time"], path, r["vehicle.x"], r["vehicle.y"], r["navigator.x"], r["navigator.y"],

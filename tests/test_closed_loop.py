@@ -3,6 +3,7 @@ systems in our master (both algorithms) against the in-process chain, collisions
 world (the Sonar's clearance) for open- and closed-loop systems, the run summary, and pool-survey
 over 20 seeds (slow)."""
 
+import json
 import re
 from pathlib import Path
 
@@ -17,7 +18,7 @@ from auvnav.cosim import ssp
 from auvnav.cosim.master import CosimError, simulate_system
 from auvnav.cosim.results import Result
 from auvnav.guidance import Guidance, build_path
-from auvnav.metrics import mission_figures
+from auvnav.metrics import FIGURES, MISSION_FIGURES, mission_figures
 
 REPO = Path(__file__).resolve().parents[1]
 SYSTEMS = REPO / "systems"
@@ -158,10 +159,12 @@ def test_open_loop_pool_past_72_s_stops_at_the_wall(fmu_dir, algorithm):
     with pytest.raises(CosimError) as e:
         simulate_system(SYSTEMS / "pool", build_dir=fmu_dir, stop_time=600.0, algorithm=algorithm, echo_log=False)
     msg = str(e.value)
-    m = re.fullmatch(r"vehicle hit world\[1\] rectangle, right wall x = 12 at t = (\d+\.\d{4}) s", msg)
+    m = re.fullmatch(r"vehicle hit world\[1\] rectangle, right wall x = 12 at t = (\d+\.\d{4}) s; "
+                     r"results keep the (\d+) communication points up to it", msg)
     assert m, msg
     r = e.value.result
     t_hit = float(m.group(1))
+    assert int(m.group(2)) == len(r) and e.value.kind == "stopped"
     assert 99.0 < t_hit < 100.0 and r.time[-1] == pytest.approx(t_hit)
     assert len(r) == round(t_hit / 0.0225) + 1                          # every step up to the hit
     assert np.all(np.diff(r.time) == pytest.approx(0.0225))
@@ -169,19 +172,20 @@ def test_open_loop_pool_past_72_s_stops_at_the_wall(fmu_dir, algorithm):
     assert c[-1] < 0.0 and np.all(c[:-1] >= 0.0)
     x = r["sonar.x"]                                                    # where the sonar saw the vehicle
     assert x[-2] < 12.0 <= x[-1] and r["vehicle.x"].max() < 12.0 + 2 * 0.0075   # a step is 0.0074 ft
-    assert r.meta["stop"] == {"time": r.time[-1], "message": msg} and r.meta["error"] == msg
+    assert r.meta["status"] == "stopped" and r.meta["error"] == msg
 
 
 def test_cli_run_pool_past_the_wall_exits_non_zero_with_the_steps_up_to_it(fmu_dir, tmp_path, capsys):
     code = cli_main(["run", "pool", "--build-dir", str(fmu_dir), "--out", str(tmp_path), "--stop-time", "600"])
     out, err = capsys.readouterr()
     assert code == 1
-    assert "error: vehicle hit world[1] rectangle, right wall x = 12 at t = 99." in err
+    assert ("error: vehicle hit world[1] rectangle, right wall x = 12 at t = 99.4950 s; results keep the 4423 "
+            "communication points up to it") in err                    # as the README quotes it
     assert "Traceback" not in err
     r = Result.read_csv(tmp_path / "results.csv")
     assert 99.0 < r.time[-1] < 100.0 and r["sonar.clearance"][-1] < 0.0
-    assert f"partial results up to t = {r.time[-1]:g} s" in err
-    assert "RMS error after 1 scan" in out           # the run up to the wall is summarised
+    assert f"(results up to t = {r.time[-1]:g} s kept in {tmp_path / 'results.csv'})" in err
+    assert json.loads((tmp_path / "results.json").read_text())["status"] == "stopped"
 
 
 def test_guided_collision_without_avoidance_names_the_wall(fmu_dir):
@@ -193,7 +197,7 @@ def test_guided_collision_without_avoidance_names_the_wall(fmu_dir):
     with pytest.raises(CosimError) as e:
         simulate_system(SYSTEMS / "pool-survey-truth", build_dir=fmu_dir, stop_time=60.0, echo_log=False,
                         parameters={**path, "guidance.safety_distance": 0.0})
-    assert re.fullmatch(r"vehicle hit world\[1\] rectangle, top wall y = 12 at t = 2\d\.\d{4} s", str(e.value))
+    assert re.match(r"vehicle hit world\[1\] rectangle, top wall y = 12 at t = 2\d\.\d{4} s; ", str(e.value))
     r = simulate_system(SYSTEMS / "pool-survey-truth", build_dir=fmu_dir, stop_time=60.0, echo_log=False,
                         parameters={**path, "guidance.safety_distance": 2.0})
     assert r.time[-1] == pytest.approx(60.0, abs=0.01) and r["sonar.clearance"].min() > 0.25
@@ -208,16 +212,29 @@ def test_cli_run_pool_survey_prints_the_mission_figures(fmu_dir, tmp_path, capsy
     assert code == 0, err
     r = Result.read_csv(tmp_path / "results.csv")
     f = figures(r, "pool-survey")
-    assert "mission (guided on the estimate):" in out
-    assert f"cross-track error on the legs  RMS {f['cross_track_rms']:.3f} ft, max {f['cross_track_max']:.3f} ft" in out
-    assert f"navigation error               RMS {f['navigation_rms']:.3f} ft" in out
-    assert f"minimum clearance              {f['min_clearance']:.3f} ft" in out
-    assert f"mission time                   {f['mission_time']:.1f} s  (path of {f['path_length']:.1f} ft, first lap)" in out
-    assert f"path completed                 {f['path_completed']:.2f} laps" in out
+    assert "  mission, guided on the estimate:\n" in out
+    want = {"mission_cross_track_rms": f"{f['cross_track_rms']:.3f} ft", "mission_cross_track_max":
+            f"{f['cross_track_max']:.3f} ft", "mission_navigation_rms": f"{f['navigation_rms']:.3f} ft",
+            "mission_min_clearance": f"{f['min_clearance']:.3f} ft", "mission_time": f"{f['mission_time']:.2f} s",
+            "mission_path_completed": f"{f['path_completed']:.2f} laps",
+            "mission_path_length": f"{f['path_length']:.3f} ft"}
+    for name, shown in want.items():
+        label = MISSION_FIGURES[name][0]
+        assert re.search(rf"^  {re.escape(label)} +{re.escape(shown)} +\({name}\)$", out, re.M), (name, out)
+    written = json.loads((tmp_path / "results.json").read_text())["figures"]
+    assert list(written) == list(FIGURES) + list(MISSION_FIGURES)
+    assert written["mission_cross_track_rms"] == f["cross_track_rms"] and written["mission_time"] == f["mission_time"]
     assert 110.0 < f["mission_time"] < 140.0 and 1.0 < f["path_completed"] < 1.3
     for png in ("mission_track.png", "mission_error.png"):
         data = (tmp_path / png).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 20000
+
+
+def test_the_readme_defines_every_mission_figure_once():
+    text = (REPO / "README.md").read_text()
+    rows = re.findall(r"^\| `(\w+)` \| (.+?) \| (\S+) \| (.+?) \|$", text, re.M)
+    assert {n: (label, unit, d) for n, label, unit, d in rows if n in MISSION_FIGURES} == MISSION_FIGURES
+    assert all(text.count(f"| `{name}` |") == 1 for name in MISSION_FIGURES)
 
 
 # ------------------------------------------------------------------ pool-survey over 20 seeds

@@ -1,5 +1,11 @@
 """Monte Carlo sweeps on Dask (auvnav/cosim/sweep.py, ``auvnav sweep``): rows and summary against
-direct simulate_system runs, a failing combination, an existing cluster, an interrupted sweep."""
+direct simulate_system runs, a failing combination, an existing cluster, an interrupted sweep.
+
+What is tested here is the sweep's mechanics (rows, summary, failures, interrupts), not the
+navigation: the runs stop at 20 s (past the 18 s from which rms_after_2_scans counts). One
+local cluster of two worker processes serves the module; the interrupted sweep's command starts its
+own (``--workers 2``), which is how run_sweep's own cluster is tested.
+"""
 
 import csv
 import math
@@ -60,11 +66,28 @@ def test_summary_statistics():
     assert s["wall_time_mean"] == 1.0                  # the failed run's time is not in it
 
 
-def test_sweep_of_two_values_by_four_seeds_on_a_local_cluster(fmu_dir, tmp_path):
+@pytest.fixture(scope="module")
+def cluster():
+    """A LocalCluster of two worker processes (each loads the FMUs itself), shared by the module."""
+    import logging
+
+    from distributed import LocalCluster
+
+    c = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                     scheduler_kwargs={"dashboard_address": ":0"}, silence_logs=logging.ERROR)
+    yield c
+    c.close()
+
+
+STOP = 20.0
+
+
+@pytest.mark.slow
+def test_sweep_of_two_values_by_four_seeds_on_a_local_cluster(fmu_dir, tmp_path, cluster):
     grid = parse_grid(["navigator.mu=2,5"])
     seen = []
-    sweep = run_sweep(POOL, seeds=range(1, 5), grid=grid, workers=2, out_dir=tmp_path, build_dir=fmu_dir,
-                      progress=False, on_row=seen.append)
+    sweep = run_sweep(POOL, seeds=range(1, 5), grid=grid, scheduler=cluster.scheduler_address, out_dir=tmp_path,
+                      build_dir=fmu_dir, stop_time=STOP, progress=False, on_row=seen.append)
     assert sweep.workers == 2 and not sweep.interrupted and sweep.n_failed == 0
     assert len(seen) == 8
     rows = read_runs(tmp_path / "runs.csv")
@@ -73,7 +96,7 @@ def test_sweep_of_two_values_by_four_seeds_on_a_local_cluster(fmu_dir, tmp_path)
     assert len({r["worker"] for r in rows}) == 2                  # both worker processes ran tasks
     assert all(r["worker"].split(":")[-1] != str(os.getpid()) for r in rows)
 
-    ref = {(mu, s): direct(fmu_dir, s, {"navigator.mu": mu}) for mu in ("2", "5") for s in (1, 2, 3, 4)}
+    ref = {(mu, s): direct(fmu_dir, s, {"navigator.mu": mu}, STOP) for mu in ("2", "5") for s in (1, 2, 3, 4)}
     for r in rows:
         d = ref[r["navigator.mu"], r["seed"]]
         for m in ("rms_after_2_scans", "rms_after_1_scan", "final_error", "convergence_time"):
@@ -91,23 +114,12 @@ def test_sweep_of_two_values_by_four_seeds_on_a_local_cluster(fmu_dir, tmp_path)
     assert float(summ[0]["rms_after_2_scans_mean"]) != float(summ[1]["rms_after_2_scans_mean"])
 
 
-@pytest.fixture(scope="module")
-def cluster():
-    import logging
-
-    from distributed import LocalCluster
-
-    c = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
-                     scheduler_kwargs={"dashboard_address": ":0"}, silence_logs=logging.ERROR)
-    yield c
-    c.close()
-
-
+@pytest.mark.slow
 def test_failing_combination_is_recorded_and_the_sweep_finishes_on_an_existing_cluster(fmu_dir, tmp_path,
                                                                                         cluster):
     sweep = run_sweep(POOL, seeds=[1, 2], grid=parse_grid(["navigator.lambda=0,50"]),
                       scheduler=cluster.scheduler_address, out_dir=tmp_path, build_dir=fmu_dir,
-                      stop_time=20.0, progress=False)
+                      stop_time=STOP, progress=False)
     assert sweep.workers == 2 and len(sweep.rows) == 4 and sweep.n_failed == 2
     rows = read_runs(tmp_path / "runs.csv")
     failed = [r for r in rows if r["status"] == "failed"]
@@ -116,51 +128,57 @@ def test_failing_combination_is_recorded_and_the_sweep_finishes_on_an_existing_c
         assert "navigator: initialization failed" in r["message"] and "lambda must be > 0" in r["message"]
         assert math.isnan(r["rms_after_2_scans"])
     ok = [r for r in rows if r["status"] == "ok"]
-    assert ok[0]["rms_after_2_scans"] == direct(fmu_dir, 1, {"navigator.lambda": 50.0}, 20.0)["rms_after_2_scans"]
+    assert ok[0]["rms_after_2_scans"] == direct(fmu_dir, 1, {"navigator.lambda": 50.0}, STOP)["rms_after_2_scans"]
     summ = read_csv(tmp_path / "summary.csv")
     assert [(s["n_ok"], s["n_failed"]) for s in summ] == [("0", "2"), ("2", "0")]
     assert summ[0]["rms_after_2_scans_mean"] == "nan"
 
 
-def _cli(*args, **kw):
-    return subprocess.Popen([sys.executable, "-m", "auvnav", "sweep", *args], cwd=REPO, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, **kw)
-
-
-def test_cli_sweep_writes_rows_summary_and_plots(fmu_dir, tmp_path):
-    p = _cli("pool", "--seeds", "2", "--grid", "navigator.lambda=0,50", "--workers", "2", "--out", str(tmp_path),
-             "--build-dir", str(fmu_dir), "--stop-time", "20", "--no-progress")
-    out, err = p.communicate(timeout=180)
-    assert p.returncode == 0, err
+@pytest.mark.slow
+def test_cli_sweep_writes_rows_summary_and_plots(cli, fmu_dir, tmp_path, cluster):
+    # in-process, on the module's cluster (the interrupted sweep below starts one with --workers)
+    p = cli("sweep", "pool", "--seeds", "2", "--grid", "navigator.lambda=0,50", "--scheduler",
+            cluster.scheduler_address, "--out", str(tmp_path), "--build-dir", str(fmu_dir), "--stop-time", str(STOP),
+            "--no-progress")
+    out, err = p.stdout, p.stderr
+    assert p.returncode == 1, err                 # a sweep with failed runs is not a success
+    assert "2 of 4 runs did not finish ok (0 diverged, 2 failed)" in err
     assert "4 runs, 2 failed" in out and "failed: navigator.lambda=0, seed 1: navigator: initialization failed" in out
     assert len(read_csv(tmp_path / "runs.csv")) == 4 and len(read_csv(tmp_path / "summary.csv")) == 2
     png = (tmp_path / "error_vs_navigator.lambda.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10000
 
 
-def test_cli_sweep_usage_errors(tmp_path):
+def test_cli_sweep_usage_errors(cli, tmp_path):
     for args, match in ((["pool", "--seeds", "0"], "--seeds must be >= 1"),
                         (["pool", "--seeds", "2", "--grid", "nosuch.mu=1,2"], "no component 'nosuch'"),
                         (["pool", "--seeds", "2", "--grid", "navigator.mu"], "component.variable=v1,v2")):
-        p = _cli(*args, "--out", str(tmp_path))
-        out, err = p.communicate(timeout=60)
+        p = cli("sweep", *args, "--out", str(tmp_path))
+        err = p.stderr
         assert p.returncode == 2 and match in err, err
 
 
+@pytest.mark.slow
 def test_interrupted_sweep_keeps_the_finished_rows(fmu_dir, tmp_path):
-    p = _cli("pool", "--seeds", "60", "--workers", "2", "--out", str(tmp_path), "--build-dir", str(fmu_dir),
-             "--no-progress", "--no-plots")
+    # A child process: a real Ctrl-C (SIGINT) to `python -m auvnav sweep`, through the console entry
+    # point, on the cluster it starts with --workers. The child takes SIGINT's default action as a
+    # terminal's foreground process does, even when this test run was started in the background
+    # (`&`, nohup), which ignores SIGINT: an ignored signal would be inherited and the sweep run on.
+    p = subprocess.Popen([sys.executable, "-m", "auvnav", "sweep", "pool", "--seeds", "200", "--workers", "2",
+                          "--out", str(tmp_path), "--build-dir", str(fmu_dir), "--stop-time", str(STOP),
+                          "--no-progress", "--no-plots"], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     runs = tmp_path / "runs.csv"
-    deadline = time.monotonic() + 120
+    deadline = time.monotonic() + 300          # generous for a loaded machine; the loop ends at row 3
     while time.monotonic() < deadline:
         if runs.exists() and len(runs.read_text().splitlines()) >= 4:   # header + 3 rows
             break
         time.sleep(0.05)
     p.send_signal(signal.SIGINT)
-    out, err = p.communicate(timeout=60)
+    out, err = p.communicate(timeout=180)
     assert p.returncode == 130, err
     rows = read_runs(runs)
-    assert 3 <= len(rows) < 60 and all(r["status"] == "ok" for r in rows)
+    assert 3 <= len(rows) < 200 and all(r["status"] == "ok" for r in rows)
     assert [r["seed"] for r in rows] == sorted(r["seed"] for r in rows)
     assert "interrupted" in err
     (s,) = read_csv(tmp_path / "summary.csv")

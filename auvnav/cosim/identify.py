@@ -30,8 +30,8 @@ def identify_file(path, columns: dict | None = None, keep_history: bool = False)
     if missing:
         have = ", ".join(n for n in result.columns if n.startswith("vehicle.")) or "none"
         raise ValueError(f"{path}: no column {', '.join(repr(m) for m in missing)} (vehicle columns: {have}); "
-                         f"record the vehicle's v, r, rpm_applied and rudder_applied connectors, or name the "
-                         f"columns with --speed/--rpm/--rate/--rudder")
+                         f"run with --record {' --record '.join(missing)} (or the identification system), or "
+                         f"name the columns with --speed/--rpm/--rate/--rudder")
     try:
         fits = identify_vehicle(result.time, result[cols["speed"]], result[cols["rpm"]], result[cols["rate"]],
                                 result[cols["rudder"]], keep_history=keep_history)

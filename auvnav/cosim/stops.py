@@ -7,9 +7,10 @@ where it is below 0, with the message "vehicle hit <surface> at t = ... s": the 
 the Sonar's ``world[i]`` slots describe it (auvnav.collision.surface_name), from the recorded
 ``clearance_surface`` ("a surface" when that connector is not recorded).
 
-A step check is a function ``check(t, outs, ins) -> None | message`` of the time and the
-master's per-component lists of output and input values, called after every communication
-point (the initial one included); :func:`collision_check` makes this one.
+It is one of the master's step checks (:mod:`auvnav.cosim.checks`: a function ``check(t, outs,
+ins) -> None | message`` of the time and the per-component lists of output and input values,
+called after every communication point, the initial one included): :func:`collision_check` is
+the factory ``checks.STEP_CHECKS["Sonar"]`` names, and its message ends the run as ``stopped``.
 """
 
 from __future__ import annotations
@@ -46,8 +47,9 @@ def collision_check(system, component: str, names: list[list[str]],
     """The collision check of Sonar ``component`` of ``system`` (an :class:`auvnav.cosim.ssp.System`),
     or None when it records no clearance. ``names[ci]`` are component ci's recorded output
     connectors as ``component.connector``; ``parameters`` the component's parameter values as the
-    run sets them (variable -> value; default: the SSD's bindings), the Sonar's defaults for the
-    slots they leave out."""
+    run sets them (variable -> value; None: the SSD's bindings), the Sonar's defaults for the
+    slots they leave out (and for a value that is not a number: the master refuses the run with
+    the variable's name before the first step)."""
     where = {n: (ci, j) for ci, comp in enumerate(names) for j, n in enumerate(comp)}
     clearance = where.get(f"{component}.{CLEARANCE}")
     if clearance is None:
@@ -55,6 +57,12 @@ def collision_check(system, component: str, names: list[list[str]],
     surface = where.get(f"{component}.{SURFACE}")
     if parameters is None:
         parameters = {var: value for var, (_, value) in system.parameters.get(component, {}).items()}
-    values = {**SONAR_DEFAULTS, **parameters}
-    slots = [tuple(float(values.get(f"world[{i}].{f}", 0.0)) for f in SLOT_FIELDS) for i in range(1, SLOTS + 1)]
+
+    def value(name):
+        try:
+            return float(parameters[name])
+        except (KeyError, TypeError, ValueError):
+            return float(SONAR_DEFAULTS.get(name, 0.0))
+
+    slots = [tuple(value(f"world[{i}].{f}") for f in SLOT_FIELDS) for i in range(1, SLOTS + 1)]
     return CollisionCheck(clearance[0], clearance[1], surface[1] if surface is not None else None, slots)

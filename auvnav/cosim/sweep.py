@@ -15,16 +15,18 @@ Outputs (in ``out_dir``):
 
 * ``runs.csv``: one row per run, appended and flushed as each run completes (an interrupted sweep
   keeps what finished), rewritten sorted by (combination, seed) at the end: ``combination``, the
-  grid's parameters, ``seed``, ``status`` (ok / failed), ``rms_after_2_scans`` [ft] (the position
-  error of ``navigator.x/y`` against ``vehicle.x/y``, t >= 18 s), ``rms_after_1_scan``,
-  ``convergence_time`` [s] (error stays <= 0.3 ft from then on; NaN if never), ``settling_time``
-  [s] (the same for the error's 1-s running median, :func:`auvnav.metrics.figures_of_merit`),
-  ``final_error`` [ft], ``wall_time`` [s] (the whole task: load, initialization, the run),
-  ``cpu_time`` [s] (the task thread's CPU time: wall_time much larger means a busy machine),
-  ``message`` (the failure, one line), ``worker`` (host:pid).
-* ``summary.csv``: per combination, ``n_runs``, ``n_ok``, ``n_failed`` and mean / std (sample,
-  n - 1) / min / max over the successful seeds of the RMS error, the convergence time and the
-  wall time.
+  grid's parameters, ``seed``, ``status`` (ok / failed / diverged: stopped by a NaN or a runaway
+  estimate, :mod:`auvnav.cosim.checks`), the figures of merit of ``auvnav run`` by the same names
+  (:data:`auvnav.metrics.FIGURES`, defined in the README: ``start_error``, ``rms_after_1_scan``,
+  ``rms_after_2_scans``, ``final_error``, ``max_after_1_scan``, ``convergence_time`` (strict),
+  ``settling_time`` (on the 1-s running median), ``smoothed_track_distance_rms``), ``wall_time``
+  [s] (the whole task: load, initialization, the run), ``cpu_time`` [s] (the task thread's CPU
+  time: wall_time much larger means a busy machine), ``message`` (the failure, one line),
+  ``worker`` (host:pid).
+* ``summary.csv``: per combination, ``n_runs``, ``n_ok``, ``n_failed`` (diverged included),
+  ``n_diverged``, ``n_converged`` (ok runs with a convergence time) and mean / std (sample,
+  n - 1) / min / max over the successful seeds of ``rms_after_2_scans``, ``settling_time``,
+  ``convergence_time`` and ``wall_time``.
 * ``error_vs_<component.variable>.png``: plots of the error against each swept parameter
   (:mod:`auvnav.viz.sweep`), written by the ``auvnav sweep`` command.
 
@@ -38,21 +40,25 @@ import csv
 import itertools
 import math
 import os
+import signal
 import socket
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Iterable, Mapping, Sequence
 
+from ..metrics import FIGURES
+
 __all__ = ["SweepError", "METRICS", "parse_grid", "combinations", "run_one", "run_sweep", "summarize",
            "Sweep", "read_runs"]
 
-#: the figures of merit of a run, in runs.csv order
-METRICS = ("rms_after_2_scans", "rms_after_1_scan", "convergence_time", "settling_time", "final_error")
+#: the figures of merit of a run, in runs.csv order: those of ``auvnav run``, by the same names
+METRICS = tuple(FIGURES)
 #: summarized over the seeds of a combination
-SUMMARY_FIELDS = ("rms_after_2_scans", "convergence_time", "wall_time")
-STATUS_OK, STATUS_FAILED = "ok", "failed"
+SUMMARY_FIELDS = ("rms_after_2_scans", "settling_time", "convergence_time", "wall_time")
+STATUS_OK, STATUS_FAILED, STATUS_DIVERGED = "ok", "failed", "diverged"
 
 
 class SweepError(Exception):
@@ -100,8 +106,8 @@ def run_one(system: str, build_dir: str | None, parameters: dict, seed: int,
             stop_time: float | None = None, combination: int = 0) -> dict:
     """One run, as a sweep task does it in its worker: ``simulate_system`` and the figures of
     merit. Never raises for a failing run: the row has status ``failed`` and the message."""
-    from ..metrics import summary
     from .master import simulate_system
+    from ..metrics import run_summary
 
     row = {"combination": combination, **parameters, "seed": int(seed)}
     t0 = time.perf_counter()
@@ -112,11 +118,11 @@ def run_one(system: str, build_dir: str | None, parameters: dict, seed: int,
         missing = [c for c in ("vehicle.x", "vehicle.y", "navigator.x", "navigator.y") if c not in result]
         if missing:
             raise ValueError(f"the system records no {', '.join(missing)}: nothing to measure the error on")
-        fig = summary(result.time, result["vehicle.x"], result["vehicle.y"], result["navigator.x"],
-                      result["navigator.y"])
+        fig = run_summary(result)
         row.update({"status": STATUS_OK, **{m: fig[m] for m in METRICS}, "message": ""})
     except Exception as e:  # noqa: BLE001 - every failure becomes a row
-        row.update({"status": STATUS_FAILED, **{m: math.nan for m in METRICS},
+        status = STATUS_DIVERGED if getattr(e, "kind", None) == "diverged" and _is_cosim(e) else STATUS_FAILED
+        row.update({"status": status, **{m: math.nan for m in METRICS},
                     "message": _one_line(f"{type(e).__name__}: {e}" if not _is_cosim(e) else str(e))})
     row["wall_time"] = time.perf_counter() - t0
     row["cpu_time"] = time.thread_time() - c0
@@ -197,7 +203,7 @@ def summarize(rows: list[dict], grid_keys: Sequence[str]) -> tuple[list[str], li
     """Per combination: counts and mean / std (n - 1) / min / max over its successful seeds of
     the RMS error after two scans, the convergence time and the wall time. NaN values (a run
     that never converged) are left out of their statistic; ``n_converged`` counts the rest."""
-    columns = ["combination", *grid_keys, "n_runs", "n_ok", "n_failed", "n_converged"]
+    columns = ["combination", *grid_keys, "n_runs", "n_ok", "n_failed", "n_diverged", "n_converged"]
     for f in SUMMARY_FIELDS:
         columns += [f"{f}_{s}" for s in ("mean", "std", "min", "max")]
     by_combo: dict[int, list[dict]] = {}
@@ -209,9 +215,10 @@ def summarize(rows: list[dict], grid_keys: Sequence[str]) -> tuple[list[str], li
         ok = [r for r in rs if r["status"] == STATUS_OK]
         s = {"combination": combo, **{k: rs[0][k] for k in grid_keys},
              "n_runs": len(rs), "n_ok": len(ok), "n_failed": len(rs) - len(ok),
+             "n_diverged": sum(1 for r in rs if r["status"] == STATUS_DIVERGED),
              "n_converged": sum(1 for r in ok if not math.isnan(float(r["convergence_time"])))}
         for f in SUMMARY_FIELDS:
-            stats = _stats([float(r[f]) for r in ok])
+            stats = _stats([float(r.get(f, math.nan)) for r in ok])
             s.update({f"{f}_{name}": v for name, v in zip(("mean", "std", "min", "max"), stats)})
         out.append(s)
     return columns, out
@@ -233,10 +240,16 @@ class Sweep:
     startup_time: float            # cluster start (or connection) and the workers' imports [s]
     interrupted: bool = False
     meta: dict = field(default_factory=dict)
+    signal: int | None = None      # the signal that interrupted it (SIGINT, SIGTERM)
 
     @property
     def n_failed(self) -> int:
+        """Runs that did not end ok (failed or diverged)."""
         return sum(1 for r in self.rows if r["status"] != STATUS_OK)
+
+    @property
+    def n_diverged(self) -> int:
+        return sum(1 for r in self.rows if r["status"] == STATUS_DIVERGED)
 
     @property
     def throughput(self) -> float:
@@ -302,10 +315,18 @@ def _start_cluster(workers: int):
     from distributed import Client, LocalCluster
 
     # no dashboard; the scheduler's HTTP server (health, metrics) on a free port, not 8787, which
-    # another cluster on the machine may hold
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           dashboard_address=None, scheduler_kwargs={"dashboard_address": ":0"},
-                           silence_logs=logging.ERROR)
+    # another cluster on the machine may hold. The worker processes start with SIGINT ignored
+    # (inherited): Ctrl-C reaches the whole process group, and only the sweep itself should
+    # answer it (by closing the cluster), not every worker with its own traceback.
+    main = threading.current_thread() is threading.main_thread()
+    saved = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+    try:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None, scheduler_kwargs={"dashboard_address": ":0"},
+                               silence_logs=logging.ERROR)
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, saved)
     return cluster, Client(cluster)
 
 
@@ -365,9 +386,11 @@ def run_sweep(system, *, seeds: Iterable[int], grid: Mapping[str, Sequence] | No
 
     rows: list[dict] = []
     interrupted = False
+    received: list[int] = []
     bar = _Progress(len(tasks), enabled=True if progress is None else progress)
     t0 = time.perf_counter()
     futures = []
+    saved = _interrupt_on(received)
     try:
         futures = [client.submit(run_one, system, build, combo, seed, stop_time, ci, pure=False,
                                  key=f"auvnav-run-{ci}-{seed}-{os.getpid()}-{time.time_ns()}")
@@ -394,16 +417,50 @@ def run_sweep(system, *, seeds: Iterable[int], grid: Mapping[str, Sequence] | No
         wall = time.perf_counter() - t0
         bar.close()
         writer.close()
-        try:
-            client.close()
-            if cluster is not None:
-                cluster.close()
-        except Exception:  # noqa: BLE001 - shutting down after an interrupt
-            pass
+        _quiet_shutdown(client, cluster)
+        for sig, handler in saved.items():
+            signal.signal(sig, handler)
 
     rows.sort(key=lambda r: (int(r["combination"]), int(r["seed"])))
     _write_csv(runs_csv, columns, rows)
     s_columns, summary = summarize(rows, keys)
     _write_csv(summary_csv, s_columns, summary)
     return Sweep(grid, seeds, rows, summary, runs_csv, summary_csv, n_workers, wall, startup, interrupted,
-                 {"system": system, "build_dir": build, "stop_time": stop_time, "scheduler": scheduler})
+                 {"system": system, "build_dir": build, "stop_time": stop_time, "scheduler": scheduler},
+                 received[0] if received else (signal.SIGINT if interrupted else None))
+
+
+def _interrupt_on(received: list) -> dict:
+    """SIGINT and SIGTERM raise KeyboardInterrupt in the sweep's main thread (noting the signal
+    in ``received``), so a SIGTERM also ends the sweep through its interrupt path (rows kept,
+    summary written, cluster closed). The previous handlers, to restore; {} off the main thread."""
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+
+    def handler(signum, frame):
+        if not received:
+            received.append(signum)
+            raise KeyboardInterrupt
+
+    return {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+
+
+def _quiet_shutdown(client, cluster) -> None:
+    """Close the client and the cluster; what Dask logs while it cancels running tasks and
+    stops its workers (tracebacks of the cancelled tasks, "removing worker" warnings) is not the
+    user's business after an interrupt, so its loggers are silenced for the shutdown."""
+    import logging
+
+    loggers = [logging.getLogger(n) for n in ("distributed", "tornado", "asyncio")]
+    levels = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.setLevel(logging.CRITICAL + 1)
+    try:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    except Exception:  # noqa: BLE001 - shutting down after an interrupt
+        pass
+    finally:
+        for lg, level in zip(loggers, levels):
+            lg.setLevel(level)

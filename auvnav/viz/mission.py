@@ -34,8 +34,8 @@ def mission_figures(result, path, out_dir, *, world=None, title: str = "") -> li
     ax.plot(xa, ya, color="tab:blue", lw=0.9, label="actual track")
     ax.plot(px, py, color="k", lw=1.0, ls="--", label="planned path")
     ax.plot(xa[:1], ya[:1], "o", color="tab:blue", ms=5)
-    stop = result.meta.get("stop") if hasattr(result, "meta") else None
-    if stop:
+    meta = getattr(result, "meta", {}) or {}
+    if meta.get("status") == "stopped" and str(meta.get("error", "")).startswith("vehicle hit"):
         ax.plot(xa[-1:], ya[-1:], "x", color="k", ms=10, mew=2, label="collision")
     ax.set(xlim=bounds[:2], ylim=bounds[2:], xlabel="x (ft)", ylabel="y (ft)", aspect="equal",
            title=f"{title}: planned path, actual track, estimate".strip(": "))
