@@ -7,7 +7,9 @@ for a short and a ten times longer mission, with their ratios.
     python benchmarks/streaming.py [--repeat 3] [--stop 288] [--build-dir build]
 
 The loop times include writing results.csv (``repr`` of every float). Targets: the peak RSS of
-the long mission within 1.3x the short one's.
+the long mission within 1.3x the short one's. The pool runs with its first turn never ending
+(``vehicle.turn1_stop`` 1e9 s: the vehicle circles 2.2 ft or more from the walls); on its own
+schedule it runs straight on after 72 s and into the right wall at 99.5 s, where the run stops.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from auvnav.cosim.master import simulate_system  # noqa: E402
 from auvnav.cosim.results import ResultStream  # noqa: E402
 
 POOL = REPO / "systems" / "pool"
+CIRCLING = {"vehicle.turn1_stop": 1e9}
 
 # argv[1] "cli": auvnav run (the run, the summary); "run": simulate_system(out_dir=...) alone
 RSS_CHILD = r'''
@@ -38,7 +41,8 @@ if sys.argv[1] == "cli":
 else:
     from auvnav.cosim.master import simulate_system
     a = sys.argv[2:]
-    simulate_system(a[1], build_dir=a[3], out_dir=a[5], stop_time=float(a[8]), echo_log=False)
+    simulate_system(a[1], build_dir=a[3], out_dir=a[5], stop_time=float(a[8]), echo_log=False,
+                    parameters={"vehicle.turn1_stop": 1e9})
     code = 0
 print("maxrss_kb", resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, flush=True)
 import os; os._exit(code)
@@ -56,14 +60,15 @@ def loop_times(build: Path, stop: float, repeat: int, tmp: Path) -> dict[str, fl
     out = {k: [] for k in modes}
     for i in range(repeat):
         for name, kw in (list(modes.items()) if i % 2 == 0 else list(modes.items())[::-1]):
-            r = simulate_system(POOL, build_dir=build, stop_time=stop, echo_log=False, **kw)
+            r = simulate_system(POOL, build_dir=build, stop_time=stop, echo_log=False, parameters=CIRCLING, **kw)
             out[name].append(r.meta["wall_time"])
     return {k: statistics.median(v) for k, v in out.items()}
 
 
 def peak_rss(build: Path, stop: float, tmp: Path, mode: str) -> float:
     p = subprocess.run([sys.executable, "-c", RSS_CHILD, mode, "run", str(POOL), "--build-dir", str(build), "--out",
-                        str(tmp / f"rss{stop:g}"), "--no-plots", "--stop-time", str(stop)],
+                        str(tmp / f"rss{stop:g}"), "--no-plots", "--stop-time", str(stop),
+                        "--set", "vehicle.turn1_stop=1e9"],
                        capture_output=True, text=True, cwd=REPO, timeout=3600)
     line = [s for s in p.stdout.splitlines() if s.startswith("maxrss_kb")]
     if p.returncode or not line:

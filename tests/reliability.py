@@ -19,6 +19,11 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 TABLE = REPO / "docs" / "reliability.md"
 POOL = REPO / "systems" / "pool"
+#: the pool with its first turn never ending, for runs longer than the pool's 72 s: the vehicle
+#: circles 2.2 ft or more from the walls (on the pool's own schedule it runs straight on after
+#: 72 s and into the right wall at 99.5 s, where the collision check stops the run)
+CIRCLING = {"vehicle.turn1_stop": 1e9}
+CIRCLING_ARGS = ("--set", "vehicle.turn1_stop=1e9")
 
 
 @functools.lru_cache(maxsize=None)

@@ -19,6 +19,7 @@ from auvnav.cosim.master import CosimError, simulate_system
 from auvnav.cosim.results import Result
 from auvnav.guidance import Guidance, build_path
 from auvnav.metrics import FIGURES, MISSION_FIGURES, mission_figures
+from reliability import check_row
 
 REPO = Path(__file__).resolve().parents[1]
 SYSTEMS = REPO / "systems"
@@ -178,6 +179,7 @@ def test_open_loop_pool_past_72_s_stops_at_the_wall(fmu_dir, algorithm):
 def test_cli_run_pool_past_the_wall_exits_non_zero_with_the_steps_up_to_it(fmu_dir, tmp_path, capsys):
     code = cli_main(["run", "pool", "--build-dir", str(fmu_dir), "--out", str(tmp_path), "--stop-time", "600"])
     out, err = capsys.readouterr()
+    check_row("1.5", code, err)                                         # docs/reliability.md
     assert code == 1
     assert ("error: vehicle hit world[1] rectangle, right wall x = 12 at t = 99.4950 s; results keep the 4423 "
             "communication points up to it") in err                    # as the README quotes it

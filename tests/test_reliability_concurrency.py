@@ -14,11 +14,11 @@ import numpy as np
 from auvnav.cosim.build import discover_slaves
 from auvnav.cosim.master import simulate_system
 from auvnav.cosim.results import Result, ResultStream, csv_run_id
-from reliability import POOL, check_row, popen_cli
+from reliability import CIRCLING, CIRCLING_ARGS, POOL, check_row, popen_cli
 
 
 def _run(fmu_dir, out, *extra):
-    return popen_cli("run", POOL, "--build-dir", fmu_dir, "--out", out, "--no-plots", *extra)
+    return popen_cli("run", POOL, "--build-dir", fmu_dir, "--out", out, "--no-plots", *CIRCLING_ARGS, *extra)
 
 
 def consistent(out: Path, ref: Result | None = None) -> str:
@@ -47,7 +47,7 @@ def consistent(out: Path, ref: Result | None = None) -> str:
 def test_a_run_killed_at_ten_random_points_leaves_results_that_agree_and_parse(fmu_dir, tmp_path):
     out = tmp_path / "out"
     stop = "720"
-    ref = simulate_system(POOL, build_dir=fmu_dir, stop_time=float(stop), echo_log=False)
+    ref = simulate_system(POOL, build_dir=fmu_dir, stop_time=float(stop), echo_log=False, parameters=CIRCLING)
     p = _run(fmu_dir, out, "--stop-time", "20")           # a finished run first: an old pair to replace
     assert p.wait(timeout=300) == 0
     assert consistent(out, ref) == "ok"

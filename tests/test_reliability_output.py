@@ -10,7 +10,7 @@ import numpy as np
 from auvnav.cosim import locks
 from auvnav.cosim.master import simulate_system
 from auvnav.cosim.results import Result, ResultStream, csv_run_id
-from reliability import POOL, check_row, cli, run_args
+from reliability import CIRCLING, POOL, check_row, cli, run_args
 
 
 def test_an_unusable_out_folder_is_refused_before_the_run(capsys, fmu_dir, tmp_path):
@@ -127,7 +127,7 @@ def test_the_stream_holds_at_most_one_block_in_memory(tmp_path):
 def test_a_long_run_streamed_without_keeping_has_flat_memory(fmu_dir, tmp_path):
     def peak(stop):
         tracemalloc.start()
-        simulate_system(POOL, build_dir=fmu_dir, stop_time=stop, echo_log=False,
+        simulate_system(POOL, build_dir=fmu_dir, stop_time=stop, echo_log=False, parameters=CIRCLING,
                         sink=lambda names: ResultStream(tmp_path / f"o{stop}", names, keep=False))
         p = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()

@@ -11,7 +11,7 @@ import pytest
 
 from auvnav.cosim import ssp
 from auvnav.cosim.results import Result
-from reliability import POOL, check_row, popen_cli
+from reliability import CIRCLING_ARGS, POOL, check_row, popen_cli
 
 
 def _wait_streaming(out, p, timeout=120):
@@ -35,7 +35,7 @@ def test_a_signal_stops_the_run_keeps_results_and_removes_temp_folders(fmu_dir, 
     system = ssp.pack_system(POOL, [fmu_dir], tmp_path / "pool.ssp") if packed else POOL
     out = tmp_path / "out"
     p = popen_cli("run", system, "--build-dir", fmu_dir, "--out", out, "--no-plots", "--stop-time", "720",
-                  env={"TMPDIR": str(tmp)})
+                  *CIRCLING_ARGS, env={"TMPDIR": str(tmp)})
     _wait_streaming(out, p)
     time.sleep(0.5)
     p.send_signal(sig)
