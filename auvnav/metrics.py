@@ -236,7 +236,10 @@ def figures_of_merit(t, x_true, y_true, x_est, y_est, correction=None, threshold
     e = position_error(t, x_true, y_true, x_est, y_est)
     n = max(1, int(round(1.0 / (t[1] - t[0])))) if len(t) > 1 else 1
     padded = np.concatenate([np.full(n - 1, e[0]), e])       # trailing window: the median of the last second
-    median = np.median(np.lib.stride_tricks.sliding_window_view(padded, n), axis=1)
+    windows = np.lib.stride_tricks.sliding_window_view(padded, n)
+    median = np.empty(len(windows))
+    for i in range(0, len(windows), 8192):     # in chunks: np.median copies its windows (n values a step)
+        median[i:i + 8192] = np.median(windows[i:i + 8192], axis=1)
     out = {"rms_after_2_scans": rms_after(t, e, 2 * SCAN), "rms_from_5s": rms_after(t, e, 5.0),
            "convergence_time": convergence_time(t, e, threshold), "settling_time": convergence_time(t, median, threshold),
            "first_correction": float("nan")}
@@ -346,6 +349,13 @@ FIGURES = {
                                     "over 240 s the track flown within 120 s of the point); systems with a "
                                     "smoother"),
 }
+
+
+#: the columns :func:`run_summary` (and the CLI's "guided on" line) reads: a run that only needs
+#: its summary keeps these in memory and streams the rest (``auvnav run --no-plots``)
+SUMMARY_COLUMNS = ("vehicle.x", "vehicle.y", "navigator.x", "navigator.y", "navigator.correction", "smoother.x",
+                   "smoother.y", "guidance.x", "guidance.element", "guidance.on_leg", "guidance.progress",
+                   "sonar.clearance")
 
 
 #: The figures of merit of a closed-loop mission (a ``guidance`` component), by name: (label,

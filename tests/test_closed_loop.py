@@ -18,7 +18,7 @@ from auvnav.cosim import ssp
 from auvnav.cosim.master import CosimError, simulate_system
 from auvnav.cosim.results import Result
 from auvnav.guidance import Guidance, build_path
-from auvnav.metrics import FIGURES, MISSION_FIGURES, mission_figures
+from auvnav.metrics import FIGURES, MISSION_FIGURES, mission_figures, run_summary
 from reliability import check_row
 
 REPO = Path(__file__).resolve().parents[1]
@@ -230,6 +230,23 @@ def test_cli_run_pool_survey_prints_the_mission_figures(fmu_dir, tmp_path, capsy
     for png in ("mission_track.png", "mission_error.png"):
         data = (tmp_path / png).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 20000
+
+
+def test_cli_run_without_plots_keeps_only_the_summary_columns_and_writes_every_one(fmu_dir, tmp_path, capsys):
+    """--no-plots keeps only metrics.SUMMARY_COLUMNS in memory: results.csv has every column and the
+    figures are those of the whole run."""
+    code = cli_main(["run", "pool-survey", "--build-dir", str(fmu_dir), "--out", str(tmp_path), "--stop-time", "30",
+                     "--no-plots"])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    full = simulate_system(SYSTEMS / "pool-survey", build_dir=fmu_dir, stop_time=30.0, echo_log=False)
+    written = Result.read_csv(tmp_path / "results.csv")
+    assert list(written.columns) == list(full.columns) and len(written) == len(full) == 1334
+    assert all(np.array_equal(written[c], full[c]) for c in full.columns)
+    figures = json.loads((tmp_path / "results.json").read_text())["figures"]
+    want = run_summary(full, parameters("pool-survey"))
+    assert list(figures) == list(want) and all(figures[k] == want[k] or figures[k] != figures[k] for k in want)
+    assert "mission, guided on the estimate:" in out
 
 
 def test_the_readme_defines_every_mission_figure_once():

@@ -87,7 +87,8 @@ def cmd_run(args) -> int:
     from ..cosim.checks import StopSignals
     from ..cosim.locks import output_lock
     from ..cosim.master import CosimError, simulate_system
-    from ..cosim.results import RESULTS_CSV, RESULTS_JSON, update_json
+    from ..cosim.results import RESULTS_CSV, RESULTS_JSON, ResultStream, update_json
+    from ..metrics import SUMMARY_COLUMNS
 
     path = system_path(args.system)
     system = ssp.read_system(path)
@@ -105,12 +106,14 @@ def cmd_run(args) -> int:
             ensure_fmus(fmu_dir(build_dir, version), fmi_version=version)
         print(f"running {system.name} ({path}) with {args.algorithm}"
               + (f", seed {args.seed}" if args.seed is not None else ""), flush=True)
+        # without plots only the summary's columns stay in memory; results.csv gets every column
+        sink = (lambda names: ResultStream(out, names, keep=SUMMARY_COLUMNS)) if args.no_plots else None
         try:
             result = simulate_system(system, build_dir=build_dir, algorithm=args.algorithm, stop_time=args.stop_time,
                                      step_size=args.step_size, parameters=overrides, seed=args.seed,
                                      fmi_version=version, out_dir=out, output_interval=every,
                                      record=getattr(args, "record", None) or (), signals=signals,
-                                     progress=getattr(args, "progress", None))
+                                     progress=getattr(args, "progress", None), sink=sink)
         except CosimError as e:
             r = e.result
             kept = f"\n(results up to t = {r.time[-1]:g} s kept in {out / RESULTS_CSV})" if r is not None and len(r) \
