@@ -1,0 +1,460 @@
+"""Native FMUs: the C ports of the Vehicle, Sonar, Navigator and Smoother, built with the system's
+C compiler into FMI 2.0 (``<build>/native/``) or FMI 3.0 (``<build>/native/fmi3/``) co-simulation
+FMUs that need no Python at run time.
+
+Sources: ``fmus/<Model>/native/*.c`` (the component, a port of the core class operation for
+operation) and ``fmus/_native/`` (shared: Python's float arithmetic, numpy's noise streams, the
+environment's primitives, the instance logic and the FMI 2 / FMI 3 glue). Each FMU is one
+translation unit, ``sources/fmu.c``, that includes them.
+
+One description: the native FMU's modelDescription.xml is the Python FMU's completed one (built,
+or reused when up to date, by :func:`auvnav.cosim.build.ensure_fmus`) with only what must differ
+changed: ``generationTool``, the GUID / instantiationToken (derived from the digest of the
+sources and the description), no ``needsExecutionTool``, and the sources (FMI 2
+``<SourceFiles>``; FMI 3 ``sources/buildDescription.xml``). The C code gets the variables from
+``model_vars.h``, generated from that same description (value references, start values, min/max
+that exitInitializationMode enforces), so a variable renamed or re-numbered in the Python slave
+is a compile error or a new header, never a silent mismatch.
+
+Compiled as ``cc -std=c99 -O2 -ffp-contract=off -fPIC -shared -fvisibility=hidden fmu.c -lm``
+(``CC`` overrides ``cc``). :func:`build_native_fmus`, :func:`ensure_native_fmus`,
+:func:`native_dir`, :func:`derive_model_description`, :func:`model_vars_header`,
+:func:`stage_sources`, :func:`compile_library`, :func:`find_cc`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import platform
+import re
+import shutil
+import subprocess
+import tempfile
+import uuid
+import zipfile
+from pathlib import Path
+from typing import Iterable
+
+from .build import FMI3_SUBDIR, BuildError, ensure_fmus, fmu_dir
+from .paths import DEFAULT_BUILD_DIR, FMUS_DIR
+
+__all__ = ["NativeBuildError", "NATIVE_SUBDIR", "CFLAGS", "GENERATION_TOOL", "native_models", "native_dir",
+           "find_cc", "derive_model_description", "model_vars_header", "stage_sources", "compile_library",
+           "build_native_fmus", "ensure_native_fmus", "fmi_headers_dir"]
+
+#: sub-folder of a build folder that holds the native FMUs (FMI 3 in NATIVE_SUBDIR/fmi3)
+NATIVE_SUBDIR = "native"
+SHARED_DIR_NAME = "_native"
+COMPONENT_DIR_NAME = "native"
+UNITY_SOURCE = "fmu.c"
+GUID_HEADER = "guid.h"
+VARS_HEADER = "model_vars.h"
+ZIGGURAT_HEADER = "ziggurat_tables.h"
+#: the flags the FMUs are built with (and the readmes tell a user to rebuild with)
+CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra")
+GENERATION_TOOL = "auvnav native (C99)"
+BUILD_INFO = ".auvnav-native.json"
+_ZIP_DATE = (1980, 1, 1, 0, 0, 0)
+_FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+_FMI3_HEADERS = ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
+_CAUSALITY = {"parameter": "p", "input": "i", "output": "o", "independent": "n"}
+_VARIABILITY = {"fixed": "f", "tunable": "t", "discrete": "d", "continuous": "c", "constant": "k"}
+_TYPE = {"Real": "R", "Float64": "R", "Integer": "I", "Int32": "I", "Boolean": "B"}
+
+
+class NativeBuildError(BuildError):
+    """A native FMU could not be built (no C compiler, a compile error, an unsupported variable)."""
+
+
+# --------------------------------------------------------------------------- sources and places
+def native_models(fmus_dir: Path | str | None = None) -> list[str]:
+    """Model folders of fmus/ that have a C port (``fmus/<Model>/native/*.c``), sorted."""
+    fmus_dir = Path(fmus_dir) if fmus_dir is not None else FMUS_DIR
+    return sorted(p.parent.parent.name for p in fmus_dir.glob(f"*/{COMPONENT_DIR_NAME}/*.c")
+                  if not p.parent.parent.name.startswith(("_", ".")))
+
+
+def native_dir(build_dir: Path | str = DEFAULT_BUILD_DIR, fmi_version: int = 2) -> Path:
+    """Where the native FMUs of a build go: ``<build>/native`` (FMI 2), ``<build>/native/fmi3``."""
+    base = Path(build_dir) / NATIVE_SUBDIR
+    return base / FMI3_SUBDIR if fmi_version == 3 else base
+
+
+def find_cc() -> str | None:
+    """The C compiler: ``$CC`` or ``cc`` on PATH (None when there is none)."""
+    return shutil.which(os.environ.get("CC") or "cc")
+
+
+def fmi_headers_dir() -> Path:
+    """The FMI 2.0 / 3.0 headers fmpy ships (2-clause BSD, the licence is in each file)."""
+    import fmpy
+
+    return Path(fmpy.__file__).parent / "c-code"
+
+
+def _platform_dir(fmi_version: int) -> tuple[str, str]:
+    """(binaries sub-folder, library suffix) for this machine."""
+    system, machine = platform.system(), platform.machine().lower()
+    machine = {"amd64": "x86_64", "arm64": "aarch64"}.get(machine, machine)
+    if system != "Linux":
+        raise NativeBuildError(f"the native build runs on Linux (this is {system}); elsewhere rebuild the FMU "
+                               f"from its sources/ with the commands in fmus/<Model>/README.md")
+    if fmi_version == 3:
+        return f"{machine}-linux", ".so"
+    if machine != "x86_64":
+        raise NativeBuildError(f"FMI 2.0 names no binaries folder for Linux on {machine}; build FMI 3 "
+                               "(--fmi-version 3) or rebuild from sources/")
+    return "linux64", ".so"
+
+
+# --------------------------------------------------------------------------- model description
+def _parse(xml: bytes):
+    from lxml import etree
+
+    return etree.fromstring(xml, etree.XMLParser(remove_blank_text=True))
+
+
+def _serialize(root) -> bytes:
+    from lxml import etree
+
+    return (b'<?xml version="1.0" encoding="UTF-8"?>\n'
+            + etree.tostring(root, encoding="UTF-8", xml_declaration=False, pretty_print=True))
+
+
+def derive_model_description(python_xml: bytes, guid: str, fmi_version: int) -> bytes:
+    """The native FMU's modelDescription.xml from the Python FMU's completed one: generationTool,
+    GUID (FMI 3: instantiationToken), no needsExecutionTool and, for FMI 2, <SourceFiles> with
+    sources/fmu.c. Everything else (variables, units, ranges, start values, initial,
+    DefaultExperiment, ModelStructure, log categories) is kept as it is."""
+    from lxml import etree
+
+    root = _parse(python_xml)
+    root.set("generationTool", GENERATION_TOOL)
+    root.set("instantiationToken" if fmi_version == 3 else "guid", guid)
+    cs = root.find("CoSimulation")
+    if cs is None:
+        raise NativeBuildError(f"{root.get('modelName')}: the Python FMU's description has no <CoSimulation>")
+    cs.attrib.pop("needsExecutionTool", None)
+    if fmi_version == 2:
+        for old in cs.findall("SourceFiles"):
+            cs.remove(old)
+        files = etree.SubElement(cs, "SourceFiles")
+        etree.SubElement(files, "File", name=UNITY_SOURCE)
+    return _serialize(root)
+
+
+def _identifier(name: str) -> str:
+    """A C identifier for a variable name, as auvnav_slave's attr_name: ``world[1].kind`` -> ``world_1__kind``."""
+    ident = re.sub(r"[^A-Za-z0-9_]", "_", name)
+    return "_" + ident if not ident or ident[0].isdigit() else ident
+
+
+def _c_double(value: float) -> str:
+    if value != value:
+        return "NAN"
+    if value in (float("inf"), float("-inf")):
+        return "INFINITY" if value > 0 else "-INFINITY"
+    return repr(float(value))
+
+
+def _variables(root, fmi_version: int) -> list[dict]:
+    out = []
+    if fmi_version == 3:
+        elements = [(v, v.tag, v) for v in root.find("ModelVariables") if isinstance(v.tag, str)]
+    else:
+        elements = [(sv, sv[0].tag, sv[0]) for sv in root.find("ModelVariables").findall("ScalarVariable")]
+    for var, tag, typed in elements:
+        name = var.get("name")
+        if tag not in _TYPE:
+            raise NativeBuildError(f"{root.get('modelName')}: variable {name!r} is a {tag}; the native FMUs "
+                                   f"have Real/Float64, Integer/Int32 and Boolean variables only")
+        causality = var.get("causality", "local")
+        if causality not in _CAUSALITY:
+            raise NativeBuildError(f"{root.get('modelName')}: variable {name!r} has causality {causality!r}; "
+                                   f"the native FMUs have {', '.join(_CAUSALITY)}")
+        start = typed.get("start")
+        kind = _TYPE[tag]
+        if kind == "B":
+            start_value = 1.0 if (start or "false").strip().lower() in ("true", "1") else 0.0
+        else:
+            start_value = float(start) if start is not None else 0.0
+        out.append({
+            "name": name, "vr": int(var.get("valueReference")), "type": kind, "causality": _CAUSALITY[causality],
+            "variability": _VARIABILITY.get(var.get("variability", "continuous"), "c"), "start": start_value,
+            "min": None if typed.get("min") is None else float(typed.get("min")),
+            "max": None if typed.get("max") is None else float(typed.get("max")),
+        })
+    return out
+
+
+def model_vars_header(description: bytes, fmi_version: int) -> str:
+    """model_vars.h: counts, ``AN_R_<name>`` / ``AN_I_<name>`` / ``AN_B_<name>`` (the index of each
+    variable in its type's value array), the variable table and the value-reference maps."""
+    root = _parse(description)
+    model = root.get("modelName")
+    variables = _variables(root, fmi_version)
+    counts = {"R": 0, "I": 0, "B": 0}
+    seen: dict[str, str] = {}
+    lines = [
+        f"/* The variables of the {model} FMU, generated by `auvnav build --native` from its",
+        " * modelDescription.xml (the Python FMU's completed description): do not edit. */",
+        "#ifndef AUVNAV_MODEL_VARS_H", "#define AUVNAV_MODEL_VARS_H",
+        f'#define AN_MODEL_NAME "{model}"',
+    ]
+    macros = []
+    for v in variables:
+        ident = _identifier(v["name"])
+        key = f"{v['type']}_{ident}"
+        if key in seen:
+            raise NativeBuildError(f"{model}: variables {seen[key]!r} and {v['name']!r} map to one C name {ident}")
+        seen[key] = v["name"]
+        v["index"] = counts[v["type"]]
+        counts[v["type"]] += 1
+        macros.append(f"#define AN_{v['type']}_{ident} {v['index']}")
+    max_vr = max((v["vr"] for v in variables), default=0)
+    if max_vr > 65535:
+        raise NativeBuildError(f"{model}: value reference {max_vr} is too large for the native FMU's tables")
+    lines += [f"#define AN_NREAL {counts['R']}", f"#define AN_NINT {counts['I']}", f"#define AN_NBOOL {counts['B']}",
+              f"#define AN_NVARS {len(variables)}", f"#define AN_MAXVR {max_vr}", ""]
+    lines += ["/* index of each variable in its type's value array */", *macros, "", '#include "auvnav_native.h"', ""]
+    lines.append("/* vr, type, index, causality, variability, name, start, has_min, min, has_max, max */")
+    lines.append("static const an_var AN_VARS[AN_NVARS > 0 ? AN_NVARS : 1] = {")
+    for v in variables:
+        lines.append(f"    {{{v['vr']}u, '{v['type']}', {v['index']}, '{v['causality']}', '{v['variability']}', "
+                     f"\"{v['name']}\", {_c_double(v['start'])}, {int(v['min'] is not None)}, "
+                     f"{_c_double(v['min'] or 0.0)}, {int(v['max'] is not None)}, {_c_double(v['max'] or 0.0)}}},")
+    lines.append("};")
+    for kind, label in (("R", "REAL"), ("I", "INT"), ("B", "BOOL")):
+        table = [-1] * (max_vr + 1)
+        for pos, v in enumerate(variables):
+            if v["type"] == kind:
+                table[v["vr"]] = pos
+        lines.append(f"/* value reference -> position in AN_VARS of the {label.lower()} variable, -1: none */")
+        body = ", ".join(str(x) for x in table)
+        lines.append(f"static const int AN_VR_{label}[AN_MAXVR + 1] = {{{body}}};")
+    lines += ["#endif", ""]
+    return "\n".join(lines)
+
+
+def _unity_source(model: str, component: str, fmi_version: int) -> str:
+    return "\n".join([
+        f"/* The {model} FMU (FMI {fmi_version}.0 co-simulation) as one translation unit, generated by",
+        " * `auvnav build --native`. Rebuild (Linux, any C99 compiler):",
+        f"     cc {' '.join(c for c in CFLAGS if not c.startswith('-W'))} -I. -o {model}.so fmu.c -lm",
+        " * The components repeat the Python core's floating-point operations in the same order:",
+        " * keep -ffp-contract=off (no fused multiply-add) and no -ffast-math. */",
+        "#if defined(__clang__) || !defined(__GNUC__)",
+        "#pragma STDC FP_CONTRACT OFF",
+        "#endif",
+        f'#include "{GUID_HEADER}"',
+        f'#include "{VARS_HEADER}"',
+        '#include "pymath.c"',
+        '#include "rng.c"',
+        '#include "environment.c"',
+        f'#include "{component}"',
+        '#include "instance.c"',
+        f'#include "fmi{fmi_version}_glue.c"',
+        "",
+    ])
+
+
+def _build_description(model: str) -> bytes:
+    """sources/buildDescription.xml of an FMI 3 FMU."""
+    from lxml import etree
+
+    root = etree.Element("fmiBuildDescription", fmiVersion="3.0")
+    config = etree.SubElement(root, "BuildConfiguration", modelIdentifier=model,
+                              description="Any C99 compiler; keep floating-point contraction off "
+                                          "(-ffp-contract=off) for results equal to the Python FMU")
+    files = etree.SubElement(config, "SourceFileSet", language="C99", compilerOptions="-ffp-contract=off")
+    etree.SubElement(files, "SourceFile", name=UNITY_SOURCE)
+    etree.SubElement(files, "IncludeDirectory", name=".")
+    etree.SubElement(config, "Library", name="m", external="true", description="the C math library (libm)")
+    return _serialize(root)
+
+
+def stage_sources(model: str, python_xml: bytes, dest: Path, fmi_version: int,
+                  fmus_dir: Path | str | None = None) -> dict:
+    """Write the FMU's sources/ into ``dest``; returns ``{"description", "guid", "digest", "files"}``.
+
+    The digest covers the model name, the FMI version, the flags and every source file but guid.h
+    (which holds the GUID made from it); the GUID is a UUID of that digest, so the same sources
+    and description always give the same GUID."""
+    from .ziggurat import header as ziggurat_header
+
+    fmus_dir = Path(fmus_dir) if fmus_dir is not None else FMUS_DIR
+    components = sorted((fmus_dir / model / COMPONENT_DIR_NAME).glob("*.c"))
+    if len(components) != 1:
+        raise NativeBuildError(f"{model}: expected one C file in fmus/{model}/{COMPONENT_DIR_NAME}/, found "
+                               f"{', '.join(p.name for p in components) or 'none'}")
+    shared = fmus_dir / SHARED_DIR_NAME
+    dest.mkdir(parents=True, exist_ok=True)
+    files: dict[str, bytes] = {}
+    for p in sorted(shared.glob("*.[ch]")):
+        if p.name.startswith("fmi") and p.name.endswith("_glue.c") and p.name != f"fmi{fmi_version}_glue.c":
+            continue
+        files[p.name] = p.read_bytes()
+    files[components[0].name] = components[0].read_bytes()
+    headers = fmi_headers_dir()
+    for name in (_FMI3_HEADERS if fmi_version == 3 else _FMI2_HEADERS):
+        files[name] = (headers / name).read_bytes()
+    files[ZIGGURAT_HEADER] = ziggurat_header().encode()
+    files[UNITY_SOURCE] = _unity_source(model, components[0].name, fmi_version).encode()
+    # the description without GUID and date: what the GUID is derived from
+    neutral = derive_model_description(python_xml, "", fmi_version)
+    neutral_root = _parse(neutral)
+    neutral_root.attrib.pop("generationDateAndTime", None)
+    files[VARS_HEADER] = model_vars_header(neutral, fmi_version).encode()
+    if fmi_version == 3:
+        files["buildDescription.xml"] = _build_description(model)
+    h = hashlib.sha256()
+    h.update(f"auvnav native {model} fmi{fmi_version} {' '.join(CFLAGS)}\n".encode())
+    h.update(_serialize(neutral_root))
+    for name in sorted(files):
+        h.update(f"{name}\0{len(files[name])}\0".encode())
+        h.update(files[name])
+    digest = h.hexdigest()
+    guid = "{" + str(uuid.UUID(bytes=bytes.fromhex(digest[:32]), version=5)) + "}"
+    files[GUID_HEADER] = (f"/* the GUID of this build of the {model} FMU (from the digest of the other sources) */\n"
+                          f'#define AN_GUID "{guid}"\n').encode()
+    for name, data in files.items():
+        (dest / name).write_bytes(data)
+    return {"description": derive_model_description(python_xml, guid, fmi_version), "guid": guid,
+            "digest": digest, "files": sorted(files)}
+
+
+# --------------------------------------------------------------------------- compile and pack
+def compile_library(sources: Path, out: Path, *, cc: str | None = None, extra_flags: Iterable[str] = ()) -> str:
+    """Compile ``sources/fmu.c`` into the shared library ``out``; returns the compiler's warnings
+    (empty when clean). Raises NativeBuildError with the compiler's output on failure."""
+    cc = cc or find_cc()
+    if not cc:
+        raise NativeBuildError("no C compiler: the native FMUs need cc (or $CC) on PATH, e.g. "
+                               "`apt-get install gcc`")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    cmd = [cc, *CFLAGS, *extra_flags, f"-I{sources}", "-o", str(out), str(sources / UNITY_SOURCE), "-lm"]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise NativeBuildError(f"compiling {sources / UNITY_SOURCE} failed ({' '.join(cmd)}):\n"
+                               + "\n".join((proc.stderr or proc.stdout).strip().splitlines()[-30:]))
+    return (proc.stderr or "").strip()
+
+
+def _write_zip(path: Path, entries: dict[str, bytes]) -> None:
+    """A deterministic zip: modelDescription.xml first, then sorted names, fixed dates."""
+    tmp = path.with_name(path.name + ".tmp")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
+        for name in sorted(entries, key=lambda n: (n != "modelDescription.xml", n)):
+            zi = zipfile.ZipInfo(name, date_time=_ZIP_DATE)
+            zi.compress_type = zipfile.ZIP_DEFLATED
+            zi.external_attr = (0o100755 if name.startswith("binaries/") else 0o100644) << 16
+            zi.create_system = 3
+            zout.writestr(zi, entries[name])
+    os.replace(tmp, path)
+
+
+def _python_description(python_fmu: Path) -> bytes:
+    try:
+        with zipfile.ZipFile(python_fmu) as z:
+            return z.read("modelDescription.xml")
+    except (OSError, KeyError, zipfile.BadZipFile) as e:
+        raise NativeBuildError(f"{python_fmu}: cannot read the Python FMU's modelDescription.xml ({e})") from None
+
+
+def build_native_fmu(model: str, python_fmu: Path, out: Path, fmi_version: int = 2, *,
+                     cc: str | None = None, extra_flags: Iterable[str] = (),
+                     fmus_dir: Path | str | None = None) -> dict:
+    """Build one native FMU ``out`` from the Python FMU ``python_fmu``'s description; returns
+    ``{"fmu", "guid", "digest", "warnings"}``."""
+    python_xml = _python_description(python_fmu)
+    binaries, suffix = _platform_dir(fmi_version)
+    with tempfile.TemporaryDirectory(prefix=f"auvnav-native-{model}-") as tmp:
+        src = Path(tmp) / "sources"
+        staged = stage_sources(model, python_xml, src, fmi_version, fmus_dir)
+        lib = Path(tmp) / f"{model}{suffix}"
+        try:
+            warnings = compile_library(src, lib, cc=cc, extra_flags=extra_flags)
+        except NativeBuildError as e:
+            raise NativeBuildError(f"native FMU {model}: {e}") from None
+        entries = {"modelDescription.xml": staged["description"],
+                   f"binaries/{binaries}/{model}{suffix}": lib.read_bytes()}
+        for name in staged["files"]:
+            entries[f"sources/{name}"] = (src / name).read_bytes()
+        out.parent.mkdir(parents=True, exist_ok=True)
+        _write_zip(out, entries)
+    return {"fmu": str(out), "guid": staged["guid"], "digest": staged["digest"], "warnings": warnings}
+
+
+def _stage_digest(model: str, python_fmu: Path, fmi_version: int, fmus_dir) -> str:
+    with tempfile.TemporaryDirectory(prefix=f"auvnav-native-{model}-") as tmp:
+        return stage_sources(model, _python_description(python_fmu), Path(tmp), fmi_version, fmus_dir)["digest"]
+
+
+def build_native_fmus(build_dir: Path | str = DEFAULT_BUILD_DIR, fmi_version: int = 2,
+                      names: Iterable[str] | None = None, *, out_dir: Path | str | None = None,
+                      cc: str | None = None, extra_flags: Iterable[str] = (),
+                      fmus_dir: Path | str | None = None, python_dir: Path | str | None = None) -> dict[str, Path]:
+    """Build the native FMUs (all, or ``names``) into ``out_dir`` (default
+    :func:`native_dir` of ``build_dir``), from the Python FMUs' descriptions in ``python_dir``
+    (default the build's own, built or reused by ensure_fmus). Returns ``{model: FMU path}``."""
+    if fmi_version not in (2, 3):
+        raise NativeBuildError(f"FMI version must be 2 or 3, got {fmi_version!r}")
+    models = native_models(fmus_dir)
+    if names is not None:
+        unknown = [n for n in names if n not in models]
+        if unknown:
+            raise NativeBuildError(f"no C port fmus/<Model>/native/*.c for: {', '.join(unknown)} "
+                                   f"(native: {', '.join(models)})")
+        models = [m for m in models if m in set(names)]
+    if python_dir is None:
+        python_fmus = ensure_fmus(fmu_dir(build_dir, fmi_version), fmi_version=fmi_version)
+    else:
+        python_fmus = {m: Path(python_dir) / f"{m}.fmu" for m in models}
+    out_dir = Path(out_dir) if out_dir is not None else native_dir(build_dir, fmi_version)
+    built, info = {}, {}
+    for model in models:
+        if model not in python_fmus or not Path(python_fmus[model]).is_file():
+            raise NativeBuildError(f"native FMU {model}: no Python FMU {model}.fmu to take the description from")
+        result = build_native_fmu(model, Path(python_fmus[model]), out_dir / f"{model}.fmu", fmi_version,
+                                  cc=cc, extra_flags=extra_flags, fmus_dir=fmus_dir)
+        built[model] = out_dir / f"{model}.fmu"
+        info[model] = {"file": f"{model}.fmu", "digest": result["digest"], "guid": result["guid"],
+                       "warnings": result["warnings"], "flags": list(extra_flags)}
+    _record(out_dir, fmi_version, info)
+    return built
+
+
+def _record(out_dir: Path, fmi_version: int, info: dict) -> None:
+    path = out_dir / BUILD_INFO
+    try:
+        old = json.loads(path.read_text())
+    except (OSError, ValueError):
+        old = {}
+    fmus = old.get("fmus", {}) if old.get("fmi_version") == fmi_version else {}
+    fmus.update(info)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps({"fmi_version": fmi_version, "fmus": dict(sorted(fmus.items()))}, indent=1) + "\n")
+
+
+def ensure_native_fmus(build_dir: Path | str = DEFAULT_BUILD_DIR, fmi_version: int = 2, *,
+                       fmus_dir: Path | str | None = None) -> dict[str, Path]:
+    """``{model: native FMU path}``, compiling only the FMUs whose sources or description changed
+    since they were built (the digest recorded in ``<native dir>/.auvnav-native.json``)."""
+    python_fmus = ensure_fmus(fmu_dir(build_dir, fmi_version), fmi_version=fmi_version)
+    out_dir = native_dir(build_dir, fmi_version)
+    try:
+        info = json.loads((out_dir / BUILD_INFO).read_text())
+    except (OSError, ValueError):
+        info = {}
+    recorded = info.get("fmus", {}) if info.get("fmi_version") == fmi_version else {}
+    stale = []
+    for model in native_models(fmus_dir):
+        entry = recorded.get(model, {})
+        if (not (out_dir / f"{model}.fmu").is_file() or entry.get("flags")
+                or entry.get("digest") != _stage_digest(model, Path(python_fmus[model]), fmi_version, fmus_dir)):
+            stale.append(model)
+    if stale:
+        build_native_fmus(build_dir, fmi_version, stale, fmus_dir=fmus_dir, python_dir=fmu_dir(build_dir, fmi_version))
+    return {m: out_dir / f"{m}.fmu" for m in native_models(fmus_dir)}

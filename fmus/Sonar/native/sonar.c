@@ -1,0 +1,179 @@
+/* Sonar FMU in C: the scanning sonar (Tritech ST1000, thesis Appendix B, SONAR*.m), the port of
+ * auvnav/sonar.py (ScanningSonar, SonarParameters, surface_casters).
+ *
+ * Each step pings the true world along the beam (vehicle heading + head angle), returns the range
+ * to the first reflecting surface with noise rho (1 + sigma_r n) and the bearing head + sigma_b n
+ * (body axes), then turns the head by scan_rate h. Nothing in [range_min, range_max]: range 0.
+ * Reverberation (dropouts, false returns inside and beyond the walls) draws two uniforms a ping
+ * from its own stream, and only when one of its probabilities is > 0. Streams 21, 22, 23.
+ */
+
+#define AN_STREAM_RANGE 21
+#define AN_STREAM_BEARING 22
+#define AN_STREAM_REVERB 23
+
+typedef struct {
+    double range_min, range_max, scan_rate, head_start, range_sigma, bearing_sigma;
+    double p_false_in, p_false_out, p_dropout;
+    int reverberant;
+    int ncasters;
+    an_caster casters[AN_SLOTS * 4];
+    an_pcg64 range_noise, bearing_noise, reverb;
+    double head, range, bearing;
+    int surface;
+} an_model;
+
+typedef struct {
+    int unused;
+} an_dyn;
+
+static void model_publish(const an_model *m, an_values *v)
+{
+    v->r[AN_R_range] = m->range;
+    v->r[AN_R_bearing] = m->bearing;
+    v->r[AN_R_head] = m->head;
+    v->r[AN_R_surface] = (double)m->surface;
+}
+
+static int model_setup(an_instance *inst, const an_values *v, an_model *m, an_dyn *d)
+{
+    static const int kind_index[AN_SLOTS] = {
+        AN_I_world_1__kind, AN_I_world_2__kind, AN_I_world_3__kind, AN_I_world_4__kind,
+        AN_I_world_5__kind, AN_I_world_6__kind, AN_I_world_7__kind, AN_I_world_8__kind};
+    static const int coef_index[AN_SLOTS][4] = {
+        {AN_R_world_1__a, AN_R_world_1__b, AN_R_world_1__c, AN_R_world_1__d},
+        {AN_R_world_2__a, AN_R_world_2__b, AN_R_world_2__c, AN_R_world_2__d},
+        {AN_R_world_3__a, AN_R_world_3__b, AN_R_world_3__c, AN_R_world_3__d},
+        {AN_R_world_4__a, AN_R_world_4__b, AN_R_world_4__c, AN_R_world_4__d},
+        {AN_R_world_5__a, AN_R_world_5__b, AN_R_world_5__c, AN_R_world_5__d},
+        {AN_R_world_6__a, AN_R_world_6__b, AN_R_world_6__c, AN_R_world_6__d},
+        {AN_R_world_7__a, AN_R_world_7__b, AN_R_world_7__c, AN_R_world_7__d},
+        {AN_R_world_8__a, AN_R_world_8__b, AN_R_world_8__c, AN_R_world_8__d}};
+    static const char *const sigma_names[2] = {"range_noise", "bearing_noise"};
+    static const char *const p_names[3] = {"p_false_in", "p_false_out", "p_dropout"};
+    int kinds[AN_SLOTS], i, j, seed = v->i[AN_I_seed];
+    double coef[AN_SLOTS][4], sigmas[2], probabilities[3], total;
+    an_environment world;
+    (void)d;
+
+    memset(m, 0, sizeof *m);
+    for (i = 0; i < AN_SLOTS; i++) {
+        kinds[i] = v->i[kind_index[i]];
+        for (j = 0; j < 4; j++)
+            coef[i][j] = v->r[coef_index[i][j]];
+    }
+    if (an_environment_from_slots(inst, "world", kinds, coef, &world) != AN_OK)
+        return AN_FAIL;
+    m->range_min = v->r[AN_R_range_min];
+    m->range_max = v->r[AN_R_range_max];
+    m->scan_rate = v->r[AN_R_scan_rate];
+    m->head_start = v->r[AN_R_head_start];
+    m->range_sigma = v->r[AN_R_range_noise];
+    m->bearing_sigma = v->r[AN_R_bearing_noise];
+    m->p_false_in = v->r[AN_R_p_false_in];
+    m->p_false_out = v->r[AN_R_p_false_out];
+    m->p_dropout = v->r[AN_R_p_dropout];
+    /* SonarParameters.check */
+    if (!(0.0 <= m->range_min && m->range_min < m->range_max))
+        return an_fail(inst, "range_min/range_max must satisfy 0 <= range_min < range_max, got %s, %s",
+                       AN_REPR(m->range_min), AN_REPR(m->range_max));
+    if (!isfinite(m->scan_rate))
+        return an_fail(inst, "scan_rate must be finite, got %s", AN_REPR(m->scan_rate));
+    sigmas[0] = m->range_sigma;
+    sigmas[1] = m->bearing_sigma;
+    for (i = 0; i < 2; i++)
+        if (!(sigmas[i] >= 0.0))
+            return an_fail(inst, "%s must be >= 0, got %s", sigma_names[i], AN_REPR(sigmas[i]));
+    probabilities[0] = m->p_false_in;
+    probabilities[1] = m->p_false_out;
+    probabilities[2] = m->p_dropout;
+    for (i = 0; i < 3; i++)
+        if (!(0.0 <= probabilities[i] && probabilities[i] <= 1.0))
+            return an_fail(inst, "%s must be a probability in [0, 1], got %s", p_names[i], AN_REPR(probabilities[i]));
+    total = m->p_false_in + m->p_false_out + m->p_dropout;
+    if (total > 1.0)
+        return an_fail(inst, "p_false_in + p_false_out + p_dropout must be <= 1, got %s", AN_REPR(total));
+    m->reverberant = m->p_false_in > 0.0 || m->p_false_out > 0.0 || m->p_dropout > 0.0;
+    m->head = py_mod(m->head_start, 360.0);
+    if (seed < 0)
+        return an_fail(inst, "seed must be a whole number >= 0, got %d", seed);
+    an_pcg64_seed(&m->range_noise, (uint64_t)seed, AN_STREAM_RANGE);
+    an_pcg64_seed(&m->bearing_noise, (uint64_t)seed, AN_STREAM_BEARING);
+    an_pcg64_seed(&m->reverb, (uint64_t)seed, AN_STREAM_REVERB);
+    m->ncasters = an_surface_casters(&world, m->casters);
+    m->range = 0.0;
+    m->bearing = m->head;
+    m->surface = 0;
+    return AN_OK;
+}
+
+/* _reverberate: dropout, false return inside the walls or multipath beyond them */
+static double an_reverberate(an_model *m, double rng, double rho)
+{
+    double u1 = an_uniform(&m->reverb);
+    double u2 = an_uniform(&m->reverb);
+    if (u1 < m->p_dropout)
+        return 0.0;
+    u1 -= m->p_dropout;
+    if (u1 < m->p_false_in) {
+        double top = py_min(rho, m->range_max);
+        return m->range_min + u2 * (top - m->range_min);
+    }
+    u1 -= m->p_false_in;
+    if (u1 < m->p_false_out && rng > 0.0) {
+        double far = rho * (2.0 - u2);          /* in (rho, 2 rho] */
+        return far <= m->range_max ? far : 0.0;
+    }
+    return rng;
+}
+
+static int model_step(an_instance *inst, an_values *v, an_model *m, an_dyn *d, double t, double h)
+{
+    double x = v->r[AN_R_x], y = v->r[AN_R_y], theta = v->r[AN_R_theta];
+    double a, dx, dy, rho = INFINITY, n_r, n_b, rng;
+    int i, code = 0;
+    (void)d;
+    (void)t;
+    /* cast: the beam's centre line against every surface, nearest first hit */
+    a = py_radians(theta + m->head);
+    if (isinf(a))                               /* math.cos raises on an infinite angle */
+        return an_fail(inst, "ValueError: math domain error (beam angle %s deg)", AN_REPR(theta + m->head));
+    dx = cos(a);
+    dy = sin(a);
+    for (i = 0; i < m->ncasters; i++) {
+        double tt = an_ray(&m->casters[i], x, y, dx, dy);
+        if (tt < rho) {
+            rho = tt;
+            code = m->casters[i].code;
+        }
+    }
+    /* ping */
+    n_r = an_normal(&m->range_noise);
+    n_b = an_normal(&m->bearing_noise);
+    if (m->range_min <= rho && rho <= m->range_max) {
+        rng = rho * (1.0 + m->range_sigma * n_r);
+    } else {
+        rng = 0.0;
+        code = 0;
+    }
+    if (m->reverberant)
+        rng = an_reverberate(m, rng, rho);
+    m->surface = code;
+    m->range = rng;
+    m->bearing = m->head + m->bearing_sigma * n_b;
+    /* advance */
+    m->head = py_mod(m->head + m->scan_rate * h, 360.0);
+    return AN_OK;
+}
+
+static void model_free(an_dyn *d) { (void)d; }
+static size_t model_dyn_bytes(const an_model *m, const an_dyn *d) { (void)m; (void)d; return 0; }
+static void model_dyn_save(const an_model *m, const an_dyn *d, unsigned char *out) { (void)m; (void)d; (void)out; }
+static int model_dyn_load(an_instance *inst, const an_model *m, an_dyn *d, const unsigned char *in, size_t n)
+{
+    (void)inst; (void)m; (void)d; (void)in;
+    return n == 0 ? AN_OK : AN_FAIL;
+}
+
+/* a state from a host (deserialized) must keep every count in range */
+static int model_state_valid(const an_model *m) { return m->ncasters >= 0 && m->ncasters <= AN_SLOTS * 4; }

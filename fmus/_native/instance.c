@@ -1,0 +1,697 @@
+/* One FMU instance: its values, the component's state, the mode it is in, logging, variable
+ * access by value reference and FMU states. What the FMI 2 and FMI 3 glue share; each glue
+ * supplies an_emit (the host's logger) and maps its calls and statuses onto these functions.
+ *
+ * Behaviour (the same in FMI 2 and FMI 3):
+ *  - Outputs are right whenever a host may read them: in Initialization Mode a read after any
+ *    set computes the component's initial state from the current parameters and inputs (the
+ *    same setup exitInitializationMode runs), so outputs follow the parameters before any step.
+ *  - exitInitializationMode refuses parameters outside the model description's min/max, NaN
+ *    parameters and whatever the component's own checks refuse (lambda > 0, ...): Error status,
+ *    the reason logged with category logStatusError. Errors are logged even with logging off.
+ *  - A failed setup or step is sticky: every later doStep is refused with the reason, until
+ *    fmi*Reset or a FMU state from before the failure is set.
+ *  - A NaN on an input of a component that holds on NaN (the navigator) holds its state for the
+ *    step and logs a warning (the first ten, then one in a thousand), as SlaveBase.nan_inputs.
+ *  - Calls in the wrong mode, unknown value references and NULL arrays are refused with Error and
+ *    a logged reason; nothing a host passes can crash the instance.
+ */
+
+typedef void (*an_fnptr)(void);
+
+#define AN_MODE_INSTANTIATED 0
+#define AN_MODE_INIT 1
+#define AN_MODE_STEP 2
+#define AN_MODE_TERMINATED 3
+#define AN_MODE_FAILED 4
+
+#define AN_STATUS_OK 0
+#define AN_STATUS_WARNING 1
+#define AN_STATUS_DISCARD 2
+#define AN_STATUS_ERROR 3
+#define AN_STATUS_FATAL 4
+
+#define AN_NCATEGORIES 5
+static const char *const AN_CATEGORIES[AN_NCATEGORIES] = {
+    "logStatusWarning", "logStatusDiscard", "logStatusError", "logStatusFatal", "logAll"};
+
+#define AN_MESSAGE 1024
+
+struct an_instance {
+    char *name;
+    void *host_env;
+    an_fnptr host_logger;
+    int logging_on;
+    int category_on[AN_NCATEGORIES];
+    int mode;
+    double time, start_time, stop_time;
+    int dirty;                      /* a value was set in Initialization Mode since the last setup */
+    int setup_ok;                   /* the last setup succeeded (the outputs are its) */
+    unsigned long nan_warnings;
+    char failure[AN_MESSAGE];       /* why the last setup or step failed */
+    an_values v;
+    an_model m;
+    an_dyn d;
+};
+
+static void an_emit(an_instance *inst, int status, const char *category, const char *message);
+
+static const char *an_mode_name(int mode)
+{
+    static const char *const names[] = {"Instantiated", "Initialization Mode", "Step Mode", "Terminated",
+                                        "failed (after an error)"};
+    return mode >= 0 && mode <= AN_MODE_FAILED ? names[mode] : "unknown";
+}
+
+/* ------------------------------------------------------------------ logging */
+
+static int an_category_index(const char *category)
+{
+    int k;
+    for (k = 0; k < AN_NCATEGORIES; k++)
+        if (category && strcmp(category, AN_CATEGORIES[k]) == 0)
+            return k;
+    return -1;
+}
+
+/* the host's logger formats like printf: double every '%' */
+static void an_log(an_instance *inst, int status, const char *category, const char *message)
+{
+    char escaped[2 * AN_MESSAGE + 1];
+    size_t i, j = 0;
+    int k = an_category_index(category);
+    if (!inst || !inst->host_logger)
+        return;
+    if (status < AN_STATUS_ERROR) {
+        if (!inst->logging_on || (k >= 0 && !inst->category_on[k] && !inst->category_on[4]))
+            return;
+    }
+    for (i = 0; message[i] && j + 2 < sizeof escaped; i++) {
+        if (message[i] == '%')
+            escaped[j++] = '%';
+        escaped[j++] = message[i];
+    }
+    escaped[j] = '\0';
+    an_emit(inst, status, category, escaped);
+}
+
+static void an_logv(an_instance *inst, int status, const char *category, const char *fmt, va_list ap)
+{
+    char message[AN_MESSAGE];
+    vsnprintf(message, sizeof message, fmt, ap);
+    an_log(inst, status, category, message);
+}
+
+static void an_error(an_instance *inst, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    an_logv(inst, AN_STATUS_ERROR, "logStatusError", fmt, ap);
+    va_end(ap);
+}
+
+AN_MAYBE_UNUSED static void an_warn(an_instance *inst, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    an_logv(inst, AN_STATUS_WARNING, "logStatusWarning", fmt, ap);
+    va_end(ap);
+}
+
+static int an_fail(an_instance *inst, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(inst->failure, sizeof inst->failure, fmt, ap);
+    va_end(ap);
+    return AN_FAIL;
+}
+
+static int an_set_debug_logging(an_instance *inst, int on, size_t n, const char *const categories[])
+{
+    size_t i;
+    int k;
+    if (n > 0 && !categories) {
+        an_error(inst, "%s: SetDebugLogging: %lu categories but no array", inst->name, (unsigned long)n);
+        return AN_STATUS_ERROR;
+    }
+    for (i = 0; i < n; i++) {
+        if (an_category_index(categories[i]) < 0) {
+            an_error(inst, "%s: SetDebugLogging: unknown log category '%s' (known: logStatusWarning, "
+                     "logStatusDiscard, logStatusError, logStatusFatal, logAll)", inst->name,
+                     categories[i] ? categories[i] : "(null)");
+            return AN_STATUS_ERROR;
+        }
+    }
+    inst->logging_on = on;
+    for (k = 0; k < AN_NCATEGORIES; k++)
+        inst->category_on[k] = n == 0;
+    for (i = 0; i < n; i++)
+        inst->category_on[an_category_index(categories[i])] = 1;
+    return AN_STATUS_OK;
+}
+
+/* ------------------------------------------------------------------ life cycle */
+
+static void an_values_start(an_values *v)
+{
+    int k;
+    memset(v, 0, sizeof *v);
+    for (k = 0; k < AN_NVARS; k++) {
+        const an_var *var = &AN_VARS[k];
+        if (var->type == 'R')
+            v->r[var->index] = var->start;
+        else if (var->type == 'I')
+            v->i[var->index] = (int)var->start;
+        else
+            v->b[var->index] = var->start != 0.0;
+    }
+}
+
+static an_instance *an_new(const char *name, int logging_on, void *env, an_fnptr logger)
+{
+    an_instance *inst = (an_instance *)calloc(1, sizeof *inst);
+    size_t n;
+    if (!inst)
+        return NULL;
+    if (!name)
+        name = "";
+    n = strlen(name) + 1;
+    inst->name = (char *)malloc(n);
+    if (!inst->name) {
+        free(inst);
+        return NULL;
+    }
+    memcpy(inst->name, name, n);
+    inst->host_env = env;
+    inst->host_logger = logger;
+    an_set_debug_logging(inst, logging_on, 0, NULL);
+    an_values_start(&inst->v);
+    inst->mode = AN_MODE_INSTANTIATED;
+    inst->dirty = 1;
+    return inst;
+}
+
+static void an_reset(an_instance *inst)
+{
+    model_free(&inst->d);
+    memset(&inst->d, 0, sizeof inst->d);
+    memset(&inst->m, 0, sizeof inst->m);
+    an_values_start(&inst->v);
+    inst->mode = AN_MODE_INSTANTIATED;
+    inst->time = inst->start_time = inst->stop_time = 0.0;
+    inst->dirty = 1;
+    inst->setup_ok = 0;
+    inst->nan_warnings = 0;
+    inst->failure[0] = '\0';
+}
+
+static void an_delete(an_instance *inst)
+{
+    if (!inst)
+        return;
+    model_free(&inst->d);
+    free(inst->name);
+    free(inst);
+}
+
+/* refuse a call outside the modes it is allowed in (a bit mask of modes) */
+static int an_allowed(an_instance *inst, const char *call, int modes)
+{
+    if (modes & (1 << inst->mode))
+        return 1;
+    if (inst->mode == AN_MODE_FAILED)
+        an_error(inst, "%s: %s refused: the instance failed earlier: %s", inst->name, call, inst->failure);
+    else
+        an_error(inst, "%s: %s is not allowed in %s", inst->name, call, an_mode_name(inst->mode));
+    return 0;
+}
+
+#define AN_IN(mode) (1 << (mode))
+
+/* ------------------------------------------------------------------ setup */
+
+/* the model description's min/max and no NaN, for every parameter */
+static int an_check_parameters(an_instance *inst)
+{
+    int k;
+    for (k = 0; k < AN_NVARS; k++) {
+        const an_var *var = &AN_VARS[k];
+        double value;
+        if (var->causality != 'p' || var->type == 'B')
+            continue;
+        value = var->type == 'R' ? inst->v.r[var->index] : (double)inst->v.i[var->index];
+        if (isnan(value))
+            return an_fail(inst, "parameter %s is NaN: a number is expected", var->name);
+        if (var->has_min && value < var->min) {
+            if (var->type == 'I')
+                return an_fail(inst, "parameter %s = %d is below its minimum %d (modelDescription.xml)", var->name,
+                               inst->v.i[var->index], (int)var->min);
+            return an_fail(inst, "parameter %s = %s is below its minimum %s (modelDescription.xml)", var->name,
+                           AN_REPR(value), AN_REPR(var->min));
+        }
+        if (var->has_max && value > var->max) {
+            if (var->type == 'I')
+                return an_fail(inst, "parameter %s = %d is above its maximum %d (modelDescription.xml)", var->name,
+                               inst->v.i[var->index], (int)var->max);
+            return an_fail(inst, "parameter %s = %s is above its maximum %s (modelDescription.xml)", var->name,
+                           AN_REPR(value), AN_REPR(var->max));
+        }
+    }
+    return AN_OK;
+}
+
+/* build the component from the current values; on success the outputs are its initial ones */
+static int an_setup(an_instance *inst)
+{
+    int rc;
+    inst->failure[0] = '\0';
+    rc = an_check_parameters(inst);
+    if (rc == AN_OK)
+        rc = model_setup(inst, &inst->v, &inst->m, &inst->d);
+    if (rc == AN_OK)
+        model_publish(&inst->m, &inst->v);
+    inst->setup_ok = rc == AN_OK;
+    inst->dirty = 0;
+    return rc;
+}
+
+/* in Initialization Mode, before a read: the outputs of the current parameters and inputs */
+static void an_refresh(an_instance *inst)
+{
+    if (inst->mode == AN_MODE_INIT && inst->dirty)
+        an_setup(inst);
+}
+
+static int an_enter_initialization(an_instance *inst, double start, int stop_defined, double stop)
+{
+    if (!an_allowed(inst, "EnterInitializationMode", AN_IN(AN_MODE_INSTANTIATED)))
+        return AN_STATUS_ERROR;
+    inst->start_time = start;
+    inst->stop_time = stop_defined ? stop : INFINITY;
+    inst->time = start;
+    inst->mode = AN_MODE_INIT;
+    inst->dirty = 1;
+    return AN_STATUS_OK;
+}
+
+static int an_exit_initialization(an_instance *inst)
+{
+    if (!an_allowed(inst, "ExitInitializationMode", AN_IN(AN_MODE_INIT)))
+        return AN_STATUS_ERROR;
+    if (an_setup(inst) != AN_OK) {
+        char reason[AN_MESSAGE / 2];
+        snprintf(reason, sizeof reason, "%.500s", inst->failure);
+        snprintf(inst->failure, sizeof inst->failure, "setup failed at exitInitializationMode: %s", reason);
+        an_error(inst, "%s: %s", inst->name, inst->failure);
+        inst->mode = AN_MODE_FAILED;
+        return AN_STATUS_ERROR;
+    }
+    inst->mode = AN_MODE_STEP;
+    return AN_STATUS_OK;
+}
+
+/* the names of the NaN Real inputs, or 0 */
+AN_MAYBE_UNUSED static int an_nan_inputs(an_instance *inst, char *names, size_t n)
+{
+    int k, found = 0;
+    size_t used = 0;
+    names[0] = '\0';
+    for (k = 0; k < AN_NVARS; k++) {
+        const an_var *var = &AN_VARS[k];
+        if (var->causality == 'i' && var->type == 'R' && isnan(inst->v.r[var->index])) {
+            int w = snprintf(names + used, n - used, "%s%s", found ? ", " : "", var->name);
+            if (w > 0 && (size_t)w < n - used)
+                used += (size_t)w;
+            found = 1;
+        }
+    }
+    return found;
+}
+
+static int an_do_step(an_instance *inst, double t, double h)
+{
+    int rc;
+    if (!an_allowed(inst, "DoStep", AN_IN(AN_MODE_STEP)))
+        return AN_STATUS_ERROR;
+    if (!(h > 0.0) || !isfinite(h) || !isfinite(t)) {
+        an_error(inst, "%s: DoStep at t = %s with step %s refused: the communication step must be a finite "
+                 "number > 0 and the time finite", inst->name, AN_REPR(t), AN_REPR(h));
+        return AN_STATUS_ERROR;
+    }
+#ifdef AN_HOLD_ON_NAN
+    {
+        char names[AN_MESSAGE];
+        if (an_nan_inputs(inst, names, sizeof names)) {
+            unsigned long n = ++inst->nan_warnings;
+            inst->time = t + h;
+            if (n <= 10 || n % 1000 == 0) {
+                an_warn(inst, "t = %.4f s: NaN input %s; estimate held (warning %lu)", t, names, n);
+                return inst->logging_on ? AN_STATUS_WARNING : AN_STATUS_OK;
+            }
+            return AN_STATUS_OK;
+        }
+    }
+#endif
+    rc = model_step(inst, &inst->v, &inst->m, &inst->d, t, h);
+    if (rc != AN_OK) {
+        char reason[AN_MESSAGE / 2];
+        snprintf(reason, sizeof reason, "%.500s", inst->failure);
+        snprintf(inst->failure, sizeof inst->failure, "step failed at t=%.9g (h=%.9g): %s", t, h, reason);
+        an_error(inst, "%s: %s", inst->name, inst->failure);
+        inst->mode = AN_MODE_FAILED;
+        return AN_STATUS_ERROR;
+    }
+    model_publish(&inst->m, &inst->v);
+    inst->time = t + h;
+    return AN_STATUS_OK;
+}
+
+static int an_terminate(an_instance *inst)
+{
+    if (!an_allowed(inst, "Terminate", AN_IN(AN_MODE_STEP) | AN_IN(AN_MODE_FAILED) | AN_IN(AN_MODE_TERMINATED)))
+        return AN_STATUS_ERROR;
+    inst->mode = AN_MODE_TERMINATED;
+    return AN_STATUS_OK;
+}
+
+/* ------------------------------------------------------------------ variables */
+
+static const an_var *an_lookup(unsigned int vr, char type)
+{
+    int pos = -1;
+    if (vr > AN_MAXVR)
+        return NULL;
+    if (type == 'R')
+        pos = AN_VR_REAL[vr];
+    else if (type == 'I')
+        pos = AN_VR_INT[vr];
+    else if (type == 'B')
+        pos = AN_VR_BOOL[vr];
+    return pos >= 0 ? &AN_VARS[pos] : NULL;
+}
+
+static const char *an_type_name(char type, int fmi3)
+{
+    if (type == 'R')
+        return fmi3 ? "Float64" : "Real";
+    if (type == 'I')
+        return fmi3 ? "Int32" : "Integer";
+    return "Boolean";
+}
+
+/* check the arrays and every reference before touching a value */
+static int an_check_refs(an_instance *inst, const char *call, const unsigned int vr[], size_t nvr, const void *values,
+                         char type, int fmi3)
+{
+    size_t k;
+    if (nvr == 0)
+        return 1;
+    if (!vr || !values) {
+        an_error(inst, "%s: %s: %lu value references but a NULL array", inst->name, call, (unsigned long)nvr);
+        return 0;
+    }
+    for (k = 0; k < nvr; k++) {
+        if (!an_lookup(vr[k], type)) {
+            an_error(inst, "%s: %s: valueReference %u is not a %s variable of this FMU", inst->name, call, vr[k],
+                     an_type_name(type, fmi3));
+            return 0;
+        }
+    }
+    return 1;
+}
+
+static int an_get(an_instance *inst, const char *call, const unsigned int vr[], size_t nvr, void *values, char type,
+                  int fmi3)
+{
+    size_t k;
+    if (!an_check_refs(inst, call, vr, nvr, values, type, fmi3))
+        return AN_STATUS_ERROR;
+    an_refresh(inst);
+    for (k = 0; k < nvr; k++) {
+        const an_var *var = an_lookup(vr[k], type);
+        if (type == 'R') {
+#ifdef AN_R_time
+            if (var->causality == 'n')
+                inst->v.r[var->index] = inst->time;
+#endif
+            ((double *)values)[k] = inst->v.r[var->index];
+        } else if (type == 'I') {
+            ((int *)values)[k] = inst->v.i[var->index];
+        } else {
+            ((int *)values)[k] = inst->v.b[var->index];
+        }
+    }
+    return AN_STATUS_OK;
+}
+
+static int an_set(an_instance *inst, const char *call, const unsigned int vr[], size_t nvr, const void *values,
+                  char type, int fmi3)
+{
+    size_t k;
+    if (!an_check_refs(inst, call, vr, nvr, values, type, fmi3))
+        return AN_STATUS_ERROR;
+    for (k = 0; k < nvr; k++) {
+        const an_var *var = an_lookup(vr[k], type);
+        int ok;
+        if (var->causality == 'p')
+            ok = inst->mode == AN_MODE_INSTANTIATED || inst->mode == AN_MODE_INIT
+                 || (var->variability == 't' && inst->mode == AN_MODE_STEP);
+        else if (var->causality == 'i')
+            ok = inst->mode == AN_MODE_INSTANTIATED || inst->mode == AN_MODE_INIT || inst->mode == AN_MODE_STEP;
+        else {
+            an_error(inst, "%s: %s: %s is an %s: only parameters and inputs can be set", inst->name, call, var->name,
+                     var->causality == 'o' ? "output" : "independent variable");
+            return AN_STATUS_ERROR;
+        }
+        if (!ok) {
+            if (inst->mode == AN_MODE_FAILED)
+                an_error(inst, "%s: %s refused: the instance failed earlier: %s", inst->name, call, inst->failure);
+            else
+                an_error(inst, "%s: %s: %s %s cannot be set in %s%s", inst->name, call,
+                         var->causality == 'p' ? "the fixed parameter" : "the input", var->name,
+                         an_mode_name(inst->mode),
+                         var->causality == 'p' ? " (only before exitInitializationMode)" : "");
+            return AN_STATUS_ERROR;
+        }
+    }
+    for (k = 0; k < nvr; k++) {
+        const an_var *var = an_lookup(vr[k], type);
+        if (type == 'R')
+            inst->v.r[var->index] = ((const double *)values)[k];
+        else if (type == 'I')
+            inst->v.i[var->index] = ((const int *)values)[k];
+        else
+            inst->v.b[var->index] = ((const int *)values)[k] != 0;
+    }
+    if (nvr > 0 && inst->mode != AN_MODE_STEP)
+        inst->dirty = 1;
+    return AN_STATUS_OK;
+}
+
+/* ------------------------------------------------------------------ FMU states */
+
+#define AN_STATE_MAGIC 0x4e565541u          /* "AUVN" */
+#define AN_STATE_VERSION 1u
+
+typedef struct {
+    uint32_t magic, version;
+    uint64_t token;                         /* hash of the GUID: a state fits one FMU build */
+    uint64_t fixed_size, dyn_size;
+} an_state_header;
+
+typedef struct {
+    int mode;
+    double time, start_time, stop_time;
+    int dirty, setup_ok;
+    unsigned long nan_warnings;
+    char failure[AN_MESSAGE];
+    an_values v;
+    an_model m;
+} an_state_fixed;
+
+typedef struct {
+    an_state_fixed fixed;
+    size_t dyn_size;
+    unsigned char *dyn;
+} an_state;
+
+static uint64_t an_token(void)
+{
+    uint64_t h = 1469598103934665603ULL;    /* FNV-1a of the GUID */
+    const char *s = AN_GUID;
+    while (*s)
+        h = (h ^ (unsigned char)*s++) * 1099511628211ULL;
+    return h ^ (uint64_t)sizeof(an_state_fixed);
+}
+
+static int an_get_state(an_instance *inst, void **state)
+{
+    an_state *s;
+    size_t n;
+    if (!state) {
+        an_error(inst, "%s: GetFMUState: NULL pointer for the state", inst->name);
+        return AN_STATUS_ERROR;
+    }
+    s = (an_state *)*state;
+    if (!s) {
+        s = (an_state *)calloc(1, sizeof *s);
+        if (!s) {
+            an_error(inst, "%s: GetFMUState: out of memory", inst->name);
+            return AN_STATUS_ERROR;
+        }
+    }
+    n = model_dyn_bytes(&inst->m, &inst->d);
+    if (n != s->dyn_size || !s->dyn) {
+        unsigned char *dyn = n ? (unsigned char *)malloc(n) : NULL;
+        if (n && !dyn) {
+            if (!*state)
+                free(s);
+            an_error(inst, "%s: GetFMUState: out of memory for %lu bytes", inst->name, (unsigned long)n);
+            return AN_STATUS_ERROR;
+        }
+        free(s->dyn);
+        s->dyn = dyn;
+        s->dyn_size = n;
+    }
+    memset(&s->fixed, 0, sizeof s->fixed);
+    s->fixed.mode = inst->mode;
+    s->fixed.time = inst->time;
+    s->fixed.start_time = inst->start_time;
+    s->fixed.stop_time = inst->stop_time;
+    s->fixed.dirty = inst->dirty;
+    s->fixed.setup_ok = inst->setup_ok;
+    s->fixed.nan_warnings = inst->nan_warnings;
+    memcpy(s->fixed.failure, inst->failure, sizeof s->fixed.failure);
+    s->fixed.v = inst->v;
+    s->fixed.m = inst->m;
+    if (n)
+        model_dyn_save(&inst->m, &inst->d, s->dyn);
+    *state = s;
+    return AN_STATUS_OK;
+}
+
+static int an_set_state(an_instance *inst, const void *state)
+{
+    const an_state *s = (const an_state *)state;
+    if (!s) {
+        an_error(inst, "%s: SetFMUState: NULL state", inst->name);
+        return AN_STATUS_ERROR;
+    }
+    if (s->fixed.mode < AN_MODE_INSTANTIATED || s->fixed.mode > AN_MODE_FAILED || !model_state_valid(&s->fixed.m)) {
+        an_error(inst, "%s: SetFMUState: not a state of this FMU", inst->name);
+        return AN_STATUS_ERROR;
+    }
+    inst->m = s->fixed.m;
+    if (model_dyn_load(inst, &inst->m, &inst->d, s->dyn, s->dyn_size) != AN_OK) {
+        an_error(inst, "%s: SetFMUState failed: %s", inst->name, inst->failure);
+        an_reset(inst);
+        return AN_STATUS_ERROR;
+    }
+    inst->mode = s->fixed.mode;
+    inst->time = s->fixed.time;
+    inst->start_time = s->fixed.start_time;
+    inst->stop_time = s->fixed.stop_time;
+    inst->dirty = s->fixed.dirty;
+    inst->setup_ok = s->fixed.setup_ok;
+    inst->nan_warnings = s->fixed.nan_warnings;
+    memcpy(inst->failure, s->fixed.failure, sizeof inst->failure);
+    inst->failure[sizeof inst->failure - 1] = '\0';
+    inst->v = s->fixed.v;
+    return AN_STATUS_OK;
+}
+
+static void an_free_state(void **state)
+{
+    if (state && *state) {
+        an_state *s = (an_state *)*state;
+        free(s->dyn);
+        free(s);
+        *state = NULL;
+    }
+}
+
+static size_t an_serialized_size(const an_state *s)
+{
+    return sizeof(an_state_header) + sizeof(an_state_fixed) + s->dyn_size;
+}
+
+static int an_serialized_state_size(an_instance *inst, const void *state, size_t *size)
+{
+    if (!state || !size) {
+        an_error(inst, "%s: SerializedFMUStateSize: NULL state or size pointer", inst->name);
+        return AN_STATUS_ERROR;
+    }
+    *size = an_serialized_size((const an_state *)state);
+    return AN_STATUS_OK;
+}
+
+static int an_serialize_state(an_instance *inst, const void *state, unsigned char *out, size_t size)
+{
+    const an_state *s = (const an_state *)state;
+    an_state_header h;
+    if (!s || !out) {
+        an_error(inst, "%s: SerializeFMUState: NULL state or buffer", inst->name);
+        return AN_STATUS_ERROR;
+    }
+    if (size < an_serialized_size(s)) {
+        an_error(inst, "%s: SerializeFMUState: buffer of %lu bytes, %lu needed", inst->name, (unsigned long)size,
+                 (unsigned long)an_serialized_size(s));
+        return AN_STATUS_ERROR;
+    }
+    h.magic = AN_STATE_MAGIC;
+    h.version = AN_STATE_VERSION;
+    h.token = an_token();
+    h.fixed_size = sizeof(an_state_fixed);
+    h.dyn_size = s->dyn_size;
+    memcpy(out, &h, sizeof h);
+    memcpy(out + sizeof h, &s->fixed, sizeof s->fixed);
+    if (s->dyn_size)
+        memcpy(out + sizeof h + sizeof s->fixed, s->dyn, s->dyn_size);
+    return AN_STATUS_OK;
+}
+
+static int an_deserialize_state(an_instance *inst, const unsigned char *in, size_t size, void **state)
+{
+    an_state_header h;
+    an_state *s;
+    if (!in || !state) {
+        an_error(inst, "%s: DeserializeFMUState: NULL buffer or state pointer", inst->name);
+        return AN_STATUS_ERROR;
+    }
+    if (size < sizeof h) {
+        an_error(inst, "%s: DeserializeFMUState: %lu bytes are not an FMU state of %s", inst->name,
+                 (unsigned long)size, AN_MODEL_NAME);
+        return AN_STATUS_ERROR;
+    }
+    memcpy(&h, in, sizeof h);
+    if (h.magic != AN_STATE_MAGIC || h.version != AN_STATE_VERSION || h.token != an_token()
+        || h.fixed_size != sizeof(an_state_fixed) || h.dyn_size > size
+        || size != sizeof h + sizeof(an_state_fixed) + h.dyn_size) {
+        an_error(inst, "%s: DeserializeFMUState: not an FMU state of this %s FMU (other build, or damaged)",
+                 inst->name, AN_MODEL_NAME);
+        return AN_STATUS_ERROR;
+    }
+    s = (an_state *)calloc(1, sizeof *s);
+    if (!s || (h.dyn_size && !(s->dyn = (unsigned char *)malloc((size_t)h.dyn_size)))) {
+        free(s);
+        an_error(inst, "%s: DeserializeFMUState: out of memory", inst->name);
+        return AN_STATUS_ERROR;
+    }
+    memcpy(&s->fixed, in + sizeof h, sizeof s->fixed);
+    s->fixed.failure[sizeof s->fixed.failure - 1] = '\0';
+    s->dyn_size = (size_t)h.dyn_size;
+    if (s->dyn_size)
+        memcpy(s->dyn, in + sizeof h + sizeof s->fixed, s->dyn_size);
+    if (s->fixed.mode < AN_MODE_INSTANTIATED || s->fixed.mode > AN_MODE_FAILED || !model_state_valid(&s->fixed.m)) {
+        free(s->dyn);
+        free(s);
+        an_error(inst, "%s: DeserializeFMUState: the state's contents are not valid for %s", inst->name,
+                 AN_MODEL_NAME);
+        return AN_STATUS_ERROR;
+    }
+    if (*state)
+        an_free_state(state);
+    *state = s;
+    return AN_STATUS_OK;
+}
