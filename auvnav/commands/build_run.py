@@ -16,9 +16,11 @@ def cmd_build(args) -> int:
 
     version = int(getattr(args, "fmi_version", 2) or 2)
     out = fmu_dir(Path(args.out), version)
+    folders = sorted(d for d in SYSTEMS_DIR.iterdir() if (d / "SystemStructure.ssd").exists())
+    if getattr(args, "native", False):
+        return _build_native(args, version, out, folders)
     for name, path in sorted(build_fmus(out, fmi_version=version).items()):
         print(f"built {path}")
-    folders = sorted(d for d in SYSTEMS_DIR.iterdir() if (d / "SystemStructure.ssd").exists())
     for folder in folders:
         print(f"packed {ssp.pack_system(folder, [out], out / f'{folder.name}.ssp')}")
     if getattr(args, "container", False):
@@ -28,6 +30,22 @@ def cmd_build(args) -> int:
             raise UsageError("--container packs FMI 2 FMUs (the container itself is FMI 3); drop --fmi-version 3")
         for folder in folders:
             print(f"container {build_container(folder, out / f'{folder.name}_container.fmu', build_dir=out, ensure=False)}")
+    return 0
+
+
+def _build_native(args, version, out, folders) -> int:
+    """--native: the C FMUs into OUT/native (FMI 3: OUT/fmi3/native), every system packed there with
+    them (the other components' Python FMUs from OUT)."""
+    from ..cosim import ssp
+    from ..cosim.native import build_native_fmus, native_dir
+
+    if getattr(args, "container", False):
+        raise UsageError("--container packs the Python FMUs; drop --native")
+    for name, path in sorted(build_native_fmus(Path(args.out), version).items()):
+        print(f"built {path}")
+    nat = native_dir(Path(args.out), version)
+    for folder in folders:
+        print(f"packed {ssp.pack_system(folder, [nat, out], nat / f'{folder.name}.ssp')}")
     return 0
 
 
@@ -70,17 +88,29 @@ def cmd_run(args) -> int:
     out = Path(args.out) if args.out else Path("out") / system.name
     build_dir = Path(args.build_dir)
     version = int(getattr(args, "fmi_version", 2) or 2)
+    fmu_dirs = []
     if path.suffix != ".ssp":
         from ..cosim.build import fmu_dir
 
         ensure_fmus(fmu_dir(build_dir, version), fmi_version=version)
+        names_native = any("/native/" in f"/{c.source}" for c in system.components.values())
+        if getattr(args, "native", False) or names_native:
+            from ..cosim.native import ensure_native_fmus, native_dir
+
+            ensure_native_fmus(build_dir, version)
+            if getattr(args, "native", False):
+                fmu_dirs = [native_dir(build_dir, version)]
+    elif getattr(args, "native", False):
+        raise UsageError(f"{path}: --native takes the FMUs of a system folder; a packed .ssp runs the FMUs "
+                         f"inside it (pack one with native FMUs: auvnav build --native)")
     overrides = parse_set(args.set)
     print(f"running {system.name} ({path}) with {args.algorithm}"
-          + (f", seed {args.seed}" if args.seed is not None else ""), flush=True)
+          + (f", seed {args.seed}" if args.seed is not None else "")
+          + (", native FMUs where there are" if fmu_dirs else ""), flush=True)
     try:
         result = simulate_system(system, build_dir=build_dir, algorithm=args.algorithm, stop_time=args.stop_time,
                                  step_size=args.step_size, parameters=overrides, seed=args.seed,
-                                 fmi_version=version)
+                                 fmi_version=version, fmu_dirs=fmu_dirs)
     except CosimError as e:
         if e.result is not None and len(e.result):
             csv = e.result.to_csv(out / "results.csv")
@@ -110,6 +140,9 @@ def register(sub) -> None:
                    help="FMI 2.0 (pythonfmu, into OUT/) or FMI 3.0 (pythonfmu3, into OUT/fmi3/); default 2")
     b.add_argument("--container", action="store_true",
                    help="also pack each system into one container FMU, OUT/<system>_container.fmu (fmpy container)")
+    b.add_argument("--native", action="store_true",
+                   help="build the C FMUs (no Python at run time) into OUT/native/ (FMI 3: OUT/fmi3/native/) with cc, "
+                        "and pack every system there with them")
     b.set_defaults(func=cmd_build)
 
     r = sub.add_parser("run", help="co-simulate a system, write results.csv and plots")
@@ -124,5 +157,8 @@ def register(sub) -> None:
     r.add_argument("--build-dir", default=str(DEFAULT_BUILD_DIR), help="where the FMUs are built (default: build/)")
     r.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
                    help="run a system folder with the FMI 3.0 FMUs of BUILD_DIR/fmi3/ (built as needed); default 2")
+    r.add_argument("--native", action="store_true",
+                   help="take the Vehicle, Sonar, Navigator and Smoother from the native (C) FMUs of BUILD_DIR/native/ "
+                        "(built as needed with cc); the other components stay Python")
     r.add_argument("--no-plots", action="store_true", help="write results.csv only")
     r.set_defaults(func=cmd_run)

@@ -161,12 +161,14 @@ class Simulation:
     """One run of a system. Use :func:`simulate_system` unless you need the pieces."""
 
     def __init__(self, system: ssp.System, *, build_dir: Path | str | None = None, echo_log: bool = True,
-                 fmi_version: int = 2):
+                 fmi_version: int = 2, fmu_dirs=()):
         if fmi_version not in (2, 3):
             raise CosimError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
         self.fmi_version = fmi_version
         self.system = system
         self.build_dir = Path(build_dir) if build_dir else None
+        #: folders searched for a component's FMU before the build folder (e.g. the native FMUs)
+        self.fmu_dirs = [Path(d) for d in fmu_dirs]
         self.logger = _Logger(echo_log)
         self.components: list[_Component] = []
         self._tmp = None
@@ -177,8 +179,8 @@ class Simulation:
         system = self.system
         order = ssp.topological_order(system)
         self._tmp = tempfile.mkdtemp(prefix="auvnav-run-")
-        search = [self.build_dir / FMI3_SUBDIR if self.fmi_version == 3 else self.build_dir] \
-            if self.build_dir else []
+        search = self.fmu_dirs + ([self.build_dir / FMI3_SUBDIR if self.fmi_version == 3 else self.build_dir]
+                                  if self.build_dir else [])
         index = {}
         for name in order:
             comp = system.components[name]
@@ -554,7 +556,7 @@ class _StepFailure(Exception):
 
 def simulate_system(system, *, build_dir="build", algorithm="gauss-seidel", start_time=None, stop_time=None,
                     step_size=None, parameters=None, seed=None, progress=None, echo_log=True,
-                    fmi_version: int = 2) -> Result:
+                    fmi_version: int = 2, fmu_dirs=()) -> Result:
     """Run an SSP system (folder, .ssd or .ssp) and return its :class:`Result`.
 
     ``parameters`` maps "component.variable" to a value (applied after the SSD's bindings),
@@ -567,7 +569,7 @@ def simulate_system(system, *, build_dir="build", algorithm="gauss-seidel", star
             system = ssp.read_system(system)
         except ssp.SspError as e:
             raise CosimError(str(e)) from None
-    sim = Simulation(system, build_dir=build_dir, echo_log=echo_log, fmi_version=fmi_version)
+    sim = Simulation(system, build_dir=build_dir, echo_log=echo_log, fmi_version=fmi_version, fmu_dirs=fmu_dirs)
     try:
         sim.load()
         return sim.run(start_time=start_time, stop_time=stop_time, step_size=step_size, algorithm=algorithm,

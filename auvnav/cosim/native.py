@@ -1,5 +1,5 @@
 """Native FMUs: the C ports of the Vehicle, Sonar, Navigator and Smoother, built with the system's
-C compiler into FMI 2.0 (``<build>/native/``) or FMI 3.0 (``<build>/native/fmi3/``) co-simulation
+C compiler into FMI 2.0 (``<build>/native/``) or FMI 3.0 (``<build>/fmi3/native/``) co-simulation
 FMUs that need no Python at run time.
 
 Sources: ``fmus/<Model>/native/*.c`` (the component, a port of the core class operation for
@@ -37,7 +37,7 @@ import zipfile
 from pathlib import Path
 from typing import Iterable
 
-from .build import FMI3_SUBDIR, BuildError, ensure_fmus, fmu_dir
+from .build import BuildError, ensure_fmus, fmu_dir
 from .paths import DEFAULT_BUILD_DIR, FMUS_DIR
 
 __all__ = ["NativeBuildError", "NATIVE_SUBDIR", "CFLAGS", "GENERATION_TOOL", "native_models", "native_dir",
@@ -77,9 +77,10 @@ def native_models(fmus_dir: Path | str | None = None) -> list[str]:
 
 
 def native_dir(build_dir: Path | str = DEFAULT_BUILD_DIR, fmi_version: int = 2) -> Path:
-    """Where the native FMUs of a build go: ``<build>/native`` (FMI 2), ``<build>/native/fmi3``."""
-    base = Path(build_dir) / NATIVE_SUBDIR
-    return base / FMI3_SUBDIR if fmi_version == 3 else base
+    """Where the native FMUs of a build go: ``native/`` in the build's FMU folder of that FMI
+    version, ``<build>/native`` (FMI 2) and ``<build>/fmi3/native`` (FMI 3). So an .ssd source
+    ``resources/native/<Model>.fmu`` finds them in whichever FMU folder a run searches."""
+    return fmu_dir(build_dir, fmi_version) / NATIVE_SUBDIR
 
 
 def find_cc() -> str | None:

@@ -552,7 +552,10 @@ def resolve_fmu(system: System, component_name: str, search_dirs=()) -> Path:
     tried: list[Path] = []
     base = _extract(system) if system._archive is not None else system._base
     tried.append(base / rel)
-    tried += [Path(d) / posixpath.basename(rel) for d in search_dirs]
+    # "resources/<Model>.fmu" is looked up by file name in each folder; a source in a sub-folder,
+    # "resources/native/<Model>.fmu", in that sub-folder of each (the native FMUs of a build)
+    tail = rel[len("resources/"):] if rel.startswith("resources/") else ""
+    tried += [Path(d) / (tail if "/" in tail else posixpath.basename(rel)) for d in search_dirs]
     for p in tried:
         if p.is_file():
             return p
