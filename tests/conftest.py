@@ -47,3 +47,15 @@ def pytest_unconfigure(config):
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(_exit_status["code"])
+
+
+@pytest.fixture(scope="session")
+def native_fmu_dir(fmu_dir) -> Path:
+    """The native (C) FMUs, FMI 2, built from fmu_dir's Python FMUs' descriptions into
+    fmu_dir/native (where `auvnav run --native` finds them); skips without a C compiler."""
+    from auvnav.cosim.native import build_native_fmus, find_cc, native_dir
+
+    if not find_cc():
+        pytest.skip("no C compiler (cc on PATH): the native FMUs cannot be built")
+    build_native_fmus(fmu_dir, 2, python_dir=fmu_dir)
+    return native_dir(fmu_dir, 2)
