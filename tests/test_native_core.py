@@ -181,6 +181,10 @@ def test_atan2_and_radians_equal_math(probe):
 
 def test_messages_write_values_as_python_repr(probe):
     buf = ctypes.create_string_buffer(40)
-    for v in (0.0, -0.0, 1.0, 12.0, 0.1, -3.5, 1e-05, 2.5e-07, 123456.789, 1e+16, 1.5e+300, math.inf, -math.inf,
-              math.nan, 0.0225, 5e-324):
+    rng = np.random.default_rng(15)
+    values = [0.0, -0.0, 1.0, 12.0, 30.0, 360.0, 0.1, -3.5, 1e-05, 0.0001, 2.5e-07, 123456.789, 1e+16, 9999999999999998.0,
+              1.5e+300, math.inf, -math.inf, math.nan, 0.0225, 5e-324, 160.0, -1.0, 20000000.0]
+    values += [float(v) for v in 10.0 ** rng.uniform(-12, 20, 300) * rng.choice([-1, 1], 300)]
+    values += [float(v) for v in np.round(rng.uniform(-500, 500, 200), 2)]
+    for v in values:
         assert probe.probe_repr(v, buf, 40).decode() == repr(v), v

@@ -101,7 +101,7 @@ def _platform_dir(fmi_version: int) -> tuple[str, str]:
     machine = {"amd64": "x86_64", "arm64": "aarch64"}.get(machine, machine)
     if system != "Linux":
         raise NativeBuildError(f"the native build runs on Linux (this is {system}); elsewhere rebuild the FMU "
-                               f"from its sources/ with the commands in fmus/<Model>/README.md")
+                               f"from its sources/ with the commands in fmus/<Model>/native/README.md")
     if fmi_version == 3:
         return f"{machine}-linux", ".so"
     if machine != "x86_64":

@@ -119,11 +119,12 @@ AN_MAYBE_UNUSED static double py_hypot(double x, double y)
     return an_vector_norm2(a, b, max);
 }
 
-/* Python's repr() of a float: the shortest decimal that reads back to the same double, with
- * ".0" for whole numbers, "inf", "-inf", "nan" */
+/* Python's repr() of a float: the shortest decimal that reads back to the same double, written
+ * positionally for exponents -4..15 (with ".0" for whole numbers), else as d.ddde+XX; "inf", "nan" */
 static const char *an_repr(char *buf, size_t n, double x)
 {
-    int prec;
+    int prec, exponent = 0;
+    char *e;
     if (isnan(x)) {
         snprintf(buf, n, "nan");
         return buf;
@@ -133,16 +134,23 @@ static const char *an_repr(char *buf, size_t n, double x)
         return buf;
     }
     for (prec = 1; prec <= 17; prec++) {
-        snprintf(buf, n, "%.*g", prec, x);
+        snprintf(buf, n, "%.*e", prec - 1, x);
         if (strtod(buf, NULL) == x)
             break;
     }
-    if (!strpbrk(buf, ".en")) {
-        size_t len = strlen(buf);
-        if (len + 2 < n) {
-            buf[len] = '.';
-            buf[len + 1] = '0';
-            buf[len + 2] = '\0';
+    e = strchr(buf, 'e');
+    if (e)
+        exponent = atoi(e + 1);
+    if (x == 0.0 || (exponent >= -4 && exponent < 16)) {
+        int decimals = prec - 1 - exponent;
+        snprintf(buf, n, "%.*f", decimals > 0 ? decimals : 0, x);
+        if (!strchr(buf, '.')) {
+            size_t len = strlen(buf);
+            if (len + 2 < n) {
+                buf[len] = '.';
+                buf[len + 1] = '0';
+                buf[len + 2] = '\0';
+            }
         }
     }
     return buf;

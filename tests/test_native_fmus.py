@@ -1,0 +1,398 @@
+"""The native (C) FMUs one by one, FMI 2.0 and FMI 3.0, against their Python twins.
+
+* Each native FMU with its recorded inputs (fmus/<Model>/<Model>_in.csv) against the same
+  <Model>_ref.csv as the Python FMU: bit for bit (so also within the 1e-12 of the Python test).
+* Each native FMU against the Python FMU for the parameters of every system that uses it (all
+  weightings and modes of the navigator, circles, lines, segments, currents, turns): bit for bit
+  on every output at every step; the navigator's table mode to 1e-12 (its table is computed with
+  libm's exp/tanh, the Python one with numpy's SIMD ones).
+* The model description is the Python FMU's but for generationTool, GUID, needsExecutionTool and
+  the sources; `fmpy validate` is clean; no libpython in the library's dependencies; the GUID is
+  reproducible and follows the sources; the FMU rebuilds from its sources/ with the readme's command.
+* Initialization Mode: outputs read after the parameters are set equal those after
+  exitInitializationMode. Out-of-range parameters end exitInitializationMode with Error and a
+  logged reason (also with logging off), and every later doStep is refused with the reason.
+* A NaN input holds the navigator's estimate with a warning, as the Python FMU does; an infinite
+  heading fails the step as the Python core's ValueError does; FMU state get/set/serialize.
+"""
+
+import re
+import shutil
+import subprocess
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy.fmi1 import FMICallException
+from lxml import etree
+
+from auvnav.cosim import references
+from auvnav.cosim.build import build_fmus, validate_fmus
+from auvnav.cosim.native import build_native_fmus, find_cc, native_dir
+from auvnav.cosim.paths import FMUS_DIR
+
+from native_helpers import NATIVE_MODELS, Instance, component_parameters, run_component, same, systems_of
+
+REPO = Path(__file__).resolve().parents[1]
+MODELS = list(NATIVE_MODELS)
+SYSTEMS = systems_of()
+STEP = references.STEP
+
+
+@pytest.fixture(scope="module")
+def native3_dir(tmp_path_factory):
+    """FMI 3: the Python FMUs of the four models (pythonfmu3) and their native twins."""
+    if not find_cc():
+        pytest.skip("no C compiler (cc on PATH): the native FMUs cannot be built")
+    build = tmp_path_factory.mktemp("build3")
+    build_fmus(build / "fmi3", MODELS, fmi_version=3)
+    build_native_fmus(build, 3, python_dir=build / "fmi3")
+    return build / "fmi3"
+
+
+@pytest.fixture(params=[2, 3], ids=["fmi2", "fmi3"])
+def dirs(request, fmu_dir, native_fmu_dir, native3_dir):
+    """(python FMU folder, native FMU folder) of one FMI version."""
+    if request.param == 2:
+        return fmu_dir, native_fmu_dir
+    return native3_dir, native_dir(native3_dir.parent, 3)
+
+
+def _recorded(model):
+    inputs = references.read_csv(FMUS_DIR / model / f"{model}_in.csv")
+    inputs.pop("time")
+    return inputs
+
+
+# ------------------------------------------------------------------ against the references
+@pytest.mark.parametrize("model", MODELS)
+def test_native_fmu_matches_reference(dirs, model):
+    _, nat = dirs
+    inputs = _recorded(model)
+    outputs = list(references.OUTPUTS[model])
+    got, _, log = run_component(nat / f"{model}.fmu", {}, inputs, outputs)
+    stored = references.read_csv(FMUS_DIR / model / f"{model}_ref.csv")
+    live = references.reference_outputs(model, inputs)
+    for name in outputs:
+        assert np.max(np.abs(got[name] - stored[name])) <= 1e-12, f"{model}.{name} vs {model}_ref.csv"
+        assert same(got[name], live[name]), f"{model}.{name}: not bit for bit the core's"
+    assert not [m for s, c, m in log if s >= 1], log
+
+
+def _inputs_for(model, n=801):
+    """Recorded pool inputs (the first n rows) for a model; the vehicle takes scheduled commands."""
+    return {k: v[:n] for k, v in _recorded(model).items()}
+
+
+@pytest.mark.parametrize("system", SYSTEMS)
+def test_native_equals_python_fmu_for_each_system(dirs, system):
+    py, nat = dirs
+    for comp, (model, params) in component_parameters(system).items():
+        inputs = _inputs_for(model)
+        if model == "Navigator" and int(params.get("mode", 0)) == 1:
+            inputs["acceleration"] = np.sin(np.arange(801) * 0.01) * 0.05
+            inputs["acceleration_lateral"] = np.cos(np.arange(801) * 0.013) * 0.02
+        outputs = [v for v in Instance(py / f"{model}.fmu").outputs()]
+        a, _, _ = run_component(py / f"{model}.fmu", params, inputs, outputs)
+        b, init, log = run_component(nat / f"{model}.fmu", params, inputs, outputs)
+        for o in outputs:
+            assert same(a[o], b[o]), (f"{system}: {comp}.{o} differs, max {np.nanmax(np.abs(a[o] - b[o])):.3g} "
+                                      f"from step {int(np.argmax(a[o] != b[o]))}")
+            # Initialization Mode already shows the initialized outputs
+            assert same(init[o], b[o][0]), f"{system}: {comp}.{o} in Initialization Mode {init[o]} != {b[o][0]}"
+
+
+def test_navigator_table_mode_agrees_with_python(dirs):
+    py, nat = dirs
+    params = {"table": True, "table_step": 0.1}
+    inputs = _inputs_for("Navigator", 801)
+    outputs = ["x", "y", "border_x", "border_y", "correction"]
+    a, _, _ = run_component(py / "Navigator.fmu", params, inputs, outputs)
+    b, _, _ = run_component(nat / "Navigator.fmu", params, inputs, outputs)
+    c, _, _ = run_component(nat / "Navigator.fmu", {}, inputs, outputs)
+    for o in outputs:
+        assert np.max(np.abs(a[o] - b[o])) <= 1e-12, o
+    # and the table is really used: bilinear interpolation is not the analytic potential
+    assert np.max(np.abs(b["x"] - c["x"])) > 1e-6
+
+
+def test_variable_step_like_python(dirs):
+    """A communication step of two pings: the native FMUs do what the Python ones do with it."""
+    py, nat = dirs
+    for model in MODELS:
+        inputs = {k: v[::2][:300] for k, v in _recorded(model).items()}
+        outputs = list(references.OUTPUTS[model])
+        a, _, _ = run_component(py / f"{model}.fmu", {}, inputs, outputs, step=2 * STEP)
+        b, _, _ = run_component(nat / f"{model}.fmu", {}, inputs, outputs, step=2 * STEP)
+        assert all(same(a[o], b[o]) for o in outputs), model
+
+
+# ------------------------------------------------------------------ the FMU files
+def test_fmpy_validate_is_clean(dirs):
+    _, nat = dirs
+    problems = validate_fmus({m: nat / f"{m}.fmu" for m in MODELS})
+    assert problems == {m: [] for m in MODELS}
+
+
+def _md(path):
+    with zipfile.ZipFile(path) as z:
+        return etree.fromstring(z.read("modelDescription.xml"))
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_description_is_the_python_fmus(dirs, model):
+    py, nat = dirs
+    a, b = _md(py / f"{model}.fmu"), _md(nat / f"{model}.fmu")
+    token = "instantiationToken" if a.get("fmiVersion") == "3.0" else "guid"
+    for key in set(a.attrib) | set(b.attrib):
+        if key in (token, "generationTool"):
+            continue
+        assert a.get(key) == b.get(key), key
+    assert b.get("generationTool") == "auvnav native (C99)" and b.get(token) != a.get(token)
+    ca, cb = a.find("CoSimulation"), b.find("CoSimulation")
+    assert ca.get("needsExecutionTool") == "true" and cb.get("needsExecutionTool") is None
+    assert {k: v for k, v in ca.attrib.items() if k != "needsExecutionTool"} == dict(cb.attrib)
+    for tag in ("UnitDefinitions", "LogCategories", "DefaultExperiment", "ModelVariables", "ModelStructure"):
+        assert etree.tostring(a.find(tag)) == etree.tostring(b.find(tag)), tag
+    if a.get("fmiVersion") == "2.0":
+        assert [f.get("name") for f in cb.find("SourceFiles")] == ["fmu.c"]
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_library_needs_no_python(dirs, model, tmp_path):
+    _, nat = dirs
+    with zipfile.ZipFile(nat / f"{model}.fmu") as z:
+        libs = [n for n in z.namelist() if n.startswith("binaries/") and n.endswith(".so")]
+        assert len(libs) == 1
+        lib = tmp_path / Path(libs[0]).name
+        lib.write_bytes(z.read(libs[0]))
+        names = z.namelist()
+    assert "sources/fmu.c" in names and ("sources/buildDescription.xml" in names) == ("fmi3" in str(nat))
+    if shutil.which("ldd"):
+        deps = subprocess.run(["ldd", str(lib)], capture_output=True, text=True).stdout
+        assert "libc" in deps and "python" not in deps.lower(), deps
+    if shutil.which("nm"):
+        undefined = subprocess.run(["nm", "-D", "--undefined-only", str(lib)], capture_output=True, text=True).stdout
+        assert not re.search(r"\bPy|_Py", undefined), undefined
+        exported = subprocess.run(["nm", "-D", "--defined-only", str(lib)], capture_output=True, text=True).stdout
+        names = [line.split()[-1] for line in exported.splitlines() if line.strip()]
+        assert names and all(n.startswith(("fmi2", "fmi3")) for n in names), names
+
+
+def test_build_is_reproducible_and_the_guid_follows_the_sources(fmu_dir, native_fmu_dir, tmp_path):
+    again = build_native_fmus(fmu_dir, 2, ["Smoother"], out_dir=tmp_path / "again", python_dir=fmu_dir)
+    assert again["Smoother"].read_bytes() == (native_fmu_dir / "Smoother.fmu").read_bytes()
+    src = tmp_path / "fmus"
+    shutil.copytree(FMUS_DIR, src, ignore=shutil.ignore_patterns("*.png", "*.csv"))
+    (src / "Smoother" / "native" / "smoother.c").write_text(
+        (src / "Smoother" / "native" / "smoother.c").read_text() + "\n/* a changed source */\n")
+    changed = build_native_fmus(fmu_dir, 2, ["Smoother"], out_dir=tmp_path / "changed", python_dir=fmu_dir,
+                                fmus_dir=src)
+    assert _md(changed["Smoother"]).get("guid") != _md(native_fmu_dir / "Smoother.fmu").get("guid")
+
+
+def _readme_command(model):
+    text = (FMUS_DIR / model / "native" / "README.md").read_text()
+    m = re.search(r"^\s*(cc -std=c99 [^\n]*)$", text, re.MULTILINE)
+    assert m, f"fmus/{model}/native/README.md has no rebuild command line starting 'cc -std=c99'"
+    return m.group(1)
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_rebuilds_from_its_sources_with_the_readme_command(native_fmu_dir, model, tmp_path):
+    """A user unzips the FMU, runs the readme's command in sources/ and swaps the binary in."""
+    cmd = _readme_command(model)
+    fmu = native_fmu_dir / f"{model}.fmu"
+    work = tmp_path / "unzipped"
+    with zipfile.ZipFile(fmu) as z:
+        z.extractall(work)
+    old = work / "binaries" / "linux64" / f"{model}.so"
+    old.unlink()
+    subprocess.run(cmd.replace("<Model>", model), shell=True, cwd=work / "sources", check=True)
+    shutil.move(str(work / "sources" / f"{model}.so"), old)
+    rebuilt = tmp_path / f"{model}.fmu"
+    with zipfile.ZipFile(rebuilt, "w") as z:
+        for p in sorted(work.rglob("*")):
+            if p.is_file():
+                z.write(p, p.relative_to(work).as_posix())
+    inputs = _recorded(model)
+    outputs = list(references.OUTPUTS[model])
+    got, _, _ = run_component(rebuilt, {}, inputs, outputs)
+    stored = references.read_csv(FMUS_DIR / model / f"{model}_ref.csv")
+    assert all(same(got[o], stored[o]) for o in outputs)
+
+
+# ------------------------------------------------------------------ initialization
+def test_initialization_mode_outputs_follow_the_parameters(dirs):
+    _, nat = dirs
+    cases = {
+        "Navigator": ({"x0": 8.0, "y0": 6.5, "vx0": 0.25, "vy0": -0.5}, {"x": 8.0, "y": 6.5, "vx": 0.25, "vy": -0.5}),
+        "Vehicle": ({"x0": 5.0, "y0": 4.0, "theta0": 30.0, "v0": 0.5, "heading_noise": 0.0, "speed_noise": 0.0},
+                    {"x": 5.0, "y": 4.0, "theta": 30.0, "v": 0.5, "speed_measured": 0.5, "heading_measured": 30.0}),
+        "Sonar": ({"head_start": 370.0}, {"head": 10.0, "bearing": 10.0, "range": 0.0}),
+        "Smoother": ({"x_in": 2.5, "y_in": 7.0}, {"x": 2.5, "y": 7.0}),
+    }
+    for model, (params, expected) in cases.items():
+        inst = Instance(nat / f"{model}.fmu")
+        try:
+            inst.enter()
+            before = dict(zip(expected, inst.get(list(expected))))
+            inst.set(params)
+            during = dict(zip(expected, inst.get(list(expected))))
+            inst.exit()
+            after = dict(zip(expected, inst.get(list(expected))))
+        finally:
+            inst.close()
+        assert during == expected == after, (model, during, after)
+        assert before != expected, model          # the start values are not the answer
+
+
+BAD_PARAMETERS = [
+    ("Vehicle", {"a1": 0.0}, "a1 must be > 0"),
+    ("Vehicle", {"v0": -1.0}, "v0 = -1.0 is below its minimum 0.0"),
+    ("Vehicle", {"turn1_rudder": 45.0}, "turn1_rudder = 45.0 is above its maximum 30.0"),
+    ("Vehicle", {"seed": -3}, "seed = -3 is below its minimum 0"),
+    ("Vehicle", {"x0": float("nan")}, "x0 is NaN"),
+    ("Sonar", {"range_max": 0.5}, "range_min/range_max must satisfy"),
+    ("Sonar", {"p_dropout": 1.5}, "p_dropout = 1.5 is above its maximum 1.0"),
+    ("Sonar", {"p_dropout": 0.6, "p_false_in": 0.6}, "p_false_in + p_false_out + p_dropout must be <= 1"),
+    ("Sonar", {"world[2].kind": 3, "world[2].c": 0.0}, "world[2].c (radius) must be > 0"),
+    ("Sonar", {"world[1].kind": 7}, "world[1].kind = 7 is above its maximum 4"),
+    ("Navigator", {"lambda": 0.0}, "lambda must be > 0"),
+    ("Navigator", {"mu": -1.0}, "mu = -1.0 is below its minimum 0.0"),
+    ("Navigator", {"weighting": 5}, "weighting = 5 is above its maximum 2"),
+    ("Navigator", {"table": True, "table_step": 0.0}, "table_step must be > 0"),
+    ("Navigator", {"map[1].kind": 1, "map[1].a": 0.0, "map[1].b": 0.0}, "map[1].a and map[1].b are both 0"),
+    ("Smoother", {"window": 0}, "window = 0 is below its minimum 1"),
+]
+
+
+@pytest.mark.parametrize("logging_on", [True, False], ids=["logging-on", "logging-off"])
+@pytest.mark.parametrize("model,params,reason", BAD_PARAMETERS,
+                         ids=[f"{m}-{next(iter(p))}" for m, p, _ in BAD_PARAMETERS])
+def test_out_of_range_parameter_is_refused(dirs, model, params, reason, logging_on):
+    _, nat = dirs
+    inst = Instance(nat / f"{model}.fmu", name="comp", logging_on=logging_on)
+    try:
+        inst.enter()
+        inst.set(params)
+        with pytest.raises(FMICallException) as e:
+            inst.exit()
+        assert e.value.status == 3                               # Error
+        errors = [(c, m) for s, c, m in inst.log if s == 3]
+        assert errors and errors[-1][0] == "logStatusError"
+        assert reason in errors[-1][1] and "exitInitializationMode" in errors[-1][1], errors
+        with pytest.raises(FMICallException) as e:
+            inst.step(0.0, STEP)
+        assert e.value.status == 3 and reason in inst.log[-1][2]
+    finally:
+        inst.close()
+
+
+def test_fixed_parameter_cannot_be_set_after_initialization(native_fmu_dir):
+    inst = Instance(native_fmu_dir / "Navigator.fmu", name="nav")
+    try:
+        inst.enter()
+        inst.exit()
+        with pytest.raises(FMICallException):
+            inst.set({"mu": 1.0})
+        assert "fixed parameter mu cannot be set" in inst.log[-1][2]
+        inst.set({"range": 5.0})                                 # inputs can
+        inst.step(0.0, STEP)
+    finally:
+        inst.close()
+
+
+# ------------------------------------------------------------------ bad inputs
+def test_nan_input_holds_the_estimate_like_python(fmu_dir, native_fmu_dir):
+    inputs = _inputs_for("Navigator", 801)
+    for k in (100, 101, 300):
+        inputs["range"][k] = np.nan
+    for k in range(400, 430):
+        inputs["heading"][k] = np.nan
+    outputs = ["x", "y", "border_x", "border_y", "correction", "vx", "vy"]
+    a, _, log_py = run_component(fmu_dir / "Navigator.fmu", {}, inputs, outputs)
+    b, _, log_c = run_component(native_fmu_dir / "Navigator.fmu", {}, inputs, outputs)
+    for o in outputs:
+        assert same(a[o], b[o]), o
+    assert b["x"][101] == b["x"][99] and b["x"][102] != b["x"][101]   # held for the NaN steps only
+    warn_py = [m for s, c, m in log_py if s == 1]
+    warn_c = [m for s, c, m in log_c if s == 1]
+    assert warn_c == warn_py and len(warn_c) == 10                # the first ten of 33
+    assert warn_c[0] == "t = 2.2275 s: NaN input range; estimate held (warning 1)"
+
+
+def test_infinite_heading_fails_the_step_as_python_does(fmu_dir, native_fmu_dir):
+    inputs = _inputs_for("Navigator", 20)
+    inputs["heading"][10] = np.inf
+    for fmu, status in ((fmu_dir, 2), (native_fmu_dir, 3)):     # pythonfmu: Discard, native: Error
+        with pytest.raises(FMICallException) as e:
+            run_component(fmu / "Navigator.fmu", {}, inputs, ["x"])
+        assert e.value.status == status
+
+
+# ------------------------------------------------------------------ FMU state
+@pytest.mark.parametrize("model", MODELS)
+def test_fmu_state_get_set_and_serialize(dirs, model):
+    _, nat = dirs
+    inputs = _recorded(model)
+    outputs = list(references.OUTPUTS[model])
+    inst = Instance(nat / f"{model}.fmu")
+    s = inst.slave
+    try:
+        inst.enter()
+        inst.set({k: v[0] for k, v in inputs.items()})
+        inst.exit()
+
+        def run(k0, k1):
+            rows = []
+            for k in range(k0, k1):
+                inst.set({key: v[k + 1] for key, v in inputs.items()})
+                inst.step(k * STEP, STEP)
+                rows.append(inst.get(outputs))
+            return np.array(rows)
+
+        run(0, 200)
+        state = s.getFMUState() if inst.fmi3 else s.getFMUstate()
+        blob = s.serializeFMUState(state) if inst.fmi3 else s.serializeFMUstate(state)
+        first = run(200, 500)
+        (s.setFMUState if inst.fmi3 else s.setFMUstate)(state)
+        second = run(200, 500)
+        restored = s.deserializeFMUState(blob) if inst.fmi3 else s.deSerializeFMUstate(blob)
+        (s.setFMUState if inst.fmi3 else s.setFMUstate)(restored)
+        third = run(200, 500)
+        assert same(first, second) and same(first, third)
+        damaged = bytearray(blob)
+        damaged[10] ^= 0xFF
+        with pytest.raises(FMICallException):
+            s.deserializeFMUState(bytes(damaged)) if inst.fmi3 else s.deSerializeFMUstate(bytes(damaged))
+        with pytest.raises(FMICallException):
+            s.deserializeFMUState(bytes(blob[:40])) if inst.fmi3 else s.deSerializeFMUstate(bytes(blob[:40]))
+        (s.freeFMUState if inst.fmi3 else s.freeFMUstate)(state)
+        stored = references.read_csv(FMUS_DIR / model / f"{model}_ref.csv")
+        assert all(same(first[:, i], stored[o][201:501]) for i, o in enumerate(outputs))
+    finally:
+        inst.close()
+
+
+def test_two_instances_in_one_process_are_independent(native_fmu_dir):
+    inputs = {k: v[:400] for k, v in _recorded("Sonar").items()}
+    alone1, _, _ = run_component(native_fmu_dir / "Sonar.fmu", {"seed": 1}, inputs, ["range", "bearing"])
+    alone2, _, _ = run_component(native_fmu_dir / "Sonar.fmu", {"seed": 2}, inputs, ["range", "bearing"])
+    a, b = Instance(native_fmu_dir / "Sonar.fmu", "a"), Instance(native_fmu_dir / "Sonar.fmu", "b")
+    try:
+        for inst, seed in ((a, 1), (b, 2)):
+            inst.enter()
+            inst.set({"seed": seed, **{k: v[0] for k, v in inputs.items()}})
+            inst.exit()
+        rows = {"a": [a.get(["range", "bearing"])], "b": [b.get(["range", "bearing"])]}
+        for k in range(399):
+            for key, inst in (("a", a), ("b", b)):
+                inst.set({n: v[k + 1] for n, v in inputs.items()})
+                inst.step(k * STEP, STEP)
+                rows[key].append(inst.get(["range", "bearing"]))
+    finally:
+        a.close()
+        b.close()
+    assert same(np.array(rows["a"])[:, 1], alone1["bearing"]) and same(np.array(rows["b"])[:, 1], alone2["bearing"])
