@@ -1,0 +1,128 @@
+"""Random call sequences and values against every native FMU, FMI 2.0 and FMI 3.0, from a C
+program (tests/chost/fuzz.c): every call returns OK, Warning, Discard or Error (never Fatal,
+never a crash), wrong GUIDs and event mode are refused, and the fuzzing gets as far as
+successful steps. Then the same with the FMUs and the fuzzer built with
+-fsanitize=address,undefined (any memory error or undefined behaviour aborts the run), and the
+native pool once through the C host under the sanitizers, equal to our master's run bit for bit.
+"""
+
+import subprocess
+import zipfile
+from pathlib import Path
+
+import pytest
+from fmpy import read_model_description
+
+from auvnav.cosim.build import build_fmus
+from auvnav.cosim.master import simulate_system
+from auvnav.cosim.native import build_native_fmus, find_cc, fmi_headers_dir, native_dir
+
+import chost_tools as ct
+from native_helpers import NATIVE_MODELS, SYSTEMS, same
+
+REPO = Path(__file__).resolve().parents[1]
+SANITIZE = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-fno-omit-frame-pointer", "-g"]
+ASAN_ENV = {"PATH": "/usr/bin:/bin", "ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0:exitcode=23",
+            "UBSAN_OPTIONS": "print_stacktrace=1:halt_on_error=1:exitcode=24"}
+
+
+def _compile_fuzzer(out: Path, flags=()) -> Path:
+    subprocess.run([find_cc(), "-std=c99", "-O1", "-Wall", "-Wextra", *flags, f"-I{fmi_headers_dir()}", "-o", str(out),
+                    str(REPO / "tests" / "chost" / "fuzz.c"), "-ldl", "-lm"], check=True, capture_output=True, text=True)
+    return out
+
+
+@pytest.fixture(scope="module")
+def fuzzer(tmp_path_factory):
+    if not find_cc():
+        pytest.skip("no C compiler (cc on PATH)")
+    return _compile_fuzzer(tmp_path_factory.mktemp("fuzz") / "fuzz")
+
+
+def _sanitizers_work(tmp: Path) -> bool:
+    src = tmp / "t.c"
+    src.write_text("int main(void) { return 0; }\n")
+    p = subprocess.run([find_cc(), *SANITIZE, "-o", str(tmp / "t"), str(src)], capture_output=True)
+    return p.returncode == 0 and subprocess.run([str(tmp / "t")], capture_output=True).returncode == 0
+
+
+@pytest.fixture(scope="module")
+def sanitized(tmp_path_factory, fmu_dir):
+    """The fuzzer, the C host and the native FMUs (FMI 2 and 3) built with ASan and UBSan."""
+    if not find_cc():
+        pytest.skip("no C compiler (cc on PATH)")
+    tmp = tmp_path_factory.mktemp("asan")
+    if not _sanitizers_work(tmp):
+        pytest.skip("the C compiler cannot build with -fsanitize=address,undefined (libasan/libubsan missing)")
+    build3 = tmp / "build3"
+    build_fmus(build3 / "fmi3", list(NATIVE_MODELS), fmi_version=3)
+    fmus = {2: build_native_fmus(fmu_dir, 2, python_dir=fmu_dir, out_dir=tmp / "fmi2", extra_flags=SANITIZE),
+            3: build_native_fmus(build3, 3, python_dir=build3 / "fmi3", out_dir=tmp / "fmi3", extra_flags=SANITIZE)}
+    return {"fuzzer": _compile_fuzzer(tmp / "fuzz", SANITIZE),
+            "host": ct.compile_host(tmp / "chost", extra_flags=SANITIZE), "fmus": fmus, "tmp": tmp}
+
+
+@pytest.fixture(scope="module")
+def native3(tmp_path_factory):
+    build = tmp_path_factory.mktemp("build3")
+    build_fmus(build / "fmi3", list(NATIVE_MODELS), fmi_version=3)
+    build_native_fmus(build, 3, python_dir=build / "fmi3")
+    return native_dir(build, 3)
+
+
+def _fuzz_args(fmu: Path, where: Path):
+    """(library, GUID, real VRs, integer VRs, boolean VRs) of an FMU, its library extracted to ``where``."""
+    md = read_model_description(str(fmu))
+    with zipfile.ZipFile(fmu) as z:
+        name = next(n for n in z.namelist() if n.startswith("binaries/") and n.endswith(".so"))
+        lib = where / f"{fmu.stem}-{md.fmiVersion}.so"
+        lib.write_bytes(z.read(name))
+
+    def vrs(*types):
+        return ",".join(str(v.valueReference) for v in md.modelVariables if v.type in types) or "-"
+
+    return str(lib), md.guid, vrs("Real", "Float64"), vrs("Integer", "Int32"), vrs("Boolean")
+
+
+def _counts(stdout: str) -> dict:
+    words = stdout.split()
+    return {words[i]: int(words[i + 1]) for i in range(0, len(words) - 1, 2)}
+
+
+def _fuzz(fuzzer, fmu, version, seed, iterations, tmp_path, env=None):
+    lib, guid, reals, ints, bools = _fuzz_args(fmu, tmp_path)
+    proc = subprocess.run([str(fuzzer), lib, guid, str(version), str(seed), str(iterations), reals, ints, bools],
+                          capture_output=True, text=True, timeout=900, env=env)
+    assert proc.returncode == 0, f"{fmu.name} FMI {version} seed {seed}: exit {proc.returncode}\n{proc.stderr[-3000:]}"
+    counts = _counts(proc.stdout)
+    assert counts["fatal"] == 0 and counts["error"] > 100 and counts["ok"] > 100
+    assert counts["inits_ok"] > 10 and counts["steps_ok"] > 100, counts      # got to the step mode
+    assert counts["messages"] > 0
+    return counts
+
+
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("model", NATIVE_MODELS)
+def test_random_call_sequences(fuzzer, native_fmu_dir, native3, model, version, tmp_path):
+    fmu = (native_fmu_dir if version == 2 else native3) / f"{model}.fmu"
+    for seed in (1, 2, 3):
+        _fuzz(fuzzer, fmu, version, seed, 100_000, tmp_path)
+
+
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("model", NATIVE_MODELS)
+def test_random_call_sequences_under_sanitizers(sanitized, model, version, tmp_path):
+    _fuzz(sanitized["fuzzer"], sanitized["fmus"][version][model], version, 7, 20_000, tmp_path, env=ASAN_ENV)
+
+
+def test_pool_in_c_host_under_sanitizers(sanitized, fmu_dir, tmp_path):
+    fmus = sanitized["fmus"][2]
+    folder = Path(next(iter(fmus.values()))).parent
+    plan = tmp_path / "pool.plan"
+    columns = ct.write_plan(SYSTEMS / "pool", [folder, fmu_dir], plan, tmp_path / "fmus")
+    proc = ct.run_host(sanitized["host"], plan, tmp_path / "pool.csv", ASAN_ENV)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    ours = simulate_system(SYSTEMS / "pool", build_dir=fmu_dir, algorithm="jacobi", echo_log=False)
+    got = ct.read_csv(tmp_path / "pool.csv")
+    assert list(got)[1:] == columns == list(ours.columns)
+    assert all(same(got[c], ours[c]) for c in ours.columns)
