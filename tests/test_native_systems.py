@@ -20,7 +20,7 @@ import pytest
 
 from auvnav.cosim import ssp
 from auvnav.cosim.engines import run_libcosim_isolated
-from auvnav.cosim.master import Simulation, simulate_system
+from auvnav.cosim.master import CosimError, Simulation, simulate_system
 from auvnav.cosim.native import GENERATION_TOOL, find_cc
 from auvnav.cosim.results import Result
 
@@ -182,3 +182,43 @@ def test_cli_build_native_fmi3(tmp_path):
     b = simulate_system(SYSTEMS / "pool", build_dir=build, fmi_version=3, echo_log=False, stop_time=9.0,
                         fmu_dirs=[build / "fmi3" / "native"])
     _all_equal(a, b, "pool FMI 3 native vs Python")
+
+
+def _run_loop(system, fmu_dir, native_fmu_dir, step_loop, **kw):
+    sim = Simulation(ssp.read_system(SYSTEMS / system), build_dir=fmu_dir, echo_log=False, fmu_dirs=[native_fmu_dir],
+                     step_loop=step_loop)
+    try:
+        sim.load()
+        return sim.run(**kw)
+    finally:
+        sim.close()
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_c_step_loop_equals_the_python_loop(fmu_dir, native_fmu_dir, algorithm):
+    """All-native systems step in C (auvnav.cosim.steploop); the results are the Python loop's."""
+    c = _run_loop("open-current", fmu_dir, native_fmu_dir, "auto", algorithm=algorithm)
+    py = _run_loop("open-current", fmu_dir, native_fmu_dir, "python", algorithm=algorithm)
+    assert c.meta["step_loop"] == "c" and py.meta["step_loop"] == "python"
+    _all_equal(c, py, f"C loop vs Python loop ({algorithm})")
+
+
+def test_c_step_loop_reports_a_failing_step_as_the_python_loop(fmu_dir, native_fmu_dir):
+    """A vehicle whose heading overflows to inf makes the sonar's beam angle inf, which fails its
+    step (math.cos of inf, as the Python core): the same message and the same partial results from
+    either loop, and the same failure as with the pythonfmu FMUs."""
+    bad = {"vehicle.r0": 1.7e308, "vehicle.a2": 1e-300}
+    errors = {}
+    for loop in ("auto", "python"):
+        with pytest.raises(CosimError) as e:
+            _run_loop("pool", fmu_dir, native_fmu_dir, loop, parameters=bad)
+        errors[loop] = e.value
+    assert str(errors["auto"]) == str(errors["python"])
+    assert "sonar: fmi2DoStep failed" in str(errors["auto"]) and "math domain error" in str(errors["auto"])
+    a, b = errors["auto"].result, errors["python"].result
+    assert 10 < len(a) < 3201 and a.meta["step_loop"] == "c"
+    _all_equal(a, b, "partial results")
+    with pytest.raises(CosimError) as e:
+        simulate_system(SYSTEMS / "pool", build_dir=fmu_dir, parameters=bad, echo_log=False)
+    assert "sonar: fmi2DoStep failed" in str(e.value) and "ValueError: math domain error" in str(e.value)
+    assert len(e.value.result) == len(a)

@@ -18,6 +18,12 @@ component costs one fmi2SetReal, one fmi2DoStep and one fmi2GetReal a step (call
 functions through ctypes, without fmpy's per-call wrappers), and rows are kept as lists until
 the end.
 
+When every FMU of a system is native (``auvnav build --native``: C, no Python inside), the same
+loop runs in C (:mod:`auvnav.cosim.steploop`, the same calls in the same order, compiled with the
+system's cc on first use): a Python frame per FMI call would cost ten times what the native FMUs
+compute. ``Simulation(step_loop="python")`` keeps the Python loop; ``results.json`` records which
+ran (``step_loop``).
+
 FMI 3.0 FMUs (``auvnav build --fmi-version 3``, pythonfmu3) run through fmpy's ``FMU3Slave`` and
 may be mixed with FMI 2.0 ones: ``fmi3InstantiateCoSimulation``, ``fmi3EnterInitializationMode``
 (start/stop time, no setupExperiment), ``fmi3SetFloat64``/``fmi3SetInt32``/``fmi3SetBoolean`` for
@@ -48,7 +54,7 @@ from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, 
 from fmpy import calloc, free
 from fmpy.fmi3 import FMU3Slave
 
-from . import ssp
+from . import ssp, steploop
 from .results import Result
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
@@ -161,7 +167,7 @@ class Simulation:
     """One run of a system. Use :func:`simulate_system` unless you need the pieces."""
 
     def __init__(self, system: ssp.System, *, build_dir: Path | str | None = None, echo_log: bool = True,
-                 fmi_version: int = 2, fmu_dirs=()):
+                 fmi_version: int = 2, fmu_dirs=(), step_loop: str = "auto"):
         if fmi_version not in (2, 3):
             raise CosimError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
         self.fmi_version = fmi_version
@@ -169,6 +175,10 @@ class Simulation:
         self.build_dir = Path(build_dir) if build_dir else None
         #: folders searched for a component's FMU before the build folder (e.g. the native FMUs)
         self.fmu_dirs = [Path(d) for d in fmu_dirs]
+        if step_loop not in ("auto", "python"):
+            raise CosimError(f"step_loop must be 'auto' or 'python', got {step_loop!r}")
+        #: "auto": the step loop runs in C when every FMU is native (steploop.py); "python": never
+        self.step_loop = step_loop
         self.logger = _Logger(echo_log)
         self.components: list[_Component] = []
         self._tmp = None
@@ -423,12 +433,27 @@ class Simulation:
             ))
         jacobi = algorithm == "jacobi"
         show = progress if progress is not None else (n_steps > 20000 and sys.stderr.isatty())
+        c_loop = self._c_loop(comps, outs, ins)
+        meta["step_loop"] = "c" if c_loop is not None else "python"
         wall0 = time.perf_counter()
         next_report = wall0 + 1.0
         t = t0
         k = 0
         try:
-            for k in range(n_steps):
+            if c_loop is not None:          # every FMU native: the same loop in C (steploop.c)
+                rows[0] = [v for part in rows[0] for v in part]
+                while k < n_steps:
+                    block, failure = c_loop.run(t0, h, k, min(steploop.CHUNK, n_steps - k), jacobi)
+                    times.extend(t0 + (k + j + 1) * h for j in range(len(block)))
+                    rows.extend(block)
+                    k += len(block)
+                    t = t0 + k * h
+                    if failure is not None:
+                        raise _StepFailure(comps[failure[0]], failure[1], t)
+                    if show and time.perf_counter() > next_report:
+                        next_report = time.perf_counter() + 1.0
+                        print(f"\r  t = {t:8.2f} / {t_end:g} s ({100.0 * k / n_steps:5.1f} %)", end="", file=sys.stderr)
+            for k in range(n_steps if c_loop is None else 0):
                 t = t0 + k * h
                 if jacobi:
                     prev = outs[:]
@@ -467,6 +492,19 @@ class Simulation:
         meta["wall_time"] = wall
         meta["real_time_factor"] = (t_end - t0) / wall if wall > 0 else float("inf")
         return Result.from_rows(times, rows, comps, names, meta)
+
+    def _c_loop(self, comps, outs, ins):
+        """The C step loop (:mod:`auvnav.cosim.steploop`) when every FMU is native and
+        ``step_loop`` allows it, else None (the Python loop)."""
+        if self.step_loop == "python" or not comps:
+            return None
+        from .native import GENERATION_TOOL
+
+        if not all((c.model_description.generationTool or "") == GENERATION_TOOL for c in comps) \
+                or not steploop.available():
+            return None
+        return steploop.Loop([(c.slave.component, c.fmi3, c.slave.dll, [p.vr for p in c.inputs], c.input_sources,
+                               [p.vr for p in c.outputs], outs[ci], ins[ci]) for ci, c in enumerate(comps)])
 
     def _free(self, terminate: bool = False) -> None:
         for c in self.components:
