@@ -33,7 +33,7 @@ def cmd_export(args) -> int:
     from ..cosim.export import export
 
     written = export(args.dir, build_dir=args.build_dir)
-    for group in ("fmus", "systems", "files"):
+    for group in ("fmus", "systems", "native", "files"):
         for p in written[group]:
             print(f"wrote {p}")
     return 0

@@ -3,6 +3,8 @@
     DIR/fmus/<Model>.fmu        every FMU (built or refreshed with ensure_fmus), each with
                                 resources/requirements.txt so that `pythonfmu deploy -f` works
     DIR/systems/<system>.ssp    every system of systems/ packed with those FMUs (pack_system)
+    DIR/fmus/native/<Model>.fmu the native (C) FMUs, no Python needed (auvnav build --native; when cc is there)
+    DIR/systems/native/<system>.ssp  every system with the native FMUs where there is one
     DIR/requirements.txt        the Python packages the FMUs import (pinned to the tested versions)
     DIR/IMPORTING.md            how to run them: fmpy, libcosim, other tools, libpython preload
 
@@ -118,9 +120,13 @@ def _libpython() -> str:
     return str(Path(libdir) / name) if libdir else name
 
 
-def importing_guide(fmus: dict[str, Path], ssps: dict[str, Path], reqs: dict[str, str | None]) -> str:
-    """The text of IMPORTING.md for an export holding ``fmus`` and ``ssps``."""
+def importing_guide(fmus: dict[str, Path], ssps: dict[str, Path], reqs: dict[str, str | None],
+                    native: tuple | None = None) -> str:
+    """The text of IMPORTING.md for an export holding ``fmus`` and ``ssps`` (and ``native``:
+    (native FMUs, their systems, why there are none), see auvnav.cosim.native.export_native)."""
     from fmpy import read_model_description
+
+    from .native import importing_section
 
     v = sys.version_info
     example = "Vehicle" if "Vehicle" in fmus else (next(iter(fmus)) if fmus else "Model")
@@ -135,9 +141,10 @@ def importing_guide(fmus: dict[str, Path], ssps: dict[str, Path], reqs: dict[str
     lib = _libpython()
     return f"""# Importing the auvnav FMUs and systems
 
-Written by `auvnav export`. The FMUs are FMI 2.0 co-simulation FMUs built with pythonfmu
-{_version('pythonfmu')}; the systems are SSP 1.0 archives holding their FMUs, parameter sets
-(.ssv) and the step size (OSP FixedStepAlgorithm annotation, 0.0225 s).
+Written by `auvnav export`. The FMUs of `fmus/` are FMI 2.0 co-simulation FMUs built with pythonfmu
+{_version('pythonfmu')}, those of `fmus/native/` their C twins (see "Which FMUs need Python"); the
+systems are SSP 1.0 archives holding their FMUs, parameter sets (.ssv) and the step size (OSP
+FixedStepAlgorithm annotation, 0.0225 s).
 
 | FMU | what | parameters / inputs / outputs |
 |---|---|---|
@@ -150,6 +157,7 @@ Written by `auvnav export`. The FMUs are FMI 2.0 co-simulation FMUs built with p
 Each FMU's variables, units, equations and reference outputs are described in `fmus/<Model>/README.md`
 of the source checkout; `fmpy info fmus/{example}.fmu` lists them too.
 
+{importing_section(fmus, *(native or ({}, {}, "not exported")))}
 ## 1. The Python environment the FMUs need
 
 A pythonfmu FMU bundles its own code (the slave, `pythonfmu`'s runtime and the auvnav core package)
@@ -266,6 +274,10 @@ def export(out_dir, *, build_dir=DEFAULT_BUILD_DIR, systems_dir: Path | str | No
         missing = [str(p) for p in built.values() if not p.is_file()]
         if missing:
             raise BuildError(f"FMUs missing (build them with `auvnav build`): {', '.join(missing)}")
+    from .native import export_native
+
+    native = export_native(out, build_dir, _systems(Path(systems_dir) if systems_dir is not None else SYSTEMS_DIR),
+                           ensure=ensure, python_fmus_dir=build_dir)
     reqs = fmu_requirements(fmus_dir, core_dir)
     req_text = requirements_text(reqs)
     (out / "fmus").mkdir(parents=True, exist_ok=True)
@@ -281,5 +293,6 @@ def export(out_dir, *, build_dir=DEFAULT_BUILD_DIR, systems_dir: Path | str | No
     req = out / "requirements.txt"
     req.write_text(req_text)
     guide = out / "IMPORTING.md"
-    guide.write_text(importing_guide(fmus, ssps, reqs))
-    return {"fmus": list(fmus.values()), "systems": list(ssps.values()), "files": [req, guide]}
+    guide.write_text(importing_guide(fmus, ssps, reqs, native))
+    return {"fmus": list(fmus.values()), "systems": list(ssps.values()), "files": [req, guide],
+            "native": list(native[0].values()) + list(native[1].values())}

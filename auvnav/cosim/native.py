@@ -459,3 +459,69 @@ def ensure_native_fmus(build_dir: Path | str = DEFAULT_BUILD_DIR, fmi_version: i
     if stale:
         build_native_fmus(build_dir, fmi_version, stale, fmus_dir=fmus_dir, python_dir=fmu_dir(build_dir, fmi_version))
     return {m: out_dir / f"{m}.fmu" for m in native_models(fmus_dir)}
+
+
+# --------------------------------------------------------------------------- export
+def export_native(out: Path | str, build_dir: Path | str, systems: Iterable[Path], *, ensure: bool = True,
+                  python_fmus_dir: Path | str | None = None) -> tuple[dict[str, Path], dict[str, Path], str | None]:
+    """For ``auvnav export``: the native FMUs into ``out/fmus/native/`` and every system packed
+    with them (pythonfmu FMUs for the other components, from ``python_fmus_dir``) into
+    ``out/systems/native/``. Built or refreshed first (``ensure``), else taken from the build's
+    native folder. Returns ``(fmus, systems, None)``, or ``({}, {}, reason)`` when there are none
+    (no C compiler, not built)."""
+    from . import ssp
+
+    out = Path(out)
+    try:
+        if ensure:
+            if not find_cc():
+                return {}, {}, "no C compiler was found when the export was made (`auvnav build --native` needs cc)"
+            built = ensure_native_fmus(build_dir, 2)
+        else:
+            built = {m: native_dir(build_dir, 2) / f"{m}.fmu" for m in native_models()}
+            missing = [str(p) for p in built.values() if not p.is_file()]
+            if missing:
+                return {}, {}, f"the native FMUs were not built (`auvnav build --native`): {', '.join(missing)}"
+    except BuildError as e:
+        return {}, {}, f"the native build failed: {e}"
+    dest = out / "fmus" / "native"
+    dest.mkdir(parents=True, exist_ok=True)
+    fmus = {}
+    for model, path in sorted(built.items()):
+        shutil.copyfile(path, dest / path.name)
+        fmus[model] = dest / path.name
+    search = [dest] + ([Path(python_fmus_dir)] if python_fmus_dir is not None else [])
+    ssps = {folder.name: ssp.pack_system(folder, search, out / "systems" / "native" / f"{folder.name}.ssp")
+            for folder in systems}
+    return fmus, ssps, None
+
+
+def importing_section(python_fmus: dict[str, Path], native_fmus: dict[str, Path], native_ssps: dict[str, Path],
+                      reason: str | None) -> str:
+    """IMPORTING.md's section on which FMUs need Python and which do not."""
+    rows = []
+    for name in sorted(set(python_fmus) | set(native_fmus)):
+        if name in python_fmus:
+            rows.append(f"| `fmus/{name}.fmu` | pythonfmu | **needs Python** >= 3.11 with numpy in the host process "
+                        f"(section 1; non-Python hosts: section 4) |")
+        if name in native_fmus:
+            rows.append(f"| `fmus/native/{name}.fmu` | C99 | **no Python**: libc and libm only; any FMI 2.0 host, "
+                        f"nothing to preload or install |")
+    lines = ["## Which FMUs need Python", "",
+             "| FMU | built with | what the host needs |", "|---|---|---|", *rows, ""]
+    if native_fmus:
+        lines += [
+            f"The native FMUs ({', '.join(sorted(native_fmus))}) give the pythonfmu FMUs' outputs bit for bit "
+            "(the same noise streams: numpy's PCG64 and ziggurat, reproduced in C) and carry their C sources in "
+            "`sources/` (rebuild: `cc -std=c99 -O2 -ffp-contract=off -fPIC -shared -I. -o <Model>.so fmu.c -lm` "
+            "in `sources/`, see `fmus/<Model>/native/README.md` of the source checkout). Their binaries are "
+            "Linux x86_64 only. `systems/native/<system>.ssp` holds each system with the native FMUs where there "
+            "is one (only the four models above; the others stay pythonfmu): "
+            + ", ".join(f"`systems/native/{p.name}`" for p in native_ssps.values()) + ".",
+            "",
+            "A host that loads only native FMUs needs no `LD_PRELOAD`, no `PYTHONHOME`/`PYTHONPATH` and may "
+            "end with a plain `exit()`; mixing in a pythonfmu FMU brings back everything of section 4.",
+            ""]
+    else:
+        lines += [f"No native FMUs in this export: {reason}.", ""]
+    return "\n".join(lines)
