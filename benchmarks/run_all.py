@@ -2,7 +2,7 @@
 
     python benchmarks/run_all.py [--build-dir build] [--quick]
 
-Runs pool_overhead.py, engines_compare.py, navigator_cost.py and scaling.py and prints their
+Runs pool_overhead.py, engines_compare.py, navigator_cost.py, scaling.py and native.py and prints their
 output; ``--quick`` takes fewer repeats (a smoke run, not the documented figures).
 """
 
@@ -27,6 +27,7 @@ def main() -> int:
         ["engines_compare.py", "--repeat", "2" if q else "7", "--build-dir", args.build_dir],
         ["navigator_cost.py", "--repeat", "3" if q else "21", "--seeds", "4" if q else "20"],
         ["scaling.py", "--repeat", "1" if q else "3", "--runs", "6" if q else "32", "--build-dir", args.build_dir],
+        ["native.py", "--repeat", "2" if q else "7", "--build-dir", args.build_dir],
     ]
     status = 0
     for cmd in runs:
