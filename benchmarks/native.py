@@ -14,7 +14,7 @@ the variants interleaved round by round (the order rotating) so machine load hit
 3. The same pool in libcosim (simulate_until, every variable observed) and in the C host, native
    and pythonfmu.
 
-Targets (issue): native per-FMU cost >= 10x lower than pythonfmu's; the native pool
+Targets: native per-FMU cost >= 10x lower than pythonfmu's; the native pool
 co-simulation no slower than the in-process chain.
 """
 
