@@ -265,6 +265,7 @@ BAD_PARAMETERS = [
     ("Navigator", {"table": True, "table_step": 0.0}, "table_step must be > 0"),
     ("Navigator", {"map[1].kind": 1, "map[1].a": 0.0, "map[1].b": 0.0}, "map[1].a and map[1].b are both 0"),
     ("Smoother", {"window": 0}, "window = 0 is below its minimum 1"),
+    ("Smoother", {"window": 20_000_000}, "window = 20000000 is too long: at most 16777216 samples"),
 ]
 
 

@@ -13,6 +13,7 @@
  * steps succeeded, so the test can see the fuzzing reached the step mode.
  */
 #define _POSIX_C_SOURCE 200809L
+#include <sys/resource.h>
 #include <dlfcn.h>
 #include <float.h>
 #include <limits.h>
@@ -574,6 +575,13 @@ int main(int argc, char **argv)
         fprintf(stderr, "usage: fuzz LIBRARY GUID 2|3 SEED ITERATIONS REALS INTS BOOLS\n");
         return 2;
     }
+#if !defined(__SANITIZE_ADDRESS__)
+    {   /* 4 GB of address space: a huge parameter (a smoother window from a damaged state) makes
+           malloc fail, which the FMU must survive, instead of swapping the machine to death */
+        struct rlimit lim = {4UL << 30, 4UL << 30};
+        setrlimit(RLIMIT_AS, &lim);
+    }
+#endif
     lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
     if (!lib) {
         fprintf(stderr, "fuzz: %s\n", dlerror());

@@ -7,6 +7,10 @@
  * FILTXY.m fills it with phat(:, 1)).
  */
 
+/* the longest window: 2^24 samples (104 hours of pings, 256 MB for the two); a longer one is
+ * refused rather than have the host's memory thrash (the Python core has no such limit) */
+#define AN_MAX_WINDOW 16777216
+
 typedef struct {
     int window, index;
     double x, y;
@@ -49,6 +53,9 @@ static int model_setup(an_instance *inst, const an_values *v, an_model *m, an_dy
     memset(m, 0, sizeof *m);
     if (window < 1)
         return an_fail(inst, "window must be >= 1, got %d", window);
+    if (window > AN_MAX_WINDOW)
+        return an_fail(inst, "window = %d is too long: at most %d samples (%.0f hours of 0.0225 s pings)", window,
+                       AN_MAX_WINDOW, AN_MAX_WINDOW * 0.0225 / 3600.0);
     if (an_window_alloc(inst, d, window) != AN_OK)
         return AN_FAIL;
     for (k = 0; k < window; k++) {
@@ -104,7 +111,7 @@ static void model_dyn_save(const an_model *m, const an_dyn *d, unsigned char *ou
 static int model_dyn_load(an_instance *inst, const an_model *m, an_dyn *d, const unsigned char *in, size_t n)
 {
     size_t half = (size_t)m->window * sizeof(double);
-    if (m->window < 0 || n != 2 * half || (m->window > 0 && (m->index < 0 || m->index >= m->window)))
+    if (m->window < 0 || m->window > AN_MAX_WINDOW || n != 2 * half || (m->window > 0 && (m->index < 0 || m->index >= m->window)))
         return an_fail(inst, "FMU state: the smoother window does not match (%lu bytes for window %d)",
                        (unsigned long)n, m->window);
     if (m->window == 0) {                       /* a state saved before initialization */
@@ -121,5 +128,5 @@ static int model_dyn_load(an_instance *inst, const an_model *m, an_dyn *d, const
 /* a state from a host (deserialized) must keep every count in range */
 static int model_state_valid(const an_model *m)
 {
-    return m->window >= 0 && (m->window == 0 ? m->index == 0 : (m->index >= 0 && m->index < m->window));
+    return m->window >= 0 && m->window <= AN_MAX_WINDOW && (m->window == 0 ? m->index == 0 : (m->index >= 0 && m->index < m->window));
 }
