@@ -59,3 +59,17 @@ def native_fmu_dir(fmu_dir) -> Path:
         pytest.skip("no C compiler (cc on PATH): the native FMUs cannot be built")
     build_native_fmus(fmu_dir, 2, python_dir=fmu_dir)
     return native_dir(fmu_dir, 2)
+
+
+@pytest.fixture(scope="session")
+def native_fmu3_dir(tmp_path_factory) -> Path:
+    """FMI 3: the pythonfmu3 FMUs of the four models with a C port in <build>/fmi3 and their
+    native twins in <build>/fmi3/native; returns <build>/fmi3. Skips without a C compiler."""
+    from auvnav.cosim.native import build_native_fmus, find_cc, native_models
+
+    if not find_cc():
+        pytest.skip("no C compiler (cc on PATH): the native FMUs cannot be built")
+    build = tmp_path_factory.mktemp("native3")
+    build_fmus(build / "fmi3", native_models(), fmi_version=3)
+    build_native_fmus(build, 3, python_dir=build / "fmi3")
+    return build / "fmi3"

@@ -15,7 +15,6 @@ does and writes the same results.csv.
 """
 
 import shutil
-from pathlib import Path
 
 import numpy as np
 import pytest

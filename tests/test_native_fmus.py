@@ -28,8 +28,8 @@ from fmpy.fmi1 import FMICallException
 from lxml import etree
 
 from auvnav.cosim import references
-from auvnav.cosim.build import build_fmus, validate_fmus
-from auvnav.cosim.native import build_native_fmus, find_cc, native_dir
+from auvnav.cosim.build import validate_fmus
+from auvnav.cosim.native import build_native_fmus
 from auvnav.cosim.paths import FMUS_DIR
 
 from native_helpers import NATIVE_MODELS, Instance, component_parameters, run_component, same, systems_of
@@ -40,23 +40,12 @@ SYSTEMS = systems_of()
 STEP = references.STEP
 
 
-@pytest.fixture(scope="module")
-def native3_dir(tmp_path_factory):
-    """FMI 3: the Python FMUs of the four models (pythonfmu3) and their native twins."""
-    if not find_cc():
-        pytest.skip("no C compiler (cc on PATH): the native FMUs cannot be built")
-    build = tmp_path_factory.mktemp("build3")
-    build_fmus(build / "fmi3", MODELS, fmi_version=3)
-    build_native_fmus(build, 3, python_dir=build / "fmi3")
-    return build / "fmi3"
-
-
 @pytest.fixture(params=[2, 3], ids=["fmi2", "fmi3"])
-def dirs(request, fmu_dir, native_fmu_dir, native3_dir):
+def dirs(request, fmu_dir, native_fmu_dir, native_fmu3_dir):
     """(python FMU folder, native FMU folder) of one FMI version."""
     if request.param == 2:
         return fmu_dir, native_fmu_dir
-    return native3_dir, native_dir(native3_dir.parent, 3)
+    return native_fmu3_dir, native_fmu3_dir / "native"
 
 
 def _recorded(model):

@@ -13,9 +13,8 @@ from pathlib import Path
 import pytest
 from fmpy import read_model_description
 
-from auvnav.cosim.build import build_fmus
 from auvnav.cosim.master import simulate_system
-from auvnav.cosim.native import build_native_fmus, find_cc, fmi_headers_dir, native_dir
+from auvnav.cosim.native import build_native_fmus, find_cc, fmi_headers_dir
 
 import chost_tools as ct
 from native_helpers import NATIVE_MODELS, SYSTEMS, same
@@ -47,27 +46,18 @@ def _sanitizers_work(tmp: Path) -> bool:
 
 
 @pytest.fixture(scope="module")
-def sanitized(tmp_path_factory, fmu_dir):
+def sanitized(tmp_path_factory, fmu_dir, native_fmu3_dir):
     """The fuzzer, the C host and the native FMUs (FMI 2 and 3) built with ASan and UBSan."""
     if not find_cc():
         pytest.skip("no C compiler (cc on PATH)")
     tmp = tmp_path_factory.mktemp("asan")
     if not _sanitizers_work(tmp):
         pytest.skip("the C compiler cannot build with -fsanitize=address,undefined (libasan/libubsan missing)")
-    build3 = tmp / "build3"
-    build_fmus(build3 / "fmi3", list(NATIVE_MODELS), fmi_version=3)
     fmus = {2: build_native_fmus(fmu_dir, 2, python_dir=fmu_dir, out_dir=tmp / "fmi2", extra_flags=SANITIZE),
-            3: build_native_fmus(build3, 3, python_dir=build3 / "fmi3", out_dir=tmp / "fmi3", extra_flags=SANITIZE)}
+            3: build_native_fmus(native_fmu3_dir.parent, 3, python_dir=native_fmu3_dir, out_dir=tmp / "fmi3",
+                                 extra_flags=SANITIZE)}
     return {"fuzzer": _compile_fuzzer(tmp / "fuzz", SANITIZE),
             "host": ct.compile_host(tmp / "chost", extra_flags=SANITIZE), "fmus": fmus, "tmp": tmp}
-
-
-@pytest.fixture(scope="module")
-def native3(tmp_path_factory):
-    build = tmp_path_factory.mktemp("build3")
-    build_fmus(build / "fmi3", list(NATIVE_MODELS), fmi_version=3)
-    build_native_fmus(build, 3, python_dir=build / "fmi3")
-    return native_dir(build, 3)
 
 
 def _fuzz_args(fmu: Path, where: Path):
@@ -103,8 +93,8 @@ def _fuzz(fuzzer, fmu, version, seed, iterations, tmp_path, env=None):
 
 @pytest.mark.parametrize("version", [2, 3])
 @pytest.mark.parametrize("model", NATIVE_MODELS)
-def test_random_call_sequences(fuzzer, native_fmu_dir, native3, model, version, tmp_path):
-    fmu = (native_fmu_dir if version == 2 else native3) / f"{model}.fmu"
+def test_random_call_sequences(fuzzer, native_fmu_dir, native_fmu3_dir, model, version, tmp_path):
+    fmu = (native_fmu_dir if version == 2 else native_fmu3_dir / "native") / f"{model}.fmu"
     for seed in (1, 2, 3):
         _fuzz(fuzzer, fmu, version, seed, 100_000, tmp_path)
 
