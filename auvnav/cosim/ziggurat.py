@@ -22,6 +22,7 @@ tables in numpy's own compiled ``numpy/random/_generator`` module.
 
 from __future__ import annotations
 
+import functools
 import math
 import struct
 from decimal import Decimal, localcontext
@@ -46,8 +47,17 @@ def _log(x: float) -> float:
         return float(Decimal(x).ln())
 
 
+@functools.lru_cache(maxsize=1)
+def _tables() -> tuple[tuple[int, ...], tuple[float, ...], tuple[float, ...]]:
+    return tuple(map(tuple, _compute()))
+
+
 def tables() -> tuple[list[int], list[float], list[float]]:
     """(ki, wi, fi) of the normal ziggurat, 256 entries each."""
+    return tuple(list(t) for t in _tables())
+
+
+def _compute():
     scale = 2.0 ** 52
     edges = [0.0] * LAYERS           # edges[k] = x[k], filled from the tail inwards
     f = [0.0] * LAYERS
