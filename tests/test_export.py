@@ -7,6 +7,7 @@ import subprocess
 import sys
 import textwrap
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,9 +18,10 @@ from auvnav.cosim import ssp
 from auvnav.cosim.build import discover_slaves
 from auvnav.cosim.export import export, fmu_requirements
 from auvnav.cosim.fmudocs import BEGIN, END, check_readme, model_folders
-from auvnav.cosim.paths import FMUS_DIR, REPO, SYSTEMS_DIR
+from auvnav.cosim.paths import FMUS_DIR, SYSTEMS_DIR
 from auvnav.cosim.references import read_csv
 
+REPO = Path(__file__).resolve().parents[1]
 MODELS = sorted(discover_slaves())
 SYSTEMS = sorted(d.name for d in SYSTEMS_DIR.iterdir() if (d / "SystemStructure.ssd").is_file())
 
@@ -66,6 +68,7 @@ def test_requirements_parse_and_match_what_the_fmus_import(exported):
     names = {r.name.lower() for r in reqs}
     assert "numpy" in names                               # the core uses numpy
     assert "pythonfmu" not in names                       # bundled in every FMU
+    assert "pythonfmu3" not in names                      # FMI 3 only: not for these FMI 2 FMUs
     assert not names & {"fmpy", "matplotlib", "lxml", "auvnav"}   # host tools, not FMU needs
     from importlib.metadata import version
     for r in reqs:                                        # the tested versions, installed here

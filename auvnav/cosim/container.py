@@ -27,19 +27,17 @@ Two facts about fmpy 0.3.32's container (measured, see tests/test_container.py):
 * Its master is fixed-step Jacobi: every step it calls doStep on every component (in
   configuration order), THEN copies every connection's source output to its destination input.
   So each input sees the previous communication point's outputs, as in
-  ``simulate_system(..., algorithm="jacobi")``. One difference at t = 0: the container copies the
-  connections once in exitInitializationMode *before* the components leave initialization mode,
-  so the inputs of the first step are the outputs' start values, not the values the components
-  compute in exitInitializationMode (our master and libcosim use the latter). For the pool the
-  only start that differs is vehicle.speed_measured/heading_measured (noisy at t = 0); see the
-  test for the size of the effect.
+  ``simulate_system(..., algorithm="jacobi")``. At t = 0 the container copies the connections
+  once in exitInitializationMode *before* the components leave initialization mode, so the
+  inputs of the first step are the outputs as read in Initialization Mode: our components give
+  their initialized values there (initial="calculated"), so the container equals our master's
+  Jacobi run (tests/test_container.py).
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-import os
 import shutil
 import tempfile
 import uuid
@@ -47,6 +45,7 @@ import zipfile
 from pathlib import Path
 
 from . import ssp
+from .archive import folder_entries, write_zip
 from .paths import DEFAULT_BUILD_DIR
 
 __all__ = ["ContainerError", "build_container", "container_variables", "default_container_path",
@@ -54,7 +53,6 @@ __all__ = ["ContainerError", "build_container", "container_variables", "default_
 
 #: the configuration format written here (fmpy.container_fmu 0.1.0)
 CONTAINER_VERSION = "0.1.0"
-_ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 #: FMI 2 type -> the container's variable type names (serde variants of its Rust enum)
 _TYPE3 = {"Real": "Float64", "Float64": "Float64", "Integer": "Int32", "Int32": "Int32",
           "Boolean": "Boolean", "Enumeration": "Int32"}
@@ -222,19 +220,6 @@ def _configuration(components: list[tuple[str, Path, object]], variables: list[d
     return data
 
 
-def _write_zip(root: Path, out_path: Path) -> None:
-    files = sorted(p for p in root.rglob("*") if p.is_file())
-    tmp = out_path.with_name(out_path.name + ".tmp")
-    with zipfile.ZipFile(tmp, "w") as zf:
-        for p in files:
-            info = zipfile.ZipInfo(p.relative_to(root).as_posix(), date_time=_ZIP_DATE)
-            info.create_system = 3
-            info.external_attr = (0o755 if p.suffix in (".so", ".dylib", ".dll") else 0o644) << 16
-            info.compress_type = zipfile.ZIP_DEFLATED
-            zf.writestr(info, p.read_bytes(), compresslevel=6)
-    os.replace(tmp, out_path)
-
-
 def build_container(system, out_path=None, *, build_dir=DEFAULT_BUILD_DIR,
                     step_size: float | None = None, ensure: bool = True) -> Path:
     """Pack ``system`` (a folder, .ssd or .ssp, or a system name of ``systems/``) into one FMI 3
@@ -306,5 +291,5 @@ def build_container(system, out_path=None, *, build_dir=DEFAULT_BUILD_DIR,
                 shutil.copyfile(src, root / "binaries" / platform / lib)
         if not (root / "binaries").is_dir():
             raise ContainerError(f"fmpy {binaries} holds no container binaries")
-        _write_zip(root, out_path)
+        write_zip(out_path, folder_entries(root), first=("modelDescription.xml",))
     return out_path

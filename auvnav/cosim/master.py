@@ -13,16 +13,38 @@ Fixed step, two algorithms:
 Initialization goes component by component in the same order: parameters, then the inputs from
 the upstream components' initialized outputs, then exitInitializationMode.
 
+A run (:meth:`Simulation.run`) is three parts: ``_experiment`` (start, stop, step from the call or
+the SSD), ``_initialize`` (instantiate all, then initialize each as above) and ``_step_loop``. Every
+way a run ends early (an FMU call failing, a component refusing its parameters, Ctrl-C) raises
+``_Abort(message)``, and ``run`` hands it to ``_abort``, the one place that frees the instances,
+writes the message to ``meta["error"]`` and raises CosimError with the partial Result.
+
 The step loop is the hot path: value references and ctypes argument arrays are built once, each
 component costs one fmi2SetReal, one fmi2DoStep and one fmi2GetReal a step (calls to the C
-functions through ctypes, without fmpy's per-call wrappers), and rows are kept as lists until
-the end.
+functions through a ``ctypes.PyDLL`` view of the FMU's library, without fmpy's per-call wrappers),
+and each communication point goes to a record sink as one tuple ``(t, outputs of each component...,
+inputs of each component...)`` through its ``append`` (:class:`~auvnav.cosim.results.ResultRows`
+keeps them in memory; its ``close(meta)`` flattens them into the Result). Where later needs fit:
+
+* streaming results to results.csv in blocks: another sink with the same ``append``,
+  ``append_block`` (the C loop's chunks), ``__len__`` and ``close(meta)`` (writing every n
+  records), made in ``run`` instead of ResultRows;
+* stop conditions after each step (a NaN or inf on a connector, an output such as a sonar
+  clearance below 0, SIGINT/SIGTERM): a list of checks ``check(t, outs, ins) -> message | None``
+  run after ``record(...)``, each message raised as ``_Abort`` (SIGINT already arrives as
+  KeyboardInterrupt and ends that way; a SIGTERM handler can raise KeyboardInterrupt too); the C
+  loop's branch runs them on each chunk's rows (:meth:`Simulation._c_step_loop` says how);
+* recording every k-th step: ``record(...)`` under ``if (k + 1) % every == 0`` (or a sink that
+  keeps every k-th record).
 
 When every FMU of a system is native (``auvnav build --native``: C, no Python inside), the same
 loop runs in C (:mod:`auvnav.cosim.steploop`, the same calls in the same order, compiled with the
-system's cc on first use): a Python frame per FMI call would cost ten times what the native FMUs
-compute. ``Simulation(step_loop="python")`` keeps the Python loop; ``results.json`` records which
-ran (``step_loop``).
+system's cc on first use; :meth:`Simulation._c_step_loop`): a Python frame per FMI call would cost
+ten times what the native FMUs compute. It returns to Python after every chunk of
+``steploop.CHUNK`` steps, where the chunk goes to the sink in one ``append_block(times, block)``
+(a sink offers it beside ``append``) and where whatever runs between steps in the Python loop
+(progress, Ctrl-C, stop checks) runs once per chunk. ``Simulation(step_loop="python")`` keeps the
+Python loop; ``results.json`` records which ran (``step_loop``).
 
 FMI 3.0 FMUs (``auvnav build --fmi-version 3``, pythonfmu3) run through fmpy's ``FMU3Slave`` and
 may be mixed with FMI 2.0 ones: ``fmi3InstantiateCoSimulation``, ``fmi3EnterInitializationMode``
@@ -33,6 +55,7 @@ argument arrays so every component is still called as ``do_step(inst, t, h, flag
 components keep the bare ctypes functions (no wrapper, no extra Python frame): the FMI 2 hot path
 is unchanged. ``fmi_version=3`` (``auvnav run --fmi-version 3``) resolves each component's FMU from
 ``<build_dir>/fmi3/`` instead of ``<build_dir>/`` (a packed .ssp always uses the FMUs inside it).
+``fmu_dirs`` (``auvnav run --native``: the native FMUs' folder) are searched before that folder.
 """
 
 from __future__ import annotations
@@ -49,16 +72,14 @@ from pathlib import Path
 
 import numpy as np
 from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2CallbackAllocateMemoryTYPE, \
-    fmi2CallbackFreeMemoryTYPE
-from fmpy import calloc, free
+from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
 from . import ssp, steploop
-from .results import Result
+from .fmi import FmuLog
+from .results import Result, ResultRows
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
-STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
 FMI2_ERROR = 3
 # pythonfmu cannot return fmi2Error from Python: a failing doStep returns fmi2Discard (see
 # fmus/_shared/auvnav_slave.py). For a fixed-step master a discarded step is a failed one.
@@ -103,38 +124,6 @@ class _Component:
     messages: list = field(default_factory=list)      # (status, category, message) from the FMU's logger
 
 
-class _Logger:
-    """Collects the FMUs' log messages per instance; warnings and errors also go to stderr."""
-
-    def __init__(self, echo: bool = True):
-        self.by_instance: dict[str, list] = {}
-        self.echo = echo
-        self.callback = fmi2CallbackLoggerTYPE(self._log)
-        self._fmi3_callbacks: dict[str, object] = {}
-
-    def fmi3_callback(self, instance_name: str):
-        """A Python log function for one FMI 3 instance (fmi3's logger gets no instance name).
-
-        Give it to ``FMU3Slave.instantiate(logMessage=...)``: fmpy wraps it in an
-        fmi3LogMessageCallback and keeps that alive as long as the slave.
-        """
-        name = instance_name.encode("utf-8")
-
-        def log(env, status, category, message):
-            self._log(env, name, status, category, message)
-
-        self._fmi3_callbacks[instance_name] = log
-        return log
-
-    def _log(self, env, instance_name, status, category, message):
-        name = instance_name.decode("utf-8", "replace") if instance_name else "?"
-        text = message.decode("utf-8", "replace") if message else ""
-        cat = category.decode("utf-8", "replace") if category else ""
-        self.by_instance.setdefault(name, []).append((status, cat, text))
-        if self.echo and status >= 1:
-            print(f"{STATUS[status] if status < len(STATUS) else status}: {name}: {text}", file=sys.stderr)
-
-
 def _coerce(value, vtype: str, where: str):
     """A parameter value in the variable's FMI type, or CosimError naming it."""
     vtype = _TYPE_ALIAS.get(vtype, vtype)
@@ -159,7 +148,8 @@ def _coerce(value, vtype: str, where: str):
         if vtype == "String":
             return str(value)
     except (TypeError, ValueError) as e:
-        raise CosimError(f"{where}: expected a {vtype} value, got {value!r} ({e})") from None
+        article = "an" if vtype[:1] in ("A", "E", "I", "O", "U") else "a"
+        raise CosimError(f"{where}: expected {article} {vtype} value, got {value!r} ({e})") from None
     raise CosimError(f"{where}: variables of type {vtype} are not supported")
 
 
@@ -170,16 +160,16 @@ class Simulation:
                  fmi_version: int = 2, fmu_dirs=(), step_loop: str = "auto"):
         if fmi_version not in (2, 3):
             raise CosimError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
+        if step_loop not in ("auto", "python"):
+            raise CosimError(f"step_loop must be 'auto' or 'python', got {step_loop!r}")
         self.fmi_version = fmi_version
         self.system = system
         self.build_dir = Path(build_dir) if build_dir else None
         #: folders searched for a component's FMU before the build folder (e.g. the native FMUs)
         self.fmu_dirs = [Path(d) for d in fmu_dirs]
-        if step_loop not in ("auto", "python"):
-            raise CosimError(f"step_loop must be 'auto' or 'python', got {step_loop!r}")
         #: "auto": the step loop runs in C when every FMU is native (steploop.py); "python": never
         self.step_loop = step_loop
-        self.logger = _Logger(echo_log)
+        self.logger = FmuLog(echo_log)
         self.components: list[_Component] = []
         self._tmp = None
 
@@ -308,13 +298,54 @@ class Simulation:
             s.setString(*strs)
 
     def _messages(self, c: _Component, since: int = 0) -> str:
-        msgs = self.logger.by_instance.get(c.name, [])[since:]
-        return "; ".join(m for status, cat, m in msgs if status >= 1) or "no message from the FMU"
+        msgs = [m for status, cat, m in self.logger.by_instance.get(c.name, [])[since:] if status >= 1]
+        # pythonfmu's own fatal message only repeats that a Python call raised: the slave's says why
+        msgs = [m for m in msgs if not m.startswith("Fatal py exception")] or msgs
+        return "; ".join(msgs) or "no message from the FMU"
 
     # -- run --------------------------------------------------------------------------------
     def run(self, *, start_time: float | None = None, stop_time: float | None = None, step_size: float | None = None,
             algorithm: str = "gauss-seidel", parameters: dict | None = None, seed: int | None = None,
             progress: bool | None = None) -> Result:
+        """Initialize every component, step the system to the stop time, free the instances and
+        return the Result; on failure raise CosimError whose ``result`` keeps every completed step."""
+        exp = self._experiment(start_time, stop_time, step_size, algorithm)
+        if not self.components:
+            self.load()
+        values = self._parameter_values(parameters or {}, seed)
+        comps = self.components
+        names = [f"{c.name}.{p.name}" for c in comps for p in c.outputs]
+        names += [f"{c.name}.{p.name}" for c in comps for p in c.inputs]
+        meta = {"system": self.system.name, "algorithm": algorithm, "step_size": exp.h, "start_time": exp.t0,
+                "stop_time": exp.t_end, "seed": seed,
+                "fmi_versions": {c.name: 3 if c.fmi3 else 2 for c in comps}}
+        sink = ResultRows(names)
+        try:
+            outs, ins = self._initialize(exp, values)
+            sink.append((exp.t0, *outs, *ins))
+            show = progress if progress is not None else (exp.n_steps > 20000 and sys.stderr.isatty())
+            loop = self._c_loop(outs, ins)
+            meta["step_loop"] = "c" if loop is not None else "python"
+            if loop is not None:
+                wall = self._c_step_loop(exp, loop, sink, show)
+            else:
+                wall = self._step_loop(exp, outs, ins, sink, show)
+        except _Abort as e:
+            raise self._abort(str(e), sink, meta) from None
+        self._free(terminate=True)
+        meta["wall_time"] = wall
+        meta["real_time_factor"] = (exp.t_end - exp.t0) / wall if wall > 0 else float("inf")
+        return sink.close(meta)
+
+    def _abort(self, reason: str, sink, meta: dict) -> CosimError:
+        """The one way a run ends early: free every instance, record the reason in the metadata,
+        and give the CosimError (to raise) that carries the partial Result."""
+        self._free()
+        meta["error"] = reason
+        return CosimError(reason, sink.close(meta))
+
+    def _experiment(self, start_time, stop_time, step_size, algorithm) -> _Experiment:
+        """Start, stop, step and algorithm from the call, else from the SSD's DefaultExperiment."""
         if algorithm not in ALGORITHMS:
             raise CosimError(f"algorithm must be one of {', '.join(ALGORITHMS)}, got '{algorithm}'")
         de_start, de_stop, de_step = self.system.default_experiment
@@ -329,101 +360,75 @@ class Simulation:
             raise CosimError(f"step size must be > 0, got {h}")
         if not t_end > t0:
             raise CosimError(f"stop time ({t_end}) must be after the start time ({t0})")
-        n_steps = int(round((t_end - t0) / h))
-        if not self.components:
-            self.load()
-        values = self._parameter_values(parameters or {}, seed)
+        return _Experiment(t0, t_end, h, int(round((t_end - t0) / h)), algorithm)
 
+    def _initialize(self, exp: _Experiment, values: dict) -> tuple[list, list]:
+        """Instantiate every component, then initialize them in order: (setupExperiment,)
+        enterInitializationMode, parameters, inputs from the upstream components' initialized
+        outputs, exitInitializationMode. Returns the outputs and inputs at the start time, one
+        list per component; raises _Abort naming the component and the call that failed."""
         comps = self.components
-        names = [f"{c.name}.{p.name}" for c in comps for p in c.outputs]
-        names += [f"{c.name}.{p.name}" for c in comps for p in c.inputs]
-        times: list[float] = []
-        # per communication point a tuple of lists: (outputs of each component..., inputs of each
-        # component...); each list is made fresh by the step that read it, so keeping references
-        # is safe, and flattening waits for the end (Result.from_rows)
-        rows: list[tuple] = []
-        meta = {"system": self.system.name, "algorithm": algorithm, "step_size": h, "start_time": t0,
-                "stop_time": t_end, "seed": seed,
-                "fmi_versions": {c.name: 3 if c.fmi3 else 2 for c in self.components}}
-
-        def partial(reason):
-            meta["error"] = reason
-            return Result.from_rows(times, rows, comps, names, meta)
-
-        # Instantiate, then initialize in topological order.
-        callbacks = fmi2CallbackFunctions()
-        callbacks.logger = self.logger.callback
-        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        try:
-            from fmpy.logging import addLoggerProxy
-            addLoggerProxy(ctypes.byref(callbacks))
-        except Exception:  # the proxy only formats printf-style messages
-            pass
-        self._callbacks = callbacks
         outs = [[0.0] * len(c.outputs) for c in comps]
         ins = [[0.0] * len(c.inputs) for c in comps]
-        stage = "instantiate"
-        current = None
+        t0, t_end = exp.t0, exp.t_end
+        callbacks = self.logger.fmi2_callbacks()
+        stage, c = "instantiate", None
         try:
             for c in comps:
-                current = c
                 md = c.model_description
+                cls = FMU3Slave if c.fmi3 else FMU2Slave
+                c.slave = cls(guid=md.guid, unzipDirectory=c.unzip_dir,
+                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName=c.name)
+                c.slave._auvnav_generation_tool = md.generationTool
                 if c.fmi3:
-                    c.slave = FMU3Slave(guid=md.guid, unzipDirectory=c.unzip_dir,
-                                        modelIdentifier=md.coSimulation.modelIdentifier, instanceName=c.name)
-                    c.slave._auvnav_generation_tool = md.generationTool
-                    c.slave.instantiate(loggingOn=True, logMessage=self.logger.fmi3_callback(c.name))
+                    c.slave.instantiate(loggingOn=True, logMessage=self.logger.fmi3(c.name))
                 else:
-                    c.slave = FMU2Slave(guid=md.guid, unzipDirectory=c.unzip_dir,
-                                        modelIdentifier=md.coSimulation.modelIdentifier, instanceName=c.name)
-                    c.slave._auvnav_generation_tool = md.generationTool
                     c.slave.instantiate(callbacks=callbacks, loggingOn=True)
-            for c in comps:
-                current = c
+            for ci, c in enumerate(comps):
+                s = c.slave
                 if c.fmi3:
                     stage = "enterInitializationMode"
-                    c.slave.enterInitializationMode(startTime=t0, stopTime=t_end)
+                    s.enterInitializationMode(startTime=t0, stopTime=t_end)
                 else:
                     stage = "setupExperiment"
-                    c.slave.setupExperiment(startTime=t0, stopTime=t_end)
+                    s.setupExperiment(startTime=t0, stopTime=t_end)
                     stage = "enterInitializationMode"
-                    c.slave.enterInitializationMode()
+                    s.enterInitializationMode()
                 stage = "setting parameters"
                 self._apply_parameters(c, values[c.name])
                 if c.inputs:
-                    vals = [outs[ci][oi] for ci, oi in c.input_sources]
-                    (c.slave.setFloat64 if c.fmi3 else c.slave.setReal)([p.vr for p in c.inputs], vals)
-                    ins[comps.index(c)] = vals
+                    vals = [outs[a][b] for a, b in c.input_sources]
+                    (s.setFloat64 if c.fmi3 else s.setReal)([p.vr for p in c.inputs], vals)
+                    ins[ci] = vals
                 stage = "exitInitializationMode"
                 n_before = len(self.logger.by_instance.get(c.name, []))
-                c.slave.exitInitializationMode()
-                errors = [m for st, cat, m in self.logger.by_instance.get(c.name, [])[n_before:] if st >= FMI2_ERROR]
-                if errors:
-                    raise _InitFailure("; ".join(errors))
+                try:
+                    s.exitInitializationMode()
+                    refused = None
+                except Exception as e:  # our slaves end a failed setup with fmi2Fatal / fmi3Fatal
+                    refused = e
+                errors = [m for st, _, m in self.logger.by_instance.get(c.name, [])[n_before:] if st >= FMI2_ERROR]
+                # pythonfmu's own fatal message only repeats that a Python call raised: show the slave's
+                errors = [m for m in errors if not m.startswith("Fatal py exception")] or errors
+                if errors or refused is not None:
+                    raise _Abort(f"{c.name}: initialization failed: {'; '.join(errors) or refused}")
                 if c.outputs:
-                    outs[comps.index(c)] = (c.slave.getFloat64 if c.fmi3 else c.slave.getReal)(
-                        [p.vr for p in c.outputs])
+                    outs[ci] = (s.getFloat64 if c.fmi3 else s.getReal)([p.vr for p in c.outputs])
+        except _Abort:
+            raise
         except CosimError as e:
-            self._free()
-            raise CosimError(str(e), partial(str(e))) from None
-        except _InitFailure as e:
-            msg = f"{current.name}: initialization failed: {e}"
-            self._free()
-            raise CosimError(msg, partial(msg)) from None
+            raise _Abort(str(e)) from None
         except Exception as e:
-            msg = (f"{current.name if current else '?'}: {stage} failed at t = {t0:g} s: "
-                   f"{self._messages(current) if current else e}")
-            self._free()
-            raise CosimError(msg, partial(msg)) from None
+            raise _Abort(f"{c.name if c else '?'}: {stage} failed at t = {t0:g} s: "
+                         f"{self._messages(c) if c else e}") from None
+        return outs, ins
 
-        times.append(t0)
-        rows.append((*outs, *ins))
-
-        # Hot loop set-up: raw C functions and argument arrays, built once.
+    def _step_plan(self) -> list[tuple]:
+        """Per component, what the step loop needs: the raw C functions and prebuilt ctypes
+        argument arrays (value references, values) of its inputs and outputs."""
         real_t, vr_t = ctypes.c_double, ctypes.c_uint
         plan = []
-        for ci, c in enumerate(comps):
+        for ci, c in enumerate(self.components):
             f = _hot_functions3(c.slave) if c.fmi3 else _hot_functions(c.slave)
             n_in, n_out = len(c.inputs), len(c.outputs)
             plan.append((
@@ -431,29 +436,23 @@ class Simulation:
                 (vr_t * n_in)(*[p.vr for p in c.inputs]), (real_t * n_in)(), n_in, tuple(c.input_sources),
                 (vr_t * n_out)(*[p.vr for p in c.outputs]), (real_t * n_out)(), n_out,
             ))
-        jacobi = algorithm == "jacobi"
-        show = progress if progress is not None else (n_steps > 20000 and sys.stderr.isatty())
-        c_loop = self._c_loop(comps, outs, ins)
-        meta["step_loop"] = "c" if c_loop is not None else "python"
+        return plan
+
+    def _step_loop(self, exp: _Experiment, outs: list, ins: list, sink, show: bool) -> float:
+        """Step every component from the start to the stop time, handing ``sink`` one record
+        ``(t, outputs..., inputs...)`` per communication point; the wall time [s] of the loop.
+        A failing FMI call or Ctrl-C raises _Abort (the records so far stay in the sink)."""
+        plan = self._step_plan()
+        t0, h, n_steps, t_end = exp.t0, exp.h, exp.n_steps, exp.t_end
+        record = sink.append
+        jacobi = exp.algorithm == "jacobi"
+        prev = outs
         wall0 = time.perf_counter()
         next_report = wall0 + 1.0
         t = t0
         k = 0
         try:
-            if c_loop is not None:          # every FMU native: the same loop in C (steploop.c)
-                rows[0] = [v for part in rows[0] for v in part]
-                while k < n_steps:
-                    block, failure = c_loop.run(t0, h, k, min(steploop.CHUNK, n_steps - k), jacobi)
-                    times.extend(t0 + (k + j + 1) * h for j in range(len(block)))
-                    rows.extend(block)
-                    k += len(block)
-                    t = t0 + k * h
-                    if failure is not None:
-                        raise _StepFailure(comps[failure[0]], failure[1], t)
-                    if show and time.perf_counter() > next_report:
-                        next_report = time.perf_counter() + 1.0
-                        print(f"\r  t = {t:8.2f} / {t_end:g} s ({100.0 * k / n_steps:5.1f} %)", end="", file=sys.stderr)
-            for k in range(n_steps if c_loop is None else 0):
+            for k in range(n_steps):
                 t = t0 + k * h
                 if jacobi:
                     prev = outs[:]
@@ -471,31 +470,29 @@ class Simulation:
                         if get_real(inst, out_vr, n_out, out_val) >= FMI2_ERROR:
                             raise _StepFailure(c, "fmi2GetReal", t)
                         outs[ci] = out_val[:]
-                times.append(t0 + (k + 1) * h)
-                rows.append((*outs, *ins))
+                record((t0 + (k + 1) * h, *outs, *ins))
                 if show and (k & 255) == 0 and time.perf_counter() > next_report:
                     next_report = time.perf_counter() + 1.0
                     print(f"\r  t = {t:8.2f} / {t_end:g} s ({100.0 * k / n_steps:5.1f} %)", end="", file=sys.stderr)
         except _StepFailure as e:
-            msg = (f"{e.component.name}: {e.call} failed at t = {e.time:.4f} s (step {k + 1} of {n_steps}): "
-                   f"{self._messages(e.component)}; results keep the {len(times)} communication points before it")
-            self._free()
-            raise CosimError(msg, partial(msg)) from None
+            raise self._step_abort(e, k, n_steps, sink) from None
         except KeyboardInterrupt:
-            msg = f"interrupted at t = {t:.4f} s; results keep the {len(times)} communication points before it"
-            self._free()
-            raise CosimError(msg, partial(msg)) from None
+            raise _Abort(f"interrupted at t = {t:.4f} s; results keep the {len(sink)} communication points "
+                         "before it") from None
+        wall = time.perf_counter() - wall0
         if show:
             print("\r" + " " * 60 + "\r", end="", file=sys.stderr)
-        wall = time.perf_counter() - wall0
-        self._free(terminate=True)
-        meta["wall_time"] = wall
-        meta["real_time_factor"] = (t_end - t0) / wall if wall > 0 else float("inf")
-        return Result.from_rows(times, rows, comps, names, meta)
+        return wall
 
-    def _c_loop(self, comps, outs, ins):
-        """The C step loop (:mod:`auvnav.cosim.steploop`) when every FMU is native and
-        ``step_loop`` allows it, else None (the Python loop)."""
+    def _step_abort(self, e: _StepFailure, k: int, n_steps: int, sink) -> _Abort:
+        return _Abort(f"{e.component.name}: {e.call} failed at t = {e.time:.4f} s (step {k + 1} of {n_steps}): "
+                      f"{self._messages(e.component)}; results keep the {len(sink)} communication points "
+                      "before it")
+
+    def _c_loop(self, outs: list, ins: list):
+        """The C step loop (:class:`auvnav.cosim.steploop.Loop`) over the initialized components
+        when every FMU is native and ``step_loop`` allows it, else None (the Python loop)."""
+        comps = self.components
         if self.step_loop == "python" or not comps:
             return None
         from .native import GENERATION_TOOL
@@ -505,6 +502,53 @@ class Simulation:
             return None
         return steploop.Loop([(c.slave.component, c.fmi3, c.slave.dll, [p.vr for p in c.inputs], c.input_sources,
                                [p.vr for p in c.outputs], outs[ci], ins[ci]) for ci, c in enumerate(comps)])
+
+    def _c_step_loop(self, exp: _Experiment, loop, sink, show: bool) -> float:
+        """:meth:`_step_loop` in C: the same calls in the same order (steploop.c), so the same
+        records bit for bit; the wall time [s] of the loop.
+
+        The C loop returns here after every chunk of ``steploop.CHUNK`` steps (or at the step
+        whose FMI call failed), and the chunk goes to the sink in one ``append_block(times,
+        block)``, one row per communication point holding ``(outputs..., inputs...)`` flattened
+        as the Python loop's records are. Whatever the Python loop does between steps runs here
+        between chunks, on the chunk's rows: the progress line; Ctrl-C (SIGINT arrives as
+        KeyboardInterrupt when the C call returns; a SIGTERM handler that raises it ends the same
+        way), the results keeping the chunks recorded before it; and per-step stop checks (a NaN
+        or inf on a connector, a bound, a sonar clearance below 0). A check that fires on row j
+        of a chunk is honoured as if it had fired right after step j: rows 0..j go to the sink
+        (the failing step's own row included, as the Python loop records a step before it checks
+        it), the rest of the chunk is dropped and the run ends with _Abort. The FMUs have by then
+        stepped to the end of the chunk, which nothing sees: the run frees them. So the results
+        keep the communication points up to the failing step, as in the Python loop.
+        """
+        t0, h, n_steps, t_end = exp.t0, exp.h, exp.n_steps, exp.t_end
+        jacobi = exp.algorithm == "jacobi"
+        append_block = sink.append_block
+        wall0 = time.perf_counter()
+        next_report = wall0 + 1.0
+        k = 0
+        try:
+            while k < n_steps:
+                block, failure = loop.run(t0, h, k, min(steploop.CHUNK, n_steps - k), jacobi)
+                n = len(block)
+                if n:
+                    append_block(t0 + (k + 1 + np.arange(n)) * h, block)
+                k += n
+                if failure is not None:
+                    raise _StepFailure(self.components[failure[0]], failure[1], t0 + k * h)
+                if show and time.perf_counter() > next_report:
+                    next_report = time.perf_counter() + 1.0
+                    print(f"\r  t = {t0 + k * h:8.2f} / {t_end:g} s ({100.0 * k / n_steps:5.1f} %)", end="",
+                          file=sys.stderr)
+        except _StepFailure as e:
+            raise self._step_abort(e, k, n_steps, sink) from None
+        except KeyboardInterrupt:
+            raise _Abort(f"interrupted at t = {t0 + k * h:.4f} s; results keep the {len(sink)} communication "
+                         "points before it") from None
+        wall = time.perf_counter() - wall0
+        if show:
+            print("\r" + " " * 60 + "\r", end="", file=sys.stderr)
+        return wall
 
     def _free(self, terminate: bool = False) -> None:
         for c in self.components:
@@ -583,8 +627,17 @@ def _hot_functions3(slave: FMU3Slave) -> dict:
     return out
 
 
-class _InitFailure(Exception):
-    pass
+@dataclass(frozen=True)
+class _Experiment:
+    t0: float
+    t_end: float
+    h: float
+    n_steps: int
+    algorithm: str
+
+
+class _Abort(Exception):
+    """A run ending early; its message is the CosimError's (see Simulation._abort)."""
 
 
 class _StepFailure(Exception):
@@ -594,12 +647,14 @@ class _StepFailure(Exception):
 
 def simulate_system(system, *, build_dir="build", algorithm="gauss-seidel", start_time=None, stop_time=None,
                     step_size=None, parameters=None, seed=None, progress=None, echo_log=True,
-                    fmi_version: int = 2, fmu_dirs=()) -> Result:
+                    fmi_version: int = 2, fmu_dirs=(), step_loop: str = "auto") -> Result:
     """Run an SSP system (folder, .ssd or .ssp) and return its :class:`Result`.
 
     ``parameters`` maps "component.variable" to a value (applied after the SSD's bindings),
     ``seed`` sets every component's ``seed`` parameter. ``fmi_version=3`` takes the FMUs of a
-    system folder from ``<build_dir>/fmi3/`` (``auvnav build --fmi-version 3``). On failure raises
+    system folder from ``<build_dir>/fmi3/`` (``auvnav build --fmi-version 3``); ``fmu_dirs`` are
+    searched first (the native FMUs of ``auvnav run --native``); ``step_loop="python"`` keeps the
+    Python step loop for all-native systems. On failure raises
     CosimError whose ``result`` holds every communication point completed.
     """
     if not isinstance(system, ssp.System):
@@ -607,7 +662,8 @@ def simulate_system(system, *, build_dir="build", algorithm="gauss-seidel", star
             system = ssp.read_system(system)
         except ssp.SspError as e:
             raise CosimError(str(e)) from None
-    sim = Simulation(system, build_dir=build_dir, echo_log=echo_log, fmi_version=fmi_version, fmu_dirs=fmu_dirs)
+    sim = Simulation(system, build_dir=build_dir, echo_log=echo_log, fmi_version=fmi_version, fmu_dirs=fmu_dirs,
+                     step_loop=step_loop)
     try:
         sim.load()
         return sim.run(start_time=start_time, stop_time=stop_time, step_size=step_size, algorithm=algorithm,

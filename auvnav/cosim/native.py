@@ -37,6 +37,7 @@ import zipfile
 from pathlib import Path
 from typing import Iterable
 
+from .archive import atomic_write, write_zip
 from .build import BuildError, ensure_fmus, fmu_dir
 from .paths import DEFAULT_BUILD_DIR, FMUS_DIR
 
@@ -56,7 +57,6 @@ ZIGGURAT_HEADER = "ziggurat_tables.h"
 CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra")
 GENERATION_TOOL = "auvnav native (C99)"
 BUILD_INFO = ".auvnav-native.json"
-_ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 _FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 _FMI3_HEADERS = ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
 _CAUSALITY = {"parameter": "p", "input": "i", "output": "o", "independent": "n"}
@@ -343,19 +343,6 @@ def compile_library(sources: Path, out: Path, *, cc: str | None = None, extra_fl
     return (proc.stderr or "").strip()
 
 
-def _write_zip(path: Path, entries: dict[str, bytes]) -> None:
-    """A deterministic zip: modelDescription.xml first, then sorted names, fixed dates."""
-    tmp = path.with_name(path.name + ".tmp")
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
-        for name in sorted(entries, key=lambda n: (n != "modelDescription.xml", n)):
-            zi = zipfile.ZipInfo(name, date_time=_ZIP_DATE)
-            zi.compress_type = zipfile.ZIP_DEFLATED
-            zi.external_attr = (0o100755 if name.startswith("binaries/") else 0o100644) << 16
-            zi.create_system = 3
-            zout.writestr(zi, entries[name])
-    os.replace(tmp, path)
-
-
 def _python_description(python_fmu: Path) -> bytes:
     try:
         with zipfile.ZipFile(python_fmu) as z:
@@ -383,8 +370,7 @@ def build_native_fmu(model: str, python_fmu: Path, out: Path, fmi_version: int =
                    f"binaries/{binaries}/{model}{suffix}": lib.read_bytes()}
         for name in staged["files"]:
             entries[f"sources/{name}"] = (src / name).read_bytes()
-        out.parent.mkdir(parents=True, exist_ok=True)
-        _write_zip(out, entries)
+        write_zip(out, entries, first=("modelDescription.xml",))
     return {"fmu": str(out), "guid": staged["guid"], "digest": staged["digest"], "warnings": warnings}
 
 
@@ -435,8 +421,8 @@ def _record(out_dir: Path, fmi_version: int, info: dict) -> None:
         old = {}
     fmus = old.get("fmus", {}) if old.get("fmi_version") == fmi_version else {}
     fmus.update(info)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps({"fmi_version": fmi_version, "fmus": dict(sorted(fmus.items()))}, indent=1) + "\n")
+    atomic_write(path, (json.dumps({"fmi_version": fmi_version, "fmus": dict(sorted(fmus.items()))}, indent=1)
+                        + "\n").encode())
 
 
 def ensure_native_fmus(build_dir: Path | str = DEFAULT_BUILD_DIR, fmi_version: int = 2, *,

@@ -5,9 +5,7 @@ A thin slave over :class:`auvnav.ekf.EkfNavigator`. A NaN on any input holds the
 that step and logs a warning (as the Navigator does). The filter is deterministic: no seed.
 """
 
-import math
-
-from auvnav_slave import AuvnavSlave, declare_environment, declare_navigation_inputs
+from auvnav_slave import AuvnavSlave, declare_environment, declare_navigation_inputs, held, declare_sample_period
 
 from _auvnav_core.ekf import DEFAULTS, EkfNavigator as Core
 
@@ -20,6 +18,11 @@ class EkfNavigator(AuvnavSlave):
     author = "auvnav"
     description = ("EKF navigator: state position and velocity, sonar range along the beam ray-cast "
                    "against the map, Joseph-form updates, chi-square gating (baseline for the LMS navigator)")
+    core_class = Core
+    publish = {"x": "x", "y": "y", "correction": "correction", "position_sigma": "position_sigma",
+               "rejected": "rejected", "border_x": held("tip_x"), "border_y": held("tip_y")}
+    hold_on_nan = True
+    step_rule = "refuse"     # one ping per step (sample_period)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -37,6 +40,7 @@ class EkfNavigator(AuvnavSlave):
         self.real("speed_noise", D["speed_noise"], causality=P, unit="1", min=0.0, description="Relative velocimeter noise sigma, v (1 + sigma n); >= 0")
         self.real("gate", D["gate"], causality=P, unit="1", min=0.0, description="Innovation gate: returns with nu^2 / S above it (chi-square, 1 dof; 9 = 3 sigma) are rejected; > 0")
         self.boolean("tip_fallback", D["tip_fallback"], description="For returns the map does not predict along the beam, measure the sonar tip's distance to the nearest modeled surface instead of rejecting them")
+        declare_sample_period(self, "the time between the pings it is fed, one per communication step")
         declare_navigation_inputs(self)
         O = "output"
         self.real("x", D["x0"], causality=O, unit="ft", description="Estimated x position")
@@ -46,29 +50,6 @@ class EkfNavigator(AuvnavSlave):
         self.real("correction", 0.0, causality=O, unit="ft/s", min=0.0, description="Magnitude of the latest range update's position change divided by the step")
         self.real("position_sigma", 0.0, causality=O, unit="ft", min=0.0, description="Filter's position standard deviation, sqrt(P_xx + P_yy)")
         self.real("rejected", 0.0, causality=O, unit="1", min=0.0, description="Returns rejected so far (gated out, or no modeled surface along the beam)")
-        self.navigator = None
 
-    def setup(self):
-        self.navigator = Core.from_parameters(self.parameter_values())
-        self._publish()
-
-    def step(self, t, h):
-        if self.nan_inputs(t):
-            return
-        self.navigator.update(self.range, self.bearing, self.speed, self.heading, h)
-        self._publish()
-
-    def _publish(self):
-        n = self.navigator
-        self.x, self.y, self.correction = n.x, n.y, n.correction
-        self.position_sigma = n.position_sigma
-        self.rejected = float(n.rejected)
-        if not math.isnan(n.tip_x):
-            self.border_x, self.border_y = n.tip_x, n.tip_y
-
-    def internal_state(self):
-        return self.navigator.get_state() if self.navigator else None
-
-    def restore_internal_state(self, state):
-        if state is not None:
-            self.navigator.set_state(state)
+    def advance(self, t, h):
+        self.core.update(self.range, self.bearing, self.speed, self.heading, h)

@@ -6,7 +6,7 @@ scenario. Reverberation (false returns inside and beyond the walls, dropouts; of
 the ``surface`` code of the wall the beam is on are documented in auvnav.sonar.
 """
 
-from auvnav_slave import AuvnavSlave, declare_environment
+from auvnav_slave import AuvnavSlave, declare_environment, declare_sample_period
 
 from _auvnav_core.sonar import DEFAULTS, ScanningSonar
 
@@ -18,6 +18,9 @@ class Sonar(AuvnavSlave):
 
     author = "auvnav"
     description = "Scanning sonar with range and bearing noise, ray cast against the true world (thesis Appendix B)"
+    core_class = ScanningSonar
+    publish = {"range": "range", "bearing": "bearing", "head": "head", "surface": "surface"}
+    step_rule = "refuse"     # one ping per step, the head turning scan_rate * sample_period
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -33,6 +36,7 @@ class Sonar(AuvnavSlave):
         self.real("p_false_out", D["p_false_out"], causality=P, unit="1", min=0.0, max=1.0, description="Multipath: probability per ping of a return beyond the wall (range uniform in (rho, 2 rho])")
         self.real("p_dropout", D["p_dropout"], causality=P, unit="1", min=0.0, max=1.0, description="Probability per ping of no return (range 0); the three probabilities sum to <= 1")
         self.integer("seed", D["seed"], min=0, description="Seed of the range and bearing noise and of the reverberation (separate streams)")
+        declare_sample_period(self, "the time between pings, one per communication step (the head turns scan_rate * sample_period a ping)")
         I = "input"
         self.real("x", 0.0, causality=I, unit="ft", description="Actual vehicle x position")
         self.real("y", 0.0, causality=I, unit="ft", description="Actual vehicle y position")
@@ -42,24 +46,6 @@ class Sonar(AuvnavSlave):
         self.real("bearing", D["head_start"], causality=O, unit="deg", description="Bearing of the latest ping relative to the vehicle's x-axis, with noise")
         self.real("head", D["head_start"], causality=O, unit="deg", description="Head angle for the next ping, body axes")
         self.real("surface", 0.0, causality=O, unit="1", description="Surface the beam is on: 10 i + j for world slot i, j = 0 (line, segment, circle) or a rectangle's wall 1 right, 2 top, 3 left, 4 bottom (SONARSM.m flags); 0 = nothing in range")
-        self.sonar = None
 
-    def setup(self):
-        self.sonar = ScanningSonar.from_parameters(self.parameter_values())
-        self._publish()
-
-    def step(self, t, h):
-        self.sonar.step(self.x, self.y, self.theta, h)
-        self._publish()
-
-    def _publish(self):
-        s = self.sonar
-        self.range, self.bearing, self.head = s.range, s.bearing, s.head
-        self.surface = float(s.surface)
-
-    def internal_state(self):
-        return self.sonar.get_state() if self.sonar else None
-
-    def restore_internal_state(self, state):
-        if state is not None:
-            self.sonar.set_state(state)
+    def advance(self, t, h):
+        self.core.step(self.x, self.y, self.theta, h)
