@@ -12,6 +12,8 @@ parameters (before enterInitializationMode, or after it), enterInitializationMod
 input, get every output, exitInitializationMode, get them again: equal, and equal to what a
 second instance that was never read before exitInitializationMode gives (the values the old,
 exit-time setup produced, which the component and system tests hold to their references).
+The native (C) twins of the Vehicle, Sonar, Navigator and Smoother go through the same sequence
+and must give the Python FMUs' values bit for bit, in Initialization Mode and after it.
 """
 
 from __future__ import annotations
@@ -151,6 +153,97 @@ def test_outputs_read_in_initialization_mode_equal_those_after_it(system, compon
     assert not _same(after, plain), f"{system}.{component} ({model}): read early vs not: {_same(after, plain)}"
     errors = [m for m in a.log + b.log if m[1] >= 3]     # (instance or environment, status, ...)
     assert not errors, errors
+
+
+NATIVE = ("Navigator", "Smoother", "Sonar", "Vehicle")
+NATIVE_CASES = [c for c in CASES if c.values[2] in NATIVE]
+
+
+@pytest.fixture(scope="module")
+def extracted_native(native_fmu_dir, native_fmu3_dir, tmp_path_factory):
+    root = tmp_path_factory.mktemp("init-unzip-native")
+    cache = {}
+
+    def get(model, version):
+        key = (model, version)
+        if key not in cache:
+            path = (native_fmu_dir if version == 2 else native_fmu3_dir / "native") / f"{model}.fmu"
+            md = read_model_description(str(path))
+            cache[key] = md, extract(str(path), unzipdir=str(root / f"{model}-{version}"))
+        return cache[key]
+    return get
+
+
+def _sequence(md, unzip, version, name, params, inputs, when):
+    """The standard's sequence: (outputs read in Initialization Mode, outputs after exit, log)."""
+    a = _Instance(md, unzip, version, name)
+    try:
+        if when == "before":
+            a.set(params)
+        a.enter()
+        if when == "after":
+            a.set(params)
+        a.set(inputs)
+        in_init = a.outputs()
+        a.f.exitInitializationMode()
+        return in_init, a.outputs(), a.log
+    finally:
+        a.free()
+
+
+def _bits(a: dict, b: dict) -> list[str]:
+    return [f"{k}: {a[k]!r} != {b[k]!r}" for k in a
+            if math.copysign(1.0, a[k]) != math.copysign(1.0, b[k]) or not (a[k] == b[k] or (a[k] != a[k] and b[k] != b[k]))]
+
+
+@pytest.mark.parametrize("version", [2, 3], ids=["fmi2", "fmi3"])
+@pytest.mark.parametrize("when", ["before", "after"])
+@pytest.mark.parametrize("system, component, model", NATIVE_CASES)
+def test_native_fmus_give_the_python_fmus_outputs_in_initialization_mode(system, component, model, when, version,
+                                                                         extracted, extracted_native):
+    """The native (C) twin through the same sequence: in Initialization Mode and after it, every
+    output bit for bit what the Python FMU gives (the Navigator's border point holding its first
+    value, the Smoother's window from x_in, y_in as last set before exit), no Error logged."""
+    params = {k: v for k, (_, v) in ssp.read_system(REPO / "systems" / system).parameters.get(component, {}).items()}
+    md, unzip = extracted(model, version)
+    inputs = _inputs(md)
+    py_init, py_after, _ = _sequence(md, unzip, version, component, params, inputs, when)
+    nmd, nunzip = extracted_native(model, version)
+    c_init, c_after, log = _sequence(nmd, nunzip, version, component, params, inputs, when)
+    assert not _bits(py_init, c_init), f"{system}.{component}: Initialization Mode: {_bits(py_init, c_init)}"
+    assert not _bits(py_after, c_after), f"{system}.{component}: after exit: {_bits(py_after, c_after)}"
+    assert not _bits(c_init, c_after)
+    errors = [m for m in log if m[1] >= 3]
+    assert not errors, errors
+
+
+def test_native_inputs_set_late_in_initialization_mode_count(extracted, extracted_native):
+    """The Smoother's window starts full of x_in, y_in as last set before exitInitializationMode,
+    also when they change after a read; the Navigator's border point reads its first value
+    (not x0, y0) in Initialization Mode and after, in both twins."""
+    for model, first, second, outputs in (("Smoother", {"x_in": 2.0, "y_in": 3.0}, {"x_in": 7.5, "y_in": -1.25},
+                                           ("x", "y")),
+                                          ("Navigator", {"x0": 8.0, "y0": 6.0}, {"x0": 9.0, "y0": 1.5},
+                                           ("x", "y", "border_x", "border_y"))):
+        got = []
+        for get in (extracted, extracted_native):
+            md, unzip = get(model, 2)
+            a = _Instance(md, unzip, 2, model.lower())
+            a.enter()
+            a.set(first)
+            early = a.outputs()
+            a.set(second)
+            late = a.outputs()
+            a.f.exitInitializationMode()
+            got.append((early, late, a.outputs()))
+            a.free()
+        assert got[0] == got[1], model
+        early, late, after = got[1]
+        assert late == after and early != late
+        if model == "Smoother":
+            assert (after["x"], after["y"]) == (7.5, -1.25)
+        else:
+            assert (after["x"], after["y"]) == (9.0, 1.5) and after["border_x"] == early["border_x"] != 9.0
 
 
 def _mine(fmu_dir):

@@ -106,15 +106,129 @@ def test_navigator_table_mode_agrees_with_python(dirs):
     assert np.max(np.abs(b["x"] - c["x"])) > 1e-6
 
 
-def test_variable_step_like_python(dirs):
-    """A communication step of two pings: the native FMUs do what the Python ones do with it."""
+VEHICLE_STEPS = [(0.0225, 0.03), (0.0225, 0.09), (0.0225, 0.01), (0.0225, 0.0225 + 1e-13), (0.045, 0.0225),
+                 (0.03, 0.0225)]
+
+
+@pytest.mark.parametrize("period, step", VEHICLE_STEPS, ids=[f"P{p:g}-h{h:.13g}" for p, h in VEHICLE_STEPS])
+def test_vehicle_substeps_like_python(dirs, period, step):
+    """Any communication step: whole periods inside each doStep, the remainder carried, the
+    outputs after the last whole period; bit for bit the Python FMU's, whatever the step."""
     py, nat = dirs
-    for model in MODELS:
-        inputs = {k: v[::2][:300] for k, v in _recorded(model).items()}
-        outputs = list(references.OUTPUTS[model])
-        a, _, _ = run_component(py / f"{model}.fmu", {}, inputs, outputs, step=2 * STEP)
-        b, _, _ = run_component(nat / f"{model}.fmu", {}, inputs, outputs, step=2 * STEP)
-        assert all(same(a[o], b[o]) for o in outputs), model
+    inputs = {k: v[:400] for k, v in _recorded("Vehicle").items()}
+    outputs = list(references.OUTPUTS["Vehicle"])
+    params = {"sample_period": period}
+    a, ia, _ = run_component(py / "Vehicle.fmu", params, inputs, outputs, step=step)
+    b, ib, log = run_component(nat / "Vehicle.fmu", params, inputs, outputs, step=step)
+    for o in outputs:
+        assert same(a[o], b[o]), (o, f"max {np.nanmax(np.abs(a[o] - b[o])):.3g}")
+        assert same(ia[o], ib[o]), o
+    assert not [m for s, c, m in log if s >= 1], log
+    assert np.ptp(b["x"]) > 0.1
+
+
+REFUSING = ["Navigator", "Smoother", "Sonar"]
+
+
+@pytest.mark.parametrize("model", REFUSING)
+def test_refusing_fmus_take_one_period_like_python(dirs, model):
+    """sample_period set to the step (0.045 s): the same numbers as the Python FMU; a step within
+    1 ns of the period is one period (the nominal one goes to the component: bit for bit the
+    run at exactly the period)."""
+    py, nat = dirs
+    inputs = {k: v[::2][:300] for k, v in _recorded(model).items()}
+    outputs = list(references.OUTPUTS[model])
+    params = {"sample_period": 2 * STEP}
+    a, _, _ = run_component(py / f"{model}.fmu", params, inputs, outputs, step=2 * STEP)
+    b, _, log = run_component(nat / f"{model}.fmu", params, inputs, outputs, step=2 * STEP)
+    assert all(same(a[o], b[o]) for o in outputs), model
+    assert not [m for s, c, m in log if s >= 2], log
+    exact, _, _ = run_component(nat / f"{model}.fmu", {}, inputs, outputs)
+    off, _, _ = run_component(nat / f"{model}.fmu", {}, inputs, outputs, step=STEP + 3e-14)
+    assert all(same(exact[o], off[o]) for o in outputs), model
+
+
+def _refused(fmu, step, logging_on=True):
+    """Initialize, then one doStep of ``step``: (status it raised with, the Error messages, the
+    status of the next doStep, its Error message)."""
+    inst = Instance(fmu, name="comp", logging_on=logging_on)
+    try:
+        inst.enter()
+        inst.exit()
+        with pytest.raises(FMICallException) as e:
+            inst.step(0.0, step)
+        first = [m for s, c, m in inst.log if s == 3 and c == "logStatusError"]
+        n = len(inst.log)
+        try:
+            inst.step(0.0, STEP)
+            again = (0, None)
+        except FMICallException as e2:
+            again = (e2.status, " ".join(m for s, c, m in inst.log[n:] if s >= 3))
+        return e.value.status, first, again
+    finally:
+        inst.close()
+
+
+@pytest.mark.parametrize("logging_on", [True, False], ids=["logging-on", "logging-off"])
+@pytest.mark.parametrize("model", REFUSING)
+def test_refusing_fmus_refuse_another_step_like_python(dirs, model, logging_on):
+    """canHandleVariableCommunicationStepSize="false": a doStep of 0.03 s is refused with the
+    Python FMU's reason (naming sample_period), logged whatever loggingOn says, and sticks; the
+    native FMU returns fmi2Error / fmi3Error (pythonfmu can only return fmi2Fatal from Python)."""
+    py, nat = dirs
+    status_py, msg_py, _ = _refused(py / f"{model}.fmu", 0.03, logging_on)
+    status_c, msg_c, (again, why) = _refused(nat / f"{model}.fmu", 0.03, logging_on)
+    fmi3 = "fmi3" in str(nat)
+    assert status_py == (3 if fmi3 else 4) and status_c == 3
+    expected = (f"comp: doStep at t=0 with communication step 0.03 s refused: {model} takes one sample every "
+                f"sample_period = 0.0225 s (canHandleVariableCommunicationStepSize = false); step the system at "
+                f"0.0225 s, or set sample_period to the step")
+    assert msg_py[-1] == expected and msg_c == [expected]
+    assert again == 3 and "doStep at t=0 with communication step 0.03 s refused" in why
+
+
+def test_vehicle_fmu_state_keeps_the_ticks(dirs):
+    """The FMU state holds (sample_period, ticks done, time of the first doStep): a run at an odd
+    step (0.03 s, the remainder carried) restored in the middle goes on as it went."""
+    _, nat = dirs
+    inst = Instance(nat / "Vehicle.fmu")
+    s = inst.slave
+    outputs = list(references.OUTPUTS["Vehicle"])
+    try:
+        inst.enter()
+        inst.exit()
+
+        def run(k0, k1):
+            rows = []
+            for k in range(k0, k1):
+                inst.step(0.5 + k * 0.03, 0.03)
+                rows.append(inst.get(outputs))
+            return np.array(rows)
+
+        run(0, 101)
+        state = s.getFMUState() if inst.fmi3 else s.getFMUstate()
+        blob = s.serializeFMUState(state) if inst.fmi3 else s.serializeFMUstate(state)
+        first = run(101, 300)
+        (s.setFMUState if inst.fmi3 else s.setFMUstate)(s.deserializeFMUState(blob) if inst.fmi3
+                                                        else s.deSerializeFMUstate(blob))
+        second = run(101, 300)
+        assert same(first, second)
+    finally:
+        inst.close()
+    ref = Instance(nat / "Vehicle.fmu")
+    try:
+        ref.enter()
+        ref.exit()
+        fine = []
+        for k in range(400):
+            ref.step(0.5 + k * STEP, STEP)
+            fine.append(ref.get(outputs))
+    finally:
+        ref.close()
+    # after k + 1 steps of 0.03 s, floor(4 (k + 1) / 3) whole periods of 0.0225 s are done: the
+    # outputs are the 0.0225 s run's after as many steps
+    for k in range(101, 300):
+        assert same(first[k - 101], fine[(k + 1) * 4 // 3 - 1]), k
 
 
 # ------------------------------------------------------------------ the FMU files

@@ -2,13 +2,13 @@
 
 fmpy's ``simulate_fmu`` with default arguments (only the recorded inputs given, ``input=``) picks
 its own communication step: the DefaultExperiment stepSize doubled until a run has at most 1000
-points, 0.09 s for our 72 s default experiment. For every FMU of the build (FMI 2 and FMI 3) the
-outcome must be one of:
+points, 0.09 s for our 72 s default experiment. For every FMU of the build (FMI 2 and FMI 3, and
+the native (C) twins of the Vehicle, Sonar, Navigator and Smoother) the outcome must be one of:
 
 * refused: the FMU declares ``canHandleVariableCommunicationStepSize="false"``, the first doStep
   fails with a status fmpy raises on (FMI 2: fmi2Fatal, pythonfmu's only raising status from
-  Python; FMI 3: fmi3Error), and the reason, naming ``sample_period`` and its value, reaches the
-  host's logger (``simulate_fmu(logger=...)``, which changes nothing else) although
+  Python; FMI 3 and the native FMUs: Error), and the reason, naming ``sample_period`` and its
+  value, reaches the host's logger (``simulate_fmu(logger=...)``, which changes nothing else) although
   ``simulate_fmu`` instantiates with logging off;
 * right: the outputs at the common points equal those of a run at the FMU's own period
   (``sample_period``, else the DefaultExperiment stepSize) fed the same input signal (held
@@ -87,7 +87,24 @@ def _period(md) -> float:
 @pytest.mark.parametrize("version", [2, 3], ids=["fmi2", "fmi3"])
 @pytest.mark.parametrize("model", MODELS)
 def test_default_simulate_fmu_is_right_or_refused(model, version, fmu_dir, fmu3_dir, recorded):
-    path = str((fmu_dir if version == 2 else fmu3_dir) / f"{model}.fmu")
+    # FMI 2: pythonfmu's only raising status from Python is fmi2Fatal
+    _right_or_refused((fmu_dir if version == 2 else fmu3_dir) / f"{model}.fmu", model, recorded,
+                      refused_status=4 if version == 2 else 3)
+
+
+NATIVE = ["Navigator", "Smoother", "Sonar", "Vehicle"]
+
+
+@pytest.mark.parametrize("version", [2, 3], ids=["fmi2", "fmi3"])
+@pytest.mark.parametrize("model", NATIVE)
+def test_default_simulate_fmu_is_right_or_refused_native(model, version, native_fmu_dir, native_fmu3_dir, recorded):
+    """The native (C) twins: the same outcome, refused with fmi2Error / fmi3Error."""
+    folder = native_fmu_dir if version == 2 else native_fmu3_dir / "native"
+    _right_or_refused(folder / f"{model}.fmu", model, recorded, refused_status=3)
+
+
+def _right_or_refused(path, model, recorded, refused_status):
+    path = str(path)
     md = read_model_description(path)
     period = _period(md)
     stop, step = float(md.defaultExperiment.stopTime), float(md.defaultExperiment.stepSize)
@@ -108,7 +125,7 @@ def test_default_simulate_fmu_is_right_or_refused(model, version, fmu_dir, fmu3_
     except FMICallException as e:
         printed = "\n".join(messages)
         assert md.coSimulation.canHandleVariableCommunicationStepSize is False, f"{model} refused but declares variable steps"
-        assert e.status == (4 if version == 2 else 3), e
+        assert e.status == refused_status, e
         assert f"sample_period = {period:.9g} s" in printed and "refused" in printed, printed
         assert f"communication step {coarse:.9g} s" in printed, printed
         return
@@ -126,11 +143,43 @@ def test_default_simulate_fmu_is_right_or_refused(model, version, fmu_dir, fmu3_
 
 @pytest.mark.parametrize("model, rule", [("Vehicle", "substep"), ("Sonar", "refuse"), ("Navigator", "refuse"),
                                          ("Smoother", "refuse"), ("Playback", None)])
-def test_which_fmus_sub_step_and_which_refuse(model, rule, fmu_dir):
-    md = read_model_description(str(fmu_dir / f"{model}.fmu"))
-    has_period = any(v.name == "sample_period" for v in md.modelVariables)
-    assert has_period == (rule is not None)
-    assert md.coSimulation.canHandleVariableCommunicationStepSize is (rule != "refuse")
+def test_which_fmus_sub_step_and_which_refuse(model, rule, fmu_dir, native_fmu_dir):
+    for folder in (fmu_dir, native_fmu_dir) if model in NATIVE else (fmu_dir,):
+        md = read_model_description(str(folder / f"{model}.fmu"))
+        has_period = any(v.name == "sample_period" for v in md.modelVariables)
+        assert has_period == (rule is not None)
+        assert md.coSimulation.canHandleVariableCommunicationStepSize is (rule != "refuse")
+
+
+def test_native_vehicle_substeps_with_the_remainder_carried(native_fmu_dir):
+    """The native Vehicle at h = 0.03 s: the 0.0225 s trajectory after the last whole period."""
+    path = str(native_fmu_dir / "Vehicle.fmu")
+    odd = simulate_fmu(path, stop_time=18.0, output_interval=0.03, output=["x", "y", "theta"])
+    ref = simulate_fmu(path, stop_time=18.0, output_interval=0.0225, output=["x", "y", "theta"])
+    for i, t in enumerate(odd["time"]):
+        j = int(np.floor(t / 0.0225 + 1e-6))
+        for n in ("x", "y", "theta"):
+            assert odd[n][i] == ref[n][j], (t, n)
+
+
+def test_a_native_system_run_at_another_step_is_refused_with_the_reason(native_fmu_dir):
+    from auvnav.cosim.master import CosimError
+
+    with pytest.raises(CosimError) as info:
+        simulate_system(REPO / "systems" / "pool", build_dir=native_fmu_dir.parent, fmu_dirs=[native_fmu_dir],
+                        step_size=0.045, stop_time=1.0, echo_log=False)
+    msg = str(info.value)
+    assert msg.startswith("sonar: fmi2DoStep failed at t = 0.0000 s (step 1 of 22): sonar: doStep at t=0 with "
+                          "communication step 0.045 s refused: Sonar takes one sample every sample_period = 0.0225 s")
+    assert info.value.result.meta["step_loop"] == "c"
+    r = simulate_system(REPO / "systems" / "pool", build_dir=native_fmu_dir.parent, fmu_dirs=[native_fmu_dir],
+                        step_size=0.045, stop_time=1.0, echo_log=False,
+                        parameters={f"{c}.sample_period": 0.045 for c in ("vehicle", "sonar", "navigator", "smoother")})
+    py = simulate_system(REPO / "systems" / "pool", build_dir=native_fmu_dir.parent, step_size=0.045, stop_time=1.0,
+                         echo_log=False,
+                         parameters={f"{c}.sample_period": 0.045 for c in ("vehicle", "sonar", "navigator", "smoother")})
+    assert len(r) == 23 and r.meta["step_loop"] == "c"
+    assert all(np.array_equal(r[n], py[n]) for n in py.columns)
 
 
 def test_vehicle_substeps_with_the_remainder_carried(fmu_dir):

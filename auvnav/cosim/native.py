@@ -184,6 +184,7 @@ def _variables(root, fmi_version: int) -> list[dict]:
         out.append({
             "name": name, "vr": int(var.get("valueReference")), "type": kind, "causality": _CAUSALITY[causality],
             "variability": _VARIABILITY.get(var.get("variability", "continuous"), "c"), "start": start_value,
+            "has_start": start is not None,
             "min": None if typed.get("min") is None else float(typed.get("min")),
             "max": None if typed.get("max") is None else float(typed.get("max")),
         })
@@ -192,7 +193,9 @@ def _variables(root, fmi_version: int) -> list[dict]:
 
 def model_vars_header(description: bytes, fmi_version: int) -> str:
     """model_vars.h: counts, ``AN_R_<name>`` / ``AN_I_<name>`` / ``AN_B_<name>`` (the index of each
-    variable in its type's value array), the variable table and the value-reference maps."""
+    variable in its type's value array), ``AN_START_R_<name>`` ... (the start value, for the
+    variables that have one: parameters and inputs; outputs are ``initial="calculated"``), the
+    variable table and the value-reference maps."""
     root = _parse(description)
     model = root.get("modelName")
     variables = _variables(root, fmi_version)
@@ -204,7 +207,7 @@ def model_vars_header(description: bytes, fmi_version: int) -> str:
         "#ifndef AUVNAV_MODEL_VARS_H", "#define AUVNAV_MODEL_VARS_H",
         f'#define AN_MODEL_NAME "{model}"',
     ]
-    macros = []
+    macros, starts = [], []
     for v in variables:
         ident = _identifier(v["name"])
         key = f"{v['type']}_{ident}"
@@ -214,12 +217,16 @@ def model_vars_header(description: bytes, fmi_version: int) -> str:
         v["index"] = counts[v["type"]]
         counts[v["type"]] += 1
         macros.append(f"#define AN_{v['type']}_{ident} {v['index']}")
+        if v["has_start"]:
+            starts.append(f"#define AN_START_{v['type']}_{ident} {_c_double(v['start'])}")
     max_vr = max((v["vr"] for v in variables), default=0)
     if max_vr > 65535:
         raise NativeBuildError(f"{model}: value reference {max_vr} is too large for the native FMU's tables")
     lines += [f"#define AN_NREAL {counts['R']}", f"#define AN_NINT {counts['I']}", f"#define AN_NBOOL {counts['B']}",
               f"#define AN_NVARS {len(variables)}", f"#define AN_MAXVR {max_vr}", ""]
-    lines += ["/* index of each variable in its type's value array */", *macros, "", '#include "auvnav_native.h"', ""]
+    lines += ["/* index of each variable in its type's value array */", *macros, "",
+              "/* the start value of each variable that has one in the description */", *starts, "",
+              '#include "auvnav_native.h"', ""]
     lines.append("/* vr, type, index, causality, variability, name, start, has_min, min, has_max, max */")
     lines.append("static const an_var AN_VARS[AN_NVARS > 0 ? AN_NVARS : 1] = {")
     for v in variables:

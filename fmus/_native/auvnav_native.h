@@ -61,6 +61,10 @@ typedef struct an_instance an_instance;
 #define AN_OK 0
 #define AN_FAIL 3
 
+/* a component's AN_STEP_RULE (instance.c): how doStep treats its sample_period parameter */
+#define AN_STEP_REFUSE 1        /* only steps of one period, others refused */
+#define AN_STEP_SUBSTEP 2       /* whole periods inside any step, the remainder carried */
+
 /* Report why setup or a step failed (printf format); returns AN_FAIL. The instance logs it with
  * Error status where the FMI call fails. */
 static int an_fail(an_instance *inst, const char *fmt, ...);

@@ -13,9 +13,26 @@
  *    fmi*Reset or a FMU state from before the failure is set.
  *  - A NaN on an input of a component that holds on NaN (the navigator) holds its state for the
  *    step and logs a warning (the first ten, then one in a thousand), as SlaveBase.nan_inputs.
+ *  - The communication step, as SlaveBase.do_step with the sample_period parameter: a component
+ *    with AN_STEP_RULE AN_STEP_REFUSE (canHandleVariableCommunicationStepSize="false") takes only
+ *    doSteps within AN_STEP_TOLERANCE of sample_period and hands the component the nominal period;
+ *    any other step is refused with Error, the reason (naming sample_period) logged, and the
+ *    refusal is sticky. AN_STEP_SUBSTEP advances whole periods inside a doStep of any size and
+ *    carries the remainder: tick k at t_first + k sample_period, t_first the time of the first
+ *    doStep, ticks done floor((t + h - t_first) / sample_period + 1e-6); the outputs show the
+ *    state after the last whole tick. (period, ticks, t_first) are part of the FMU state.
  *  - Calls in the wrong mode, unknown value references and NULL arrays are refused with Error and
- *    a logged reason; nothing a host passes can crash the instance.
+ *    a logged reason; nothing a host passes can crash the instance. Variables are read from
+ *    Initialization Mode on (FMI 2.0 4.2.4, FMI 3.0 the same): a get in Instantiated is refused.
  */
+
+/* |h - sample_period| [s] a refusing component still takes as one period (hosts that count time
+ * in integer nanoseconds hand over h off by about 1e-14 s), SlaveBase's STEP_TOLERANCE */
+#define AN_STEP_TOLERANCE 1e-9
+
+#if defined(AN_STEP_RULE) && !defined(AN_R_sample_period)
+#error "a component with AN_STEP_RULE needs the sample_period parameter in its model description"
+#endif
 
 typedef void (*an_fnptr)(void);
 
@@ -49,6 +66,10 @@ struct an_instance {
     int setup_ok;                   /* the last setup succeeded (the outputs are its) */
     unsigned long nan_warnings;
     char failure[AN_MESSAGE];       /* why the last setup or step failed */
+    double period;                  /* sample_period at the last setup (AN_STEP_RULE) */
+    long long ticks;                /* whole periods done (AN_STEP_SUBSTEP) */
+    int has_t_first;
+    double t_first;                 /* time of the first doStep (AN_STEP_SUBSTEP) */
     an_values v;
     an_model m;
     an_dyn d;
@@ -166,6 +187,9 @@ static void an_values_start(an_values *v)
         else
             v->b[var->index] = var->start != 0.0;
     }
+#ifdef AN_START_VALUES
+    AN_START_VALUES(v);     /* outputs the setup may leave as they are (the component says which) */
+#endif
 }
 
 static an_instance *an_new(const char *name, int logging_on, void *env, an_fnptr logger)
@@ -204,6 +228,10 @@ static void an_reset(an_instance *inst)
     inst->setup_ok = 0;
     inst->nan_warnings = 0;
     inst->failure[0] = '\0';
+    inst->period = 0.0;
+    inst->ticks = 0;
+    inst->has_t_first = 0;
+    inst->t_first = 0.0;
 }
 
 static void an_delete(an_instance *inst)
@@ -267,6 +295,18 @@ static int an_setup(an_instance *inst)
     int rc;
     inst->failure[0] = '\0';
     rc = an_check_parameters(inst);
+#ifdef AN_STEP_RULE
+    if (rc == AN_OK) {                          /* SlaveBase.setup: the period before the core */
+        double period = inst->v.r[AN_R_sample_period];
+        if (!(isfinite(period) && period > 0.0))
+            rc = an_fail(inst, "sample_period must be > 0 s, got %s", AN_REPR(period));
+        else
+            inst->period = period;
+        inst->ticks = 0;
+        inst->has_t_first = 0;
+        inst->t_first = 0.0;
+    }
+#endif
     if (rc == AN_OK)
         rc = model_setup(inst, &inst->v, &inst->m, &inst->d);
     if (rc == AN_OK)
@@ -329,22 +369,16 @@ AN_MAYBE_UNUSED static int an_nan_inputs(an_instance *inst, char *names, size_t 
     return found;
 }
 
-static int an_do_step(an_instance *inst, double t, double h)
+/* one step of the component from t to t + h inside the doStep (t_call, h_call): the NaN hold,
+ * the component's step and its outputs; the status of the doStep so far */
+static int an_tick(an_instance *inst, double t, double h, double t_call, double h_call)
 {
     int rc;
-    if (!an_allowed(inst, "DoStep", AN_IN(AN_MODE_STEP)))
-        return AN_STATUS_ERROR;
-    if (!(h > 0.0) || !isfinite(h) || !isfinite(t)) {
-        an_error(inst, "%s: DoStep at t = %s with step %s refused: the communication step must be a finite "
-                 "number > 0 and the time finite", inst->name, AN_REPR(t), AN_REPR(h));
-        return AN_STATUS_ERROR;
-    }
 #ifdef AN_HOLD_ON_NAN
     {
         char names[AN_MESSAGE];
         if (an_nan_inputs(inst, names, sizeof names)) {
             unsigned long n = ++inst->nan_warnings;
-            inst->time = t + h;
             if (n <= 10 || n % 1000 == 0) {
                 an_warn(inst, "t = %.4f s: NaN input %s; estimate held (warning %lu)", t, names, n);
                 return inst->logging_on ? AN_STATUS_WARNING : AN_STATUS_OK;
@@ -357,14 +391,66 @@ static int an_do_step(an_instance *inst, double t, double h)
     if (rc != AN_OK) {
         char reason[AN_MESSAGE / 2];
         snprintf(reason, sizeof reason, "%.500s", inst->failure);
-        snprintf(inst->failure, sizeof inst->failure, "step failed at t=%.9g (h=%.9g): %s", t, h, reason);
+        if (t == t_call && h == h_call)
+            snprintf(inst->failure, sizeof inst->failure, "step failed at t=%.9g (h=%.9g): %s", t, h, reason);
+        else
+            snprintf(inst->failure, sizeof inst->failure, "step failed at t=%.9g (period %.9g inside the doStep "
+                     "at t=%.9g, h=%.9g): %s", t, h, t_call, h_call, reason);
         an_error(inst, "%s: %s", inst->name, inst->failure);
         inst->mode = AN_MODE_FAILED;
         return AN_STATUS_ERROR;
     }
     model_publish(&inst->m, &inst->v);
-    inst->time = t + h;
     return AN_STATUS_OK;
+}
+
+static int an_do_step(an_instance *inst, double t, double h)
+{
+    int rc;
+    if (!an_allowed(inst, "DoStep", AN_IN(AN_MODE_STEP)))
+        return AN_STATUS_ERROR;
+    if (!(h > 0.0) || !isfinite(h) || !isfinite(t)) {
+        an_error(inst, "%s: DoStep at t = %s with step %s refused: the communication step must be a finite "
+                 "number > 0 and the time finite", inst->name, AN_REPR(t), AN_REPR(h));
+        return AN_STATUS_ERROR;
+    }
+#if defined(AN_STEP_RULE) && AN_STEP_RULE == AN_STEP_REFUSE
+    if (fabs(h - inst->period) > AN_STEP_TOLERANCE) {
+        snprintf(inst->failure, sizeof inst->failure, "doStep at t=%.9g with communication step %.9g s refused: "
+                 "%s takes one sample every sample_period = %.9g s (canHandleVariableCommunicationStepSize = "
+                 "false); step the system at %.9g s, or set sample_period to the step", t, h, AN_MODEL_NAME,
+                 inst->period, inst->period);
+        an_error(inst, "%s: %s", inst->name, inst->failure);
+        inst->mode = AN_MODE_FAILED;
+        return AN_STATUS_ERROR;
+    }
+    rc = an_tick(inst, t, inst->period, t, h);
+#elif defined(AN_STEP_RULE) && AN_STEP_RULE == AN_STEP_SUBSTEP
+    {
+        double target;
+        int worst = AN_STATUS_OK;
+        if (!inst->has_t_first) {
+            inst->t_first = t;
+            inst->has_t_first = 1;
+        }
+        target = floor((t + h - inst->t_first) / inst->period + 1e-6);
+        while ((double)inst->ticks < target) {
+            double tick = inst->t_first + (double)inst->ticks * inst->period;
+            rc = an_tick(inst, tick, inst->period, t, h);
+            inst->ticks++;
+            if (rc >= AN_STATUS_ERROR)
+                return rc;
+            if (rc > worst)
+                worst = rc;
+        }
+        rc = worst;
+    }
+#else
+    rc = an_tick(inst, t, h, t, h);
+#endif
+    if (rc < AN_STATUS_ERROR)
+        inst->time = t + h;
+    return rc;
 }
 
 static int an_terminate(an_instance *inst)
@@ -425,6 +511,11 @@ static int an_get(an_instance *inst, const char *call, const unsigned int vr[], 
                   int fmi3)
 {
     size_t k;
+    if (inst->mode == AN_MODE_INSTANTIATED && nvr > 0) {
+        an_error(inst, "%s: %s is not allowed in Instantiated: variables are read from Initialization Mode on "
+                 "(FMI %s)", inst->name, call, fmi3 ? "3.0" : "2.0 section 4.2.4");
+        return AN_STATUS_ERROR;
+    }
     if (!an_check_refs(inst, call, vr, nvr, values, type, fmi3))
         return AN_STATUS_ERROR;
     an_refresh(inst);
@@ -492,7 +583,7 @@ static int an_set(an_instance *inst, const char *call, const unsigned int vr[], 
 /* ------------------------------------------------------------------ FMU states */
 
 #define AN_STATE_MAGIC 0x4e565541u          /* "AUVN" */
-#define AN_STATE_VERSION 1u
+#define AN_STATE_VERSION 2u
 
 typedef struct {
     uint32_t magic, version;
@@ -506,9 +597,27 @@ typedef struct {
     int dirty, setup_ok;
     unsigned long nan_warnings;
     char failure[AN_MESSAGE];
+    double period;
+    long long ticks;
+    int has_t_first;
+    double t_first;
     an_values v;
     an_model m;
 } an_state_fixed;
+
+/* the instance's own part of a state from a host (deserialized) must be one it could be in */
+static int an_fixed_valid(const an_state_fixed *f)
+{
+    if (f->mode < AN_MODE_INSTANTIATED || f->mode > AN_MODE_FAILED || f->ticks < 0)
+        return 0;
+#ifdef AN_STEP_RULE
+    if (f->mode == AN_MODE_STEP && !(isfinite(f->period) && f->period > 0.0))
+        return 0;
+    if (f->has_t_first && !isfinite(f->t_first))
+        return 0;
+#endif
+    return model_state_valid(&f->m);
+}
 
 typedef struct {
     an_state_fixed fixed;
@@ -563,6 +672,10 @@ static int an_get_state(an_instance *inst, void **state)
     s->fixed.setup_ok = inst->setup_ok;
     s->fixed.nan_warnings = inst->nan_warnings;
     memcpy(s->fixed.failure, inst->failure, sizeof s->fixed.failure);
+    s->fixed.period = inst->period;
+    s->fixed.ticks = inst->ticks;
+    s->fixed.has_t_first = inst->has_t_first;
+    s->fixed.t_first = inst->t_first;
     s->fixed.v = inst->v;
     s->fixed.m = inst->m;
     if (n)
@@ -578,7 +691,7 @@ static int an_set_state(an_instance *inst, const void *state)
         an_error(inst, "%s: SetFMUState: NULL state", inst->name);
         return AN_STATUS_ERROR;
     }
-    if (s->fixed.mode < AN_MODE_INSTANTIATED || s->fixed.mode > AN_MODE_FAILED || !model_state_valid(&s->fixed.m)) {
+    if (!an_fixed_valid(&s->fixed)) {
         an_error(inst, "%s: SetFMUState: not a state of this FMU", inst->name);
         return AN_STATUS_ERROR;
     }
@@ -597,6 +710,10 @@ static int an_set_state(an_instance *inst, const void *state)
     inst->nan_warnings = s->fixed.nan_warnings;
     memcpy(inst->failure, s->fixed.failure, sizeof inst->failure);
     inst->failure[sizeof inst->failure - 1] = '\0';
+    inst->period = s->fixed.period;
+    inst->ticks = s->fixed.ticks;
+    inst->has_t_first = s->fixed.has_t_first;
+    inst->t_first = s->fixed.t_first;
     inst->v = s->fixed.v;
     return AN_STATUS_OK;
 }
@@ -683,7 +800,7 @@ static int an_deserialize_state(an_instance *inst, const unsigned char *in, size
     s->dyn_size = (size_t)h.dyn_size;
     if (s->dyn_size)
         memcpy(s->dyn, in + sizeof h + sizeof s->fixed, s->dyn_size);
-    if (s->fixed.mode < AN_MODE_INSTANTIATED || s->fixed.mode > AN_MODE_FAILED || !model_state_valid(&s->fixed.m)) {
+    if (!an_fixed_valid(&s->fixed)) {
         free(s->dyn);
         free(s);
         an_error(inst, "%s: DeserializeFMUState: the state's contents are not valid for %s", inst->name,

@@ -18,6 +18,10 @@
  */
 
 #define AN_HOLD_ON_NAN 1                        /* the instance holds the state on a NaN input */
+#define AN_STEP_RULE AN_STEP_REFUSE             /* one ping per step: the gains are per ping (sample_period) */
+/* the border point holds its value until the first return (held("tip_x") of the Python slave),
+ * also through Initialization Mode: its first value is what the slave declares, the start of x0, y0 */
+#define AN_START_VALUES(v) ((v)->r[AN_R_border_x] = AN_START_R_x0, (v)->r[AN_R_border_y] = AN_START_R_y0)
 
 #define AN_WEIGHT_PLAIN 0
 #define AN_WEIGHT_WALL 1

@@ -7,6 +7,8 @@
  * FILTXY.m fills it with phat(:, 1)).
  */
 
+#define AN_STEP_RULE AN_STEP_REFUSE             /* the window counts samples: one per step (sample_period) */
+
 /* the longest window: 2^24 samples (104 hours of pings, 256 MB for the two); a longer one is
  * refused rather than have the host's memory thrash (the Python core has no such limit) */
 #define AN_MAX_WINDOW 16777216

@@ -8,6 +8,8 @@
  * from its own stream, and only when one of its probabilities is > 0. Streams 21, 22, 23.
  */
 
+#define AN_STEP_RULE AN_STEP_REFUSE             /* one ping per step, the head turning scan_rate * sample_period */
+
 #define AN_STREAM_RANGE 21
 #define AN_STREAM_BEARING 22
 #define AN_STREAM_REVERB 23

@@ -9,6 +9,8 @@
  * theta + sigma n, n from the seeded streams 11 and 12.
  */
 
+#define AN_STEP_RULE AN_STEP_SUBSTEP            /* the dynamics and the sensors at sample_period, whatever the step */
+
 #define AN_STREAM_VELOCIMETER 11
 #define AN_STREAM_COMPASS 12
 
