@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 from fmpy import extract, read_model_description
 
+from auvnav.columns import read_columns
 from auvnav.cosim import ssp
 from auvnav.cosim.native import find_cc, fmi_headers_dir
 
@@ -112,10 +113,8 @@ def run_host(host: Path, plan: Path, out_csv: Path, env: dict, *args, timeout=60
 
 
 def read_csv(path: Path) -> dict[str, np.ndarray]:
-    with open(path) as f:
-        header = f.readline().strip().split(",")
-        data = np.array([[float(x) for x in line.split(",")] for line in f if line.strip()])
-    return {name: data[:, i] for i, name in enumerate(header)}
+    """The host's results.csv (the repository's column CSV format)."""
+    return read_columns(path)
 
 
 def stderr_value(proc, key: str) -> str | None:

@@ -99,12 +99,14 @@ def test_random_call_sequences(fuzzer, native_fmu_dir, native_fmu3_dir, model, v
         _fuzz(fuzzer, fmu, version, seed, 100_000, tmp_path)
 
 
+@pytest.mark.slow      # builds the eight FMUs, the fuzzer and the C host with the sanitizers
 @pytest.mark.parametrize("version", [2, 3])
 @pytest.mark.parametrize("model", NATIVE_MODELS)
 def test_random_call_sequences_under_sanitizers(sanitized, model, version, tmp_path):
     _fuzz(sanitized["fuzzer"], sanitized["fmus"][version][model], version, 7, 20_000, tmp_path, env=ASAN_ENV)
 
 
+@pytest.mark.slow
 def test_pool_in_c_host_under_sanitizers(sanitized, fmu_dir, tmp_path):
     fmus = sanitized["fmus"][2]
     folder = Path(next(iter(fmus.values()))).parent

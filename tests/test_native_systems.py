@@ -2,24 +2,21 @@
 Smoother equals its all-Python run on every column, bit for bit (so also within 1e-12):
 
 * in our master, Gauss-Seidel and Jacobi, all four native and mixed with pythonfmu FMUs;
-* in libcosim, from .ssp archives packed with the native FMUs: equal to the same system with the
-  pythonfmu FMUs in libcosim bit for bit, except where the pythonfmu FMUs are wrong in
-  Initialization Mode; equal to our all-Python Jacobi run to 1e-9 (libcosim's own step sizes,
-  see the test), row 0 exactly;
+* in libcosim and Ecos, from .ssp archives packed with the native FMUs: equal to our all-Python
+  Jacobi run bit for bit, row 0 included;
 * an .ssd whose sources name resources/native/<Model>.fmu runs the native FMUs, folder or packed;
 * the CLI: `auvnav build --native` (FMI 2 and 3) and `auvnav run pool --native`.
 """
 
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from auvnav.cli import main as cli_main
 from auvnav.cosim import ssp
-from auvnav.cosim.engines import run_libcosim_isolated
+from auvnav.cosim.engines import ecos_missing, run_isolated
 from auvnav.cosim.master import CosimError, Simulation, simulate_system
 from auvnav.cosim.native import GENERATION_TOOL, find_cc
 from auvnav.cosim.results import Result
@@ -74,48 +71,45 @@ def test_native_seeds_follow_the_python_ones(fmu_dir, native_fmu_dir):
 
 
 @pytest.fixture(scope="module")
-def libcosim_runs(fmu_dir, native_fmu_dir, tmp_path_factory):
-    """Every native-only system in libcosim twice, packed with the native and with the pythonfmu
-    FMUs (one child process, see run_libcosim_isolated)."""
-    pytest.importorskip("libcosimpy")
+def native_packed(fmu_dir, native_fmu_dir, tmp_path_factory):
     out = tmp_path_factory.mktemp("ssp-native")
-    jobs = {}
-    for s in NATIVE_SYSTEMS:
-        jobs[(s, "native")] = (ssp.pack_system(SYSTEMS / s, [native_fmu_dir, fmu_dir], out / f"{s}-native.ssp"), {})
-        jobs[(s, "python")] = (ssp.pack_system(SYSTEMS / s, [fmu_dir], out / f"{s}-python.ssp"), {})
-    runs = run_libcosim_isolated({f"{s}|{kind}": job for (s, kind), job in jobs.items()})
-    return {tuple(k.split("|")): v for k, v in runs.items()}
+    return {s: ssp.pack_system(SYSTEMS / s, [native_fmu_dir, fmu_dir], out / f"{s}-native.ssp")
+            for s in NATIVE_SYSTEMS}
 
 
-def _angle_aware(d):
-    return np.minimum(d, np.abs(d - 360.0))
+@pytest.fixture(scope="module")
+def engine_runs(native_packed):
+    """Every native-only system, packed with the native FMUs, in libcosim and in Ecos (one child
+    process per engine, see run_isolated); an engine that is missing maps to the reason."""
+    runs = {}
+    try:
+        import libcosimpy  # noqa: F401
+        runs["libcosim"] = run_isolated("libcosim", {s: (p, {}) for s, p in native_packed.items()})
+    except ImportError:
+        runs["libcosim"] = "libcosimpy is not installed"
+    reason = ecos_missing()
+    runs["ecos"] = reason or run_isolated("ecos", {s: (p, {}) for s, p in native_packed.items()})
+    return runs
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("engine", ["libcosim", "ecos"])
 @pytest.mark.parametrize("system", NATIVE_SYSTEMS)
-def test_native_system_in_libcosim(libcosim_runs, python_runs, system):
-    """In libcosim the native FMUs give the pythonfmu FMUs' numbers bit for bit, except where the
-    pythonfmu FMUs are wrong: the inputs libcosim reads in Initialization Mode (row 0: the Python
-    FMUs still show their start values there) and the smoother of the systems whose estimate does
-    not start at the outputs' start values (it is filled with them; the native smoother with the
-    navigator's real x0, y0). Against our master's all-Python Jacobi run they agree on every row
-    of every column, row 0 exactly and the rest to 1e-9 (2e-11 in the pool, 6e-10 in open water):
-    libcosim steps with the differences of its nanosecond time points converted to seconds, which
-    differ from 0.0225 s in the last bits (the pythonfmu FMUs see the same), so heads and ranges
-    drift by ulps."""
-    nat, py = libcosim_runs[(system, "native")], libcosim_runs[(system, "python")]
-    assert not isinstance(nat, str) and not isinstance(py, str), (nat, py)
+def test_native_system_in_other_engines(engine_runs, python_runs, system, engine):
+    """libcosim and Ecos with the native FMUs equal our master's all-Python Jacobi run bit for bit
+    on every column and every row, row 0 included (both read the outputs in Initialization Mode;
+    libcosim's steps, differences of nanosecond time points, are one sample_period to within
+    1e-14 s, which the refusing FMUs take as one period), as they do with the pythonfmu FMUs
+    (tests/test_engines.py)."""
+    if isinstance(engine_runs[engine], str):
+        pytest.skip(engine_runs[engine])
+    r = engine_runs[engine][system]
+    assert not isinstance(r, str), r
     ours = python_runs[(system, "jacobi")]
-    assert len(nat) == len(py) == len(ours) and np.max(np.abs(nat.time - ours.time)) < 1e-9
-    python_init_flaw = not (same(py["smoother.x"][1:], nat["smoother.x"][1:])
-                            and same(py["smoother.y"][1:], nat["smoother.y"][1:]))
+    assert len(r) == len(ours) and np.max(np.abs(r.time - ours.time)) < 1e-9
     for c in ours.columns:
-        if not (python_init_flaw and c.startswith("smoother.")):
-            assert same(nat[c][1:], py[c][1:]), f"{system}: {c}: native and pythonfmu differ in libcosim"
-        assert same(nat[c][:1], ours[c][:1]), f"{system}: {c}: row 0 {nat[c][0]!r} != ours {ours[c][0]!r}"
-        d = _angle_aware(np.abs(nat[c] - ours[c]))
-        assert np.nanmax(d) <= 1e-9, f"{system}: {c} libcosim - ours = {np.nanmax(d):.3g} at {int(np.nanargmax(d))}"
-    if system in ("harbour", "open", "convergence-1d"):
-        assert python_init_flaw            # the pythonfmu smoother is off there (its start values), the native is not
+        assert same(r[c], ours[c]), (f"{engine}, {system}: {c}: max |{engine} - ours| = "
+                                     f"{np.nanmax(np.abs(r[c] - ours[c])):.3g} from row {int(np.argmax(r[c] != ours[c]))}")
 
 
 def _native_ssd_copy(dst: Path) -> Path:
@@ -145,42 +139,37 @@ def test_an_ssd_can_name_the_native_fmus(python_runs, fmu_dir, native_fmu_dir, t
     _all_equal(simulate_system(packed, echo_log=False), python_runs[("pool", "gauss-seidel")], "packed")
 
 
-def _cli(*args, cwd):
-    p = subprocess.run([sys.executable, "-m", "auvnav", *map(str, args)], capture_output=True, text=True, cwd=cwd,
-                       timeout=900)
-    assert "Traceback" not in p.stderr, p.stderr
-    return p
-
-
-def test_cli_build_native_and_run_native(python_runs, tmp_path):
+def test_cli_build_native_and_run_native(python_runs, tmp_path, capsys):
     if not find_cc():
         pytest.skip("no C compiler")
     build = tmp_path / "build"
-    p = _cli("build", "--native", "--out", build, cwd=tmp_path)
-    assert p.returncode == 0, p.stderr
+    assert cli_main(["build", "--native", "--out", str(build)]) == 0
+    out = capsys.readouterr().out
     for model in NATIVE_MODELS:
-        assert (build / "native" / f"{model}.fmu").is_file() and f"built {build / 'native' / model}.fmu" in p.stdout
+        assert (build / "native" / f"{model}.fmu").is_file() and f"built {build / 'native' / model}.fmu" in out
     assert (build / "native" / "pool.ssp").is_file() and (build / "native" / "pool-ekf.ssp").is_file()
-    p = _cli("run", "pool", "--native", "--build-dir", build, "--out", tmp_path / "out", "--no-plots", cwd=tmp_path)
-    assert p.returncode == 0, p.stderr
-    assert "native FMUs" in p.stdout
-    _all_equal(Result.read_csv(tmp_path / "out" / "results.csv"), python_runs[("pool", "gauss-seidel")], "CLI run")
-    p = _cli("run", build / "native" / "pool.ssp", "--native", "--build-dir", build, "--no-plots",
-             "--out", tmp_path / "o2", cwd=tmp_path)
-    assert p.returncode == 2 and "--native takes the FMUs of a system folder" in p.stderr
+    assert cli_main(["run", "pool", "--native", "--build-dir", str(build), "--out", str(tmp_path / "out"),
+                     "--no-plots"]) == 0
+    assert "native FMUs" in capsys.readouterr().out
+    result = Result.read_csv(tmp_path / "out" / "results.csv")
+    assert result.meta["step_loop"] == "c"
+    _all_equal(result, python_runs[("pool", "gauss-seidel")], "CLI run")
+    assert cli_main(["run", str(build / "native" / "pool.ssp"), "--native", "--build-dir", str(build),
+                     "--no-plots", "--out", str(tmp_path / "o2")]) == 2
+    assert "--native takes the FMUs of a system folder" in capsys.readouterr().err
 
 
-def test_cli_build_native_fmi3(tmp_path):
+def test_cli_build_native_fmi3(tmp_path, capsys):
     if not find_cc():
         pytest.skip("no C compiler")
     build = tmp_path / "build"
-    p = _cli("build", "--native", "--fmi-version", "3", "--out", build, cwd=tmp_path)
-    assert p.returncode == 0, p.stderr
+    assert cli_main(["build", "--native", "--fmi-version", "3", "--out", str(build)]) == 0
     for model in NATIVE_MODELS:
         assert (build / "fmi3" / "native" / f"{model}.fmu").is_file()
     a = simulate_system(SYSTEMS / "pool", build_dir=build, fmi_version=3, echo_log=False, stop_time=9.0)
     b = simulate_system(SYSTEMS / "pool", build_dir=build, fmi_version=3, echo_log=False, stop_time=9.0,
                         fmu_dirs=[build / "fmi3" / "native"])
+    assert b.meta["step_loop"] == "c"
     _all_equal(a, b, "pool FMI 3 native vs Python")
 
 
@@ -222,3 +211,39 @@ def test_c_step_loop_reports_a_failing_step_as_the_python_loop(fmu_dir, native_f
         simulate_system(SYSTEMS / "pool", build_dir=fmu_dir, parameters=bad, echo_log=False)
     assert "sonar: fmi2DoStep failed" in str(e.value) and "ValueError: math domain error" in str(e.value)
     assert len(e.value.result) == len(a)
+
+
+def test_c_step_loop_chunks_feed_the_row_sink(fmu_dir, native_fmu_dir, monkeypatch):
+    """The C loop returns to Python after every chunk, which goes to the sink in one append_block:
+    with chunks of 7 steps the same results; a Ctrl-C arriving while a chunk is handed over
+    ends the run with the results of the chunks before it (the Python loop's message)."""
+    from auvnav.cosim import master, steploop
+    from auvnav.cosim.results import ResultRows
+
+    whole = _run_loop("pool", fmu_dir, native_fmu_dir, "auto", stop_time=3.0)
+    monkeypatch.setattr(steploop, "CHUNK", 7)
+    blocks = []
+
+    class CountingRows(ResultRows):
+        def append_block(self, times, block):
+            blocks.append(len(times))
+            if len(self) > 60:
+                raise KeyboardInterrupt
+            super().append_block(times, block)
+
+    chunked = _run_loop("pool", fmu_dir, native_fmu_dir, "auto", stop_time=2.0)
+    assert chunked.meta["step_loop"] == "c"
+    _all_equal(chunked, _head(whole, len(chunked)), "chunks of 7 steps")
+    monkeypatch.setattr(master, "ResultRows", CountingRows)
+    with pytest.raises(CosimError) as info:
+        _run_loop("pool", fmu_dir, native_fmu_dir, "auto", stop_time=3.0)
+    r = info.value.result
+    # row 0 and nine chunks of 7 recorded; the tenth (steps 63 to 69, from t = 63 h) is lost
+    assert str(info.value) == "interrupted at t = 1.4175 s; results keep the 64 communication points before it"
+    assert len(r) == 64 and blocks == [7] * 10
+    assert r.meta["step_loop"] == "c" and r.meta["error"] == str(info.value)
+    _all_equal(r, _head(whole, 64), "partial")
+
+
+def _head(result, n):
+    return Result(result.time[:n], {c: v[:n] for c, v in result.columns.items()}, {})

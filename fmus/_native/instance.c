@@ -20,7 +20,8 @@
  *    refusal is sticky. AN_STEP_SUBSTEP advances whole periods inside a doStep of any size and
  *    carries the remainder: tick k at t_first + k sample_period, t_first the time of the first
  *    doStep, ticks done floor((t + h - t_first) / sample_period + 1e-6); the outputs show the
- *    state after the last whole tick. (period, ticks, t_first) are part of the FMU state.
+ *    state after the last whole tick. (period, ticks, t_first) are part of the FMU state. A doStep
+ *    that would advance more than AN_MAX_TICKS periods is refused.
  *  - Calls in the wrong mode, unknown value references and NULL arrays are refused with Error and
  *    a logged reason; nothing a host passes can crash the instance. Variables are read from
  *    Initialization Mode on (FMI 2.0 4.2.4, FMI 3.0 the same): a get in Instantiated is refused.
@@ -29,6 +30,9 @@
 /* |h - sample_period| [s] a refusing component still takes as one period (hosts that count time
  * in integer nanoseconds hand over h off by about 1e-14 s), SlaveBase's STEP_TOLERANCE */
 #define AN_STEP_TOLERANCE 1e-9
+/* the most periods one doStep may advance (AN_STEP_SUBSTEP): 10^7, 62 hours of 0.0225 s pings and
+ * about a second of work; a longer doStep (the Python FMU would spend hours in it) is refused */
+#define AN_MAX_TICKS 1e7
 
 #if defined(AN_STEP_RULE) && !defined(AN_R_sample_period)
 #error "a component with AN_STEP_RULE needs the sample_period parameter in its model description"
@@ -434,6 +438,14 @@ static int an_do_step(an_instance *inst, double t, double h)
             inst->has_t_first = 1;
         }
         target = floor((t + h - inst->t_first) / inst->period + 1e-6);
+        if (!(target - (double)inst->ticks <= AN_MAX_TICKS)) {
+            snprintf(inst->failure, sizeof inst->failure, "doStep at t=%.9g with communication step %.9g s "
+                     "refused: it would advance %.6g periods of sample_period = %.9g s from the %lld done, at most "
+                     "%.0f a doStep", t, h, target - (double)inst->ticks, inst->period, inst->ticks, AN_MAX_TICKS);
+            an_error(inst, "%s: %s", inst->name, inst->failure);
+            inst->mode = AN_MODE_FAILED;
+            return AN_STATUS_ERROR;
+        }
         while ((double)inst->ticks < target) {
             double tick = inst->t_first + (double)inst->ticks * inst->period;
             rc = an_tick(inst, tick, inst->period, t, h);
