@@ -10,14 +10,20 @@ Packs every system of systems/ with the FMUs of one build and runs it in
 * fmpy.ssp: ``run_fmpy_ssp`` with the system's parameters as its parameter set (it ignores the
   ParameterBindings); its rows are stamped one step early and recorded after the connections
   are copied, so its row k is compared with our row k + 1 (outputs) and k + 2 (inputs: they hold
-  what the next step uses); its first step sees every input at 0.0 (docs/engines.md).
+  what the next step uses); its first step sees every input at 0.0 (docs/engines.md);
+* the C host (tests/chost/chost.c, a plain FMI 2.0 host in C, Jacobi as ours): every system with
+  the pythonfmu FMUs (the libpython preload and the environment of tests/chost/README.md), and
+  every system made of the Vehicle, Sonar, Navigator and Smoother with their native (C) FMUs
+  (``auvnav build --native``; no Python in the host's environment), against our all-Python run;
+  skipped without a C compiler.
 
 It prints two markdown tables: the largest |engine - ours| over every column our master records
 (every output connector and every connected input; angles modulo 360 deg) and every row, per
 system and engine, with the column where it is; and the
 pool's wall time per engine, stepping alone ("loop", nothing recorded where the engine lets us)
 and with loading and initialization ("total"), the median of ``--repeat`` runs, with the ratio to
-ours. The C host column is left for a native host to fill in. The machine is shared: say so.
+ours; the pool's rows for the C host with either kind of FMU, and ours with the native FMUs (our
+master steps an all-native system in C). The machine is shared: say so.
 """
 
 from __future__ import annotations
@@ -36,6 +42,12 @@ from auvnav.cosim import ssp
 from auvnav.cosim.build import ensure_fmus
 from auvnav.cosim.engines import ecos_missing, run_fmpy_ssp, run_isolated
 from auvnav.cosim.master import simulate_system
+from auvnav.cosim.native import ensure_native_fmus, find_cc, native_dir, native_models
+
+sys.path.insert(0, str(REPO / "tests"))
+import chost_tools as ct  # noqa: E402
+
+NO_PYTHON = {"PATH": "/usr/bin:/bin"}
 
 
 def largest_difference(r, ours, degrees: set, shift: int = 0, inputs: set = frozenset(),
@@ -55,6 +67,20 @@ def largest_difference(r, ours, degrees: set, shift: int = 0, inputs: set = froz
         if len(d) and float(np.max(d)) > worst:
             worst, where = float(np.max(d)), c
     return worst, where
+
+
+class _ColumnResult:
+    """The C host's columns (time first) with the ``Result`` reading largest_difference needs."""
+
+    def __init__(self, cols: dict):
+        self.time = cols["time"]
+        self.columns = {k: v for k, v in cols.items() if k != "time"}
+
+    def __getitem__(self, name):
+        return self.time if name == "time" else self.columns[name]
+
+    def __len__(self):
+        return len(self.time)
 
 
 def input_columns(system) -> set:
@@ -83,6 +109,26 @@ def main() -> None:
     ours = {s: simulate_system(p, build_dir=None, algorithm="jacobi", echo_log=False) for s, p in packed.items()}
     runs = {"libcosim": run_isolated("libcosim", {s: (p, {}) for s, p in packed.items()})}
     runs["Ecos"] = run_isolated("ecos", {s: (p, {}) for s, p in packed.items()}) if not ecos_reason else {}
+    # the C host: every system with the pythonfmu FMUs, the four-model ones with the native FMUs
+    cc = find_cc()
+    nat = None
+    runs["C host"], runs["C host, native"] = {}, {}
+    if cc:
+        ensure_native_fmus(build, 2)
+        nat = native_dir(build, 2)
+        host = ct.compile_host(tmp / "chost")
+        models = set(native_models())
+        for s in systems:
+            for key, dirs in (("C host", [build]), ("C host, native", [nat, build])):
+                if key == "C host, native" and not all(Path(c.source).stem in models
+                                                       for c in ssp.read_system(packed[s]).components.values()):
+                    continue
+                try:
+                    cols = ct.run_system(host, REPO / "systems" / s, dirs, tmp / key.replace(", ", "-") / s,
+                                         base_env=NO_PYTHON)[0]
+                    runs[key][s] = _ColumnResult(cols)
+                except (RuntimeError, ValueError, OSError) as e:
+                    runs[key][s] = f"{type(e).__name__}: {e}"
     runs["fmpy.ssp"] = {}
     for s, p in packed.items():
         system = ssp.read_system(p)
@@ -95,7 +141,8 @@ def main() -> None:
 
     # timing: the pool, nothing recorded where the engine allows it
     pool = packed["pool"]
-    times = {"ours": [], "libcosim": [], "Ecos": [], "fmpy.ssp": []}
+    times = {"ours": [], "libcosim": [], "Ecos": [], "fmpy.ssp": [], "C host": [], "ours, native": [],
+             "C host, native": []}
     flat = {f"{c}.{k}": v for c, q in system_parameters(ssp.read_system(pool)).items() for k, v in q.items()}
     for _ in range(args.repeat):
         t0 = time.perf_counter()
@@ -109,17 +156,29 @@ def main() -> None:
         t0 = time.perf_counter()
         r = run_fmpy_ssp(pool, parameters=flat)
         times["fmpy.ssp"].append((None, time.perf_counter() - t0))
+        if cc:
+            t0 = time.perf_counter()
+            r = simulate_system(REPO / "systems" / "pool", build_dir=build, algorithm="jacobi", echo_log=False,
+                                fmu_dirs=[nat])
+            times["ours, native"].append((r.meta["wall_time"], time.perf_counter() - t0))
+            for key, dirs in (("C host", [build]), ("C host, native", [nat, build])):
+                _, _, loop, wall = ct.run_system(host, REPO / "systems" / "pool", dirs, tmp / "timing" / key,
+                                                 base_env=NO_PYTHON)
+                times[key].append((loop, wall))
 
     print(f"machine: {machine()}")
-    print(f"{len(systems)} systems, FMUs of {build}; Ecos: {ecos_reason or 'available'}\n")
-    print("| system | libcosim | Ecos | fmpy.ssp | C host |")
-    print("|---|---|---|---|---|")
+    print(f"{len(systems)} systems, FMUs of {build}; Ecos: {ecos_reason or 'available'}; "
+          f"C host: {'compiled with ' + cc if cc else 'no C compiler, not run'}\n")
+    engines = ("libcosim", "Ecos", "fmpy.ssp", "C host", "C host, native")
+    print("| system | " + " | ".join(engines) + " |")
+    print("|---" * (len(engines) + 1) + "|")
     for s in systems:
         cells = []
-        for engine in ("libcosim", "Ecos", "fmpy.ssp"):
+        for engine in engines:
             r = runs[engine].get(s)
             if r is None:
-                cells.append("not run")
+                cells.append("n/a (not only the four native models)" if engine == "C host, native" and cc
+                             else "not run")
             elif isinstance(r, str):
                 cells.append(f"failed: {r.splitlines()[0][:60]}")
             else:
@@ -128,7 +187,7 @@ def main() -> None:
                 d, col = largest_difference(r, ours[s], degree_columns(system), shift=1 if fs else 0,
                                             inputs=input_columns(system), input_shift=1 if fs else 0)
                 cells.append(f"{d:.3g}" + (f" ({col})" if d > 0 else ""))
-        print(f"| {s} | {' | '.join(cells)} | (C host) |")
+        print(f"| {s} | {' | '.join(cells)} |")
     base_loop, base_total = (median([t[i] for t in times["ours"]]) for i in (0, 1))
     print(f"\npool, {len(ours['pool']) - 1} steps, median of {args.repeat}:\n")
     print("| engine | loop [ms] | total [ms] | total / ours |")
@@ -141,7 +200,6 @@ def main() -> None:
         loop = f"{median(loops) * 1e3:.0f}" if loops else ""
         total = median([t[1] for t in ts])
         print(f"| {engine} | {loop} | {total * 1e3:.0f} | {total / base_total:.2f} |")
-    print("| C host | (C host) | | |")
     sys.stdout.flush()
     os._exit(0)     # pythonfmu may abort at interpreter exit (see tests/conftest.py)
 

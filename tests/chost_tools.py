@@ -25,7 +25,7 @@ from auvnav.cosim.native import find_cc, fmi_headers_dir
 
 REPO = Path(__file__).resolve().parents[1]
 CHOST_DIR = REPO / "tests" / "chost"
-_TYPES = {"Real": "R", "Float64": "R", "Integer": "I", "Int32": "I", "Boolean": "B"}
+_TYPES = {"Real": "R", "Float64": "R", "Integer": "I", "Int32": "I", "Boolean": "B", "String": "S"}
 
 
 def compile_host(out: Path, cc: str | None = None, extra_flags=()) -> Path:
@@ -72,6 +72,11 @@ def write_plan(system_path, search_dirs, plan: Path, unzip_root: Path, *, seed: 
         for var, value in params.items():
             v = vars_[var]
             t = _TYPES[v.type]
+            if t == "S":
+                if "\n" in str(value) or "\r" in str(value):
+                    raise ValueError(f"{name}.{var}: the C host's plan takes one-line String values")
+                block.append(f"param S {v.valueReference} {value}")
+                continue
             if t == "B":
                 value = 1 if str(value).strip().lower() in ("true", "1") or value is True else 0
             block.append(f"param {t} {v.valueReference} {float(value)!r}")
@@ -122,3 +127,39 @@ def stderr_value(proc, key: str) -> str | None:
         if line.startswith(key + " "):
             return line[len(key) + 1:].strip()
     return None
+
+
+def needs_python(plan: Path) -> bool:
+    """True when a plan's FMUs include one that runs Python (pythonfmu): the host then needs
+    :func:`python_host_env` and the ``--exit _exit`` end."""
+    for line in plan.read_text().splitlines():
+        if line.startswith("component "):
+            lib = Path(line.split()[2])
+            md = read_model_description(str(lib.parents[2]))
+            if "pythonfmu" in (md.generationTool or "").lower():
+                return True
+    return False
+
+
+def run_system(host: Path, system_path, search_dirs, work: Path, *args, base_env: dict | None = None,
+               stop_time: float | None = None):
+    """One system in the C host: ``(columns as read_csv gives them, the process, the host's own
+    loop seconds, wall seconds of extracting the FMUs and running the host)``; the environment is
+    the bare ``base_env`` for native FMUs and :func:`python_host_env` of it when a pythonfmu FMU
+    takes part. Raises RuntimeError with the host's stderr when it fails."""
+    import time
+
+    base_env = dict(base_env if base_env is not None else {"PATH": "/usr/bin:/bin"})
+    name = Path(system_path).name
+    work.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    plan = work / f"{name}.plan"
+    write_plan(system_path, search_dirs, plan, work / f"{name}-fmus", stop_time=stop_time)
+    python = needs_python(plan)
+    env = python_host_env(base_env) if python else base_env
+    out = work / f"{name}.csv"
+    proc = run_host(host, plan, out, env, *args, *(("--exit", "_exit") if python else ()))
+    wall = time.perf_counter() - t0
+    if proc.returncode != 0:
+        raise RuntimeError(f"C host, {name}: exit status {proc.returncode}: {proc.stderr[-2000:]}")
+    return read_csv(out), proc, float(stderr_value(proc, "loop_seconds")), wall

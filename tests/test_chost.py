@@ -12,6 +12,8 @@ does and writes the same results.csv.
   exit() a process holding a numpy-using pythonfmu FMU aborts (pythonfmu 0.7 destroys its
   interpreter state twice at exit), which is why the host must use _exit.
 * A system mixing native and pythonfmu FMUs in the C host.
+* Every system of systems/ with the pythonfmu FMUs (String parameters too: the Playback's log
+  path) in the C host with that environment: equal to our Jacobi run bit for bit.
 """
 
 import shutil
@@ -123,3 +125,17 @@ def test_pythonfmu_host_must_end_with_exit_underscore(host, fmu_dir, tmp_path):
         pytest.skip("pythonfmu no longer aborts at exit(): tests/chost/README.md can drop the _exit advice")
     assert normal.returncode == -6, normal.stderr               # SIGABRT after the results were written
     assert ct.read_csv(tmp_path / "b.csv")["navigator.x"].size == 45
+
+
+ALL_SYSTEMS = sorted(d.name for d in SYSTEMS.iterdir() if (d / "SystemStructure.ssd").is_file())
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("system", ALL_SYSTEMS)
+def test_every_system_with_the_python_fmus_in_c_host(host, fmu_dir, tmp_path, system):
+    got, proc, _, _ = ct.run_system(host, SYSTEMS / system, [fmu_dir], tmp_path, base_env=NO_PYTHON_ENV)
+    assert ct.stderr_value(proc, "libpython_loaded") == "yes"
+    ours = _jacobi(system, fmu_dir)
+    assert list(got) == ["time", *ours.columns] and same(got["time"], ours.time)
+    for c in ours.columns:
+        assert same(got[c], ours[c]), f"{system}: {c}: max |C host - ours| = {np.nanmax(np.abs(got[c] - ours[c])):.3g}"

@@ -16,6 +16,8 @@ def _package_dir(package: str) -> Path:
 
 
 FMUS_DIR = _package_dir("auvnav.fmus")
+#: the co-simulation tooling's folder: its C step loop (steploop.c) is package data there
+COSIM_DIR = _package_dir("auvnav.cosim")
 SYSTEMS_DIR = _package_dir("auvnav.systems")
 CORE_DIR = _package_dir("auvnav")
 DEFAULT_BUILD_DIR = Path("build")

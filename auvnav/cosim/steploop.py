@@ -19,7 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
-SOURCE = Path(__file__).with_name("steploop.c")
+from .paths import COSIM_DIR
+
+SOURCE = COSIM_DIR / "steploop.c"
 CALLS = {1: "fmi2SetReal", 2: "fmi2DoStep", 3: "fmi2GetReal"}
 CALLS3 = {1: "fmi3SetFloat64", 2: "fmi3DoStep", 3: "fmi3GetFloat64"}
 #: steps per call into C, so progress and Ctrl-C are seen between chunks

@@ -8,6 +8,7 @@
  *   start 0          stop 72        step 0.0225      steps 3200
  *   component NAME LIBRARY RESOURCE_URI GUID        one per FMU, upstream first
  *   param R|I|B VR VALUE                            parameters of the last component
+ *   param S VR TEXT                                 a String parameter: the rest of the line (may be empty)
  *   output VR COLUMN                                a recorded output of the last component
  *   input VR SOURCE_COMPONENT SOURCE_OUTPUT COLUMN  a connected input (indices, 0-based)
  *
@@ -46,6 +47,7 @@ typedef struct {
     char type;
     unsigned int vr;
     double value;
+    char *text;             /* type 'S' */
 } param_t;
 
 typedef struct {
@@ -61,6 +63,7 @@ typedef struct {
     fmi2SetRealTYPE *set_real;
     fmi2SetIntegerTYPE *set_integer;
     fmi2SetBooleanTYPE *set_boolean;
+    fmi2SetStringTYPE *set_string;
     fmi2GetRealTYPE *get_real;
     fmi2DoStepTYPE *do_step;
     int nparams, nout, nin;
@@ -151,8 +154,22 @@ static void read_plan(const char *path)
             die("'%s' before the first component", word);
         } else if (!strcmp(word, "param")) {
             param_t *p = &c->params[c->nparams];
-            if (c->nparams == MAX_PARAMS || sscanf(line, "%*s %c %u %lf", &p->type, &p->vr, &p->value) != 3)
+            int used = 0;
+            if (c->nparams == MAX_PARAMS || sscanf(line, "%*s %c %u%n", &p->type, &p->vr, &used) != 2)
                 die("bad line: %s", line);
+            if (p->type == 'S') {
+                char *text = line + used, *end;
+                if (*text == ' ')
+                    text++;
+                end = text + strcspn(text, "\r\n");
+                *end = '\0';
+                p->text = (char *)malloc(strlen(text) + 1);
+                if (!p->text)
+                    die("out of memory");
+                strcpy(p->text, text);
+            } else if (sscanf(line + used, "%lf", &p->value) != 1) {
+                die("bad line: %s", line);
+            }
             c->nparams++;
         } else if (!strcmp(word, "output")) {
             if (c->nout == MAX_PORTS || sscanf(line, "%*s %u %159s", &c->out_vr[c->nout], c->out_col[c->nout]) != 2)
@@ -187,6 +204,7 @@ static void load(component_t *c)
     c->set_real = (fmi2SetRealTYPE *)sym(c, "fmi2SetReal");
     c->set_integer = (fmi2SetIntegerTYPE *)sym(c, "fmi2SetInteger");
     c->set_boolean = (fmi2SetBooleanTYPE *)sym(c, "fmi2SetBoolean");
+    c->set_string = (fmi2SetStringTYPE *)sym(c, "fmi2SetString");
     c->get_real = (fmi2GetRealTYPE *)sym(c, "fmi2GetReal");
     c->do_step = (fmi2DoStepTYPE *)sym(c, "fmi2DoStep");
 }
@@ -265,6 +283,9 @@ int main(int argc, char **argv)
             } else if (p->type == 'I') {
                 fmi2Integer v = (fmi2Integer)p->value;
                 check(c, c->set_integer(c->c, &p->vr, 1, &v), "fmi2SetInteger", 0);
+            } else if (p->type == 'S') {
+                fmi2String v = p->text;
+                check(c, c->set_string(c->c, &p->vr, 1, &v), "fmi2SetString", 0);
             } else {
                 fmi2Boolean v = p->value != 0.0;
                 check(c, c->set_boolean(c->c, &p->vr, 1, &v), "fmi2SetBoolean", 0);
