@@ -69,6 +69,10 @@ def largest_difference(r, ours, degrees: set, shift: int = 0, inputs: set = froz
     return worst, where
 
 
+def _slug(text: str) -> str:
+    return "".join(ch if ch.isalnum() else "-" for ch in text)
+
+
 class _ColumnResult:
     """The C host's columns (time first) with the ``Result`` reading largest_difference needs."""
 
@@ -124,7 +128,7 @@ def main() -> None:
                                                        for c in ssp.read_system(packed[s]).components.values()):
                     continue
                 try:
-                    cols = ct.run_system(host, REPO / "systems" / s, dirs, tmp / key.replace(", ", "-") / s,
+                    cols = ct.run_system(host, REPO / "systems" / s, dirs, tmp / _slug(key) / s,
                                          base_env=NO_PYTHON)[0]
                     runs[key][s] = _ColumnResult(cols)
                 except (RuntimeError, ValueError, OSError) as e:
@@ -162,7 +166,7 @@ def main() -> None:
                                 fmu_dirs=[nat])
             times["ours, native"].append((r.meta["wall_time"], time.perf_counter() - t0))
             for key, dirs in (("C host", [build]), ("C host, native", [nat, build])):
-                _, _, loop, wall = ct.run_system(host, REPO / "systems" / "pool", dirs, tmp / "timing" / key,
+                _, _, loop, wall = ct.run_system(host, REPO / "systems" / "pool", dirs, tmp / "timing" / _slug(key),
                                                  base_env=NO_PYTHON)
                 times[key].append((loop, wall))
 
@@ -177,7 +181,7 @@ def main() -> None:
         for engine in engines:
             r = runs[engine].get(s)
             if r is None:
-                cells.append("n/a (not only the four native models)" if engine == "C host, native" and cc
+                cells.append("n/a (a component without a C port)" if engine == "C host, native" and cc
                              else "not run")
             elif isinstance(r, str):
                 cells.append(f"failed: {r.splitlines()[0][:60]}")

@@ -63,6 +63,9 @@ def write_plan(system_path, search_dirs, plan: Path, unzip_root: Path, *, seed: 
             raise ValueError(f"{name}: the C host runs FMI 2.0 FMUs, {fmu} is {md.fmiVersion}")
         mi = md.coSimulation.modelIdentifier
         lib = Path(unzip) / "binaries" / "linux64" / f"{mi}.so"
+        if any(ch.isspace() for ch in str(lib)):
+            raise ValueError(f"{lib}: the C host's plan is split at white space; extract the FMUs to a folder "
+                             f"without any (unzip_root {unzip_root})")
         vars_ = {v.name: v for v in md.modelVariables}
         variables[name] = vars_
         block = [f"component {name} {lib} {Path(unzip, 'resources').as_uri()} {md.guid}"]
