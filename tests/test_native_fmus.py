@@ -12,8 +12,13 @@
 * Initialization Mode: outputs read after the parameters are set equal those after
   exitInitializationMode. Out-of-range parameters end exitInitializationMode with Error and a
   logged reason (also with logging off), and every later doStep is refused with the reason.
+* The communication step as the Python FMUs take it (``sample_period``): the Vehicle at odd steps
+  (the remainder carried) bit for bit the Python FMU; the Sonar, Navigator and Smoother at their
+  period (also set to 0.045 s, and within 1 ns of it) bit for bit, any other step refused with
+  the Python FMU's reason and fmi2Error / fmi3Error, logged with logging off too.
 * A NaN input holds the navigator's estimate with a warning, as the Python FMU does; an infinite
-  heading fails the step as the Python core's ValueError does; FMU state get/set/serialize.
+  heading fails the step as the Python core's ValueError does; FMU state get/set/serialize, the
+  Vehicle's tick state included.
 """
 
 import re

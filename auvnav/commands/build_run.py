@@ -49,9 +49,11 @@ def _build_native(args, version, out, folders) -> int:
     return 0
 
 
-def print_summary(result, file=sys.stdout) -> dict:
+def print_summary(result, file=None) -> dict:
     """Print the figures of merit of a navigation run (:func:`auvnav.metrics.run_summary`; nothing
-    for other runs) and the timings; returns the figures."""
+    for other runs) and the timings to ``file`` (default: sys.stdout as it is at the call, so a
+    caller that redirects it, a test's capture, gets the text); returns the figures."""
+    file = file if file is not None else sys.stdout
     from ..metrics import run_summary
 
     t = result["time"]
