@@ -20,10 +20,12 @@ def cmd_build(args) -> int:
     version = int(getattr(args, "fmi_version", 2) or 2)
     out = fmu_dir(Path(args.out), version)
     build_tool(version)         # a missing extra is named before the folder is made or locked
+    folders = sorted(d for d in SYSTEMS_DIR.iterdir() if (d / "SystemStructure.ssd").exists())
+    if getattr(args, "native", False):
+        return _build_native(args, version, out, folders)
     with build_lock(out):       # FMUs and .ssp archives: one `auvnav build` at a time per folder
         for name, path in sorted(build_fmus(out, fmi_version=version).items()):
             print(f"built {path}")
-        folders = sorted(d for d in SYSTEMS_DIR.iterdir() if (d / "SystemStructure.ssd").exists())
         for folder in folders:
             print(f"packed {ssp.pack_system(folder, [out], out / f'{folder.name}.ssp')}")
     if getattr(args, "container", False):
@@ -33,6 +35,22 @@ def cmd_build(args) -> int:
             raise UsageError("--container packs FMI 2 FMUs (the container itself is FMI 3); drop --fmi-version 3")
         for folder in folders:
             print(f"container {build_container(folder, out / f'{folder.name}_container.fmu', build_dir=out, ensure=False)}")
+    return 0
+
+
+def _build_native(args, version, out, folders) -> int:
+    """--native: the C FMUs into OUT/native (FMI 3: OUT/fmi3/native), every system packed there with
+    them (the other components' Python FMUs from OUT)."""
+    from ..cosim import ssp
+    from ..cosim.native import build_native_fmus, native_dir
+
+    if getattr(args, "container", False):
+        raise UsageError("--container packs the Python FMUs; drop --native")
+    for name, path in sorted(build_native_fmus(Path(args.out), version).items()):
+        print(f"built {path}")
+    nat = native_dir(Path(args.out), version)
+    for folder in folders:
+        print(f"packed {ssp.pack_system(folder, [nat, out], nat / f'{folder.name}.ssp')}")
     return 0
 
 
@@ -78,19 +96,32 @@ def cmd_run(args) -> int:
     every = getattr(args, "output_interval", 1)
     if every < 1:
         raise UsageError(f"--output-interval must be a whole number of steps >= 1, got {every}")
+    native = getattr(args, "native", False)
+    if native and path.suffix == ".ssp":
+        raise UsageError(f"{path}: --native takes the FMUs of a system folder; a packed .ssp runs the FMUs "
+                         f"inside it (pack one with native FMUs: auvnav build --native)")
     # SIGINT/SIGTERM stop the run at its next step; the --out folder is made, checked and locked
     # before anything is built or run
     with StopSignals() as signals, output_lock(out):
+        fmu_dirs = []
         if path.suffix != ".ssp":
             ensure_fmus(fmu_dir(build_dir, version), fmi_version=version)
+            names_native = any("/native/" in f"/{c.source}" for c in system.components.values())
+            if native or names_native:
+                from ..cosim.native import ensure_native_fmus, native_dir
+
+                ensure_native_fmus(build_dir, version)
+                if native:
+                    fmu_dirs = [native_dir(build_dir, version)]
         print(f"running {system.name} ({path}) with {args.algorithm}"
-              + (f", seed {args.seed}" if args.seed is not None else ""), flush=True)
+              + (f", seed {args.seed}" if args.seed is not None else "")
+              + (", native FMUs where there are" if fmu_dirs else ""), flush=True)
         try:
             result = simulate_system(system, build_dir=build_dir, algorithm=args.algorithm, stop_time=args.stop_time,
                                      step_size=args.step_size, parameters=overrides, seed=args.seed,
                                      fmi_version=version, out_dir=out, output_interval=every,
                                      record=getattr(args, "record", None) or (), signals=signals,
-                                     progress=getattr(args, "progress", None))
+                                     progress=getattr(args, "progress", None), fmu_dirs=fmu_dirs)
         except CosimError as e:
             r = e.result
             kept = f"\n(results up to t = {r.time[-1]:g} s kept in {out / RESULTS_CSV})" if r is not None and len(r) \
@@ -125,6 +156,9 @@ def register(sub) -> None:
                    help="FMI 2.0 (pythonfmu, into OUT/) or FMI 3.0 (pythonfmu3, into OUT/fmi3/); default 2")
     b.add_argument("--container", action="store_true",
                    help="also pack each system into one container FMU, OUT/<system>_container.fmu (fmpy container)")
+    b.add_argument("--native", action="store_true",
+                   help="build the C FMUs (no Python at run time) into OUT/native/ (FMI 3: OUT/fmi3/native/) with cc, "
+                        "and pack every system there with them")
     b.set_defaults(func=cmd_build)
 
     r = sub.add_parser("run", help="co-simulate a system, write results.csv and plots")
@@ -139,6 +173,9 @@ def register(sub) -> None:
     r.add_argument("--build-dir", default=str(DEFAULT_BUILD_DIR), help="where the FMUs are built (default: build/)")
     r.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
                    help="run a system folder with the FMI 3.0 FMUs of BUILD_DIR/fmi3/ (built as needed); default 2")
+    r.add_argument("--native", action="store_true",
+                   help="take the Vehicle, Sonar, Navigator and Smoother from the native (C) FMUs of BUILD_DIR/native/ "
+                        "(built as needed with cc); the other components stay Python")
     r.add_argument("--no-plots", action="store_true", help="write results.csv only")
     r.add_argument("--output-interval", type=int, default=1, metavar="K",
                    help="record every K-th step (the step stays the system's; default 1: every step)")

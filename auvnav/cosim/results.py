@@ -149,23 +149,53 @@ class ResultRows:
     """The master's record sink that keeps every record in memory; :meth:`close` makes the Result.
 
     ``append((t, values, values, ...))`` takes one communication point (the sequences are kept,
-    not copied: the master makes fresh ones every step). A sink that streams to a file instead
-    offers the same ``append``, ``__len__`` and ``close(meta) -> Result``.
+    not copied: the master makes fresh ones every step). ``append_block(times, block)`` takes
+    many at once, as the C step loop hands them over: ``times`` of shape (n,) and ``block`` of
+    shape (n, len(names)), each row the values of one record flattened in the order of ``names``
+    (kept, not copied). The two may alternate; the records stay in the order they came. A sink
+    that streams to a file instead offers the same ``append``, ``append_block``, ``__len__`` and
+    ``close(meta) -> Result``.
     """
 
     def __init__(self, names: list[str]):
         self.names = list(names)
         self.records: list[tuple] = []
         self.append = self.records.append    # the step loop's call: a bound list.append, no Python frame
+        self._blocks: list[tuple[np.ndarray, np.ndarray]] = []   # earlier records and blocks, in order
+        self._n_blocks = 0
+
+    def append_block(self, times, block) -> None:
+        times, block = np.asarray(times, dtype=float), np.asarray(block, dtype=float)
+        if block.ndim != 2 or block.shape != (len(times), len(self.names)):
+            raise ValueError(f"a block of {len(times)} records needs the shape ({len(times)}, {len(self.names)}), "
+                             f"got {block.shape}")
+        self._flush()
+        self._blocks.append((times, block))
+        self._n_blocks += len(times)
+
+    def _flush(self) -> None:
+        """The records appended one by one so far become a block (the same list keeps taking
+        ``append``)."""
+        if self.records:
+            r = Result.from_records(self.records, self.names, {})
+            self._blocks.append((r.time, np.column_stack([r.columns[n] for n in self.names])
+                                 if self.names else np.empty((len(r), 0))))
+            self._n_blocks += len(r)
+            self.records.clear()
 
     def __len__(self) -> int:
-        return len(self.records)
+        return self._n_blocks + len(self.records)
 
     def close(self, meta: dict) -> Result:
-        return Result.from_records(self.records, self.names, meta)
+        if not self._blocks:
+            return Result.from_records(self.records, self.names, meta)
+        self._flush()
+        time = np.concatenate([t for t, _ in self._blocks])
+        data = np.vstack([b for _, b in self._blocks])
+        return Result(time, {name: data[:, i] for i, name in enumerate(self.names)}, dict(meta))
 
 
-#: the connectors the figures of merit compare (the truth, the estimate, the smoothed estimate)
+
 def _flat(record) -> list:
     """One record ``(t, values, values, ...)`` as one flat list of floats."""
     row = [record[0]]
@@ -249,13 +279,34 @@ class ResultStream:
             shutil.copyfile(self.out / self._SIDES[side], tmp)
         os.replace(tmp, self.csv)
 
+    def append_block(self, times, block) -> None:
+        """Records as arrays: ``times`` (n) and ``block`` (n, names), one row per record with the
+        values flattened as :meth:`append`'s records are (the master's C step loop hands its
+        chunks this way). Published at once, in pieces of ``block`` records."""
+        times, block = np.asarray(times, dtype=float), np.asarray(block, dtype=float)
+        if block.ndim != 2 or block.shape != (len(times), len(self.names)):
+            raise ValueError(f"a block of {len(times)} records needs the shape ({len(times)}, {len(self.names)}), "
+                             f"got {block.shape}")
+        self._publish()
+        data = np.column_stack([times, block])
+        for i in range(0, len(data), self.block):
+            self._publish_array(data[i:i + self.block])
+
     def _publish(self) -> None:
         if not self._started or not self.records:
             return
         rows = [_flat(r) for r in self.records]
+        self._publish_array(np.array(rows, dtype=float).reshape(len(rows), len(self.names) + 1), rows)
+        self.records.clear()          # the same list: the master may hold its bound append
+
+    def _publish_array(self, block: np.ndarray, rows: list | None = None) -> None:
+        """Write the rows (time, values...) to the csv and publish it; ``rows`` the same as
+        lists of floats if the caller has them (repr of a Python float: full precision)."""
+        if not self._started or not len(block):
+            return
+        rows = block.tolist() if rows is None else rows
         text = "".join(",".join(map(repr, row)) + "\n" for row in rows)
         if self.keep:
-            block = np.array(rows, dtype=float).reshape(len(rows), len(self.names) + 1)
             if len(self.keep) <= len(self.names):
                 block = block[:, self.keep]
             end = self._n + len(rows)
@@ -273,7 +324,6 @@ class ResultStream:
         self._lag = text
         self._side ^= 1
         self._n += len(rows)
-        self.records.clear()          # the same list: the master may hold its bound append
 
     def close(self, meta: dict) -> Result:
         if not self._started:
