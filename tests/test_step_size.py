@@ -169,7 +169,7 @@ def test_a_native_system_run_at_another_step_is_refused_with_the_reason(native_f
         simulate_system(REPO / "systems" / "pool", build_dir=native_fmu_dir.parent, fmu_dirs=[native_fmu_dir],
                         step_size=0.045, stop_time=1.0, echo_log=False)
     msg = str(info.value)
-    assert msg.startswith("sonar: fmi2DoStep failed at t = 0.0000 s (step 1 of 22): sonar: doStep at t=0 with "
+    assert msg.startswith("sonar: fmi2DoStep failed at t = 0.0000 s (step 1 of 22): doStep at t=0 with "
                           "communication step 0.045 s refused: Sonar takes one sample every sample_period = 0.0225 s")
     assert info.value.result.meta["step_loop"] == "c"
     r = simulate_system(REPO / "systems" / "pool", build_dir=native_fmu_dir.parent, fmu_dirs=[native_fmu_dir],
