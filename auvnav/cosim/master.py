@@ -349,15 +349,7 @@ class Simulation:
         stage, c = "instantiate", None
         try:
             for c in comps:
-                md = c.model_description
-                cls = FMU3Slave if c.fmi3 else FMU2Slave
-                c.slave = cls(guid=md.guid, unzipDirectory=c.unzip_dir,
-                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName=c.name)
-                c.slave._auvnav_generation_tool = md.generationTool
-                if c.fmi3:
-                    c.slave.instantiate(loggingOn=True, logMessage=self.logger.fmi3(c.name))
-                else:
-                    c.slave.instantiate(callbacks=callbacks, loggingOn=True)
+                self._instantiate(c, callbacks)
             for ci, c in enumerate(comps):
                 s = c.slave
                 if c.fmi3:
@@ -454,17 +446,34 @@ class Simulation:
             print("\r" + " " * 60 + "\r", end="", file=sys.stderr)
         return wall
 
+    def _instantiate(self, c: _Component, callbacks) -> None:
+        """Load the FMU's library and instantiate the component (``c.slave``). A host that runs
+        the same system many times (:mod:`auvnav.cosim.workers`) overrides this and
+        :meth:`_release` to keep the loaded instance and reset it instead."""
+        md = c.model_description
+        cls = FMU3Slave if c.fmi3 else FMU2Slave
+        c.slave = cls(guid=md.guid, unzipDirectory=c.unzip_dir,
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName=c.name)
+        c.slave._auvnav_generation_tool = md.generationTool
+        if c.fmi3:
+            c.slave.instantiate(loggingOn=True, logMessage=self.logger.fmi3(c.name))
+        else:
+            c.slave.instantiate(callbacks=callbacks, loggingOn=True)
+
+    def _release(self, c: _Component, terminate: bool) -> None:
+        """End a component's instance after a run (terminate if it completed) and free it."""
+        try:
+            if terminate:
+                c.slave.terminate()
+            c.slave.freeInstance()
+        except Exception:
+            pass
+        c.slave = None
+
     def _free(self, terminate: bool = False) -> None:
         for c in self.components:
-            if c.slave is None:
-                continue
-            try:
-                if terminate:
-                    c.slave.terminate()
-                c.slave.freeInstance()
-            except Exception:
-                pass
-            c.slave = None
+            if c.slave is not None:
+                self._release(c, terminate)
 
     def close(self) -> None:
         self._free()

@@ -9,7 +9,9 @@ Workers are separate processes (a ``distributed.LocalCluster`` with ``processes=
 thread per worker, or an existing cluster given by its scheduler address): each loads the FMUs
 itself, so the pythonfmu module cache of one process never sees two builds, and the GIL that
 pythonfmu takes on every FMI call is never shared. The FMUs are built once, before the sweep, into
-the build folder (every worker must see that folder: on a remote cluster, a shared file system).
+the build folder; the client packs the system with them into one .ssp and ships its bytes to every
+worker, which extracts and loads it once and reuses the loaded FMUs for all its runs
+(:mod:`auvnav.cosim.workers`): a worker needs ``pip install auvnav``, no checkout, no shared folder.
 
 Outputs (in ``out_dir``):
 
@@ -97,18 +99,21 @@ def _one_line(text: str, limit: int = 500) -> str:
 
 # --------------------------------------------------------------------------- one run
 def run_one(system: str, build_dir: str | None, parameters: dict, seed: int,
-            stop_time: float | None = None, combination: int = 0) -> dict:
-    """One run, as a sweep task does it in its worker: ``simulate_system`` and the figures of
-    merit. Never raises for a failing run: the row has status ``failed`` and the message."""
+            stop_time: float | None = None, combination: int = 0, runner=None) -> dict:
+    """One run, as a sweep task does it in its worker: ``simulate_system`` (or ``runner``, which
+    takes the same arguments: a worker's loaded copy, :mod:`auvnav.cosim.workers`) and the figures
+    of merit. Never raises for a failing run: the row has status ``failed`` and the message."""
     from ..metrics import summary
     from .master import simulate_system
+
+    simulate = runner or simulate_system
 
     row = {"combination": combination, **parameters, "seed": int(seed)}
     t0 = time.perf_counter()
     c0 = time.thread_time()
     try:
-        result = simulate_system(system, build_dir=build_dir, seed=int(seed), parameters=dict(parameters),
-                                 stop_time=stop_time, echo_log=False)
+        result = simulate(system, build_dir=build_dir, seed=int(seed), parameters=dict(parameters),
+                          stop_time=stop_time, echo_log=False)
         missing = [c for c in ("vehicle.x", "vehicle.y", "navigator.x", "navigator.y") if c not in result]
         if missing:
             raise ValueError(f"the system records no {', '.join(missing)}: nothing to measure the error on")
@@ -291,7 +296,7 @@ class _Progress:
 
 def _warm_up() -> int:
     """Import what a task needs (fmpy, numpy, the master) in a worker; its pid."""
-    from . import master  # noqa: F401
+    from . import master, workers  # noqa: F401
     from .. import metrics  # noqa: F401
     return os.getpid()
 
@@ -312,13 +317,17 @@ def _start_cluster(workers: int):
 def run_sweep(system, *, seeds: Iterable[int], grid: Mapping[str, Sequence] | None = None,
               workers: int | None = None, scheduler: str | None = None, out_dir="out/sweep",
               build_dir="build", stop_time: float | None = None, progress: bool | None = None,
-              on_row: Callable[[dict], None] | None = None) -> Sweep:
+              on_row: Callable[[dict], None] | None = None,
+              on_submitted: Callable[[], None] | None = None) -> Sweep:
     """Run every combination of ``grid`` x every seed on Dask and write runs.csv / summary.csv.
 
     ``workers``: size of the LocalCluster started for the sweep (default: the number of CPUs);
     ``scheduler``: address of an existing cluster instead ("tcp://host:8786"). ``system`` is a
-    folder, .ssd or .ssp (passed to the workers as an absolute path), ``build_dir`` where the
-    FMUs are (build them first: :func:`auvnav.cosim.build.ensure_fmus`). ``progress``: a progress
+    folder, .ssd or .ssp, ``build_dir`` where the FMUs are (build them first:
+    :func:`auvnav.cosim.build.ensure_fmus`); the client packs both into one .ssp in memory and
+    sends it to every worker once, which loads it once and reuses its FMUs across its runs
+    (:mod:`auvnav.cosim.workers`): the workers need no checkout and no shared folder, and
+    ``on_submitted`` (called once every run is submitted) may delete the build folder. ``progress``: a progress
     bar on stderr (default on; see :class:`_Progress`). On KeyboardInterrupt the
     rows finished so far stay in runs.csv, summary.csv is written from them, and the returned
     :class:`Sweep` has ``interrupted`` set. ``on_row`` is called with each row as it completes.
@@ -341,6 +350,13 @@ def run_sweep(system, *, seeds: Iterable[int], grid: Mapping[str, Sequence] | No
     runs_csv, summary_csv = out / "runs.csv", out / "summary.csv"
     writer = _RowWriter(runs_csv, columns)
     tasks = [(ci, combo, seed) for ci, combo in enumerate(combos) for seed in seeds]
+    from .master import CosimError
+    from .workers import run_shipped, ship
+    try:
+        shipped = ship(system, build)
+    except CosimError as e:
+        writer.close()
+        raise SweepError(str(e)) from None
 
     t_start = time.perf_counter()
     cluster = None
@@ -369,9 +385,12 @@ def run_sweep(system, *, seeds: Iterable[int], grid: Mapping[str, Sequence] | No
     t0 = time.perf_counter()
     futures = []
     try:
-        futures = [client.submit(run_one, system, build, combo, seed, stop_time, ci, pure=False,
+        ref = client.scatter(shipped, broadcast=True, hash=False)   # the .ssp once per worker
+        futures = [client.submit(run_shipped, ref, combo, seed, stop_time, ci, pure=False,
                                  key=f"auvnav-run-{ci}-{seed}-{os.getpid()}-{time.time_ns()}")
                    for ci, combo, seed in tasks]
+        if on_submitted is not None:
+            on_submitted()
         for fut in as_completed(futures):
             try:
                 row = fut.result()

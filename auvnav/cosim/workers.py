@@ -1,0 +1,266 @@
+"""Sweep workers that need no checkout and no shared file system, and load each FMU once.
+
+The client packs the system and its FMUs into one .ssp archive in memory (:func:`ship`: the
+bytes, their SHA-256 and, for a system without a vehicle that has a ``truth.csv`` beside its SSD
+such as pool-data, the recorded truth track) and hands it to Dask once per worker
+(``client.scatter(shipped, broadcast=True)``); every task then carries only the small reference.
+A worker needs ``pip install auvnav`` (or the exported requirements.txt) and nothing else.
+
+In each worker process (:func:`run_shipped`, called by a task):
+
+* the first task of a system writes the archive to a folder of the worker's temporary directory,
+  reads it and extracts and loads its FMUs once (:class:`ReusedSimulation`, cached by the
+  archive's digest; at most :data:`CACHE_SIZE` systems per worker, the oldest closed first);
+* every later run of that system reuses the loaded instances: after a completed run each instance
+  is terminated and kept, and the next run starts with ``fmi2Reset`` (FMI 3: ``fmi3Reset``), then
+  the usual setupExperiment, enterInitializationMode, parameters, exitInitializationMode. For
+  pythonfmu, ``fmi2Reset`` builds a fresh Python object of the slave class (the class the
+  instance was created with; ``PySlaveInstance::Reset`` calls ``initialize``), so a reused
+  instance starts from the same state as a new one: every variable at its start value and no
+  core object. A run that fails frees its instances; the next run instantiates anew.
+  ``tests/test_workers.py`` checks that runs on a reused instance, after runs with other
+  parameters and seeds, equal those of a fresh process bit for bit.
+* Instantiating again instead (what :func:`auvnav.cosim.master.simulate_system` does) would also
+  give the same numbers, but each fmi2Instantiate of a pythonfmu FMU inserts its resources folder
+  into ``sys.path`` again: 4 entries a run, 4000 after 1000 pool runs, and every import that
+  misses the module cache walks them all.
+
+A worker refuses a second, different build of an FMU it has already loaded (same model
+identifier, other GUID): pythonfmu's slave modules are cached by name in ``sys.modules``, so the
+new build would silently run the old build's code (the row is ``failed`` with the message; restart
+the workers, ``client.restart()``, to run the new build).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import os
+import shutil
+import tempfile
+import weakref
+import zipfile
+from collections import OrderedDict
+from dataclasses import dataclass
+from pathlib import Path
+
+from . import ssp
+from .master import CosimError, Simulation
+
+__all__ = ["ShippedSystem", "ship", "run_shipped", "ReusedSimulation", "loaded_systems", "CACHE_SIZE",
+           "TRUTH_FILE"]
+
+#: systems kept loaded per worker process
+CACHE_SIZE = 4
+#: the recorded truth track of a system without a vehicle (columns time, x, y[, theta])
+TRUTH_FILE = "truth.csv"
+
+
+@dataclass(frozen=True)
+class ShippedSystem:
+    """A system as the client sends it to the workers: the .ssp archive with its FMUs."""
+
+    name: str
+    data: bytes                       # the .ssp archive
+    digest: str                       # SHA-256 of data
+    truth: tuple | None = None        # (time, x, y) of a recorded truth track, or None
+
+    @property
+    def size(self) -> int:
+        return len(self.data)
+
+
+def ship(system, build_dir=None) -> ShippedSystem:
+    """Pack a system (folder, .ssd or .ssp) and the FMUs of its components (found next to the SSD
+    or in ``build_dir``) into a :class:`ShippedSystem`. Raises :class:`CosimError` naming what
+    is missing."""
+    path = Path(system)
+    try:
+        if path.is_file() and path.suffix.lower() != ".ssd":
+            data = path.read_bytes()
+            name = ssp.read_system(path).name
+            folder = None
+        else:
+            folder = path if path.is_dir() else path.parent
+            name = ssp.read_system(folder).name
+            with tempfile.TemporaryDirectory(prefix="auvnav-ship-") as tmp:
+                out = ssp.pack_system(folder, [build_dir] if build_dir else [], Path(tmp) / f"{name}.ssp")
+                data = out.read_bytes()
+    except ssp.SspError as e:
+        raise CosimError(str(e)) from None
+    truth = None
+    if folder is not None and (folder / TRUTH_FILE).is_file():
+        truth = _read_truth(folder / TRUTH_FILE)
+    elif folder is None:
+        with zipfile.ZipFile(io.BytesIO(data)) as zf:
+            if TRUTH_FILE in zf.namelist():
+                with tempfile.TemporaryDirectory(prefix="auvnav-ship-") as tmp:
+                    zf.extract(TRUTH_FILE, tmp)
+                    truth = _read_truth(Path(tmp) / TRUTH_FILE)
+    return ShippedSystem(name, data, hashlib.sha256(data).hexdigest(), truth)
+
+
+def _read_truth(path: Path) -> tuple:
+    from ..columns import read_columns
+
+    cols = read_columns(path)
+    missing = [c for c in ("time", "x", "y") if c not in cols]
+    if missing:
+        raise CosimError(f"{path}: truth track without column(s) {', '.join(missing)}")
+    return tuple(tuple(float(v) for v in cols[c]) for c in ("time", "x", "y"))
+
+
+# --------------------------------------------------------------------------- reuse
+class ReusedSimulation(Simulation):
+    """A :class:`~auvnav.cosim.master.Simulation` whose FMU instances outlive a run: a completed
+    run terminates them and keeps them, the next run resets them (``fmi2Reset``) instead of
+    loading and instantiating again. :meth:`dispose` frees them for good."""
+
+    def __init__(self, system: ssp.System, **kw):
+        super().__init__(system, **kw)
+        self._kept: dict[str, object] = {}
+        self.runs = 0
+        self.resets = 0
+
+    def _instantiate(self, c, callbacks) -> None:
+        kept = self._kept.pop(c.name, None)
+        if kept is None:
+            super()._instantiate(c, callbacks)
+            return
+        try:
+            kept.reset()                        # fmpy raises on a status worse than fmi2Warning
+        except Exception:  # noqa: BLE001 - an instance that cannot reset is replaced
+            _free_quietly(kept)
+            super()._instantiate(c, callbacks)
+            return
+        c.slave = kept
+        self.resets += 1
+
+    def _release(self, c, terminate: bool) -> None:
+        if not terminate:                       # a run that failed: free, instantiate anew next time
+            super()._release(c, terminate)
+            return
+        try:
+            c.slave.terminate()
+            self._kept[c.name] = c.slave
+        except Exception:  # noqa: BLE001 - an instance that cannot terminate is not kept
+            _free_quietly(c.slave)
+        c.slave = None
+
+    def run(self, **kw):
+        self.logger.by_instance.clear()         # messages of this run only
+        self.runs += 1
+        return super().run(**kw)
+
+    def dispose(self) -> None:
+        for slave in self._kept.values():
+            _free_quietly(slave)
+        self._kept.clear()
+        self.close()
+
+
+def _free_quietly(slave) -> None:
+    try:
+        slave.freeInstance()
+    except Exception:  # noqa: BLE001
+        pass
+
+
+@dataclass
+class _Loaded:
+    folder: Path
+    system: ssp.System
+    sim: ReusedSimulation
+    truth: tuple | None
+
+
+#: digest -> _Loaded, in the worker process; oldest first
+_CACHE: "OrderedDict[str, _Loaded]" = OrderedDict()
+#: model identifier -> GUID of every FMU loaded in this process
+_GUIDS: dict[str, str] = {}
+
+
+def _close(loaded: _Loaded) -> None:
+    loaded.sim.dispose()
+    shutil.rmtree(loaded.folder, ignore_errors=True)
+
+
+def _load(shipped: ShippedSystem) -> _Loaded:
+    loaded = _CACHE.get(shipped.digest)
+    if loaded is not None:
+        _CACHE.move_to_end(shipped.digest)
+        return loaded
+    folder = Path(tempfile.mkdtemp(prefix=f"auvnav-worker-{shipped.name}-"))
+    try:
+        archive = folder / f"{shipped.name}.ssp"
+        archive.write_bytes(shipped.data)
+        system = ssp.read_system(archive)
+        sim = ReusedSimulation(system, build_dir=None, echo_log=False)
+        sim.load()
+    except ssp.SspError as e:
+        shutil.rmtree(folder, ignore_errors=True)
+        raise CosimError(str(e)) from None
+    except BaseException:
+        shutil.rmtree(folder, ignore_errors=True)
+        raise
+    for c in sim.components:
+        ident = c.model_description.coSimulation.modelIdentifier
+        guid = c.model_description.guid
+        known = _GUIDS.setdefault(ident, guid)
+        if known != guid:
+            sim.dispose()
+            shutil.rmtree(folder, ignore_errors=True)
+            raise CosimError(f"component '{c.name}': this worker (pid {os.getpid()}) has already loaded another "
+                             f"build of {ident}.fmu (GUID {known}, now {guid}); a process runs one build of "
+                             "an FMU (pythonfmu caches slave modules by name): restart the workers "
+                             "(client.restart()) to run the new build")
+    loaded = _Loaded(folder, system, sim, shipped.truth)
+    weakref.finalize(loaded, shutil.rmtree, str(folder), True)
+    _CACHE[shipped.digest] = loaded
+    while len(_CACHE) > CACHE_SIZE:
+        _close(_CACHE.popitem(last=False)[1])
+    return loaded
+
+
+def loaded_systems() -> list[dict]:
+    """What this process has loaded: per system its name, digest, runs and instance resets."""
+    return [{"name": v.system.name, "digest": k, "runs": v.sim.runs, "resets": v.sim.resets,
+             "folder": str(v.folder)} for k, v in _CACHE.items()]
+
+
+_RUN_KEYWORDS = ("start_time", "stop_time", "step_size", "algorithm", "parameters", "seed", "progress")
+_IGNORED = ("build_dir", "echo_log", "fmi_version")
+
+
+def _runner(shipped: ShippedSystem):
+    """A stand-in for :func:`auvnav.cosim.master.simulate_system` that runs the worker's loaded
+    copy of ``shipped`` (its ``system`` and ``build_dir`` arguments are not used)."""
+
+    def simulate(_system=None, **kw):
+        loaded = _load(shipped)
+        run_kw = {k: v for k, v in kw.items() if k not in _IGNORED}
+        result = loaded.sim.run(**run_kw)
+        if loaded.truth is not None and "vehicle.x" not in result:
+            _add_truth(result, loaded.truth)
+        return result
+
+    return simulate
+
+
+def _add_truth(result, truth) -> None:
+    """A recorded truth track as the result's ``vehicle.x``/``vehicle.y`` (interpolated at the
+    communication points), so the figures of merit compare the estimate with it."""
+    import numpy as np
+
+    t, x, y = (np.asarray(v, dtype=float) for v in truth)
+    result.columns["vehicle.x"] = np.interp(result.time, t, x)
+    result.columns["vehicle.y"] = np.interp(result.time, t, y)
+
+
+def run_shipped(shipped: ShippedSystem, parameters: dict, seed: int, stop_time: float | None = None,
+                combination: int = 0) -> dict:
+    """One sweep run in a worker on its loaded copy of ``shipped``: the row of
+    :func:`auvnav.cosim.sweep.run_one` (its wall time includes loading the system on the first run)."""
+    from .sweep import run_one
+
+    return run_one(shipped.name, None, parameters, seed, stop_time, combination, runner=_runner(shipped))

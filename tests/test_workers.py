@@ -1,0 +1,196 @@
+"""Sweep workers that load a shipped system once and reuse its FMUs (auvnav/cosim/workers.py):
+a reused instance against a fresh process bit for bit, a second build refused, and a sweep on a
+real ``dask scheduler`` / ``dask worker`` cluster that needs no checkout and no build folder."""
+
+import io
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+import time
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from auvnav.cli import main as cli_main
+from auvnav.columns import read_columns
+from auvnav.cosim import workers
+from auvnav.cosim.master import simulate_system
+from auvnav.cosim.paths import SYSTEMS_DIR
+from auvnav.cosim.sweep import read_runs, run_sweep
+from auvnav.metrics import summary
+
+POOL = SYSTEMS_DIR / "pool"
+
+
+def _fresh_process_run(fmu_dir, out, *args):
+    """``auvnav run pool`` in a new interpreter: the reference of a never-reused instance."""
+    p = subprocess.run([sys.executable, "-m", "auvnav", "run", "pool", "--build-dir", str(fmu_dir), "--out", str(out),
+                        "--no-plots", *args], capture_output=True, text=True, timeout=300, cwd=out.parent)
+    assert p.returncode == 0, p.stderr
+    return read_columns(out / "results.csv")
+
+
+def test_reused_instances_equal_a_fresh_process_bit_for_bit(fmu_dir, tmp_path):
+    shipped = workers.ship(POOL, fmu_dir)
+    loaded = workers._load(shipped)
+    sim = loaded.sim
+    # other parameters, another seed and reverberation first: state a reset must not carry over
+    sim.run(seed=7, parameters={"navigator.mu": 2.0, "navigator.lambda": 500.0, "sonar.p_false_in": 0.2},
+            stop_time=30.0)
+    reused = sim.run(seed=2)
+    reused_short = sim.run(seed=3, stop_time=9.0)
+    assert sim.resets == 2 * len(sim.components)            # the instances were reset, not re-created
+    assert workers._load(shipped) is loaded                  # cached by digest
+    for result, args in ((reused, ("--seed", "2")), (reused_short, ("--seed", "3", "--stop-time", "9"))):
+        fresh = _fresh_process_run(fmu_dir, tmp_path / f"fresh{args[1]}", *args)
+        assert set(fresh) == {"time", *result.columns}
+        assert np.array_equal(fresh["time"], result.time)
+        for name, values in result.columns.items():
+            assert np.array_equal(fresh[name], values), name
+
+
+def test_a_shipped_row_equals_a_direct_run(fmu_dir):
+    shipped = workers.ship(POOL, fmu_dir)
+    rows = [workers.run_shipped(shipped, {"navigator.mu": "2"}, seed, 20.0) for seed in (1, 2, 1)]
+    assert [r["status"] for r in rows] == ["ok"] * 3
+    r = simulate_system(POOL, build_dir=fmu_dir, seed=1, parameters={"navigator.mu": 2.0}, stop_time=20.0,
+                        echo_log=False)
+    d = summary(r.time, r["vehicle.x"], r["vehicle.y"], r["navigator.x"], r["navigator.y"])
+    for row in (rows[0], rows[2]):
+        assert row["rms_after_2_scans"] == d["rms_after_2_scans"] and row["final_error"] == d["final_error"]
+    assert rows[1]["rms_after_2_scans"] != rows[0]["rms_after_2_scans"]
+
+
+def test_a_failed_run_frees_its_instances_and_the_next_run_is_fresh(fmu_dir):
+    shipped = workers.ship(POOL, fmu_dir)
+    bad = workers.run_shipped(shipped, {"navigator.lambda": "0"}, 1, 5.0)
+    assert bad["status"] == "failed" and "lambda must be > 0" in bad["message"]
+    good = workers.run_shipped(shipped, {}, 1, 5.0)
+    r = simulate_system(POOL, build_dir=fmu_dir, seed=1, stop_time=5.0, echo_log=False)
+    assert good["status"] == "ok" and good["final_error"] == float(
+        np.hypot(r["navigator.x"][-1] - r["vehicle.x"][-1], r["navigator.y"][-1] - r["vehicle.y"][-1]))
+
+
+def test_a_second_build_of_a_loaded_fmu_is_refused(fmu_dir):
+    shipped = workers.ship(POOL, fmu_dir)
+    workers._load(shipped)
+    # the same archive with the Navigator's GUID changed: what a rebuilt Navigator.fmu looks like
+    src = zipfile.ZipFile(io.BytesIO(shipped.data))
+    out = io.BytesIO()
+    with zipfile.ZipFile(out, "w") as dst:
+        for info in src.infolist():
+            data = src.read(info)
+            if info.filename.endswith("Navigator.fmu"):
+                inner, fmu = zipfile.ZipFile(io.BytesIO(data)), io.BytesIO()
+                with zipfile.ZipFile(fmu, "w") as z:
+                    for i in inner.infolist():
+                        d = inner.read(i)
+                        if i.filename == "modelDescription.xml":
+                            text = d.decode()
+                            start = text.index('guid="') + 6
+                            d = (text[:start] + "{00000000-0000-0000-0000-000000000000}"
+                                 + text[text.index('"', start):]).encode()
+                        z.writestr(i, d)
+                data = fmu.getvalue()
+            dst.writestr(info, data)
+    other = workers.ShippedSystem("pool", out.getvalue(), "other-digest")
+    row = workers.run_shipped(other, {}, 1, 2.0)
+    assert row["status"] == "failed"
+    assert "already loaded another build of Navigator.fmu" in row["message"] and "restart the workers" in row["message"]
+
+
+def test_ship_names_a_missing_fmu(tmp_path):
+    with pytest.raises(workers.CosimError, match="FMU for source"):
+        workers.ship(POOL, tmp_path)
+
+
+def test_pool_data_is_measured_against_its_truth_track(fmu_dir):
+    shipped = workers.ship(SYSTEMS_DIR / "pool-data", fmu_dir)
+    assert shipped.truth is not None and len(shipped.truth[0]) > 1000
+    row = workers.run_shipped(shipped, {}, 1)
+    # systems/pool-data/README.md: track RMS error after 18 s 0.193 ft (log seed 1)
+    assert row["status"] == "ok" and round(row["rms_after_2_scans"], 3) == 0.193
+
+
+def _wait_for(path: Path, timeout: float = 60.0) -> dict:
+    t0 = time.time()
+    while time.time() - t0 < timeout:
+        if path.exists() and path.stat().st_size > 0:
+            try:
+                return json.loads(path.read_text())
+            except json.JSONDecodeError:
+                pass
+        time.sleep(0.2)
+    raise TimeoutError(f"{path} not written in {timeout} s")
+
+
+@pytest.mark.slow
+def test_sweep_on_a_dask_cluster_without_checkout_or_build_folder(fmu_dir, tmp_path):
+    """A real scheduler and two worker processes started in an empty folder with their own
+    TMPDIR; the client's build folder is deleted once the sweep is submitted."""
+    from distributed import Client
+
+    where = tmp_path / "cluster"          # no checkout, no systems/, no build/
+    private_tmp = tmp_path / "worker tmp"
+    where.mkdir()
+    private_tmp.mkdir()
+    build = tmp_path / "client-build"
+    shutil.copytree(fmu_dir, build)
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH",)}
+    env["TMPDIR"] = str(private_tmp)
+    dask = [sys.executable, "-m", "distributed.cli.dask_scheduler"]
+    sched_file = where / "scheduler.json"
+    procs = [subprocess.Popen([*dask, "--scheduler-file", str(sched_file), "--port", "0", "--no-dashboard",
+                               "--host", "127.0.0.1"], cwd=where, env=env,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        address = _wait_for(sched_file)["address"]
+        for i in (1, 2):
+            procs.append(subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address,
+                                           "--nthreads", "1", "--no-dashboard", "--name", f"w{i}",
+                                           "--local-directory", str(private_tmp)],
+                                          cwd=where, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        with Client(address, timeout="30s") as client:
+            client.wait_for_workers(2, timeout=60)
+            assert {os.path.realpath(d) for d in client.run(os.getcwd).values()} == {os.path.realpath(where)}
+            deleted = []
+            sweep = run_sweep(POOL, seeds=range(1, 7), scheduler=address, out_dir=tmp_path / "out", build_dir=build,
+                              stop_time=9.0, progress=False,
+                              on_submitted=lambda: (shutil.rmtree(build), deleted.append(True)))
+            loaded = client.run(workers.loaded_systems)
+        assert deleted and not build.exists()
+        assert sweep.n_failed == 0 and len(sweep.rows) == 6
+        rows = read_runs(tmp_path / "out" / "runs.csv")
+        assert len({r["worker"] for r in rows}) == 2                       # both workers ran tasks
+        for r in rows:
+            ref = simulate_system(POOL, build_dir=fmu_dir, seed=r["seed"], stop_time=9.0, echo_log=False)
+            d = summary(ref.time, ref["vehicle.x"], ref["vehicle.y"], ref["navigator.x"], ref["navigator.y"])
+            assert r["rms_after_1_scan"] == d["rms_after_1_scan"] and r["final_error"] == d["final_error"]
+        # each worker loaded the system once, into its private TMPDIR, and reset its 4 instances per later run
+        per_worker = [v for v in loaded.values() if v]
+        assert len(per_worker) == 2 and all(len(v) == 1 for v in per_worker)
+        assert all(Path(v[0]["folder"]).parent == private_tmp for v in per_worker)
+        assert sum(v[0]["runs"] for v in per_worker) == 6
+        assert sum(v[0]["resets"] for v in per_worker) == 4 * (6 - 2)
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in reversed(procs):
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
+def test_cli_sweep_in_process_ships_the_system(fmu_dir, tmp_path, capsys):
+    code = cli_main(["sweep", "pool", "--seeds", "2", "--workers", "1", "--out", str(tmp_path), "--build-dir",
+                     str(fmu_dir), "--stop-time", "9", "--no-progress", "--no-plots"])
+    assert code == 0
+    rows = read_runs(tmp_path / "runs.csv")
+    assert [r["status"] for r in rows] == ["ok", "ok"] and not math.isnan(rows[0]["rms_after_1_scan"])
+    assert "2 runs, 0 failed" in capsys.readouterr().out
