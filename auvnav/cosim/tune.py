@@ -1,0 +1,421 @@
+"""Tuning a system's parameters on Dask: a grid over every seed, the best cell by an objective,
+an optional refinement around it, ``tune.csv`` and ``best.ssv``.
+
+    from auvnav.cosim.tune import expand_grid, run_tune
+    tune = run_tune("systems/pool", seeds=range(1, 11),
+                    grid=expand_grid(["navigator.lambda=log:20:20000:10", "navigator.mu=1,2,5,10"]),
+                    objective="rms_after_2_scans", refine=5, workers=2, out_dir="out/tune-pool")
+
+The grid runs as one :func:`auvnav.cosim.sweep.run_sweep` (every combination x every seed; its
+runs.csv and summary.csv in ``<out>/grid/``). A cell's score is the mean of the objective over
+its seeds; every objective is a figure of merit of the sweep's rows (:data:`OBJECTIVES`, the
+names of ``runs.csv``), lower is better. A seed whose run did not succeed (failed, or any other
+status than ``ok``) or whose figure is NaN (a time that never comes: the error never settles)
+counts as +inf, so such a cell is never the best one. Ties go to the smaller spread over the
+seeds, then to the earlier cell.
+
+Refinement (``refine`` = K > 1): for every numeric swept parameter, K values spanning the best
+cell's two neighbours on the grid (geometric steps on an axis whose values are positive and span
+a factor of 10 or more, linear steps otherwise; at an edge of the grid the best value itself is
+the end), every combination run again over the same seeds (``<out>/refine/``). Non-numeric
+parameters stay at their best value. The best cell of both stages together is the result.
+
+Outputs (``out_dir``):
+
+* ``tune.csv``: one row per cell, ``stage`` (grid / refine), the parameters, ``n_runs``,
+  ``n_ok``, ``n_failed`` (status failed: an error, not a poor estimate), the objective's
+  ``mean`` / ``std`` (n - 1) / ``min`` / ``max`` over the seeds (inf when a seed did not give a
+  finite value), ``rank`` (1 = best), and the mean of every other figure over the seeds;
+* ``best.ssv``: an SSP 1.0 parameter set of the tuned component (the system's own parameter set
+  of that component, the best values in place of the pinned ones) to copy over
+  ``systems/<id>/<component>.ssv``; when the grid spans several components, one
+  ``best.<component>.ssv`` each.
+* ``heatmap.png`` (and ``heatmap_refine.png``) for a 2-D grid: drawn by :mod:`auvnav.viz.tune`
+  (``auvnav tune`` does; this module writes no figures).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterable, Mapping, Sequence
+
+from . import ssp
+from .sweep import METRICS, STATUS_FAILED, STATUS_OK, SweepError, combinations, parse_grid, run_sweep
+
+__all__ = ["OBJECTIVES", "TuneError", "Cell", "Tune", "expand_grid", "cells", "best_cell", "refine_grid",
+           "run_tune", "write_best_ssv", "pinned_values", "is_log_axis"]
+
+#: what a cell can be ranked by: the figures of merit of the sweep's rows (lower is better)
+OBJECTIVES = tuple(METRICS)
+
+
+class TuneError(SweepError):
+    """A tuning run that cannot start (a bad grid or objective)."""
+
+
+# --------------------------------------------------------------------------- the grid
+_RANGE = re.compile(r"^(log|lin):([^:]+):([^:]+):(\d+)$")
+
+
+def _nice(value: float) -> str:
+    """A grid value as text: 3 significant digits (20, 46.4, 2150), no exponent below 1e7."""
+    if value == 0:
+        return "0"
+    text = f"{float(f'{value:.3g}'):.10g}"
+    return text
+
+
+def expand_grid(items: Iterable[str] | None) -> dict[str, list[str]]:
+    """:func:`auvnav.cosim.sweep.parse_grid` with ranges: ``c.v=log:A:B:N`` (N values from A to B
+    in geometric steps, 3 significant digits) and ``c.v=lin:A:B:N`` (linear steps) besides the
+    explicit ``c.v=v1,v2,...``."""
+    out = []
+    for item in items or []:
+        key, sep, values = item.partition("=")
+        m = _RANGE.match(values.strip()) if sep else None
+        if m:
+            kind, a, b, n = m.group(1), m.group(2), m.group(3), int(m.group(4))
+            try:
+                lo, hi = float(a), float(b)
+            except ValueError:
+                raise TuneError(f"--grid {item}: expected {kind}:A:B:N with numbers A, B") from None
+            if n < 2 or not (math.isfinite(lo) and math.isfinite(hi)) or lo == hi:
+                raise TuneError(f"--grid {item}: expected N >= 2 values between two different finite ends")
+            if kind == "log":
+                if lo <= 0 or hi <= 0:
+                    raise TuneError(f"--grid {item}: log steps need positive ends")
+                vals = [lo * (hi / lo) ** (i / (n - 1)) for i in range(n)]
+            else:
+                vals = [lo + (hi - lo) * i / (n - 1) for i in range(n)]
+            texts = list(dict.fromkeys(_nice(v) for v in vals))
+            item = f"{key}={','.join(texts)}"
+        out.append(item)
+    try:
+        return parse_grid(out)
+    except SweepError as e:
+        raise TuneError(str(e)) from None
+
+
+def _num(v) -> float | None:
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        return None
+    return x if math.isfinite(x) else None
+
+
+def is_log_axis(values: Sequence) -> bool:
+    """An axis to step geometrically and draw on a log scale: positive values spanning 10x or more."""
+    nums = [_num(v) for v in values]
+    if any(x is None for x in nums) or len(nums) < 2:
+        return False
+    return min(nums) > 0 and max(nums) / min(nums) >= 10.0
+
+
+# --------------------------------------------------------------------------- cells
+@dataclass
+class Cell:
+    """One combination of the grid and its objective over the seeds."""
+
+    stage: str
+    parameters: dict                 # component.variable -> value (text, as run)
+    values: list                     # the objective per seed (inf for a seed without a finite value)
+    n_runs: int
+    n_ok: int
+    n_failed: int
+    figures: dict = field(default_factory=dict)     # figure -> mean over the finite seeds
+    rank: int = 0
+
+    @property
+    def mean(self) -> float:
+        return math.fsum(self.values) / len(self.values) if self.values else math.inf
+
+    @property
+    def std(self) -> float:
+        v = self.values
+        if len(v) < 2 or not all(math.isfinite(x) for x in v):
+            return math.inf if any(not math.isfinite(x) for x in v) else math.nan
+        m = self.mean
+        return math.sqrt(math.fsum((x - m) ** 2 for x in v) / (len(v) - 1))
+
+    @property
+    def min(self) -> float:
+        return min(self.values) if self.values else math.inf
+
+    @property
+    def max(self) -> float:
+        return max(self.values) if self.values else math.inf
+
+    def key(self) -> tuple:
+        """The cell's parameters as numbers where they are numbers (equal cells of two stages match)."""
+        return tuple((k, _num(v) if _num(v) is not None else v) for k, v in sorted(self.parameters.items()))
+
+
+def cells(rows: list[dict], keys: Sequence[str], objective: str, stage: str = "grid") -> list[Cell]:
+    """The cells of a sweep's rows, in combination order."""
+    if objective not in OBJECTIVES:
+        raise TuneError(f"objective {objective!r}: expected one of {', '.join(OBJECTIVES)}")
+    by_combo: dict[int, list[dict]] = {}
+    for r in rows:
+        by_combo.setdefault(int(r["combination"]), []).append(r)
+    out = []
+    for ci in sorted(by_combo):
+        rs = sorted(by_combo[ci], key=lambda r: int(r["seed"]))
+        vals = []
+        for r in rs:
+            x = float(r[objective]) if r["status"] == STATUS_OK else math.nan
+            vals.append(x if math.isfinite(x) else math.inf)
+        figs = {}
+        for m in OBJECTIVES:
+            finite = [float(r[m]) for r in rs if r["status"] == STATUS_OK and math.isfinite(float(r[m]))]
+            figs[m] = math.fsum(finite) / len(finite) if finite else math.nan
+        out.append(Cell(stage, {k: rs[0][k] for k in keys}, vals, len(rs),
+                        sum(1 for r in rs if r["status"] == STATUS_OK),
+                        sum(1 for r in rs if r["status"] == STATUS_FAILED), figs))
+    return out
+
+
+def _order(c: Cell) -> tuple:
+    std = c.std
+    return (c.mean, std if math.isfinite(std) else math.inf)
+
+
+def best_cell(cs: Sequence[Cell]) -> Cell | None:
+    """The cell with the lowest mean (then the lowest spread, then the first); None when no cell
+    has a finite mean."""
+    finite = [c for c in cs if math.isfinite(c.mean)]
+    if not finite:
+        return None
+    return min(finite, key=_order)
+
+
+def _rank(cs: list[Cell]) -> None:
+    for i, c in enumerate(sorted(cs, key=_order), 1):
+        c.rank = i
+
+
+def refine_grid(grid: Mapping[str, Sequence[str]], best: Mapping[str, str], points: int = 5,
+                integer_keys: Sequence[str] = ()) -> dict[str, list[str]]:
+    """``points`` values per numeric parameter spanning the best value's neighbours on the grid
+    (see the module docstring; the parameters of ``integer_keys`` take the whole numbers in that
+    span); non-numeric parameters keep the best value."""
+    if points < 2:
+        raise TuneError(f"refine: expected >= 2 points per parameter, got {points}")
+    out: dict[str, list[str]] = {}
+    for key, values in grid.items():
+        nums = [_num(v) for v in values]
+        b = _num(best[key])
+        if b is None or any(x is None for x in nums) or len(values) < 2:
+            out[key] = [str(best[key])]
+            continue
+        order = sorted(nums)
+        i = order.index(b)
+        lo = order[i - 1] if i > 0 else b
+        hi = order[i + 1] if i + 1 < len(order) else b
+        if lo == hi:
+            out[key] = [str(best[key])]
+            continue
+        if key in integer_keys:
+            out[key] = [str(v) for v in range(int(math.ceil(lo)), int(math.floor(hi)) + 1)]
+            continue
+        if is_log_axis(values) and lo > 0:
+            vals = [lo * (hi / lo) ** (j / (points - 1)) for j in range(points)]
+        else:
+            vals = [lo + (hi - lo) * j / (points - 1) for j in range(points)]
+        out[key] = list(dict.fromkeys(_nice(v) for v in vals))
+    return out
+
+
+# --------------------------------------------------------------------------- outputs
+def _fmt(v) -> str:
+    return repr(v) if isinstance(v, float) else str(v)
+
+
+def write_tune_csv(path: Path, keys: Sequence[str], objective: str, cs: Sequence[Cell]) -> Path:
+    cols = ["stage", *keys, "n_runs", "n_ok", "n_failed", "objective", "mean", "std", "min", "max", "rank",
+            *[f"{m}_mean" for m in OBJECTIVES]]
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(cols)
+        for c in cs:
+            w.writerow([c.stage, *[c.parameters[k] for k in keys], c.n_runs, c.n_ok, c.n_failed, objective,
+                        *[_fmt(float(x)) for x in (c.mean, c.std, c.min, c.max)], c.rank,
+                        *[_fmt(c.figures[m]) for m in OBJECTIVES]])
+    os.replace(tmp, path)
+    return path
+
+
+def read_tune_csv(path) -> list[dict]:
+    """tune.csv back as dicts (numbers as floats, counts and rank as ints)."""
+    out = []
+    with open(path, newline="", encoding="utf-8") as fh:
+        for row in csv.DictReader(fh):
+            for k in ("mean", "std", "min", "max", *[f"{m}_mean" for m in OBJECTIVES]):
+                row[k] = float(row[k])
+            for k in ("n_runs", "n_ok", "n_failed", "rank"):
+                row[k] = int(row[k])
+            out.append(row)
+    return out
+
+
+def pinned_values(system: ssp.System, keys: Sequence[str]) -> dict:
+    """component.variable -> the value the system pins (its parameter bindings); keys it does not
+    bind are left out."""
+    out = {}
+    for key in keys:
+        comp, _, var = key.partition(".")
+        if var in system.parameters.get(comp, {}):
+            out[key] = system.parameters[comp][var][1]
+    return out
+
+
+_SSV_TYPES = {"Real": "Real", "Float64": "Real", "Integer": "Integer", "Int32": "Integer", "Enumeration": "Integer",
+              "Boolean": "Boolean", "String": "String"}
+
+
+def _variable_types(system: ssp.System, component: str, build_dir) -> dict[str, str]:
+    """variable -> FMI type of a component's FMU (for a tuned parameter the system does not bind)."""
+    from fmpy import read_model_description
+
+    try:
+        fmu = ssp.resolve_fmu(system, component, [build_dir] if build_dir else [])
+        md = read_model_description(str(fmu))
+    except Exception:  # noqa: BLE001 - without the FMU, numbers are written as Real
+        return {}
+    return {v.name: v.type for v in md.modelVariables}
+
+
+def write_best_ssv(system: ssp.System, best: Mapping[str, str], out_dir: Path, *, build_dir=None,
+                   comment: str = "") -> list[Path]:
+    """The best parameters as SSP 1.0 parameter sets, one per tuned component (see the module
+    docstring), each the system's parameters of that component with the tuned ones replaced;
+    validated against the SSV schema."""
+    from xml.sax.saxutils import quoteattr
+
+    by_comp: dict[str, dict[str, str]] = {}
+    for key, value in best.items():
+        comp, _, var = key.partition(".")
+        by_comp.setdefault(comp, {})[var] = value
+    written = []
+    for comp, tuned in by_comp.items():
+        bound = dict(system.parameters.get(comp, {}))
+        types = None
+        for var, value in tuned.items():
+            if var in bound:
+                vtype = bound[var][0]
+            else:
+                types = types if types is not None else _variable_types(system, comp, build_dir)
+                vtype = _SSV_TYPES.get(types.get(var, "Real"), "Real")
+            bound[var] = (vtype, value)
+        lines = ['<?xml version="1.0" encoding="UTF-8"?>']
+        if comment:
+            lines.append("<!-- " + comment.replace("--", "- -") + " -->")
+        lines += [f'<ssv:ParameterSet version="1.0" name={quoteattr(comp)}',
+                  '    xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues">',
+                  "  <ssv:Parameters>"]
+        for var, (vtype, value) in bound.items():
+            if vtype == "Boolean":
+                text = "true" if str(value).strip().lower() in ("true", "1", "1.0") else "false"
+            elif vtype == "Integer":
+                text = str(int(float(value)))
+            elif vtype == "Real":
+                text = repr(float(value))
+            else:
+                text = str(value)
+            lines.append(f"    <ssv:Parameter name={quoteattr(var)}><ssv:{vtype} value={quoteattr(text)}/>"
+                         "</ssv:Parameter>")
+        lines += ["  </ssv:Parameters>", "</ssv:ParameterSet>", ""]
+        name = "best.ssv" if len(by_comp) == 1 else f"best.{comp}.ssv"
+        path = Path(out_dir) / name
+        path.write_text("\n".join(lines), encoding="utf-8")
+        ssp.validate(path)
+        written.append(path)
+    return written
+
+
+# --------------------------------------------------------------------------- the tuning run
+@dataclass
+class Tune:
+    """What a tuning run did: its cells (grid, then refinement), the best one, where the files are."""
+
+    system: str
+    objective: str
+    seeds: list[int]
+    grid: dict
+    refined: dict
+    cells: list[Cell]
+    best: Cell | None
+    pinned: dict
+    tune_csv: Path
+    best_ssv: list[Path]
+    sweeps: list = field(default_factory=list)
+    interrupted: bool = False
+
+    @property
+    def n_failed(self) -> int:
+        return sum(s.n_failed for s in self.sweeps)
+
+    def stage(self, name: str) -> list[Cell]:
+        return [c for c in self.cells if c.stage == name]
+
+
+def run_tune(system, *, seeds: Iterable[int], grid: Mapping[str, Sequence[str]], objective: str = "rms_after_2_scans",
+             refine: int = 0, workers: int | None = None, scheduler: str | None = None, out_dir="out/tune",
+             build_dir="build", stop_time: float | None = None, progress: bool | None = None) -> Tune:
+    """The grid (then, with ``refine`` >= 2, the refinement) over every seed on Dask; tune.csv and
+    best.ssv in ``out_dir``. Raises :class:`TuneError` for an empty grid or an unknown objective."""
+    if objective not in OBJECTIVES:
+        raise TuneError(f"--objective {objective}: expected one of {', '.join(OBJECTIVES)}")
+    grid = {k: [str(v) for v in vs] for k, vs in dict(grid or {}).items()}
+    if not grid:
+        raise TuneError("nothing to tune: give at least one --grid component.variable=v1,v2,...")
+    if refine == 1 or refine < 0:
+        raise TuneError(f"--refine must be 0 (none) or >= 2 points per parameter, got {refine}")
+    seeds = [int(s) for s in seeds]
+    sys_obj = ssp.read_system(system)
+    keys = list(grid)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    common = dict(seeds=seeds, workers=workers, scheduler=scheduler, build_dir=build_dir, stop_time=stop_time,
+                  progress=progress)
+    first = run_sweep(system, grid=grid, out_dir=out / "grid", **common)
+    all_cells = cells(first.rows, keys, objective, "grid")
+    sweeps = [first]
+    refined: dict = {}
+    interrupted = first.interrupted
+    best = best_cell(all_cells)
+    if refine and best is not None and not interrupted:
+        types = {}
+        for key in keys:
+            comp, _, var = key.partition(".")
+            bound = sys_obj.parameters.get(comp, {}).get(var)
+            types[key] = bound[0] if bound else _variable_types(sys_obj, comp, build_dir).get(var, "Real")
+        integer_keys = [k for k, t in types.items() if _SSV_TYPES.get(t) == "Integer"]
+        refined = refine_grid(grid, best.parameters, refine, integer_keys)
+        if len(combinations(refined)) > 1:
+            second = run_sweep(system, grid=refined, out_dir=out / "refine", **common)
+            sweeps.append(second)
+            interrupted = second.interrupted
+            seen = {c.key() for c in all_cells}
+            all_cells += [c for c in cells(second.rows, keys, objective, "refine") if c.key() not in seen]
+        else:
+            refined = {}
+    _rank(all_cells)
+    best = best_cell(all_cells)
+    tune_csv = write_tune_csv(out / "tune.csv", keys, objective, all_cells)
+    best_ssv: list[Path] = []
+    for stale in list(out.glob("best.ssv")) + list(out.glob("best.*.ssv")):
+        stale.unlink()
+    if best is not None:
+        note = (f"tuned by auvnav tune {sys_obj.name}: {', '.join(f'{k}={v}' for k, v in best.parameters.items())} "
+                f"gives the lowest mean {objective} over seeds {seeds[0]}..{seeds[-1]} ({best.mean:.6g}); "
+                f"the other parameters are the system's own")
+        best_ssv = write_best_ssv(sys_obj, best.parameters, out, build_dir=build_dir, comment=note)
+    return Tune(sys_obj.name, objective, seeds, grid, refined, all_cells, best, pinned_values(sys_obj, keys),
+                tune_csv, best_ssv, sweeps, interrupted)

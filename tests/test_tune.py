@@ -1,0 +1,171 @@
+"""``auvnav tune`` (auvnav/cosim/tune.py, auvnav/commands/tune.py, auvnav/viz/tune.py): the grid
+helpers, the cells against direct runs, best.ssv dropped into the system, the heat map, the usage
+errors, and every system of systems/ tuned."""
+
+import math
+import shutil
+
+import numpy as np
+import pytest
+
+from auvnav.cli import main as cli_main
+from auvnav.cosim import ssp
+from auvnav.cosim.master import simulate_system
+from auvnav.cosim.paths import SYSTEMS_DIR
+from auvnav.cosim.tune import (Cell, TuneError, best_cell, cells, expand_grid, is_log_axis, read_tune_csv,
+                               refine_grid)
+from auvnav.metrics import summary
+
+POOL = SYSTEMS_DIR / "pool"
+
+
+def _fig(result, name):
+    return summary(result.time, result["vehicle.x"], result["vehicle.y"], result["navigator.x"],
+                   result["navigator.y"])[name]
+
+
+def test_expand_grid_ranges_and_lists():
+    g = expand_grid(["navigator.lambda=log:20:20000:4", "navigator.mu=lin:1:5:3", "vehicle.x0=3,4"])
+    assert g == {"navigator.lambda": ["20", "200", "2000", "20000"], "navigator.mu": ["1", "3", "5"],
+                 "vehicle.x0": ["3", "4"]}
+    assert expand_grid(["navigator.lambda=log:20:20000:7"])["navigator.lambda"] == \
+        ["20", "63.2", "200", "632", "2000", "6320", "20000"]
+    for bad, match in ((["navigator.mu=log:0:5:3"], "positive"), (["navigator.mu=log:1:5:1"], "N >= 2"),
+                       (["navigator.mu=lin:a:5:3"], "numbers"), (["mu=1,2"], "component.variable")):
+        with pytest.raises(TuneError, match=match):
+            expand_grid(bad)
+    assert is_log_axis(["20", "50", "200"]) and not is_log_axis(["1", "2", "5"]) and not is_log_axis(["a", "b"])
+
+
+def test_refine_grid_spans_the_neighbours_of_the_best_cell():
+    grid = {"navigator.lambda": ["20", "200", "2000"], "navigator.mu": ["1", "2", "3"], "navigator.weighting": ["1", "2"]}
+    best = {"navigator.lambda": "200", "navigator.mu": "3", "navigator.weighting": "2"}
+    r = refine_grid(grid, best, 3, integer_keys=["navigator.weighting"])
+    assert r == {"navigator.lambda": ["20", "200", "2000"], "navigator.mu": ["2", "2.5", "3"],
+                 "navigator.weighting": ["1", "2"]}                 # an Integer parameter: whole numbers only
+    assert refine_grid(grid, best, 3)["navigator.weighting"] == ["1", "1.5", "2"]
+    r = refine_grid({"navigator.lambda": ["20", "200", "2000"]}, {"navigator.lambda": "20"}, 5)
+    assert r["navigator.lambda"] == ["20", "35.6", "63.2", "112", "200"]           # geometric, edge kept
+    with pytest.raises(TuneError):
+        refine_grid(grid, {"navigator.lambda": "20", "navigator.mu": "1", "navigator.weighting": "1"}, 1)
+
+
+def test_cells_count_a_failed_or_never_settling_seed_as_infinite():
+    rows = [{"combination": 0, "k": "1", "seed": 1, "status": "ok", "settling_time": 2.0},
+            {"combination": 0, "k": "1", "seed": 2, "status": "ok", "settling_time": math.nan},
+            {"combination": 1, "k": "2", "seed": 1, "status": "ok", "settling_time": 3.0},
+            {"combination": 1, "k": "2", "seed": 2, "status": "ok", "settling_time": 5.0},
+            {"combination": 2, "k": "3", "seed": 1, "status": "failed", "settling_time": math.nan},
+            {"combination": 2, "k": "3", "seed": 2, "status": "ok", "settling_time": 1.0}]
+    for r in rows:
+        for m in ("rms_after_2_scans", "rms_after_1_scan", "convergence_time", "final_error"):
+            r[m] = 0.1
+    cs = cells(rows, ["k"], "settling_time")
+    assert [c.mean for c in cs] == [math.inf, 4.0, math.inf]
+    assert cs[2].n_failed == 1 and cs[2].n_ok == 1
+    assert best_cell(cs) is cs[1]
+    assert cs[1].std == pytest.approx(math.sqrt(2.0)) and cs[0].std == math.inf
+    assert best_cell([Cell("grid", {}, [math.inf], 1, 0, 1)]) is None
+    with pytest.raises(TuneError, match="objective"):
+        cells(rows, ["k"], "no_such_figure")
+
+
+def test_cli_tune_cells_equal_direct_runs_and_best_ssv_drops_into_the_system(fmu_dir, tmp_path, capsys):
+    out = tmp_path / "tune"
+    code = cli_main(["tune", "pool", "--seeds", "2", "--grid", "navigator.lambda=50,500", "--grid", "navigator.mu=2,5",
+                     "--workers", "2", "--stop-time", "20", "--out", str(out), "--build-dir", str(fmu_dir),
+                     "--no-progress"])
+    printed = capsys.readouterr().out
+    assert code == 0
+    rows = read_tune_csv(out / "tune.csv")
+    assert [(r["navigator.lambda"], r["navigator.mu"]) for r in rows] == [("50", "2"), ("50", "5"), ("500", "2"),
+                                                                           ("500", "5")]
+    direct = {}
+    for r in rows:
+        vals = [_fig(simulate_system(POOL, build_dir=fmu_dir, seed=s, stop_time=20.0, echo_log=False,
+                                     parameters={"navigator.lambda": float(r["navigator.lambda"]),
+                                                 "navigator.mu": float(r["navigator.mu"])}), "rms_after_2_scans")
+                for s in (1, 2)]
+        direct[r["navigator.lambda"], r["navigator.mu"]] = vals
+        assert r["mean"] == pytest.approx(np.mean(vals), rel=1e-14)
+        assert r["std"] == pytest.approx(np.std(vals, ddof=1), rel=1e-10)
+        assert (r["min"], r["max"]) == (min(vals), max(vals))
+    best = min(rows, key=lambda r: r["mean"])
+    assert best["rank"] == 1 and sorted(r["rank"] for r in rows) == [1, 2, 3, 4]
+    assert f"best: navigator.lambda={best['navigator.lambda']}, navigator.mu={best['navigator.mu']}" in printed
+    assert "pinned values (navigator.lambda=50.0, navigator.mu=5.0)" in printed
+    # best.ssv in place of the system's navigator.ssv gives the best cell's runs
+    copy = tmp_path / "pool-tuned"
+    shutil.copytree(POOL, copy)
+    shutil.copy(out / "best.ssv", copy / "navigator.ssv")
+    ssp.validate(copy / "navigator.ssv")
+    tuned = ssp.read_system(copy)
+    assert tuned.parameters["navigator"]["lambda"] == ("Real", float(best["navigator.lambda"]))
+    assert tuned.parameters["navigator"]["map[1].kind"] == ("Integer", 4)          # the rest is the system's own
+    for seed, ref in zip((1, 2), direct[best["navigator.lambda"], best["navigator.mu"]]):
+        r = simulate_system(copy, build_dir=fmu_dir, seed=seed, stop_time=20.0, echo_log=False)
+        assert _fig(r, "rms_after_2_scans") == ref
+    png = (out / "heatmap.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 20_000
+    assert (out / "grid" / "runs.csv").is_file() and not (out / "refine").exists()
+
+
+@pytest.mark.parametrize("args, match", [
+    (["--grid", "navigator.mu=1,2", "--objective", "nonsense"], "--objective nonsense: expected one of"),
+    ([], "nothing to tune"),
+    (["--grid", "navigator.mu=1,2", "--refine", "1"], "--refine must be 0"),
+    (["--grid", "nosuch.mu=1,2"], "no component 'nosuch'"),
+    (["--grid", "navigator.mu=log:-1:2:3"], "positive ends"),
+    (["--grid", "navigator.mu=1,2", "--workers", "0"], "--workers must be >= 1"),
+])
+def test_cli_tune_usage_errors_are_one_line(args, match, tmp_path, capsys):
+    code = cli_main(["tune", "pool", "--seeds", "2", "--out", str(tmp_path), *args])
+    err = capsys.readouterr().err
+    assert code == 2 and match in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    import logging
+
+    from distributed import LocalCluster
+
+    c = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                     scheduler_kwargs={"dashboard_address": ":0"}, silence_logs=logging.ERROR)
+    yield c
+    c.close()
+
+
+def _grid_for(system: ssp.System) -> str:
+    nav = system.parameters["navigator"]
+    if "k1" in nav:
+        return "navigator.k1=1,2"                  # sliding-mode observer
+    if "position_walk" in nav:
+        return "navigator.position_walk=0.01,0.05"  # EKF
+    return "navigator.mu=2,5"                      # LMS
+
+
+SYSTEMS = sorted(d.name for d in SYSTEMS_DIR.iterdir() if (d / "SystemStructure.ssd").is_file())
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", SYSTEMS)
+def test_cli_tune_works_on_every_system(name, fmu_dir, tmp_path, cluster, capsys):
+    system = ssp.read_system(SYSTEMS_DIR / name)
+    grid = _grid_for(system)
+    out = tmp_path / name
+    code = cli_main(["tune", name, "--seeds", "1", "--grid", grid, "--objective", "rms_after_1_scan",
+                     "--stop-time", "10", "--scheduler", cluster.scheduler_address, "--out", str(out),
+                     "--build-dir", str(fmu_dir), "--no-progress"])
+    assert code == 0, capsys.readouterr().err
+    rows = read_tune_csv(out / "tune.csv")
+    key, _, values = grid.partition("=")
+    assert [r[key] for r in rows] == values.split(",") and all(r["n_ok"] == 1 for r in rows)
+    # the first cell against a direct run (pool-data: against its recorded truth track)
+    r = simulate_system(SYSTEMS_DIR / name, build_dir=fmu_dir, seed=1, stop_time=10.0, echo_log=False,
+                        parameters={key: float(rows[0][key])})
+    if "vehicle.x" not in r:
+        from auvnav.cosim.workers import TRUTH_FILE, _add_truth, _read_truth
+        _add_truth(r, _read_truth(SYSTEMS_DIR / name / TRUTH_FILE))
+    assert rows[0]["mean"] == _fig(r, "rms_after_1_scan")
+    assert (out / "best.ssv").is_file()
