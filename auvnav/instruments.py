@@ -1,6 +1,12 @@
-"""Compass and velocimeter (MAIN*.m): v (1 + 0.05 n) and theta + 0.5 deg n, n ~ N(0, 1)."""
+"""Compass and velocimeter (MAIN*.m): v (1 + 0.05 n) and theta + 0.5 deg n, n ~ N(0, 1).
+
+The compass may also carry a constant bias b (theta + b + 0.5 deg n; not in the thesis, whose
+compass error is white): a model mismatch for the navigators, none of which models it. b = 0 by
+default, which gives the thesis's readings bit for bit."""
 
 from __future__ import annotations
+
+import math
 
 from .noise import GaussianNoise
 
@@ -22,13 +28,16 @@ class Velocimeter:
 
 
 class Compass:
-    """Heading with an additive error: theta + sigma n [deg]."""
+    """Heading with an additive error: theta + bias + sigma n [deg]."""
 
-    def __init__(self, sigma_deg: float = 0.5, seed: int = 0):
+    def __init__(self, sigma_deg: float = 0.5, seed: int = 0, bias_deg: float = 0.0):
         if not sigma_deg >= 0.0:
             raise ValueError(f"heading_noise must be >= 0, got {sigma_deg!r}")
+        if not math.isfinite(bias_deg):
+            raise ValueError(f"heading_bias must be finite, got {bias_deg!r}")
         self.sigma = float(sigma_deg)
+        self.bias = float(bias_deg)
         self.noise = GaussianNoise(seed, STREAM_COMPASS)
 
     def measure(self, theta: float) -> float:
-        return theta + self.sigma * self.noise.next()
+        return theta + self.bias + self.sigma * self.noise.next()

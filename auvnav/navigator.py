@@ -42,6 +42,10 @@ weight w is
 
 A ping with no return (range 0) only dead-reckons. The potential may be analytic or a table
 (:class:`auvnav.potential.TablePotential`, MODELSIM.m's pre-computed grid).
+
+Gain schedule (WITHDATA.m): with ``switch_ping`` = N > 0, the first N pings (updates, with or
+without a return) use ``lambda`` and ``mu`` and every later one ``lambda_late`` and ``mu_late``
+(WITHDATA.m: 1000 / 20 up to ping 1000, then 4000 / 400). N = 0 (the default) never switches.
 """
 
 from __future__ import annotations
@@ -105,8 +109,13 @@ class LmsNavigator:
     """Position estimate from sonar returns, compass and velocimeter (or accelerometer)."""
 
     def __init__(self, potential, mu: float, weighting: int = WEIGHT_WALL, x0: float = 0.0, y0: float = 0.0,
-                 mode: int = MODE_VELOCITY, mu2: float = 10.0, vx0: float = 0.0, vy0: float = 0.0):
-        for name, value in (("mu", mu), ("mu2", mu2)):
+                 mode: int = MODE_VELOCITY, mu2: float = 10.0, vx0: float = 0.0, vy0: float = 0.0,
+                 switch_ping: int = 0, potential_late=None, mu_late: float | None = None):
+        if int(switch_ping) != switch_ping or switch_ping < 0:
+            raise ValueError(f"switch_ping must be a whole number >= 0, got {switch_ping!r}")
+        if switch_ping and (potential_late is None or mu_late is None):
+            raise ValueError("switch_ping > 0 needs the late potential (lambda_late) and mu_late")
+        for name, value in (("mu", mu), ("mu2", mu2)) + ((("mu_late", mu_late),) if switch_ping else ()):
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"{name} must be >= 0, got {value!r}")
         if weighting not in WEIGHTINGS:
@@ -127,11 +136,18 @@ class LmsNavigator:
         self.tip_x = self.tip_y = math.nan     # latest estimated border point
         self._prev_tip = None
         self.correction = 0.0                  # |c| of the latest update [ft/s]
+        self.switch_ping = int(switch_ping)
+        self._early = (potential, self.mu)
+        self._late = (potential_late, float(mu_late)) if switch_ping else None
+        self.pings = 0                         # updates so far
 
     def update(self, rng: float, bearing_deg: float, speed: float, heading_deg: float, dt: float,
                acceleration: float = 0.0, acceleration_lateral: float = 0.0) -> None:
         """One ping: dead-reckon (on the measured velocity, or the velocity estimate in mode 1) and
         correct toward V = 0 at the sonar tip."""
+        self.pings += 1
+        if self.pings == self.switch_ping + 1 and self._late is not None:
+            self.potential, self.mu = self._late
         h = math.radians(heading_deg)
         ch, sh = math.cos(h), math.sin(h)
         if self.mode == MODE_VELOCITY:
@@ -179,7 +195,7 @@ class LmsNavigator:
 
     def get_state(self) -> dict:
         return {"x": self.x, "y": self.y, "v": (self.vx, self.vy), "tip": (self.tip_x, self.tip_y),
-                "prev": self._prev_tip, "c": self.correction}
+                "prev": self._prev_tip, "c": self.correction, "pings": self.pings}
 
     def set_state(self, state: dict) -> None:
         self.x, self.y = state["x"], state["y"]
@@ -187,22 +203,34 @@ class LmsNavigator:
         self.tip_x, self.tip_y = state["tip"]
         self._prev_tip = None if state["prev"] is None else tuple(state["prev"])
         self.correction = state["c"]
+        self.pings = int(state.get("pings", 0))
+        late = self._late is not None and self.pings > self.switch_ping
+        self.potential, self.mu = self._late if late else self._early
 
     @classmethod
     def from_parameters(cls, p: dict) -> "LmsNavigator":
         """From the Navigator FMU's parameter names (docs/interfaces.md); missing names take DEFAULTS."""
         q = {**DEFAULTS, **p}
         env = Environment.from_parameters(q, "map")
-        potential = Potential(env, q["lambda"])
-        if q["table"]:
-            potential = TablePotential.for_map(potential, q["table_step"], q["table_margin"],
-                                               points=((q["x0"], q["y0"]),))
-        return cls(potential, q["mu"], int(q["weighting"]), q["x0"], q["y0"], int(q["mode"]), q["mu2"],
-                   q["vx0"], q["vy0"])
+
+        def potential_of(lam):
+            pot = Potential(env, lam)
+            if q["table"]:
+                pot = TablePotential.for_map(pot, q["table_step"], q["table_margin"], points=((q["x0"], q["y0"]),))
+            return pot
+
+        switch = q["switch_ping"]
+        if int(switch) != switch or switch < 0:
+            raise ValueError(f"switch_ping must be a whole number >= 0, got {switch!r}")
+        late = potential_of(q["lambda_late"]) if switch else None
+        return cls(potential_of(q["lambda"]), q["mu"], int(q["weighting"]), q["x0"], q["y0"], int(q["mode"]),
+                   q["mu2"], q["vx0"], q["vy0"], int(switch), late, q["mu_late"] if switch else None)
 
 
 #: Defaults of the Navigator FMU's parameters: the pool map and MAINSQ.m's recommended values;
-#: mu2 and the zero initial velocity estimate of CONVTEST.m; MODELSIM.m's 0.1 ft table step.
+#: mu2 and the zero initial velocity estimate of CONVTEST.m; MODELSIM.m's 0.1 ft table step; no gain
+#: schedule (WITHDATA.m's late gains 4000 / 400, used only with switch_ping > 0).
 DEFAULTS = {**slot_defaults("map", POOL), "lambda": 50.0, "mu": 5.0, "weighting": WEIGHT_WALL, "x0": 3.5, "y0": 2.5,
             "mode": MODE_VELOCITY, "mu2": 10.0, "vx0": 0.0, "vy0": 0.0,
-            "table": False, "table_step": 0.1, "table_margin": 5.0}
+            "table": False, "table_step": 0.1, "table_margin": 5.0,
+            "switch_ping": 0, "lambda_late": 4000.0, "mu_late": 400.0}

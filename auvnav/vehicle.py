@@ -177,7 +177,8 @@ class Auv:
             schedule = Schedule(q["rpm"], turns)
             schedule.check()
         seed = int(q["seed"])
-        return cls(model, schedule, Velocimeter(q["speed_noise"], seed), Compass(q["heading_noise"], seed))
+        return cls(model, schedule, Velocimeter(q["speed_noise"], seed),
+                   Compass(q["heading_noise"], seed, q["heading_bias"]))
 
     def get_state(self) -> dict:
         return {"model": self.model.state(), "vel": self.velocimeter.noise.get_state(),
@@ -194,7 +195,8 @@ class Auv:
 
 
 #: Defaults of the Vehicle FMU's parameters: the pool scenario's vehicle (Fig. 3.1): from (3, 3) ft,
-#: heading 0, 100 rpm from the start at steady speed, rudder 7.5 deg during [12, 36) s and [48, 72) s.
+#: heading 0, 100 rpm from the start at steady speed, rudder 7.5 deg during [12, 36) s and [48, 72) s;
+#: an unbiased compass (the thesis's).
 DEFAULTS = {
     "x0": 3.0, "y0": 3.0, "theta0": 0.0, "v0": 0.328, "r0": 0.0,
     "a1": VehicleParameters.a1, "b1": VehicleParameters.b1, "a2": VehicleParameters.a2, "b2": VehicleParameters.b2,
@@ -202,5 +204,5 @@ DEFAULTS = {
     "use_schedule": True, "rpm": 100.0,
     "turn1_start": 12.0, "turn1_stop": 36.0, "turn1_rudder": 7.5,
     "turn2_start": 48.0, "turn2_stop": 72.0, "turn2_rudder": 7.5,
-    "speed_noise": 0.05, "heading_noise": 0.5, "seed": 1,
+    "speed_noise": 0.05, "heading_noise": 0.5, "heading_bias": 0.0, "seed": 1,
 }

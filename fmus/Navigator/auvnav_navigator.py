@@ -9,7 +9,8 @@ Variants (parameters): ``mode`` 0 velocity measured (Eq. 2.11), 1 acceleration m
 initial velocity estimate ``vx0``/``vy0``); the sensor-less mode of WITHDATA.m is mode 0 with
 speed and heading unconnected. ``weighting`` 0 plain, 1 wall orientation, 2 surface orientation
 (MODELSIM.m). ``table`` true: V and grad V pre-computed on a grid (``table_step``,
-``table_margin``) and interpolated bilinearly.
+``table_margin``) and interpolated bilinearly. ``switch_ping`` > 0: WITHDATA.m's gain schedule,
+``lambda_late`` / ``mu_late`` after that many pings.
 """
 
 from auvnav_slave import AuvnavSlave, declare_environment, declare_navigation_inputs, held
@@ -43,6 +44,9 @@ class Navigator(AuvnavSlave):
         self.boolean("table", D["table"], description="Look V and grad V up in a pre-computed grid with bilinear interpolation (MODELSIM.m) instead of evaluating them")
         self.real("table_step", D["table_step"], causality=P, unit="ft", min=0.0, description="Grid step of the table; > 0")
         self.real("table_margin", D["table_margin"], causality=P, unit="ft", min=0.0, description="How far the table reaches beyond the map's surfaces, crossings and the initial estimate; outside it V is evaluated")
+        self.integer("switch_ping", D["switch_ping"], min=0, description="Gain schedule (WITHDATA.m): the first switch_ping pings use lambda and mu, later ones lambda_late and mu_late; 0 = no schedule")
+        self.real("lambda_late", D["lambda_late"], causality=P, unit="1", min=0.0, description="lambda after switch_ping pings (WITHDATA.m: 4000); > 0")
+        self.real("mu_late", D["mu_late"], causality=P, unit="1/s", min=0.0, description="mu after switch_ping pings (WITHDATA.m: 400); >= 0")
         self.real("x0", D["x0"], causality=P, unit="ft", description="Initial estimate, x")
         self.real("y0", D["y0"], causality=P, unit="ft", description="Initial estimate, y")
         I = "input"

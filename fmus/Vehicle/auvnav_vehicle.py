@@ -43,7 +43,8 @@ class Vehicle(AuvnavSlave):
             self.real(f"turn{i}_stop", D[f"turn{i}_stop"], causality=P, unit="s", description=f"Turn {i}: time the rudder returns to 0")
             self.real(f"turn{i}_rudder", D[f"turn{i}_rudder"], causality=P, unit="deg", min=-30.0, max=30.0, description=f"Turn {i}: rudder angle, + left")
         self.real("speed_noise", D["speed_noise"], causality=P, unit="1", min=0.0, description="Velocimeter relative error sigma: v (1 + sigma n)")
-        self.real("heading_noise", D["heading_noise"], causality=P, unit="deg", min=0.0, description="Compass error sigma: theta + sigma n")
+        self.real("heading_noise", D["heading_noise"], causality=P, unit="deg", min=0.0, description="Compass error sigma: theta + bias + sigma n")
+        self.real("heading_bias", D["heading_bias"], causality=P, unit="deg", description="Constant compass bias (0: the thesis's unbiased compass; a model mismatch for the navigators)")
         self.integer("seed", D["seed"], min=0, description="Seed of the compass and velocimeter noise")
         I = "input"
         self.real("rpm_command", 0.0, causality=I, unit="rpm", description="Motor speed command (when use_schedule is false)")
