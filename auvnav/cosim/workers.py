@@ -38,6 +38,7 @@ import io
 import os
 import shutil
 import tempfile
+import time
 import weakref
 import zipfile
 from collections import OrderedDict
@@ -52,6 +53,8 @@ __all__ = ["ShippedSystem", "ship", "run_shipped", "ReusedSimulation", "loaded_s
 
 #: systems kept loaded per worker process
 CACHE_SIZE = 4
+#: step-loop timings kept per loaded system
+LOOP_TIMES = 10000
 #: the recorded truth track of a system without a vehicle (columns time, x, y[, theta])
 TRUTH_FILE = "truth.csv"
 
@@ -121,6 +124,16 @@ class ReusedSimulation(Simulation):
         self._kept: dict[str, object] = {}
         self.runs = 0
         self.resets = 0
+        #: (wall, CPU) time [s] of each run's step loop, the latest LOOP_TIMES runs
+        self.loop_times: list[tuple[float, float]] = []
+
+    def _step_loop(self, *args, **kw):
+        c0, t0 = time.thread_time(), time.perf_counter()
+        try:
+            return super()._step_loop(*args, **kw)
+        finally:
+            self.loop_times.append((time.perf_counter() - t0, time.thread_time() - c0))
+            del self.loop_times[:-LOOP_TIMES]
 
     def _instantiate(self, c, callbacks) -> None:
         kept = self._kept.pop(c.name, None)
@@ -223,9 +236,11 @@ def _load(shipped: ShippedSystem) -> _Loaded:
 
 
 def loaded_systems() -> list[dict]:
-    """What this process has loaded: per system its name, digest, runs and instance resets."""
+    """What this process has loaded: per system its name, digest, runs, instance resets, folder and
+    the (wall, CPU) times of its latest step loops (for the benchmarks: a run's cost against the
+    step loop alone)."""
     return [{"name": v.system.name, "digest": k, "runs": v.sim.runs, "resets": v.sim.resets,
-             "folder": str(v.folder)} for k, v in _CACHE.items()]
+             "folder": str(v.folder), "loop_times": list(v.sim.loop_times)} for k, v in _CACHE.items()]
 
 
 _RUN_KEYWORDS = ("start_time", "stop_time", "step_size", "algorithm", "parameters", "seed", "progress")
