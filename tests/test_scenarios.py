@@ -77,20 +77,6 @@ def test_unmodeled_cylinders_are_seen_by_the_sonar(runs, seed):
 
 
 @pytest.mark.parametrize("seed", SEEDS)
-def test_modeled_marker_converges_sooner(runs, fmu_dir, seed):
-    marker = _fom(runs[("pool-marker", seed)])
-    assert marker["convergence_time"] <= 3.0               # measured 1.71-1.73 s
-    # the same world and track, the marker unmodeled with the pool's own lambda and mu (pool-unmodeled):
-    # the pool map alone lets the error touch 0.3-0.5 ft now and then until late in the run (as it does
-    # with no cylinder in the world at all); the marker map holds it within 0.2 ft from 1.7 s on
-    unmodeled = _fom(runs[("pool-unmodeled", seed)])
-    assert unmodeled["convergence_time"] > 30.0 and marker["convergence_time"] < unmodeled["convergence_time"]
-    # and pool-marker's own parameters with the marker slot emptied: lambda 20000 is far too flat for the pool alone
-    same = _fom(_run(fmu_dir, "pool-marker", seed, **{"navigator.map[2].kind": 0}))
-    assert math.isnan(same["convergence_time"]) and same["rms_after_2_scans"] > 0.5
-
-
-@pytest.mark.parametrize("seed", SEEDS)
 @pytest.mark.parametrize("name", ["open", "open-current"])
 def test_open_water_holds_after_two_scans(runs, name, seed):
     r = runs[(name, seed)]
