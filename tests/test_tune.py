@@ -73,13 +73,21 @@ def test_cells_count_a_failed_or_never_settling_seed_as_infinite():
 def test_cli_tune_cells_equal_direct_runs_and_best_ssv_drops_into_the_system(fmu_dir, tmp_path, capsys):
     out = tmp_path / "tune"
     code = cli_main(["tune", "pool", "--seeds", "2", "--grid", "navigator.lambda=50,500", "--grid", "navigator.mu=2,5",
-                     "--workers", "2", "--stop-time", "20", "--out", str(out), "--build-dir", str(fmu_dir),
-                     "--no-progress"])
+                     "--refine", "3", "--workers", "2", "--stop-time", "20", "--out", str(out), "--build-dir",
+                     str(fmu_dir), "--no-progress"])
     printed = capsys.readouterr().out
     assert code == 0
     rows = read_tune_csv(out / "tune.csv")
-    assert [(r["navigator.lambda"], r["navigator.mu"]) for r in rows] == [("50", "2"), ("50", "5"), ("500", "2"),
+    grid = [r for r in rows if r["stage"] == "grid"]
+    assert [(r["navigator.lambda"], r["navigator.mu"]) for r in grid] == [("50", "2"), ("50", "5"), ("500", "2"),
                                                                            ("500", "5")]
+    # the refinement: 3 values between the best grid cell's neighbours, the cells not run before
+    first = min(grid, key=lambda r: r["mean"])
+    refined = [r for r in rows if r["stage"] == "refine"]
+    assert len(refined) == 5 and all((r["navigator.lambda"], r["navigator.mu"]) not in
+                                     [(g["navigator.lambda"], g["navigator.mu"]) for g in grid] for r in refined)
+    assert {r["navigator.lambda"] for r in refined} <= {"50", "158", "500"} and "158" in {r["navigator.lambda"] for r in refined}
+    assert first["navigator.mu"] in ("2", "5") and {r["navigator.mu"] for r in refined} <= {"2", "3.5", "5"}
     direct = {}
     for r in rows:
         vals = [_fig(simulate_system(POOL, build_dir=fmu_dir, seed=s, stop_time=20.0, echo_log=False,
@@ -91,7 +99,7 @@ def test_cli_tune_cells_equal_direct_runs_and_best_ssv_drops_into_the_system(fmu
         assert r["std"] == pytest.approx(np.std(vals, ddof=1), rel=1e-10)
         assert (r["min"], r["max"]) == (min(vals), max(vals))
     best = min(rows, key=lambda r: r["mean"])
-    assert best["rank"] == 1 and sorted(r["rank"] for r in rows) == [1, 2, 3, 4]
+    assert best["rank"] == 1 and sorted(r["rank"] for r in rows) == list(range(1, 10))
     assert f"best: navigator.lambda={best['navigator.lambda']}, navigator.mu={best['navigator.mu']}" in printed
     assert "pinned values (navigator.lambda=50.0, navigator.mu=5.0)" in printed
     # best.ssv in place of the system's navigator.ssv gives the best cell's runs
@@ -107,7 +115,8 @@ def test_cli_tune_cells_equal_direct_runs_and_best_ssv_drops_into_the_system(fmu
         assert _fig(r, "rms_after_2_scans") == ref
     png = (out / "heatmap.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 20_000
-    assert (out / "grid" / "runs.csv").is_file() and not (out / "refine").exists()
+    assert (out / "grid" / "runs.csv").is_file() and (out / "refine" / "runs.csv").is_file()
+    assert (out / "heatmap_refine.png").stat().st_size > 20_000
 
 
 @pytest.mark.parametrize("args, match", [

@@ -382,8 +382,27 @@ def run_tune(system, *, seeds: Iterable[int], grid: Mapping[str, Sequence[str]],
     keys = list(grid)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    common = dict(seeds=seeds, workers=workers, scheduler=scheduler, build_dir=build_dir, stop_time=stop_time,
-                  progress=progress)
+    cluster = None
+    if scheduler is None:                      # one local cluster for both stages
+        from .sweep import _start_cluster
+
+        n = int(workers or os.cpu_count() or 1)
+        if n < 1:
+            raise TuneError(f"--workers must be >= 1, got {n}")
+        cluster, client = _start_cluster(n)
+        client.close()
+        scheduler = cluster.scheduler_address
+    try:
+        return _run_stages(system, sys_obj, seeds, grid, keys, objective, refine, scheduler, out, build_dir,
+                           stop_time, progress)
+    finally:
+        if cluster is not None:
+            cluster.close()
+
+
+def _run_stages(system, sys_obj, seeds, grid, keys, objective, refine, scheduler, out, build_dir, stop_time,
+                progress) -> Tune:
+    common = dict(seeds=seeds, scheduler=scheduler, build_dir=build_dir, stop_time=stop_time, progress=progress)
     first = run_sweep(system, grid=grid, out_dir=out / "grid", **common)
     all_cells = cells(first.rows, keys, objective, "grid")
     sweeps = [first]
