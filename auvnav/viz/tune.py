@@ -93,7 +93,7 @@ def heat_map(tune, stage: str, path, title: str = "") -> Path | None:
         X, Y = np.meshgrid(xs, ys)
         cs_ = ax.contour(X, Y, np.ma.masked_invalid(sd), levels=levels, colors="red", linewidths=0.9,
                          linestyles="dashed")
-        ax.clabel(cs_, fmt=lambda v: f"sd {v:.2g}", fontsize=6.5)
+        ax.clabel(cs_, fmt=lambda v: f"sd {v:.2g}", fontsize=6)
     if tune.best is not None:
         bx, by = float(tune.best.parameters[keys[0]]), float(tune.best.parameters[keys[1]])
         ax.plot(bx, by, linestyle="none", marker="*", color="red", markersize=17, markeredgecolor="white",
@@ -103,9 +103,11 @@ def heat_map(tune, stage: str, path, title: str = "") -> Path | None:
         px, py = float(tune.pinned[keys[0]]), float(tune.pinned[keys[1]])
         pin = next((c for c in cs if math.isclose(float(c.parameters[keys[0]]), px)
                     and math.isclose(float(c.parameters[keys[1]]), py)), None)
-        ax.plot(px, py, linestyle="none", marker="o", markerfacecolor="none", markeredgecolor="white", markersize=15,
-                markeredgewidth=2.2, label=f"pinned in the system: {px:g}, {py:g}"
+        ax.plot(px, py, linestyle="none", marker="o", markerfacecolor="none", markeredgecolor="black", markersize=16,
+                markeredgewidth=3.2, label=f"pinned in the system: {px:g}, {py:g}"
                 + (f": {pin.mean:.3g}" if pin is not None else ""))
+        ax.plot(px, py, linestyle="none", marker="o", markerfacecolor="none", markeredgecolor="white", markersize=16,
+                markeredgewidth=1.4)
     if logx:
         ax.set_xscale("log")
     if logy:

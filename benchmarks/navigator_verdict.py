@@ -1,0 +1,148 @@
+"""The LMS-against-EKF verdict at tuned parameters, nominal and under model mismatch.
+
+    python benchmarks/navigator_verdict.py [--seeds 20] [--first-seed 11] [--repeat 9]
+
+Both navigators at their tuned parameters (docs/tuning.md: ``auvnav tune`` over seeds 1-10, the
+LMS navigator's lambda and mu on systems/pool and systems/open, the EKF's velocity_walk and
+position_walk on systems/pool-ekf and systems/open-ekf), measured on other seeds (default
+11-30), and beside them the values each system pins (the thesis's lambda / mu, the EKF's
+defaults). Scenarios:
+
+* nominal: pool, open (the EKF's noise model is the simulation's own);
+* model mismatch, each with the parameters tuned on its nominal scenario: the current of
+  open-current (Ch. IV.B.1: neither navigator models it), the unmodeled cylinders of
+  pool-unmodeled (returns off surfaces not in either map), reverberation (pool with the sonar's
+  false returns inside the walls 8 %, multipath beyond them 4 %, dropouts 8 % per ping: the rates
+  of pool-data's log), and a compass bias (pool with a constant 2-deg compass error, four times
+  the compass's white noise; neither navigator models a bias).
+
+Error: RMS position error after two scans (t >= 18 s) of navigator.x/y against vehicle.x/y,
+mean (std) over the seeds, in-process with the core classes (bit-identical to the co-simulation:
+tests/test_pool_system.py, tests/test_ekf.py). Cost: mean time per update over a recorded run
+of the scenario (seed ``--first-seed``), median of ``--repeat`` interleaved rounds
+(benchmarks/navigator_cost.py's method). Verdict as navigator_cost.py: the thesis's claim
+("comparable to a Kalman filter at a fraction of the computation") holds on a scenario if the
+tuned LMS's error is within 1.5x of the tuned EKF's at one fifth of its cost or less.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import numpy as np
+
+from common import SYSTEMS, chain, machine, median, system_parameters
+
+from auvnav.cosim import ssp
+from auvnav.ekf import EkfNavigator
+from auvnav.metrics import position_error, rms_after
+from auvnav.navigator import LmsNavigator
+
+STEP = 0.0225
+
+#: tuned by ``auvnav tune`` (docs/tuning.md), seeds 1-10, objective rms_after_2_scans
+TUNED_LMS = {"pool": {"lambda": 500.0, "mu": 5.0}, "open": {"lambda": 500.0, "mu": 50.0}}
+TUNED_EKF = {"pool": {"velocity_walk": 0.02, "position_walk": 0.003},
+             "open": {"velocity_walk": 0.02, "position_walk": 0.003}}
+
+REVERB = {"p_false_in": 0.08, "p_false_out": 0.04, "p_dropout": 0.08}
+#: (label, LMS system, EKF system of the noise settings, nominal scenario of the tuning, overrides)
+SCENARIOS = (
+    ("pool", "pool", "pool-ekf", "pool", {}),
+    ("open", "open", "open-ekf", "open", {}),
+    ("open-current: current", "open-current", "open-ekf", "open", {}),
+    ("pool-unmodeled: cylinders", "pool-unmodeled", "pool-ekf", "pool", {}),
+    ("pool: reverberation", "pool", "pool-ekf", "pool", {"sonar": REVERB}),
+    ("pool: compass bias 2 deg", "pool", "pool-ekf", "pool", {"vehicle": {"heading_bias": 2.0}}),
+)
+
+
+def _params(lms_system: str, seed: int | None, overrides: dict) -> dict:
+    p = system_parameters(SYSTEMS / lms_system, seed)
+    for comp, values in overrides.items():
+        p.setdefault(comp, {}).update(values)
+    return p
+
+
+def navigator_parameters(lms_system: str, ekf_system: str, nominal: str, tuned: bool) -> dict[str, dict]:
+    """{"LMS": ..., "EKF": ...}: the LMS system's navigator (its map, initial estimate, weighting)
+    with lambda / mu pinned or tuned; the EKF with the same map and initial estimate and the noise
+    settings of ``ekf_system`` (its defaults or tuned)."""
+    lms = dict(system_parameters(SYSTEMS / lms_system)["navigator"])
+    if tuned:
+        lms.update(TUNED_LMS[nominal])
+    ekf = {k: v for k, v in system_parameters(SYSTEMS / ekf_system)["navigator"].items() if not k.startswith("map[")}
+    ekf.update({k: v for k, v in lms.items() if k.startswith("map[") or k in ("x0", "y0")})
+    if tuned:
+        ekf.update(TUNED_EKF[nominal])
+    return {"LMS": lms, "EKF": ekf}
+
+
+def errors(label, lms_system, ekf_system, nominal, overrides, seeds) -> dict[str, list[float]]:
+    stop = ssp.read_system(SYSTEMS / lms_system).default_experiment[1]
+    out = {}
+    for tuned in (False, True):
+        navs = navigator_parameters(lms_system, ekf_system, nominal, tuned)
+        for kind, nav_p in navs.items():
+            vals = []
+            for seed in seeds:
+                r = chain(_params(lms_system, seed, overrides), kind.lower(), nav_p).run(stop)
+                e = position_error(r["time"], r["vehicle.x"], r["vehicle.y"], r["navigator.x"], r["navigator.y"])
+                vals.append(rms_after(r["time"], e, 18.0))
+            out[f"{kind} {'tuned' if tuned else 'pinned'}"] = vals
+    return out
+
+
+def costs(lms_system, ekf_system, nominal, overrides, seed, repeat) -> dict[str, float]:
+    stop = ssp.read_system(SYSTEMS / lms_system).default_experiment[1]
+    r = chain(_params(lms_system, seed, overrides), "lms").run(stop)
+    inputs = list(zip(r["sonar.range"][1:].tolist(), r["sonar.bearing"][1:].tolist(),
+                      r["vehicle.speed_measured"][1:].tolist(), r["vehicle.heading_measured"][1:].tolist()))
+    navs = navigator_parameters(lms_system, ekf_system, nominal, True)
+    makers = {"LMS": lambda: LmsNavigator.from_parameters(navs["LMS"]),
+              "EKF": lambda: EkfNavigator.from_parameters(navs["EKF"])}
+    times = {k: [] for k in makers}
+    names = list(makers)
+    for k in range(repeat):
+        for n in names[k % 2:] + names[:k % 2]:
+            nav = makers[n]()
+            update = nav.update
+            t0 = time.perf_counter()
+            for rng, b, v, h in inputs:
+                update(rng, b, v, h, STEP)
+            times[n].append((time.perf_counter() - t0) / len(inputs))
+    return {n: median(t) for n, t in times.items()}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=20)
+    ap.add_argument("--first-seed", type=int, default=11)
+    ap.add_argument("--repeat", type=int, default=9)
+    args = ap.parse_args()
+    seeds = range(args.first_seed, args.first_seed + args.seeds)
+    print(f"machine: {machine()}")
+    print(f"tuned (auvnav tune, seeds 1-10): LMS {TUNED_LMS}; EKF {TUNED_EKF}")
+    print(f"RMS position error after 2 scans [ft], seeds {seeds.start}-{seeds.stop - 1}: mean (std); cost per update [us], "
+          f"median of {args.repeat} rounds; verdict: tuned LMS within 1.5x of the tuned EKF's error at <= 1/5 of its cost")
+    cols = ("LMS pinned", "LMS tuned", "EKF pinned", "EKF tuned")
+    print(f"  {'scenario':28s} " + " ".join(f"{c:>17s}" for c in cols)
+          + f" {'err LMS/EKF':>11s} {'LMS us':>7s} {'EKF us':>7s} {'cost':>6s}  claim")
+    for label, lms_sys, ekf_sys, nominal, overrides in SCENARIOS:
+        err = errors(label, lms_sys, ekf_sys, nominal, overrides, seeds)
+        cost = costs(lms_sys, ekf_sys, nominal, overrides, args.first_seed, args.repeat)
+        ratio = float(np.mean(err["LMS tuned"]) / np.mean(err["EKF tuned"]))
+        c_ratio = cost["LMS"] / cost["EKF"]
+        holds = ratio <= 1.5 and c_ratio <= 0.2
+        cells = " ".join(f"{np.mean(err[c]):8.4f} ({np.std(err[c], ddof=1):6.4f})" for c in cols)
+        print(f"  {label:28s} {cells} {ratio:10.2f}x {cost['LMS'] * 1e6:7.2f} {cost['EKF'] * 1e6:7.2f} {c_ratio:6.3f}  "
+              f"{'HOLDS' if holds else 'does not hold'}"
+              + ("" if holds else f" ({'error' if ratio > 1.5 else ''}{' and ' if ratio > 1.5 and c_ratio > 0.2 else ''}"
+                                   f"{'cost' if c_ratio > 0.2 else ''})"))
+        sys.stdout.flush()
+
+
+if __name__ == "__main__":
+    main()
