@@ -194,3 +194,38 @@ def test_cli_sweep_in_process_ships_the_system(fmu_dir, tmp_path, capsys):
     rows = read_runs(tmp_path / "runs.csv")
     assert [r["status"] for r in rows] == ["ok", "ok"] and not math.isnan(rows[0]["rms_after_1_scan"])
     assert "2 runs, 0 failed" in capsys.readouterr().out
+
+
+def test_two_threads_of_one_worker_never_share_instances(fmu_dir):
+    import threading
+
+    shipped = workers.ship(POOL, fmu_dir)
+    rows = {}
+
+    def task(seed):
+        rows[seed] = workers.run_shipped(shipped, {}, seed, 9.0)
+
+    threads = [threading.Thread(target=task, args=(s,)) for s in (4, 5, 6)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for seed, row in rows.items():
+        r = simulate_system(POOL, build_dir=fmu_dir, seed=seed, stop_time=9.0, echo_log=False)
+        assert row["status"] == "ok" and row["final_error"] == summary(
+            r.time, r["vehicle.x"], r["vehicle.y"], r["navigator.x"], r["navigator.y"])["final_error"]
+    info = [v for v in workers.loaded_systems() if v["digest"] == shipped.digest][0]
+    assert 1 <= info["simulations"] <= 3
+
+
+def test_an_ssp_without_its_fmus_is_shipped_with_the_build_folders(fmu_dir, tmp_path):
+    bare = tmp_path / "pool.ssp"
+    with zipfile.ZipFile(bare, "w") as zf:
+        for f in POOL.iterdir():
+            if f.is_file():
+                zf.write(f, f.name)
+    shipped = workers.ship(bare, fmu_dir)
+    names = zipfile.ZipFile(io.BytesIO(shipped.data)).namelist()
+    assert "resources/Navigator.fmu" in names and "SystemStructure.ssd" in names
+    with pytest.raises(workers.CosimError, match="FMU for source"):
+        workers.ship(bare, tmp_path / "nothing")

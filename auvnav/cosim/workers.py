@@ -10,7 +10,9 @@ In each worker process (:func:`run_shipped`, called by a task):
 
 * the first task of a system writes the archive to a folder of the worker's temporary directory,
   reads it and extracts and loads its FMUs once (:class:`ReusedSimulation`, cached by the
-  archive's digest; at most :data:`CACHE_SIZE` systems per worker, the oldest closed first);
+  archive's digest; at most :data:`CACHE_SIZE` systems per worker, the oldest idle one closed
+  first). A worker with several threads runs one such simulation per thread at a time (the
+  instances are never shared between two runs at once);
 * every later run of that system reuses the loaded instances: after a completed run each instance
   is terminated and kept, and the next run starts with ``fmi2Reset`` (FMI 3: ``fmi3Reset``), then
   the usual setupExperiment, enterInitializationMode, parameters, exitInitializationMode. For
@@ -38,6 +40,7 @@ import io
 import os
 import shutil
 import tempfile
+import threading
 import time
 import weakref
 import zipfile
@@ -80,9 +83,19 @@ def ship(system, build_dir=None) -> ShippedSystem:
     path = Path(system)
     try:
         if path.is_file() and path.suffix.lower() != ".ssd":
-            data = path.read_bytes()
-            name = ssp.read_system(path).name
-            folder = None
+            system_obj = ssp.read_system(path)
+            name, folder = system_obj.name, None
+            try:                        # an .ssp with its FMUs inside goes as it is
+                for comp in system_obj.components:
+                    ssp.resolve_fmu(system_obj, comp)
+                data = path.read_bytes()
+            except ssp.SspError:        # else repacked with the FMUs of build_dir
+                with tempfile.TemporaryDirectory(prefix="auvnav-ship-") as tmp:
+                    with zipfile.ZipFile(path) as zf:
+                        zf.extractall(Path(tmp) / "system")
+                    out = ssp.pack_system(Path(tmp) / "system", [build_dir] if build_dir else [],
+                                          Path(tmp) / f"{name}.ssp")
+                    data = out.read_bytes()
         else:
             folder = path if path.is_dir() else path.parent
             name = ssp.read_system(folder).name
@@ -179,71 +192,98 @@ def _free_quietly(slave) -> None:
         pass
 
 
-@dataclass
 class _Loaded:
-    folder: Path
-    system: ssp.System
-    sim: ReusedSimulation
-    truth: tuple | None
+    """A system loaded in this process: its folder, and its simulations (one per thread that runs
+    it at the same time; a worker with one thread has one)."""
+
+    def __init__(self, folder: Path, system: ssp.System, truth: tuple | None, sim: ReusedSimulation):
+        self.folder, self.system, self.truth = folder, system, truth
+        self.sims = [sim]
+        self.idle = [sim]
+
+    @property
+    def sim(self) -> ReusedSimulation:
+        return self.sims[0]
+
+    @property
+    def busy(self) -> bool:
+        return len(self.idle) < len(self.sims)
+
+    def acquire(self) -> ReusedSimulation:
+        with _LOCK:
+            if self.idle:
+                return self.idle.pop()
+        sim = ReusedSimulation(self.system, build_dir=None, echo_log=False)
+        sim.load()
+        with _LOCK:
+            self.sims.append(sim)
+        return sim
+
+    def release(self, sim: ReusedSimulation) -> None:
+        with _LOCK:
+            self.idle.append(sim)
+
+    def close(self) -> None:
+        for sim in self.sims:
+            sim.dispose()
+        shutil.rmtree(self.folder, ignore_errors=True)
 
 
 #: digest -> _Loaded, in the worker process; oldest first
 _CACHE: "OrderedDict[str, _Loaded]" = OrderedDict()
 #: model identifier -> GUID of every FMU loaded in this process
 _GUIDS: dict[str, str] = {}
-
-
-def _close(loaded: _Loaded) -> None:
-    loaded.sim.dispose()
-    shutil.rmtree(loaded.folder, ignore_errors=True)
+_LOCK = threading.RLock()
 
 
 def _load(shipped: ShippedSystem) -> _Loaded:
-    loaded = _CACHE.get(shipped.digest)
-    if loaded is not None:
-        _CACHE.move_to_end(shipped.digest)
-        return loaded
-    folder = Path(tempfile.mkdtemp(prefix=f"auvnav-worker-{shipped.name}-"))
-    try:
-        archive = folder / f"{shipped.name}.ssp"
-        archive.write_bytes(shipped.data)
-        system = ssp.read_system(archive)
-        sim = ReusedSimulation(system, build_dir=None, echo_log=False)
-        sim.load()
-    except ssp.SspError as e:
-        shutil.rmtree(folder, ignore_errors=True)
-        raise CosimError(str(e)) from None
-    except BaseException:
-        shutil.rmtree(folder, ignore_errors=True)
-        raise
-    for c in sim.components:
-        ident = c.model_description.coSimulation.modelIdentifier
-        guid = c.model_description.guid
-        known = _GUIDS.setdefault(ident, guid)
-        if known != guid:
-            sim.dispose()
+    with _LOCK:
+        loaded = _CACHE.get(shipped.digest)
+        if loaded is not None:
+            _CACHE.move_to_end(shipped.digest)
+            return loaded
+        folder = Path(tempfile.mkdtemp(prefix=f"auvnav-worker-{shipped.name}-"))
+        try:
+            archive = folder / f"{shipped.name}.ssp"
+            archive.write_bytes(shipped.data)
+            system = ssp.read_system(archive)
+            sim = ReusedSimulation(system, build_dir=None, echo_log=False)
+            sim.load()
+        except ssp.SspError as e:
             shutil.rmtree(folder, ignore_errors=True)
-            raise CosimError(f"component '{c.name}': this worker (pid {os.getpid()}) has already loaded another "
-                             f"build of {ident}.fmu (GUID {known}, now {guid}); a process runs one build of "
-                             "an FMU (pythonfmu caches slave modules by name): restart the workers "
-                             "(client.restart()) to run the new build")
-    loaded = _Loaded(folder, system, sim, shipped.truth)
-    weakref.finalize(loaded, shutil.rmtree, str(folder), True)
-    _CACHE[shipped.digest] = loaded
-    while len(_CACHE) > CACHE_SIZE:
-        _close(_CACHE.popitem(last=False)[1])
-    return loaded
+            raise CosimError(str(e)) from None
+        except BaseException:
+            shutil.rmtree(folder, ignore_errors=True)
+            raise
+        for c in sim.components:
+            ident = c.model_description.coSimulation.modelIdentifier
+            guid = c.model_description.guid
+            known = _GUIDS.setdefault(ident, guid)
+            if known != guid:
+                sim.dispose()
+                shutil.rmtree(folder, ignore_errors=True)
+                raise CosimError(f"component '{c.name}': this worker (pid {os.getpid()}) has already loaded another "
+                                 f"build of {ident}.fmu (GUID {known}, now {guid}); a process runs one build of "
+                                 "an FMU (pythonfmu caches slave modules by name): restart the workers "
+                                 "(client.restart()) to run the new build")
+        loaded = _Loaded(folder, system, shipped.truth, sim)
+        weakref.finalize(loaded, shutil.rmtree, str(folder), True)
+        _CACHE[shipped.digest] = loaded
+        for key in [k for k, v in _CACHE.items() if not v.busy][: max(0, len(_CACHE) - CACHE_SIZE)]:
+            _CACHE.pop(key).close()
+        return loaded
 
 
 def loaded_systems() -> list[dict]:
     """What this process has loaded: per system its name, digest, runs, instance resets, folder and
     the (wall, CPU) times of its latest step loops (for the benchmarks: a run's cost against the
-    step loop alone)."""
-    return [{"name": v.system.name, "digest": k, "runs": v.sim.runs, "resets": v.sim.resets,
-             "folder": str(v.folder), "loop_times": list(v.sim.loop_times)} for k, v in _CACHE.items()]
+    step loop alone), summed over its simulations."""
+    with _LOCK:
+        return [{"name": v.system.name, "digest": k, "runs": sum(m.runs for m in v.sims),
+                 "resets": sum(m.resets for m in v.sims), "simulations": len(v.sims), "folder": str(v.folder),
+                 "loop_times": [t for m in v.sims for t in m.loop_times]} for k, v in _CACHE.items()]
 
 
-_RUN_KEYWORDS = ("start_time", "stop_time", "step_size", "algorithm", "parameters", "seed", "progress")
 _IGNORED = ("build_dir", "echo_log", "fmi_version")
 
 
@@ -254,7 +294,11 @@ def _runner(shipped: ShippedSystem):
     def simulate(_system=None, **kw):
         loaded = _load(shipped)
         run_kw = {k: v for k, v in kw.items() if k not in _IGNORED}
-        result = loaded.sim.run(**run_kw)
+        sim = loaded.acquire()
+        try:
+            result = sim.run(**run_kw)
+        finally:
+            loaded.release(sim)
         if loaded.truth is not None and "vehicle.x" not in result:
             _add_truth(result, loaded.truth)
         return result
