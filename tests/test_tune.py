@@ -178,3 +178,18 @@ def test_cli_tune_works_on_every_system(name, fmu_dir, tmp_path, cluster, capsys
         _add_truth(r, _read_truth(SYSTEMS_DIR / name / TRUTH_FILE))
     assert rows[0]["mean"] == _fig(r, "rms_after_1_scan")
     assert (out / "best.ssv").is_file()
+
+
+
+def test_cli_tune_of_an_ssp_without_its_fmus_is_one_line(tmp_path, capsys):
+    import zipfile
+
+    bare = tmp_path / "pool.ssp"
+    with zipfile.ZipFile(bare, "w") as zf:
+        for f in POOL.iterdir():
+            if f.is_file():
+                zf.write(f, f.name)
+    code = cli_main(["tune", str(bare), "--seeds", "1", "--grid", "navigator.mu=1,2", "--out", str(tmp_path / "out"),
+                     "--build-dir", str(tmp_path / "empty"), "--no-progress", "--workers", "1"])
+    err = capsys.readouterr().err
+    assert code == 1 and "FMU for source" in err and "Traceback" not in err

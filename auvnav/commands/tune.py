@@ -22,7 +22,7 @@ def _fmt(x: float) -> str:
 def cmd_tune(args) -> int:
     from ..cosim import ssp
     from ..cosim.build import ensure_fmus
-    from ..cosim.sweep import combinations
+    from ..cosim.sweep import SweepError, combinations
     from ..cosim.tune import OBJECTIVES, TuneError, expand_grid, run_tune
 
     path = system_path(args.system)
@@ -63,7 +63,7 @@ def cmd_tune(args) -> int:
         tune = run_tune(path, seeds=seeds, grid=grid, objective=args.objective, refine=args.refine,
                         workers=args.workers, scheduler=args.scheduler, out_dir=out, build_dir=build_dir,
                         stop_time=args.stop_time, progress=not args.no_progress)
-    except TuneError as e:
+    except SweepError as e:             # TuneError is one
         print(f"error: {e}", file=sys.stderr)
         return 1
     keys = list(grid)
