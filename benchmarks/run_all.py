@@ -2,8 +2,9 @@
 
     python benchmarks/run_all.py [--build-dir build] [--quick]
 
-Runs pool_overhead.py, engines_compare.py, navigator_cost.py and scaling.py and prints their
-output; ``--quick`` takes fewer repeats (a smoke run, not the documented figures).
+Runs pool_overhead.py, engines_compare.py, navigator_cost.py, scaling.py, navigator_verdict.py and
+sweep_scale.py and prints their output; ``--quick`` takes fewer repeats (a smoke run, not the
+documented figures).
 """
 
 from __future__ import annotations
@@ -27,6 +28,9 @@ def main() -> int:
         ["engines_compare.py", "--repeat", "2" if q else "7", "--build-dir", args.build_dir],
         ["navigator_cost.py", "--repeat", "3" if q else "21", "--seeds", "4" if q else "20"],
         ["scaling.py", "--repeat", "1" if q else "3", "--runs", "6" if q else "32", "--build-dir", args.build_dir],
+        ["navigator_verdict.py", "--repeat", "3" if q else "9", "--seeds", "4" if q else "20"],
+        ["sweep_scale.py", "--runs", "6" if q else "40", "--throughput-runs", "8" if q else "48",
+         "--repeat", "1" if q else "3", "--end-to-end", "20" if q else "1000", "--build-dir", args.build_dir],
     ]
     status = 0
     for cmd in runs:

@@ -70,6 +70,7 @@ def test_cells_count_a_failed_or_never_settling_seed_as_infinite():
         cells(rows, ["k"], "no_such_figure")
 
 
+@pytest.mark.slow
 def test_cli_tune_cells_equal_direct_runs_and_best_ssv_drops_into_the_system(fmu_dir, tmp_path, capsys):
     out = tmp_path / "tune"
     code = cli_main(["tune", "pool", "--seeds", "2", "--grid", "navigator.lambda=50,500", "--grid", "navigator.mu=2,5",
