@@ -43,9 +43,9 @@ from auvnav.navigator import LmsNavigator
 STEP = 0.0225
 
 #: tuned by ``auvnav tune`` (docs/tuning.md), seeds 1-10, objective rms_after_2_scans
-TUNED_LMS = {"pool": {"lambda": 500.0, "mu": 5.0}, "open": {"lambda": 500.0, "mu": 50.0}}
-TUNED_EKF = {"pool": {"velocity_walk": 0.02, "position_walk": 0.003},
-             "open": {"velocity_walk": 0.02, "position_walk": 0.003}}
+TUNED_LMS = {"pool": {"lambda": 500.0, "mu": 5.0}, "open": {"lambda": 44.7, "mu": 2.24}}
+TUNED_EKF = {"pool": {"velocity_walk": 0.224, "position_walk": 0.000173},
+             "open": {"velocity_walk": 0.447, "position_walk": 0.0001}}
 
 REVERB = {"p_false_in": 0.08, "p_false_out": 0.04, "p_dropout": 0.08}
 #: (label, LMS system, EKF system of the noise settings, nominal scenario of the tuning, overrides)

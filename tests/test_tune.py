@@ -127,6 +127,8 @@ def test_cli_tune_cells_equal_direct_runs_and_best_ssv_drops_into_the_system(fmu
     (["--grid", "nosuch.mu=1,2"], "no component 'nosuch'"),
     (["--grid", "navigator.mu=log:-1:2:3"], "positive ends"),
     (["--grid", "navigator.mu=1,2", "--workers", "0"], "--workers must be >= 1"),
+    (["--grid", "navigator.mu=1,2", "--set", "navigator.mu=3"], "navigator.mu: both in --grid and in --set"),
+    (["--grid", "navigator.mu=1,2", "--set", "nosuch.x=3"], "--set nosuch.x: pool has no component 'nosuch'"),
 ])
 def test_cli_tune_usage_errors_are_one_line(args, match, tmp_path, capsys):
     code = cli_main(["tune", "pool", "--seeds", "2", "--out", str(tmp_path), *args])
@@ -194,3 +196,22 @@ def test_cli_tune_of_an_ssp_without_its_fmus_is_one_line(tmp_path, capsys):
                      "--build-dir", str(tmp_path / "empty"), "--no-progress", "--workers", "1"])
     err = capsys.readouterr().err
     assert code == 1 and "FMU for source" in err and "Traceback" not in err
+
+
+
+@pytest.mark.slow
+def test_cli_tune_holds_set_parameters_in_every_run_and_leaves_them_out_of_best_ssv(fmu_dir, tmp_path, cluster, capsys):
+    out = tmp_path / "bias"
+    code = cli_main(["tune", "pool", "--seeds", "1", "--grid", "navigator.lambda=50,500", "--grid", "navigator.mu=2,5",
+                     "--set", "vehicle.heading_bias=2", "--objective", "rms_after_1_scan", "--stop-time", "10",
+                     "--scheduler", cluster.scheduler_address, "--out", str(out), "--build-dir", str(fmu_dir),
+                     "--no-progress"])
+    assert code == 0, capsys.readouterr().err
+    rows = read_tune_csv(out / "tune.csv")
+    assert len(rows) == 4 and all(r["vehicle.heading_bias"] == "2" for r in rows)
+    r = simulate_system(POOL, build_dir=fmu_dir, seed=1, stop_time=10.0, echo_log=False,
+                        parameters={"navigator.lambda": 50.0, "navigator.mu": 2.0, "vehicle.heading_bias": 2.0})
+    assert rows[0]["mean"] == _fig(r, "rms_after_1_scan")
+    text = (out / "best.ssv").read_text()
+    assert 'name="navigator"' in text and "heading_bias" not in text.split("-->")[-1]
+    assert (out / "heatmap.png").stat().st_size > 20_000

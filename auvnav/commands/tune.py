@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from ..cosim.paths import DEFAULT_BUILD_DIR
-from . import UsageError, system_path
+from . import UsageError, parse_set, system_path
 
 
 def _fmt(x: float) -> str:
@@ -44,10 +44,14 @@ def cmd_tune(args) -> int:
         grid = expand_grid(args.grid)
     except TuneError as e:
         raise UsageError(str(e)) from None
-    for key in grid:
+    fixed = parse_set(args.set)
+    both = sorted(set(grid) & set(fixed))
+    if both:
+        raise UsageError(f"{', '.join(both)}: both in --grid and in --set")
+    for key in [*grid, *fixed]:
         comp = key.partition(".")[0]
         if comp not in system.components:
-            raise UsageError(f"--grid {key}: {system.name} has no component '{comp}' "
+            raise UsageError(f"{'--grid' if key in grid else '--set'} {key}: {system.name} has no component '{comp}' "
                              f"(components: {', '.join(system.components)})")
     out = Path(args.out) if args.out else Path("out") / f"tune-{system.name}"
     build_dir = Path(args.build_dir)
@@ -62,7 +66,7 @@ def cmd_tune(args) -> int:
     try:
         tune = run_tune(path, seeds=seeds, grid=grid, objective=args.objective, refine=args.refine,
                         workers=args.workers, scheduler=args.scheduler, out_dir=out, build_dir=build_dir,
-                        stop_time=args.stop_time, progress=not args.no_progress)
+                        stop_time=args.stop_time, progress=not args.no_progress, fixed=fixed)
     except SweepError as e:             # TuneError is one
         print(f"error: {e}", file=sys.stderr)
         return 1
@@ -125,6 +129,8 @@ def register(sub) -> None:
     s.add_argument("--seed-start", type=int, default=1, metavar="S", help="first seed (default 1)")
     s.add_argument("--grid", action="append", metavar="COMPONENT.VARIABLE=V1,V2,...",
                    help="values of one parameter, or log:A:B:N / lin:A:B:N (repeatable; every combination is run)")
+    s.add_argument("--set", action="append", metavar="COMPONENT.VARIABLE=VALUE",
+                   help="hold a parameter at one value in every run (a scenario's variant; repeatable)")
     s.add_argument("--objective", default="rms_after_2_scans",
                    help="figure of merit to minimize, a column of runs.csv (default rms_after_2_scans)")
     s.add_argument("--refine", type=int, default=0, metavar="K",

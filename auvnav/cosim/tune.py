@@ -14,6 +14,10 @@ status than ``ok``) or whose figure is NaN (a time that never comes: the error n
 counts as +inf, so such a cell is never the best one. Ties go to the smaller spread over the
 seeds, then to the earlier cell.
 
+Parameters held at one value in every run (``fixed``, ``auvnav tune --set``: a scenario's variant
+such as a model mismatch) are columns of ``tune.csv`` but are neither tuned nor written to
+best.ssv.
+
 Refinement (``refine`` = K > 1): for every numeric swept parameter, K values spanning the best
 cell's two neighbours on the grid (geometric steps on an axis whose values are positive and span
 a factor of 10 or more, linear steps otherwise; at an edge of the grid the best value itself is
@@ -356,6 +360,7 @@ class Tune:
     best_ssv: list[Path]
     sweeps: list = field(default_factory=list)
     interrupted: bool = False
+    fixed: dict = field(default_factory=dict)
 
     @property
     def n_failed(self) -> int:
@@ -367,9 +372,13 @@ class Tune:
 
 def run_tune(system, *, seeds: Iterable[int], grid: Mapping[str, Sequence[str]], objective: str = "rms_after_2_scans",
              refine: int = 0, workers: int | None = None, scheduler: str | None = None, out_dir="out/tune",
-             build_dir="build", stop_time: float | None = None, progress: bool | None = None) -> Tune:
+             build_dir="build", stop_time: float | None = None, progress: bool | None = None,
+             fixed: Mapping[str, object] | None = None) -> Tune:
     """The grid (then, with ``refine`` >= 2, the refinement) over every seed on Dask; tune.csv and
-    best.ssv in ``out_dir``. Raises :class:`TuneError` for an empty grid or an unknown objective."""
+    best.ssv in ``out_dir``. ``fixed`` ("component.variable" -> value) holds other parameters at
+    one value in every run (a scenario's variant, such as a model mismatch): they are columns of
+    tune.csv, not tuned, not in best.ssv. Raises :class:`TuneError` for an empty grid, an unknown
+    objective or a parameter both fixed and swept."""
     if objective not in OBJECTIVES:
         raise TuneError(f"--objective {objective}: expected one of {', '.join(OBJECTIVES)}")
     grid = {k: [str(v) for v in vs] for k, vs in dict(grid or {}).items()}
@@ -377,9 +386,13 @@ def run_tune(system, *, seeds: Iterable[int], grid: Mapping[str, Sequence[str]],
         raise TuneError("nothing to tune: give at least one --grid component.variable=v1,v2,...")
     if refine == 1 or refine < 0:
         raise TuneError(f"--refine must be 0 (none) or >= 2 points per parameter, got {refine}")
+    fixed = {k: str(v) for k, v in dict(fixed or {}).items()}
+    both = sorted(set(fixed) & set(grid))
+    if both:
+        raise TuneError(f"{', '.join(both)}: both swept (--grid) and fixed (--set)")
     seeds = [int(s) for s in seeds]
     sys_obj = ssp.read_system(system)
-    keys = list(grid)
+    keys = list(fixed) + list(grid)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     cluster = None
@@ -393,17 +406,18 @@ def run_tune(system, *, seeds: Iterable[int], grid: Mapping[str, Sequence[str]],
         client.close()
         scheduler = cluster.scheduler_address
     try:
-        return _run_stages(system, sys_obj, seeds, grid, keys, objective, refine, scheduler, out, build_dir,
-                           stop_time, progress)
+        return _run_stages(system, sys_obj, seeds, grid, fixed, keys, objective, refine, scheduler, out,
+                           build_dir, stop_time, progress)
     finally:
         if cluster is not None:
             cluster.close()
 
 
-def _run_stages(system, sys_obj, seeds, grid, keys, objective, refine, scheduler, out, build_dir, stop_time,
-                progress) -> Tune:
+def _run_stages(system, sys_obj, seeds, grid, fixed, keys, objective, refine, scheduler, out, build_dir,
+                stop_time, progress) -> Tune:
     common = dict(seeds=seeds, scheduler=scheduler, build_dir=build_dir, stop_time=stop_time, progress=progress)
-    first = run_sweep(system, grid=grid, out_dir=out / "grid", **common)
+    held = {k: [v] for k, v in fixed.items()}
+    first = run_sweep(system, grid={**held, **grid}, out_dir=out / "grid", **common)
     all_cells = cells(first.rows, keys, objective, "grid")
     sweeps = [first]
     refined: dict = {}
@@ -411,14 +425,14 @@ def _run_stages(system, sys_obj, seeds, grid, keys, objective, refine, scheduler
     best = best_cell(all_cells)
     if refine and best is not None and not interrupted:
         types = {}
-        for key in keys:
+        for key in grid:
             comp, _, var = key.partition(".")
             bound = sys_obj.parameters.get(comp, {}).get(var)
             types[key] = bound[0] if bound else _variable_types(sys_obj, comp, build_dir).get(var, "Real")
         integer_keys = [k for k, t in types.items() if _SSV_TYPES.get(t) == "Integer"]
         refined = refine_grid(grid, best.parameters, refine, integer_keys)
         if len(combinations(refined)) > 1:
-            second = run_sweep(system, grid=refined, out_dir=out / "refine", **common)
+            second = run_sweep(system, grid={**held, **refined}, out_dir=out / "refine", **common)
             sweeps.append(second)
             interrupted = second.interrupted
             seen = {c.key() for c in all_cells}
@@ -432,9 +446,11 @@ def _run_stages(system, sys_obj, seeds, grid, keys, objective, refine, scheduler
     for stale in list(out.glob("best.ssv")) + list(out.glob("best.*.ssv")):
         stale.unlink()
     if best is not None:
-        note = (f"tuned by auvnav tune {sys_obj.name}: {', '.join(f'{k}={v}' for k, v in best.parameters.items())} "
-                f"gives the lowest mean {objective} over seeds {seeds[0]}..{seeds[-1]} ({best.mean:.6g}); "
-                f"the other parameters are the system's own")
-        best_ssv = write_best_ssv(sys_obj, best.parameters, out, build_dir=build_dir, comment=note)
-    return Tune(sys_obj.name, objective, seeds, grid, refined, all_cells, best, pinned_values(sys_obj, keys),
-                tune_csv, best_ssv, sweeps, interrupted)
+        tuned = {k: best.parameters[k] for k in grid}
+        note = (f"tuned by auvnav tune {sys_obj.name}: {', '.join(f'{k}={v}' for k, v in tuned.items())} "
+                f"gives the lowest mean {objective} over seeds {seeds[0]}..{seeds[-1]} ({best.mean:.6g})"
+                + (f" with {', '.join(f'{k}={v}' for k, v in fixed.items())}" if fixed else "")
+                + "; the other parameters are the system's own")
+        best_ssv = write_best_ssv(sys_obj, tuned, out, build_dir=build_dir, comment=note)
+    return Tune(sys_obj.name, objective, seeds, grid, refined, all_cells, best, pinned_values(sys_obj, list(grid)),
+                tune_csv, best_ssv, sweeps, interrupted, fixed)

@@ -118,8 +118,9 @@ def heat_map(tune, stage: str, path, title: str = "") -> Path | None:
     ax.set_ylabel(keys[1])
     n = len(tune.seeds)
     seeds = f"seed {tune.seeds[0]}" if n == 1 else f"{n} seeds ({tune.seeds[0]}-{tune.seeds[-1]})"
+    held = ", ".join(f"{k}={v}" for k, v in getattr(tune, "fixed", {}).items())
     ax.set_title((f"{title}: " if title else "") + f"{'refinement' if stage == 'refine' else 'grid'}, "
-                 f"mean over {seeds}", fontsize=10)
+                 f"mean over {seeds}" + (f"\n{held}" if held else ""), fontsize=10 if not held else 8.5)
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=1, fontsize=8, framealpha=0.9)
     return save_figure(fig, Path(path))
 
