@@ -143,15 +143,18 @@ def test_sweep_on_a_dask_cluster_without_checkout_or_build_folder(fmu_dir, tmp_p
     shutil.copytree(fmu_dir, build)
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH",)}
     env["TMPDIR"] = str(private_tmp)
-    dask = [sys.executable, "-m", "distributed.cli.dask_scheduler"]
+    exe = Path(sys.executable).parent / "dask"          # the `dask` command of this environment
+    if not exe.is_file():
+        pytest.skip(f"no dask command beside {sys.executable}")
     sched_file = where / "scheduler.json"
-    procs = [subprocess.Popen([*dask, "--scheduler-file", str(sched_file), "--port", "0", "--no-dashboard",
+    procs = [subprocess.Popen([str(exe), "scheduler", "--scheduler-file", str(sched_file), "--port", "0",
+                               "--no-dashboard",
                                "--host", "127.0.0.1"], cwd=where, env=env,
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
     try:
         address = _wait_for(sched_file)["address"]
         for i in (1, 2):
-            procs.append(subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address,
+            procs.append(subprocess.Popen([str(exe), "worker", address,
                                            "--nthreads", "1", "--no-dashboard", "--name", f"w{i}",
                                            "--local-directory", str(private_tmp)],
                                           cwd=where, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
