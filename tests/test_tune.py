@@ -12,7 +12,7 @@ from auvnav.cli import main as cli_main
 from auvnav.cosim import ssp
 from auvnav.cosim.master import simulate_system
 from auvnav.cosim.paths import SYSTEMS_DIR
-from auvnav.cosim.tune import (Cell, TuneError, best_cell, cells, expand_grid, is_log_axis, read_tune_csv,
+from auvnav.cosim.tune import (OBJECTIVES, Cell, TuneError, best_cell, cells, expand_grid, is_log_axis, read_tune_csv,
                                refine_grid)
 from auvnav.metrics import summary
 
@@ -58,8 +58,8 @@ def test_cells_count_a_failed_or_never_settling_seed_as_infinite():
             {"combination": 2, "k": "3", "seed": 1, "status": "failed", "settling_time": math.nan},
             {"combination": 2, "k": "3", "seed": 2, "status": "ok", "settling_time": 1.0}]
     for r in rows:
-        for m in ("rms_after_2_scans", "rms_after_1_scan", "convergence_time", "final_error"):
-            r[m] = 0.1
+        for m in OBJECTIVES:
+            r.setdefault(m, 0.1)
     cs = cells(rows, ["k"], "settling_time")
     assert [c.mean for c in cs] == [math.inf, 4.0, math.inf]
     assert cs[2].n_failed == 1 and cs[2].n_ok == 1
@@ -157,7 +157,10 @@ def _grid_for(system: ssp.System) -> str:
     return "navigator.mu=2,5"                      # LMS
 
 
-SYSTEMS = sorted(d.name for d in SYSTEMS_DIR.iterdir() if (d / "SystemStructure.ssd").is_file())
+# every system with an estimator to tune (systems/identification has none: each of its runs is
+# recorded as failed, "the system records no navigator.x, navigator.y")
+SYSTEMS = sorted(d.name for d in SYSTEMS_DIR.iterdir() if (d / "SystemStructure.ssd").is_file()
+                 and "navigator" in ssp.read_system(d).components)
 
 
 @pytest.mark.slow

@@ -27,7 +27,8 @@ parameters stay at their best value. The best cell of both stages together is th
 Outputs (``out_dir``):
 
 * ``tune.csv``: one row per cell, ``stage`` (grid / refine), the parameters, ``n_runs``,
-  ``n_ok``, ``n_failed`` (status failed: an error, not a poor estimate), the objective's
+  ``n_ok``, ``n_failed`` (status failed: an error, not a poor estimate), ``n_diverged`` (a NaN or a
+  runaway estimate stopped the run), the objective's
   ``mean`` / ``std`` (n - 1) / ``min`` / ``max`` over the seeds (inf when a seed did not give a
   finite value), ``rank`` (1 = best), and the mean of every other figure over the seeds;
 * ``best.ssv``: an SSP 1.0 parameter set of the tuned component (the system's own parameter set
@@ -49,7 +50,7 @@ from pathlib import Path
 from typing import Iterable, Mapping, Sequence
 
 from . import ssp
-from .sweep import METRICS, STATUS_FAILED, STATUS_OK, SweepError, combinations, parse_grid, run_sweep
+from .sweep import METRICS, STATUS_DIVERGED, STATUS_FAILED, STATUS_OK, SweepError, combinations, parse_grid, run_sweep
 
 __all__ = ["OBJECTIVES", "TuneError", "Cell", "Tune", "expand_grid", "cells", "best_cell", "refine_grid",
            "run_tune", "write_best_ssv", "pinned_values", "is_log_axis"]
@@ -133,6 +134,7 @@ class Cell:
     n_ok: int
     n_failed: int
     figures: dict = field(default_factory=dict)     # figure -> mean over the finite seeds
+    n_diverged: int = 0
     rank: int = 0
 
     @property
@@ -180,7 +182,8 @@ def cells(rows: list[dict], keys: Sequence[str], objective: str, stage: str = "g
             figs[m] = math.fsum(finite) / len(finite) if finite else math.nan
         out.append(Cell(stage, {k: rs[0][k] for k in keys}, vals, len(rs),
                         sum(1 for r in rs if r["status"] == STATUS_OK),
-                        sum(1 for r in rs if r["status"] == STATUS_FAILED), figs))
+                        sum(1 for r in rs if r["status"] == STATUS_FAILED), figs,
+                        n_diverged=sum(1 for r in rs if r["status"] == STATUS_DIVERGED)))
     return out
 
 
@@ -241,14 +244,14 @@ def _fmt(v) -> str:
 
 
 def write_tune_csv(path: Path, keys: Sequence[str], objective: str, cs: Sequence[Cell]) -> Path:
-    cols = ["stage", *keys, "n_runs", "n_ok", "n_failed", "objective", "mean", "std", "min", "max", "rank",
+    cols = ["stage", *keys, "n_runs", "n_ok", "n_failed", "n_diverged", "objective", "mean", "std", "min", "max", "rank",
             *[f"{m}_mean" for m in OBJECTIVES]]
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow(cols)
         for c in cs:
-            w.writerow([c.stage, *[c.parameters[k] for k in keys], c.n_runs, c.n_ok, c.n_failed, objective,
+            w.writerow([c.stage, *[c.parameters[k] for k in keys], c.n_runs, c.n_ok, c.n_failed, c.n_diverged, objective,
                         *[_fmt(float(x)) for x in (c.mean, c.std, c.min, c.max)], c.rank,
                         *[_fmt(c.figures[m]) for m in OBJECTIVES]])
     os.replace(tmp, path)
@@ -262,7 +265,7 @@ def read_tune_csv(path) -> list[dict]:
         for row in csv.DictReader(fh):
             for k in ("mean", "std", "min", "max", *[f"{m}_mean" for m in OBJECTIVES]):
                 row[k] = float(row[k])
-            for k in ("n_runs", "n_ok", "n_failed", "rank"):
+            for k in ("n_runs", "n_ok", "n_failed", "n_diverged", "rank"):
                 row[k] = int(row[k])
             out.append(row)
     return out
