@@ -141,7 +141,7 @@ def test_speed_and_heading_channels_match_the_analytic_solution():
         m.step(h, rpm, 0.0)
     t = n * h
     vss = p.b1 / p.a1 * rpm
-    assert vss == pytest.approx(0.00328 * rpm, rel=0.001)      # DIGEST 2: 0.00328 ft/s per rpm
+    assert vss == pytest.approx(0.00328 * rpm, rel=0.001)      # Eq. 2.3 steady state: v = (b1/a1) rpm = 0.00328 ft/s per rpm
     assert m.v == pytest.approx(vss * (1 - math.exp(-p.a1 * t)), rel=1e-12)
     assert m.x == pytest.approx(1.0 + vss * (t - (1 - math.exp(-p.a1 * t)) / p.a1), rel=1e-12)
     assert m.y == 2.0
@@ -231,7 +231,7 @@ def test_navigator_converges_on_noise_free_data():
 
 
 def test_pool_chain_in_process_meets_the_thesis_figures():
-    """DIGEST 10: converges within about a scan, then ~0.1 ft RMS."""
+    """The pinned pool scenario (Fig. 3.1): converges within about a scan, then ~0.1 ft RMS."""
     for seed in (1, 2, 3):
         r = NavigationChain({"vehicle": {"seed": seed}, "sonar": {"seed": seed}}).run(72.0)
         e = np.hypot(r["navigator.x"] - r["vehicle.x"], r["navigator.y"] - r["vehicle.y"])

@@ -1,4 +1,4 @@
-"""The pool scenario (DIGEST 10, Fig. 3.1-3.2) as a co-simulation of the four real FMUs."""
+"""The pool scenario (Fig. 3.1-3.2, the pinned 12 x 12 ft pool) as a co-simulation of the four real FMUs."""
 
 import re
 import subprocess

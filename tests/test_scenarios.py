@@ -1,4 +1,4 @@
-"""The thesis's LMS-navigator scenarios (DIGEST 9) as co-simulations of the real FMUs, over three
+"""The thesis's LMS-navigator scenarios (every scenario of Ch. II-V) as co-simulations of the real FMUs, over three
 seeds, against the thresholds recorded in each systems/<id>/README.md."""
 
 import math
@@ -38,7 +38,7 @@ def test_one_dimensional_runs_converge(runs, name, seed):
     assert r.time[-1] == pytest.approx(36.0)
     f = _fom(r)
     assert abs(r["navigator.x"][0] - r["vehicle.x"][0]) == pytest.approx(1.0)   # x_hat(0) = 4 against 3
-    assert f["rms_from_5s"] <= 0.25                                                # issue 3; measured 0.145-0.155
+    assert f["rms_from_5s"] <= 0.25                                                # measured 0.145-0.155
     assert np.max(np.abs(r["navigator.y"])) < 0.01                                 # a 1-D run stays 1-D
     assert np.all(r["sonar.head"] == 0.0)
 
@@ -83,7 +83,7 @@ def test_open_water_holds_after_two_scans(runs, name, seed):
     r = runs[(name, seed)]
     f = _fom(r)
     assert r.time[-1] == pytest.approx(90.0)
-    assert f["rms_after_2_scans"] <= 0.35                  # issue 3; measured 0.12-0.26
+    assert f["rms_after_2_scans"] <= 0.35                  # measured 0.12-0.26
     assert 5.0 <= f["first_correction"] <= 7.0             # the first buoy return (measured 5.9-6.0 s)
 
 
