@@ -37,6 +37,7 @@ import signal
 import threading
 from dataclasses import dataclass
 
+import numpy as np
 from lxml import etree
 
 from . import ssp
@@ -153,6 +154,11 @@ def nonfinite_check(names: list[list[str]]):
                     return Stop(f"diverged: {names[ci][j]} = {v!r} at t = {t:.4f} s", "diverged")
         return None
 
+    def block(times, rows, layout):
+        bad = ~np.isfinite(rows[:, :layout.n_outputs]).all(axis=1)
+        return _confirm(check, np.flatnonzero(bad), times, rows, layout)
+
+    check.block = block
     return check
 
 
@@ -174,6 +180,14 @@ def error_bound_check(bound: ErrorBound, where: dict[str, tuple[int, int]]):
                     f"{', '.join(bound.truth)} at t = {t:.4f} s, past the bound of {bound.bound:g}{unit} "
                     f"{bound.source}", "diverged")
 
+    def block(times, rows, layout):
+        d2 = np.zeros(len(rows))
+        for (a, b), (c, d) in pairs:
+            x = rows[:, layout.output(a, b)] - rows[:, layout.output(c, d)]
+            d2 += x * x
+        return _confirm(check, np.flatnonzero(~(d2 <= limit2)), times, rows, layout)
+
+    check.block = block
     return check
 
 
@@ -225,6 +239,12 @@ class StopSignals:
         return Stop(f"interrupted at t = {t:.4f} s ({signal.Signals(self.signum).name})", "interrupted",
                     self.signum)
 
+    def block(self, times, rows, layout):
+        """:meth:`check` for a block of rows: a pending signal stops at the block's last row."""
+        if self.signum is None or not len(rows):
+            return None
+        return len(rows) - 1, self.check(times[-1], *layout.split(rows[-1]))
+
 
 #: model name -> factory(system, component name, output names, parameters) -> step check (or
 #: None), for checks that belong to an FMU; ``parameters`` are the component's parameter values as
@@ -240,7 +260,13 @@ def step_checks(system: ssp.System, names: list[list[str]], model_names: dict[st
     ``parameters`` component to its parameter values as the run sets them (for the
     :data:`STEP_CHECKS` factories)."""
     where = {n: (ci, j) for ci, comp in enumerate(names) for j, n in enumerate(comp)}
-    out = [signals.check] if signals is not None else []
+    out = []
+    if signals is not None:
+        def signal_check(t, outs, ins):
+            return signals.check(t, outs, ins)
+
+        signal_check.block = signals.block
+        out.append(signal_check)
     out.append(nonfinite_check(names))
     bounds = declared_checks(system) or _default_checks(system)
     out += [error_bound_check(b, where) for b in bounds if all(n in where for n in (*b.estimate, *b.truth))]
@@ -251,6 +277,56 @@ def step_checks(system: ssp.System, names: list[list[str]], model_names: dict[st
             if check is not None:
                 out.append(check)
     return out
+
+
+# --------------------------------------------------------------------------- checks on a block of rows
+class RowLayout:
+    """Where a communication point's values sit in a flat row: every component's outputs, then
+    every component's inputs (the order of the master's records and of the C step loop's rows);
+    ``n_out[ci]`` / ``n_in[ci]`` the numbers of component ci."""
+
+    def __init__(self, n_out: list[int], n_in: list[int]):
+        self._out = [sum(n_out[:ci]) for ci in range(len(n_out))]
+        self.n_outputs = sum(n_out)
+        self._in = [self.n_outputs + sum(n_in[:ci]) for ci in range(len(n_in))]
+        self._n_out, self._n_in = list(n_out), list(n_in)
+
+    def output(self, ci: int, j: int) -> int:
+        """The column of output j of component ci."""
+        return self._out[ci] + j
+
+    def split(self, row) -> tuple[list, list]:
+        """A row as the per-component lists of outputs and inputs a step check takes."""
+        row = row.tolist() if hasattr(row, "tolist") else list(row)
+        return ([row[a:a + n] for a, n in zip(self._out, self._n_out)],
+                [row[a:a + n] for a, n in zip(self._in, self._n_in)])
+
+
+def _confirm(check, candidates, times, rows, layout):
+    """The first of the candidate rows on which ``check`` itself gives a message: (row, message)."""
+    for i in candidates:
+        message = check(float(times[i]), *layout.split(rows[i]))
+        if message is not None:
+            return int(i), message
+    return None
+
+
+def first_stop(stops: list, times, rows, layout: RowLayout):
+    """The first row of a block on which a step check stops the run, as the Python step loop finds
+    it (row by row, the checks in their order on each row): (row, message) or None. A check with a
+    ``block(times, rows, layout)`` attribute looks at the block at once; any other is called row by
+    row, up to the earliest stop found so far."""
+    best = None
+    for check in stops:
+        end = len(rows) if best is None else best[0]      # a later check must stop strictly earlier
+        if end == 0:
+            break
+        vectorized = getattr(check, "block", None)
+        hit = vectorized(times[:end], rows[:end], layout) if vectorized is not None \
+            else _confirm(check, range(end), times, rows, layout)
+        if hit is not None:
+            best = hit
+    return best
 
 
 # --------------------------------------------------------------------------- initialization checks

@@ -67,6 +67,15 @@ The FMUs are extracted under :func:`extraction_root`: TMPDIR unless its path hol
 pythonfmu cannot take through fmpy's resource URI (a non-ASCII letter, ``%``, ``#``; it
 segfaults in fmi2Instantiate), else /tmp or /var/tmp.
 
+When every FMU of a system is native (``auvnav build --native``: C, no Python inside), the same
+loop runs in C (:mod:`auvnav.cosim.steploop`, the same calls in the same order, compiled with the
+system's cc on first use; :meth:`Simulation._c_step_loop`): a Python frame per FMI call would cost
+ten times what the native FMUs compute. It returns to Python after every chunk of
+``steploop.CHUNK`` steps, where the chunk goes to the sink in one ``append_block(times, block)``
+(a sink offers it beside ``append``) and where whatever runs between steps in the Python loop
+(progress, Ctrl-C, stop checks) runs once per chunk. ``Simulation(step_loop="python")`` keeps the
+Python loop; ``results.json`` records which ran (``step_loop``).
+
 FMI 3.0 FMUs (``auvnav build --fmi-version 3``, pythonfmu3) run through fmpy's ``FMU3Slave`` and
 may be mixed with FMI 2.0 ones: ``fmi3InstantiateCoSimulation``, ``fmi3EnterInitializationMode``
 (start/stop time, no setupExperiment), ``fmi3SetFloat64``/``fmi3SetInt32``/``fmi3SetBoolean`` for
@@ -76,6 +85,7 @@ argument arrays so every component is still called as ``do_step(inst, t, h, flag
 components keep the bare ctypes functions (no wrapper, no extra Python frame): the FMI 2 hot path
 is unchanged. ``fmi_version=3`` (``auvnav run --fmi-version 3``) resolves each component's FMU from
 ``<build_dir>/fmi3/`` instead of ``<build_dir>/`` (a packed .ssp always uses the FMUs inside it).
+``fmu_dirs`` (``auvnav run --native``: the native FMUs' folder) are searched before that folder.
 """
 
 from __future__ import annotations
@@ -94,12 +104,13 @@ import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
 from . import checks as _checks
-from . import ssp
+from . import ssp, steploop
 from .checks import StopSignals
 from .fmi import FmuLog
 from .locks import output_lock
@@ -232,12 +243,18 @@ class Simulation:
     """One run of a system. Use :func:`simulate_system` unless you need the pieces."""
 
     def __init__(self, system: ssp.System, *, build_dir: Path | str | None = None, echo_log: bool = True,
-                 fmi_version: int = 2):
+                 fmi_version: int = 2, fmu_dirs=(), step_loop: str = "auto"):
         if fmi_version not in (2, 3):
             raise CosimError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
+        if step_loop not in ("auto", "python"):
+            raise CosimError(f"step_loop must be 'auto' or 'python', got {step_loop!r}")
         self.fmi_version = fmi_version
         self.system = system
         self.build_dir = Path(build_dir) if build_dir else None
+        #: folders searched for a component's FMU before the build folder (e.g. the native FMUs)
+        self.fmu_dirs = [Path(d) for d in fmu_dirs]
+        #: "auto": the step loop runs in C when every FMU is native (steploop.py); "python": never
+        self.step_loop = step_loop
         self.logger = FmuLog(echo_log)
         self.components: list[_Component] = []
         self._tmp = None
@@ -256,8 +273,8 @@ class Simulation:
             raise CosimError(str(e)) from None
         order = ssp.topological_order(system)
         self._tmp = tempfile.mkdtemp(prefix="auvnav-run-", dir=extraction_root())
-        search = [self.build_dir / FMI3_SUBDIR if self.fmi_version == 3 else self.build_dir] \
-            if self.build_dir else []
+        search = self.fmu_dirs + ([self.build_dir / FMI3_SUBDIR if self.fmi_version == 3 else self.build_dir]
+                                  if self.build_dir else [])
         index = {}
         for name in order:
             comp = system.components[name]
@@ -452,6 +469,8 @@ class Simulation:
             try:
                 outs, ins = self._initialize(exp, values)
                 meta["seeds"] = dict(self.seeds)
+                loop = self._c_loop(outs, ins)
+                meta["step_loop"] = "c" if loop is not None else "python"
                 if hasattr(sink, "start"):
                     sink.start(meta)
                 sink.append((exp.t0, *outs, *ins))
@@ -459,7 +478,10 @@ class Simulation:
                     message = check(exp.t0, outs, ins)
                     if message is not None:
                         raise _Abort.stop(message, len(sink))
-                wall = self._step_loop(exp, outs, ins, sink, _Progress(exp, progress), every, stops)
+                if loop is not None:
+                    wall = self._c_step_loop(exp, loop, sink, _Progress(exp, progress), every, stops)
+                else:
+                    wall = self._step_loop(exp, outs, ins, sink, _Progress(exp, progress), every, stops)
             except _Abort as e:
                 raise self._abort(e, sink, meta) from None
         self._free(terminate=True)
@@ -526,15 +548,7 @@ class Simulation:
         stage, c = "instantiate", None
         try:
             for c in comps:
-                md = c.model_description
-                cls = FMU3Slave if c.fmi3 else FMU2Slave
-                c.slave = cls(guid=md.guid, unzipDirectory=c.unzip_dir,
-                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName=c.name)
-                c.slave._auvnav_generation_tool = md.generationTool
-                if c.fmi3:
-                    c.slave.instantiate(loggingOn=True, logMessage=self.logger.fmi3(c.name))
-                else:
-                    c.slave.instantiate(callbacks=callbacks, loggingOn=True)
+                self._instantiate(c, callbacks)
             for ci, c in enumerate(comps):
                 s = c.slave
                 if c.fmi3:
@@ -651,9 +665,7 @@ class Simulation:
                 if not k & 255:
                     bar.update(t_next)
         except _StepFailure as e:
-            raise _Abort(f"{e.component.name}: {e.call} failed at t = {e.time:.4f} s (step {k + 1} of {n_steps}): "
-                         f"{self._messages(e.component)}; results keep the {len(sink)} communication points "
-                         "before it") from None
+            raise self._step_abort(e, k, n_steps, sink) from None
         except KeyboardInterrupt:
             raise _Abort(f"interrupted at t = {t:.4f} s; results keep the {len(sink)} communication points "
                          "before it", "interrupted", signal.SIGINT) from None
@@ -663,17 +675,104 @@ class Simulation:
             bar.close()
         return time.perf_counter() - wall0
 
+    def _step_abort(self, e: _StepFailure, k: int, n_steps: int, sink) -> _Abort:
+        return _Abort(f"{e.component.name}: {e.call} failed at t = {e.time:.4f} s (step {k + 1} of {n_steps}): "
+                      f"{self._messages(e.component)}; results keep the {len(sink)} communication points "
+                      "before it")
+
+    def _c_loop(self, outs: list, ins: list):
+        """The C step loop (:class:`auvnav.cosim.steploop.Loop`) over the initialized components
+        when every FMU is native and ``step_loop`` allows it, else None (the Python loop)."""
+        comps = self.components
+        if self.step_loop == "python" or not comps:
+            return None
+        from .native import GENERATION_TOOL
+
+        if not all((c.model_description.generationTool or "") == GENERATION_TOOL for c in comps) \
+                or not steploop.available():
+            return None
+        return steploop.Loop([(c.slave.component, c.fmi3, c.slave.dll, [p.vr for p in c.inputs], c.input_sources,
+                               [p.vr for p in c.outputs], outs[ci], ins[ci]) for ci, c in enumerate(comps)])
+
+    def _c_step_loop(self, exp: _Experiment, loop, sink, bar: _Progress, every: int, stops: list) -> float:
+        """:meth:`_step_loop` in C: the same calls in the same order (steploop.c), so the same
+        records bit for bit; the wall time [s] of the loop.
+
+        The C loop returns here after every chunk of ``steploop.CHUNK`` steps (or at the step
+        whose FMI call failed) with the chunk's rows, one per communication point holding
+        ``(outputs..., inputs...)`` flattened as the Python loop's records are. Whatever the Python
+        loop does between steps runs here on the chunk's rows: the step checks (each on the whole
+        chunk at once where it offers ``block``, :func:`auvnav.cosim.checks.first_stop`), the
+        every-k-th recording, the progress bar, the stop signals. A check that fires on row j is
+        honoured as if it had fired right after step j: rows up to j go to the sink (row j even
+        when it is not an every-k-th one, as in the Python loop), the rest of the chunk is
+        dropped and the run ends through the abort path. The FMUs have by then stepped to the end
+        of the chunk, which nothing sees: the run frees them. A signal is seen at the end of the
+        chunk it arrives in (at most ``steploop.CHUNK`` steps, a few milliseconds).
+        """
+        t0, h, n_steps = exp.t0, exp.h, exp.n_steps
+        jacobi = exp.algorithm == "jacobi"
+        layout = _checks.RowLayout([len(c.outputs) for c in self.components], [len(c.inputs) for c in self.components])
+        append_block = sink.append_block
+        wall0 = time.perf_counter()
+        k = 0
+        try:
+            while k < n_steps:
+                block, failure = loop.run(t0, h, k, min(steploop.CHUNK, n_steps - k), jacobi)
+                n = len(block)
+                times = t0 + (k + 1 + np.arange(n)) * h
+                hit = _checks.first_stop(stops, times, block, layout) if n else None
+                m = n if hit is None else hit[0] + 1
+                keep = (k + 1 + np.arange(m)) % every == 0          # step s (from 1) is recorded when s % every == 0
+                if hit is not None:
+                    keep[hit[0]] = True
+                if keep.any():
+                    append_block(times[:m][keep], block[:m][keep])
+                if hit is not None:
+                    raise _Abort.stop(hit[1], len(sink))
+                k += n
+                if failure is not None:
+                    raise _StepFailure(self.components[failure[0]], failure[1], t0 + k * h)
+                bar.update(t0 + k * h)
+        except _StepFailure as e:
+            raise self._step_abort(e, k, n_steps, sink) from None
+        except KeyboardInterrupt:
+            raise _Abort(f"interrupted at t = {t0 + k * h:.4f} s; results keep the {len(sink)} communication "
+                         "points before it", "interrupted", signal.SIGINT) from None
+        except OSError as e:              # the sink could not write (a full disk): the blocks before stay
+            raise _Abort(f"cannot write the results at t = {t0 + k * h:.4f} s: {e}") from None
+        finally:
+            bar.close()
+        return time.perf_counter() - wall0
+
+    def _instantiate(self, c: _Component, callbacks) -> None:
+        """Load the FMU's library and instantiate the component (``c.slave``). A host that runs
+        the same system many times (:mod:`auvnav.cosim.workers`) overrides this and
+        :meth:`_release` to keep the loaded instance and reset it instead."""
+        md = c.model_description
+        cls = FMU3Slave if c.fmi3 else FMU2Slave
+        c.slave = cls(guid=md.guid, unzipDirectory=c.unzip_dir,
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName=c.name)
+        c.slave._auvnav_generation_tool = md.generationTool
+        if c.fmi3:
+            c.slave.instantiate(loggingOn=True, logMessage=self.logger.fmi3(c.name))
+        else:
+            c.slave.instantiate(callbacks=callbacks, loggingOn=True)
+
+    def _release(self, c: _Component, terminate: bool) -> None:
+        """End a component's instance after a run (terminate if it completed) and free it."""
+        try:
+            if terminate:
+                c.slave.terminate()
+            c.slave.freeInstance()
+        except Exception:
+            pass
+        c.slave = None
+
     def _free(self, terminate: bool = False) -> None:
         for c in self.components:
-            if c.slave is None:
-                continue
-            try:
-                if terminate:
-                    c.slave.terminate()
-                c.slave.freeInstance()
-            except Exception:
-                pass
-            c.slave = None
+            if c.slave is not None:
+                self._release(c, terminate)
 
     def close(self) -> None:
         self._free()
@@ -877,7 +976,7 @@ class _StepFailure(Exception):
 def simulate_system(system, *, build_dir="build", algorithm="gauss-seidel", start_time=None, stop_time=None,
                     step_size=None, parameters=None, seed=None, progress=None, echo_log=True,
                     fmi_version: int = 2, out_dir=None, output_interval: int = 1, record=(), sink=None,
-                    checks=(), signals=None) -> Result:
+                    checks=(), signals=None, fmu_dirs=(), step_loop: str = "auto") -> Result:
     """Run an SSP system (folder, .ssd or .ssp) and return its :class:`Result`.
 
     ``parameters`` maps "component.variable" to a value (applied after the SSD's bindings),
@@ -887,6 +986,8 @@ def simulate_system(system, *, build_dir="build", algorithm="gauss-seidel", star
     (:class:`~auvnav.cosim.results.ResultStream`, holding its lock, :func:`~auvnav.cosim.locks.output_lock`).
     ``output_interval`` k records every k-th step; ``record`` names more FMU outputs to record
     ("component.variable"); ``sink``, ``checks`` and ``signals`` as for :meth:`Simulation.run`.
+    ``fmu_dirs`` are searched first (the native FMUs of ``auvnav run --native``); ``step_loop="python"``
+    keeps the Python step loop for all-native systems.
     On failure raises CosimError whose ``result`` holds every communication point recorded.
     """
     if not isinstance(system, ssp.System):
@@ -898,7 +999,8 @@ def simulate_system(system, *, build_dir="build", algorithm="gauss-seidel", star
         with output_lock(out_dir) if out_dir is not None else _nullcontext(None):
             if out_dir is not None and sink is None:
                 sink = lambda names: ResultStream(out_dir, names)  # noqa: E731
-            sim = Simulation(system, build_dir=build_dir, echo_log=echo_log, fmi_version=fmi_version)
+            sim = Simulation(system, build_dir=build_dir, echo_log=echo_log, fmi_version=fmi_version,
+                             fmu_dirs=fmu_dirs, step_loop=step_loop)
             try:
                 sim.load(record=record)
                 return sim.run(start_time=start_time, stop_time=stop_time, step_size=step_size, algorithm=algorithm,

@@ -15,6 +15,8 @@ the factory ``checks.STEP_CHECKS["Sonar"]`` names, and its message ends the run 
 
 from __future__ import annotations
 
+import numpy as np
+
 from ..collision import surface_name
 from ..environment import SLOT_FIELDS, SLOTS
 from ..sonar import DEFAULTS as SONAR_DEFAULTS
@@ -40,6 +42,15 @@ class CollisionCheck:
         code = values[self.surface] if self.surface is not None else None
         where = surface_name(int(code), self.slots) if code is not None else "a surface"
         return f"vehicle hit {where} at t = {t:.4f} s"
+
+    def block(self, times, rows, layout):
+        """The first row of a block of rows (the C step loop's chunk; ``layout`` a
+        :class:`~auvnav.cosim.checks.RowLayout`) whose clearance is below 0: (row, message) or None."""
+        below = np.flatnonzero(rows[:, layout.output(self.component, self.output)] < 0.0)
+        if not len(below):
+            return None
+        i = int(below[0])
+        return i, self(float(times[i]), *layout.split(rows[i]))
 
 
 def collision_check(system, component: str, names: list[list[str]],

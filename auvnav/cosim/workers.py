@@ -1,0 +1,325 @@
+"""Sweep workers that need no checkout and no shared file system, and load each FMU once.
+
+The client packs the system and its FMUs into one .ssp archive in memory (:func:`ship`: the
+bytes, their SHA-256 and, for a system without a vehicle that has a ``truth.csv`` beside its SSD
+such as pool-data, the recorded truth track) and hands it to Dask once per worker
+(``client.scatter(shipped, broadcast=True)``); every task then carries only the small reference.
+A worker needs ``pip install auvnav`` (or the exported requirements.txt) and nothing else.
+
+In each worker process (:func:`run_shipped`, called by a task):
+
+* the first task of a system writes the archive to a folder of the worker's temporary directory,
+  reads it and extracts and loads its FMUs once (:class:`ReusedSimulation`, cached by the
+  archive's digest; at most :data:`CACHE_SIZE` systems per worker, the oldest idle one closed
+  first). A worker with several threads runs one such simulation per thread at a time (the
+  instances are never shared between two runs at once);
+* every later run of that system reuses the loaded instances: after a completed run each instance
+  is terminated and kept, and the next run starts with ``fmi2Reset`` (FMI 3: ``fmi3Reset``), then
+  the usual setupExperiment, enterInitializationMode, parameters, exitInitializationMode. For
+  pythonfmu, ``fmi2Reset`` builds a fresh Python object of the slave class (the class the
+  instance was created with; ``PySlaveInstance::Reset`` calls ``initialize``), so a reused
+  instance starts from the same state as a new one: every variable at its start value and no
+  core object. A run that fails frees its instances; the next run instantiates anew.
+  ``tests/test_workers.py`` checks that runs on a reused instance, after runs with other
+  parameters and seeds, equal those of a fresh process bit for bit.
+* Instantiating again instead (what :func:`auvnav.cosim.master.simulate_system` does) would also
+  give the same numbers, but each fmi2Instantiate of a pythonfmu FMU inserts its resources folder
+  into ``sys.path`` again: 4 entries a run, 4000 after 1000 pool runs, and every import that
+  misses the module cache walks them all.
+
+A worker refuses a second, different build of an FMU it has already loaded (same model
+identifier, other GUID): pythonfmu's slave modules are cached by name in ``sys.modules``, so the
+new build would silently run the old build's code (the row is ``failed`` with the message; restart
+the workers, ``client.restart()``, to run the new build).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import os
+import shutil
+import tempfile
+import threading
+import time
+import weakref
+import zipfile
+from collections import OrderedDict
+from dataclasses import dataclass
+from pathlib import Path
+
+from . import ssp
+from .master import CosimError, Simulation
+
+__all__ = ["ShippedSystem", "ship", "run_shipped", "ReusedSimulation", "loaded_systems", "CACHE_SIZE",
+           "TRUTH_FILE"]
+
+#: systems kept loaded per worker process
+CACHE_SIZE = 4
+#: step-loop timings kept per loaded system
+LOOP_TIMES = 10000
+#: the recorded truth track of a system without a vehicle (columns time, x, y[, theta])
+TRUTH_FILE = "truth.csv"
+
+
+@dataclass(frozen=True)
+class ShippedSystem:
+    """A system as the client sends it to the workers: the .ssp archive with its FMUs."""
+
+    name: str
+    data: bytes                       # the .ssp archive
+    digest: str                       # SHA-256 of data
+    truth: tuple | None = None        # (time, x, y) of a recorded truth track, or None
+
+    @property
+    def size(self) -> int:
+        return len(self.data)
+
+
+def ship(system, build_dir=None) -> ShippedSystem:
+    """Pack a system (folder, .ssd or .ssp) and the FMUs of its components (found next to the SSD
+    or in ``build_dir``) into a :class:`ShippedSystem`. Raises :class:`CosimError` naming what
+    is missing."""
+    path = Path(system)
+    try:
+        if path.is_file() and path.suffix.lower() != ".ssd":
+            system_obj = ssp.read_system(path)
+            name, folder = system_obj.name, None
+            try:                        # an .ssp with its FMUs inside goes as it is
+                for comp in system_obj.components:
+                    ssp.resolve_fmu(system_obj, comp)
+                data = path.read_bytes()
+            except ssp.SspError:        # else repacked with the FMUs of build_dir
+                with tempfile.TemporaryDirectory(prefix="auvnav-ship-") as tmp:
+                    with zipfile.ZipFile(path) as zf:
+                        zf.extractall(Path(tmp) / "system")
+                    out = ssp.pack_system(Path(tmp) / "system", [build_dir] if build_dir else [],
+                                          Path(tmp) / f"{name}.ssp")
+                    data = out.read_bytes()
+        else:
+            folder = path if path.is_dir() else path.parent
+            name = ssp.read_system(folder).name
+            with tempfile.TemporaryDirectory(prefix="auvnav-ship-") as tmp:
+                out = ssp.pack_system(folder, [build_dir] if build_dir else [], Path(tmp) / f"{name}.ssp")
+                data = out.read_bytes()
+    except ssp.SspError as e:
+        raise CosimError(str(e)) from None
+    truth = None
+    if folder is not None and (folder / TRUTH_FILE).is_file():
+        truth = _read_truth(folder / TRUTH_FILE)
+    elif folder is None:
+        with zipfile.ZipFile(io.BytesIO(data)) as zf:
+            if TRUTH_FILE in zf.namelist():
+                with tempfile.TemporaryDirectory(prefix="auvnav-ship-") as tmp:
+                    zf.extract(TRUTH_FILE, tmp)
+                    truth = _read_truth(Path(tmp) / TRUTH_FILE)
+    return ShippedSystem(name, data, hashlib.sha256(data).hexdigest(), truth)
+
+
+def _read_truth(path: Path) -> tuple:
+    from ..columns import read_columns
+
+    cols = read_columns(path)
+    missing = [c for c in ("time", "x", "y") if c not in cols]
+    if missing:
+        raise CosimError(f"{path}: truth track without column(s) {', '.join(missing)}")
+    return tuple(tuple(float(v) for v in cols[c]) for c in ("time", "x", "y"))
+
+
+# --------------------------------------------------------------------------- reuse
+class ReusedSimulation(Simulation):
+    """A :class:`~auvnav.cosim.master.Simulation` whose FMU instances outlive a run: a completed
+    run terminates them and keeps them, the next run resets them (``fmi2Reset``) instead of
+    loading and instantiating again. :meth:`dispose` frees them for good."""
+
+    def __init__(self, system: ssp.System, **kw):
+        super().__init__(system, **kw)
+        self._kept: dict[str, object] = {}
+        self.runs = 0
+        self.resets = 0
+        #: (wall, CPU) time [s] of each run's step loop, the latest LOOP_TIMES runs
+        self.loop_times: list[tuple[float, float]] = []
+
+    def _step_loop(self, *args, **kw):
+        c0, t0 = time.thread_time(), time.perf_counter()
+        try:
+            return super()._step_loop(*args, **kw)
+        finally:
+            self.loop_times.append((time.perf_counter() - t0, time.thread_time() - c0))
+            del self.loop_times[:-LOOP_TIMES]
+
+    def _instantiate(self, c, callbacks) -> None:
+        kept = self._kept.pop(c.name, None)
+        if kept is None:
+            super()._instantiate(c, callbacks)
+            return
+        try:
+            kept.reset()                        # fmpy raises on a status worse than fmi2Warning
+        except Exception:  # noqa: BLE001 - an instance that cannot reset is replaced
+            _free_quietly(kept)
+            super()._instantiate(c, callbacks)
+            return
+        c.slave = kept
+        self.resets += 1
+
+    def _release(self, c, terminate: bool) -> None:
+        if not terminate:                       # a run that failed: free, instantiate anew next time
+            super()._release(c, terminate)
+            return
+        try:
+            c.slave.terminate()
+            self._kept[c.name] = c.slave
+        except Exception:  # noqa: BLE001 - an instance that cannot terminate is not kept
+            _free_quietly(c.slave)
+        c.slave = None
+
+    def run(self, **kw):
+        self.logger.by_instance.clear()         # messages of this run only
+        self.runs += 1
+        return super().run(**kw)
+
+    def dispose(self) -> None:
+        for slave in self._kept.values():
+            _free_quietly(slave)
+        self._kept.clear()
+        self.close()
+
+
+def _free_quietly(slave) -> None:
+    try:
+        slave.freeInstance()
+    except Exception:  # noqa: BLE001
+        pass
+
+
+class _Loaded:
+    """A system loaded in this process: its folder, and its simulations (one per thread that runs
+    it at the same time; a worker with one thread has one)."""
+
+    def __init__(self, folder: Path, system: ssp.System, truth: tuple | None, sim: ReusedSimulation):
+        self.folder, self.system, self.truth = folder, system, truth
+        self.sims = [sim]
+        self.idle = [sim]
+
+    @property
+    def sim(self) -> ReusedSimulation:
+        return self.sims[0]
+
+    @property
+    def busy(self) -> bool:
+        return len(self.idle) < len(self.sims)
+
+    def acquire(self) -> ReusedSimulation:
+        with _LOCK:
+            if self.idle:
+                return self.idle.pop()
+        sim = ReusedSimulation(self.system, build_dir=None, echo_log=False)
+        sim.load()
+        with _LOCK:
+            self.sims.append(sim)
+        return sim
+
+    def release(self, sim: ReusedSimulation) -> None:
+        with _LOCK:
+            self.idle.append(sim)
+
+    def close(self) -> None:
+        for sim in self.sims:
+            sim.dispose()
+        shutil.rmtree(self.folder, ignore_errors=True)
+
+
+#: digest -> _Loaded, in the worker process; oldest first
+_CACHE: "OrderedDict[str, _Loaded]" = OrderedDict()
+#: model identifier -> GUID of every FMU loaded in this process
+_GUIDS: dict[str, str] = {}
+_LOCK = threading.RLock()
+
+
+def _load(shipped: ShippedSystem) -> _Loaded:
+    with _LOCK:
+        loaded = _CACHE.get(shipped.digest)
+        if loaded is not None:
+            _CACHE.move_to_end(shipped.digest)
+            return loaded
+        folder = Path(tempfile.mkdtemp(prefix=f"auvnav-worker-{shipped.name}-"))
+        try:
+            archive = folder / f"{shipped.name}.ssp"
+            archive.write_bytes(shipped.data)
+            system = ssp.read_system(archive)
+            sim = ReusedSimulation(system, build_dir=None, echo_log=False)
+            sim.load()
+        except ssp.SspError as e:
+            shutil.rmtree(folder, ignore_errors=True)
+            raise CosimError(str(e)) from None
+        except BaseException:
+            shutil.rmtree(folder, ignore_errors=True)
+            raise
+        for c in sim.components:
+            ident = c.model_description.coSimulation.modelIdentifier
+            guid = c.model_description.guid
+            known = _GUIDS.setdefault(ident, guid)
+            if known != guid:
+                sim.dispose()
+                shutil.rmtree(folder, ignore_errors=True)
+                raise CosimError(f"component '{c.name}': this worker (pid {os.getpid()}) has already loaded another "
+                                 f"build of {ident}.fmu (GUID {known}, now {guid}); a process runs one build of "
+                                 "an FMU (pythonfmu caches slave modules by name): restart the workers "
+                                 "(client.restart()) to run the new build")
+        loaded = _Loaded(folder, system, shipped.truth, sim)
+        weakref.finalize(loaded, shutil.rmtree, str(folder), True)
+        _CACHE[shipped.digest] = loaded
+        for key in [k for k, v in _CACHE.items() if not v.busy][: max(0, len(_CACHE) - CACHE_SIZE)]:
+            _CACHE.pop(key).close()
+        return loaded
+
+
+def loaded_systems() -> list[dict]:
+    """What this process has loaded: per system its name, digest, runs, instance resets, folder and
+    the (wall, CPU) times of its latest step loops (for the benchmarks: a run's cost against the
+    step loop alone), summed over its simulations."""
+    with _LOCK:
+        return [{"name": v.system.name, "digest": k, "runs": sum(m.runs for m in v.sims),
+                 "resets": sum(m.resets for m in v.sims), "simulations": len(v.sims), "folder": str(v.folder),
+                 "loop_times": [t for m in v.sims for t in m.loop_times]} for k, v in _CACHE.items()]
+
+
+_IGNORED = ("build_dir", "echo_log", "fmi_version")
+
+
+def _runner(shipped: ShippedSystem):
+    """A stand-in for :func:`auvnav.cosim.master.simulate_system` that runs the worker's loaded
+    copy of ``shipped`` (its ``system`` and ``build_dir`` arguments are not used)."""
+
+    def simulate(_system=None, **kw):
+        loaded = _load(shipped)
+        run_kw = {k: v for k, v in kw.items() if k not in _IGNORED}
+        sim = loaded.acquire()
+        try:
+            result = sim.run(**run_kw)
+        finally:
+            loaded.release(sim)
+        if loaded.truth is not None and "vehicle.x" not in result:
+            _add_truth(result, loaded.truth)
+        return result
+
+    return simulate
+
+
+def _add_truth(result, truth) -> None:
+    """A recorded truth track as the result's ``vehicle.x``/``vehicle.y`` (interpolated at the
+    communication points), so the figures of merit compare the estimate with it."""
+    import numpy as np
+
+    t, x, y = (np.asarray(v, dtype=float) for v in truth)
+    result.columns["vehicle.x"] = np.interp(result.time, t, x)
+    result.columns["vehicle.y"] = np.interp(result.time, t, y)
+
+
+def run_shipped(shipped: ShippedSystem, parameters: dict, seed: int, stop_time: float | None = None,
+                combination: int = 0) -> dict:
+    """One sweep run in a worker on its loaded copy of ``shipped``: the row of
+    :func:`auvnav.cosim.sweep.run_one` (its wall time includes loading the system on the first run)."""
+    from .sweep import run_one
+
+    return run_one(shipped.name, None, parameters, seed, stop_time, combination, runner=_runner(shipped))
