@@ -14,10 +14,11 @@
  *
  * Initialization, component by component in that order: fmi2SetupExperiment,
  * fmi2EnterInitializationMode, the parameters, the inputs from the upstream components'
- * initialized outputs, fmi2ExitInitializationMode, fmi2GetReal of the outputs. Each step: every
+ * initialized outputs (a feedback input keeps its start value), fmi2ExitInitializationMode,
+ * fmi2GetReal of the outputs. Each step: every
  * component's inputs from the outputs of the previous communication point (every coupling one
  * step late), fmi2DoStep, fmi2GetReal. Row k: time k * step, the outputs, then the inputs set for
- * that step (row 0: those set during initialization).
+ * that step (row 0: those the first step sets, from the initialized outputs).
  *
  * stderr gets the FMUs' log messages and, at the end, "loop_seconds S", "libpython_loaded yes|no"
  * (from /proc/self/maps) and with --profile "fmu_seconds NAME S" (time inside each FMU's calls).
@@ -291,9 +292,12 @@ int main(int argc, char **argv)
                 check(c, c->set_boolean(c->c, &p->vr, 1, &v), "fmi2SetBoolean", 0);
             }
         }
+        /* inputs from the components initialized before this one; a feedback input (its source
+         * comes later in the order, as in a closed loop) keeps its start value until the first step */
         set_inputs(c, 0);
-        if (c->nin)
-            check(c, c->set_real(c->c, c->in_vr, (size_t)c->nin, c->in), "fmi2SetReal", 0);
+        for (k = 0; k < c->nin; k++)
+            if (c->in_src_comp[k] < i)
+                check(c, c->set_real(c->c, &c->in_vr[k], 1, &c->in[k]), "fmi2SetReal", 0);
         check(c, c->exit_init(c->c), "fmi2ExitInitializationMode", 0);
         if (c->nout)
             check(c, c->get_real(c->c, c->out_vr, (size_t)c->nout, c->out), "fmi2GetReal", 0);
@@ -302,6 +306,9 @@ int main(int argc, char **argv)
     if (!rows)
         die("out of memory for %ld rows", nsteps + 1);
 #define ROW(s) (rows + (size_t)(s) * (size_t)(width + 1))
+    /* row 0 records the inputs the first step sets: every source's initialized output */
+    for (i = 0; i < ncomps; i++)
+        set_inputs(&comps[i], 0);
     {
         double *r = ROW(0);
         int j = 0;
