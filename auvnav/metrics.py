@@ -1,6 +1,8 @@
-"""Figures of merit of a run: position error of an estimate against the actual track, and, for a
-run on recorded pings without a track (pool-data, Fig. 3.3, 3.4), how the estimated border points
-cluster on the pool's walls."""
+"""Figures of merit of a run: position error of an estimate against the actual track; for a run
+on recorded pings without a track (pool-data, Fig. 3.3, 3.4), how the estimated border points
+cluster on the pool's walls; for the closed-loop missions, cross-track error against the planned
+path, clearance, mission time and path completed. Every figure is linear (or n log n) in the
+number of steps."""
 
 from __future__ import annotations
 
@@ -31,16 +33,134 @@ def convergence_time(t, error, threshold: float) -> float:
     return float(t[above[-1] + 1])
 
 
-def track_distance(x_true, y_true, x_est, y_est):
+#: time window [s] of :func:`track_distance` in the run summary: every estimated point is judged
+#: against the actual track flown within at least this long either side of it, so a long mission
+#: that flies the same path many times costs the same per step (a run shorter than twice the
+#: window is judged against its whole track)
+TRACK_WINDOW = 120.0
+
+
+def track_distance(x_true, y_true, x_est, y_est, *, t_true=None, t_est=None, window: float | None = None):
     """For each estimated point, the distance to the nearest point of the actual track: how a
-    lagging smoothed track is judged (it lags by about 4.5 s, App. D), independent of the time alignment."""
-    xt, yt = np.asarray(x_true), np.asarray(y_true)
-    xe, ye = np.asarray(x_est), np.asarray(y_est)
-    out = np.empty(len(xe))
-    for i in range(0, len(xe), 512):
-        dx = xe[i:i + 512, None] - xt[None, :]
-        dy = ye[i:i + 512, None] - yt[None, :]
-        out[i:i + 512] = np.sqrt((dx * dx + dy * dy).min(axis=1))
+    lagging smoothed track is judged (it lags by about 4.5 s, App. D), independent of the time
+    alignment. Exact (the brute-force minimum, bit for bit) through a k-d tree over the track
+    (:func:`_nearest_squared`); NaN for an estimated point that is not finite.
+
+    With ``window`` [s] (and the times ``t_true``, ``t_est`` of both, increasing), the estimate is
+    cut into blocks of ``window`` from the first estimated time and each block is judged against
+    the track flown from one window before it to one window after it: every track point within
+    ``window`` of an estimated point is a candidate, and the cost stays linear in the number of
+    points however often the path is flown again (on a repeating path the whole-track search
+    meets every lap near each point)."""
+    xt, yt = np.asarray(x_true, dtype=float), np.asarray(y_true, dtype=float)
+    xe, ye = np.asarray(x_est, dtype=float), np.asarray(y_est, dtype=float)
+    out = np.full(len(xe), np.nan)
+    if window is None:
+        _nearest_into(out, np.arange(len(xe)), xt, yt, xe, ye)
+        return out
+    if t_true is None or t_est is None or not window > 0.0:
+        raise ValueError("track_distance: a window needs t_true, t_est and window > 0")
+    tt, te = np.asarray(t_true, dtype=float), np.asarray(t_est, dtype=float)
+    if len(te) == 0:
+        return out
+    start = te[0]
+    block = np.floor((te - start) / window).astype(int)
+    for b in range(int(block[-1]) + 1):
+        q = np.nonzero(block == b)[0]
+        if not len(q):
+            continue
+        lo, hi = np.searchsorted(tt, [start + (b - 1) * window, start + (b + 2) * window])
+        _nearest_into(out, q, xt[lo:hi], yt[lo:hi], xe, ye)
+    return out
+
+
+def _nearest_into(out, q, xt, yt, xe, ye) -> None:
+    """out[q] = distance from (xe, ye)[q] to the nearest finite point of (xt, yt)."""
+    keep = np.isfinite(xt) & np.isfinite(yt)
+    xt, yt = xt[keep], yt[keep]
+    q = q[np.isfinite(xe[q]) & np.isfinite(ye[q])]
+    if len(xt) and len(q):
+        out[q] = np.sqrt(_nearest_squared(xt, yt, xe[q], ye[q]))
+
+
+_LEAF = 32
+
+
+def _kd_tree(x, y):
+    """A k-d tree over the points (x, y): the point order (leaves are contiguous runs of it) and,
+    per node, its run [lo, hi), bounding box, split axis and value, and children (-1: a leaf).
+    Split at the median of the wider side, down to runs of at most ``_LEAF`` points."""
+    order = np.arange(len(x))
+    lo, hi, box, axis, split, left, right = [], [], [], [], [], [], []
+    stack = [(0, len(x), -1, 0)]
+    while stack:
+        a, b, parent, side = stack.pop()
+        node = len(lo)
+        if parent >= 0:
+            (left if side == 0 else right)[parent] = node
+        px, py = x[order[a:b]], y[order[a:b]]
+        bb = (px.min(), px.max(), py.min(), py.max())
+        lo.append(a), hi.append(b), box.append(bb), left.append(-1), right.append(-1)
+        if b - a <= _LEAF:
+            axis.append(0), split.append(0.0)
+            continue
+        k = 0 if bb[1] - bb[0] >= bb[3] - bb[2] else 1
+        m = (a + b) // 2
+        coord = px if k == 0 else py
+        part = np.argpartition(coord, m - a)
+        order[a:b] = order[a:b][part]
+        axis.append(k), split.append(float((x if k == 0 else y)[order[m]]))
+        stack.append((m, b, node, 1))
+        stack.append((a, m, node, 0))
+    return (order, np.array(lo), np.array(hi), np.array(box, dtype=float).reshape(-1, 4), np.array(axis),
+            np.array(split), np.array(left), np.array(right))
+
+
+def _nearest_squared(xt, yt, xq, yq, chunk: int = 20000):
+    """Squared distance from each query point to the nearest track point, computed as the brute
+    force does (dx * dx + dy * dy, then the minimum). First the run of the leaf each query falls
+    into gives an upper bound; then the tree is walked breadth first with every (query, node) pair
+    whose bounding box is nearer than the query's best so far, the leaves' points compared."""
+    order, lo, hi, box, axis, split, left, right = _kd_tree(xt, yt)
+    px, py = xt[order], yt[order]
+    slot = np.arange(_LEAF)
+    out = np.empty(len(xq))
+    for c in range(0, len(xq), chunk):
+        qx, qy = xq[c:c + chunk], yq[c:c + chunk]
+        nq = len(qx)
+        best = np.full(nq, np.inf)
+
+        def visit(q, leaf):
+            """Compare the queries q with the points of their leaves, keep the minima."""
+            idx = lo[leaf][:, None] + slot[None, :]
+            valid = idx < hi[leaf][:, None]
+            idx = np.where(valid, idx, 0)
+            dx = qx[q][:, None] - px[idx]
+            dy = qy[q][:, None] - py[idx]
+            d = np.where(valid, dx * dx + dy * dy, np.inf).min(axis=1)
+            np.minimum.at(best, q, d)
+
+        node = np.zeros(nq, dtype=int)                   # the leaf each query falls into
+        inner = left[node] >= 0
+        while np.any(inner):
+            n = node[inner]
+            coord = np.where(axis[n] == 0, qx[inner], qy[inner])
+            node[inner] = np.where(coord < split[n], left[n], right[n])
+            inner = left[node] >= 0
+        visit(np.arange(nq), node)
+        q, n = np.arange(nq), np.zeros(nq, dtype=int)    # the walk, from the root
+        while len(q):
+            b = box[n]
+            gx = np.maximum(np.maximum(b[:, 0] - qx[q], qx[q] - b[:, 1]), 0.0)
+            gy = np.maximum(np.maximum(b[:, 2] - qy[q], qy[q] - b[:, 3]), 0.0)
+            near = gx * gx + gy * gy <= best[q]
+            q, n = q[near], n[near]
+            leaf = left[n] < 0
+            if np.any(leaf):
+                visit(q[leaf], n[leaf])
+            q, n = q[~leaf], n[~leaf]
+            q, n = np.concatenate([q, q]), np.concatenate([left[n], right[n]])
+        out[c:c + chunk] = best
     return out
 
 
@@ -62,12 +182,15 @@ def summary(t, x_true, y_true, x_est, y_est, scan: float = 9.0, correction=None)
     return out
 
 
-def run_summary(result) -> dict:
+def run_summary(result, params: dict | None = None) -> dict:
     """The figures of merit (:data:`FIGURES`, by name) of a run's ``navigator.x/y`` against
     ``vehicle.x/y`` (with ``navigator.correction`` if recorded); ``smoothed_track_distance_rms``,
-    the RMS distance of ``smoother.x/y`` to the actual track after the first scan, is NaN without
-    a smoother. ``result`` maps column names to arrays (a results file's ``component.variable``
-    columns and ``time``); {} for a run without a vehicle and a navigator."""
+    the RMS distance of ``smoother.x/y`` to the actual track (:func:`track_distance` within
+    :data:`TRACK_WINDOW`) after the first scan, is NaN without a smoother. For a closed-loop
+    mission (a recorded ``guidance.element``) given the run's parameters ``params`` (component ->
+    {variable: value}, the guidance's give its path), also :data:`MISSION_FIGURES`
+    (:func:`mission_summary`). ``result`` maps column names to arrays (a results file's
+    ``component.variable`` columns and ``time``); {} for a run without a vehicle and a navigator."""
     if not all(c in result for c in ("vehicle.x", "vehicle.y", "navigator.x", "navigator.y")):
         return {}
     t = result["time"]
@@ -75,9 +198,29 @@ def run_summary(result) -> dict:
                   correction=result["navigator.correction"] if "navigator.correction" in result else None)
     out["smoothed_track_distance_rms"] = float("nan")
     if "smoother.x" in result:
-        d = track_distance(result["vehicle.x"], result["vehicle.y"], result["smoother.x"], result["smoother.y"])
+        d = track_distance(result["vehicle.x"], result["vehicle.y"], result["smoother.x"], result["smoother.y"],
+                           t_true=t, t_est=t, window=TRACK_WINDOW)
         out["smoothed_track_distance_rms"] = rms_after(t, d, SCAN)
-    return {name: float(out[name]) for name in FIGURES}
+    fig = {name: float(out[name]) for name in FIGURES}
+    if "guidance.element" in result and params is not None and "guidance" in params:
+        fig.update(mission_summary(result, params["guidance"]))
+    return fig
+
+
+def mission_summary(result, guidance_params: dict) -> dict:
+    """:data:`MISSION_FIGURES` of a closed-loop run (:func:`mission_figures`, by name): the actual
+    track (``vehicle.x/y``) against the path the guidance's parameters plan, the estimate
+    ``navigator.x/y``, the element, leg flag and progress the guidance recorded and the sonar's
+    ``clearance`` if recorded."""
+    from .guidance import build_path
+
+    path = build_path(guidance_params)
+    f = mission_figures(result["time"], path, result["vehicle.x"], result["vehicle.y"], result["navigator.x"],
+                        result["navigator.y"], result["guidance.element"], result["guidance.on_leg"],
+                        result["guidance.progress"],
+                        result["sonar.clearance"] if "sonar.clearance" in result else None)
+    return {name: float(f[name.removeprefix("mission_")] if name != "mission_time" else f["mission_time"])
+            for name in MISSION_FIGURES}
 
 
 SCAN = 9.0          # one 360-deg sonar scan [s]
@@ -93,7 +236,10 @@ def figures_of_merit(t, x_true, y_true, x_est, y_est, correction=None, threshold
     e = position_error(t, x_true, y_true, x_est, y_est)
     n = max(1, int(round(1.0 / (t[1] - t[0])))) if len(t) > 1 else 1
     padded = np.concatenate([np.full(n - 1, e[0]), e])       # trailing window: the median of the last second
-    median = np.median(np.lib.stride_tricks.sliding_window_view(padded, n), axis=1)
+    windows = np.lib.stride_tricks.sliding_window_view(padded, n)
+    median = np.empty(len(windows))
+    for i in range(0, len(windows), 8192):     # in chunks: np.median copies its windows (n values a step)
+        median[i:i + 8192] = np.median(windows[i:i + 8192], axis=1)
     out = {"rms_after_2_scans": rms_after(t, e, 2 * SCAN), "rms_from_5s": rms_after(t, e, 5.0),
            "convergence_time": convergence_time(t, e, threshold), "settling_time": convergence_time(t, median, threshold),
            "first_correction": float("nan")}
@@ -129,6 +275,58 @@ def estimate_walls(bx, by, bin_width: float = 0.1):
     return mode(bx[bx < mx]), mode(by[by < my]), mode(bx[bx >= mx]), mode(by[by >= my])
 
 
+def cross_track_error(path, x, y, element):
+    """Signed cross-track error [ft] of the points (x, y) from the path element each was flown
+    on (``element``: the guidance's element index per sample; + left of the path). ``path`` is an
+    :class:`auvnav.path.Path`."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    k = np.asarray(element, dtype=float)
+    out = np.full(len(x), np.nan)
+    valid = np.isfinite(k)
+    idx = np.where(valid, k, -1).astype(int)
+    for j, e in enumerate(path.elements):
+        m = idx == j
+        if not np.any(m):
+            continue
+        if hasattr(e, "radius"):
+            rho = np.hypot(x[m] - e.cx, y[m] - e.cy)
+            out[m] = e.direction * (e.radius - rho)
+        else:
+            ux, uy = (e.x2 - e.x1) / e.length, (e.y2 - e.y1) / e.length
+            out[m] = ux * (y[m] - e.y1) - uy * (x[m] - e.x1)
+    return out
+
+
+def mission_figures(t, path, x_true, y_true, x_est, y_est, element, on_leg, progress, clearance=None,
+                    scan: float = SCAN) -> dict:
+    """Figures of merit of a closed-loop mission: cross-track error of the actual track against
+    the planned path on the straight legs after the first scan (RMS, max), navigation error after
+    the first scan (RMS, max), minimum clearance from the true world, mission time (when the path
+    was first completed: the first lap of a repeating path; NaN if never) and path completed
+    (distance flown along the path over its length: laps)."""
+    t = np.asarray(t, dtype=float)
+    late = t >= scan - 1e-9
+    ct = cross_track_error(path, x_true, y_true, element)
+    legs = late & (np.asarray(on_leg) > 0.5) & np.isfinite(ct)
+    e = position_error(t, x_true, y_true, x_est, y_est)
+    prog = np.asarray(progress, dtype=float)
+    done = np.nonzero(prog >= path.length * (1.0 - 1e-9))[0]
+    out = {
+        "cross_track_rms": float(np.sqrt(np.mean(ct[legs] ** 2))) if np.any(legs) else float("nan"),
+        "cross_track_max": float(np.max(np.abs(ct[legs]))) if np.any(legs) else float("nan"),
+        "navigation_rms": rms_after(t, e, scan),
+        "navigation_max": float(np.max(e[late])) if np.any(late) else float("nan"),
+        "mission_time": float(t[done[0]]) if done.size else float("nan"),
+        "path_completed": float(prog[-1] / path.length) if len(prog) else 0.0,
+        "path_length": float(path.length),
+        "min_clearance": float("nan"),
+    }
+    if clearance is not None:
+        c = np.asarray(clearance, dtype=float)
+        out["min_clearance"] = float(np.min(c)) if len(c) else float("nan")
+    return out
+
+
 #: The figures of merit of a navigation run, by name: (label, unit, definition). ``auvnav run``
 #: prints them by label with the name, results.json holds them under "figures", and the sweep's
 #: runs.csv (and summary.csv) has a column per name; the README defines them from this table.
@@ -147,6 +345,36 @@ FIGURES = {
                       "as an unmodeled cylinder's returns do not move it)"),
     "smoothed_track_distance_rms": ("smoothed, RMS to the track", "ft",
                                     "RMS over t >= 9 s of the distance from each smoothed point to the nearest "
-                                    "point of the actual track (the smoother lags, so not time-aligned); "
-                                    "systems with a smoother"),
+                                    "point of the actual track (the smoother lags, so not time-aligned; in runs "
+                                    "over 240 s the track flown within 120 s of the point); systems with a "
+                                    "smoother"),
+}
+
+
+#: the columns :func:`run_summary` (and the CLI's "guided on" line) reads: a run that only needs
+#: its summary keeps these in memory and streams the rest (``auvnav run --no-plots``)
+SUMMARY_COLUMNS = ("vehicle.x", "vehicle.y", "navigator.x", "navigator.y", "navigator.correction", "smoother.x",
+                   "smoother.y", "guidance.x", "guidance.element", "guidance.on_leg", "guidance.progress",
+                   "sonar.clearance")
+
+
+#: The figures of merit of a closed-loop mission (a ``guidance`` component), by name: (label,
+#: unit, definition), as :data:`FIGURES`; ``auvnav run`` prints and writes them after those.
+MISSION_FIGURES = {
+    "mission_cross_track_rms": ("cross-track RMS on the legs", "ft",
+                                "RMS over t >= 9 s, on the straight legs, of the actual track's signed distance "
+                                "from the planned path element the guidance was flying"),
+    "mission_cross_track_max": ("cross-track max on the legs", "ft", "the largest of those distances, unsigned"),
+    "mission_navigation_rms": ("navigation RMS", "ft",
+                               "RMS over t >= 9 s of the navigator's position error (the estimate the mission "
+                               "can be guided on)"),
+    "mission_navigation_max": ("navigation max", "ft", "the largest navigator position error over t >= 9 s"),
+    "mission_min_clearance": ("minimum clearance", "ft",
+                              "the smallest distance from the vehicle to the true world (the Sonar's clearance; "
+                              "nan when not recorded)"),
+    "mission_time": ("mission time", "s",
+                     "when the path was first completed (a repeating path: its first lap); never if it was not"),
+    "mission_path_completed": ("path completed", "laps",
+                               "distance flown along the path over its length (laps of a repeating path)"),
+    "mission_path_length": ("path length", "ft", "the planned path's length (one lap)"),
 }

@@ -250,10 +250,15 @@ def _mine(fmu_dir):
     return sorted(p.stem for p in fmu_dir.glob("*.fmu"))
 
 
+SETUP_INPUTS = {"Smoother": {"x_in", "y_in"}, "Sonar": {"x", "y"}, "Guidance": {"x", "y", "heading", "speed"}}
+
+
 @pytest.mark.parametrize("version", [2, 3], ids=["fmi2", "fmi3"])
 def test_parameter_dependent_outputs_are_initial_unknowns(version, fmu_dir, fmu3_dir):
     """Every output is calculated and an InitialUnknown whose dependencies are exactly the
-    parameters (and the Smoother's x_in, y_in): the knowns FMI 2.0 2.2.8 / FMI 3.0 allow there."""
+    parameters and the inputs the core is built from (the Smoother's x_in, y_in fill its window;
+    the Sonar's x, y give the vehicle's first clearance; the Guidance's first command follows
+    from all four of its inputs): the knowns FMI 2.0 2.2.8 / FMI 3.0 allow there."""
     folder = fmu_dir if version == 2 else fmu3_dir
     models = _mine(folder)
     assert {"Navigator", "Vehicle", "Smoother", "Sonar"} <= set(models)
@@ -264,7 +269,7 @@ def test_parameter_dependent_outputs_are_initial_unknowns(version, fmu_dir, fmu3
         unknowns = {u.variable.name: u for u in md.initialUnknowns}
         assert set(unknowns) == {v.name for v in outputs}, model
         params = {v.name for v in md.modelVariables if v.causality == "parameter"}
-        extra = {"x_in", "y_in"} if model == "Smoother" else set()
+        extra = SETUP_INPUTS.get(model, set())
         for name, u in unknowns.items():
             assert {d.name for d in u.dependencies} == params | extra, (model, name)
 
@@ -286,5 +291,6 @@ def test_navigator_start_estimate_in_initialization_mode(extracted):
 
 def test_every_system_component_is_covered():
     models = {c.values[2] for c in CASES}
-    assert {"Vehicle", "Sonar", "Navigator", "Smoother", "Playback", "SlidingObserver", "EkfNavigator"} <= models
+    assert {"Vehicle", "Sonar", "Navigator", "Smoother", "Playback", "SlidingObserver", "EkfNavigator",
+            "Guidance"} <= models
     assert len(CASES) >= 3 * len(SYSTEMS)

@@ -213,6 +213,26 @@ def test_c_step_loop_reports_a_failing_step_as_the_python_loop(fmu_dir, native_f
     assert len(e.value.result) == len(a)
 
 
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_native_pool_past_72_s_stops_at_the_wall_as_the_python_fmus(fmu_dir, native_fmu_dir, algorithm):
+    """The native Sonar's clearance (the port of auvnav.collision) and the collision check on the
+    C loop's chunks: the same stop, message and rows as the pythonfmu FMUs, the hit included."""
+    errors = {}
+    for loop, dirs in (("c", [native_fmu_dir]), ("python", [])):
+        with pytest.raises(CosimError) as e:
+            if dirs:
+                _run_loop("pool", fmu_dir, native_fmu_dir, "auto", stop_time=600.0, algorithm=algorithm)
+            else:
+                simulate_system(SYSTEMS / "pool", build_dir=fmu_dir, stop_time=600.0, algorithm=algorithm,
+                                echo_log=False)
+        errors[loop] = e.value
+    c, py = errors["c"], errors["python"]
+    assert str(c) == str(py) and str(c).startswith("vehicle hit world[1] rectangle, right wall x = 12 at t = 99.")
+    assert c.kind == py.kind == "stopped" and c.result.meta["step_loop"] == "c"
+    _all_equal(c.result, py.result, f"the run up to the wall ({algorithm})")
+    assert c.result["sonar.clearance"][-1] < 0.0 <= c.result["sonar.clearance"][-2]
+
+
 def test_c_step_loop_chunks_feed_the_row_sink(fmu_dir, native_fmu_dir, monkeypatch):
     """The C loop returns to Python after every chunk, which goes to the sink in one append_block:
     with chunks of 7 steps the same results; a Ctrl-C arriving while a chunk is handed over

@@ -142,7 +142,8 @@ def _right_or_refused(path, model, recorded, refused_status):
 
 
 @pytest.mark.parametrize("model, rule", [("Vehicle", "substep"), ("Sonar", "refuse"), ("Navigator", "refuse"),
-                                         ("Smoother", "refuse"), ("Playback", None)])
+                                         ("Smoother", "refuse"), ("Playback", None),
+                                         ("Guidance", "refuse")])
 def test_which_fmus_sub_step_and_which_refuse(model, rule, fmu_dir, native_fmu_dir):
     for folder in (fmu_dir, native_fmu_dir) if model in NATIVE else (fmu_dir,):
         md = read_model_description(str(folder / f"{model}.fmu"))

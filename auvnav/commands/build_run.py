@@ -7,6 +7,8 @@ import signal
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from ..cosim.paths import DEFAULT_BUILD_DIR, SYSTEMS_DIR
 from . import UsageError, parse_set, run_parameters, system_path
 
@@ -54,15 +56,19 @@ def _build_native(args, version, out, folders) -> int:
     return 0
 
 
-def print_summary(result, file=None) -> dict:
+def print_summary(result, file=None, params: dict | None = None) -> dict:
     """The figures of merit of a navigation run (:data:`auvnav.metrics.FIGURES`, nothing for other
-    runs), each by its label, value and name, and the timings; the figures by name."""
-    from ..metrics import FIGURES, run_summary
+    runs) and of a closed-loop mission (:data:`auvnav.metrics.MISSION_FIGURES`, given the run's
+    parameters ``params``, component -> {variable: value}: the guidance's give its path), each by
+    its label, value and name, and the timings; the figures by name."""
+    from ..metrics import FIGURES, MISSION_FIGURES, run_summary
 
     file = file or sys.stdout
-    fig = run_summary(result)
+    fig = run_summary(result, params)
     for name, value in fig.items():
-        label, unit, _ = FIGURES[name]
+        if name == next(iter(MISSION_FIGURES)):
+            print(f"  mission, guided on {_guided_on(result)}:", file=file)
+        label, unit, _ = FIGURES[name] if name in FIGURES else MISSION_FIGURES[name]
         if name == "smoothed_track_distance_rms" and value != value and "smoother.x" not in result:
             continue
         shown = "never" if value != value and unit == "s" else f"{value:.3f} {unit}" if unit == "ft" \
@@ -77,6 +83,20 @@ def print_summary(result, file=None) -> dict:
     return fig
 
 
+def _guided_on(result) -> str:
+    """Which position the guidance's x input follows (this step's or, Jacobi, the previous one's)."""
+    if "guidance.x" not in result:
+        return "its x, y inputs"
+    g = result["guidance.x"][1:]
+    for column, what in (("vehicle.x", "the true position"), ("navigator.x", "the estimate"),
+                         ("smoother.x", "the smoothed estimate")):
+        if column in result:
+            c = result[column]
+            if np.array_equal(g, c[1:]) or np.array_equal(g, c[:-1]):
+                return what
+    return "its x, y inputs"
+
+
 def cmd_run(args) -> int:
     """Run a system, streaming results.csv/results.json into --out (locked for the run), then
     the summary and the plots. Exit 1 on failure or divergence, 128 + N on signal N."""
@@ -85,7 +105,8 @@ def cmd_run(args) -> int:
     from ..cosim.checks import StopSignals
     from ..cosim.locks import output_lock
     from ..cosim.master import CosimError, simulate_system
-    from ..cosim.results import RESULTS_CSV, RESULTS_JSON, update_json
+    from ..cosim.results import RESULTS_CSV, RESULTS_JSON, ResultStream, update_json
+    from ..metrics import SUMMARY_COLUMNS
 
     path = system_path(args.system)
     system = ssp.read_system(path)
@@ -116,12 +137,14 @@ def cmd_run(args) -> int:
         print(f"running {system.name} ({path}) with {args.algorithm}"
               + (f", seed {args.seed}" if args.seed is not None else "")
               + (", native FMUs where there are" if fmu_dirs else ""), flush=True)
+        # without plots only the summary's columns stay in memory; results.csv gets every column
+        sink = (lambda names: ResultStream(out, names, keep=SUMMARY_COLUMNS)) if args.no_plots else None
         try:
             result = simulate_system(system, build_dir=build_dir, algorithm=args.algorithm, stop_time=args.stop_time,
                                      step_size=args.step_size, parameters=overrides, seed=args.seed,
                                      fmi_version=version, out_dir=out, output_interval=every,
                                      record=getattr(args, "record", None) or (), signals=signals,
-                                     progress=getattr(args, "progress", None), fmu_dirs=fmu_dirs)
+                                     progress=getattr(args, "progress", None), fmu_dirs=fmu_dirs, sink=sink)
         except CosimError as e:
             r = e.result
             kept = f"\n(results up to t = {r.time[-1]:g} s kept in {out / RESULTS_CSV})" if r is not None and len(r) \
@@ -129,17 +152,17 @@ def cmd_run(args) -> int:
             print(("" if e.kind == "interrupted" else "error: ") + f"{e}{kept}", file=sys.stderr)
             return 128 + e.signal if e.kind == "interrupted" and e.signal else 1
         print(f"wrote {out / RESULTS_CSV} ({len(result)} rows) and {out / RESULTS_JSON}")
-        fig = print_summary(result)
+        params = run_parameters(system, overrides)
+        if args.seed is not None:
+            for comp in params.values():
+                if "seed" in comp:
+                    comp["seed"] = args.seed
+        fig = print_summary(result, params=params)
         if fig:
             update_json(out / RESULTS_JSON, figures=fig)
         if signals.signum is None and not args.no_plots:
             from ..viz import run_figures
 
-            params = run_parameters(system, overrides)
-            if args.seed is not None:
-                for comp in params.values():
-                    if "seed" in comp:
-                        comp["seed"] = args.seed
             for p in run_figures(result, params, out, system.name):
                 print(f"wrote {p}")
         if signals.signum is not None:

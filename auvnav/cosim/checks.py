@@ -12,7 +12,7 @@ exitInitializationMode with ``read(variable)``, the value the instance holds.
 The checks of a run (:func:`step_checks`): the stop signals (:class:`StopSignals`, SIGINT and
 SIGTERM set a flag), a NaN or inf on any output connector (every connected input is one), the
 checks the system declares in its SSD and those :data:`STEP_CHECKS` registers for the model names
-of its FMUs (e.g. a collision check on the Sonar's clearance). Initialization checks:
+of its FMUs (the collision check on the Sonar's clearance, :mod:`auvnav.cosim.stops`). Initialization checks:
 :data:`INITIALIZATION_CHECKS` (the Navigator's gain bound, :mod:`auvnav.stability`).
 
 Declared checks: an SSP 1.0 annotation of type ``org.auvnav.checks`` on the SSD's
@@ -41,6 +41,7 @@ import numpy as np
 from lxml import etree
 
 from . import ssp
+from . import stops as _stops
 
 #: the annotation type and the namespace of its elements
 ANNOTATION_TYPE = "org.auvnav.checks"
@@ -245,15 +246,19 @@ class StopSignals:
         return len(rows) - 1, self.check(times[-1], *layout.split(rows[-1]))
 
 
-#: model name -> factory(system, component name, output names) -> step check, for checks that
-#: belong to an FMU (a collision check on a Sonar's ``clearance`` output goes here)
-STEP_CHECKS: dict = {}
+#: model name -> factory(system, component name, output names, parameters) -> step check (or
+#: None), for checks that belong to an FMU; ``parameters`` are the component's parameter values as
+#: the run sets them (variable -> value), None when the caller has none (the SSD's bindings
+#: then). The Sonar's: the collision check on its ``clearance`` output (:mod:`auvnav.cosim.stops`).
+STEP_CHECKS: dict = {_stops.MODEL: _stops.collision_check}
 
 
 def step_checks(system: ssp.System, names: list[list[str]], model_names: dict[str, str],
-                signals: StopSignals | None = None) -> list:
+                signals: StopSignals | None = None, parameters: dict | None = None) -> list:
     """The step checks of a run (module docstring); ``names[ci]`` are component ci's output
-    connector names ``component.connector``, ``model_names`` maps component to model name."""
+    connector names ``component.connector``, ``model_names`` maps component to model name,
+    ``parameters`` component to its parameter values as the run sets them (for the
+    :data:`STEP_CHECKS` factories)."""
     where = {n: (ci, j) for ci, comp in enumerate(names) for j, n in enumerate(comp)}
     out = []
     if signals is not None:
@@ -268,7 +273,7 @@ def step_checks(system: ssp.System, names: list[list[str]], model_names: dict[st
     for comp, model in model_names.items():
         factory = STEP_CHECKS.get(model)
         if factory is not None:
-            check = factory(system, comp, names)
+            check = factory(system, comp, names, None if parameters is None else parameters.get(comp, {}))
             if check is not None:
                 out.append(check)
     return out

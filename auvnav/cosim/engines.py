@@ -162,7 +162,7 @@ def run_libcosim(ssp_path, *, stop_time: float | None = None, record: bool = Tru
     if de_step is None:
         raise LibcosimError(f"{ssp_path}: no OSP FixedStepAlgorithm annotation: libcosim needs a step size")
     step_ns = int(round(float(de_step) * NS))
-    n_steps = int(round(stop * NS)) // step_ns
+    n_steps = int(round(stop * NS / step_ns))      # as our master and run_ecos: the nearest whole step
     log_output_level(getattr(CosimLogLevel, log_level))
 
     t0 = time.perf_counter()

@@ -5,13 +5,23 @@ Fixed step, two algorithms:
 * ``gauss-seidel`` (default): the components step one after the other in the order of the
   connections (upstream first: vehicle, sonar, navigator, smoother, as the SIMULINK diagram
   evaluates its blocks), and each sets its inputs from the outputs its upstream components have
-  just computed for the end of this step. Feedback connections (none in our systems) see the
-  previous step's values.
+  just computed for the end of this step. Feedback connections see the previous step's values.
+  The closed-loop systems (vehicle -> sonar -> navigator -> guidance -> vehicle) are a cycle:
+  :func:`ssp.topological_order` then starts with the component that comes first in the SSD, the
+  vehicle, so the loop is broken at guidance -> vehicle. The vehicle flies the step from t to
+  t + h with the command the guidance computed at t from the estimate of t (a zero-order hold of
+  the command: a sampled controller, as on board, and no algebraic loop), and sonar, navigator
+  and guidance each see this step's values. The vehicle is the one place the loop must wait a
+  step anyway (its command acts over the step); breaking it elsewhere would add a second delay
+  (the sonar pinging from the previous pose, or the guidance steering on the previous estimate).
 * ``jacobi``: every component sets its inputs from the outputs of the previous communication
   point, then all step; every coupling is one step late (what libcosim and fmpy.ssp do).
 
 Initialization goes component by component in the same order: parameters, then the inputs from
-the upstream components' initialized outputs, then exitInitializationMode.
+the upstream components' initialized outputs, then exitInitializationMode. A feedback input (the
+vehicle's commands in a closed loop) keeps its start value there; results record at the start
+time the value the first step sets, the initialized output of its source (as libcosim and Ecos
+show it).
 
 A run (:meth:`Simulation.run`) is three parts: ``_experiment`` (start, stop, step from the call or
 the SSD; a stop time that is not finite or less than one step after the start is refused),
@@ -35,15 +45,15 @@ component..., inputs of each component...)`` through its ``append``. After each 
   :class:`~auvnav.cosim.checks.StopSignals`, so Ctrl-C no longer arrives inside an FMU call as a
   KeyboardInterrupt that the FMU reports as its failure), a NaN or inf on any output connector,
   the error bounds the system declares (SSD annotation ``org.auvnav.checks``), and one entry per
-  model name registered in ``checks.STEP_CHECKS`` (the place for a collision check on a Sonar's
-  clearance output: one more entry, no change here). A message is a ``str`` or a
+  model name registered in ``checks.STEP_CHECKS`` (the collision check on a Sonar's clearance
+  output), each made with the run's parameter values of its component. A message is a ``str`` or a
   :class:`~auvnav.cosim.checks.Stop` carrying its kind; the step it fires on is recorded even when
   it is not an every-k-th one, then ``_Abort`` ends the run.
 
-A collision check (a Sonar ``clearance`` output below 0 stopping the run with "vehicle hit
-<surface> at t = ... s") is such an entry: ``checks.STEP_CHECKS["Sonar"] = factory`` where
-``factory(system, component, names)`` returns the check (or None for a system without the
-connector), and a ``Stop(message, "stopped")`` makes the CLI exit 1 with the rows up to it.
+The collision check (:mod:`auvnav.cosim.stops`: a Sonar's recorded ``clearance`` below 0 stops
+the run with "vehicle hit <surface> at t = ... s") is such an entry, ``checks.STEP_CHECKS["Sonar"]``;
+its message ends the run as ``stopped`` and the CLI exits 1 with the rows up to and including
+that step.
 
 Sinks (``sink=`` of :meth:`Simulation.run`, a factory ``names -> sink``; protocol ``append``,
 ``len``, optional ``start(meta)`` once after initialization, ``close(meta) -> Result``):
@@ -450,7 +460,8 @@ class Simulation:
         with StopSignals() if signals is None else _nullcontext(signals) as flag:
             try:
                 stops = _checks.step_checks(self.system, out_names,
-                                            {c.name: c.model_description.modelName for c in comps}, flag)
+                                            {c.name: c.model_description.modelName for c in comps}, flag,
+                                            parameters=values)
             except ssp.SspError as e:
                 raise CosimError(str(e)) from None
             stops += list(checks)
@@ -527,11 +538,11 @@ class Simulation:
     def _initialize(self, exp: _Experiment, values: dict) -> tuple[list, list]:
         """Instantiate every component, then initialize them in order: (setupExperiment,)
         enterInitializationMode, parameters, inputs from the upstream components' initialized
-        outputs, exitInitializationMode. Returns the outputs and inputs at the start time, one
-        list per component; raises _Abort naming the component and the call that failed."""
+        outputs (not the feedback inputs), exitInitializationMode. Returns the outputs and inputs
+        at the start time, one list per component; raises _Abort naming the component and the
+        call that failed."""
         comps = self.components
         outs = [[0.0] * len(c.outputs) for c in comps]
-        ins = [[0.0] * len(c.inputs) for c in comps]
         t0, t_end = exp.t0, exp.t_end
         callbacks = self.logger.fmi2_callbacks()
         stage, c = "instantiate", None
@@ -550,10 +561,11 @@ class Simulation:
                     s.enterInitializationMode()
                 stage = "setting parameters"
                 self._apply_parameters(c, values[c.name])
-                if c.inputs:
-                    vals = [outs[a][b] for a, b in c.input_sources]
-                    (s.setFloat64 if c.fmi3 else s.setReal)([p.vr for p in c.inputs], vals)
-                    ins[ci] = vals
+                # inputs from the components initialized before this one; a feedback input (its
+                # source comes later in the order) keeps its start value until the first step
+                fed = [(p.vr, outs[a][b]) for p, (a, b) in zip(c.inputs, c.input_sources) if a < ci]
+                if fed:
+                    (s.setFloat64 if c.fmi3 else s.setReal)([vr for vr, _ in fed], [v for _, v in fed])
                 stage = "exitInitializationMode"
                 n_before = len(self.logger.by_instance.get(c.name, []))
                 try:
@@ -585,6 +597,8 @@ class Simulation:
         except Exception as e:
             raise _Abort(f"{c.name if c else '?'}: {stage} failed at t = {t0:g} s: "
                          f"{self._messages(c) if c else e}") from None
+        # the inputs at the start time: what the first step sets (feedback inputs included)
+        ins = [[outs[a][b] for a, b in c.input_sources] for c in comps]
         return outs, ins
 
     def _step_plan(self) -> list[tuple]:

@@ -3,7 +3,8 @@
 A thin slave over :class:`auvnav.sonar.ScanningSonar`. The true world is eight primitive slots
 ``world[i].kind/a/b/c/d`` (see auvnav.environment), set from the SSP, so one FMU serves every
 scenario. Reverberation (false returns inside and beyond the walls, dropouts; off by default) and
-the ``surface`` code of the wall the beam is on are documented in auvnav.sonar.
+the ``surface`` code of the wall the beam is on are documented in auvnav.sonar; the vehicle's
+``clearance`` from the true world and collisions in auvnav.collision.
 """
 
 from auvnav_slave import AuvnavSlave, declare_environment, declare_sample_period
@@ -19,7 +20,9 @@ class Sonar(AuvnavSlave):
     author = "auvnav"
     description = "Scanning sonar with range and bearing noise, ray cast against the true world (thesis Appendix B)"
     core_class = ScanningSonar
-    publish = {"range": "range", "bearing": "bearing", "head": "head", "surface": "surface"}
+    publish = {"range": "range", "bearing": "bearing", "head": "head", "surface": "surface",
+               "clearance": "clearance", "clearance_surface": "clearance_surface"}
+    setup_inputs = ("x", "y")   # the clearance starts from the vehicle's initial position
     step_rule = "refuse"     # one ping per step, the head turning scan_rate * sample_period
 
     def __init__(self, **kwargs):
@@ -46,6 +49,13 @@ class Sonar(AuvnavSlave):
         self.real("bearing", D["head_start"], causality=O, unit="deg", description="Bearing of the latest ping relative to the vehicle's x-axis, with noise")
         self.real("head", D["head_start"], causality=O, unit="deg", description="Head angle for the next ping, body axes")
         self.real("surface", 0.0, causality=O, unit="1", description="Surface the beam is on: 10 i + j for world slot i, j = 0 (line, segment, circle) or a rectangle's wall 1 right, 2 top, 3 left, 4 bottom (SONARSM.m flags); 0 = nothing in range")
+        self.real("clearance", 0.0, causality=O, unit="ft", description="Distance from the vehicle (x, y) to the nearest true surface; negative once the vehicle has hit a surface (a master stops the run there)")
+        self.real("clearance_surface", 0.0, causality=O, unit="1", description="Surface code (as surface) of the nearest true surface, or of the surface hit")
+
+    def make_core(self):
+        core = ScanningSonar.from_parameters(self.parameter_values())
+        core.locate(self.x, self.y)        # the clearance from the vehicle's initial position
+        return core
 
     def advance(self, t, h):
         self.core.step(self.x, self.y, self.theta, h)

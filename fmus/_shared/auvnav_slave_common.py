@@ -335,6 +335,8 @@ class SlaveBase:
     publish: dict = {}
     #: skip a step whose Real inputs hold a NaN (the core object is not advanced, the outputs hold)
     hold_on_nan = False
+    #: what a step with a NaN input holds, for the warning of :meth:`nan_inputs`
+    nan_held = "estimate"
     #: inputs that :meth:`make_core` reads (the Smoother fills its window with them): set before
     #: exitInitializationMode they rebuild the core like a parameter, and they are dependencies
     #: of the initial unknowns
@@ -584,7 +586,7 @@ class SlaveBase:
     def nan_inputs(self, t: float) -> bool:
         """True when a Real input is NaN this step. Logs a warning naming the inputs (the first
         ten, then one in a thousand, so a NaN source cannot flood the log); the caller then holds
-        its state for the step (the navigators: "estimate held")."""
+        its state for the step (the navigators: "estimate held"; :attr:`nan_held` names what)."""
         check = self._nan_check
         if check is None:
             attrs = tuple((name, m["attr"]) for name, m in self.meta.items()
@@ -603,7 +605,7 @@ class SlaveBase:
             return False
         self._nan_warnings = n = getattr(self, "_nan_warnings", 0) + 1
         if n <= 10 or n % 1000 == 0:
-            self.warn(f"t = {t:.4f} s: NaN input {', '.join(bad)}; estimate held (warning {n})")
+            self.warn(f"t = {t:.4f} s: NaN input {', '.join(bad)}; {self.nan_held} held (warning {n})")
         return True
 
     # ------------------------------------------------------------------ logging

@@ -6,6 +6,10 @@
  * (body axes), then turns the head by scan_rate h. Nothing in [range_min, range_max]: range 0.
  * Reverberation (dropouts, false returns inside and beyond the walls) draws two uniforms a ping
  * from its own stream, and only when one of its probabilities is > 0. Streams 21, 22, 23.
+ *
+ * The vehicle's clearance from the true world (the port of auvnav/collision.py, ClearanceMonitor):
+ * the distance from (x, y) to the nearest surface, and, once a step's straight move reaches one
+ * (a ray cast along the move), minus the distance to the surface hit, at least 1e-12 ft.
  */
 
 #define AN_STEP_RULE AN_STEP_REFUSE             /* one ping per step, the head turning scan_rate * sample_period */
@@ -13,6 +17,8 @@
 #define AN_STREAM_RANGE 21
 #define AN_STREAM_BEARING 22
 #define AN_STREAM_REVERB 23
+
+#define AN_TOUCH 1e-12                      /* clearance after a collision is at most minus this [ft] */
 
 typedef struct {
     double range_min, range_max, scan_rate, head_start, range_sigma, bearing_sigma;
@@ -23,6 +29,10 @@ typedef struct {
     an_pcg64 range_noise, bearing_noise, reverb;
     double head, range, bearing;
     int surface;
+    /* ClearanceMonitor: per caster a segment's (ex, ey, 1 / |e|^2) or a line's 1 / |(a, b)| */
+    double seg_ex[AN_SLOTS * 4], seg_ey[AN_SLOTS * 4], seg_inv[AN_SLOTS * 4], line_k[AN_SLOTS * 4];
+    double clearance, px, py;
+    int clearance_surface, hit, has_pos;
 } an_model;
 
 typedef struct {
@@ -35,6 +45,151 @@ static void model_publish(const an_model *m, an_values *v)
     v->r[AN_R_bearing] = m->bearing;
     v->r[AN_R_head] = m->head;
     v->r[AN_R_surface] = (double)m->surface;
+    v->r[AN_R_clearance] = m->clearance;
+    v->r[AN_R_clearance_surface] = (double)m->clearance_surface;
+}
+
+/* ------------------------------------------------------------------ clearance (auvnav/collision.py) */
+
+/* Python's max(a, b) and min(a, b) of two floats (the first unless the second is larger / smaller) */
+static double an_pymax(double a, double b) { return b > a ? b : a; }
+
+/* collision.distance of a caster (a line, segment or circle) */
+static double an_distance(const an_caster *s, double x, double y)
+{
+    if (s->kind == AN_KIND_LINE)
+        return fabs(s->a * x + s->b * y + s->c) / py_hypot(s->a, s->b);
+    if (s->kind == AN_KIND_SEGMENT) {
+        double ex = s->c - s->a, ey = s->d - s->b, f;
+        f = ((x - s->a) * ex + (y - s->b) * ey) / (ex * ex + ey * ey);
+        f = py_min(an_pymax(f, 0.0), 1.0);
+        return py_hypot(x - s->a - f * ex, y - s->b - f * ey);
+    }
+    return fabs(py_hypot(x - s->a, y - s->b) - s->c);
+}
+
+/* ClearanceMonitor.__init__: the constants of every caster */
+static void an_clearance_init(an_model *m)
+{
+    int i;
+    for (i = 0; i < m->ncasters; i++) {
+        const an_caster *s = &m->casters[i];
+        m->seg_ex[i] = m->seg_ey[i] = m->seg_inv[i] = m->line_k[i] = 0.0;
+        if (s->kind == AN_KIND_SEGMENT) {
+            m->seg_ex[i] = s->c - s->a;
+            m->seg_ey[i] = s->d - s->b;
+            m->seg_inv[i] = 1.0 / (pow(s->c - s->a, 2.0) + pow(s->d - s->b, 2.0));
+        } else if (s->kind == AN_KIND_LINE) {
+            m->line_k[i] = 1.0 / py_hypot(s->a, s->b);
+        }
+    }
+    m->clearance = INFINITY;
+    m->clearance_surface = 0;
+    m->hit = 0;
+    m->has_pos = 0;
+}
+
+/* ClearanceMonitor._nearest: the segments first (squared distances), then the lines and circles */
+static void an_clearance_nearest(an_model *m, double x, double y)
+{
+    double best2 = INFINITY, best;
+    int i, code = 0;
+    for (i = 0; i < m->ncasters; i++) {
+        const an_caster *s = &m->casters[i];
+        double wx, wy, f, qx, qy, d2;
+        if (s->kind != AN_KIND_SEGMENT)
+            continue;
+        wx = x - s->a;
+        wy = y - s->b;
+        f = (wx * m->seg_ex[i] + wy * m->seg_ey[i]) * m->seg_inv[i];
+        if (f < 0.0)
+            f = 0.0;
+        else if (f > 1.0)
+            f = 1.0;
+        qx = wx - f * m->seg_ex[i];
+        qy = wy - f * m->seg_ey[i];
+        d2 = qx * qx + qy * qy;
+        if (d2 < best2) {
+            best2 = d2;
+            code = s->code;
+        }
+    }
+    best = sqrt(best2);
+    for (i = 0; i < m->ncasters; i++) {
+        const an_caster *s = &m->casters[i];
+        double d;
+        if (s->kind == AN_KIND_SEGMENT)
+            continue;
+        if (s->kind == AN_KIND_LINE)
+            d = fabs(s->a * x + s->b * y + s->c) * m->line_k[i];
+        else
+            d = fabs(py_hypot(x - s->a, y - s->b) - s->c);
+        if (d < best) {
+            best = d;
+            code = s->code;
+        }
+    }
+    m->clearance = best;
+    m->clearance_surface = code;
+}
+
+/* the caster of a surface code (ClearanceMonitor._by_code) */
+static const an_caster *an_caster_of(const an_model *m, int code)
+{
+    int i;
+    for (i = 0; i < m->ncasters; i++)
+        if (m->casters[i].code == code)
+            return &m->casters[i];
+    return NULL;
+}
+
+/* ClearanceMonitor.start */
+static void an_clearance_start(an_model *m, double x, double y)
+{
+    m->px = x;
+    m->py = y;
+    m->has_pos = 1;
+    m->hit = 0;
+    an_clearance_nearest(m, x, y);
+}
+
+/* ClearanceMonitor.update: the vehicle has moved in a straight line to (x, y) */
+static void an_clearance_update(an_model *m, double x, double y)
+{
+    double x0, y0, dx, dy, move;
+    if (!m->has_pos) {
+        an_clearance_start(m, x, y);
+        return;
+    }
+    x0 = m->px;
+    y0 = m->py;
+    m->px = x;
+    m->py = y;
+    if (m->hit) {
+        m->clearance = -an_pymax(an_distance(an_caster_of(m, m->clearance_surface), x, y), AN_TOUCH);
+        return;
+    }
+    dx = x - x0;
+    dy = y - y0;
+    move = py_hypot(dx, dy);
+    if (move > 0.0 && move >= m->clearance) {
+        double ux = dx / move, uy = dy / move, best = INFINITY;
+        int i, code = 0;
+        for (i = 0; i < m->ncasters; i++) {
+            double t = an_ray(&m->casters[i], x0, y0, ux, uy);
+            if (t < best) {
+                best = t;
+                code = m->casters[i].code;
+            }
+        }
+        if (best <= move) {
+            m->hit = 1;
+            m->clearance_surface = code;
+            m->clearance = -an_pymax(an_distance(an_caster_of(m, code), x, y), AN_TOUCH);
+            return;
+        }
+    }
+    an_clearance_nearest(m, x, y);
 }
 
 static int model_setup(an_instance *inst, const an_values *v, an_model *m, an_dyn *d)
@@ -106,6 +261,8 @@ static int model_setup(an_instance *inst, const an_values *v, an_model *m, an_dy
     m->range = 0.0;
     m->bearing = m->head;
     m->surface = 0;
+    an_clearance_init(m);
+    an_clearance_start(m, v->r[AN_R_x], v->r[AN_R_y]);     /* ScanningSonar.locate */
     return AN_OK;
 }
 
@@ -136,6 +293,7 @@ static int model_step(an_instance *inst, an_values *v, an_model *m, an_dyn *d, d
     int i, code = 0;
     (void)d;
     (void)t;
+    an_clearance_update(m, x, y);               /* the vehicle has moved to (x, y) */
     /* cast: the beam's centre line against every surface, nearest first hit */
     a = py_radians(theta + m->head);
     if (isinf(a))                               /* math.cos raises on an infinite angle */
@@ -178,4 +336,10 @@ static int model_dyn_load(an_instance *inst, const an_model *m, an_dyn *d, const
 }
 
 /* a state from a host (deserialized) must keep every count in range */
-static int model_state_valid(const an_model *m) { return m->ncasters >= 0 && m->ncasters <= AN_SLOTS * 4; }
+static int model_state_valid(const an_model *m)
+{
+    if (!(m->ncasters >= 0 && m->ncasters <= AN_SLOTS * 4))
+        return 0;
+    /* after a hit the surface hit must be one of the casters */
+    return !m->hit || an_caster_of(m, m->clearance_surface) != NULL;
+}
