@@ -43,8 +43,8 @@ TRACK_WINDOW = 120.0
 def track_distance(x_true, y_true, x_est, y_est, *, t_true=None, t_est=None, window: float | None = None):
     """For each estimated point, the distance to the nearest point of the actual track: how a
     lagging smoothed track is judged (it lags by about 4.5 s, App. D), independent of the time
-    alignment. Exact (the brute-force minimum, bit for bit) through a k-d tree over the track
-    (:func:`_nearest_squared`); NaN for an estimated point that is not finite.
+    alignment. Exact (the brute-force minimum) through scipy's k-d tree over the track; NaN for
+    an estimated point that is not finite.
 
     With ``window`` [s] (and the times ``t_true``, ``t_est`` of both, increasing), the estimate is
     cut into blocks of ``window`` from the first estimated time and each block is judged against
@@ -80,88 +80,10 @@ def _nearest_into(out, q, xt, yt, xe, ye) -> None:
     xt, yt = xt[keep], yt[keep]
     q = q[np.isfinite(xe[q]) & np.isfinite(ye[q])]
     if len(xt) and len(q):
-        out[q] = np.sqrt(_nearest_squared(xt, yt, xe[q], ye[q]))
-
-
-_LEAF = 32
-
-
-def _kd_tree(x, y):
-    """A k-d tree over the points (x, y): the point order (leaves are contiguous runs of it) and,
-    per node, its run [lo, hi), bounding box, split axis and value, and children (-1: a leaf).
-    Split at the median of the wider side, down to runs of at most ``_LEAF`` points."""
-    order = np.arange(len(x))
-    lo, hi, box, axis, split, left, right = [], [], [], [], [], [], []
-    stack = [(0, len(x), -1, 0)]
-    while stack:
-        a, b, parent, side = stack.pop()
-        node = len(lo)
-        if parent >= 0:
-            (left if side == 0 else right)[parent] = node
-        px, py = x[order[a:b]], y[order[a:b]]
-        bb = (px.min(), px.max(), py.min(), py.max())
-        lo.append(a), hi.append(b), box.append(bb), left.append(-1), right.append(-1)
-        if b - a <= _LEAF:
-            axis.append(0), split.append(0.0)
-            continue
-        k = 0 if bb[1] - bb[0] >= bb[3] - bb[2] else 1
-        m = (a + b) // 2
-        coord = px if k == 0 else py
-        part = np.argpartition(coord, m - a)
-        order[a:b] = order[a:b][part]
-        axis.append(k), split.append(float((x if k == 0 else y)[order[m]]))
-        stack.append((m, b, node, 1))
-        stack.append((a, m, node, 0))
-    return (order, np.array(lo), np.array(hi), np.array(box, dtype=float).reshape(-1, 4), np.array(axis),
-            np.array(split), np.array(left), np.array(right))
-
-
-def _nearest_squared(xt, yt, xq, yq, chunk: int = 20000):
-    """Squared distance from each query point to the nearest track point, computed as the brute
-    force does (dx * dx + dy * dy, then the minimum). First the run of the leaf each query falls
-    into gives an upper bound; then the tree is walked breadth first with every (query, node) pair
-    whose bounding box is nearer than the query's best so far, the leaves' points compared."""
-    order, lo, hi, box, axis, split, left, right = _kd_tree(xt, yt)
-    px, py = xt[order], yt[order]
-    slot = np.arange(_LEAF)
-    out = np.empty(len(xq))
-    for c in range(0, len(xq), chunk):
-        qx, qy = xq[c:c + chunk], yq[c:c + chunk]
-        nq = len(qx)
-        best = np.full(nq, np.inf)
-
-        def visit(q, leaf):
-            """Compare the queries q with the points of their leaves, keep the minima."""
-            idx = lo[leaf][:, None] + slot[None, :]
-            valid = idx < hi[leaf][:, None]
-            idx = np.where(valid, idx, 0)
-            dx = qx[q][:, None] - px[idx]
-            dy = qy[q][:, None] - py[idx]
-            d = np.where(valid, dx * dx + dy * dy, np.inf).min(axis=1)
-            np.minimum.at(best, q, d)
-
-        node = np.zeros(nq, dtype=int)                   # the leaf each query falls into
-        inner = left[node] >= 0
-        while np.any(inner):
-            n = node[inner]
-            coord = np.where(axis[n] == 0, qx[inner], qy[inner])
-            node[inner] = np.where(coord < split[n], left[n], right[n])
-            inner = left[node] >= 0
-        visit(np.arange(nq), node)
-        q, n = np.arange(nq), np.zeros(nq, dtype=int)    # the walk, from the root
-        while len(q):
-            b = box[n]
-            gx = np.maximum(np.maximum(b[:, 0] - qx[q], qx[q] - b[:, 1]), 0.0)
-            gy = np.maximum(np.maximum(b[:, 2] - qy[q], qy[q] - b[:, 3]), 0.0)
-            near = gx * gx + gy * gy <= best[q]
-            q, n = q[near], n[near]
-            leaf = left[n] < 0
-            if np.any(leaf):
-                visit(q[leaf], n[leaf])
-            q, n = q[~leaf], n[~leaf]
-            q, n = np.concatenate([q, q]), np.concatenate([left[n], right[n]])
-        out[c:c + chunk] = best
-    return out
+        # scipy's k-d tree: n log n for n points. Imported here, not at the top: no FMU reaches this
+        # module, so the core an FMU bundles needs numpy only (its requirements.txt says so).
+        from scipy.spatial import cKDTree
+        out[q] = cKDTree(np.column_stack([xt, yt])).query(np.column_stack([xe[q], ye[q]]))[0]
 
 
 def summary(t, x_true, y_true, x_est, y_est, scan: float = 9.0, correction=None) -> dict:

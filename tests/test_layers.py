@@ -86,18 +86,36 @@ def test_imports_run_down_the_layers(path):
 CORE = [p for p in MODULES if layer_of(module_name(p)) == "core" and module_name(p) not in COMMAND_MODULES]
 
 
+# core modules no FMU reaches, and the analysis libraries they may import besides numpy
+ANALYSIS_ONLY = {"auvnav.metrics": {"scipy"}}
+
+
 @pytest.mark.parametrize("path", CORE, ids=lambda p: module_name(p))
 def test_core_imports_stdlib_numpy_and_itself_relatively(path):
     """What an FMU's ``_auvnav_core`` can import: the standard library, numpy, its own modules
-    by relative import (the FMU has no ``auvnav`` package)."""
+    by relative import (the FMU has no ``auvnav`` package); a module no FMU reaches
+    (:data:`ANALYSIS_ONLY`) also the analysis libraries listed for it."""
+    allowed = {"numpy", "__future__", *ANALYSIS_ONLY.get(module_name(path), ())}
     wrong = []
     for line, target, level in imports(path):
         top = target.split(".")[0]
         if top == "auvnav" and level == 0:
             wrong.append(f"{path.name}:{line}: absolute import of {target}")
-        elif top != "auvnav" and top != "numpy" and top not in sys.stdlib_module_names and top != "__future__":
+        elif top != "auvnav" and top not in allowed and top not in sys.stdlib_module_names:
             wrong.append(f"{path.name}:{line}: imports {target}")
     assert wrong == []
+
+
+@pytest.mark.parametrize("fmi_version", [2, 3])
+def test_no_fmu_reaches_the_analysis_only_modules(fmi_version):
+    """The FMUs' own imports (slave, base, the core modules they reach) hold none of the analysis
+    libraries, so an FMU needs numpy only."""
+    from auvnav.cosim.build import FMUS_DIR, fmu_imports
+    extra = set().union(*ANALYSIS_ONLY.values())
+    scripts = sorted(FMUS_DIR.glob("*/auvnav_*.py"))
+    assert len(scripts) >= 8
+    leaks = {s.parent.name: sorted(fmu_imports(s, fmi_version) & extra) for s in scripts}
+    assert {k: v for k, v in leaks.items() if v} == {}
 
 
 def test_the_checker_sees_a_wrong_import(tmp_path):
