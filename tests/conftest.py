@@ -22,6 +22,24 @@ from auvnav.cosim.build import build_fmus
 REPO = Path(__file__).resolve().parents[1]
 POOL = REPO / "systems" / "pool"
 
+# The quick loop (``-m "not slow"``) runs the tests parametrized over the systems (a ``system``
+# or ``name`` parameter naming a folder of systems/) on these two, one open-loop and one
+# closed-loop; the full suite runs them on every system.
+QUICK_SYSTEMS = frozenset({"pool", "pool-survey"})
+ALL_SYSTEMS = frozenset(p.name for p in (REPO / "systems").iterdir() if (p / "SystemStructure.ssd").is_file())
+
+
+def pytest_collection_modifyitems(config, items):
+    """Mark ``slow`` every per-system case of a system outside :data:`QUICK_SYSTEMS`."""
+    for item in items:
+        params = getattr(getattr(item, "callspec", None), "params", {})
+        for key in ("system", "name"):
+            value = params.get(key)
+            name = Path(value).name if isinstance(value, (str, os.PathLike)) else None
+            if name in ALL_SYSTEMS and name not in QUICK_SYSTEMS:
+                item.add_marker(pytest.mark.slow)
+                break
+
 
 @pytest.fixture(scope="session")
 def fmu_dir(tmp_path_factory) -> Path:

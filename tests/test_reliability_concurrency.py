@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from auvnav.cosim.build import discover_slaves
 from auvnav.cosim.master import simulate_system
@@ -44,6 +45,7 @@ def consistent(out: Path, ref: Result | None = None) -> str:
     return meta["status"]
 
 
+@pytest.mark.slow
 def test_a_run_killed_at_ten_random_points_leaves_results_that_agree_and_parse(fmu_dir, tmp_path):
     out = tmp_path / "out"
     stop = "720"

@@ -6,6 +6,7 @@ import json
 import tracemalloc
 
 import numpy as np
+import pytest
 
 from auvnav.cosim import locks
 from auvnav.cosim.master import simulate_system
@@ -124,6 +125,7 @@ def test_the_stream_holds_at_most_one_block_in_memory(tmp_path):
     assert large < 1.3 * small, (small, large)         # ten times the rows, the same peak
 
 
+@pytest.mark.slow
 def test_a_long_run_streamed_without_keeping_has_flat_memory(fmu_dir, tmp_path):
     def peak(stop):
         tracemalloc.start()
