@@ -29,9 +29,17 @@ QUICK_SYSTEMS = frozenset({"pool", "pool-survey"})
 ALL_SYSTEMS = frozenset(p.name for p in (REPO / "systems").iterdir() if (p / "SystemStructure.ssd").is_file())
 
 
+# The quick loop also leaves out what needs builds beyond the session's FMI 2 Python FMUs.
+SLOW_FIXTURES = frozenset({"fmu3_dir", "native_fmu_dir", "native_fmu3_dir"})
+
+
 def pytest_collection_modifyitems(config, items):
-    """Mark ``slow`` every per-system case of a system outside :data:`QUICK_SYSTEMS`."""
+    """Mark ``slow`` every per-system case of a system outside :data:`QUICK_SYSTEMS` and every
+    test that uses one of :data:`SLOW_FIXTURES`."""
     for item in items:
+        if SLOW_FIXTURES.intersection(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.slow)
+            continue
         params = getattr(getattr(item, "callspec", None), "params", {})
         for key in ("system", "name"):
             value = params.get(key)

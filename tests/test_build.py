@@ -669,6 +669,7 @@ def test_real_fmus_two_builds_are_byte_identical(real_fmus, fmu_dir):
     assert len({_guid(p) for p in real_fmus.values()}) == len(REAL_SLAVES)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not REAL_SLAVES, reason="no fmus/*/auvnav_*.py yet")
 def test_real_fmi3_fmus_two_builds_are_byte_identical_and_validate(tmp_path):
     a = build_fmus(tmp_path / "a", fmi_version=3)

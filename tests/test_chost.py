@@ -27,6 +27,10 @@ from auvnav.cosim.native import find_cc
 import chost_tools as ct
 from native_helpers import SYSTEMS, same, systems_of
 
+# left out of the quick loop (builds beyond the session's FMUs, C compiles, other processes):
+# the full suite runs it
+pytestmark = pytest.mark.slow
+
 NO_PYTHON_ENV = {"PATH": "/usr/bin:/bin"}
 
 

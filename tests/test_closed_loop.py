@@ -83,12 +83,25 @@ def test_guidance_outputs_are_computed_in_initialization_mode(fmu_dir, tmp_path)
 
 
 # ------------------------------------------------------------------ closed-loop systems
+class _ShortRuns(dict):
+    """(system, algorithm) -> the closed-loop system for 60 s in our master, run on first use (so
+    the quick loop, which keeps pool-survey only, runs only its two)."""
+
+    def __init__(self, fmu_dir):
+        super().__init__()
+        self.fmu_dir = fmu_dir
+
+    def __missing__(self, key):
+        name, alg = key
+        self[key] = r = simulate_system(SYSTEMS / name, build_dir=self.fmu_dir, stop_time=60.0, algorithm=alg,
+                                        echo_log=False)
+        return r
+
+
 @pytest.fixture(scope="module")
 def short_runs(fmu_dir):
     """Every closed-loop system for 60 s in our master, both algorithms."""
-    return {(name, alg): simulate_system(SYSTEMS / name, build_dir=fmu_dir, stop_time=60.0, algorithm=alg,
-                                         echo_log=False)
-            for name in VARIANTS for alg in ("gauss-seidel", "jacobi")}
+    return _ShortRuns(fmu_dir)
 
 
 @pytest.mark.parametrize("name", VARIANTS)

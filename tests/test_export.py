@@ -21,6 +21,10 @@ from auvnav.cosim.fmudocs import BEGIN, END, check_readme, model_folders
 from auvnav.cosim.paths import FMUS_DIR, SYSTEMS_DIR
 from auvnav.cosim.references import read_csv
 
+# left out of the quick loop (builds beyond the session's FMUs, C compiles, other processes):
+# the full suite runs it
+pytestmark = pytest.mark.slow
+
 REPO = Path(__file__).resolve().parents[1]
 MODELS = sorted(discover_slaves())
 SYSTEMS = sorted(d.name for d in SYSTEMS_DIR.iterdir() if (d / "SystemStructure.ssd").is_file())

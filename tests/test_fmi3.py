@@ -19,6 +19,10 @@ from lxml import etree
 from auvnav.cosim.build import UNITS, discover_slaves, fmu_dir as fmu_folder, validate_fmus
 from auvnav.cosim.master import simulate_system
 
+# left out of the quick loop (builds beyond the session's FMUs, C compiles, other processes):
+# the full suite runs it
+pytestmark = pytest.mark.slow
+
 REPO = Path(__file__).resolve().parents[1]
 POOL = REPO / "systems" / "pool"
 MODELS = sorted(discover_slaves())

@@ -29,6 +29,10 @@ from fmpy.fmi1 import FMICallException
 
 from auvnav.cosim.build import discover_slaves, fmu_requirements_of
 
+# left out of the quick loop (builds beyond the session's FMUs, C compiles, other processes):
+# the full suite runs it
+pytestmark = pytest.mark.slow
+
 
 
 # FMI 2 host on ctypes and the standard library alone; prints one JSON line

@@ -196,6 +196,7 @@ def _bits(a: dict, b: dict) -> list[str]:
             if math.copysign(1.0, a[k]) != math.copysign(1.0, b[k]) or not (a[k] == b[k] or (a[k] != a[k] and b[k] != b[k]))]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("version", [2, 3], ids=["fmi2", "fmi3"])
 @pytest.mark.parametrize("when", ["before", "after"])
 @pytest.mark.parametrize("system, component, model", NATIVE_CASES)

@@ -13,6 +13,10 @@ from auvnav.cosim.native import GENERATION_TOOL
 
 from native_helpers import NATIVE_MODELS, same
 
+# left out of the quick loop (builds beyond the session's FMUs, C compiles, other processes):
+# the full suite runs it
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def exported(fmu_dir, native_fmu_dir, tmp_path_factory):

@@ -39,6 +39,10 @@ from auvnav.cosim.paths import FMUS_DIR
 
 from native_helpers import NATIVE_MODELS, Instance, component_parameters, run_component, same, systems_of
 
+# left out of the quick loop (builds beyond the session's FMUs, C compiles, other processes):
+# the full suite runs it
+pytestmark = pytest.mark.slow
+
 REPO = Path(__file__).resolve().parents[1]
 MODELS = list(NATIVE_MODELS)
 SYSTEMS = systems_of()

@@ -19,6 +19,10 @@ from auvnav.cosim.native import build_native_fmus, find_cc, fmi_headers_dir
 import chost_tools as ct
 from native_helpers import NATIVE_MODELS, SYSTEMS, same
 
+# left out of the quick loop (builds beyond the session's FMUs, C compiles, other processes):
+# the full suite runs it
+pytestmark = pytest.mark.slow
+
 REPO = Path(__file__).resolve().parents[1]
 SANITIZE = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-fno-omit-frame-pointer", "-g"]
 ASAN_ENV = {"PATH": "/usr/bin:/bin", "ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0:exitcode=23",

@@ -23,6 +23,10 @@ from auvnav.cosim.results import Result
 
 from native_helpers import NATIVE_MODELS, SYSTEMS, same, systems_of
 
+# left out of the quick loop (builds beyond the session's FMUs, C compiles, other processes):
+# the full suite runs it
+pytestmark = pytest.mark.slow
+
 REPO = Path(__file__).resolve().parents[1]
 NATIVE_SYSTEMS = systems_of()
 

@@ -17,6 +17,10 @@ from auvnav.cosim.master import simulate_system
 from auvnav.cosim.results import Result, ResultStream, csv_run_id
 from reliability import CIRCLING, CIRCLING_ARGS, POOL, check_row, popen_cli
 
+# left out of the quick loop (builds beyond the session's FMUs, C compiles, other processes):
+# the full suite runs it
+pytestmark = pytest.mark.slow
+
 
 def _run(fmu_dir, out, *extra):
     return popen_cli("run", POOL, "--build-dir", fmu_dir, "--out", out, "--no-plots", *CIRCLING_ARGS, *extra)

@@ -105,6 +105,7 @@ def test_progress_bar_on_request_and_not_in_a_pipe(capsys, fmu_dir, tmp_path):
     assert code == 0 and "\r  [" not in err            # stderr is not a terminal here
 
 
+@pytest.mark.slow
 def test_the_stream_holds_at_most_one_block_in_memory(tmp_path):
     names = [f"c.v{i}" for i in range(24)]
     rec = (0.0, [0.1] * 12, [0.2] * 12)

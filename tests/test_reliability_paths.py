@@ -11,6 +11,10 @@ from auvnav.cosim.master import simulate_system
 from auvnav.cosim.results import Result
 from reliability import POOL, check_row, subprocess_cli
 
+# left out of the quick loop (builds beyond the session's FMUs, C compiles, other processes):
+# the full suite runs it
+pytestmark = pytest.mark.slow
+
 WEIRD = ["with space", "with ü", "with %41", "with #1"]
 
 

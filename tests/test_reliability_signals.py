@@ -13,6 +13,10 @@ from auvnav.cosim import ssp
 from auvnav.cosim.results import Result
 from reliability import CIRCLING_ARGS, POOL, check_row, popen_cli
 
+# left out of the quick loop (builds beyond the session's FMUs, C compiles, other processes):
+# the full suite runs it
+pytestmark = pytest.mark.slow
+
 
 def _wait_streaming(out, p, timeout=120):
     """Until the run in ``p`` has published its results.json (it is in its step loop)."""

@@ -24,6 +24,10 @@ from auvnav.cosim.paths import SYSTEMS_DIR
 from auvnav.cosim.sweep import read_runs, run_sweep
 from auvnav.metrics import summary
 
+# left out of the quick loop (builds beyond the session's FMUs, C compiles, other processes):
+# the full suite runs it
+pytestmark = pytest.mark.slow
+
 POOL = SYSTEMS_DIR / "pool"
 
 
