@@ -664,21 +664,23 @@ class Simulation:
                         raise _Abort.stop(message, len(sink))
                 if not k & 255:
                     bar.update(t_next)
-        except _StepFailure as e:
-            raise self._step_abort(e, k, n_steps, sink) from None
-        except KeyboardInterrupt:
-            raise _Abort(f"interrupted at t = {t:.4f} s; results keep the {len(sink)} communication points "
-                         "before it", "interrupted", signal.SIGINT) from None
-        except OSError as e:              # the sink could not write (a full disk): the blocks before stay
-            raise _Abort(f"cannot write the results at t = {t:.4f} s: {e}") from None
+        except (_StepFailure, KeyboardInterrupt, OSError) as e:
+            raise self._loop_abort(e, t, k, n_steps, sink) from None
         finally:
             bar.close()
         return time.perf_counter() - wall0
 
-    def _step_abort(self, e: _StepFailure, k: int, n_steps: int, sink) -> _Abort:
-        return _Abort(f"{e.component.name}: {e.call} failed at t = {e.time:.4f} s (step {k + 1} of {n_steps}): "
-                      f"{self._messages(e.component)}; results keep the {len(sink)} communication points "
-                      "before it")
+    def _loop_abort(self, e: BaseException, t: float, k: int, n_steps: int, sink) -> _Abort:
+        """What ends a step loop (either one) at time ``t``, step ``k``: a failed FMI call, Ctrl-C
+        (exit 130), or a sink that could not write (a full disk: the blocks before stay)."""
+        if isinstance(e, _StepFailure):
+            return _Abort(f"{e.component.name}: {e.call} failed at t = {e.time:.4f} s (step {k + 1} of {n_steps}): "
+                          f"{self._messages(e.component)}; results keep the {len(sink)} communication points "
+                          "before it")
+        if isinstance(e, KeyboardInterrupt):
+            return _Abort(f"interrupted at t = {t:.4f} s; results keep the {len(sink)} communication points "
+                          "before it", "interrupted", signal.SIGINT)
+        return _Abort(f"cannot write the results at t = {t:.4f} s: {e}")
 
     def _c_loop(self, outs: list, ins: list):
         """The C step loop (:class:`auvnav.cosim.steploop.Loop`) over the initialized components
@@ -734,13 +736,8 @@ class Simulation:
                 if failure is not None:
                     raise _StepFailure(self.components[failure[0]], failure[1], t0 + k * h)
                 bar.update(t0 + k * h)
-        except _StepFailure as e:
-            raise self._step_abort(e, k, n_steps, sink) from None
-        except KeyboardInterrupt:
-            raise _Abort(f"interrupted at t = {t0 + k * h:.4f} s; results keep the {len(sink)} communication "
-                         "points before it", "interrupted", signal.SIGINT) from None
-        except OSError as e:              # the sink could not write (a full disk): the blocks before stay
-            raise _Abort(f"cannot write the results at t = {t0 + k * h:.4f} s: {e}") from None
+        except (_StepFailure, KeyboardInterrupt, OSError) as e:
+            raise self._loop_abort(e, t0 + k * h, k, n_steps, sink) from None
         finally:
             bar.close()
         return time.perf_counter() - wall0
