@@ -464,17 +464,37 @@ def _interrupt_on(received: list) -> dict:
     return {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
 
 
-def _quiet_shutdown(client, cluster) -> None:
-    """Close the client and the cluster; what Dask logs while it cancels running tasks and
-    stops its workers (tracebacks of the cancelled tasks, "removing worker" warnings) is not the
-    user's business after an interrupt, so its loggers are silenced for the shutdown."""
+_SHUTDOWN_LOGGERS = ("distributed", "tornado", "asyncio")
+
+
+def _silence_logs() -> None:
+    """In a worker or nanny process: nothing more from Dask's loggers (it is shutting down)."""
     import logging
 
-    loggers = [logging.getLogger(n) for n in ("distributed", "tornado", "asyncio")]
+    for name in _SHUTDOWN_LOGGERS:
+        logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+
+
+def _quiet_shutdown(client, cluster) -> None:
+    """Close the client and the cluster; what Dask logs while it cancels running tasks and
+    stops its workers (tracebacks of the cancelled tasks, "removing worker" warnings, a worker's
+    "failed to communicate with scheduler during heartbeat" when the scheduler goes first) is not
+    the user's business after an interrupt, so its loggers are silenced for the shutdown: here,
+    and in the worker and nanny processes of a cluster the sweep started (they write to the same
+    terminal)."""
+    import logging
+
+    loggers = [logging.getLogger(n) for n in _SHUTDOWN_LOGGERS]
     levels = [lg.level for lg in loggers]
     for lg in loggers:
         lg.setLevel(logging.CRITICAL + 1)
     try:
+        if cluster is not None:
+            for nanny in (False, True):
+                try:
+                    client.run(_silence_logs, nanny=nanny, on_error="ignore")
+                except Exception:  # noqa: BLE001 - a worker already gone: nothing to silence
+                    pass
         client.close()
         if cluster is not None:
             cluster.close()
