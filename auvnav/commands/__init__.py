@@ -23,6 +23,16 @@ def parse_set(items) -> dict:
     return out
 
 
+def check_components(system, flag: str, keys) -> None:
+    """UsageError naming the option ``flag`` for the first "component.variable" key whose
+    component the system does not have."""
+    for key in keys:
+        comp = key.partition(".")[0]
+        if comp not in system.components:
+            raise UsageError(f"{flag} {key}: {system.name} has no component '{comp}' "
+                             f"(components: {', '.join(system.components)})")
+
+
 def system_path(arg: str | None) -> Path:
     """A system argument: a folder, .ssd or .ssp, or the name of a folder of systems/."""
     if arg is None:

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from ..cosim.paths import DEFAULT_BUILD_DIR
-from . import UsageError, system_path
+from . import UsageError, check_components, system_path
 
 
 def cmd_sweep(args) -> int:
@@ -34,11 +34,7 @@ def cmd_sweep(args) -> int:
         grid = parse_grid(args.grid)
     except SweepError as e:
         raise UsageError(str(e)) from None
-    for key in grid:
-        comp = key.partition(".")[0]
-        if comp not in system.components:
-            raise UsageError(f"--grid {key}: {system.name} has no component '{comp}' "
-                             f"(components: {', '.join(system.components)})")
+    check_components(system, "--grid", grid)
     out = Path(args.out) if args.out else Path("out") / f"sweep-{system.name}"
     build_dir = Path(args.build_dir)
     if path.suffix != ".ssp":

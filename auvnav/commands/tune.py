@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from ..cosim.paths import DEFAULT_BUILD_DIR
-from . import UsageError, parse_set, system_path
+from . import UsageError, check_components, parse_set, system_path
 
 
 def _fmt(x: float) -> str:
@@ -48,11 +48,8 @@ def cmd_tune(args) -> int:
     both = sorted(set(grid) & set(fixed))
     if both:
         raise UsageError(f"{', '.join(both)}: both in --grid and in --set")
-    for key in [*grid, *fixed]:
-        comp = key.partition(".")[0]
-        if comp not in system.components:
-            raise UsageError(f"{'--grid' if key in grid else '--set'} {key}: {system.name} has no component '{comp}' "
-                             f"(components: {', '.join(system.components)})")
+    check_components(system, "--grid", grid)
+    check_components(system, "--set", fixed)
     out = Path(args.out) if args.out else Path("out") / f"tune-{system.name}"
     build_dir = Path(args.build_dir)
     if path.suffix != ".ssp":
