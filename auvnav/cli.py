@@ -27,6 +27,15 @@ def make_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _message(e: Exception) -> str:
+    """The one-line message of an error: a bare OSError ("[Errno 13] Permission denied: 'x'", which
+    names nothing the user gave) as "x: Permission denied"; every other error as it is."""
+    if isinstance(e, OSError) and str(e).startswith("[Errno") and e.filename is not None:
+        both = f"{e.filename} -> {e.filename2}" if e.filename2 is not None else f"{e.filename}"
+        return f"{both}: {e.strerror}"
+    return str(e)
+
+
 def main(argv=None) -> int:
     from .commands import UsageError
     from .cosim.build import BuildError
@@ -41,7 +50,7 @@ def main(argv=None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     except (BuildError, SspError, CosimError, ValueError, OSError) as e:
-        print(f"error: {e}", file=sys.stderr)
+        print(f"error: {_message(e)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)

@@ -17,8 +17,14 @@ def parse_set(items) -> dict:
     out = {}
     for item in items or []:
         key, sep, value = item.partition("=")
-        if not sep or "." not in key:
-            raise UsageError(f"--set {item}: expected component.variable=value")
+        comp, dot, var = key.strip().partition(".")
+        expected = "expected component.variable=value"
+        if not sep or not dot:
+            raise UsageError(f"--set {item}: {expected}")
+        if not comp:
+            raise UsageError(f"--set {item}: no component before '.{var}'; {expected}")
+        if not var:
+            raise UsageError(f"--set {item}: no variable after '{comp}.'; {expected}")
         out[key.strip()] = value.strip()
     return out
 

@@ -36,7 +36,9 @@ Two facts about fmpy 0.3.32's container (measured, see tests/test_container.py):
 
 from __future__ import annotations
 
+import errno
 import hashlib
+import io
 import json
 import shutil
 import tempfile
@@ -46,7 +48,7 @@ from pathlib import Path
 
 from . import ssp
 from .archive import folder_entries, write_zip
-from .paths import DEFAULT_BUILD_DIR
+from .paths import DEFAULT_BUILD_DIR, OutputPathError, output_file
 
 __all__ = ["ContainerError", "build_container", "container_variables", "default_container_path",
            "CONTAINER_VERSION"]
@@ -220,6 +222,22 @@ def _configuration(components: list[tuple[str, Path, object]], variables: list[d
     return data
 
 
+def _write_error(e: OSError, out_path: Path, assembled: bool) -> Exception:
+    """A ContainerError naming the temporary folder (full, or not writable) where the container
+    is assembled (before ``assembled``), or the output FMU it is written to (after)."""
+    if isinstance(e, OutputPathError):
+        return e
+    tmp = tempfile.gettempdir()
+    if not assembled:
+        if e.errno in (errno.ENOSPC, errno.EDQUOT):
+            return ContainerError(f"no space left in the temporary folder {tmp} to assemble the container "
+                                  f"{out_path}: free some there, or set TMPDIR to a folder with room")
+        return ContainerError(f"cannot assemble the container {out_path} in the temporary folder {tmp} "
+                              f"({e.strerror or e}): set TMPDIR to a writable folder")
+    return ContainerError(f"{out_path}: cannot write the container FMU ({e.strerror or e}); expected a "
+                          "writable .fmu path")
+
+
 def build_container(system, out_path=None, *, build_dir=DEFAULT_BUILD_DIR,
                     step_size: float | None = None, ensure: bool = True) -> Path:
     """Pack ``system`` (a folder, .ssd or .ssp, or a system name of ``systems/``) into one FMI 3
@@ -249,7 +267,7 @@ def build_container(system, out_path=None, *, build_dir=DEFAULT_BUILD_DIR,
         raise ContainerError(f"{system.source}: no step size (give step_size or the OSP "
                              "FixedStepAlgorithm annotation in the SSD's DefaultExperiment)")
     out_path = Path(out_path) if out_path is not None else default_container_path(system.name, build_dir)
-    out_path.parent.mkdir(parents=True, exist_ok=True)
+    output_file(out_path, "the container FMU to write (a .fmu file)")
 
     order = ssp.topological_order(system)
     fmus = {name: Path(ssp.resolve_fmu(system, name, [build_dir])) for name in order}
@@ -270,26 +288,35 @@ def build_container(system, out_path=None, *, build_dir=DEFAULT_BUILD_DIR,
     token = "{" + str(uuid.UUID(h.hexdigest()[:32])) + "}"
 
     binaries = Path(fcont.__file__).parent / "binaries"
-    with tempfile.TemporaryDirectory(prefix="auvnav-container-") as tmp:
-        root = Path(tmp) / "fmu"
-        res = root / "resources"
-        for name, path, md in components:
-            target = res / path.stem
-            if not target.exists():
-                with zipfile.ZipFile(path) as zf:
-                    zf.extractall(target)
-        md3 = _model_description(system, variables, unit_defs, float(step), system.default_experiment[1], token)
-        for i, mv in enumerate(md3.modelVariables):
-            mv.valueReference = i
-        write_model_description(md3, root / "modelDescription.xml")
-        (res / "container.json").write_text(json.dumps(
-            _configuration(components, variables, system, float(step), token), indent=1) + "\n")
-        for src_dir, platform, lib in _BINARIES:
-            src = binaries / src_dir / lib
-            if src.is_file():
-                (root / "binaries" / platform).mkdir(parents=True, exist_ok=True)
-                shutil.copyfile(src, root / "binaries" / platform / lib)
-        if not (root / "binaries").is_dir():
-            raise ContainerError(f"fmpy {binaries} holds no container binaries")
-        write_zip(out_path, folder_entries(root), first=("modelDescription.xml",))
+    assembled = False
+    try:
+        with tempfile.TemporaryDirectory(prefix="auvnav-container-") as tmp:
+            root = Path(tmp) / "fmu"
+            res = root / "resources"
+            for name, path, md in components:
+                target = res / path.stem
+                if not target.exists():
+                    with zipfile.ZipFile(path) as zf:
+                        zf.extractall(target)
+            md3 = _model_description(system, variables, unit_defs, float(step), system.default_experiment[1], token)
+            for i, mv in enumerate(md3.modelVariables):
+                mv.valueReference = i
+            # into memory, then to the file: lxml takes a path string as a URL and percent-decodes it,
+            # so a temporary folder holding "%20" or "#" would be written somewhere else (or not at all)
+            buf = io.BytesIO()
+            write_model_description(md3, buf)
+            (root / "modelDescription.xml").write_bytes(buf.getvalue())
+            (res / "container.json").write_text(json.dumps(
+                _configuration(components, variables, system, float(step), token), indent=1) + "\n")
+            for src_dir, platform, lib in _BINARIES:
+                src = binaries / src_dir / lib
+                if src.is_file():
+                    (root / "binaries" / platform).mkdir(parents=True, exist_ok=True)
+                    shutil.copyfile(src, root / "binaries" / platform / lib)
+            if not (root / "binaries").is_dir():
+                raise ContainerError(f"fmpy {binaries} holds no container binaries")
+            assembled = True
+            write_zip(out_path, folder_entries(root), first=("modelDescription.xml",))
+    except OSError as e:
+        raise _write_error(e, out_path, assembled) from None
     return out_path

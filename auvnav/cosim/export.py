@@ -25,7 +25,7 @@ import zipfile
 from pathlib import Path
 
 from .archive import write_zip
-from .paths import DEFAULT_BUILD_DIR, SYSTEMS_DIR
+from .paths import DEFAULT_BUILD_DIR, SYSTEMS_DIR, OutputPathError, output_folder
 
 __all__ = ["export", "fmu_requirements", "requirements_text", "BUNDLED_MODULES"]
 
@@ -231,10 +231,22 @@ def export(out_dir, *, build_dir=DEFAULT_BUILD_DIR, systems_dir: Path | str | No
     with ``ensure=False`` the FMUs already in ``build_dir`` are taken as they are (BuildError
     naming the missing ones).
     """
+    from .locks import LockError
+
+    out = output_folder(out_dir, "the export folder (fmus/, systems/, requirements.txt, IMPORTING.md)")
+    try:
+        return _export(out, build_dir, systems_dir, fmus_dir, core_dir, ensure)
+    except OSError as e:
+        if e.filename is None or isinstance(e, (OutputPathError, LockError)):
+            raise
+        raise OutputPathError(f"{out}: the export stopped at {e.filename} ({e.strerror or e}); expected a "
+                              "writable export folder and the FMUs readable in the build folder") from None
+
+
+def _export(out: Path, build_dir, systems_dir, fmus_dir, core_dir, ensure: bool) -> dict[str, list[Path]]:
     from . import ssp
     from .build import BuildError, discover_slaves, ensure_fmus
 
-    out = Path(out_dir)
     if ensure:
         built = ensure_fmus(build_dir, fmus_dir=fmus_dir, core_dir=core_dir)
     else:

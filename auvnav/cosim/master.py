@@ -92,6 +92,7 @@ from __future__ import annotations
 
 import ctypes
 import difflib
+import errno
 import math
 import os
 import re
@@ -113,6 +114,7 @@ from . import checks as _checks
 from . import ssp, steploop
 from .checks import StopSignals
 from .fmi import FmuLog
+from .fmulimits import fmu_problem
 from .locks import output_lock
 from .results import Result, ResultRows, ResultStream
 
@@ -363,7 +365,10 @@ class Simulation:
                     values[c.name]["seed"] = seed
         for key, value in (overrides or {}).items():
             comp_name, _, var = key.partition(".")
-            if comp_name not in values or not var:
+            if not var:
+                raise CosimError(f"--set {key}={value}: no variable after '{comp_name}.'; "
+                                 "expected component.variable=value")
+            if comp_name not in values:
                 raise CosimError(f"--set {key}={value}: unknown component '{comp_name}' "
                                  f"(components: {', '.join(values)})")
             values[comp_name][var] = value
@@ -808,8 +813,10 @@ def _unprefixed(message: str, name: str) -> str:
 
 
 def _open_fmu(path: Path, unzip_dir: Path, where: str):
-    """(extraction folder, model description) of an FMU file; CosimError naming the file when it
-    is not a zip archive or has no (readable) modelDescription.xml."""
+    """(extraction folder, model description) of an FMU file (``unzip_dir``: a folder of the run's
+    folder in the temporary folder); CosimError naming the file when it is not a zip archive, has
+    no (readable) modelDescription.xml or is past ``ssp.LIMITS``, and naming the temporary folder
+    when that is full or cannot be written."""
     try:
         with zipfile.ZipFile(path) as zf:
             names = set(zf.namelist())
@@ -817,9 +824,20 @@ def _open_fmu(path: Path, unzip_dir: Path, where: str):
         raise CosimError(f"{where}: {path} is not a readable FMU (zip archive): {e}") from None
     if "modelDescription.xml" not in names:
         raise CosimError(f"{where}: {path} has no modelDescription.xml at its root (not an FMU)")
+    problem = fmu_problem(path, ssp.LIMITS)
+    if problem:
+        raise CosimError(f"{where}: {path}: {problem}")
     try:
         folder = extract(str(path), unzipdir=str(unzip_dir))
-    except (zipfile.BadZipFile, OSError, ValueError) as e:
+    except OSError as e:
+        if e.errno in (errno.ENOSPC, errno.EDQUOT):
+            raise CosimError(f"{where}: no space left in the temporary folder {unzip_dir.parent.parent} to unpack "
+                             f"{path}: free some there, or set TMPDIR to a folder with room") from None
+        if e.filename is not None and str(e.filename).startswith(str(unzip_dir)):
+            raise CosimError(f"{where}: cannot unpack {path} into the temporary folder {unzip_dir.parent.parent} "
+                             f"({e.strerror or e}): set TMPDIR to a writable folder") from None
+        raise CosimError(f"{where}: {path} is not a readable FMU (zip archive): {e}") from None
+    except (zipfile.BadZipFile, ValueError) as e:
         raise CosimError(f"{where}: {path} is not a readable FMU (zip archive): {e}") from None
     try:
         return folder, read_model_description(folder)

@@ -11,6 +11,7 @@ known), the element or connector, and what was expected.
 
 from __future__ import annotations
 
+import errno
 import functools
 import io
 import heapq
@@ -27,6 +28,7 @@ from urllib.parse import unquote, urlsplit
 from lxml import etree
 
 from .archive import write_zip
+from .fmulimits import fmu_problem
 
 __all__ = [
     "SspError", "Connector", "Geometry", "Component", "Connection", "System",
@@ -246,8 +248,11 @@ class _Folder:
 #: uncompressed size, the compression ratio of any member larger than ``ratio_above`` bytes, and
 #: the size of an XML document (SSD, SSV) read into memory. Generous for real systems (ours: 12
 #: members, 3 MB, FMUs stored, XML at 5-10:1); a zip bomb is at 1000:1.
+#: The same limits apply to the members of each FMU in it, with ``fmu_description_bytes`` and
+#: ``fmu_variables`` on its modelDescription.xml (:mod:`auvnav.cosim.fmulimits`; also checked on an
+#: FMU beside an .ssd before the master unpacks it).
 LIMITS = {"members": 10_000, "total_bytes": 2 << 30, "ratio": 100, "ratio_above": 1 << 20,
-          "xml_bytes": 64 << 20}
+          "xml_bytes": 64 << 20, "fmu_description_bytes": 16 << 20, "fmu_variables": 50_000}
 _CHUNK = 1 << 20
 
 
@@ -257,6 +262,14 @@ def _inside(name: str) -> str | None:
     if posixpath.isabs(norm) or norm == ".." or norm.startswith("../") or (len(norm) > 1 and norm[1] == ":"):
         return None
     return norm
+
+
+class _WriteError(Exception):
+    """An OSError of the destination while a member is copied (not the archive's)."""
+
+    def __init__(self, error: OSError):
+        super().__init__(str(error))
+        self.error = error
 
 
 class _Archive:
@@ -289,6 +302,22 @@ class _Archive:
         if total > LIMITS["total_bytes"]:
             raise _error(label, None, f"{total} bytes uncompressed, more than the limit of {LIMITS['total_bytes']} "
                          "bytes (auvnav.cosim.ssp.LIMITS)")
+        self._check_fmus()
+
+    def _check_fmus(self) -> None:
+        """Each member FMU within LIMITS (:func:`auvnav.cosim.fmulimits.fmu_problem`), read in place."""
+        fmus = [(n, i) for n, i in self.entries.items() if n.lower().endswith(".fmu")]
+        if not fmus:
+            return
+        try:
+            with zipfile.ZipFile(self.path) as zf:
+                for norm, info in fmus:
+                    with zf.open(info) as member:
+                        problem = fmu_problem(member, LIMITS)
+                    if problem:
+                        raise _error(self.label(norm), None, f"member FMU: {problem}")
+        except (zipfile.BadZipFile, OSError, ValueError) as e:
+            raise _error(str(self.path), None, f"not a readable .ssp (zip) archive: {e}") from None
 
     def label(self, rel: str) -> str:
         return f"{self.path}!/{rel}"
@@ -319,7 +348,12 @@ class _Archive:
                     n += len(chunk)
                     if n > min(info.file_size, limit):
                         raise _error(self.label(info.filename), None, "holds more than its declared size")
-                    dst.write(chunk)
+                    try:
+                        dst.write(chunk)
+                    except OSError as e:
+                        raise _WriteError(e) from None
+        except _WriteError as e:
+            raise e.error from None
         except (zipfile.BadZipFile, OSError, EOFError, ValueError, NotImplementedError) as e:
             raise _error(self.label(info.filename), None, f"cannot extract it: {e}") from None
         return n
@@ -611,16 +645,24 @@ def _extract(system: System) -> Path:
         arc = _Archive(system._archive)
         tmp = Path(tempfile.mkdtemp(prefix=f"auvnav-ssp-{system.name}-"))
         weakref.finalize(system, shutil.rmtree, tmp, True)
-        left = LIMITS["total_bytes"]
-        for norm, info in arc.entries.items():
-            target = tmp / norm
-            try:
-                target.parent.mkdir(parents=True, exist_ok=True)
-                with open(target, "wb") as f:
-                    left -= arc.copy(info, f, left)
-            except OSError as e:
-                raise _error(str(system._archive), None, f"cannot unpack {info.filename!r}: {e.strerror or e}") \
-                    from None
+        try:
+            left = LIMITS["total_bytes"]
+            for norm, info in arc.entries.items():
+                target = tmp / norm
+                try:
+                    target.parent.mkdir(parents=True, exist_ok=True)
+                    with open(target, "wb") as f:
+                        left -= arc.copy(info, f, left)
+                except OSError as e:
+                    if e.errno in (errno.ENOSPC, errno.EDQUOT):
+                        raise _error(str(system._archive), None, f"no space left in the temporary folder {tmp.parent} "
+                                     f"to unpack {info.filename!r}: free some there, or set TMPDIR to a folder "
+                                     "with room") from None
+                    raise _error(str(system._archive), None, f"cannot unpack {info.filename!r} into the temporary "
+                                 f"folder {tmp.parent}: {e.strerror or e}") from None
+        except BaseException:
+            shutil.rmtree(tmp, True)            # nothing half-unpacked is left behind
+            raise
         system._extracted = tmp
     return system._extracted
 
