@@ -47,3 +47,17 @@ def test_out_build_dir_system_and_tmpdir_all_with_odd_letters(tmp_path, referenc
     assert np.array_equal(r["navigator.x"], reference["navigator.x"])
     assert (odd / "out ü%#" / "track.png").stat().st_size > 10000
     assert list(tmp.iterdir()) == []
+
+
+def test_container_with_a_tmpdir_of_odd_letters(fmu_dir, tmp_path):
+    plain, odd = tmp_path / "plain", tmp_path / "ü %20 #x ✓"
+    plain.mkdir()
+    odd.mkdir()
+    out = {}
+    for tmp in (plain, odd):
+        out[tmp] = tmp_path / f"{tmp.name}.fmu"
+        p = subprocess_cli("container", POOL, "--build-dir", fmu_dir, "--out", out[tmp], env={"TMPDIR": str(tmp)})
+        check_row("14.7", p.returncode, p.stderr, p.stdout)
+        assert f"wrote {out[tmp]}" in p.stdout
+        assert list(tmp.iterdir()) == []
+    assert out[odd].read_bytes() == out[plain].read_bytes()          # the same container, byte for byte

@@ -19,7 +19,10 @@ from lxml import etree
 
 __all__ = ["fmu_problem"]
 
-_WHERE = "(auvnav.cosim.ssp.LIMITS)"
+
+
+def _where(key: str) -> str:
+    return f"(auvnav.cosim.ssp.LIMITS[{key!r}])"
 
 
 class _Capped:
@@ -76,16 +79,16 @@ def fmu_problem(source, limits: dict) -> str | None:
         with zipfile.ZipFile(source) as zf:
             infos = [i for i in zf.infolist() if not i.is_dir()]
             if len(infos) > limits["members"]:
-                return f"{len(infos)} members, more than the limit of {limits['members']} {_WHERE}"
+                return f"{len(infos)} members, more than the limit of {limits['members']} {_where('members')}"
             total = 0
             for i in infos:
                 if i.file_size > limits["ratio_above"] and i.file_size > limits["ratio"] * max(i.compress_size, 1):
                     return (f"member {i.filename!r} is compressed {i.file_size / max(i.compress_size, 1):.0f}:1 "
                             f"({i.file_size} bytes in {i.compress_size}), more than the limit of "
-                            f"{limits['ratio']}:1 for members over {limits['ratio_above']} bytes {_WHERE}")
+                            f"{limits['ratio']}:1 for members over {limits['ratio_above']} bytes {_where('ratio')}")
                 total += i.file_size
             if total > limits["total_bytes"]:
-                return f"{total} bytes uncompressed, more than the limit of {limits['total_bytes']} bytes {_WHERE}"
+                return f"{total} bytes uncompressed, more than the limit of {limits['total_bytes']} bytes {_where('total_bytes')}"
             try:
                 md = zf.getinfo("modelDescription.xml")
             except KeyError:
@@ -93,18 +96,18 @@ def fmu_problem(source, limits: dict) -> str | None:
             most = limits["fmu_description_bytes"]
             if md.file_size > most:
                 return (f"modelDescription.xml is {md.file_size} bytes, more than the limit of {most} bytes "
-                        f"for an FMU's model description {_WHERE}")
+                        f"for an FMU's model description {_where('fmu_description_bytes')}")
             with zf.open(md) as raw:
                 try:
                     n = _variables(_Capped(raw, most), limits["fmu_variables"])
                 except _TooLarge:
                     return (f"modelDescription.xml holds more than the limit of {most} bytes for an FMU's "
-                            f"model description {_WHERE}")
+                            f"model description {_where('fmu_description_bytes')}")
                 except etree.XMLSyntaxError:
                     return None                 # the reader reports the malformed XML with its line
     except (zipfile.BadZipFile, OSError, EOFError, ValueError, NotImplementedError):
         return None
     if n > limits["fmu_variables"]:
         return (f"modelDescription.xml declares more than the limit of {limits['fmu_variables']} variables "
-                f"{_WHERE}")
+                f"{_where('fmu_variables')}")
     return None

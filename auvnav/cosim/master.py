@@ -812,6 +812,13 @@ def _unprefixed(message: str, name: str) -> str:
     return message[len(name) + 2:] if message.startswith(name + ": ") else message
 
 
+def _rebuild_hint(path: Path) -> str:
+    """For an FMU of a build folder (one that holds the build's record): how to make it again."""
+    if any((path.parent / f).is_file() for f in (".auvnav-build.json", ".auvnav-native.json")):
+        return "; it is in a build folder: rebuild it with `auvnav build` (add --native for the native FMUs)"
+    return ""
+
+
 def _open_fmu(path: Path, unzip_dir: Path, where: str):
     """(extraction folder, model description) of an FMU file (``unzip_dir``: a folder of the run's
     folder in the temporary folder); CosimError naming the file when it is not a zip archive, has
@@ -821,7 +828,7 @@ def _open_fmu(path: Path, unzip_dir: Path, where: str):
         with zipfile.ZipFile(path) as zf:
             names = set(zf.namelist())
     except (zipfile.BadZipFile, OSError, ValueError) as e:
-        raise CosimError(f"{where}: {path} is not a readable FMU (zip archive): {e}") from None
+        raise CosimError(f"{where}: {path} is not a readable FMU (zip archive): {e}{_rebuild_hint(path)}") from None
     if "modelDescription.xml" not in names:
         raise CosimError(f"{where}: {path} has no modelDescription.xml at its root (not an FMU)")
     problem = fmu_problem(path, ssp.LIMITS)
