@@ -16,9 +16,20 @@ import sys
 from . import commands
 
 
+def _version() -> str:
+    """The installed package's version (importlib.metadata), or say that it is not installed."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("auvnav")
+    except PackageNotFoundError:
+        return "(not installed: no package metadata)"
+
+
 def make_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="auvnav", description="Sonar-based AUV navigation as FMI co-simulation "
                                 "components (potential-function map, LMS estimator).")
+    p.add_argument("--version", action="version", version=f"auvnav {_version()}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name):
         module = importlib.import_module(f"{commands.__name__}.{info.name}")
@@ -46,6 +57,9 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     try:
         return args.func(args)
+    except BrokenPipeError:             # `auvnav show pool | head`: the reader has gone
+        sys.stdout = open(os.devnull, "w")
+        return 141
     except UsageError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -33,7 +33,7 @@ from .fmulimits import fmu_problem
 __all__ = [
     "SspError", "Connector", "Geometry", "Component", "Connection", "System",
     "validate", "read_system", "resolve_fmu", "pack_system", "topological_order",
-    "SSD_NAME", "NS",
+    "SSD_NAME", "NS", "system_file",
 ]
 
 SSD_NAME = "SystemStructure.ssd"
@@ -484,6 +484,12 @@ def _open(path: Path):
                          f"(entries: {', '.join(sorted(arc.entries)) or 'none'})")
         return arc, arc.label(SSD_NAME), data, path.parent, path
     return _Folder(path.parent), str(path), path.read_bytes(), path.parent, None
+
+
+def system_file(path, rel: str) -> bytes | None:
+    """The bytes of the file ``rel`` of a system (its folder, beside its .ssd, or inside its .ssp
+    within :data:`LIMITS`), e.g. its readme; None when there is none."""
+    return _open(Path(path))[0].read(rel)
 
 
 def read_system(path) -> System:
