@@ -29,10 +29,16 @@ def run_figures(result, params: dict, out_dir, title: str = "") -> list[Path]:
 
 
 def save_figure(fig, path: Path) -> Path:
-    """Lay out, write (PNG, 110 dpi) and close a figure."""
+    """Lay out, place the legends asked for with :func:`auvnav.viz.legends.legend` where they cover
+    no data (again after each layout that moved one), write (PNG, 110 dpi) and close a figure."""
     import matplotlib.pyplot as plt
 
-    fig.tight_layout()
+    from .legends import place_legends
+
+    for _ in range(4):
+        fig.tight_layout()
+        if not place_legends(fig):
+            break
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path

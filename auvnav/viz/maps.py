@@ -12,6 +12,7 @@ import numpy as np
 from ..environment import Environment
 from ..potential import Potential, map_bounds
 from . import save_figure
+from .legends import legend
 from .navigation import draw_environment
 
 
@@ -54,7 +55,7 @@ def map_figures(map_: Environment, lam: float, mu: float, out_dir, *, title: str
     draw_environment(ax, map_, bounds, color="k", lw=1, ls="--")
     if start is not None:
         ax.plot(*start, "o", color="tab:red", label="initial estimate")
-        ax.legend(loc="upper right", fontsize=8)
+        legend(ax, fontsize=8)
     ax.set(xlim=(x0, x1), ylim=(y0, y1), aspect="equal", xlabel="x (ft)", ylabel="y (ft)",
            title=f"{name}contours of V and the attractive field -mu V grad V (mu = {mu:g})")
     written.append(save_figure(fig, out_dir / "potential_contours.png"))

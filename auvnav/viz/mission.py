@@ -11,6 +11,7 @@ import numpy as np  # noqa: E402
 from ..guidance import build_path  # noqa: E402
 from ..metrics import cross_track_error, position_error  # noqa: E402
 from . import save_figure  # noqa: E402
+from .legends import legend  # noqa: E402
 from ..pipeline import environments  # noqa: E402
 from .navigation import _bounds, draw_environment  # noqa: E402
 
@@ -40,7 +41,7 @@ def mission_figures(result, path, out_dir, *, world=None, title: str = "") -> li
     ax.set(xlim=bounds[:2], ylim=bounds[2:], xlabel="x (ft)", ylabel="y (ft)", aspect="equal",
            title=f"{title}: planned path, actual track, estimate".strip(": "))
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="upper right", fontsize=8)
+    legend(ax, fontsize=8)
     written.append(save_figure(fig, out_dir / "mission_track.png"))
 
     ct = cross_track_error(path, xa, ya, result["guidance.element"])
@@ -54,7 +55,7 @@ def mission_figures(result, path, out_dir, *, world=None, title: str = "") -> li
     ax.set(xlabel="time (s)", ylabel="error (ft)", xlim=(t[0], t[-1]),
            title=f"{title}: cross-track and navigation error".strip(": "))
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="upper right")
+    legend(ax, fontsize=8)
     written.append(save_figure(fig, out_dir / "mission_error.png"))
     return written
 

@@ -11,6 +11,7 @@ from ..environment import Circle, Environment, Line, Rectangle, Segment  # noqa:
 from ..metrics import TRACK_WINDOW, position_error, track_distance  # noqa: E402
 from ..pipeline import environments  # noqa: E402
 from . import save_figure  # noqa: E402
+from .legends import legend  # noqa: E402
 
 
 def draw_environment(ax, env: Environment, bounds, **style) -> None:
@@ -108,7 +109,7 @@ def navigation_figures(result, out_dir, *, world: Environment | None = None, map
     ax.set(xlim=bounds[:2], ylim=bounds[2:], xlabel="x (ft)", ylabel="y (ft)", aspect="equal",
            title=f"{title}: actual and estimated track, estimated border points".strip(": "))
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="upper right", fontsize=8)
+    legend(ax, fontsize=8)
     written.append(save_figure(fig, out_dir / "track.png"))
 
     if "smoother.x" in result:
@@ -121,7 +122,7 @@ def navigation_figures(result, out_dir, *, world: Environment | None = None, map
         ax.set(xlim=bounds[:2], ylim=bounds[2:], xlabel="x (ft)", ylabel="y (ft)", aspect="equal",
                title=f"{title}: smoothed and actual track".strip(": "))
         ax.grid(True, alpha=0.3)
-        ax.legend(loc="upper right", fontsize=8)
+        legend(ax, fontsize=8)
         written.append(save_figure(fig, out_dir / "smoothed.png"))
 
     fig, ax = plt.subplots(figsize=(8, 4))
@@ -136,7 +137,7 @@ def navigation_figures(result, out_dir, *, world: Environment | None = None, map
     ax.set(xlabel="time (s)", ylabel="position error (ft)", xlim=(t[0], t[-1]), ylim=(0, None),
            title=f"{title}: position error (grey lines: one sonar scan each)".strip(": "))
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    legend(ax, fontsize=8)
     written.append(save_figure(fig, out_dir / "error.png"))
     return written
 

@@ -8,6 +8,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 
 from . import save_figure
+from .legends import legend
 
 
 def is_one_dimensional(params: dict) -> bool:
@@ -36,12 +37,12 @@ def figures(result, params, out_dir, title=""):
     ax.set(xlabel="time (s)", ylabel="x (ft)", xlim=(t[0], t[-1]), ylim=(0, 12),
            title=f"{title}: position estimate with measured {what} (Fig. {fig_no})".strip(": "))
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    legend(ax, fontsize=8)
     if rows == 2:
         ax = axes[1, 0]
         ax.plot(t, result["vehicle.v"], "-.", color="tab:blue", label="actual")
         ax.plot(t, result["navigator.vx"], "-", color="tab:red", lw=1, label="estimate")
         ax.set(xlabel="time (s)", ylabel="velocity (ft/s)", xlim=(t[0], t[-1]), ylim=(-0.4, 0.4))
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8)
+        legend(ax, fontsize=8)
     return [save_figure(fig, out_dir / "position_1d.png")]

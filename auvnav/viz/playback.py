@@ -16,6 +16,7 @@ from ..metrics import estimate_walls, wall_distance  # noqa: E402
 from ..pipeline import environments  # noqa: E402
 from .navigation import draw_environment  # noqa: E402
 from . import save_figure  # noqa: E402
+from .legends import legend  # noqa: E402
 
 
 def truth_file(params: dict) -> Path | None:
@@ -58,7 +59,7 @@ def figures(result, params, out_dir, title=""):
     ax.set(xlim=bounds[:2], ylim=bounds[2:], xlabel="x (ft)", ylabel="y (ft)", aspect="equal",
            title=f"{title}: recorded pings, no velocity or heading (Fig. 3.3, 3.4)".strip(": "))
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="upper right", fontsize=8)
+    legend(ax, fontsize=8)
     written.append(save_figure(fig, out_dir / "pooldata_track.png"))
 
     if rect is not None:
@@ -71,7 +72,7 @@ def figures(result, params, out_dir, title=""):
                ylabel="pings", title=f"{title}: border points on the walls\nwalls from the points alone: "
                                      f"{right - left:.2f} x {top - bottom:.2f} ft (true {rect.x2 - rect.x1:g} x "
                                      f"{rect.y2 - rect.y1:g} ft)".strip(": "))
-        ax.legend(fontsize=8)
+        legend(ax, fontsize=8)
         ax.grid(True, alpha=0.3)
         written.append(save_figure(fig, out_dir / "pooldata_walls.png"))
     return written

@@ -12,6 +12,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from . import save_figure  # noqa: E402
+from .legends import legend  # noqa: E402
 
 
 def _axes_of(result):
@@ -39,13 +40,13 @@ def sliding_figures(result, out_dir, *, k1: float | None = None, title: str = ""
         ax.plot(t, p, "-.", color="tab:blue", label=f"actual {name}")
         ax.plot(t, ph, "-", color="tab:red", lw=0.8, label=f"estimated {name}")
         ax.set(ylabel=f"{name} (ft)", title=f"position {name}")
-        ax.legend(fontsize=8)
+        legend(ax, fontsize=8)
         ax.grid(True, alpha=0.3)
         ax = grid[1][j]
         ax.plot(t, vh, "-", color="tab:red", lw=0.5, label=f"estimated v{name}")
         ax.plot(t, v, "-.", color="tab:blue", label=f"actual v{name}")
         ax.set(xlabel="time (s)", ylabel=f"v{name} (ft/s)", title=f"velocity {name}")
-        ax.legend(fontsize=8)
+        legend(ax, fontsize=8)
         ax.grid(True, alpha=0.3)
     fig.suptitle(f"{title}: actual and estimated states (Fig. 5.2, 5.5)".strip(": "), fontsize=10)
     written.append(save_figure(fig, out_dir / "sliding_states.png"))
@@ -63,7 +64,7 @@ def sliding_figures(result, out_dir, *, k1: float | None = None, title: str = ""
                 ax.axhline(s, color="0.6", ls="--", lw=0.8)
         ax.set(xlabel=f"e1 = {name}_hat - {name} (ft)", ylabel=f"e2 = v{name}_hat - v{name} (ft/s)",
                title=f"{name} pair: sliding-mode trajectory" + (f" (dashed: |e2| = k1 = {k1:g})" if k1 else ""))
-        ax.legend(fontsize=8)
+        legend(ax, fontsize=8)
         ax.grid(True, alpha=0.3)
     fig.suptitle(f"{title}: error phase plane".strip(": "))
     written.append(save_figure(fig, out_dir / "sliding_phase.png"))
