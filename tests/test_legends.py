@@ -7,10 +7,7 @@ import numpy as np
 import pytest
 
 import auvnav.viz as viz
-from auvnav.commands import run_parameters
-from auvnav.cosim import ssp
-from auvnav.cosim.master import simulate_system
-from reliability import REPO
+from reliability import check_row, cli
 
 
 def _samples(line, ax) -> np.ndarray:
@@ -55,15 +52,12 @@ def drawn(monkeypatch):
 
 
 @pytest.mark.parametrize("name", ["pool", "harbour"])
-def test_no_legend_covers_data(fmu_dir, tmp_path, drawn, name):
-    folder = REPO / "systems" / name
-    result = simulate_system(folder, build_dir=fmu_dir, echo_log=False)
-    params = run_parameters(ssp.read_system(folder), {})
-    from auvnav.viz.navigation import figures
-
-    written = figures(result, params, tmp_path, title=name)
-    assert sorted(p.name for p in written) == ["error.png", "smoothed.png", "track.png"]
+def test_no_legend_covers_data(capsys, fmu_dir, tmp_path, drawn, name):
+    code, out, err = cli(capsys, "run", name, "--build-dir", fmu_dir, "--out", tmp_path)
+    check_row("14.8", code, err, out)
+    assert sorted(drawn) == ["error.png", "smoothed.png", "track.png"]
     for png, fig in drawn.items():
+        assert f"wrote {tmp_path / png}" in out
         renderer = fig.canvas.get_renderer()
         for ax in fig.axes:
             leg = ax.get_legend()
