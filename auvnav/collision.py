@@ -99,7 +99,7 @@ class ClearanceMonitor:
                 t = p.ray(x0, y0, ux, uy)
                 if t < best:
                     best, code = t, c
-            if best <= move:
+            if code and best <= move:      # a surface was hit (none from a non-finite point)
                 self.hit = True
                 self.surface = code
                 self.clearance = -max(distance(self._by_code[code], x, y), TOUCH)

@@ -2,8 +2,11 @@
 program (tests/chost/fuzz.c): every call returns OK, Warning, Discard or Error (never Fatal,
 never a crash), wrong GUIDs and event mode are refused, and the fuzzing gets as far as
 successful steps. Then the same with the FMUs and the fuzzer built with
--fsanitize=address,undefined (any memory error or undefined behaviour aborts the run), and the
-native pool once through the C host under the sanitizers, equal to our master's run bit for bit.
+-fsanitize=address,undefined,float-cast-overflow (any memory error or undefined behaviour, a
+double too large for the integer it is cast to included, aborts the run), and the native pool
+once through the C host under the sanitizers, equal to our master's run bit for bit. The
+fuzzer's values include the edges of double (+-inf, NaN, +-1e308, +-DBL_MAX, denormals), set on
+the inputs before most steps; the Sonar at such positions equals its Python twin step by step.
 """
 
 import subprocess
@@ -17,6 +20,7 @@ from auvnav.cosim.master import simulate_system
 from auvnav.cosim.native import build_native_fmus, find_cc, fmi_headers_dir
 
 import chost_tools as ct
+from reliability import check_row
 from native_helpers import NATIVE_MODELS, SYSTEMS, same
 
 # left out of the quick loop (builds beyond the session's FMUs, C compiles, other processes):
@@ -24,7 +28,7 @@ from native_helpers import NATIVE_MODELS, SYSTEMS, same
 pytestmark = pytest.mark.slow
 
 REPO = Path(__file__).resolve().parents[1]
-SANITIZE = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-fno-omit-frame-pointer", "-g"]
+SANITIZE = ["-fsanitize=address,undefined,float-cast-overflow", "-fno-sanitize-recover=all", "-fno-omit-frame-pointer", "-g"]
 ASAN_ENV = {"PATH": "/usr/bin:/bin", "ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0:exitcode=23",
             "UBSAN_OPTIONS": "print_stacktrace=1:halt_on_error=1:exitcode=24"}
 
@@ -65,17 +69,20 @@ def sanitized(tmp_path_factory, fmu_dir, native_fmu3_dir):
 
 
 def _fuzz_args(fmu: Path, where: Path):
-    """(library, GUID, real VRs, integer VRs, boolean VRs) of an FMU, its library extracted to ``where``."""
+    """(library, GUID, real VRs, integer VRs, boolean VRs, real input VRs) of an FMU, its library
+    extracted to ``where``."""
     md = read_model_description(str(fmu))
     with zipfile.ZipFile(fmu) as z:
         name = next(n for n in z.namelist() if n.startswith("binaries/") and n.endswith(".so"))
         lib = where / f"{fmu.stem}-{md.fmiVersion}.so"
         lib.write_bytes(z.read(name))
 
-    def vrs(*types):
-        return ",".join(str(v.valueReference) for v in md.modelVariables if v.type in types) or "-"
+    def vrs(*types, causality=None):
+        return ",".join(str(v.valueReference) for v in md.modelVariables
+                        if v.type in types and causality in (None, v.causality)) or "-"
 
-    return str(lib), md.guid, vrs("Real", "Float64"), vrs("Integer", "Int32"), vrs("Boolean")
+    return (str(lib), md.guid, vrs("Real", "Float64"), vrs("Integer", "Int32"), vrs("Boolean"),
+            vrs("Real", "Float64", causality="input"))
 
 
 def _counts(stdout: str) -> dict:
@@ -84,8 +91,8 @@ def _counts(stdout: str) -> dict:
 
 
 def _fuzz(fuzzer, fmu, version, seed, iterations, tmp_path, env=None):
-    lib, guid, reals, ints, bools = _fuzz_args(fmu, tmp_path)
-    proc = subprocess.run([str(fuzzer), lib, guid, str(version), str(seed), str(iterations), reals, ints, bools],
+    lib, guid, reals, ints, bools, inputs = _fuzz_args(fmu, tmp_path)
+    proc = subprocess.run([str(fuzzer), lib, guid, str(version), str(seed), str(iterations), reals, ints, bools, inputs],
                           capture_output=True, text=True, timeout=900, env=env)
     assert proc.returncode == 0, f"{fmu.name} FMI {version} seed {seed}: exit {proc.returncode}\n{proc.stderr[-3000:]}"
     counts = _counts(proc.stdout)
@@ -122,3 +129,64 @@ def test_pool_in_c_host_under_sanitizers(sanitized, fmu_dir, tmp_path):
     got = ct.read_csv(tmp_path / "pool.csv")
     assert list(got)[1:] == columns == list(ours.columns)
     assert all(same(got[c], ours[c]) for c in ours.columns)
+
+
+# ------------------------------------------------------------------ the edges of double, twin against twin
+DBL_MAX = 1.7976931348623157e308
+INF, NAN = float("inf"), float("nan")
+# (x, y) of the vehicle: the first in Initialization Mode, one per step after it; each path
+# passes a move that overflows (a direction of NaN), a position at infinity or NaN, a hit
+EDGE_PATHS = {
+    "finite-overflow": [(-DBL_MAX, 5.0), (DBL_MAX, 5.0), (5.0, 5.0), (-DBL_MAX, -DBL_MAX), (5.0, 5.0),
+                        (1e308, 1e308), (-1e308, 5.0), (5e-324, -5e-324), (2.2250738585072009e-308, 5.0)],
+    "infinite": [(5.0, 5.0), (INF, 5.0), (5.0, 5.0), (5.0, -INF), (-INF, INF), (6.0, 6.0)],
+    "nan": [(5.0, 5.0), (NAN, 5.0), (5.0, NAN), (5.0, 5.0), (NAN, NAN), (6.0, 6.0)],
+    "hit-then-edges": [(5.0, 5.0), (1e308, 5.0), (INF, 5.0), (NAN, 5.0), (-DBL_MAX, 5.0), (5.0, 5.0)],
+}
+
+
+def _drive_sonar(fmu, path):
+    """Each step's (status, outputs): 0 and the outputs while the steps succeed, then the status
+    of the first step refused (a later step is not taken)."""
+    from fmpy.fmi1 import FMICallException
+    from native_helpers import Instance
+
+    inst = Instance(fmu, name="sonar")
+    outputs = ["range", "bearing", "head", "surface", "clearance", "clearance_surface"]
+    rows = []
+    try:
+        inst.enter()
+        inst.set({"x": path[0][0], "y": path[0][1]})
+        inst.exit()
+        rows.append((0, inst.get(outputs)))
+        for k, (x, y) in enumerate(path[1:]):
+            inst.set({"x": x, "y": y})
+            try:
+                inst.step(k * 0.0225, 0.0225)
+            except FMICallException as e:
+                rows.append((e.status, None))
+                break
+            rows.append((0, inst.get(outputs)))
+    finally:
+        inst.close()
+    return rows
+
+
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("path", list(EDGE_PATHS), ids=list(EDGE_PATHS))
+def test_sonar_at_the_edges_of_double_like_python(fmu_dir, native_fmu_dir, native_fmu3_dir, path, version):
+    """A vehicle at +-inf, NaN, +-DBL_MAX or a denormal, or a move whose length overflows: the
+    native Sonar (which crashed the host with SIGSEGV: a move that hit nothing was taken for a
+    collision with surface 0, whose caster is NULL) does what the Python Sonar does, step by step,
+    bit for bit; a position at infinity or NaN hits nothing."""
+    twins = ((fmu_dir, native_fmu_dir) if version == 2 else (native_fmu3_dir, native_fmu3_dir / "native"))
+    py, c = (_drive_sonar(d / "Sonar.fmu", EDGE_PATHS[path]) for d in twins)
+    assert [s for s, _ in c] == [s for s, _ in py]
+    assert all(same(a, b) for (_, a), (_, b) in zip(py, c) if a is not None)
+    if path != "infinite":          # (an infinite input may be refused, by both twins alike)
+        assert len(c) == len(EDGE_PATHS[path]) and all(s == 0 for s, _ in c)     # every step taken
+    if path == "hit-then-edges":
+        assert c[1][1][4] == -(1e308 - 12.0) and c[1][1][5] == 11.0     # through the right wall x = 12
+    if path == "infinite" and c[1][0] == 0:
+        assert c[1][1][0] == 0.0 and c[1][1][3] == 0.0 and c[1][1][4] == INF   # nothing in range, hit, near
+    check_row("13.1", None, "")

@@ -138,9 +138,13 @@ typedef struct {
     double a, b, c, d;
 } an_caster;
 
-/* distance along the unit direction (dx, dy) to the surface, inf if none ahead */
+/* distance along the unit direction (dx, dy) to the surface, inf if none ahead; a ray from a
+ * non-finite point or along a non-finite direction hits nothing (the Python arithmetic gives inf
+ * or NaN there too, never a hit) */
 AN_MAYBE_UNUSED static double an_ray(const an_caster *s, double x, double y, double dx, double dy)
 {
+    if (!(isfinite(x) && isfinite(y) && isfinite(dx) && isfinite(dy)))
+        return INFINITY;
     if (s->kind == AN_KIND_LINE) {
         double den = s->a * dx + s->b * dy, t;
         if (den == 0.0)

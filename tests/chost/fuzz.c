@@ -1,9 +1,10 @@
 /* Random FMI call sequences and values against one FMU (FMI 2.0 or 3.0), in C99 with dlopen.
  *
- *   fuzz LIBRARY GUID 2|3 SEED ITERATIONS REALS INTS BOOLS
+ *   fuzz LIBRARY GUID 2|3 SEED ITERATIONS REALS INTS BOOLS [INPUTS]
  *
  * REALS, INTS, BOOLS: comma-separated value references of the FMU's variables of each type ("-"
- * for none). Up to three instances live at a time; each iteration picks one call (instantiate with
+ * for none); INPUTS: its real inputs, set before most steps, to ordinary values and often to the
+ * edges of double (+-inf, NaN, +-1e308, +-DBL_MAX, denormals). Up to three instances live at a time; each iteration picks one call (instantiate with
  * a right or wrong GUID, free, setup/enter/exit initialization, terminate, reset, set and get of
  * every type with valid, unknown and NULL references and awkward values, doStep with any time
  * and step, get/set/free/serialize/deserialize FMU state with good, damaged, truncated and random
@@ -36,8 +37,8 @@ static unsigned long counts[6], steps_ok, inits_ok, messages;
 static void *lib;
 static int version;
 static const char *guid;
-static unsigned int reals[MAX_VR], ints[MAX_VR], bools[MAX_VR];
-static int nreals, nints, nbools;
+static unsigned int reals[MAX_VR], ints[MAX_VR], bools[MAX_VR], inputs[MAX_VR];
+static int nreals, nints, nbools, ninputs;
 
 static uint64_t next(void)
 {
@@ -49,10 +50,17 @@ static uint64_t next(void)
 
 static int pick(int n) { return (int)(next() % (uint64_t)n); }
 
+/* the edges of double: infinities, NaN, the huge values whose sums and squares overflow, the
+ * denormals whose quotients do */
+static const double edges[] = {INFINITY, -INFINITY, NAN, -NAN, 1e308, -1e308, DBL_MAX, -DBL_MAX, 1e300, -1e300,
+                               DBL_MIN, -DBL_MIN, 2.2250738585072009e-308, -2.2250738585072009e-308, 5e-324,
+                               -5e-324, 1e-300, -1e-300};
+
+static double edge_real(void) { return edges[pick((int)(sizeof edges / sizeof edges[0]))]; }
+
 static double any_real(void)
 {
-    static const double special[] = {0.0, -0.0, 1.0, -1.0, 0.5, 3.5, 12.0, 0.0225, 0.1, 400.0, 1e-300, -1e-300,
-                                     1e300, -1e300, 1e6, -1e6, 5e-324, DBL_MAX};
+    static const double special[] = {0.0, -0.0, 1.0, -1.0, 0.5, 3.5, 12.0, 0.0225, 0.1, 400.0, 1e6, -1e6};
     int k = pick(50);
     if (k < 6)
         return special[pick((int)(sizeof special / sizeof special[0]))];
@@ -60,7 +68,18 @@ static double any_real(void)
         return pick(2) ? INFINITY : -INFINITY;
     if (k < 12)
         return NAN;
+    if (k < 18)
+        return edge_real();
     return ((double)(next() % 2000000) - 1000000.0) / 10000.0;
+}
+
+/* the value of an input before a step: mostly an ordinary one, now and then an edge */
+static double step_input(void)
+{
+    int k = pick(10);
+    if (k < 6)
+        return ((double)pick(2000) - 1000.0) / 50.0;
+    return k < 9 ? edge_real() : any_real();
 }
 
 /* an operation, by weight: weights[k] is how often operation k is picked */
@@ -155,6 +174,18 @@ static size_t refs(const unsigned int *pool, int npool, unsigned int *out)
     size_t n = (size_t)pick(4), k;
     for (k = 0; k < n; k++)
         out[k] = npool && pick(8) ? pool[pick(npool)] : (unsigned int)(pick(2) ? 99999 : pick(MAX_VR));
+    return n;
+}
+
+/* the references set before a step: the inputs (when given) most of the time, any real else */
+static size_t step_refs(unsigned int *out)
+{
+    size_t n, k;
+    if (!ninputs || !pick(4))
+        return refs(reals, nreals, out);
+    n = (size_t)(1 + pick(ninputs < 4 ? ninputs : 4));
+    for (k = 0; k < n; k++)
+        out[k] = inputs[pick(ninputs)];
     return n;
 }
 
@@ -278,9 +309,9 @@ static void fuzz2(long iterations)
         case 15: {
             double h = pick(4) ? 0.0225 : any_real(), t = pick(4) ? (double)pick(4000) * 0.0225 : any_real();
             fmi2Status s;
-            n = refs(reals, nreals, vr);
+            n = step_refs(vr);
             for (k = 0; k < (int)n; k++)
-                rv[k] = pick(5) ? ((double)pick(2000) - 1000.0) / 50.0 : any_real();
+                rv[k] = step_input();
             check(set_real(x->c, vr, n, rv), "fmi2SetReal");
             s = do_step(x->c, t, h, (fmi2Boolean)pick(2));
             check(s, "fmi2DoStep");
@@ -483,9 +514,9 @@ static void fuzz3(long iterations)
             fmi3Boolean event_needed, terminate_sim, early;
             fmi3Float64 last;
             fmi3Status s;
-            n = refs(reals, nreals, vr);
+            n = step_refs(vr);
             for (k = 0; k < (int)n; k++)
-                rv[k] = pick(5) ? ((double)pick(2000) - 1000.0) / 50.0 : any_real();
+                rv[k] = step_input();
             check(set_real(x->c, vr, n, rv, n), "fmi3SetFloat64");
             s = pick(8) ? do_step(x->c, t, h, fmi3True, &event_needed, &terminate_sim, &early, &last)
                         : do_step(x->c, t, h, fmi3False, NULL, NULL, NULL, NULL);
@@ -571,8 +602,8 @@ static void fuzz3(long iterations)
 int main(int argc, char **argv)
 {
     long iterations;
-    if (argc != 9) {
-        fprintf(stderr, "usage: fuzz LIBRARY GUID 2|3 SEED ITERATIONS REALS INTS BOOLS\n");
+    if (argc != 9 && argc != 10) {
+        fprintf(stderr, "usage: fuzz LIBRARY GUID 2|3 SEED ITERATIONS REALS INTS BOOLS [INPUTS]\n");
         return 2;
     }
 #if !defined(__SANITIZE_ADDRESS__)
@@ -594,6 +625,7 @@ int main(int argc, char **argv)
     nreals = parse_vrs(argv[6], reals);
     nints = parse_vrs(argv[7], ints);
     nbools = parse_vrs(argv[8], bools);
+    ninputs = argc > 9 ? parse_vrs(argv[9], inputs) : 0;
     if (version == 3)
         fuzz3(iterations);
     else

@@ -166,7 +166,8 @@ static void an_clearance_update(an_model *m, double x, double y)
     m->px = x;
     m->py = y;
     if (m->hit) {
-        m->clearance = -an_pymax(an_distance(an_caster_of(m, m->clearance_surface), x, y), AN_TOUCH);
+        const an_caster *s = an_caster_of(m, m->clearance_surface);     /* never NULL once hit */
+        m->clearance = s ? -an_pymax(an_distance(s, x, y), AN_TOUCH) : -AN_TOUCH;
         return;
     }
     dx = x - x0;
@@ -182,7 +183,7 @@ static void an_clearance_update(an_model *m, double x, double y)
                 code = m->casters[i].code;
             }
         }
-        if (best <= move) {
+        if (code != 0 && best <= move) {    /* a surface was hit (none from a non-finite point) */
             m->hit = 1;
             m->clearance_surface = code;
             m->clearance = -an_pymax(an_distance(an_caster_of(m, code), x, y), AN_TOUCH);
