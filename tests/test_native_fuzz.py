@@ -17,7 +17,7 @@ import pytest
 from fmpy import read_model_description
 
 from auvnav.cosim.master import simulate_system
-from auvnav.cosim.native import build_native_fmus, find_cc, fmi_headers_dir
+from auvnav.cosim.native import build_native_fmus, cc_command, find_cc, fmi_headers_dir
 
 import chost_tools as ct
 from reliability import check_row
@@ -34,7 +34,7 @@ ASAN_ENV = {"PATH": "/usr/bin:/bin", "ASAN_OPTIONS": "detect_leaks=1:abort_on_er
 
 
 def _compile_fuzzer(out: Path, flags=()) -> Path:
-    subprocess.run([find_cc(), "-std=c99", "-O1", "-Wall", "-Wextra", *flags, f"-I{fmi_headers_dir()}", "-o", str(out),
+    subprocess.run([*cc_command(), "-std=c99", "-O1", "-Wall", "-Wextra", *flags, f"-I{fmi_headers_dir()}", "-o", str(out),
                     str(REPO / "tests" / "chost" / "fuzz.c"), "-ldl", "-lm"], check=True, capture_output=True, text=True)
     return out
 
@@ -49,7 +49,7 @@ def fuzzer(tmp_path_factory):
 def _sanitizers_work(tmp: Path) -> bool:
     src = tmp / "t.c"
     src.write_text("int main(void) { return 0; }\n")
-    p = subprocess.run([find_cc(), *SANITIZE, "-o", str(tmp / "t"), str(src)], capture_output=True)
+    p = subprocess.run([*cc_command(), *SANITIZE, "-o", str(tmp / "t"), str(src)], capture_output=True)
     return p.returncode == 0 and subprocess.run([str(tmp / "t")], capture_output=True).returncode == 0
 
 

@@ -17,7 +17,7 @@ that exitInitializationMode enforces), so a variable renamed or re-numbered in t
 is a compile error or a new header, never a silent mismatch.
 
 Compiled as ``cc -std=c99 -O2 -ffp-contract=off -fPIC -shared -fvisibility=hidden fmu.c -lm``
-(``CC`` overrides ``cc``). :func:`build_native_fmus`, :func:`ensure_native_fmus`,
+(``CC`` overrides ``cc``, split into words as make does: ``CC="gcc -m64"``). :func:`build_native_fmus`, :func:`ensure_native_fmus`,
 :func:`native_dir`, :func:`derive_model_description`, :func:`model_vars_header`,
 :func:`stage_sources`, :func:`compile_library`, :func:`find_cc`.
 """
@@ -29,6 +29,7 @@ import json
 import os
 import platform
 import re
+import shlex
 import shutil
 import subprocess
 import tempfile
@@ -42,7 +43,7 @@ from .build import BuildError, ensure_fmus, fmu_dir
 from .paths import DEFAULT_BUILD_DIR, FMUS_DIR
 
 __all__ = ["NativeBuildError", "NATIVE_SUBDIR", "CFLAGS", "GENERATION_TOOL", "native_models", "native_dir",
-           "find_cc", "derive_model_description", "model_vars_header", "stage_sources", "compile_library",
+           "find_cc", "cc_command", "derive_model_description", "model_vars_header", "stage_sources", "compile_library",
            "build_native_fmus", "ensure_native_fmus", "fmi_headers_dir"]
 
 #: sub-folder of a build folder that holds the native FMUs (FMI 3 in NATIVE_SUBDIR/fmi3)
@@ -83,9 +84,45 @@ def native_dir(build_dir: Path | str = DEFAULT_BUILD_DIR, fmi_version: int = 2) 
     return fmu_dir(build_dir, fmi_version) / NATIVE_SUBDIR
 
 
+def cc_command(cc: str | Iterable[str] | None = None) -> list[str]:
+    """The C compiler's command: ``cc`` (a command line or its words), else ``$CC``, else ``cc``,
+    split into words as make and the shell do (``CC="ccache gcc -m64"``), its first word found on
+    PATH. Raises NativeBuildError naming what was asked for when that compiler is not there."""
+    if cc is None:
+        env = os.environ.get("CC", "")
+        words, origin = (_split_cc(env, "$CC"), "$CC") if env.strip() else (["cc"], None)
+    else:
+        words, origin = (_split_cc(cc, "the compiler command") if isinstance(cc, str) else list(cc)), \
+            "the compiler command"
+    path = shutil.which(words[0]) if words else None
+    if path is None:
+        if origin is None:
+            raise NativeBuildError("no C compiler: the native FMUs need cc (or $CC) on PATH, e.g. "
+                                   "`apt-get install gcc`")
+        shown = os.environ.get("CC", "") if origin == "$CC" else (cc if isinstance(cc, str) else " ".join(words))
+        if not words:
+            raise NativeBuildError(f"{origin} names no compiler ({origin} = {shown!r})")
+        raise NativeBuildError(f"{origin} names a missing compiler: {words[0]!r} is not on PATH ({origin} = "
+                               f"{shown!r}); set CC to a C compiler command (e.g. CC=gcc or CC='gcc -O2'), "
+                               f"or unset it to use cc")
+    return [path, *words[1:]]
+
+
+def _split_cc(command: str, origin: str) -> list[str]:
+    try:
+        return shlex.split(command)
+    except ValueError as e:      # an unmatched quote
+        raise NativeBuildError(f"{origin} is {command!r}: not a command line ({e}); set CC to a C compiler "
+                               f"command (e.g. CC=gcc or CC='gcc -O2')") from None
+
+
 def find_cc() -> str | None:
-    """The C compiler: ``$CC`` or ``cc`` on PATH (None when there is none)."""
-    return shutil.which(os.environ.get("CC") or "cc")
+    """The C compiler (the first word of :func:`cc_command`, found on PATH), None when there is
+    none."""
+    try:
+        return cc_command()[0]
+    except NativeBuildError:
+        return None
 
 
 def fmi_headers_dir() -> Path:
@@ -334,15 +371,13 @@ def stage_sources(model: str, python_xml: bytes, dest: Path, fmi_version: int,
 
 
 # --------------------------------------------------------------------------- compile and pack
-def compile_library(sources: Path, out: Path, *, cc: str | None = None, extra_flags: Iterable[str] = ()) -> str:
-    """Compile ``sources/fmu.c`` into the shared library ``out``; returns the compiler's warnings
-    (empty when clean). Raises NativeBuildError with the compiler's output on failure."""
-    cc = cc or find_cc()
-    if not cc:
-        raise NativeBuildError("no C compiler: the native FMUs need cc (or $CC) on PATH, e.g. "
-                               "`apt-get install gcc`")
+def compile_library(sources: Path, out: Path, *, cc: str | Iterable[str] | None = None,
+                    extra_flags: Iterable[str] = ()) -> str:
+    """Compile ``sources/fmu.c`` into the shared library ``out`` with :func:`cc_command`; returns
+    the compiler's warnings (empty when clean). Raises NativeBuildError with the compiler's output
+    on failure."""
+    cmd = [*cc_command(cc), *CFLAGS, *extra_flags, f"-I{sources}", "-o", str(out), str(sources / UNITY_SOURCE), "-lm"]
     out.parent.mkdir(parents=True, exist_ok=True)
-    cmd = [cc, *CFLAGS, *extra_flags, f"-I{sources}", "-o", str(out), str(sources / UNITY_SOURCE), "-lm"]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
         raise NativeBuildError(f"compiling {sources / UNITY_SOURCE} failed ({' '.join(cmd)}):\n"
@@ -395,6 +430,9 @@ def build_native_fmus(build_dir: Path | str = DEFAULT_BUILD_DIR, fmi_version: in
     (default the build's own, built or reused by ensure_fmus). Returns ``{model: FMU path}``."""
     if fmi_version not in (2, 3):
         raise NativeBuildError(f"FMI version must be 2 or 3, got {fmi_version!r}")
+    cc = cc_command(cc)          # a missing compiler is named before anything is built
+    out_dir = Path(out_dir) if out_dir is not None else native_dir(build_dir, fmi_version)
+    _check_writable(out_dir)     # and so is a folder that cannot take the FMUs
     models = native_models(fmus_dir)
     if names is not None:
         unknown = [n for n in names if n not in models]
@@ -406,18 +444,47 @@ def build_native_fmus(build_dir: Path | str = DEFAULT_BUILD_DIR, fmi_version: in
         python_fmus = ensure_fmus(fmu_dir(build_dir, fmi_version), fmi_version=fmi_version)
     else:
         python_fmus = {m: Path(python_dir) / f"{m}.fmu" for m in models}
-    out_dir = Path(out_dir) if out_dir is not None else native_dir(build_dir, fmi_version)
     built, info = {}, {}
     for model in models:
         if model not in python_fmus or not Path(python_fmus[model]).is_file():
             raise NativeBuildError(f"native FMU {model}: no Python FMU {model}.fmu to take the description from")
-        result = build_native_fmu(model, Path(python_fmus[model]), out_dir / f"{model}.fmu", fmi_version,
-                                  cc=cc, extra_flags=extra_flags, fmus_dir=fmus_dir)
+        try:
+            result = build_native_fmu(model, Path(python_fmus[model]), out_dir / f"{model}.fmu", fmi_version,
+                                      cc=cc, extra_flags=extra_flags, fmus_dir=fmus_dir)
+        except OSError as e:
+            raise _folder_error(out_dir, e) from None
         built[model] = out_dir / f"{model}.fmu"
         info[model] = {"file": f"{model}.fmu", "digest": result["digest"], "guid": result["guid"],
                        "warnings": result["warnings"], "flags": list(extra_flags)}
-    _record(out_dir, fmi_version, info)
+    try:
+        _record(out_dir, fmi_version, info)
+    except OSError as e:
+        raise _folder_error(out_dir, e) from None
     return built
+
+
+def _folder_error(folder: Path, e: OSError | None = None) -> NativeBuildError:
+    reason = "a file of that name is in the way" if e is None else (e.strerror or str(e))
+    inside = e is None or not e.filename or Path(os.path.abspath(e.filename)).parent in (
+        Path(os.path.abspath(folder)), Path(os.path.abspath(folder)).parent)
+    where = "" if inside else f" ({e.filename})"
+    return NativeBuildError(f"{folder}: cannot create or write the folder of the native FMUs ({reason}){where}; "
+                            f"expected a folder this user can write, or a path where one can be made "
+                            f"(choose another --out)")
+
+
+def _check_writable(folder: Path) -> None:
+    """Make ``folder`` if missing and write a file in it, or raise NativeBuildError naming it (a file
+    in the way, a read-only or immutable folder, a parent that is a file)."""
+    if os.path.lexists(folder) and not folder.is_dir():        # a file or a broken link
+        raise _folder_error(folder)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".auvnav-write-test-", dir=folder)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as e:
+        raise _folder_error(folder, e) from None
 
 
 def _record(out_dir: Path, fmi_version: int, info: dict) -> None:
@@ -467,8 +534,10 @@ def export_native(out: Path | str, build_dir: Path | str, systems: Iterable[Path
     out = Path(out)
     try:
         if ensure:
-            if not find_cc():
-                return {}, {}, "no C compiler was found when the export was made (`auvnav build --native` needs cc)"
+            try:
+                cc_command()
+            except NativeBuildError as e:
+                return {}, {}, f"{e} (when the export was made)"
             built = ensure_native_fmus(build_dir, 2)
         else:
             built = {m: native_dir(build_dir, 2) / f"{m}.fmu" for m in native_models()}

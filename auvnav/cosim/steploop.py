@@ -46,18 +46,21 @@ def _load():
     if _lib is not None or _error is not None:
         return _lib
     try:
-        from .native import find_cc
+        from .native import NativeBuildError, cc_command
 
-        cc = find_cc()
-        if not cc or not SOURCE.is_file():
-            raise RuntimeError("no C compiler" if not cc else f"{SOURCE} is missing")
+        try:
+            cc = cc_command()       # $CC split as make does, its first word on PATH
+        except NativeBuildError as e:
+            raise RuntimeError(str(e)) from None
+        if not SOURCE.is_file():
+            raise RuntimeError(f"{SOURCE} is missing")
         src = SOURCE.read_bytes()
-        digest = hashlib.sha256(src + cc.encode()).hexdigest()[:16]
+        digest = hashlib.sha256(src + "\0".join(cc).encode()).hexdigest()[:16]
         uid = os.getuid() if hasattr(os, "getuid") else 0
         lib = Path(tempfile.gettempdir()) / f"auvnav-steploop-{uid}-{digest}.so"
         if not lib.is_file():
             tmp = lib.with_name(lib.name + f".{os.getpid()}.tmp")
-            subprocess.run([cc, "-std=c99", "-O2", "-fPIC", "-shared", "-o", str(tmp), str(SOURCE)],
+            subprocess.run([*cc, "-std=c99", "-O2", "-fPIC", "-shared", "-o", str(tmp), str(SOURCE)],
                            check=True, capture_output=True)
             os.replace(tmp, lib)
         dll = ctypes.CDLL(str(lib))

@@ -7,9 +7,20 @@
  * each other's symbols, whatever flags a host loads them with.
  *
  * Floating point: the components repeat the Python core's operations in the same order; the
- * build uses -std=c99 -O2 -ffp-contract=off (no fused multiply-add, no reassociation). A
- * platform that evaluates doubles in extended precision (x87, FLT_EVAL_METHOD != 0) would
- * round differently, so it is refused unless AN_ALLOW_EXCESS_PRECISION is defined.
+ * build uses -std=c99 -O2 -ffp-contract=off (no fused multiply-add, no reassociation). The
+ * components compute in double only, so what matters of FLT_EVAL_METHOD (C99 5.2.4.2.2; C23 and
+ * ISO/IEC TS 18661-3 for the values beyond 2) is whether it widens double arithmetic:
+ *    0   every type in its own precision                            double as double: accepted
+ *    1   float and double in double                                 double as double: accepted
+ *    16, 32, 64   the types narrower than _Float16 / _Float32 / _Float64 in it, the others in
+ *                 their own (16: gcc's value where AVX512-FP16 computes _Float16 natively)
+ *                                                                   double as double: accepted
+ *    33  up to _Float32x in _Float32x: accepted where _Float32x has double's format
+ *    2, 65, 128, 129   double in long double / _Float64x / _Float128 / _Float128x: refused
+ *    -1  indeterminable (e.g. clang's -ffast-math): refused
+ * A refused value rounds differently from Python's doubles; AN_ALLOW_EXCESS_PRECISION builds
+ * anyway. The guard reads AN_FLT_EVAL_METHOD (default FLT_EVAL_METHOD), so a test can try
+ * every value.
  */
 #ifndef AUVNAV_NATIVE_H
 #define AUVNAV_NATIVE_H
@@ -23,8 +34,29 @@
 #include <stdlib.h>
 #include <string.h>
 
-#if defined(FLT_EVAL_METHOD) && FLT_EVAL_METHOD != 0 && !defined(AN_ALLOW_EXCESS_PRECISION)
-#error "doubles are evaluated in extended precision here (FLT_EVAL_METHOD != 0): results would not equal the Python FMUs; build for SSE2 (e.g. -msse2 -mfpmath=sse) or define AN_ALLOW_EXCESS_PRECISION"
+#ifndef AN_FLT_EVAL_METHOD
+#if defined(FLT_EVAL_METHOD)
+#define AN_FLT_EVAL_METHOD FLT_EVAL_METHOD
+#elif defined(__FLT_EVAL_METHOD__)
+#define AN_FLT_EVAL_METHOD __FLT_EVAL_METHOD__
+#endif
+#endif
+#if defined(AN_FLT_EVAL_METHOD) && !defined(AN_ALLOW_EXCESS_PRECISION)
+#if AN_FLT_EVAL_METHOD == 0 || AN_FLT_EVAL_METHOD == 1 || AN_FLT_EVAL_METHOD == 16 || AN_FLT_EVAL_METHOD == 32 \
+    || AN_FLT_EVAL_METHOD == 64
+/* double arithmetic in double */
+#elif AN_FLT_EVAL_METHOD == 33 && defined(__FLT32X_MANT_DIG__) && defined(__FLT32X_MAX_EXP__) \
+    && __FLT32X_MANT_DIG__ == DBL_MANT_DIG && __FLT32X_MAX_EXP__ == DBL_MAX_EXP
+/* _Float32x is double */
+#elif AN_FLT_EVAL_METHOD == 2
+#error "FLT_EVAL_METHOD is 2: double arithmetic is evaluated in long double (x87 extended precision), so results would not equal the Python FMUs'; build for SSE2 (e.g. -msse2 -mfpmath=sse) or define AN_ALLOW_EXCESS_PRECISION"
+#elif AN_FLT_EVAL_METHOD == 33 || AN_FLT_EVAL_METHOD == 65 || AN_FLT_EVAL_METHOD == 128 || AN_FLT_EVAL_METHOD == 129
+#error "FLT_EVAL_METHOD is 33, 65, 128 or 129: double arithmetic is evaluated in a wider type (_Float32x, _Float64x, _Float128 or _Float128x), so results would not equal the Python FMUs'; build without it or define AN_ALLOW_EXCESS_PRECISION"
+#elif AN_FLT_EVAL_METHOD == -1
+#error "FLT_EVAL_METHOD is -1: the precision of double arithmetic is indeterminable (e.g. -ffast-math), so results would not equal the Python FMUs'; build without such flags or define AN_ALLOW_EXCESS_PRECISION"
+#else
+#error "FLT_EVAL_METHOD has a value this guard does not know (C99, C23 and TS 18661-3 define -1, 0, 1, 2, 16, 32, 33, 64, 65, 128, 129): it cannot tell whether double arithmetic is widened; define AN_ALLOW_EXCESS_PRECISION to build anyway"
+#endif
 #endif
 
 /* shared functions a component may not use (no -Wunused-function warning for them) */
