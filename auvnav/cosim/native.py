@@ -17,8 +17,8 @@ that exitInitializationMode enforces), so a variable renamed or re-numbered in t
 is a compile error or a new header, never a silent mismatch.
 
 Compiled as ``cc -std=c99 -O2 -ffp-contract=off -fPIC -shared -fvisibility=hidden fmu.c -lm``
-(``CC`` overrides ``cc``, split into words as make does: ``CC="gcc -m64"``). :func:`build_native_fmus`, :func:`ensure_native_fmus`,
-:func:`native_dir`, :func:`derive_model_description`, :func:`model_vars_header`,
+(``CC`` overrides ``cc``, split into words as make does: ``CC="gcc -m64"``).
+:func:`build_native_fmus`, :func:`ensure_native_fmus`, :func:`native_dir`, :func:`derive_model_description`, :func:`model_vars_header`,
 :func:`stage_sources`, :func:`compile_library`, :func:`find_cc`.
 """
 
