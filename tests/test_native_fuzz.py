@@ -183,9 +183,11 @@ def test_sonar_at_the_edges_of_double_like_python(fmu_dir, native_fmu_dir, nativ
     py, c = (_drive_sonar(d / "Sonar.fmu", EDGE_PATHS[path]) for d in twins)
     assert [s for s, _ in c] == [s for s, _ in py]
     assert all(same(a, b) for (_, a), (_, b) in zip(py, c) if a is not None)
-    if path != "infinite":          # (an infinite input may be refused, by both twins alike)
-        assert len(c) == len(EDGE_PATHS[path]) and all(s == 0 for s, _ in c)     # every step taken
+    # finite values are always taken; an infinite or NaN input may be refused (by both alike)
+    if path == "finite-overflow":
+        assert len(c) == len(EDGE_PATHS[path]) and all(s == 0 for s, _ in c)
     if path == "hit-then-edges":
+        assert c[1][0] == 0
         assert c[1][1][4] == -(1e308 - 12.0) and c[1][1][5] == 11.0     # through the right wall x = 12
     if path == "infinite" and c[1][0] == 0:
         assert c[1][1][0] == 0.0 and c[1][1][3] == 0.0 and c[1][1][4] == INF   # nothing in range, hit, near
