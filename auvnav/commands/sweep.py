@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import signal
 import sys
 from pathlib import Path
@@ -11,10 +12,16 @@ from ..cosim.paths import DEFAULT_BUILD_DIR
 from . import UsageError, check_components, system_path
 
 
+EXIT_RULE = ("exit status: 0 only when every run finished ok; 1 when any run failed (refused by an FMU, at "
+             "initialization or later) or diverged, or when the system, a variable or a value is refused before "
+             "the runs; 2 for a malformed option or a grid past --max-runs; 130 on SIGINT (Ctrl-C), 143 on SIGTERM")
+
+
 def cmd_sweep(args) -> int:
     from ..cosim import ssp
     from ..cosim.build import ensure_fmus
-    from ..cosim.sweep import SweepError, combinations, parse_grid, run_sweep
+    from ..cosim.grid import MAX_RUNS, check_size, estimate
+    from ..cosim.sweep import SweepError, parse_grid, run_sweep
 
     path = system_path(args.system)
     system = ssp.read_system(path)
@@ -30,27 +37,37 @@ def cmd_sweep(args) -> int:
         raise UsageError(f"--workers must be >= 1, got {args.workers}")
     if args.workers is not None and args.scheduler:
         raise UsageError("give --workers (a local cluster) or --scheduler (an existing one), not both")
+    if args.max_runs is not None and args.max_runs < 1:
+        raise UsageError(f"--max-runs must be >= 1, got {args.max_runs}")
     try:
         grid = parse_grid(args.grid)
     except SweepError as e:
         raise UsageError(str(e)) from None
     check_components(system, "--grid", grid)
+    limit = MAX_RUNS if args.max_runs is None else args.max_runs
+    n_cells = math.prod(len(v) for v in grid.values())
+    try:                                # before any combination is made or anything started
+        check_size(n_cells * args.seeds, limit, f"{n_cells} combination(s) x {args.seeds} seed(s)")
+    except ValueError as e:
+        raise UsageError(str(e)) from None
     out = Path(args.out) if args.out else Path("out") / f"sweep-{system.name}"
     build_dir = Path(args.build_dir)
     if path.suffix != ".ssp":
         ensure_fmus(build_dir)          # once, before the workers start
     seeds = list(range(args.seed_start, args.seed_start + args.seeds))
-    n = len(combinations(grid)) * len(seeds)
-    where = f"scheduler {args.scheduler}" if args.scheduler else f"{args.workers or 'one per CPU'} local workers"
-    print(f"sweeping {system.name}: {len(combinations(grid))} combination(s) x {len(seeds)} seed(s) = {n} runs "
+    n = n_cells * len(seeds)
+    workers = None if args.scheduler else (args.workers or os.cpu_count() or 1)
+    where = f"scheduler {args.scheduler}" if args.scheduler else f"{workers} local worker(s)"
+    print(f"sweeping {system.name}: {n_cells} combination(s) x {len(seeds)} seed(s) = {n} runs "
           f"on {where}", flush=True)
+    print(f"  estimate: {estimate(system, n, workers, args.stop_time)}", flush=True)
     from ..cosim.locks import output_lock
 
     try:
         with output_lock(out, "auvnav sweep"):      # one sweep or run at a time writes this folder
             sweep = run_sweep(path, seeds=seeds, grid=grid, workers=args.workers, scheduler=args.scheduler,
                               out_dir=out, build_dir=build_dir, stop_time=args.stop_time,
-                              progress=not args.no_progress)
+                              progress=not args.no_progress, max_runs=limit)
     except SweepError as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
@@ -88,7 +105,9 @@ def cmd_sweep(args) -> int:
 
 
 def register(sub) -> None:
-    s = sub.add_parser("sweep", help="run a parameter grid x seeds on Dask; write runs.csv, summary.csv, plots")
+    s = sub.add_parser("sweep", help="run a parameter grid x seeds on Dask; write runs.csv, summary.csv, plots",
+                       description="Run a parameter grid x seeds on Dask: runs.csv, summary.csv, plots.",
+                       epilog=EXIT_RULE)
     s.add_argument("system", help="system folder, .ssd or .ssp, or a name in systems/")
     s.add_argument("--seeds", type=int, required=True, metavar="N", help="seeds per combination (1..N)")
     s.add_argument("--seed-start", type=int, default=1, metavar="S", help="first seed (default 1): seeds S..S+N-1")
@@ -99,6 +118,7 @@ def register(sub) -> None:
     s.add_argument("--out", help="output folder (default: out/sweep-<system>)")
     s.add_argument("--stop-time", type=float, help="override the SSD's stopTime [s]")
     s.add_argument("--build-dir", default=str(DEFAULT_BUILD_DIR), help="where the FMUs are built (default: build/)")
+    s.add_argument("--max-runs", type=int, metavar="N", help="refuse a sweep of more than N runs (default 10000)")
     s.add_argument("--no-plots", action="store_true", help="write the CSV files only")
     s.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     s.set_defaults(func=cmd_sweep)

@@ -44,14 +44,13 @@ import math
 import os
 import signal
 import socket
-import sys
-import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Iterable, Mapping, Sequence
 
 from ..metrics import FIGURES
+from .cluster import Progress, close_cluster, interrupt_on, start_cluster, warm_up
 
 __all__ = ["SweepError", "METRICS", "parse_grid", "combinations", "run_one", "run_sweep", "summarize",
            "Sweep", "read_runs"]
@@ -108,7 +107,9 @@ def run_one(system: str, build_dir: str | None, parameters: dict, seed: int,
             stop_time: float | None = None, combination: int = 0, runner=None) -> dict:
     """One run, as a sweep task does it in its worker: ``simulate_system`` (or ``runner``, which
     takes the same arguments: a worker's loaded copy, :mod:`auvnav.cosim.workers`) and the figures
-    of merit. Never raises for a failing run: the row has status ``failed`` and the message."""
+    of merit. Never raises for a failing run: the row has status ``failed`` and the message. The
+    run draws no progress bar of its own (a worker's stderr is the sweep's terminal, where the
+    sweep's own bar is)."""
     from .master import simulate_system
     from ..metrics import run_summary
 
@@ -119,7 +120,7 @@ def run_one(system: str, build_dir: str | None, parameters: dict, seed: int,
     c0 = time.thread_time()
     try:
         result = simulate(system, build_dir=build_dir, seed=int(seed), parameters=dict(parameters),
-                          stop_time=stop_time, echo_log=False)
+                          stop_time=stop_time, echo_log=False, progress=False)
         missing = [c for c in ("vehicle.x", "vehicle.y", "navigator.x", "navigator.y") if c not in result]
         if missing:
             raise ValueError(f"the system records no {', '.join(missing)}: nothing to measure the error on")
@@ -262,84 +263,11 @@ class Sweep:
         return len(self.rows) / self.wall_time if self.wall_time > 0 else math.nan
 
 
-class _Progress:
-    """Progress on stderr: on a terminal a one-line bar [#####.....] done/total, failed, elapsed,
-    eta, redrawn in place; elsewhere (a log file, CI) a plain line at every tenth of the runs."""
-
-    def __init__(self, total: int, stream=None, enabled: bool = True):
-        self.total, self.done, self.failed = total, 0, 0
-        self.stream = stream or sys.stderr
-        self.enabled = enabled
-        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
-        self._next_line = 0
-        self.t0 = time.perf_counter()
-        self._draw()
-
-    def update(self, failed: bool) -> None:
-        self.done += 1
-        self.failed += bool(failed)
-        self._draw()
-
-    def _text(self) -> str:
-        el = time.perf_counter() - self.t0
-        eta = el / self.done * (self.total - self.done) if self.done else math.nan
-        eta_s = f", eta {eta:.0f} s" if self.done and self.done < self.total else ""
-        return (f"{self.done}/{self.total} runs{f', {self.failed} failed' if self.failed else ''}, "
-                f"{el:.1f} s{eta_s}")
-
-    def _draw(self) -> None:
-        if not self.enabled:
-            return
-        if self.tty:
-            width = 30
-            filled = int(width * self.done / self.total) if self.total else width
-            self.stream.write(f"\r  [{'#' * filled}{'.' * (width - filled)}] {self._text()}   ")
-        elif self.done >= self._next_line or self.done == self.total:
-            self.stream.write(f"  {self._text()}\n")
-            self._next_line = self.done + max(1, self.total // 10)
-        else:
-            return
-        self.stream.flush()
-
-    def close(self) -> None:
-        if self.enabled and self.tty:
-            self.stream.write("\n")
-            self.stream.flush()
-
-
-def _warm_up() -> int:
-    """Import what a task needs (fmpy, numpy, the master) in a worker; its pid."""
-    from . import master, workers  # noqa: F401
-    from .. import metrics  # noqa: F401
-    return os.getpid()
-
-
-def _start_cluster(workers: int):
-    import logging
-
-    from distributed import Client, LocalCluster
-
-    # no dashboard; the scheduler's HTTP server (health, metrics) on a free port, not 8787, which
-    # another cluster on the machine may hold. The worker processes start with SIGINT ignored
-    # (inherited): Ctrl-C reaches the whole process group, and only the sweep itself should
-    # answer it (by closing the cluster), not every worker with its own traceback.
-    main = threading.current_thread() is threading.main_thread()
-    saved = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
-    try:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, scheduler_kwargs={"dashboard_address": ":0"},
-                               silence_logs=logging.ERROR)
-    finally:
-        if main:
-            signal.signal(signal.SIGINT, saved)
-    return cluster, Client(cluster)
-
-
 def run_sweep(system, *, seeds: Iterable[int], grid: Mapping[str, Sequence] | None = None,
               workers: int | None = None, scheduler: str | None = None, out_dir="out/sweep",
               build_dir="build", stop_time: float | None = None, progress: bool | None = None,
               on_row: Callable[[dict], None] | None = None,
-              on_submitted: Callable[[], None] | None = None) -> Sweep:
+              on_submitted: Callable[[], None] | None = None, max_runs: int | None = None) -> Sweep:
     """Run every combination of ``grid`` x every seed on Dask and write runs.csv / summary.csv.
 
     ``workers``: size of the LocalCluster started for the sweep (default: the number of CPUs);
@@ -349,11 +277,17 @@ def run_sweep(system, *, seeds: Iterable[int], grid: Mapping[str, Sequence] | No
     sends it to every worker once, which loads it once and reuses its FMUs across its runs
     (:mod:`auvnav.cosim.workers`): the workers need no checkout and no shared folder, and
     ``on_submitted`` (called once every run is submitted) may delete the build folder. ``progress``: a progress
-    bar on stderr (default on; see :class:`_Progress`). On KeyboardInterrupt the
+    bar on stderr (default on; see :class:`auvnav.cosim.cluster.Progress`). Before anything
+    else the grid's size is checked against ``max_runs`` (default
+    :data:`auvnav.cosim.grid.MAX_RUNS`) and its variables and values against the FMUs
+    (:mod:`auvnav.cosim.grid`): :class:`SweepError`. On KeyboardInterrupt (SIGINT, SIGTERM) the
     rows finished so far stay in runs.csv, summary.csv is written from them, and the returned
     :class:`Sweep` has ``interrupted`` set. ``on_row`` is called with each row as it completes.
+    A local cluster's temporary folders are removed when it closes (:mod:`auvnav.cosim.cluster`).
     """
-    from distributed import Client, as_completed
+    from distributed import Client
+
+    from . import grid as _grid
 
     grid = dict(grid or {})
     seeds = [int(s) for s in seeds]
@@ -361,23 +295,28 @@ def run_sweep(system, *, seeds: Iterable[int], grid: Mapping[str, Sequence] | No
         raise SweepError("no seeds: give --seeds N >= 1")
     if len(set(seeds)) != len(seeds):
         raise SweepError("a seed is repeated")
-    combos = combinations(grid)
+    n_runs = _grid.count_runs(grid, len(seeds))
+    try:
+        _grid.check_size(n_runs, max_runs, f"{n_runs // len(seeds)} combination(s) x {len(seeds)} seed(s)")
+    except ValueError as e:
+        raise SweepError(str(e)) from None
     system = str(Path(system).resolve())
     build = str(Path(build_dir).resolve()) if build_dir else None
+    from . import ssp
+    from .master import CosimError
+    from .workers import ship
+    try:
+        _grid.check_variables(ssp.read_system(system), grid, build)
+        shipped = ship(system, build)
+    except (ValueError, CosimError, ssp.SspError) as e:
+        raise SweepError(str(e)) from None
+    combos = combinations(grid)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     keys = list(grid)
     columns = _columns(keys)
     runs_csv, summary_csv = out / "runs.csv", out / "summary.csv"
-    writer = _RowWriter(runs_csv, columns)
     tasks = [(ci, combo, seed) for ci, combo in enumerate(combos) for seed in seeds]
-    from .master import CosimError
-    from .workers import run_shipped, ship
-    try:
-        shipped = ship(system, build)
-    except CosimError as e:
-        writer.close()
-        raise SweepError(str(e)) from None
 
     t_start = time.perf_counter()
     cluster = None
@@ -385,58 +324,35 @@ def run_sweep(system, *, seeds: Iterable[int], grid: Mapping[str, Sequence] | No
         try:
             client = Client(scheduler, timeout="10s")
         except (OSError, TimeoutError) as e:
-            writer.close()
             raise SweepError(f"--scheduler {scheduler}: cannot connect ({e})") from None
         n_workers = len(client.scheduler_info().get("workers", {}))
+        try:
+            client.run(warm_up)          # imports in every worker: part of the start, not of the runs
+        except Exception:  # noqa: BLE001 - a worker that cannot import fails its tasks visibly later
+            pass
     else:
         n_workers = int(workers or os.cpu_count() or 1)
         if n_workers < 1:
-            writer.close()
             raise SweepError(f"--workers must be >= 1, got {n_workers}")
-        cluster, client = _start_cluster(n_workers)
-    try:
-        client.run(_warm_up)             # imports in every worker: part of the start, not of the runs
-    except Exception:  # noqa: BLE001 - a worker that cannot import fails its tasks visibly later
-        pass
+        cluster, client = start_cluster(n_workers)
     startup = time.perf_counter() - t_start
-
+    writer = _RowWriter(runs_csv, columns)
     rows: list[dict] = []
-    interrupted = False
     received: list[int] = []
-    bar = _Progress(len(tasks), enabled=True if progress is None else progress)
+    deferred = {"on": True}
+    bar = Progress(len(tasks), enabled=True if progress is None else progress)
     t0 = time.perf_counter()
-    futures = []
-    saved = _interrupt_on(received)
+    saved = interrupt_on(received, deferred)
     try:
-        ref = client.scatter(shipped, broadcast=True, hash=False)   # the .ssp once per worker
-        futures = [client.submit(run_shipped, ref, combo, seed, stop_time, ci, pure=False,
-                                 key=f"auvnav-run-{ci}-{seed}-{os.getpid()}-{time.time_ns()}")
-                   for ci, combo, seed in tasks]
-        if on_submitted is not None:
-            on_submitted()
-        for fut in as_completed(futures):
-            try:
-                row = fut.result()
-            except Exception as e:  # noqa: BLE001 - a worker that died: still a row
-                ci, combo, seed = tasks[futures.index(fut)]
-                row = {"combination": ci, **combo, "seed": seed, "status": STATUS_FAILED,
-                       **{m: math.nan for m in METRICS}, "wall_time": math.nan, "cpu_time": math.nan,
-                       "worker": "",
-                       "message": _one_line(f"task failed: {type(e).__name__}: {e}")}
-            rows.append(row)
-            writer.write(row)
-            bar.update(row["status"] != STATUS_OK)
-            if on_row is not None:
-                on_row(row)
-    except KeyboardInterrupt:
-        interrupted = True
-        for f in futures:
-            f.cancel()
+        interrupted = _submit_and_collect(client, shipped, tasks, stop_time, received, deferred, on_submitted,
+                                          lambda row: (rows.append(row), writer.write(row),
+                                                       bar.update(row["status"] != STATUS_OK),
+                                                       on_row(row) if on_row is not None else None))
     finally:
         wall = time.perf_counter() - t0
         bar.close()
         writer.close()
-        _quiet_shutdown(client, cluster)
+        close_cluster(client, cluster)
         for sig, handler in saved.items():
             signal.signal(sig, handler)
 
@@ -449,57 +365,43 @@ def run_sweep(system, *, seeds: Iterable[int], grid: Mapping[str, Sequence] | No
                  received[0] if received else (signal.SIGINT if interrupted else None))
 
 
-def _interrupt_on(received: list) -> dict:
-    """SIGINT and SIGTERM raise KeyboardInterrupt in the sweep's main thread (noting the signal
-    in ``received``), so a SIGTERM also ends the sweep through its interrupt path (rows kept,
-    summary written, cluster closed). The previous handlers, to restore; {} off the main thread."""
-    if threading.current_thread() is not threading.main_thread():
-        return {}
+def _submit_and_collect(client, shipped, tasks, stop_time, received, deferred, on_submitted, take) -> bool:
+    """Submit every task, then hand each row to ``take`` as it completes; True when interrupted.
+    A signal during the submission is only noted (``deferred``) and acted on between two
+    submissions, so it never lands inside Dask's own code."""
+    from distributed import as_completed
 
-    def handler(signum, frame):
-        if not received:
-            received.append(signum)
-            raise KeyboardInterrupt
+    from .workers import run_shipped
 
-    return {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
-
-
-_SHUTDOWN_LOGGERS = ("distributed", "tornado", "asyncio")
-
-
-def _silence_logs() -> None:
-    """In a worker or nanny process: nothing more from Dask's loggers (it is shutting down)."""
-    import logging
-
-    for name in _SHUTDOWN_LOGGERS:
-        logging.getLogger(name).setLevel(logging.CRITICAL + 1)
-
-
-def _quiet_shutdown(client, cluster) -> None:
-    """Close the client and the cluster; what Dask logs while it cancels running tasks and
-    stops its workers (tracebacks of the cancelled tasks, "removing worker" warnings, a worker's
-    "failed to communicate with scheduler during heartbeat" when the scheduler goes first) is not
-    the user's business after an interrupt, so its loggers are silenced for the shutdown: here,
-    and in the worker and nanny processes of a cluster the sweep started (they write to the same
-    terminal)."""
-    import logging
-
-    loggers = [logging.getLogger(n) for n in _SHUTDOWN_LOGGERS]
-    levels = [lg.level for lg in loggers]
-    for lg in loggers:
-        lg.setLevel(logging.CRITICAL + 1)
+    futures: list = []
     try:
-        if cluster is not None:
-            for nanny in (False, True):
-                try:
-                    client.run(_silence_logs, nanny=nanny, on_error="ignore")
-                except Exception:  # noqa: BLE001 - a worker already gone: nothing to silence
-                    pass
-        client.close()
-        if cluster is not None:
-            cluster.close()
-    except Exception:  # noqa: BLE001 - shutting down after an interrupt
-        pass
-    finally:
-        for lg, level in zip(loggers, levels):
-            lg.setLevel(level)
+        ref = client.scatter(shipped, broadcast=True, hash=False)   # the .ssp once per worker
+        for ci, combo, seed in tasks:
+            if received:
+                raise KeyboardInterrupt
+            futures.append(client.submit(run_shipped, ref, combo, seed, stop_time, ci, pure=False,
+                                         key=f"auvnav-run-{ci}-{seed}-{os.getpid()}-{time.time_ns()}"))
+        deferred["on"] = False
+        if received:
+            raise KeyboardInterrupt
+        if on_submitted is not None:
+            on_submitted()
+        index = {f.key: i for i, f in enumerate(futures)}
+        for fut in as_completed(futures):
+            try:
+                row = fut.result()
+            except Exception as e:  # noqa: BLE001 - a worker that died: still a row
+                ci, combo, seed = tasks[index[fut.key]]
+                row = {"combination": ci, **combo, "seed": seed, "status": STATUS_FAILED,
+                       **{m: math.nan for m in METRICS}, "wall_time": math.nan, "cpu_time": math.nan,
+                       "worker": "",
+                       "message": _one_line(f"task failed: {type(e).__name__}: {e}")}
+            take(row)
+    except KeyboardInterrupt:
+        deferred["on"] = True           # a second signal during the shutdown is only noted
+        try:
+            client.cancel(futures)
+        except Exception:  # noqa: BLE001 - a client already closing
+            pass
+        return True
+    return False

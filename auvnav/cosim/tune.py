@@ -45,6 +45,7 @@ import csv
 import math
 import os
 import re
+import signal
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable, Mapping, Sequence
@@ -64,7 +65,8 @@ class TuneError(SweepError):
 
 
 # --------------------------------------------------------------------------- the grid
-_RANGE = re.compile(r"^(log|lin):([^:]+):([^:]+):(\d+)$")
+_RANGE = re.compile(r"^(log|lin):(.*)$", re.S)
+_WHOLE = re.compile(r"^[+-]?\d+$")
 
 
 def _nice(value: float) -> str:
@@ -75,30 +77,62 @@ def _nice(value: float) -> str:
     return text
 
 
-def expand_grid(items: Iterable[str] | None) -> dict[str, list[str]]:
+def _range(item: str, kind: str, spec: str, limit: int | None) -> list[str]:
+    """The values of ``log:A:B:N`` / ``lin:A:B:N``; TuneError naming the spec and what was expected."""
+    log = kind == "log"
+    expected = (f"expected {kind}:A:B:N with numbers A, B (the {'positive ' if log else ''}ends) and N, "
+                "a whole number >= 2 of values")
+    parts = spec.split(":")
+    if len(parts) != 3:
+        raise TuneError(f"--grid {item}: {expected}; got {len(parts)} field(s) after '{kind}:'")
+    a, b, n_text = (x.strip() for x in parts)
+    try:
+        lo, hi = float(a), float(b)
+    except ValueError:
+        bad = next(x for x in (a, b) if not _is_float(x))
+        raise TuneError(f"--grid {item}: {expected}; {bad!r} is not a number") from None
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise TuneError(f"--grid {item}: {expected}; the ends must be finite")
+    if not _WHOLE.match(n_text):
+        raise TuneError(f"--grid {item}: {expected}; N = {n_text!r} is not a whole number (N >= 2)")
+    n = int(n_text)
+    if n < 2:
+        raise TuneError(f"--grid {item}: {expected}; N = {n} (N >= 2)")
+    if lo == hi:
+        raise TuneError(f"--grid {item}: {expected}; the two ends are equal")
+    if log and (lo <= 0 or hi <= 0):
+        raise TuneError(f"--grid {item}: log steps need positive ends (A > 0, B > 0), got {a} and {b}")
+    if limit is not None and n > limit:
+        raise TuneError(f"--grid {item}: {n} values is more than the limit of {limit} runs: "
+                        "narrow the range, or pass --max-runs to raise the limit")
+    if log:
+        vals = [lo * (hi / lo) ** (i / (n - 1)) for i in range(n)]
+    else:
+        vals = [lo + (hi - lo) * i / (n - 1) for i in range(n)]
+    return list(dict.fromkeys(_nice(v) for v in vals))
+
+
+def _is_float(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def expand_grid(items: Iterable[str] | None, limit: int | None = None) -> dict[str, list[str]]:
     """:func:`auvnav.cosim.sweep.parse_grid` with ranges: ``c.v=log:A:B:N`` (N values from A to B
     in geometric steps, 3 significant digits) and ``c.v=lin:A:B:N`` (linear steps) besides the
-    explicit ``c.v=v1,v2,...``."""
+    explicit ``c.v=v1,v2,...``. A value that starts with ``log:`` or ``lin:`` is a range: a
+    malformed one (``log:a:b:c``, ``log:1:10:-3``, ``lin:1:2:1.5``, a log range with an end <= 0)
+    is a :class:`TuneError` naming it and what was expected, never a value for the FMU. A range
+    of more than ``limit`` values is refused before any is made."""
     out = []
     for item in items or []:
         key, sep, values = item.partition("=")
         m = _RANGE.match(values.strip()) if sep else None
         if m:
-            kind, a, b, n = m.group(1), m.group(2), m.group(3), int(m.group(4))
-            try:
-                lo, hi = float(a), float(b)
-            except ValueError:
-                raise TuneError(f"--grid {item}: expected {kind}:A:B:N with numbers A, B") from None
-            if n < 2 or not (math.isfinite(lo) and math.isfinite(hi)) or lo == hi:
-                raise TuneError(f"--grid {item}: expected N >= 2 values between two different finite ends")
-            if kind == "log":
-                if lo <= 0 or hi <= 0:
-                    raise TuneError(f"--grid {item}: log steps need positive ends")
-                vals = [lo * (hi / lo) ** (i / (n - 1)) for i in range(n)]
-            else:
-                vals = [lo + (hi - lo) * i / (n - 1) for i in range(n)]
-            texts = list(dict.fromkeys(_nice(v) for v in vals))
-            item = f"{key}={','.join(texts)}"
+            item = f"{key}={','.join(_range(item, m.group(1), m.group(2), limit))}"
         out.append(item)
     try:
         return parse_grid(out)
@@ -135,7 +169,7 @@ class Cell:
     n_failed: int
     figures: dict = field(default_factory=dict)     # figure -> mean over the finite seeds
     n_diverged: int = 0
-    rank: int = 0
+    rank: int | None = None          # 1 = best; None without a finite mean
 
     @property
     def mean(self) -> float:
@@ -202,7 +236,11 @@ def best_cell(cs: Sequence[Cell]) -> Cell | None:
 
 
 def _rank(cs: list[Cell]) -> None:
-    for i, c in enumerate(sorted(cs, key=_order), 1):
+    """Rank 1, 2, ... by :func:`_order` the cells with a finite mean; a cell without one (a seed
+    failed, diverged or never gave the figure) has no rank (None)."""
+    for c in cs:
+        c.rank = None
+    for i, c in enumerate(sorted((c for c in cs if math.isfinite(c.mean)), key=_order), 1):
         c.rank = i
 
 
@@ -252,21 +290,23 @@ def write_tune_csv(path: Path, keys: Sequence[str], objective: str, cs: Sequence
         w.writerow(cols)
         for c in cs:
             w.writerow([c.stage, *[c.parameters[k] for k in keys], c.n_runs, c.n_ok, c.n_failed, c.n_diverged, objective,
-                        *[_fmt(float(x)) for x in (c.mean, c.std, c.min, c.max)], c.rank,
+                        *[_fmt(float(x)) for x in (c.mean, c.std, c.min, c.max)], "" if c.rank is None else c.rank,
                         *[_fmt(c.figures[m]) for m in OBJECTIVES]])
     os.replace(tmp, path)
     return path
 
 
 def read_tune_csv(path) -> list[dict]:
-    """tune.csv back as dicts (numbers as floats, counts and rank as ints)."""
+    """tune.csv back as dicts (numbers as floats, counts and rank as ints; rank None for a cell
+    without a finite mean: its ``rank`` is empty)."""
     out = []
     with open(path, newline="", encoding="utf-8") as fh:
         for row in csv.DictReader(fh):
             for k in ("mean", "std", "min", "max", *[f"{m}_mean" for m in OBJECTIVES]):
                 row[k] = float(row[k])
-            for k in ("n_runs", "n_ok", "n_failed", "n_diverged", "rank"):
+            for k in ("n_runs", "n_ok", "n_failed", "n_diverged"):
                 row[k] = int(row[k])
+            row["rank"] = int(row["rank"]) if row["rank"] else None
             out.append(row)
     return out
 
@@ -298,12 +338,27 @@ def _variable_types(system: ssp.System, component: str, build_dir) -> dict[str, 
     return {v.name: v.type for v in md.modelVariables}
 
 
+SSV_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+
+
+def _ssv_text(vtype: str, value) -> str:
+    if vtype == "Boolean":
+        return "true" if str(value).strip().lower() in ("true", "1", "1.0") else "false"
+    if vtype == "Integer":
+        return str(int(float(value)))
+    if vtype == "Real":
+        return repr(float(value))
+    return str(value)
+
+
 def write_best_ssv(system: ssp.System, best: Mapping[str, str], out_dir: Path, *, build_dir=None,
                    comment: str = "") -> list[Path]:
     """The best parameters as SSP 1.0 parameter sets, one per tuned component (see the module
-    docstring), each the system's parameters of that component with the tuned ones replaced;
-    validated against the SSV schema."""
-    from xml.sax.saxutils import quoteattr
+    docstring), each the system's parameters of that component with the tuned ones replaced.
+    Written with lxml; the ssv:ParameterSet is named after the system, as every parameter set of
+    systems/ is (a host such as Ecos applies the set of that name); validated against the SSV
+    schema of SSP 1.0."""
+    from lxml import etree
 
     by_comp: dict[str, dict[str, str]] = {}
     for key, value in best.items():
@@ -320,28 +375,27 @@ def write_best_ssv(system: ssp.System, best: Mapping[str, str], out_dir: Path, *
                 types = types if types is not None else _variable_types(system, comp, build_dir)
                 vtype = _SSV_TYPES.get(types.get(var, "Real"), "Real")
             bound[var] = (vtype, value)
-        lines = ['<?xml version="1.0" encoding="UTF-8"?>']
-        if comment:
-            lines.append("<!-- " + comment.replace("--", "- -") + " -->")
-        lines += [f'<ssv:ParameterSet version="1.0" name={quoteattr(comp)}',
-                  '    xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues">',
-                  "  <ssv:Parameters>"]
+        root = etree.Element(f"{{{SSV_NS}}}ParameterSet", nsmap={"ssv": SSV_NS})
+        root.set("version", "1.0")
+        root.set("name", system.name)
+        params = etree.SubElement(root, f"{{{SSV_NS}}}Parameters")
         for var, (vtype, value) in bound.items():
-            if vtype == "Boolean":
-                text = "true" if str(value).strip().lower() in ("true", "1", "1.0") else "false"
-            elif vtype == "Integer":
-                text = str(int(float(value)))
-            elif vtype == "Real":
-                text = repr(float(value))
-            else:
-                text = str(value)
-            lines.append(f"    <ssv:Parameter name={quoteattr(var)}><ssv:{vtype} value={quoteattr(text)}/>"
-                         "</ssv:Parameter>")
-        lines += ["  </ssv:Parameters>", "</ssv:ParameterSet>", ""]
+            par = etree.SubElement(params, f"{{{SSV_NS}}}Parameter", name=var)
+            etree.SubElement(par, f"{{{SSV_NS}}}{vtype}", value=_ssv_text(vtype, value))
+        tree = etree.ElementTree(root)
+        if comment:
+            root.addprevious(etree.Comment(" " + comment.replace("--", "- -").rstrip("-") + " "))
+        etree.indent(tree, space="  ")
         name = "best.ssv" if len(by_comp) == 1 else f"best.{comp}.ssv"
         path = Path(out_dir) / name
-        path.write_text("\n".join(lines), encoding="utf-8")
-        ssp.validate(path)
+        tmp = path.with_name(path.name + ".tmp")
+        tree.write(str(tmp), xml_declaration=True, encoding="UTF-8", pretty_print=True)
+        try:
+            ssp.validate(tmp)
+        except ssp.SspError:
+            tmp.unlink()
+            raise
+        os.replace(tmp, path)
         written.append(path)
     return written
 
@@ -349,7 +403,8 @@ def write_best_ssv(system: ssp.System, best: Mapping[str, str], out_dir: Path, *
 # --------------------------------------------------------------------------- the tuning run
 @dataclass
 class Tune:
-    """What a tuning run did: its cells (grid, then refinement), the best one, where the files are."""
+    """What a tuning run did: its cells (grid, then refinement), the best one, where the files are.
+    An interrupted tune (``interrupted``, ``signal``) has no best cell and wrote no best.ssv."""
 
     system: str
     objective: str
@@ -359,29 +414,57 @@ class Tune:
     cells: list[Cell]
     best: Cell | None
     pinned: dict
-    tune_csv: Path
+    tune_csv: Path | None
     best_ssv: list[Path]
     sweeps: list = field(default_factory=list)
     interrupted: bool = False
     fixed: dict = field(default_factory=dict)
+    signal: int | None = None        # the signal that interrupted it (SIGINT, SIGTERM)
 
     @property
     def n_failed(self) -> int:
+        """Runs that did not end ok (failed or diverged)."""
         return sum(s.n_failed for s in self.sweeps)
+
+    @property
+    def n_diverged(self) -> int:
+        return sum(s.n_diverged for s in self.sweeps)
+
+    @property
+    def n_runs(self) -> int:
+        return sum(len(s.rows) for s in self.sweeps)
 
     def stage(self, name: str) -> list[Cell]:
         return [c for c in self.cells if c.stage == name]
 
 
+def count_tune_runs(grid: Mapping[str, Sequence], n_seeds: int, refine: int = 0) -> int:
+    """The runs a tune may take: the grid's cells x seeds, plus at most ``refine`` values per
+    parameter of the refinement x seeds (counted from the lengths, no combination made)."""
+    from .grid import count_runs
+
+    n = count_runs(grid, n_seeds)
+    if refine:
+        n += refine ** len(grid) * int(n_seeds)
+    return n
+
+
 def run_tune(system, *, seeds: Iterable[int], grid: Mapping[str, Sequence[str]], objective: str = "rms_after_2_scans",
              refine: int = 0, workers: int | None = None, scheduler: str | None = None, out_dir="out/tune",
              build_dir="build", stop_time: float | None = None, progress: bool | None = None,
-             fixed: Mapping[str, object] | None = None) -> Tune:
+             fixed: Mapping[str, object] | None = None, max_runs: int | None = None) -> Tune:
     """The grid (then, with ``refine`` >= 2, the refinement) over every seed on Dask; tune.csv and
     best.ssv in ``out_dir``. ``fixed`` ("component.variable" -> value) holds other parameters at
     one value in every run (a scenario's variant, such as a model mismatch): they are columns of
     tune.csv, not tuned, not in best.ssv. Raises :class:`TuneError` for an empty grid, an unknown
-    objective or a parameter both fixed and swept."""
+    objective, a parameter both fixed and swept, a grid past ``max_runs`` (:func:`count_tune_runs`;
+    default :data:`auvnav.cosim.grid.MAX_RUNS`) or a variable or value its FMU does not take, all
+    before the cluster starts. SIGINT and SIGTERM end it through its interrupt path: tune.csv of
+    the cells run so far (their ``n_runs`` says how many seeds each has), no best.ssv (a stale one
+    is removed), the cluster and its temporary folders closed."""
+    from . import grid as _grid
+    from .cluster import close_cluster, interrupt_on, start_cluster
+
     if objective not in OBJECTIVES:
         raise TuneError(f"--objective {objective}: expected one of {', '.join(OBJECTIVES)}")
     grid = {k: [str(v) for v in vs] for k, vs in dict(grid or {}).items()}
@@ -394,66 +477,99 @@ def run_tune(system, *, seeds: Iterable[int], grid: Mapping[str, Sequence[str]],
     if both:
         raise TuneError(f"{', '.join(both)}: both swept (--grid) and fixed (--set)")
     seeds = [int(s) for s in seeds]
+    n_runs = count_tune_runs(grid, len(seeds), refine)
     sys_obj = ssp.read_system(system)
+    try:
+        _grid.check_size(n_runs, max_runs, f"{math.prod(len(v) for v in grid.values())} cell(s) x {len(seeds)} "
+                         f"seed(s)" + (f" (with at most {refine}^{len(grid)} refinement cells)" if refine else ""))
+        _grid.check_variables(sys_obj, {**{k: [v] for k, v in fixed.items()}, **grid}, build_dir)
+    except ValueError as e:
+        raise TuneError(str(e)) from None
     keys = list(fixed) + list(grid)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    cluster = None
-    if scheduler is None:                      # one local cluster for both stages
-        from .sweep import _start_cluster
-
-        n = int(workers or os.cpu_count() or 1)
-        if n < 1:
-            raise TuneError(f"--workers must be >= 1, got {n}")
-        cluster, client = _start_cluster(n)
-        client.close()
-        scheduler = cluster.scheduler_address
+    state = Tune(sys_obj.name, objective, seeds, grid, {}, [], None, pinned_values(sys_obj, list(grid)), None, [],
+                 fixed=fixed)
+    received: list[int] = []
+    saved = interrupt_on(received)
+    cluster = client = None
     try:
-        return _run_stages(system, sys_obj, seeds, grid, fixed, keys, objective, refine, scheduler, out,
-                           build_dir, stop_time, progress)
+        if scheduler is None:                      # one local cluster for both stages
+            n = int(workers or os.cpu_count() or 1)
+            if n < 1:
+                raise TuneError(f"--workers must be >= 1, got {n}")
+            cluster, client = start_cluster(n)
+            scheduler = cluster.scheduler_address
+        _run_stages(state, system, sys_obj, keys, refine, scheduler, out, build_dir, stop_time, progress,
+                    max_runs if max_runs is not None else n_runs)
+        if state.interrupted:
+            received.append(state.signal)  # a second signal now is only noted: the outputs get written
+    except KeyboardInterrupt:
+        state.interrupted = True
+        state.signal = state.signal or (received[0] if received else signal.SIGINT)
     finally:
-        if cluster is not None:
-            cluster.close()
+        close_cluster(client, cluster)
+        for sig, handler in saved.items():
+            signal.signal(sig, handler)
+    return _finish(state, sys_obj, out, build_dir)
 
 
-def _run_stages(system, sys_obj, seeds, grid, fixed, keys, objective, refine, scheduler, out, build_dir,
-                stop_time, progress) -> Tune:
-    common = dict(seeds=seeds, scheduler=scheduler, build_dir=build_dir, stop_time=stop_time, progress=progress)
+def _run_stages(state: Tune, system, sys_obj, keys, refine, scheduler, out, build_dir, stop_time, progress,
+                max_runs) -> None:
+    """The grid, then the refinement, into ``state`` (its cells and sweeps as they come)."""
+    seeds, grid, fixed, objective = state.seeds, state.grid, state.fixed, state.objective
+    common = dict(seeds=seeds, scheduler=scheduler, build_dir=build_dir, stop_time=stop_time, progress=progress,
+                  max_runs=max_runs)
     held = {k: [v] for k, v in fixed.items()}
     first = run_sweep(system, grid={**held, **grid}, out_dir=out / "grid", **common)
-    all_cells = cells(first.rows, keys, objective, "grid")
-    sweeps = [first]
-    refined: dict = {}
-    interrupted = first.interrupted
-    best = best_cell(all_cells)
-    if refine and best is not None and not interrupted:
-        types = {}
-        for key in grid:
-            comp, _, var = key.partition(".")
-            bound = sys_obj.parameters.get(comp, {}).get(var)
-            types[key] = bound[0] if bound else _variable_types(sys_obj, comp, build_dir).get(var, "Real")
-        integer_keys = [k for k, t in types.items() if _SSV_TYPES.get(t) == "Integer"]
-        refined = refine_grid(grid, best.parameters, refine, integer_keys)
-        if len(combinations(refined)) > 1:
-            second = run_sweep(system, grid={**held, **refined}, out_dir=out / "refine", **common)
-            sweeps.append(second)
-            interrupted = second.interrupted
-            seen = {c.key() for c in all_cells}
-            all_cells += [c for c in cells(second.rows, keys, objective, "refine") if c.key() not in seen]
-        else:
-            refined = {}
-    _rank(all_cells)
-    best = best_cell(all_cells)
-    tune_csv = write_tune_csv(out / "tune.csv", keys, objective, all_cells)
-    best_ssv: list[Path] = []
+    state.sweeps.append(first)
+    state.cells = cells(first.rows, keys, objective, "grid")
+    if first.interrupted:
+        state.interrupted, state.signal = True, first.signal
+        return
+    best = best_cell(state.cells)
+    if not refine or best is None:
+        return
+    types = {}
+    for key in grid:
+        comp, _, var = key.partition(".")
+        bound = sys_obj.parameters.get(comp, {}).get(var)
+        types[key] = bound[0] if bound else _variable_types(sys_obj, comp, build_dir).get(var, "Real")
+    integer_keys = [k for k, t in types.items() if _SSV_TYPES.get(t) == "Integer"]
+    refined = refine_grid(grid, best.parameters, refine, integer_keys)
+    if len(combinations(refined)) <= 1:
+        return
+    state.refined = refined
+    second = run_sweep(system, grid={**held, **refined}, out_dir=out / "refine", **common)
+    state.sweeps.append(second)
+    seen = {c.key() for c in state.cells}
+    state.cells += [c for c in cells(second.rows, keys, objective, "refine") if c.key() not in seen]
+    if second.interrupted:
+        state.interrupted, state.signal = True, second.signal
+
+
+def _finish(state: Tune, sys_obj, out: Path, build_dir) -> Tune:
+    """Rank the cells, write tune.csv and (unless interrupted) best.ssv; a stale best.ssv of an
+    earlier tune into the folder is removed either way."""
+    keys = list(state.fixed) + list(state.grid)
+    _rank(state.cells)
+    if state.interrupted:              # a cell short of seeds is not ranked against the others
+        for c in state.cells:
+            if c.n_runs < len(state.seeds):
+                c.rank = None
+        state.best = None
+    else:
+        state.best = best_cell(state.cells)
+    state.tune_csv = write_tune_csv(out / "tune.csv", keys, state.objective, state.cells)
     for stale in list(out.glob("best.ssv")) + list(out.glob("best.*.ssv")):
         stale.unlink()
+    best, seeds, fixed = state.best, state.seeds, state.fixed
     if best is not None:
-        tuned = {k: best.parameters[k] for k in grid}
+        tuned = {k: best.parameters[k] for k in state.grid}
         note = (f"tuned by auvnav tune {sys_obj.name}: {', '.join(f'{k}={v}' for k, v in tuned.items())} "
-                f"gives the lowest mean {objective} over seeds {seeds[0]}..{seeds[-1]} ({best.mean:.6g})"
-                + (f" with {', '.join(f'{k}={v}' for k, v in fixed.items())}" if fixed else "")
+                f"gives the lowest mean {state.objective} over seeds {seeds[0]}..{seeds[-1]} ({best.mean:.6g}) "
+                f"of the {len(state.cells)} cells of tune.csv, every cell run on every seed"
+                + (f", with {', '.join(f'{k}={v}' for k, v in fixed.items())}" if fixed else "")
                 + "; the other parameters are the system's own")
-        best_ssv = write_best_ssv(sys_obj, tuned, out, build_dir=build_dir, comment=note)
-    return Tune(sys_obj.name, objective, seeds, grid, refined, all_cells, best, pinned_values(sys_obj, list(grid)),
-                tune_csv, best_ssv, sweeps, interrupted, fixed)
+        state.best_ssv = write_best_ssv(sys_obj, tuned, out, build_dir=build_dir, comment=note)
+    return state
