@@ -216,5 +216,202 @@ def test_cli_tune_holds_set_parameters_in_every_run_and_leaves_them_out_of_best_
                         parameters={"navigator.lambda": 50.0, "navigator.mu": 2.0, "vehicle.heading_bias": 2.0})
     assert rows[0]["mean"] == _fig(r, "rms_after_1_scan")
     text = (out / "best.ssv").read_text()
-    assert 'name="navigator"' in text and "heading_bias" not in text.split("-->")[-1]
+    assert 'name="pool"' in text and "heading_bias" not in text.split("-->")[-1]
     assert (out / "heatmap.png").stat().st_size > 20_000
+
+
+@pytest.mark.parametrize("spec, expected", [
+    ("log:a:b:c", "expected log:A:B:N with numbers A, B (the positive ends) and N, a whole number >= 2 of values; "
+                  "'a' is not a number"),
+    ("log:1:10:-3", "N = -3 (N >= 2)"),
+    ("lin:1:2:1.5", "expected lin:A:B:N with numbers A, B (the ends) and N, a whole number >= 2 of values; "
+                    "N = '1.5' is not a whole number"),
+    ("log:0:10:3", "log steps need positive ends (A > 0, B > 0), got 0 and 10"),
+    ("log:-1:10:3", "log steps need positive ends"),
+    ("log:1:10", "got 2 field(s) after 'log:'"),
+    ("lin:1:2:3:4", "got 4 field(s) after 'lin:'"),
+    ("lin:1:inf:3", "the ends must be finite"),
+    ("lin:2:2:3", "the two ends are equal"),
+])
+def test_malformed_ranges_are_refused_when_the_grid_is_parsed(spec, expected, tmp_path, capsys):
+    """A malformed log:/lin: spec never reaches an FMU as a value: refused by expand_grid, naming
+    the spec and what was expected, and by ``auvnav tune`` as a usage error before anything runs."""
+    with pytest.raises(TuneError) as e:
+        expand_grid([f"navigator.mu={spec}"])
+    assert f"--grid navigator.mu={spec}: " in str(e.value) and expected in str(e.value)
+    code = cli_main(["tune", "pool", "--seeds", "1", "--grid", f"navigator.mu={spec}", "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert code == 2 and expected in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_grid_past_the_limit_is_refused_before_anything_is_spent(tmp_path, capsys):
+    """873,754 cells were once accepted (80 s and 850 MB before the first run): the runs are
+    counted from the lengths of the value lists, and a grid past the limit is refused before a
+    combination is made; a range of more values than the limit is refused before its values are."""
+    import time
+    import tracemalloc
+
+    values = ",".join(str(i) for i in range(1, 97))
+    args = ["tune", "pool", "--seeds", "1", "--grid", f"navigator.lambda={values}", "--grid", f"navigator.mu={values}",
+            "--grid", "navigator.x0=lin:1:5:95", "--out", str(tmp_path / "o"), "--build-dir", str(tmp_path / "b")]
+    tracemalloc.start()
+    t0 = time.perf_counter()
+    code = cli_main(args)
+    wall = time.perf_counter() - t0
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert ("9216 cell(s) x 1 seed(s) = " not in err and "875520 runs is more than the limit of 10000 runs: narrow the "
+            "grid, or pass --max-runs 875520 to run them all") in err
+    assert peak < 20e6 and wall < 20, (peak, wall)       # not 875520 combinations (they take ~850 MB)
+    assert not (tmp_path / "o").exists() and not (tmp_path / "b").exists()
+    code = cli_main(["tune", "pool", "--seeds", "1", "--grid", "navigator.mu=log:1:10:1000000000",
+                     "--out", str(tmp_path / "o")])
+    assert code == 2 and "1000000000 values is more than the limit of 10000 runs" in capsys.readouterr().err
+    code = cli_main(["tune", "pool", "--seeds", "3", "--grid", "navigator.mu=lin:1:5:40", "--refine", "5",
+                     "--max-runs", "100", "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert code == 2 and "40 cell(s) x 3 seed(s) plus at most 5^1 refinement cells = 135 runs is more than the " \
+        "limit of 100 runs" in err
+
+
+def test_a_variable_typo_is_refused_with_a_did_you_mean_before_the_cluster(fmu_dir, tmp_path, capsys):
+    code = cli_main(["tune", "pool", "--seeds", "1", "--grid", "navigator.lamda=50,500", "--grid", "navigator.mu=2,5",
+                     "--out", str(tmp_path / "o"), "--build-dir", str(fmu_dir), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 1 and err.strip() == \
+        "error: navigator.lamda: Navigator.fmu has no variable 'lamda'; did you mean lambda, lambda_late?"
+    assert not (tmp_path / "o" / "grid").exists()          # nothing run
+    code = cli_main(["tune", "pool", "--seeds", "1", "--grid", "navigator.mu=2,fast", "--out", str(tmp_path / "o"),
+                     "--build-dir", str(fmu_dir), "--no-progress"])
+    assert code == 1 and "navigator.mu: expected a Real value, got 'fast'" in capsys.readouterr().err
+    code = cli_main(["tune", "pool", "--seeds", "1", "--grid", "navigator.mu=2,5", "--set", "vehicle.rpmm=3",
+                     "--out", str(tmp_path / "o"), "--build-dir", str(fmu_dir), "--no-progress"])
+    assert code == 1 and "vehicle.rpmm: Vehicle.fmu has no variable 'rpmm'; did you mean rpm" in capsys.readouterr().err
+
+
+def test_tune_out_on_an_unusable_path_names_it(tmp_path, capsys):
+    (tmp_path / "afile").write_text("x")
+    target = tmp_path / "afile" / "out"
+    code = cli_main(["tune", "pool", "--seeds", "1", "--grid", "navigator.mu=2,5", "--out", str(target),
+                     "--build-dir", str(tmp_path / "b")])
+    err = capsys.readouterr().err
+    assert code == 1 and err.strip() == f"error: {target}: cannot create or write the folder (Not a directory)"
+    assert "[Errno" not in err and not (tmp_path / "b").exists()          # refused before anything is built
+
+
+def test_every_parameter_set_of_the_systems_is_named_after_its_system():
+    from lxml import etree
+
+    for d in sorted(SYSTEMS_DIR.iterdir()):
+        for ssv in d.glob("*.ssv"):
+            assert etree.parse(str(ssv)).getroot().get("name") == ssp.read_system(d).name, ssv
+
+
+def test_best_ssv_is_named_after_the_system_and_drops_into_auvnav_run(fmu_dir, tmp_path, capsys):
+    """best.ssv, written with lxml, loads in lxml with default arguments, conforms to the SSP 1.0
+    schema, names its ParameterSet after the system (as every .ssv of systems/ does), and copied
+    over the system's navigator.ssv gives ``auvnav run`` the tuned values: its results equal a run
+    of the system with those values set, and differ from the system's own."""
+    from lxml import etree
+
+    from auvnav.cosim.tune import write_best_ssv
+
+    system = ssp.read_system(POOL)
+    tuned = {"navigator.lambda": "158", "navigator.mu": "3.5"}
+    out = tmp_path / "tune"
+    out.mkdir()
+    (path,) = write_best_ssv(system, tuned, out, build_dir=fmu_dir, comment="tuned -- on seeds 1..2")
+    assert path == out / "best.ssv"
+    root = etree.parse(str(path)).getroot()
+    assert root.tag == "{http://ssp-standard.org/SSP1/SystemStructureParameterValues}ParameterSet"
+    assert root.get("name") == "pool" and root.get("version") == "1.0"
+    ssp.validate(path)
+    values = {p.get("name"): p[0].get("value") for p in root.iter("{*}Parameter")}
+    assert values["lambda"] == "158.0" and values["mu"] == "3.5" and values["map[1].kind"] == "4"
+    copy = tmp_path / "pool-tuned"
+    shutil.copytree(POOL, copy)
+    shutil.copy(path, copy / "navigator.ssv")
+
+    def run(system_dir, name, *extra):
+        code = cli_main(["run", str(system_dir), "--stop-time", "10", "--seed", "3", "--out", str(tmp_path / name),
+                         "--build-dir", str(fmu_dir), "--no-plots", *extra])
+        assert code == 0, capsys.readouterr().err
+        import io
+        text = (tmp_path / name / "results.csv").read_text()
+        table = np.genfromtxt(io.StringIO("".join(line for line in text.splitlines(True) if not line.startswith("#"))),
+                              delimiter=",", names=True, deletechars="")
+        return {n: table[n] for n in table.dtype.names}
+
+    dropped = run(copy, "dropped")
+    direct = run(POOL, "direct", "--set", "navigator.lambda=158", "--set", "navigator.mu=3.5")
+    own = run(POOL, "own")
+    names = [n for n in dropped if n.startswith("navigator")]
+    assert names and all(np.array_equal(dropped[n], direct[n]) for n in names)
+    assert not np.array_equal(dropped[names[0]], own[names[0]])
+
+
+class _Sized:
+    """A Tune-like object for the heat map alone (no runs)."""
+
+    def __init__(self, grid, seeds=(1, 2, 3)):
+        rng = np.random.default_rng(1)
+        self.grid, self.refined, self.objective, self.seeds, self.fixed = grid, {}, "rms_after_2_scans", list(seeds), {}
+        keys = list(grid)
+        self.cells = []
+        for x in grid[keys[0]]:
+            for y in grid[keys[1]]:
+                base = 0.05 + 0.02 * abs(math.log(float(x) / 200)) + 0.01 * abs(float(y) - 3)
+                vals = list(base * (1 + 0.2 * rng.standard_normal(len(seeds))))
+                self.cells.append(Cell("grid", {keys[0]: x, keys[1]: y}, vals, len(seeds), len(seeds), 0))
+        self.best = best_cell(self.cells)
+        self.pinned = {keys[0]: 50.0, keys[1]: 5.0}
+
+    def stage(self, name):
+        return [c for c in self.cells if c.stage == name]
+
+
+@pytest.mark.parametrize("ranges", [
+    ("navigator.lambda=log:20:20000:10", "navigator.mu=lin:1:10:10"),
+    ("navigator.lambda=log:20:20000:10", "navigator.mu=lin:1:10:14"),
+    ("navigator.lambda=50,500", "navigator.mu=2,5"),
+    ("navigator.lambda=log:20:20000:14", "navigator.mu=lin:0.5:12:14"),
+])
+def test_heat_map_labels_do_not_overlap(ranges):
+    """Drawn as it is saved: the window extents of every label (the cells' values, the tick labels,
+    the axis labels, the title, the colour bar's, the legend) overlap no other, and every cell's
+    value lies inside its own cell."""
+    import matplotlib.pyplot as plt
+
+    from auvnav.viz.tune import heat_map_figure
+
+    tune = _Sized(expand_grid(list(ranges)))
+    fig = heat_map_figure(tune, "grid", "pool")
+    fig.tight_layout()                                # as save_figure does
+    fig.canvas.draw()
+    r = fig.canvas.get_renderer()
+    ax, cax = fig.axes
+    boxes = []
+    def drawn(axis, lim):                             # the tick labels inside the view limits (the drawn ones)
+        lo, hi = sorted(lim)
+        return [t for minor in (False, True) for t in axis.get_ticklabels(minor=minor)
+                if lo <= (t.get_position()[0] if axis.axis_name == "x" else t.get_position()[1]) <= hi]
+
+    for a in (ax, cax):
+        for t in [*drawn(a.xaxis, a.get_xlim()), *drawn(a.yaxis, a.get_ylim()), a.xaxis.label, a.yaxis.label, a.title,
+                  *a.texts]:
+            if t.get_visible() and t.get_text().strip() and t.get_window_extent(r).width > 0:
+                box = t.get_window_extent(r)
+                if fig.bbox.overlaps(box):
+                    boxes.append((t.get_text(), box))
+    boxes.append(("legend", ax.get_legend().get_window_extent(r)))
+    values = [t for t in ax.texts]
+    if len(tune.cells) <= 100:
+        assert len(values) >= len(tune.cells) - 2         # the values are written (not dropped to pass)
+    for i, (a, ba) in enumerate(boxes):
+        for b, bb in boxes[i + 1:]:
+            overlap = min(ba.x1, bb.x1) - max(ba.x0, bb.x0) > 0 and min(ba.y1, bb.y1) - max(ba.y0, bb.y0) > 0
+            assert not overlap, f"{a!r} overlaps {b!r}"
+    plt.close(fig)

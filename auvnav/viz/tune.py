@@ -39,11 +39,19 @@ def _edges(values: np.ndarray, log: bool) -> np.ndarray:
 
 
 def heat_map(tune, stage: str, path, title: str = "") -> Path | None:
+    """:func:`heat_map_figure` written to ``path`` (PNG); None unless the grid is 2-D and numeric."""
+    fig = heat_map_figure(tune, stage, title)
+    return None if fig is None else save_figure(fig, Path(path))
+
+
+def heat_map_figure(tune, stage: str, title: str = ""):
     """The mean of the objective over the seeds on the 2-D grid of ``stage`` (grid / refine):
     x the first swept parameter, y the second (log scales where the values span 10x or more),
-    colour on a log scale, each cell's mean written in it, a dashed contour of the seeds'
-    standard deviation, the best cell of the whole run (star) and the system's pinned values
-    (white circle; the thesis's values) marked. None unless the grid is 2-D and numeric."""
+    colour on a log scale, each cell's mean written in it where it fits (no two labels overlap:
+    :func:`_annotate`), a dashed contour of the seeds' standard deviation (its levels in the
+    legend, not on the map), the best cell of the whole run (star) and the system's pinned values
+    (white circle; the thesis's values) marked, their values in the legend. The figure, laid out;
+    None unless the grid is 2-D and numeric."""
     grid = tune.grid if stage == "grid" else tune.refined
     keys = list(grid)
     cs = tune.stage(stage) if stage == "grid" else [c for c in tune.cells if c.stage in ("grid", "refine")]
@@ -79,23 +87,17 @@ def heat_map(tune, stage: str, path, title: str = "") -> Path | None:
     mesh = ax.pcolormesh(ex, ey, shown, cmap="viridis_r", norm=norm, shading="flat")
     cb = fig.colorbar(mesh, ax=ax)
     cb.set_label(f"mean {LABELS.get(tune.objective, tune.objective)}")
-    small = len(xs) * len(ys) <= 200
-    for i, y in enumerate(ys):
-        for j, x in enumerate(xs):
-            m = mean[i, j]
-            text = "inf" if not np.isfinite(m) else (f"{m:.2g}" if m < 10 else f"{m:.0f}")
-            if small:
-                ax.text(x, y, text, ha="center", va="center", fontsize=6.5,
-                        color="white" if np.isfinite(m) and norm(m) > 0.55 else "black")
+    marked = set()
     sd = np.where(np.isfinite(std), std, np.nan)
     if np.sum(np.isfinite(sd)) >= 4 and np.nanmax(sd) > np.nanmin(sd):
         levels = _levels(sd[np.isfinite(sd)])
         X, Y = np.meshgrid(xs, ys)
-        cs_ = ax.contour(X, Y, np.ma.masked_invalid(sd), levels=levels, colors="red", linewidths=0.9,
-                         linestyles="dashed")
-        ax.clabel(cs_, fmt=lambda v: f"sd {v:.2g}", fontsize=6)
+        ax.contour(X, Y, np.ma.masked_invalid(sd), levels=levels, colors="red", linewidths=0.9, linestyles="dashed")
+        ax.plot([], [], color="red", linewidth=0.9, linestyle="dashed",
+                label="std over the seeds: " + ", ".join(f"{v:.2g}" for v in levels))
     if tune.best is not None:
         bx, by = float(tune.best.parameters[keys[0]]), float(tune.best.parameters[keys[1]])
+        marked.add((bx, by))
         ax.plot(bx, by, linestyle="none", marker="*", color="red", markersize=17, markeredgecolor="white",
                 label=f"best: {keys[0].split('.')[-1]} {tune.best.parameters[keys[0]]}, "
                       f"{keys[1].split('.')[-1]} {tune.best.parameters[keys[1]]}: {tune.best.mean:.3g}")
@@ -103,6 +105,8 @@ def heat_map(tune, stage: str, path, title: str = "") -> Path | None:
         px, py = float(tune.pinned[keys[0]]), float(tune.pinned[keys[1]])
         pin = next((c for c in cs if math.isclose(float(c.parameters[keys[0]]), px)
                     and math.isclose(float(c.parameters[keys[1]]), py)), None)
+        if pin is not None:
+            marked.add((px, py))
         ax.plot(px, py, linestyle="none", marker="o", markerfacecolor="none", markeredgecolor="black", markersize=16,
                 markeredgewidth=3.2, label=f"pinned in the system: {px:g}, {py:g}"
                 + (f": {pin.mean:.3g}" if pin is not None else ""))
@@ -122,7 +126,46 @@ def heat_map(tune, stage: str, path, title: str = "") -> Path | None:
     ax.set_title((f"{title}: " if title else "") + f"{'refinement' if stage == 'refine' else 'grid'}, "
                  f"mean over {seeds}" + (f"\n{held}" if held else ""), fontsize=10 if not held else 8.5)
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=1, fontsize=8, framealpha=0.9)
-    return save_figure(fig, Path(path))
+    fig.tight_layout()                 # the layout save_figure gives it, so the labels are fitted to it
+    _annotate(fig, ax, xs, ys, ex, ey, mean, norm, marked)
+    return fig
+
+
+#: font sizes tried for the cells' labels, largest first [pt]
+LABEL_SIZES = (6.5, 6.0, 5.5, 5.0, 4.5)
+
+
+def _annotate(fig, ax, xs, ys, ex, ey, mean, norm, marked) -> None:
+    """Each cell's mean written in it, at the largest of :data:`LABEL_SIZES` at which every label
+    fits inside its own cell (so no two overlap); none at all when they do not fit at the
+    smallest. A cell under a marker (best, pinned) gets none: its value is in the legend."""
+    texts = []
+    for i, y in enumerate(ys):
+        for j, x in enumerate(xs):
+            if any(math.isclose(x, mx) and math.isclose(y, my) for mx, my in marked):
+                continue
+            m = mean[i, j]
+            text = "inf" if not np.isfinite(m) else (f"{m:.2g}" if m < 10 else f"{m:.0f}")
+            t = ax.text(x, y, text, ha="center", va="center", fontsize=LABEL_SIZES[0],
+                        color="white" if np.isfinite(m) and norm(m) > 0.55 else "black")
+            texts.append((t, (ex[j], ey[i]), (ex[j + 1], ey[i + 1])))
+    if not texts:
+        return
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    for size in LABEL_SIZES:
+        for t, _, _ in texts:
+            t.set_fontsize(size)
+        if all(_inside(t.get_window_extent(renderer), ax.transData.transform([lo, hi])) for t, lo, hi in texts):
+            return
+    for t, _, _ in texts:
+        t.remove()
+
+
+def _inside(box, corners, pad: float = 1.0) -> bool:
+    """A text's window extent inside a cell's display box (corners in pixels), ``pad`` px inside."""
+    (x0, y0), (x1, y1) = np.sort(corners, axis=0)
+    return box.x0 >= x0 + pad and box.x1 <= x1 - pad and box.y0 >= y0 + pad and box.y1 <= y1 - pad
 
 
 def _levels(sd: np.ndarray) -> list[float]:
