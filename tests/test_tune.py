@@ -226,7 +226,7 @@ def test_cli_tune_holds_set_parameters_in_every_run_and_leaves_them_out_of_best_
     ("log:1:10:-3", "N = -3 (N >= 2)"),
     ("lin:1:2:1.5", "expected lin:A:B:N with numbers A, B (the ends) and N, a whole number >= 2 of values; "
                     "N = '1.5' is not a whole number"),
-    ("log:0:10:3", "log steps need positive ends (A > 0, B > 0), got 0 and 10"),
+    ("log:0:10:3", "log steps need positive ends, got 0 and 10"),
     ("log:-1:10:3", "log steps need positive ends"),
     ("log:1:10", "got 2 field(s) after 'log:'"),
     ("lin:1:2:3:4", "got 4 field(s) after 'lin:'"),
@@ -380,6 +380,8 @@ class _Sized:
     ("navigator.lambda=log:20:20000:14", "navigator.mu=lin:0.5:12:14"),
 ])
 def test_heat_map_labels_do_not_overlap(ranges):
+    from reliability import check_row
+
     """Drawn as it is saved: the window extents of every label (the cells' values, the tick labels,
     the axis labels, the title, the colour bar's, the legend) overlap no other, and every cell's
     value lies inside its own cell."""
@@ -415,3 +417,4 @@ def test_heat_map_labels_do_not_overlap(ranges):
             overlap = min(ba.x1, bb.x1) - max(ba.x0, bb.x0) > 0 and min(ba.y1, bb.y1) - max(ba.y0, bb.y0) > 0
             assert not overlap, f"{a!r} overlaps {b!r}"
     plt.close(fig)
+    check_row("11.11", None, "", "")

@@ -101,7 +101,7 @@ def _range(item: str, kind: str, spec: str, limit: int | None) -> list[str]:
     if lo == hi:
         raise TuneError(f"--grid {item}: {expected}; the two ends are equal")
     if log and (lo <= 0 or hi <= 0):
-        raise TuneError(f"--grid {item}: log steps need positive ends (A > 0, B > 0), got {a} and {b}")
+        raise TuneError(f"--grid {item}: {expected}; log steps need positive ends, got {a} and {b}")
     if limit is not None and n > limit:
         raise TuneError(f"--grid {item}: {n} values is more than the limit of {limit} runs: "
                         "narrow the range, or pass --max-runs to raise the limit")
