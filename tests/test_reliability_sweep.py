@@ -227,3 +227,23 @@ def test_the_sweep_bar_leaves_no_residue_and_the_runs_draw_none(fmu_dir, monkeyp
     row = run_one(str(POOL), str(fmu_dir), {}, 1, stop_time=3.0)
     monkeypatch.undo()
     assert row["status"] == "ok" and worker_stderr.getvalue() == ""
+
+
+def test_an_interrupt_while_the_runs_are_submitted_prints_no_traceback(fmu_dir, tmp_path):
+    """Ctrl-C while 9000 runs are being submitted (the old sweep printed Dask's tracebacks, or
+    hung): noted, acted on between two submissions, the sweep's interrupt path as ever."""
+    tmp = _fresh_tmpdir(tmp_path)
+    out = tmp_path / "out"
+    p = popen_cli("sweep", POOL, "--seeds", "3000", "--grid", "navigator.mu=2,3,5", "--workers", "2",
+                  "--stop-time", "1", "--out", out, "--build-dir", fmu_dir, "--no-plots", "--no-progress",
+                  env={"TMPDIR": str(tmp)}, start_new_session=True)
+    deadline = time.monotonic() + 180
+    while time.monotonic() < deadline and not (out / "runs.csv").exists():   # the cluster is up: submitting
+        time.sleep(0.01)
+    time.sleep(0.2)
+    os.killpg(p.pid, signal.SIGINT)
+    t0 = time.monotonic()
+    stdout, err = p.communicate(timeout=120)
+    check_row("11.12", p.returncode, err, stdout)
+    assert time.monotonic() - t0 < 60 and "distributed." not in err and "Error" not in err, err
+    assert "of 9000 runs kept in " in err and os.listdir(tmp) == []
