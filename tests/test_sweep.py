@@ -183,3 +183,36 @@ def test_interrupted_sweep_keeps_the_finished_rows(fmu_dir, tmp_path):
     assert "interrupted" in err
     (s,) = read_csv(tmp_path / "summary.csv")
     assert int(s["n_runs"]) == len(rows)
+
+
+def test_the_grid_is_checked_before_the_cluster_starts(fmu_dir, tmp_path):
+    """run_sweep refuses a grid past its limit (counted, no combination made), a variable its FMU
+    does not have (the run's did-you-mean) and a value of the wrong type, before any cluster
+    starts or any runs.csv is written."""
+    from auvnav.cosim.grid import MAX_RUNS, count_runs
+
+    big = {"navigator.lambda": [str(i) for i in range(1, 101)], "navigator.mu": [str(i) for i in range(1, 101)]}
+    assert count_runs(big, 2) == 20000 > MAX_RUNS
+    with pytest.raises(SweepError, match=r"^10000 combination\(s\) x 2 seed\(s\) = 20000 runs is more than the limit "
+                                         r"of 10000 runs: narrow the grid, or pass --max-runs 20000 to run them all$"):
+        run_sweep(POOL, seeds=[1, 2], grid={"navigator.mu": big["navigator.mu"]} | big, out_dir=tmp_path,
+                  build_dir=fmu_dir, workers=1)
+    with pytest.raises(SweepError, match="^navigator.muu: Navigator.fmu has no variable 'muu'; did you mean mu"):
+        run_sweep(POOL, seeds=[1], grid={"navigator.muu": ["1"]}, out_dir=tmp_path, build_dir=fmu_dir, workers=1)
+    with pytest.raises(SweepError, match="navigator.mu: expected a Real value, got 'fast'"):
+        run_sweep(POOL, seeds=[1], grid={"navigator.mu": ["1", "fast"]}, out_dir=tmp_path, build_dir=fmu_dir,
+                  workers=1)
+    with pytest.raises(SweepError, match="navigator.x: is an output, only parameters and inputs can be set"):
+        run_sweep(POOL, seeds=[1], grid={"navigator.x": ["1"]}, out_dir=tmp_path, build_dir=fmu_dir, workers=1)
+    assert not (tmp_path / "runs.csv").exists()
+
+
+def test_the_estimate_is_cells_x_seeds_x_the_time_of_a_run():
+    from auvnav.cosim import ssp
+    from auvnav.cosim.grid import COMPONENT_STEP_TIME, LOAD_TIME, estimate
+
+    pool = ssp.read_system(POOL)                      # 72 s of 0.0225 s steps, 4 FMUs
+    per_run = LOAD_TIME + 3200 * 4 * COMPONENT_STEP_TIME
+    assert abs(per_run - 0.196) < 0.001               # the pool's measured cost on one worker (docs/benchmarks.md)
+    assert estimate(pool, 1000, 2) == "~0.2 s a run (3200 steps of 4 FMUs), ~98 s on 2 workers"
+    assert estimate(pool, 100000, 1, stop_time=36.0) == "~0.13 s a run (1600 steps of 4 FMUs), ~3.5 h on 1 worker"

@@ -85,9 +85,9 @@ class Scratch:
     def __init__(self):
         from .master import extraction_root
 
+        root = extraction_root()            # CosimError when no temporary folder can be used
         self.path = Path(tempfile.mkdtemp(prefix="auvnav-sweep-"))
         self.link: Path | None = None
-        root = extraction_root()
         if os.path.abspath(root) != os.path.abspath(self.path.parent):
             for _ in range(100):
                 link = Path(root) / f"auvnav-sweep-{os.getpid()}-{time.time_ns()}"

@@ -64,7 +64,7 @@ def estimate(system, n_runs: int, workers: int | None, stop_time: float | None =
     n_fmus = len(system.components)
     per_run = LOAD_TIME + steps * n_fmus * COMPONENT_STEP_TIME
     total = per_run * n_runs / max(1, int(workers or 1))
-    where = f"on {workers} worker{'s' if workers != 1 else ''}" if workers else "on one worker"
+    where = f"on {workers} worker{'s' if workers != 1 else ''}" if workers else "of worker time (the cluster's)"
     return (f"~{per_run:.2g} s a run ({steps} steps of {n_fmus} FMUs), ~{_fmt_time(total)} {where}")
 
 
