@@ -418,3 +418,13 @@ def test_heat_map_labels_do_not_overlap(ranges):
             assert not overlap, f"{a!r} overlaps {b!r}"
     plt.close(fig)
     check_row("11.11", None, "", "")
+
+
+@pytest.mark.parametrize("command", ["sweep", "tune"])
+def test_help_states_the_one_exit_rule(command, capsys):
+    with pytest.raises(SystemExit):
+        cli_main([command, "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "exit status: 0 only when every run finished ok" in text
+    assert ("1 when any run failed (refused by an FMU, at initialization or later) or diverged" in text
+            and "2 for a malformed option or a grid past --max-runs; 130 on SIGINT (Ctrl-C), 143 on SIGTERM" in text)
