@@ -214,5 +214,5 @@ def test_the_estimate_is_cells_x_seeds_x_the_time_of_a_run():
     pool = ssp.read_system(POOL)                      # 72 s of 0.0225 s steps, 4 FMUs
     per_run = LOAD_TIME + 3200 * 4 * COMPONENT_STEP_TIME
     assert abs(per_run - 0.196) < 0.001               # the pool's measured cost on one worker (docs/benchmarks.md)
-    assert estimate(pool, 1000, 2) == "~0.2 s a run (3200 steps of 4 FMUs), ~98 s on 2 workers"
-    assert estimate(pool, 100000, 1, stop_time=36.0) == "~0.13 s a run (1600 steps of 4 FMUs), ~3.5 h on 1 worker"
+    assert estimate(pool, 1000, 2) == "~0.2 s a run on an idle core (3200 steps of 4 FMUs), ~98 s on 2 workers"
+    assert estimate(pool, 100000, 1, stop_time=36.0) == "~0.13 s a run on an idle core (1600 steps of 4 FMUs), ~3.5 h on 1 worker"

@@ -54,8 +54,8 @@ def _fmt_time(seconds: float) -> str:
 
 
 def estimate(system, n_runs: int, workers: int | None, stop_time: float | None = None) -> str:
-    """'~0.2 s a run (3200 steps of 4 FMUs), ~1 s on 2 workers' for ``n_runs`` runs of ``system``
-    (an :class:`auvnav.cosim.ssp.System`); 'time unknown' when the system gives no step."""
+    """'~0.2 s a run on an idle core (3200 steps of 4 FMUs), ~1 s on 2 workers' for ``n_runs`` runs of ``system``
+    (an :class:`auvnav.cosim.ssp.System`); 'time a run: unknown ...' when it declares no step."""
     t0, t_end, step = system.default_experiment
     t_end = stop_time if stop_time is not None else t_end
     if not step or t_end is None or not step > 0:
@@ -65,7 +65,7 @@ def estimate(system, n_runs: int, workers: int | None, stop_time: float | None =
     per_run = LOAD_TIME + steps * n_fmus * COMPONENT_STEP_TIME
     total = per_run * n_runs / max(1, int(workers or 1))
     where = f"on {workers} worker{'s' if workers != 1 else ''}" if workers else "of worker time (the cluster's)"
-    return (f"~{per_run:.2g} s a run ({steps} steps of {n_fmus} FMUs), ~{_fmt_time(total)} {where}")
+    return (f"~{per_run:.2g} s a run on an idle core ({steps} steps of {n_fmus} FMUs), ~{_fmt_time(total)} {where}")
 
 
 def check_variables(system, grid: Mapping[str, Sequence], build_dir=None) -> None:
