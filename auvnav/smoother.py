@@ -1,14 +1,39 @@
-"""The one-scan smoothing filter (Appendix D, FILTXY.m).
+"""The one-scan smoothing filter (Appendix D, Eq. D.3, FILTXY.m), causal, and its centred reading.
 
 A moving average over N samples written as the recursion
 
     y[n] = y[n-1] + (x[n] - x[n-N]) / N
 
 with the window filled with the initial estimate. N = 400 is one scan; it removes the raw
-estimate's staircase and lags by about N Ts / 2 = 4.5 s.
+estimate's staircase.
+
+Which reading: **causal**. Appendix D's prose describes a filter with "a time delay": each output
+is the average of the previous 400 data points, so the smoothed value at t describes the vehicle
+about (N - 1) Ts / 2 = 4.49 s earlier (its error against the true position *at the same instant*
+is about 1.4 ft in the pool, against about 0.1 ft raw). FILTXY.m itself runs the SIMULINK filter
+offline over the whole record and keeps ``yout(600:long+399)``: it advances the output by 199
+samples, so each kept value averages the raw estimates from 200 samples before to 199 after it, a
+nearly centred average without the lag. An FMU stepping in a running loop has only the past: it
+can only be the causal filter. So :class:`TrackSmoother` (and the Smoother FMU) is causal and
+says which time each smoothed value describes (:attr:`TrackSmoother.t_ref`, the Smoother's output
+``t_ref``), and :func:`centred_moving_average` is FILTXY.m's offline reading, for a finished run
+(``auvnav smooth``).
+
+``t_ref``: the mean of the sample times in the window. The samples the window is pre-filled with
+(the initial estimate) count at the start time t0; sample n (n = 1, 2, ..., taken in the step from
+t0 + (n - 1) Ts to t0 + n Ts) counts at t_n = t0 + n Ts, the end of its step: the time its input
+describes when the master feeds the upstream output of the end of the step (Gauss-Seidel, our
+master's default and the references'); a Jacobi master feeds the output of the step's start, so
+there t_ref is one sample (0.0225 s) late. The sample times come from t0 and the count, not from
+the host's clock, so hosts that count time in nanoseconds get the same numbers. With K of the N
+samples real (K < N in the first scan), the last at t_last:
+
+    t_ref = (K (t_last - (K - 1) Ts / 2) + (N - K) t0) / N,   and t_last - (N - 1) Ts / 2 once K = N.
 """
 
 from __future__ import annotations
+
+import math
 
 
 class MovingAverage:
@@ -38,12 +63,33 @@ class MovingAverage:
         self.value = state["value"]
 
 
-class TrackSmoother:
-    """FILTXY.m on both coordinates of the estimate."""
+def window_centre(window: int, count: int, t_last: float, t0: float, period: float) -> float:
+    """The mean of the sample times of a window of ``window`` samples of which the last
+    ``min(count, window)`` are real, ``period`` apart and the last at ``t_last``, the others the
+    pre-filled ones counted at ``t0`` (the module docstring). The native Smoother computes it with
+    the same operations in the same order (bit-equal)."""
+    if count <= 0:
+        return t0
+    if count >= window:
+        return t_last - 0.5 * (window - 1) * period
+    return (count * (t_last - 0.5 * (count - 1) * period) + (window - count) * t0) / window
 
-    def __init__(self, window: int, x0: float, y0: float):
+
+class TrackSmoother:
+    """FILTXY.m on both coordinates of the estimate, causal, with the time its output describes
+    (:attr:`t_ref`). ``t0`` is the time of the initial estimate the window starts full of,
+    ``period`` the time between samples (the sonar's ping, 0.0225 s)."""
+
+    def __init__(self, window: int, x0: float, y0: float, t0: float = 0.0, period: float = 0.0225):
         self.fx = MovingAverage(window, x0)
         self.fy = MovingAverage(window, y0)
+        self.window = window
+        self.t0 = float(t0)
+        self.period = float(period)
+        self.count = 0              # real samples in the window (capped at the window)
+        self.steps = 0              # samples taken
+        self.t_last = self.t0
+        self.t_ref = self.t0
 
     @property
     def x(self) -> float:
@@ -54,15 +100,68 @@ class TrackSmoother:
         return self.fy.value
 
     def update(self, x: float, y: float) -> None:
+        """Take one sample, of time t0 + (samples taken) period."""
         self.fx.update(x)
         self.fy.update(y)
+        self.steps += 1
+        self.t_last = self.t0 + self.steps * self.period
+        if self.count < self.window:
+            self.count += 1
+        self.t_ref = window_centre(self.window, self.count, self.t_last, self.t0, self.period)
 
     def get_state(self) -> dict:
-        return {"x": self.fx.get_state(), "y": self.fy.get_state()}
+        return {"x": self.fx.get_state(), "y": self.fy.get_state(),
+                "time": (self.t0, self.period, self.count, self.steps, self.t_last, self.t_ref)}
 
     def set_state(self, state: dict) -> None:
         self.fx.set_state(state["x"])
         self.fy.set_state(state["y"])
+        if "time" in state:
+            self.t0, self.period, self.count, self.steps, self.t_last, self.t_ref = state["time"]
+
+
+def centred_moving_average(values, window: int = 400):
+    """FILTXY.m's offline reading of the filter: sample n is the mean of the ``window`` samples
+    from n - window // 2 to n + window - 1 - window // 2 (for N = 400, 200 before to 199 after:
+    ``yout(600:long+399)``, the causal output advanced by N/2 - 1 = 199 samples), with the samples
+    before the first counted as the first (FILTXY.m pre-fills the window with the initial
+    estimate). The last ``window - 1 - window // 2`` samples have no complete window and are NaN,
+    as FILTXY.m's slice ends there. A NaN input makes the windows that hold it NaN. (numpy is
+    imported here: the Smoother FMU carries this module and runs on the standard library.)"""
+    import numpy as np
+
+    if isinstance(window, bool) or not (int(window) == window and window >= 1):
+        raise ValueError(f"window must be an integer >= 1, got {window!r}")
+    window = int(window)
+    x = np.asarray(values, dtype=float)
+    n = len(x)
+    out = np.full(n, np.nan)
+    if n == 0:
+        return out
+    before, after = window // 2, window - 1 - window // 2
+    base = x[0] if math.isfinite(x[0]) else 0.0              # running sums about x[0]: no cancellation
+    padded = np.concatenate([np.full(before, x[0]), x]) - base
+    bad = ~np.isfinite(padded)
+    c = np.concatenate([[0.0], np.cumsum(np.where(bad, 0.0, padded))])    # c[i] = sum(padded[:i])
+    nb = np.concatenate([[0], np.cumsum(bad)])
+    m = n - after                                            # samples with a complete window
+    if m > 0:
+        j = np.arange(m)                                     # sample j's window: padded[j : j + window]
+        out[:m] = base + (c[j + window] - c[j]) / window
+        out[:m][nb[j + window] - nb[j] > 0] = np.nan
+    return out
+
+
+def centred_track(x, y, window: int = 400) -> tuple:
+    """:func:`centred_moving_average` on both coordinates."""
+    return centred_moving_average(x, window), centred_moving_average(y, window)
+
+
+def lag(window: int = 400, period: float = 0.0225) -> float:
+    """The causal filter's delay once its window is full, (N - 1) Ts / 2 [s]."""
+    if not (window >= 1 and period > 0.0 and math.isfinite(period)):
+        raise ValueError(f"lag needs window >= 1 and period > 0, got {window!r}, {period!r}")
+    return 0.5 * (window - 1) * period
 
 
 DEFAULTS = {"window": 400}

@@ -39,7 +39,7 @@ OUTPUTS = {
     "Vehicle": ("x", "y", "v", "theta", "r", "speed_measured", "heading_measured", "rpm_applied", "rudder_applied"),
     "Sonar": ("range", "bearing", "head"),
     "Navigator": ("x", "y", "border_x", "border_y", "correction"),
-    "Smoother": ("x", "y"),
+    "Smoother": ("x", "y", "t_ref"),
     "Guidance": Guidance.OUTPUTS,
 }
 
@@ -79,11 +79,11 @@ def reference_outputs(model: str, inputs: dict[str, np.ndarray]) -> dict[str, np
                     bx, by = nav.tip_x, nav.tip_y
             rows.append((nav.x, nav.y, bx, by, nav.correction))
     elif model == "Smoother":
-        sm = TrackSmoother(400, inputs["x_in"][0], inputs["y_in"][0])
+        sm = TrackSmoother(400, inputs["x_in"][0], inputs["y_in"][0], 0.0, STEP)
         for k in range(n):
             if k:
                 sm.update(inputs["x_in"][k], inputs["y_in"][k])
-            rows.append((sm.x, sm.y))
+            rows.append((sm.x, sm.y, sm.t_ref))
     elif model == "Guidance":
         g = Guidance.from_parameters({})
         for k in range(n):

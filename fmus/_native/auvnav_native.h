@@ -72,6 +72,8 @@ static int an_fail(an_instance *inst, const char *fmt, ...);
 static void an_warn(an_instance *inst, const char *fmt, ...);
 /* Python's repr() of a float, as the core's error messages write values ("0.0", "1e-05", "nan"). */
 static const char *an_repr(char *buf, size_t n, double x);
+/* The start time of the experiment (fmi2SetupExperiment / fmi3EnterInitializationMode). */
+AN_MAYBE_UNUSED static double an_start_time(const an_instance *inst);
 
 #define AN_REPR(x) an_repr((char[40]){0}, 40, (x))
 

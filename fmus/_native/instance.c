@@ -327,6 +327,11 @@ static void an_refresh(an_instance *inst)
         an_setup(inst);
 }
 
+AN_MAYBE_UNUSED static double an_start_time(const an_instance *inst)
+{
+    return inst->start_time;
+}
+
 static int an_enter_initialization(an_instance *inst, double start, int stop_defined, double stop)
 {
     if (!an_allowed(inst, "EnterInitializationMode", AN_IN(AN_MODE_INSTANTIATED)))

@@ -354,6 +354,8 @@ class SlaveBase:
         self._failure: str | None = None
         self._nan_check: tuple | None = None
         self.core: Any = None
+        #: the start time of fmi2SetupExperiment (pythonfmu3 drops FMI 3's: 0 there)
+        self._start_time = 0.0
         #: "instantiated", "initialization" (enterInitializationMode) or "stepping" (exit)
         self._phase = "instantiated"
         #: the core must be (re)built before a variable is read: a parameter or setup input changed
@@ -743,6 +745,11 @@ class SlaveBase:
         return self._failure
 
     # ------------------------------------------------------------------ FMI calls
+    def setup_experiment(self, start_time, *args):
+        """fmi2SetupExperiment: keep the start time (the Smoother's pre-filled samples count at it).
+        pythonfmu3 0.3 never calls this (its fmi3EnterInitializationMode drops startTime)."""
+        self._start_time = float(start_time)
+
     def enter_initialization_mode(self):
         self._phase = "initialization"
         self._stale = True          # the first read in Initialization Mode builds the core

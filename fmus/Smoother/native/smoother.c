@@ -4,7 +4,11 @@
  *   y[n] = y[n-1] + (x[n] - x[n-N]) / N     on both coordinates,
  *
  * the window filled with the input at initialization (the navigator's initial estimate, as
- * FILTXY.m fills it with phat(:, 1)).
+ * FILTXY.m fills it with phat(:, 1)). Causal (an FMU in a running loop has only the past); t_ref
+ * is the time the output describes, the mean of the sample times in the window (window_centre of
+ * auvnav/smoother.py, the same operations in the same order): the pre-filled samples at the start
+ * time t0 (the first doStep's once stepping), sample n at t0 + n sample_period (the end of its
+ * doStep; from the count, not the host's clock).
  */
 
 #define AN_STEP_RULE AN_STEP_REFUSE             /* the window counts samples: one per step (sample_period) */
@@ -15,7 +19,10 @@
 
 typedef struct {
     int window, index;
+    int count;                  /* real samples in the window, capped at the window */
+    double steps;               /* samples taken (a double: exact to 2^53) */
     double x, y;
+    double t0, t_last, t_ref;   /* start time, time of the last sample, centre of the window */
 } an_model;
 
 typedef struct {
@@ -27,6 +34,19 @@ static void model_publish(const an_model *m, an_values *v)
 {
     v->r[AN_R_x] = m->x;
     v->r[AN_R_y] = m->y;
+    v->r[AN_R_t_ref] = m->t_ref;
+}
+
+/* the mean of the sample times of the window: the last min(count, window) samples period apart,
+ * the last at t_last, the others pre-filled at t0 (auvnav/smoother.py window_centre) */
+static double an_window_centre(int window, int count, double t_last, double t0, double period)
+{
+    if (count <= 0)
+        return t0;
+    if (count >= window)
+        return t_last - 0.5 * (double)(window - 1) * period;
+    return ((double)count * (t_last - 0.5 * (double)(count - 1) * period) + (double)(window - count) * t0) /
+           (double)window;
 }
 
 static int an_window_alloc(an_instance *inst, an_dyn *d, int window)
@@ -68,6 +88,9 @@ static int model_setup(an_instance *inst, const an_values *v, an_model *m, an_dy
     m->index = 0;
     m->x = x0;
     m->y = y0;
+    m->count = 0;
+    m->steps = 0.0;
+    m->t0 = m->t_last = m->t_ref = an_start_time(inst);
     return AN_OK;
 }
 
@@ -76,13 +99,19 @@ static int model_step(an_instance *inst, an_values *v, an_model *m, an_dyn *d, d
     double x = v->r[AN_R_x_in], y = v->r[AN_R_y_in];
     double old_x = d->bx[m->index], old_y = d->by[m->index];
     (void)inst;
-    (void)t;
-    (void)h;
     d->bx[m->index] = x;
     d->by[m->index] = y;
     m->index = (m->index + 1) % m->window;
     m->x += (x - old_x) / (double)m->window;
     m->y += (y - old_y) / (double)m->window;
+    (void)h;
+    if (m->steps == 0.0)
+        m->t0 = t;                              /* the first doStep is at the start time */
+    m->steps += 1.0;
+    m->t_last = m->t0 + m->steps * v->r[AN_R_sample_period];
+    if (m->count < m->window)
+        m->count++;
+    m->t_ref = an_window_centre(m->window, m->count, m->t_last, m->t0, v->r[AN_R_sample_period]);
     return AN_OK;
 }
 
@@ -130,5 +159,6 @@ static int model_dyn_load(an_instance *inst, const an_model *m, an_dyn *d, const
 /* a state from a host (deserialized) must keep every count in range */
 static int model_state_valid(const an_model *m)
 {
-    return m->window >= 0 && m->window <= AN_MAX_WINDOW && (m->window == 0 ? m->index == 0 : (m->index >= 0 && m->index < m->window));
+    return m->window >= 0 && m->window <= AN_MAX_WINDOW && m->count >= 0 && m->count <= m->window && m->steps >= 0.0 &&
+           (m->window == 0 ? m->index == 0 : (m->index >= 0 && m->index < m->window));
 }
