@@ -18,6 +18,16 @@ so ``a_c = -ln(a_d) / Ts`` and ``b_c = b_d a_c / (1 - a_d)`` (``b_d / Ts`` in th
 an integrator). This needs 0 < a_d <= 1 (a stable, non-oscillating first-order pole); anything
 else is a ValueError naming the channel.
 
+Output noise (errors in variables): with y measured as y + e (the velocimeter's v (1 + 0.05 n)),
+the regressor -y[t-1] carries e[t-1], which the equation error e[t] - a e[t-1] also carries, so
+least squares (RLS included) is biased: on the identification run with the velocimeter's speed,
+a1 = 5.24 for the true 0.5084. :func:`iv_arx1` fits the same model by instrumental variables with
+an auxiliary model (Young's refined-IV idea, the "IV4"-style iteration of Soderstrom & Stoica):
+the instruments z[t] = [-x[t-1], u[t]], with x the noise-free output the current estimate
+simulates from the input alone, are correlated with the regressors and not with the noise, so the
+estimate is not biased by it. :func:`fit_channel` reports PARAMEST.m's RLS fit unless it and the
+IV fit disagree beyond their spread (:func:`noise_biased`); then it reports the IV fit and says why.
+
 Alignment with our results (auvnav.vehicle): row t of a run holds the state at t and the input
 *applied over the last step* (t-1, t] (``rpm_applied``, ``rudder_applied``), which is PARAMEST.m's
 u(t-1). So the regression pairs y[t] with (y[t-1], u_applied[t]).
@@ -44,12 +54,39 @@ class ArxFit:
     samples: int
     history: tuple = ()      # (a, b) after each update (Fig. A.2's parameter trajectories)
     condition: float = 1.0   # of the regressors' normalized information matrix (:func:`excitation`)
+    method: str = "rls"      # which fit a, b, a_c, b_c are: "rls" (PARAMEST.m) or "iv" (noise-biased RLS)
+    rls: tuple = ()          # (a, b, a_c, b_c) of the RLS fit
+    iv: IvFit | None = None  # the instrumental-variable fit and the batch LS one beside it
 
     @property
     def excited(self) -> bool:
         """Whether the run excited the channel enough to identify it (:data:`EXCITATION_LIMIT`)."""
         return self.condition <= EXCITATION_LIMIT
 
+
+@dataclass(frozen=True)
+class IvFit:
+    """The instrumental-variable fit of a channel (:func:`iv_arx1`) beside the batch least-squares
+    one: a, b discrete, a_c, b_c continuous, the LS fit's a_c, and ``spread``, the standard
+    deviation of the difference of the two a_c when no output noise biases LS (Durbin-Wu-Hausman:
+    sigma^2 (q_IV - q_LS), both consistent and LS the efficient one; sigma^2 of the LS residuals)."""
+
+    a: float
+    b: float
+    a_c: float
+    b_c: float
+    ls_a_c: float
+    spread: float
+    iterations: int
+
+
+#: how many spreads (:attr:`IvFit.spread`) apart the LS and IV a_c must be to count as biased by
+#: output noise, and by how much relatively at least (fits closer than 1 % tell a model nothing
+#: worth a warning; on noise-free data they agree to 1e-12, with a spread of 1e-22). Measured on
+#: the identification run with velocimeter noise of 0.5 % (a tenth of the thesis's): LS a1 0.56,
+#: IV 0.508, 30 spreads apart; at the thesis's 5 %, 31 spreads.
+BIAS_SPREADS = 3.0
+BIAS_RELATIVE = 0.01
 
 #: largest condition number of the normalized information matrix at which a channel counts as
 #: excited. Measured: the pool's speed channel (constant rpm at nearly the steady speed: the
@@ -102,6 +139,85 @@ def rls_arx1(y, u_prev, p0: float = P0, keep_history: bool = False):
     return th0, th1, n - 1, tuple(history)
 
 
+def _solve2(m, v):
+    """x of the 2x2 system m x = v; None when m is singular."""
+    det = m[0][0] * m[1][1] - m[0][1] * m[1][0]
+    scale = max(abs(m[0][0] * m[1][1]), abs(m[0][1] * m[1][0]), 1e-300)
+    if not math.isfinite(det) or abs(det) <= 1e-14 * scale:
+        return None
+    return ((m[1][1] * v[0] - m[0][1] * v[1]) / det, (m[0][0] * v[1] - m[1][0] * v[0]) / det)
+
+
+def _iv_step(y, u, z0):
+    """One batch IV solve of y[t] = -a y[t-1] + b u[t] with instruments [z0[t-1], u[t]]
+    (z0 = -y: least squares). Returns (a, b, q, sigma2) or None when singular: var(a) = sigma2 q
+    for a white equation error (q = [M^-1 Z'Z M^-T]_00, M = Z' Phi), sigma2 the residuals' mean
+    square."""
+    f0, f1, yt = -y[:-1], u[1:], y[1:]
+    g0, g1 = z0[:-1], u[1:]
+    m = [[float(g0 @ f0), float(g0 @ f1)], [float(g1 @ f0), float(g1 @ f1)]]
+    th = _solve2(m, (float(g0 @ yt), float(g1 @ yt)))
+    if th is None:
+        return None
+    e = yt - (f0 * th[0] + f1 * th[1])
+    sigma2 = float(e @ e) / max(len(e) - 2, 1)
+    det = m[0][0] * m[1][1] - m[0][1] * m[1][0]
+    r0, r1 = m[1][1] / det, -m[0][1] / det                   # row 0 of M^-1
+    q = r0 * r0 * float(g0 @ g0) + 2.0 * r0 * r1 * float(g0 @ g1) + r1 * r1 * float(g1 @ g1)
+    return th[0], th[1], q, sigma2
+
+
+def _pole_c(a: float, ts: float) -> float:
+    """a_c of the discrete pole -a; NaN outside (0, 1)."""
+    return -math.log(-a) / ts if 0.0 < -a < 1.0 else math.nan
+
+
+def iv_arx1(y, u_prev, ts: float, iterations: int = 50) -> IvFit | None:
+    """Instrumental-variable fit of y[t] = -a y[t-1] + b u_prev[t] with an auxiliary model: start
+    from batch least squares, simulate the noise-free output x[t] = -a x[t-1] + b u_prev[t] of
+    the current estimate (x[0] = y[0]), refit with the instruments [-x[t-1], u_prev[t]], until
+    the estimate settles (relative change 1e-12) or ``iterations``. None when a solve is singular
+    or a pole leaves (0, 1) (no stable first-order model to simulate)."""
+    import numpy as np
+    from scipy.signal import lfilter
+
+    yy = np.asarray(y, dtype=float)
+    uu = np.asarray(u_prev, dtype=float)
+    if len(yy) < 4 or not (np.all(np.isfinite(yy)) and np.all(np.isfinite(uu))):
+        return None
+    ls = _iv_step(yy, uu, -yy)
+    if ls is None:
+        return None
+    a, b = ls[0], ls[1]
+    fit, k = None, 0
+    for k in range(1, iterations + 1):
+        if not (0.0 < -a < 1.0):
+            return None
+        x = np.empty_like(yy)                   # x[t] = -a x[t-1] + b u[t], x[0] = y[0]
+        x[0] = yy[0]
+        x[1:] = lfilter([b], [1.0, a], uu[1:], zi=[-a * yy[0]])[0]
+        fit = _iv_step(yy, uu, -x)
+        if fit is None:
+            return None
+        done = abs(fit[0] - a) <= 1e-12 * abs(a) and abs(fit[1] - b) <= 1e-12 * max(abs(b), 1e-300)
+        a, b = fit[0], fit[1]
+        if done:
+            break
+    ac = _pole_c(a, ts)
+    bc = b * ac / (1.0 + a) if ac == ac else math.nan
+    spread = math.sqrt(max(ls[3] * (fit[2] - ls[2]), 0.0)) / (-a * ts) if ac == ac else math.nan
+    return IvFit(a, b, ac, bc, _pole_c(ls[0], ts), spread, k)
+
+
+def noise_biased(iv: IvFit | None) -> bool:
+    """Whether least squares and IV disagree on a_c by more than :data:`BIAS_SPREADS` spreads
+    and by more than :data:`BIAS_RELATIVE` of the IV's: the output noise biases the LS fit."""
+    if iv is None or not all(math.isfinite(v) for v in (iv.a_c, iv.ls_a_c, iv.spread)):
+        return False
+    d = abs(iv.ls_a_c - iv.a_c)
+    return d > BIAS_SPREADS * iv.spread and d > BIAS_RELATIVE * abs(iv.a_c)
+
+
 def d2c_first_order(a: float, b: float, ts: float, channel: str = "channel") -> tuple[float, float]:
     """(a_c, b_c) of y' = -a_c y + b_c u from the ARX y[t] = -a y[t-1] + b u[t-1] (ZOH)."""
     if not (ts > 0.0 and math.isfinite(ts)):
@@ -117,14 +233,21 @@ def d2c_first_order(a: float, b: float, ts: float, channel: str = "channel") -> 
 
 
 def fit_channel(y, u_prev, ts: float, channel: str = "channel", keep_history: bool = False) -> ArxFit:
-    """The RLS fit of one channel; a channel the data did not excite (:func:`excitation` past
+    """The RLS fit of one channel (the IV fit instead when output noise biases it: :func:`noise_biased`); a channel the data did not excite (:func:`excitation` past
     :data:`EXCITATION_LIMIT`) gets NaN continuous parameters instead of numbers that mean nothing."""
     a, b, n, hist = rls_arx1(y, u_prev, keep_history=keep_history)
     cond = excitation(y, u_prev)
     if cond > EXCITATION_LIMIT:
-        return ArxFit(a, b, math.nan, math.nan, ts, n, hist, cond)
+        return ArxFit(a, b, math.nan, math.nan, ts, n, hist, cond, rls=(a, b, math.nan, math.nan))
+    iv = iv_arx1(y, u_prev, ts)
+    if noise_biased(iv):
+        try:
+            rls = (a, b, *d2c_first_order(a, b, ts, channel))
+        except ValueError:
+            rls = (a, b, math.nan, math.nan)
+        return ArxFit(iv.a, iv.b, iv.a_c, iv.b_c, ts, n, hist, cond, "iv", rls, iv)
     ac, bc = d2c_first_order(a, b, ts, channel)
-    return ArxFit(a, b, ac, bc, ts, n, hist, cond)
+    return ArxFit(a, b, ac, bc, ts, n, hist, cond, "rls", (a, b, ac, bc), iv)
 
 
 def sample_time(t) -> float:

@@ -12,7 +12,7 @@ import pytest
 from auvnav.cli import main
 from auvnav.cosim.drive import drive_fmu
 from auvnav.cosim.results import Result
-from auvnav.identify import d2c_first_order, fit_channel, rls_arx1, sample_time
+from auvnav.identify import d2c_first_order, fit_channel, iv_arx1, noise_biased, rls_arx1, sample_time
 from auvnav.vehicle import VehicleParameters
 
 TS = 0.0225
@@ -117,3 +117,42 @@ def test_identify_errors_are_one_line(tmp_path, capsys):
                                         "vehicle.r": np.zeros(50), "vehicle.rudder_applied": np.zeros(50)}, {})
     assert main(["identify", str(flat.to_csv(tmp_path / "flat.csv"))]) == 1
     assert "speed channel" in capsys.readouterr().err
+
+
+def _first_order(n, a_c, b_c, u, y0=0.0):
+    ad = math.exp(-a_c * TS)
+    bd = b_c * (1 - ad) / a_c
+    y = np.empty(n)
+    y[0] = y0
+    for t in range(1, n):
+        y[t] = ad * y[t - 1] + bd * u[t]
+    return y
+
+
+@pytest.mark.parametrize("noise, tol, rls_min", [(0.005, 0.01, 1.01), (0.05, 0.10, 2.0)])
+def test_output_noise_biases_least_squares_not_instrumental_variables(noise, tol, rls_min):
+    """Eq. 2.1's speed channel with the velocimeter's multiplicative noise on the output: RLS is
+    biased (errors in variables), the IV fit is not, and the fit says so."""
+    n = 3201
+    u = held_inputs(n, 0.0, 200.0, 3)
+    v = _first_order(n, TRUE["a1"], TRUE["b1"], u)
+    g = np.random.default_rng(7)
+    vm = v * (1.0 + noise * g.standard_normal(n))
+    fit = fit_channel(vm, u, TS, "speed")
+    assert fit.method == "iv" and noise_biased(fit.iv)
+    assert fit.rls[2] > rls_min * TRUE["a1"]                           # LS biased upwards
+    # measured (seed 7): 0.5 % noise IV a1 0.5095 (+0.2 %), RLS 0.519; 5 % noise IV 0.5191 (+2.1 %),
+    # RLS 1.334; over seeds 7-11 the IV a1 stays within 0.8 % and 8.1 % (the tolerances: 1 %, 10 %)
+    assert fit.a_c == pytest.approx(TRUE["a1"], rel=tol) and fit.b_c == pytest.approx(TRUE["b1"], rel=tol)
+    clean = fit_channel(v, u, TS, "speed")
+    assert clean.method == "rls" and not noise_biased(clean.iv)
+    assert (clean.a, clean.b) == rls_arx1(v, u)[:2]                    # PARAMEST.m's RLS, as before
+    assert clean.iv.a_c == pytest.approx(TRUE["a1"], rel=1e-9)
+
+
+def test_iv_refuses_what_it_cannot_fit():
+    assert iv_arx1([1.0, 2.0, 3.0], [0.0, 0.0, 0.0], TS) is None        # too short
+    assert iv_arx1([0.0] * 10, [0.0] * 10, TS) is None                 # singular
+    y = np.ones(20)
+    y[5] = np.nan
+    assert iv_arx1(y, np.ones(20), TS) is None                         # not finite

@@ -68,3 +68,28 @@ def test_excitation_measure():
     assert excitation([1.0] * 10, [2.0] * 10) == math.inf                      # proportional regressors
     assert excitation([0.0, 1.0, 0.5, 2.0, 0.1], [0.0, 1.0, -1.0, 1.0, 0.0]) < 10
     assert EXCITATION_LIMIT == 1e6
+
+
+def test_a_noisy_speed_channel_is_fitted_by_instrumental_variables(capsys, fmu_dir, tmp_path):
+    """The velocimeter's speed (v (1 + 0.05 n), seed 1) as the speed channel: least squares is biased
+    by the output noise (the old code printed a1 = 5.24 with no warning); the IV fit is not."""
+    code, out, err = cli(capsys, *run_args(fmu_dir, tmp_path / "out", system=REPO / "systems" / "identification"))
+    assert code == 0, err
+    results = tmp_path / "out" / "results.csv"
+    code, out, err = cli(capsys, "identify", results, "--speed", "vehicle.speed_measured")
+    check_row("15.1", code, err, out)
+    got = _values(out)
+    # measured: a1 0.50358 (-0.95 %), b1 0.0016572 (-0.59 %); over seeds 1-12 a1 0.5020-0.5121, within 1.3 %
+    assert got["a1"] == pytest.approx(TRUE["a1"], rel=0.02) and got["b1"] == pytest.approx(TRUE["b1"], rel=0.02)
+    assert got["a2"] == pytest.approx(1.0, rel=1e-4) and got["b2"] == pytest.approx(1.0, rel=1e-4)
+    assert "a1 = 5.23852" in err                            # the biased RLS value, named in the warning
+    code, out, err = cli(capsys, "identify", results, "--speed", "vehicle.speed_measured", "--json")
+    data = json.loads(out)
+    assert data["method"] == {"speed": "iv", "heading_rate": "rls"}
+    assert data["rls"]["a1"] == pytest.approx(5.2385, rel=1e-4) and data["a1"] == data["iv"]["a1"]
+    # the noise-free speed: the RLS answer as before, no warning (IV and LS agree to 1e-12 there)
+    code, out, err = cli(capsys, "identify", results, "--json")
+    data = json.loads(out)
+    assert code == 0 and "warning" not in err and data["method"]["speed"] == "rls"
+    assert data["a1"] == data["rls"]["a1"] == pytest.approx(0.518645, rel=1e-5)
+    assert data["iv"]["a1"] == pytest.approx(TRUE["a1"], rel=1e-9)

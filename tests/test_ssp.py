@@ -109,10 +109,10 @@ def test_pool_connectors_typed_and_recorded_outputs_present():
     s = ssp.read_system(POOL)
     for comp in s.components.values():
         for c in comp.connectors.values():
-            assert c.type == "Real" and c.unit in {"ft", "ft/s", "deg", "deg/s", "1"}, (comp.name, c)
+            assert c.type == "Real" and c.unit in {"ft", "ft/s", "deg", "deg/s", "1", "s"}, (comp.name, c)
     recorded = {"vehicle": {"v": "ft/s", "theta": "deg", "r": "deg/s"},
                 "navigator": {"border_x": "ft", "border_y": "ft", "correction": "ft/s"},
-                "sonar": {"head": "deg", "clearance": "ft", "clearance_surface": "1"}, "smoother": {"x": "ft", "y": "ft"}}
+                "sonar": {"head": "deg", "clearance": "ft", "clearance_surface": "1"}, "smoother": {"x": "ft", "y": "ft", "t_ref": "s"}}
     for comp, outs in recorded.items():
         for name, unit in outs.items():
             assert s.components[comp].connectors[name] == ssp.Connector(name, "output", "Real", unit)
