@@ -120,39 +120,42 @@ class TrackSmoother:
             self.t0, self.period, self.count, self.steps, self.t_last, self.t_ref = state["time"]
 
 
-def centred_moving_average(values, window: int = 400):
+def centred_moving_average(values, window: int = 400) -> list[float]:
     """FILTXY.m's offline reading of the filter: sample n is the mean of the ``window`` samples
     from n - window // 2 to n + window - 1 - window // 2 (for N = 400, 200 before to 199 after:
     ``yout(600:long+399)``, the causal output advanced by N/2 - 1 = 199 samples), with the samples
     before the first counted as the first (FILTXY.m pre-fills the window with the initial
     estimate). The last ``window - 1 - window // 2`` samples have no complete window and are NaN,
-    as FILTXY.m's slice ends there. A NaN input makes the windows that hold it NaN. (numpy is
-    imported here: the Smoother FMU carries this module and runs on the standard library.)"""
-    import numpy as np
-
+    as FILTXY.m's slice ends there; a window holding a NaN (or an infinity) is NaN. Plain Python
+    (running sums about the first value), so the Smoother FMU that carries this module needs no
+    numpy."""
     if isinstance(window, bool) or not (int(window) == window and window >= 1):
         raise ValueError(f"window must be an integer >= 1, got {window!r}")
     window = int(window)
-    x = np.asarray(values, dtype=float)
+    x = [float(v) for v in values]
     n = len(x)
-    out = np.full(n, np.nan)
+    out = [math.nan] * n
     if n == 0:
         return out
     before, after = window // 2, window - 1 - window // 2
-    base = x[0] if math.isfinite(x[0]) else 0.0              # running sums about x[0]: no cancellation
-    padded = np.concatenate([np.full(before, x[0]), x]) - base
-    bad = ~np.isfinite(padded)
-    c = np.concatenate([[0.0], np.cumsum(np.where(bad, 0.0, padded))])    # c[i] = sum(padded[:i])
-    nb = np.concatenate([[0], np.cumsum(bad)])
-    m = n - after                                            # samples with a complete window
-    if m > 0:
-        j = np.arange(m)                                     # sample j's window: padded[j : j + window]
-        out[:m] = base + (c[j + window] - c[j]) / window
-        out[:m][nb[j + window] - nb[j] > 0] = np.nan
+    base = x[0] if math.isfinite(x[0]) else 0.0
+    sums, bad = [0.0], [0]            # sums[i], bad[i]: of the first i padded samples
+    s, k = 0.0, 0
+    for v in [x[0]] * before + x:
+        d = v - base
+        if math.isfinite(d):
+            s += d
+        else:
+            k += 1
+        sums.append(s)
+        bad.append(k)
+    for j in range(n - after):        # sample j's window: padded samples j .. j + window - 1
+        if bad[j + window] == bad[j]:
+            out[j] = base + (sums[j + window] - sums[j]) / window
     return out
 
 
-def centred_track(x, y, window: int = 400) -> tuple:
+def centred_track(x, y, window: int = 400) -> tuple[list[float], list[float]]:
     """:func:`centred_moving_average` on both coordinates."""
     return centred_moving_average(x, window), centred_moving_average(y, window)
 

@@ -28,7 +28,7 @@ def test_centred_average_is_filtxy_slice_and_the_causal_filter_advanced_199_samp
     k = np.arange(1, len(yin) + 1)                            # MATLAB index of yout
     yout = (c[k] - c[np.maximum(k - 400, 0)]) / 400.0
     filtx = yout[599:n + 399]                                 # yout(600:long+399)
-    got = centred_moving_average(phat, 400)
+    got = np.asarray(centred_moving_average(phat, 400))
     assert len(filtx) == n - 200
     assert np.max(np.abs(got[:n - 199] - yout[599:n + 400])) < 1e-12 and np.max(np.abs(got[:n - 200] - filtx)) < 1e-12
     assert np.all(np.isnan(got[n - 199:]))                   # no complete window: FILTXY.m's slice ends there
@@ -119,7 +119,7 @@ def test_smooth_writes_the_centred_track_beside_the_results(capsys, fmu_dir, tmp
     assert data.dtype.names == ("time", "centredx", "centredy")          # numpy drops the dots
     r = Result.read_csv(results)
     assert np.array_equal(data["time"], r.time)
-    want = centred_moving_average(r["navigator.x"], 200)
+    want = np.asarray(centred_moving_average(r["navigator.x"], 200))
     assert np.array_equal(np.isnan(data["centredx"]), np.isnan(want)) and np.isnan(want[-99:]).all()
     ok = ~np.isnan(want)
     assert np.max(np.abs(data["centredx"][ok] - want[ok])) < 1e-12

@@ -57,7 +57,7 @@ def smooth_file(results, window: int = 400, columns=ESTIMATE, out=None) -> dict:
         sample_time(list(r.time))
     except ValueError as e:
         raise ValueError(f"{path}: {e}: a moving average over samples needs one sample per step") from None
-    cx, cy = centred_track(r[columns[0]], r[columns[1]], window)
+    cx, cy = (np.asarray(c) for c in centred_track(r[columns[0]], r[columns[1]], window))
     out = Path(out) if out is not None else centred_output_path(path)
     write_columns(out, {"time": r.time, "centred.x": cx, "centred.y": cy})
     errors: dict[str, float] = {}

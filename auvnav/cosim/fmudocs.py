@@ -100,12 +100,27 @@ point s_hat of the latest return (border_x, border_y; their start values until t
 return) and |c| (correction).
 """,
     "Smoother": """\
-The one-scan smoothing filter (thesis **Appendix D**, FILTXY.m) on both coordinates:
+The one-scan smoothing filter (thesis **Appendix D**, **Eq. D.3**, FILTXY.m) on both coordinates:
 
     y[n] = y[n-1] + (x[n] - x[n-N]) / N,   N = window = 400 (one scan)
 
-with the window filled with the initial estimate. It removes the raw estimate's staircase and
-lags by about N Ts / 2 = 4.5 s (judge it by distance to the actual track, not time-aligned error).
+with the window filled with the initial estimate. It removes the raw estimate's staircase.
+**Causal**, as Appendix D's prose reads it (a filter with "a time delay": each output averages the
+previous 400 data points): an FMU in a running loop has only the past. So the output describes
+the vehicle (N - 1) Ts / 2 = 4.49 s ago (pool: 1.43 ft from the true position at the same instant,
+0.10 ft at its `t_ref`). FILTXY.m runs the filter offline over the whole record and keeps
+`yout(600:long+399)`, the output advanced by 199 samples: a nearly centred average (200 samples
+before to 199 after). That reading is `auvnav smooth RESULTS.csv` after a run (pool: 0.11 ft).
+
+`t_ref`, the time the smoothed value describes, is the mean of the sample times in the window:
+the pre-filled samples at the start time t0, sample n at t0 + n sample_period (the end of its
+doStep, the time its input describes under a Gauss-Seidel master; under Jacobi one sample
+earlier). With K of the N samples real, the last at t_last,
+
+    t_ref = (K (t_last - (K - 1) Ts / 2) + (N - K) t0) / N,   t_last - (N - 1) Ts / 2 once K = N.
+
+t0 is the start time of fmi2SetupExperiment / fmi3EnterInitializationMode (the pythonfmu3 FMU is
+not told it: 0 in Initialization Mode) and, from the first doStep on, that doStep's time.
 """,
     "SlidingObserver": """\
 The sliding-mode observer of thesis **Ch. V** (**Eq. 5.7-5.9**, SLIDEOBS.m, SMOBS.m), with the
