@@ -19,7 +19,7 @@ an integrator). This needs 0 < a_d <= 1 (a stable, non-oscillating first-order p
 else is a ValueError naming the channel.
 
 Output noise (errors in variables): with y measured as y + e (the velocimeter's v (1 + 0.05 n)),
-the regressor -y[t-1] carries e[t-1], which the equation error e[t] - a e[t-1] also carries, so
+the regressor -y[t-1] carries e[t-1], which the equation error e[t] + a e[t-1] also carries, so
 least squares (RLS included) is biased: on the identification run with the velocimeter's speed,
 a1 = 5.24 for the true 0.5084. :func:`iv_arx1` fits the same model by instrumental variables with
 an auxiliary model (Young's refined-IV idea, the "IV4"-style iteration of Soderstrom & Stoica):
