@@ -172,6 +172,16 @@ def _pole_c(a: float, ts: float) -> float:
     return -math.log(-a) / ts if 0.0 < -a < 1.0 else math.nan
 
 
+def _simulate(ad: float, bd: float, u: list, y0: float) -> list:
+    """x[t] = ad x[t-1] + bd u[t] from x[0] = y0: the noise-free output of the model."""
+    x = [y0]
+    v = y0
+    for ut in u[1:]:
+        v = ad * v + bd * ut
+        x.append(v)
+    return x
+
+
 def iv_arx1(y, u_prev, ts: float, iterations: int = 50) -> IvFit | None:
     """Instrumental-variable fit of y[t] = -a y[t-1] + b u_prev[t] with an auxiliary model: start
     from batch least squares, simulate the noise-free output x[t] = -a x[t-1] + b u_prev[t] of
@@ -179,12 +189,12 @@ def iv_arx1(y, u_prev, ts: float, iterations: int = 50) -> IvFit | None:
     the estimate settles (relative change 1e-12) or ``iterations``. None when a solve is singular
     or a pole leaves (0, 1) (no stable first-order model to simulate)."""
     import numpy as np
-    from scipy.signal import lfilter
 
     yy = np.asarray(y, dtype=float)
     uu = np.asarray(u_prev, dtype=float)
     if len(yy) < 4 or not (np.all(np.isfinite(yy)) and np.all(np.isfinite(uu))):
         return None
+    us, ys0 = uu.tolist(), float(yy[0])
     ls = _iv_step(yy, uu, -yy)
     if ls is None:
         return None
@@ -193,10 +203,7 @@ def iv_arx1(y, u_prev, ts: float, iterations: int = 50) -> IvFit | None:
     for k in range(1, iterations + 1):
         if not (0.0 < -a < 1.0):
             return None
-        x = np.empty_like(yy)                   # x[t] = -a x[t-1] + b u[t], x[0] = y[0]
-        x[0] = yy[0]
-        x[1:] = lfilter([b], [1.0, a], uu[1:], zi=[-a * yy[0]])[0]
-        fit = _iv_step(yy, uu, -x)
+        fit = _iv_step(yy, uu, -np.asarray(_simulate(-a, b, us, ys0)))
         if fit is None:
             return None
         done = abs(fit[0] - a) <= 1e-12 * abs(a) and abs(fit[1] - b) <= 1e-12 * max(abs(b), 1e-300)
