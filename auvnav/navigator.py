@@ -53,6 +53,7 @@ from __future__ import annotations
 import math
 
 from .environment import POOL, Circle, Environment, Line, Rectangle, Segment, slot_defaults
+from .mapping import DEFAULTS as LEARN_DEFAULTS, EMPTY_SLOTS, MapLearner
 from .potential import Potential, TablePotential
 
 WEIGHT_PLAIN = 0
@@ -110,7 +111,8 @@ class LmsNavigator:
 
     def __init__(self, potential, mu: float, weighting: int = WEIGHT_WALL, x0: float = 0.0, y0: float = 0.0,
                  mode: int = MODE_VELOCITY, mu2: float = 10.0, vx0: float = 0.0, vy0: float = 0.0,
-                 switch_ping: int = 0, potential_late=None, mu_late: float | None = None):
+                 switch_ping: int = 0, potential_late=None, mu_late: float | None = None,
+                 learner: MapLearner | None = None):
         if int(switch_ping) != switch_ping or switch_ping < 0:
             raise ValueError(f"switch_ping must be a whole number >= 0, got {switch_ping!r}")
         if switch_ping and (potential_late is None or mu_late is None):
@@ -140,6 +142,7 @@ class LmsNavigator:
         self._early = (potential, self.mu)
         self._late = (potential_late, float(mu_late)) if switch_ping else None
         self.pings = 0                         # updates so far
+        self.learner = learner                 # map learning (auvnav.mapping), None: off
 
     def update(self, rng: float, bearing_deg: float, speed: float, heading_deg: float, dt: float,
                acceleration: float = 0.0, acceleration_lateral: float = 0.0) -> None:
@@ -180,6 +183,12 @@ class LmsNavigator:
             k = -self.mu * v
             cx = k * gx * wx
             cy = k * gy * wy
+            if self.learner is not None:
+                j = self.learner.observe(self.pings, self.x + vx * dt, self.y + vy * dt, b, rng, tx, ty, v, gx, gy)
+                if j >= 0:      # explained by a learned feature: its own local correction
+                    cx, cy = self.learner.correction(j, tx, ty, self.mu)
+                    if self.mode == MODE_ACCELERATION:
+                        c2x, c2y = self.learner.correction(j, tx, ty, self.mu2)
         if self.mode == MODE_ACCELERATION:
             if rng <= 0.0:
                 c2x = c2y = 0.0
@@ -193,9 +202,17 @@ class LmsNavigator:
         self.x += dt * (vx + cx)
         self.y += dt * (vy + cy)
 
+    @property
+    def learned_slots(self) -> tuple:
+        """learned_count, then kind, a, b, c, d, sigma, count of learned slots 1..8 (auvnav.mapping)."""
+        return EMPTY_SLOTS if self.learner is None else self.learner.slots
+
     def get_state(self) -> dict:
-        return {"x": self.x, "y": self.y, "v": (self.vx, self.vy), "tip": (self.tip_x, self.tip_y),
-                "prev": self._prev_tip, "c": self.correction, "pings": self.pings}
+        state = {"x": self.x, "y": self.y, "v": (self.vx, self.vy), "tip": (self.tip_x, self.tip_y),
+                 "prev": self._prev_tip, "c": self.correction, "pings": self.pings}
+        if self.learner is not None:
+            state["learn"] = self.learner.get_state()
+        return state
 
     def set_state(self, state: dict) -> None:
         self.x, self.y = state["x"], state["y"]
@@ -204,6 +221,8 @@ class LmsNavigator:
         self._prev_tip = None if state["prev"] is None else tuple(state["prev"])
         self.correction = state["c"]
         self.pings = int(state.get("pings", 0))
+        if self.learner is not None and "learn" in state:
+            self.learner.set_state(state["learn"])
         late = self._late is not None and self.pings > self.switch_ping
         self.potential, self.mu = self._late if late else self._early
 
@@ -223,8 +242,11 @@ class LmsNavigator:
         if int(switch) != switch or switch < 0:
             raise ValueError(f"switch_ping must be a whole number >= 0, got {switch!r}")
         late = potential_of(q["lambda_late"]) if switch else None
+        learner = None
+        if q["learn_map"]:
+            learner = MapLearner(env, **{k: q[f"learn_{k}"] for k in LEARN_DEFAULTS})
         return cls(potential_of(q["lambda"]), q["mu"], int(q["weighting"]), q["x0"], q["y0"], int(q["mode"]),
-                   q["mu2"], q["vx0"], q["vy0"], int(switch), late, q["mu_late"] if switch else None)
+                   q["mu2"], q["vx0"], q["vy0"], int(switch), late, q["mu_late"] if switch else None, learner)
 
 
 #: Defaults of the Navigator FMU's parameters: the pool map and MAINSQ.m's recommended values;
@@ -233,4 +255,5 @@ class LmsNavigator:
 DEFAULTS = {**slot_defaults("map", POOL), "lambda": 50.0, "mu": 5.0, "weighting": WEIGHT_WALL, "x0": 3.5, "y0": 2.5,
             "mode": MODE_VELOCITY, "mu2": 10.0, "vx0": 0.0, "vy0": 0.0,
             "table": False, "table_step": 0.1, "table_margin": 5.0,
-            "switch_ping": 0, "lambda_late": 4000.0, "mu_late": 400.0}
+            "switch_ping": 0, "lambda_late": 4000.0, "mu_late": 400.0,
+            "learn_map": False, **{f"learn_{k}": v for k, v in LEARN_DEFAULTS.items()}}

@@ -1,0 +1,615 @@
+"""Map learning for the LMS navigator: uncharted surfaces learned from the returns the map cannot
+explain (thesis Ch. VI.C, "real-time updating of the environment map"; Ch. III.D.1's uncharted
+obstacles; a learned marker is a navigation reference as the charted one of Fig. 3.10-3.11).
+
+Per ping with a return (range rho along the inertial bearing b, from the dead-reckoned position o
+of the ping, estimated border point s_hat = o + rho [cos b, sin b], Eq. 2.8-2.11):
+
+1. Prediction. rho_M = the range along the beam to the charted map (a ray cast against its
+   primitives), rho_L = the range to the nearest learned feature. The gate is
+   g(rho) = ``gate`` + ``gate_range`` rho (the range noise is proportional to the range).
+2. A return within g of the learned feature the beam meets first (rho_L < rho_M) is *explained by
+   it*: it supports the feature (count + 1, its point refines the fit) and the navigator corrects
+   on that feature (below). A beam that crosses a learned feature centrally and comes back longer
+   than rho_L + g is a miss; ``retire`` misses in a row retire the feature (no return at all is
+   not a miss: the feature may be nearer than the sonar's minimum range).
+3. A return is *unexplained* when rho < rho_M - g (or no charted surface is predicted) and s_hat
+   is farther than g from every charted surface and every learned feature; its border point and
+   viewpoint o go into a ring buffer of ``buffer`` points (older than ``memory`` scans: dropped),
+   from the ``warmup``-th scan on (before it the estimate has not converged).
+4. Every ``CLUSTER_EVERY`` pings with new evidence the buffer is clustered (single linkage,
+   ``link``). A cluster is promoted when it has >= ``min_points`` points from >= ``min_scans``
+   sightings (a sighting ends after half a scan, ``scan_pings`` / 2 pings, without a point) seen
+   over >= ``spread`` deg of viewpoint bearings. It becomes
+   - a circle (cylinder, buoy): Kasa's algebraic fit  x^2 + y^2 = A x + B y + C, then a geometric
+     Gauss-Newton refinement of e_i = |p_i - c| - r with Huber weights (k = 1.345 sigma, sigma
+     the residuals' MAD scale), accepted if r <= ``radius_max``, the robust residual scale
+     <= ``fit_tol`` and the centre lies beyond the points as seen from the viewpoints;
+   - else a wall segment: total least squares line (the principal axis of the points), extent
+     the points' projections, accepted if the residual scale <= ``fit_tol``.
+   Uncertainty: the fit's covariance s^2 (J^T W J)^-1; sigma = sqrt of the largest eigenvalue of
+   the centre's 2 x 2 block (circle), sqrt(s^2 / n + var(angle) (L / 2)^2) (segment).
+   A feature within g(0) of a charted surface is not learned; one overlapping a learned feature of
+   its kind merges into it (points pooled, refitted).
+
+Correction on a learned feature (no retuning of lambda or mu; the product map is untouched): the
+product form V = F(prod P_i / lambda) would rescale every charted wall's attractive region by the
+new factor, so a learned feature enters *locally*. With d the signed distance from s_hat to the
+feature (|s_hat - c| - r for a circle, the signed normal distance for a segment) and n its unit
+gradient,
+
+    V_f = F(k d),   c = -mu V_f dV_f/dd n = -mu F(k d) F'(k d) k n        (w = [1, 1])
+
+where k is the slope |grad (B / lambda)| of the charted map at its own surfaces, measured on the
+pings the chart explains: there grad V = F'(B / lambda) grad B / lambda and F'(z) = (1 - V^2) / 2,
+so k_n = 2 |grad V| / (1 - V^2), averaged as k <- k + (k_n - k) / min(n, ``K_WINDOW``). The
+learned feature's correction at distance d is the chart's correction at the same distance. Pings
+not explained by a learned feature get the product map's correction exactly as without learning.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .environment import KIND_CIRCLE, KIND_EMPTY, KIND_SEGMENT, Circle, Environment, Line, Rectangle, Segment
+
+INF = math.inf
+#: cluster the evidence at most this often (pings)
+CLUSTER_EVERY = 20
+#: window of the running mean of the chart's slope k
+K_WINDOW = 200
+#: points kept per learned feature for its refits
+FEATURE_POINTS = 160
+#: refit a feature after this many new supporting points
+REFIT_EVERY = 16
+HUBER = 1.345
+
+#: learning parameters: name -> (default, unit, min, max, description)
+PARAMETERS = {
+    "gate": (0.3, "ft", 0.0, 10.0, "Fixed part of the gate g = gate + gate_range * range: a return within g of a "
+             "predicted surface is explained by it"),
+    "gate_range": (0.07, "1", 0.0, 1.0, "Range-proportional part of the gate (3 x the sonar's 2.25 % range noise)"),
+    "buffer": (256, None, 16, 4096, "Evidence buffer: how many unexplained border points are kept"),
+    "memory": (4, None, 1, 1000, "Evidence older than this many scans is dropped"),
+    "link": (0.5, "ft", 0.01, 10.0, "Clustering: points closer than this are in one cluster"),
+    "min_points": (8, None, 3, 4096, "Points a cluster needs to become a feature"),
+    "min_scans": (2, None, 1, 100, "Sightings a cluster needs (a sighting ends after half a scan without a point)"),
+    "spread": (10.0, "deg", 0.0, 360.0, "Spread of viewpoint bearings a cluster needs"),
+    "scan_pings": (400, None, 1, 100000, "Pings per sonar scan (0.9 deg per ping: 400)"),
+    "radius_max": (1.5, "ft", 0.01, 100.0, "Largest radius learned as a circle; beyond it the cluster is fitted as a wall segment"),
+    "fit_tol": (0.12, "ft", 0.001, 10.0, "Largest robust residual scale of an accepted fit"),
+    "warmup": (1, None, 0, 1000, "Scans before evidence is kept: the estimate converges within about one scan "
+               "(Ch. III), and evidence registered by an unconverged estimate would be learned off its place"),
+    "retire": (20, None, 1, 100000, "Misses in a row (beam crosses the feature, return long or none) that retire it"),
+}
+DEFAULTS = {k: v[0] for k, v in PARAMETERS.items()}
+SLOTS = 8
+SLOT_FIELDS = ("kind", "a", "b", "c", "d", "sigma", "count")
+
+
+def _chart_casters(environment: Environment):
+    """The chart as flat tuples for a fast ray cast and distance: ('l', a, b, c, n), ('s', x1, y1,
+    ex, ey, length^2), ('c', cx, cy, r)."""
+    out = []
+    for p in environment.primitives:
+        parts = p.walls() if isinstance(p, Rectangle) else (p,)
+        for q in parts:
+            if isinstance(q, Line):
+                out.append(("l", q.a, q.b, q.c, math.hypot(q.a, q.b)))
+            elif isinstance(q, Segment):
+                ex, ey = q.x2 - q.x1, q.y2 - q.y1
+                out.append(("s", q.x1, q.y1, ex, ey, ex * ex + ey * ey))
+            elif isinstance(q, Circle):
+                out.append(("c", q.cx, q.cy, q.r))
+    return tuple(out)
+
+
+def _ray_circle(ox, oy, dx, dy, cx, cy, r):
+    ux, uy = ox - cx, oy - cy
+    hb = dx * ux + dy * uy
+    disc = hb * hb - (ux * ux + uy * uy - r * r)
+    if disc < 0.0:
+        return INF
+    root = math.sqrt(disc)
+    t = -hb - root
+    if t > 0.0:
+        return t
+    t = -hb + root
+    return t if t > 0.0 else INF
+
+
+def _ray_segment(ox, oy, dx, dy, x1, y1, ex, ey):
+    den = dx * ey - dy * ex
+    if den == 0.0:
+        return INF, 0.0
+    wx, wy = x1 - ox, y1 - oy
+    t = (wx * ey - wy * ex) / den
+    u = (wx * dy - wy * dx) / den
+    return (t, u) if (t > 0.0 and 0.0 <= u <= 1.0) else (INF, u)
+
+
+def chart_ray(casters, ox, oy, dx, dy) -> float:
+    """Range along the unit direction (dx, dy) to the first charted surface (inf if none)."""
+    best = INF
+    for c in casters:
+        if c[0] == "s":
+            t = _ray_segment(ox, oy, dx, dy, c[1], c[2], c[3], c[4])[0]
+        elif c[0] == "l":
+            den = c[1] * dx + c[2] * dy
+            t = -(c[1] * ox + c[2] * oy + c[3]) / den if den != 0.0 else INF
+            if t <= 0.0:
+                t = INF
+        else:
+            t = _ray_circle(ox, oy, dx, dy, c[1], c[2], c[3])
+        if t < best:
+            best = t
+    return best
+
+
+def _segment_distance(x, y, x1, y1, ex, ey, l2):
+    u = ((x - x1) * ex + (y - y1) * ey) / l2
+    u = 0.0 if u < 0.0 else (1.0 if u > 1.0 else u)
+    return math.hypot(x - x1 - u * ex, y - y1 - u * ey)
+
+
+def chart_distance(casters, x, y) -> float:
+    """Distance from (x, y) to the nearest charted surface."""
+    best = INF
+    for c in casters:
+        if c[0] == "s":
+            d = _segment_distance(x, y, c[1], c[2], c[3], c[4], c[5])
+        elif c[0] == "l":
+            d = abs(c[1] * x + c[2] * y + c[3]) / c[4]
+        else:
+            d = abs(math.hypot(x - c[1], y - c[2]) - c[3])
+        if d < best:
+            best = d
+    return best
+
+
+# ------------------------------------------------------------------ fits
+
+def _huber_weights(e, scale):
+    k = HUBER * scale
+    a = np.abs(e)
+    return np.where(a <= k, 1.0, k / np.maximum(a, 1e-300))
+
+
+def _robust_scale(e) -> float:
+    return float(1.4826 * np.median(np.abs(e - np.median(e))))
+
+
+def fit_circle(x, y, start=None, iterations: int = 12, sigma=None):
+    """(cx, cy, r, scale, cov 3x3) or None: Kasa's algebraic fit (or ``start``), then Gauss-Newton
+    on the geometric residuals |p - c| - r with Huber weights (IRLS); ``sigma``: each point's
+    noise (ft), the residuals are weighted by 1 / sigma^2."""
+    n = len(x)
+    if n < 3:
+        return None
+    prior = np.ones(n) if sigma is None else 1.0 / np.asarray(sigma) ** 2
+    prior = prior / prior.mean()
+    if start is None:
+        a = np.column_stack((x, y, np.ones(n)))
+        sq = np.sqrt(prior)
+        sol, *_ = np.linalg.lstsq(a * sq[:, None], (x * x + y * y) * sq, rcond=None)
+        cx, cy = 0.5 * sol[0], 0.5 * sol[1]
+        r2 = sol[2] + cx * cx + cy * cy
+        if not (np.isfinite(r2) and r2 > 0.0):
+            return None
+        r = math.sqrt(r2)
+    else:
+        cx, cy, r = start
+    w = np.ones(n)
+    scale = 0.0
+    for _ in range(iterations):
+        ux, uy = x - cx, y - cy
+        rho = np.maximum(np.hypot(ux, uy), 1e-12)
+        e = rho - r
+        en = e * np.sqrt(prior)
+        scale = max(_robust_scale(en), 1e-3)
+        w = _huber_weights(en, scale) * prior
+        j = np.column_stack((-ux / rho, -uy / rho, -np.ones(n)))
+        jw = j * w[:, None]
+        try:
+            step = np.linalg.solve(jw.T @ j + 1e-12 * np.eye(3), -(jw.T @ e))
+        except np.linalg.LinAlgError:
+            return None
+        cx, cy, r = cx + step[0], cy + step[1], r + step[2]
+        if not (math.isfinite(cx) and math.isfinite(cy) and math.isfinite(r)):
+            return None
+        if abs(step).max() < 1e-7:
+            break
+    ux, uy = x - cx, y - cy
+    rho = np.maximum(np.hypot(ux, uy), 1e-12)
+    e = rho - r
+    j = np.column_stack((-ux / rho, -uy / rho, -np.ones(n)))
+    s2 = float(np.sum(w * e * e) / max(n - 3, 1))
+    try:
+        cov = s2 * np.linalg.inv((j * w[:, None]).T @ j)
+    except np.linalg.LinAlgError:
+        return None
+    return float(cx), float(cy), float(abs(r)), _robust_scale(e), cov
+
+
+def fit_segment(x, y):
+    """(x1, y1, x2, y2, scale, sigma) or None: total least squares line and the points' extent."""
+    n = len(x)
+    if n < 2:
+        return None
+    mx, my = float(np.mean(x)), float(np.mean(y))
+    dx, dy = x - mx, y - my
+    cov = np.array([[dx @ dx, dx @ dy], [dx @ dy, dy @ dy]]) / n
+    vals, vecs = np.linalg.eigh(cov)
+    tx, ty = float(vecs[0, 1]), float(vecs[1, 1])      # the principal axis
+    t = dx * tx + dy * ty
+    e = -dx * ty + dy * tx
+    t0, t1 = float(t.min()), float(t.max())
+    if t1 - t0 <= 0.0:
+        return None
+    s2 = float(e @ e) / max(n - 2, 1)
+    var_angle = s2 / max(float(((t - t.mean()) ** 2).sum()), 1e-12)
+    sigma = math.sqrt(s2 / n + var_angle * (0.5 * (t1 - t0)) ** 2)
+    return (mx + t0 * tx, my + t0 * ty, mx + t1 * tx, my + t1 * ty, _robust_scale(e), sigma)
+
+
+def _circular_spread(angles) -> float:
+    """The smallest arc (rad) that holds every angle."""
+    a = np.sort(np.mod(angles, 2.0 * math.pi))
+    if len(a) < 2:
+        return 0.0
+    gaps = np.diff(np.concatenate((a, [a[0] + 2.0 * math.pi])))
+    return float(2.0 * math.pi - gaps.max())
+
+
+def _sightings(pings, scan_pings: int) -> int:
+    p = np.sort(pings)
+    return 1 + int(np.count_nonzero(np.diff(p) > scan_pings // 2))
+
+
+def _components(x, y, link: float):
+    """Labels of the single-linkage clusters of the points (distance <= link)."""
+    n = len(x)
+    near = (x[:, None] - x[None, :]) ** 2 + (y[:, None] - y[None, :]) ** 2 <= link * link
+    labels = np.full(n, -1)
+    label = 0
+    for i in range(n):
+        if labels[i] >= 0:
+            continue
+        labels[i] = label
+        todo = [i]
+        while todo:
+            k = todo.pop()
+            for m in np.flatnonzero(near[k] & (labels < 0)):
+                labels[m] = label
+                todo.append(int(m))
+        label += 1
+    return labels
+
+
+# ------------------------------------------------------------------ learned features
+
+class Feature:
+    """A learned circle (kind 3: centre (a, b), radius c) or wall segment (kind 2: (a, b)-(c, d))."""
+
+    def __init__(self, kind: int, params, sigma: float, x, y, ranges, noise: float, first_ping: int, ping: int):
+        self.kind = kind
+        self.a, self.b, self.c, self.d = (float(v) for v in params)
+        self.sigma = float(sigma)
+        self.px = np.array(x[-FEATURE_POINTS:], dtype=float)
+        self.py = np.array(y[-FEATURE_POINTS:], dtype=float)
+        self.pr = np.array(ranges[-FEATURE_POINTS:], dtype=float)
+        self.noise = float(noise)
+        self.count = len(x)
+        self.misses = 0
+        self.fresh = 0
+        self.first_ping, self.learned_ping = int(first_ping), int(ping)
+        self._cache()
+
+    def _cache(self) -> None:
+        if self.kind == KIND_SEGMENT:
+            self.ex, self.ey = self.c - self.a, self.d - self.b
+            self.l2 = self.ex * self.ex + self.ey * self.ey
+            n = math.sqrt(self.l2)
+            self.nx, self.ny = -self.ey / n, self.ex / n
+
+    def ray(self, ox, oy, dx, dy):
+        """(range along the beam, whether the beam crosses the feature centrally)."""
+        if self.kind == KIND_CIRCLE:
+            if math.hypot(ox - self.a, oy - self.b) <= self.c:
+                return INF, False       # the viewpoint inside the learned circle predicts nothing
+            t = _ray_circle(ox, oy, dx, dy, self.a, self.b, self.c)
+            if t == INF:
+                return t, False
+            off = abs((self.a - ox) * dy - (self.b - oy) * dx)
+            return t, off < 0.5 * self.c
+        t, u = _ray_segment(ox, oy, dx, dy, self.a, self.b, self.ex, self.ey)
+        return t, 0.15 <= u <= 0.85
+
+    def distance(self, x, y) -> float:
+        if self.kind == KIND_CIRCLE:
+            return abs(math.hypot(x - self.a, y - self.b) - self.c)
+        return _segment_distance(x, y, self.a, self.b, self.ex, self.ey, self.l2)
+
+    def signed_distance(self, x, y):
+        """(d, nx, ny): signed distance to the surface and its unit gradient."""
+        if self.kind == KIND_CIRCLE:
+            ux, uy = x - self.a, y - self.b
+            rho = math.hypot(ux, uy)
+            if rho == 0.0:
+                return -self.c, 0.0, 0.0
+            return rho - self.c, ux / rho, uy / rho
+        return self.nx * (x - self.a) + self.ny * (y - self.b), self.nx, self.ny
+
+    def support(self, x, y, rng) -> None:
+        self.count += 1
+        self.misses = 0
+        self.fresh += 1
+        if len(self.px) < FEATURE_POINTS:
+            self.px = np.append(self.px, x)
+            self.py = np.append(self.py, y)
+            self.pr = np.append(self.pr, rng)
+        else:
+            k = self.count % FEATURE_POINTS
+            self.px[k], self.py[k], self.pr[k] = x, y, rng
+
+    def refit(self) -> bool:
+        """Refit on the kept points; False if the fit fails (the feature keeps its values)."""
+        self.fresh = 0
+        if self.kind == KIND_CIRCLE:
+            fit = fit_circle(self.px, self.py, start=(self.a, self.b, self.c), sigma=point_sigma(self.pr, self.noise))
+            if fit is None or not fit[2] > 0.0:
+                return False
+            self.a, self.b, self.c = fit[:3]
+            self.sigma = _centre_sigma(fit[4])
+            return True
+        fit = fit_segment(self.px, self.py)
+        if fit is None:
+            return False
+        self.a, self.b, self.c, self.d = fit[:4]
+        self.sigma = fit[5]
+        self._cache()
+        return True
+
+    def overlaps(self, other: "Feature", link: float) -> bool:
+        if self.kind != other.kind:
+            return False
+        if self.kind == KIND_CIRCLE:
+            return math.hypot(self.a - other.a, self.b - other.b) < self.c + other.c + link
+        if abs(self.nx * other.ny - self.ny * other.nx) > math.sin(math.radians(15.0)):
+            return False
+        ends = ((other.a, other.b), (other.c, other.d), (0.5 * (other.a + other.c), 0.5 * (other.b + other.d)))
+        return min(self.distance(x, y) for x, y in ends) < link
+
+    def slots(self):
+        return (self.kind, self.a, self.b, self.c, self.d if self.kind == KIND_SEGMENT else 0.0,
+                self.sigma, self.count)
+
+    def state(self):
+        return (self.kind, self.a, self.b, self.c, self.d, self.sigma, self.px.copy(), self.py.copy(),
+                self.pr.copy(), self.noise, self.count, self.misses, self.fresh, self.first_ping, self.learned_ping)
+
+    @classmethod
+    def from_state(cls, s) -> "Feature":
+        f = cls.__new__(cls)
+        (f.kind, f.a, f.b, f.c, f.d, f.sigma, px, py, pr, f.noise, f.count, f.misses, f.fresh, f.first_ping,
+         f.learned_ping) = s
+        f.px, f.py, f.pr = np.array(px, dtype=float), np.array(py, dtype=float), np.array(pr, dtype=float)
+        f._cache()
+        return f
+
+
+def point_sigma(ranges, noise: float):
+    """Noise of border points at these ranges: 0.03 ft (bearing, estimate) and noise * range."""
+    return np.sqrt(0.03 ** 2 + (noise * np.asarray(ranges)) ** 2)
+
+
+def _centre_sigma(cov) -> float:
+    c = np.asarray(cov)[:2, :2]
+    return float(math.sqrt(max(float(np.linalg.eigvalsh(0.5 * (c + c.T)).max()), 0.0)))
+
+
+EMPTY_SLOTS = (0,) + (KIND_EMPTY, 0.0, 0.0, 0.0, 0.0, 0.0, 0) * SLOTS
+
+
+class MapLearner:
+    """The evidence buffer, its clustering and the learned features (module docstring)."""
+
+    def __init__(self, chart: Environment, **params):
+        q = {**DEFAULTS, **params}
+        for name, (_, _, lo, hi, _) in PARAMETERS.items():
+            v = q[name]
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and lo <= v <= hi):
+                raise ValueError(f"learn_{name} must be in [{lo}, {hi}], got {v!r}")
+            if isinstance(DEFAULTS[name], int) and int(v) != v:
+                raise ValueError(f"learn_{name} must be a whole number, got {v!r}")
+        self.gate, self.gate_range = float(q["gate"]), float(q["gate_range"])
+        self.link, self.radius_max, self.fit_tol = float(q["link"]), float(q["radius_max"]), float(q["fit_tol"])
+        self.spread = math.radians(float(q["spread"]))
+        self.min_points, self.min_scans = int(q["min_points"]), int(q["min_scans"])
+        self.scan_pings, self.memory, self.retire = int(q["scan_pings"]), int(q["memory"]), int(q["retire"])
+        self.warmup = int(q["warmup"]) * self.scan_pings
+        self.casters = _chart_casters(chart)
+        n = int(q["buffer"])
+        self.ev = np.zeros((n, 5))          # x, y, viewpoint x, viewpoint y, ping
+        self.ev_ping = np.full(n, -1)       # -1: empty slot
+        self.ev_next = 0
+        self.new_evidence = 0
+        self.last_cluster = 0
+        self.features: list[Feature] = []
+        self.k = 0.0                        # the chart's slope |grad B| / lambda at its surfaces
+        self.k_n = 0
+        self.retired = 0
+        self.slots = EMPTY_SLOTS
+
+    # -------------------------------------------------------------- per ping
+    def observe(self, ping: int, ox, oy, bearing, rng, tx, ty, v=0.0, gx=0.0, gy=0.0) -> int:
+        """One ping (module docstring, steps 1-4); the index of the learned feature that explains
+        the return (the navigator corrects on it), else -1. v, gx, gy: the chart's V and grad V
+        at the border point (for the slope k)."""
+        dx, dy = math.cos(bearing), math.sin(bearing)
+        t_m = chart_ray(self.casters, ox, oy, dx, dy)
+        best_t, best_j, central = INF, -1, False
+        for j, f in enumerate(self.features):
+            t, c = f.ray(ox, oy, dx, dy)
+            if t < best_t:
+                best_t, best_j, central = t, j, c
+        explained = -1
+        if rng > 0.0:
+            g = self.gate + self.gate_range * rng
+            if best_j >= 0 and best_t < t_m:
+                if abs(rng - best_t) <= g:
+                    explained = best_j
+                elif rng > best_t + g and central:
+                    self._miss(best_j)
+            elif abs(rng - t_m) <= g:
+                self._note_slope(v, gx, gy)
+                return -1
+            if explained < 0 and rng < t_m - g:
+                near = [(f.distance(tx, ty), j) for j, f in enumerate(self.features)]
+                d, j = min(near) if near else (INF, -1)
+                if d <= g:
+                    explained = j
+                elif ping > self.warmup and chart_distance(self.casters, tx, ty) > g:
+                    self._add_evidence(ping, tx, ty, ox, oy)
+            if explained >= 0:
+                f = self.features[explained]
+                f.support(tx, ty, rng)
+                if f.fresh >= REFIT_EVERY:
+                    f.refit()
+                    self._merge()
+                    explained = self.features.index(f) if f in self.features else -1
+        if self.new_evidence and ping - self.last_cluster >= CLUSTER_EVERY:
+            self.cluster(ping)
+        return explained
+
+    def _note_slope(self, v, gx, gy) -> None:
+        den = 1.0 - v * v
+        if den > 1e-9:
+            self.k_n += 1
+            self.k += (2.0 * math.hypot(gx, gy) / den - self.k) / min(self.k_n, K_WINDOW)
+
+    def _miss(self, j: int) -> None:
+        f = self.features[j]
+        f.misses += 1
+        if f.misses >= self.retire:
+            del self.features[j]
+            self.retired += 1
+            self._publish()
+
+    def _add_evidence(self, ping, x, y, ox, oy) -> None:
+        i = self.ev_next
+        self.ev[i] = (x, y, ox, oy, ping)
+        self.ev_ping[i] = ping
+        self.ev_next = (i + 1) % len(self.ev_ping)
+        self.new_evidence += 1
+
+    def correction(self, j: int, x, y, mu: float):
+        """(cx, cy): -mu F(k d) F'(k d) k n on learned feature j at the border point (x, y)."""
+        if self.k <= 0.0:
+            return 0.0, 0.0
+        d, nx, ny = self.features[j].signed_distance(x, y)
+        k = self.k
+        val = math.tanh(0.5 * k * d)
+        s = -mu * val * 0.5 * (1.0 - val * val) * k
+        return s * nx, s * ny
+
+    # -------------------------------------------------------------- clustering and promotion
+    def cluster(self, ping: int) -> None:
+        """Cluster the recent evidence and promote the clusters that qualify (module docstring)."""
+        self.last_cluster = ping
+        self.new_evidence = 0
+        old = (self.ev_ping >= 0) & (self.ev_ping < ping - self.memory * self.scan_pings)
+        self.ev_ping[old] = -1
+        idx = np.flatnonzero(self.ev_ping >= 0)
+        if len(idx) < self.min_points:
+            return
+        pts = self.ev[idx]
+        labels = _components(pts[:, 0], pts[:, 1], self.link)
+        changed = False
+        for label in range(int(labels.max()) + 1):
+            members = np.flatnonzero(labels == label)
+            if len(members) < self.min_points:
+                continue
+            p = pts[members]
+            if _sightings(p[:, 4], self.scan_pings) < self.min_scans:
+                continue
+            cx, cy = float(p[:, 0].mean()), float(p[:, 1].mean())
+            if _circular_spread(np.arctan2(p[:, 3] - cy, p[:, 2] - cx)) < self.spread:
+                continue
+            if len(self.features) >= SLOTS:
+                break
+            feature = self._fit(p, ping)
+            if feature is None:
+                continue
+            self.ev_ping[idx[members]] = -1
+            self.features.append(feature)
+            changed = True
+        if changed:
+            self._merge()
+            self._publish()
+
+    def _fit(self, p, ping: int) -> Feature | None:
+        x, y = p[:, 0], p[:, 1]
+        ranges = np.hypot(x - p[:, 2], y - p[:, 3])
+        noise = self.gate_range / 3.0
+        first = int(p[:, 4].min())
+        fit = fit_circle(x, y, sigma=point_sigma(ranges, noise))
+        if fit is not None:
+            cx, cy, r, scale, cov = fit
+            # the centre lies beyond the points as seen from the viewpoints (a convex surface)
+            beyond = np.mean((cx - x) * (x - p[:, 2]) + (cy - y) * (y - p[:, 3])) > 0.0
+            if (0.0 < r <= self.radius_max and scale <= self.fit_tol and beyond
+                    and chart_distance(self.casters, cx, cy) > r + self.gate):
+                return Feature(KIND_CIRCLE, (cx, cy, r, 0.0), _centre_sigma(cov), x, y, ranges, noise, first, ping)
+        seg = fit_segment(x, y)
+        if seg is None or seg[4] > self.fit_tol:
+            return None
+        x1, y1, x2, y2 = seg[:4]
+        ends = ((x1, y1), (x2, y2), (0.5 * (x1 + x2), 0.5 * (y1 + y2)))
+        if min(chart_distance(self.casters, a, b) for a, b in ends) <= self.gate:
+            return None
+        return Feature(KIND_SEGMENT, seg[:4], seg[5], x, y, ranges, noise, first, ping)
+
+    def _merge(self) -> None:
+        """Merge learned features that overlap (points pooled, refitted); the older one stays."""
+        i = 0
+        while i < len(self.features):
+            f = self.features[i]
+            j = i + 1
+            while j < len(self.features):
+                g = self.features[j]
+                if f.overlaps(g, self.link):
+                    f.px = np.concatenate((f.px, g.px))[-FEATURE_POINTS:]
+                    f.py = np.concatenate((f.py, g.py))[-FEATURE_POINTS:]
+                    f.pr = np.concatenate((f.pr, g.pr))[-FEATURE_POINTS:]
+                    f.count += g.count
+                    f.first_ping = min(f.first_ping, g.first_ping)
+                    del self.features[j]
+                    f.refit()
+                else:
+                    j += 1
+            i += 1
+        self._publish()
+
+    def _publish(self) -> None:
+        """The output slots: (count, then kind, a, b, c, d, sigma, count per slot 1..8)."""
+        out = [min(len(self.features), SLOTS)]
+        for f in self.features[:SLOTS]:
+            out.extend(f.slots())
+        out.extend((KIND_EMPTY, 0.0, 0.0, 0.0, 0.0, 0.0, 0) * (SLOTS - min(len(self.features), SLOTS)))
+        self.slots = tuple(out)
+
+    # -------------------------------------------------------------- FMU state
+    def get_state(self) -> dict:
+        return {"ev": self.ev.copy(), "ev_ping": self.ev_ping.copy(), "ev_next": self.ev_next,
+                "new": self.new_evidence, "last": self.last_cluster, "k": self.k, "k_n": self.k_n,
+                "retired": self.retired, "features": [f.state() for f in self.features]}
+
+    def set_state(self, s: dict) -> None:
+        self.ev, self.ev_ping = np.array(s["ev"], dtype=float), np.array(s["ev_ping"])
+        self.ev_next, self.new_evidence, self.last_cluster = int(s["ev_next"]), int(s["new"]), int(s["last"])
+        self.k, self.k_n, self.retired = float(s["k"]), int(s["k_n"]), int(s["retired"])
+        self.features = [Feature.from_state(f) for f in s["features"]]
+        self._publish()
