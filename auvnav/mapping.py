@@ -441,7 +441,8 @@ class MapLearner:
         self.k = 0.0                        # the chart's slope |grad B| / lambda at its surfaces
         self.k_n = 0
         self.retired = 0
-        self.slots = EMPTY_SLOTS
+        self._slots = EMPTY_SLOTS
+        self._dirty = False
 
     # -------------------------------------------------------------- per ping
     def observe(self, ping: int, ox, oy, bearing, rng, tx, ty, v=0.0, gx=0.0, gy=0.0) -> int:
@@ -476,6 +477,7 @@ class MapLearner:
             if explained >= 0:
                 f = self.features[explained]
                 f.support(tx, ty, rng)
+                self._dirty = True
                 if f.fresh >= REFIT_EVERY:
                     f.refit()
                     self._merge()
@@ -594,12 +596,19 @@ class MapLearner:
         self._publish()
 
     def _publish(self) -> None:
+        self._dirty = True
+
+    @property
+    def slots(self) -> tuple:
         """The output slots: (count, then kind, a, b, c, d, sigma, count per slot 1..8)."""
-        out = [min(len(self.features), SLOTS)]
-        for f in self.features[:SLOTS]:
-            out.extend(f.slots())
-        out.extend((KIND_EMPTY, 0.0, 0.0, 0.0, 0.0, 0.0, 0) * (SLOTS - min(len(self.features), SLOTS)))
-        self.slots = tuple(out)
+        if self._dirty:
+            out = [min(len(self.features), SLOTS)]
+            for f in self.features[:SLOTS]:
+                out.extend(f.slots())
+            out.extend((KIND_EMPTY, 0.0, 0.0, 0.0, 0.0, 0.0, 0) * (SLOTS - min(len(self.features), SLOTS)))
+            self._slots = tuple(out)
+            self._dirty = False
+        return self._slots
 
     # -------------------------------------------------------------- FMU state
     def get_state(self) -> dict:

@@ -21,13 +21,15 @@ NATIVE_MODELS = ("Navigator", "Smoother", "Sonar", "Vehicle")
 
 
 def systems_of(models=NATIVE_MODELS) -> list[str]:
-    """The systems of systems/ whose every component is one of ``models``."""
+    """The systems of systems/ whose every component is one of ``models``, without those that
+    learn their map (the native Navigator refuses learn_map = true: Python only)."""
     out = []
     for d in sorted(SYSTEMS.iterdir()):
         if not (d / "SystemStructure.ssd").is_file():
             continue
         system = ssp.read_system(d)
-        if all(Path(c.source).stem in models for c in system.components.values()):
+        learns = any(v[1] is True for p in system.parameters.values() for k, v in p.items() if k == "learn_map")
+        if all(Path(c.source).stem in models for c in system.components.values()) and not learns:
             out.append(d.name)
     return out
 

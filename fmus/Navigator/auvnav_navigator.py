@@ -10,14 +10,22 @@ initial velocity estimate ``vx0``/``vy0``); the sensor-less mode of WITHDATA.m i
 speed and heading unconnected. ``weighting`` 0 plain, 1 wall orientation, 2 surface orientation
 (MODELSIM.m). ``table`` true: V and grad V pre-computed on a grid (``table_step``,
 ``table_margin``) and interpolated bilinearly. ``switch_ping`` > 0: WITHDATA.m's gain schedule,
-``lambda_late`` / ``mu_late`` after that many pings.
+``lambda_late`` / ``mu_late`` after that many pings. ``learn_map`` true: the navigator learns the
+surfaces its map leaves out (:mod:`auvnav.mapping`, parameters ``learn_*``) and publishes them in
+``learned_count`` and the slots ``learned[i].kind/a/b/c/d/sigma/count`` (i = 1..8, kinds 2 wall
+segment (a, b)-(c, d), 3 circle centre (a, b) radius c; 0 empty).
 """
+
 
 from auvnav_slave import AuvnavSlave, declare_environment, declare_navigation_inputs, held, declare_sample_period
 
+from _auvnav_core.mapping import PARAMETERS as LEARN_PARAMETERS, SLOTS as LEARN_SLOTS
 from _auvnav_core.navigator import DEFAULTS, LmsNavigator
 
 D = DEFAULTS
+#: the learned-feature outputs, in the order of LmsNavigator.learned_slots
+LEARNED_OUTPUTS = ("learned_count",) + tuple(f"learned[{i}].{f}" for i in range(1, LEARN_SLOTS + 1)
+                                             for f in ("kind", "a", "b", "c", "d", "sigma", "count"))
 
 
 class Navigator(AuvnavSlave):
@@ -27,7 +35,8 @@ class Navigator(AuvnavSlave):
     description = "LMS navigator: gradient descent on V^2 of the potential-function map at the sonar tip (thesis Eq. 2.11-2.15)"
     core_class = LmsNavigator
     publish = {"x": "x", "y": "y", "correction": "correction", "vx": "vx", "vy": "vy",
-               "border_x": held("tip_x"), "border_y": held("tip_y")}
+               "border_x": held("tip_x"), "border_y": held("tip_y"),
+               LEARNED_OUTPUTS: lambda core: core.learned_slots}
     hold_on_nan = True
     step_rule = "refuse"     # one ping per step: the gains are per ping (sample_period)
 
@@ -50,6 +59,13 @@ class Navigator(AuvnavSlave):
         self.real("mu_late", D["mu_late"], causality=P, unit="1/s", min=0.0, description="mu after switch_ping pings (WITHDATA.m: 400); >= 0")
         self.real("x0", D["x0"], causality=P, unit="ft", description="Initial estimate, x")
         self.real("y0", D["y0"], causality=P, unit="ft", description="Initial estimate, y")
+        self.boolean("learn_map", D["learn_map"], description="Learn the surfaces the map leaves out (circles, wall segments) from the returns it cannot explain, and correct on them locally without retuning lambda or mu (auvnav.mapping; thesis Ch. VI.C)")
+        for name, (_, unit, lo, hi, text) in LEARN_PARAMETERS.items():
+            if isinstance(D[f"learn_{name}"], int):
+                self.integer(f"learn_{name}", D[f"learn_{name}"], min=lo, max=hi, description=f"Map learning: {text}")
+            else:
+                self.real(f"learn_{name}", D[f"learn_{name}"], causality=P, unit=unit, min=lo, max=hi,
+                          description=f"Map learning: {text}")
         declare_sample_period(self, "the time between the pings it is fed, one per communication step")
         I = "input"
         declare_navigation_inputs(self)
@@ -63,6 +79,15 @@ class Navigator(AuvnavSlave):
         self.real("correction", 0.0, causality=O, unit="ft/s", min=0.0, description="Magnitude of the latest correction mu V grad V")
         self.real("vx", D["vx0"], causality=O, unit="ft/s", description="Velocity used to dead-reckon: the measured one (mode 0) or the estimate (mode 1), x")
         self.real("vy", D["vy0"], causality=O, unit="ft/s", description="Velocity used to dead-reckon: the measured one (mode 0) or the estimate (mode 1), y")
+        # kind and counts are Real (unit 1, whole numbers), as the Sonar's surface code: the master couples Real connectors only
+        self.real("learned_count", 0.0, causality=O, unit="1", min=0.0, max=float(LEARN_SLOTS), description="Number of learned features (learn_map), in learned[1..learned_count]; a whole number")
+        for i in range(1, LEARN_SLOTS + 1):
+            p = f"learned[{i}]"
+            self.real(f"{p}.kind", 0.0, causality=O, unit="1", min=0.0, max=4.0, description=f"Learned feature {i}: kind (0 empty, 2 wall segment, 3 circle), as the map slots' kind")
+            for f, meaning in (("a", "x1 / cx"), ("b", "y1 / cy"), ("c", "x2 / radius"), ("d", "y2")):
+                self.real(f"{p}.{f}", 0.0, causality=O, unit="ft", description=f"Learned feature {i}: coefficient {f} ({meaning})")
+            self.real(f"{p}.sigma", 0.0, causality=O, unit="ft", min=0.0, description=f"Learned feature {i}: position uncertainty (1 sigma of the fit)")
+            self.real(f"{p}.count", 0.0, causality=O, unit="1", min=0.0, description=f"Learned feature {i}: returns supporting it; a whole number")
 
     def advance(self, t, h):
         self.core.update(self.range, self.bearing, self.speed, self.heading, h,

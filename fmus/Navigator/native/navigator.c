@@ -351,6 +351,10 @@ static int model_setup(an_instance *inst, const an_values *v, an_model *m, an_dy
     double coef[AN_SLOTS][4], gains[2], starts[4];
 
     memset(m, 0, sizeof *m);
+    /* map learning (auvnav/mapping.py) is Python-only: the learned[i] outputs keep their start
+     * values (empty slots, kind 0, count 0) and learn_map = true is refused */
+    if (v->b[AN_B_learn_map])
+        return an_fail(inst, "learn_map is not in the native Navigator yet; use the Python FMU");
     for (i = 0; i < AN_SLOTS; i++) {
         kinds[i] = v->i[kind_index[i]];
         for (j = 0; j < 4; j++)
