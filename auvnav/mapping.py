@@ -23,10 +23,13 @@ of the ping, estimated border point s_hat = o + rho [cos b, sin b], Eq. 2.8-2.11
    over >= ``spread`` deg of viewpoint bearings. It becomes
    - a circle (cylinder, buoy): Kasa's algebraic fit  x^2 + y^2 = A x + B y + C, then a geometric
      Gauss-Newton refinement of e_i = |p_i - c| - r with Huber weights (k = 1.345 sigma, sigma
-     the residuals' MAD scale), accepted if r <= ``radius_max``, the robust residual scale
-     <= ``fit_tol`` and the centre lies beyond the points as seen from the viewpoints;
+     the residuals' MAD scale; each residual weighted by 1 / sigma_i^2, with the point's expected
+     noise sigma_i^2 = (0.03 ft)^2 + (``gate_range`` / 3 rho_i)^2), accepted if r <= ``radius_max``, the
+     robust scale of e_i / sigma_i <= ``fit_tol`` and the centre lies beyond the points as seen
+     from the viewpoints;
    - else a wall segment: total least squares line (the principal axis of the points), extent
-     the points' projections, accepted if the residual scale <= ``fit_tol``.
+     the points' projections, accepted if the scale of e_i / sigma_i <= ``fit_tol`` and it is at
+     least 2 ``link`` long.
    Uncertainty: the fit's covariance s^2 (J^T W J)^-1; sigma = sqrt of the largest eigenvalue of
    the centre's 2 x 2 block (circle), sqrt(s^2 / n + var(angle) (L / 2)^2) (segment).
    A feature within g(0) of a charted surface is not learned; one overlapping a learned feature of
@@ -57,13 +60,13 @@ from .environment import KIND_CIRCLE, KIND_EMPTY, KIND_SEGMENT, Circle, Environm
 
 INF = math.inf
 #: cluster the evidence at most this often (pings)
-CLUSTER_EVERY = 20
+CLUSTER_EVERY = 40
 #: window of the running mean of the chart's slope k
 K_WINDOW = 200
 #: points kept per learned feature for its refits
 FEATURE_POINTS = 160
 #: refit a feature after this many new supporting points
-REFIT_EVERY = 16
+REFIT_EVERY = 32
 HUBER = 1.345
 
 #: learning parameters: name -> (default, unit, min, max, description)
@@ -79,7 +82,8 @@ PARAMETERS = {
     "spread": (10.0, "deg", 0.0, 360.0, "Spread of viewpoint bearings a cluster needs"),
     "scan_pings": (400, None, 1, 100000, "Pings per sonar scan (0.9 deg per ping: 400)"),
     "radius_max": (1.5, "ft", 0.01, 100.0, "Largest radius learned as a circle; beyond it the cluster is fitted as a wall segment"),
-    "fit_tol": (0.12, "ft", 0.001, 10.0, "Largest robust residual scale of an accepted fit"),
+    "fit_tol": (2.0, "1", 0.1, 100.0, "Largest robust scale of an accepted fit's residuals, in units of the points' "
+                "expected noise (sqrt(0.03^2 + (gate_range / 3 x range)^2) ft)"),
     "warmup": (1, None, 0, 1000, "Scans before evidence is kept: the estimate converges within about one scan "
                "(Ch. III), and evidence registered by an unconverged estimate would be learned off its place"),
     "retire": (20, None, 1, 100000, "Misses in a row (beam crosses the feature, return long or none) that retire it"),
@@ -131,12 +135,24 @@ def _ray_segment(ox, oy, dx, dy, x1, y1, ex, ey):
 
 
 def chart_ray(casters, ox, oy, dx, dy) -> float:
-    """Range along the unit direction (dx, dy) to the first charted surface (inf if none)."""
+    """Range along the unit direction (dx, dy) to the first charted surface (inf if none); the
+    segment case of :func:`_ray_segment` inlined (it runs on every ping)."""
     best = INF
     for c in casters:
-        if c[0] == "s":
-            t = _ray_segment(ox, oy, dx, dy, c[1], c[2], c[3], c[4])[0]
-        elif c[0] == "l":
+        kind = c[0]
+        if kind == "s":
+            ex, ey = c[3], c[4]
+            den = dx * ey - dy * ex
+            if den == 0.0:
+                continue
+            wx, wy = c[1] - ox, c[2] - oy
+            t = (wx * ey - wy * ex) / den
+            if 0.0 < t < best:
+                u = (wx * dy - wy * dx) / den
+                if 0.0 <= u <= 1.0:
+                    best = t
+            continue
+        if kind == "l":
             den = c[1] * dx + c[2] * dy
             t = -(c[1] * ox + c[2] * oy + c[3]) / den if den != 0.0 else INF
             if t <= 0.0:
@@ -181,6 +197,31 @@ def _robust_scale(e) -> float:
     return float(1.4826 * np.median(np.abs(e - np.median(e))))
 
 
+def _inv3(m):
+    """Inverse of a 3 x 3 matrix (nested floats or an array) by its adjugate; None if singular.
+    Written out: numpy's LAPACK calls cost milliseconds on a loaded machine for 3 x 3 systems."""
+    (a, b, c), (d, e, f), (g, h, i) = [[float(v) for v in row] for row in m]
+    co = ((e * i - f * h), -(d * i - f * g), (d * h - e * g))
+    det = a * co[0] + b * co[1] + c * co[2]
+    if det == 0.0 or not math.isfinite(det):
+        return None
+    return np.array([[co[0], -(b * i - c * h), (b * f - c * e)],
+                     [co[1], (a * i - c * g), -(a * f - c * d)],
+                     [co[2], -(a * h - b * g), (a * e - b * d)]]) / det
+
+
+def _sym2_eig(sxx, sxy, syy):
+    """(largest eigenvalue, its unit eigenvector) of the symmetric 2 x 2 [[sxx, sxy], [sxy, syy]]."""
+    half = 0.5 * (sxx - syy)
+    root = math.hypot(half, sxy)
+    lam = 0.5 * (sxx + syy) + root
+    if root == 0.0:
+        return lam, (1.0, 0.0)
+    vx, vy = (sxy, lam - sxx) if abs(sxy) > 0.0 else ((1.0, 0.0) if sxx >= syy else (0.0, 1.0))
+    n = math.hypot(vx, vy)
+    return lam, (vx / n, vy / n)
+
+
 def fit_circle(x, y, start=None, iterations: int = 12, sigma=None):
     """(cx, cy, r, scale, cov 3x3) or None: Kasa's algebraic fit (or ``start``), then Gauss-Newton
     on the geometric residuals |p - c| - r with Huber weights (IRLS); ``sigma``: each point's
@@ -192,8 +233,10 @@ def fit_circle(x, y, start=None, iterations: int = 12, sigma=None):
     prior = prior / prior.mean()
     if start is None:
         a = np.column_stack((x, y, np.ones(n)))
-        sq = np.sqrt(prior)
-        sol, *_ = np.linalg.lstsq(a * sq[:, None], (x * x + y * y) * sq, rcond=None)
+        inv = _inv3((a * prior[:, None]).T @ a)
+        if inv is None:
+            return None
+        sol = inv @ ((a * prior[:, None]).T @ (x * x + y * y))
         cx, cy = 0.5 * sol[0], 0.5 * sol[1]
         r2 = sol[2] + cx * cx + cy * cy
         if not (np.isfinite(r2) and r2 > 0.0):
@@ -212,10 +255,10 @@ def fit_circle(x, y, start=None, iterations: int = 12, sigma=None):
         w = _huber_weights(en, scale) * prior
         j = np.column_stack((-ux / rho, -uy / rho, -np.ones(n)))
         jw = j * w[:, None]
-        try:
-            step = np.linalg.solve(jw.T @ j + 1e-12 * np.eye(3), -(jw.T @ e))
-        except np.linalg.LinAlgError:
+        inv = _inv3(jw.T @ j)
+        if inv is None:
             return None
+        step = inv @ -(jw.T @ e)
         cx, cy, r = cx + step[0], cy + step[1], r + step[2]
         if not (math.isfinite(cx) and math.isfinite(cy) and math.isfinite(r)):
             return None
@@ -226,23 +269,22 @@ def fit_circle(x, y, start=None, iterations: int = 12, sigma=None):
     e = rho - r
     j = np.column_stack((-ux / rho, -uy / rho, -np.ones(n)))
     s2 = float(np.sum(w * e * e) / max(n - 3, 1))
-    try:
-        cov = s2 * np.linalg.inv((j * w[:, None]).T @ j)
-    except np.linalg.LinAlgError:
+    inv = _inv3((j * w[:, None]).T @ j)
+    if inv is None:
         return None
-    return float(cx), float(cy), float(abs(r)), _robust_scale(e), cov
+    cov = s2 * inv
+    return float(cx), float(cy), float(abs(r)), _robust_scale(e * np.sqrt(prior)), cov
 
 
-def fit_segment(x, y):
-    """(x1, y1, x2, y2, scale, sigma) or None: total least squares line and the points' extent."""
+def fit_segment(x, y, noise=None):
+    """(x1, y1, x2, y2, scale, sigma) or None: total least squares line and the points' extent;
+    scale is the robust scale of the normal residuals over ``noise`` (each point's noise, ft)."""
     n = len(x)
     if n < 2:
         return None
     mx, my = float(np.mean(x)), float(np.mean(y))
     dx, dy = x - mx, y - my
-    cov = np.array([[dx @ dx, dx @ dy], [dx @ dy, dy @ dy]]) / n
-    vals, vecs = np.linalg.eigh(cov)
-    tx, ty = float(vecs[0, 1]), float(vecs[1, 1])      # the principal axis
+    _, (tx, ty) = _sym2_eig(float(dx @ dx) / n, float(dx @ dy) / n, float(dy @ dy) / n)   # the principal axis
     t = dx * tx + dy * ty
     e = -dx * ty + dy * tx
     t0, t1 = float(t.min()), float(t.max())
@@ -251,7 +293,8 @@ def fit_segment(x, y):
     s2 = float(e @ e) / max(n - 2, 1)
     var_angle = s2 / max(float(((t - t.mean()) ** 2).sum()), 1e-12)
     sigma = math.sqrt(s2 / n + var_angle * (0.5 * (t1 - t0)) ** 2)
-    return (mx + t0 * tx, my + t0 * ty, mx + t1 * tx, my + t1 * ty, _robust_scale(e), sigma)
+    en = e if noise is None else e / np.asarray(noise)
+    return (mx + t0 * tx, my + t0 * ty, mx + t1 * tx, my + t1 * ty, _robust_scale(en), sigma)
 
 
 def _circular_spread(angles) -> float:
@@ -269,23 +312,18 @@ def _sightings(pings, scan_pings: int) -> int:
 
 
 def _components(x, y, link: float):
-    """Labels of the single-linkage clusters of the points (distance <= link)."""
+    """Labels 0..L-1 of the single-linkage clusters of the points (distance <= link): minimum-label
+    propagation over the neighbour matrix with pointer jumping (numpy, no Python loop per point)."""
     n = len(x)
     near = (x[:, None] - x[None, :]) ** 2 + (y[:, None] - y[None, :]) ** 2 <= link * link
-    labels = np.full(n, -1)
-    label = 0
-    for i in range(n):
-        if labels[i] >= 0:
-            continue
-        labels[i] = label
-        todo = [i]
-        while todo:
-            k = todo.pop()
-            for m in np.flatnonzero(near[k] & (labels < 0)):
-                labels[m] = label
-                todo.append(int(m))
-        label += 1
-    return labels
+    labels = np.arange(n)
+    while True:
+        new = np.where(near, labels[None, :], n).min(axis=1)
+        new = new[new]
+        if np.array_equal(new, labels):
+            break
+        labels = new
+    return np.unique(labels, return_inverse=True)[1]
 
 
 # ------------------------------------------------------------------ learned features
@@ -407,7 +445,8 @@ def point_sigma(ranges, noise: float):
 
 def _centre_sigma(cov) -> float:
     c = np.asarray(cov)[:2, :2]
-    return float(math.sqrt(max(float(np.linalg.eigvalsh(0.5 * (c + c.T)).max()), 0.0)))
+    lam, _ = _sym2_eig(float(c[0, 0]), 0.5 * float(c[0, 1] + c[1, 0]), float(c[1, 1]))
+    return float(math.sqrt(max(lam, 0.0)))
 
 
 EMPTY_SLOTS = (0,) + (KIND_EMPTY, 0.0, 0.0, 0.0, 0.0, 0.0, 0) * SLOTS
@@ -437,18 +476,47 @@ class MapLearner:
         self.ev_next = 0
         self.new_evidence = 0
         self.last_cluster = 0
+        self.tried = -1                     # the ping of the latest clustering
         self.features: list[Feature] = []
         self.k = 0.0                        # the chart's slope |grad B| / lambda at its surfaces
         self.k_n = 0
         self.retired = 0
+        self._beam = (0.0, 0.0, 0.0)
         self._slots = EMPTY_SLOTS
         self._dirty = False
 
     # -------------------------------------------------------------- per ping
     def observe(self, ping: int, ox, oy, bearing, rng, tx, ty, v=0.0, gx=0.0, gy=0.0) -> int:
-        """One ping (module docstring, steps 1-4); the index of the learned feature that explains
-        the return (the navigator corrects on it), else -1. v, gx, gy: the chart's V and grad V
-        at the border point (for the slope k)."""
+        """One ping with a return (module docstring, steps 1-4): the index of the learned feature
+        that explains it and that the beam meets centrally (the navigator corrects on it), else
+        -1. v, gx, gy: the chart's V and grad V at the border point.
+
+        Fast path first: the chart's own first-order distance |z| / |grad z| at the border point
+        (z = B / lambda = 2 atanh V, |grad z| = 2 |grad V| / (1 - V^2)) within the gate: the
+        return is explained by the chart, and that |grad z| is a sample of the slope k."""
+        g = self.gate + self.gate_range * rng
+        den = 1.0 - v * v
+        if den > 1e-12:
+            slope = 2.0 * math.sqrt(gx * gx + gy * gy) / den
+            if slope > 0.0 and abs(2.0 * math.atanh(v)) <= g * slope:
+                self.k_n += 1
+                self.k += (slope - self.k) / (self.k_n if self.k_n < K_WINDOW else K_WINDOW)
+                if self.features:
+                    self._check_misses(ox, oy, bearing, rng, g)
+                return -1
+        return self._observe_unexplained(ping, ox, oy, bearing, rng, tx, ty, g)
+
+    def _check_misses(self, ox, oy, bearing, rng, g) -> None:
+        """A return off the chart: a learned feature the beam crosses centrally before it is a miss."""
+        dx, dy = math.cos(bearing), math.sin(bearing)
+        for j, f in enumerate(self.features):
+            t, central = f.ray(ox, oy, dx, dy)
+            if central and rng > t + g:
+                self._miss(j)
+                return
+
+    def _observe_unexplained(self, ping, ox, oy, bearing, rng, tx, ty, g) -> int:
+        """A return the chart's neighbourhood does not explain: a learned feature, a miss, evidence."""
         dx, dy = math.cos(bearing), math.sin(bearing)
         t_m = chart_ray(self.casters, ox, oy, dx, dy)
         best_t, best_j, central = INF, -1, False
@@ -456,41 +524,32 @@ class MapLearner:
             t, c = f.ray(ox, oy, dx, dy)
             if t < best_t:
                 best_t, best_j, central = t, j, c
-        explained = -1
-        if rng > 0.0:
-            g = self.gate + self.gate_range * rng
-            if best_j >= 0 and best_t < t_m:
-                if abs(rng - best_t) <= g:
-                    explained = best_j
-                elif rng > best_t + g and central:
-                    self._miss(best_j)
-            elif abs(rng - t_m) <= g:
-                self._note_slope(v, gx, gy)
-                return -1
-            if explained < 0 and rng < t_m - g:
-                near = [(f.distance(tx, ty), j) for j, f in enumerate(self.features)]
-                d, j = min(near) if near else (INF, -1)
-                if d <= g:
-                    explained = j
-                elif ping > self.warmup and chart_distance(self.casters, tx, ty) > g:
-                    self._add_evidence(ping, tx, ty, ox, oy)
-            if explained >= 0:
-                f = self.features[explained]
-                f.support(tx, ty, rng)
-                self._dirty = True
-                if f.fresh >= REFIT_EVERY:
-                    f.refit()
-                    self._merge()
-                    explained = self.features.index(f) if f in self.features else -1
+        explained = correct = -1
+        if best_j >= 0 and best_t < t_m:
+            if abs(rng - best_t) <= g:
+                explained = best_j
+                correct = best_j if central else -1
+                self._beam = (rng - best_t, dx, dy)
+            elif rng > best_t + g and central:
+                self._miss(best_j)
+        if explained < 0 and rng < t_m - g:
+            near = [(f.distance(tx, ty), j) for j, f in enumerate(self.features)]
+            d, j = min(near) if near else (INF, -1)
+            if d <= g:
+                explained = j
+            elif ping > self.warmup and chart_distance(self.casters, tx, ty) > g:
+                self._add_evidence(ping, tx, ty, ox, oy)
+        if explained >= 0:
+            f = self.features[explained]
+            f.support(tx, ty, rng)
+            self._dirty = True
+            if f.fresh >= REFIT_EVERY:
+                f.refit()
+                self._merge()
+                correct = self.features.index(f) if (correct >= 0 and f in self.features) else -1
         if self.new_evidence and ping - self.last_cluster >= CLUSTER_EVERY:
             self.cluster(ping)
-        return explained
-
-    def _note_slope(self, v, gx, gy) -> None:
-        den = 1.0 - v * v
-        if den > 1e-9:
-            self.k_n += 1
-            self.k += (2.0 * math.hypot(gx, gy) / den - self.k) / min(self.k_n, K_WINDOW)
+        return correct
 
     def _miss(self, j: int) -> None:
         f = self.features[j]
@@ -508,10 +567,15 @@ class MapLearner:
         self.new_evidence += 1
 
     def correction(self, j: int, x, y, mu: float):
-        """(cx, cy): -mu F(k d) F'(k d) k n on learned feature j at the border point (x, y)."""
+        """(cx, cy): -mu F(k d) F'(k d) k n on learned feature j at the border point (x, y) of the
+        latest :meth:`observe` (module docstring)."""
         if self.k <= 0.0:
             return 0.0, 0.0
-        d, nx, ny = self.features[j].signed_distance(x, y)
+        f = self.features[j]
+        if f.kind == KIND_CIRCLE:
+            d, nx, ny = self._beam      # along the beam: d = rho - rho_L, n = the beam direction
+        else:
+            d, nx, ny = f.signed_distance(x, y)
         k = self.k
         val = math.tanh(0.5 * k * d)
         s = -mu * val * 0.5 * (1.0 - val * val) * k
@@ -520,6 +584,7 @@ class MapLearner:
     # -------------------------------------------------------------- clustering and promotion
     def cluster(self, ping: int) -> None:
         """Cluster the recent evidence and promote the clusters that qualify (module docstring)."""
+        tried, self.tried = self.tried, ping
         self.last_cluster = ping
         self.new_evidence = 0
         old = (self.ev_ping >= 0) & (self.ev_ping < ping - self.memory * self.scan_pings)
@@ -532,8 +597,8 @@ class MapLearner:
         changed = False
         for label in range(int(labels.max()) + 1):
             members = np.flatnonzero(labels == label)
-            if len(members) < self.min_points:
-                continue
+            if len(members) < self.min_points or pts[members, 4].max() <= tried:
+                continue            # too small, or no point since it was last tried
             p = pts[members]
             if _sightings(p[:, 4], self.scan_pings) < self.min_scans:
                 continue
@@ -557,18 +622,21 @@ class MapLearner:
         ranges = np.hypot(x - p[:, 2], y - p[:, 3])
         noise = self.gate_range / 3.0
         first = int(p[:, 4].min())
-        fit = fit_circle(x, y, sigma=point_sigma(ranges, noise))
+        sig = point_sigma(ranges, noise)
+        fit = fit_circle(x, y, sigma=sig)
         if fit is not None:
             cx, cy, r, scale, cov = fit
             # the centre lies beyond the points as seen from the viewpoints (a convex surface)
-            beyond = np.mean((cx - x) * (x - p[:, 2]) + (cy - y) * (y - p[:, 3])) > 0.0
+            beyond = np.median(np.hypot(cx - p[:, 2], cy - p[:, 3]) - ranges) > 0.0
             if (0.0 < r <= self.radius_max and scale <= self.fit_tol and beyond
                     and chart_distance(self.casters, cx, cy) > r + self.gate):
                 return Feature(KIND_CIRCLE, (cx, cy, r, 0.0), _centre_sigma(cov), x, y, ranges, noise, first, ping)
-        seg = fit_segment(x, y)
+        seg = fit_segment(x, y, sig)
         if seg is None or seg[4] > self.fit_tol:
             return None
         x1, y1, x2, y2 = seg[:4]
+        if math.hypot(x2 - x1, y2 - y1) < 2.0 * self.link:
+            return None
         ends = ((x1, y1), (x2, y2), (0.5 * (x1 + x2), 0.5 * (y1 + y2)))
         if min(chart_distance(self.casters, a, b) for a, b in ends) <= self.gate:
             return None
@@ -613,12 +681,13 @@ class MapLearner:
     # -------------------------------------------------------------- FMU state
     def get_state(self) -> dict:
         return {"ev": self.ev.copy(), "ev_ping": self.ev_ping.copy(), "ev_next": self.ev_next,
-                "new": self.new_evidence, "last": self.last_cluster, "k": self.k, "k_n": self.k_n,
+                "new": self.new_evidence, "last": self.last_cluster, "tried": self.tried, "k": self.k, "k_n": self.k_n,
                 "retired": self.retired, "features": [f.state() for f in self.features]}
 
     def set_state(self, s: dict) -> None:
         self.ev, self.ev_ping = np.array(s["ev"], dtype=float), np.array(s["ev_ping"])
         self.ev_next, self.new_evidence, self.last_cluster = int(s["ev_next"]), int(s["new"]), int(s["last"])
+        self.tried = int(s["tried"])
         self.k, self.k_n, self.retired = float(s["k"]), int(s["k_n"]), int(s["retired"])
         self.features = [Feature.from_state(f) for f in s["features"]]
         self._publish()

@@ -1,0 +1,171 @@
+"""Map learning (auvnav.mapping, the Navigator's learn_map) over 20 seeds not used for tuning.
+
+    python benchmarks/map_learning.py              # seeds 101-120
+    python benchmarks/map_learning.py --seeds 101-103
+
+Prints, side by side: per learned feature its centre and radius error against the true world and
+its time to learn (first sight -> promotion, in scans of 9 s); false features (learned where the
+true world has nothing uncharted) per hour; navigation RMS after two scans with learning off, on,
+and with the same world charted; the cost of a navigator update with learning against without.
+In-process chains (auvnav.pipeline / auvnav.closed_loop: the co-simulation's numbers).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import time
+
+import numpy as np
+
+from common import machine, system_parameters
+from auvnav.closed_loop import ClosedLoopChain
+from auvnav.environment import Circle
+from auvnav.metrics import summary
+from auvnav.navigator import LmsNavigator
+from auvnav.pipeline import NavigationChain
+
+SCAN = 9.0
+PING = 0.0225
+
+
+def run(system: str, seed: int, learn: bool, stop: float = 72.0, navigator: dict | None = None, closed=False):
+    p = system_parameters(f"{__import__('common').SYSTEMS}/{system}", seed)
+    p["navigator"] = {**p.get("navigator", {}), **(navigator or {}), "learn_map": learn}
+    ch = (ClosedLoopChain if closed else NavigationChain)(p)
+    r = ch.run(stop)
+    s = summary(r["time"], r["vehicle.x"], r["vehicle.y"], r["navigator.x"], r["navigator.y"])
+    return s["rms_after_2_scans"], ch
+
+
+def uncharted_circles(ch):
+    """The true world's circles the navigator's map does not chart."""
+    charted = {(c.cx, c.cy, c.r) for c in ch.navigator.potential.environment.primitives if isinstance(c, Circle)}
+    return [c for c in ch.sonar.world.primitives if isinstance(c, Circle) and (c.cx, c.cy, c.r) not in charted]
+
+
+def match(ch):
+    """(per true uncharted circle: (centre error, radius error, time to learn [s]) or None, false features)."""
+    learner = ch.navigator.learner
+    feats = list(learner.features)
+    out = []
+    for c in uncharted_circles(ch):
+        near = [f for f in feats if f.kind == 3 and math.hypot(f.a - c.cx, f.b - c.cy) < c.r + 1.0]
+        if near:
+            f = min(near, key=lambda f: math.hypot(f.a - c.cx, f.b - c.cy))
+            feats.remove(f)
+            out.append((math.hypot(f.a - c.cx, f.b - c.cy), f.c - c.r, (f.learned_ping - f.first_ping) * PING))
+        else:
+            out.append(None)
+    return out, len(feats)
+
+
+def learning_table(system, seeds, charted_system=None, charted_nav=None, stop=72.0):
+    rows, off, on, charted, false = [], [], [], [], 0
+    for seed in seeds:
+        r_off, _ = run(system, seed, False, stop)
+        r_on, ch = run(system, seed, True, stop)
+        off.append(r_off)
+        on.append(r_on)
+        if charted_system or charted_nav:
+            try:
+                r_ch, _ = run(charted_system or system, seed, False, stop, charted_nav)
+            except (ValueError, ArithmeticError) as e:
+                r_ch = float("nan")
+                print(f"  charted run refused, seed {seed}: {e}")
+            charted.append(r_ch)
+        m, f = match(ch)
+        false += f
+        rows.append((seed, m))
+    return rows, off, on, charted, false
+
+
+def print_features(name, rows):
+    n_circ = len(rows[0][1])
+    for k in range(n_circ):
+        got = [m[k] for _, m in rows if m[k] is not None]
+        ce = [g[0] for g in got]
+        re = [g[1] for g in got]
+        tl = [g[2] for g in got]
+        in2 = sum(1 for t in tl if t <= 2 * SCAN)
+        print(f"  {name} circle {k + 1}: learned on {len(got)}/{len(rows)} seeds, within 2 scans of first sight "
+              f"on {in2}/{len(rows)}")
+        if got:
+            print(f"    centre error  median {statistics.median(ce):.3f} ft, max {max(ce):.3f} ft, "
+                  f"<= 0.15 ft on {sum(c <= 0.15 for c in ce)}/{len(rows)}")
+            print(f"    radius error  median {statistics.median(re):+.3f} ft, max |.| {max(abs(r) for r in re):.3f} ft, "
+                  f"<= 0.1 ft on {sum(abs(r) <= 0.1 for r in re)}/{len(rows)}")
+            print(f"    time to learn median {statistics.median(tl):.1f} s, max {max(tl):.1f} s")
+
+
+def rms_line(label, off, on, charted=None):
+    line = f"  RMS after 2 scans, mean: {label} learning off {np.mean(off):.4f} ft, on {np.mean(on):.4f} ft " \
+           f"(on / off {np.mean(on) / np.mean(off):.3f})"
+    if charted:
+        c = np.nanmean(charted)
+        line += f", charted {c:.4f} ft (on / charted {np.mean(on) / c:.3f})"
+    print(line)
+
+
+def cost(seed=101, repeats=7):
+    """Mean time of LmsNavigator.update on recorded pool-unmodeled inputs, learning off and on,
+    interleaved, median of the repeats."""
+    p = system_parameters(f"{__import__('common').SYSTEMS}/pool-unmodeled", seed)
+    r = NavigationChain(p).run(72.0)
+    cols = ("sonar.range", "sonar.bearing", "vehicle.speed_measured", "vehicle.heading_measured")
+    ins = list(zip(*(r[c][1:].tolist() for c in cols)))     # Python floats, as the FMU gets them
+    times = {False: [], True: []}
+    for _ in range(repeats):
+        for learn in (False, True):
+            nav = LmsNavigator.from_parameters({**p["navigator"], "learn_map": learn})
+            t0 = time.perf_counter()
+            for rng, b, v, h in ins:
+                nav.update(rng, b, v, h, PING)
+            times[learn].append((time.perf_counter() - t0) / len(ins))
+    off, on = statistics.median(times[False]), statistics.median(times[True])
+    print(f"  navigator update (pool-unmodeled, {len(ins)} pings, median of {repeats}): learning off {off * 1e6:.2f} us, "
+          f"on {on * 1e6:.2f} us; on / off {on / off:.2f}, learning's own cost / LMS update {(on - off) / off:.2f}")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", default="101-120")
+    a = ap.parse_args()
+    lo, _, hi = a.seeds.partition("-")
+    seeds = list(range(int(lo), int(hi or lo) + 1))
+    print(machine())
+    print(f"seeds {seeds[0]}-{seeds[-1]}")
+
+    print("pool-unmodeled (two uncharted cylinders r 0.25 ft; charted: the cylinders in the map at lambda 50)")
+    cyl = {f"map[{i}].{k}": v for i, (cx, cy) in ((2, (3.0, 3.0)), (3, (9.0, 9.0)))
+           for k, v in (("kind", 3), ("a", cx), ("b", cy), ("c", 0.25), ("d", 0.0))}
+    rows, off, on, charted, false = learning_table("pool-unmodeled", seeds, charted_nav=cyl)
+    print_features("pool-unmodeled", rows)
+    print(f"  false features: {false} in {len(seeds)} x 72 s")
+    rms_line("pool-unmodeled", off, on, charted)
+
+    print("harbour-uncharted (the buoy r 0.2 ft off the chart; charted: systems/harbour)")
+    rows, off, on, charted, false = learning_table("harbour-uncharted", seeds, charted_system="harbour")
+    print_features("harbour-uncharted", rows)
+    print(f"  false features: {false} in {len(seeds)} x 72 s")
+    rms_line("harbour-uncharted", off, on, charted)
+
+    for system, stop, closed in (("pool", 72.0, False), ("open", 600.0, False), ("pool-survey", 600.0, True)):
+        off, on, false = [], [], 0
+        for seed in seeds:
+            off.append(run(system, seed, False, stop, closed=closed)[0])
+            r_on, ch = run(system, seed, True, stop, closed=closed)
+            on.append(r_on)
+            false += len(ch.navigator.learner.features) + ch.navigator.learner.retired
+        hours = len(seeds) * stop / 3600.0
+        print(f"{system} ({len(seeds)} x {stop:.0f} s, nothing uncharted): false features {false} "
+              f"({false / hours:.2f} per hour)")
+        rms_line(system, off, on)
+
+    print("cost")
+    cost(seeds[0])
+
+
+if __name__ == "__main__":
+    main()
