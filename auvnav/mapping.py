@@ -222,6 +222,35 @@ def _sym2_eig(sxx, sxy, syy):
     return lam, (vx / n, vy / n)
 
 
+def _kasa(x, y, prior, rounds: int = 3):
+    """Kasa's algebraic circle x^2 + y^2 = A x + B y + C (weighted least squares), refitted
+    ``rounds`` times without the points whose geometric residual is beyond 3 robust scales (so a
+    few far outliers do not pull the start of the geometric refinement away): (cx, cy, r) or None."""
+    keep = np.ones(len(x), dtype=bool)
+    out = None
+    for _ in range(rounds + 1):
+        if keep.sum() < 3:
+            break
+        xs, ys, ws = x[keep], y[keep], prior[keep]
+        a = np.column_stack((xs, ys, np.ones(len(xs))))
+        inv = _inv3((a * ws[:, None]).T @ a)
+        if inv is None:
+            break
+        sol = inv @ ((a * ws[:, None]).T @ (xs * xs + ys * ys))
+        cx, cy = 0.5 * sol[0], 0.5 * sol[1]
+        r2 = sol[2] + cx * cx + cy * cy
+        if not (np.isfinite(r2) and r2 > 0.0):
+            break
+        out = (float(cx), float(cy), math.sqrt(r2))
+        e = np.hypot(x - cx, y - cy) - out[2]
+        med = float(np.median(e[keep]))
+        new = np.abs(e - med) <= 3.0 * max(_robust_scale(e[keep]), 1e-3)
+        if np.array_equal(new, keep):
+            break
+        keep = new
+    return out
+
+
 def fit_circle(x, y, start=None, iterations: int = 12, sigma=None):
     """(cx, cy, r, scale, cov 3x3) or None: Kasa's algebraic fit (or ``start``), then Gauss-Newton
     on the geometric residuals |p - c| - r with Huber weights (IRLS); ``sigma``: each point's
@@ -232,18 +261,10 @@ def fit_circle(x, y, start=None, iterations: int = 12, sigma=None):
     prior = np.ones(n) if sigma is None else 1.0 / np.asarray(sigma) ** 2
     prior = prior / prior.mean()
     if start is None:
-        a = np.column_stack((x, y, np.ones(n)))
-        inv = _inv3((a * prior[:, None]).T @ a)
-        if inv is None:
+        start = _kasa(x, y, prior)
+        if start is None:
             return None
-        sol = inv @ ((a * prior[:, None]).T @ (x * x + y * y))
-        cx, cy = 0.5 * sol[0], 0.5 * sol[1]
-        r2 = sol[2] + cx * cx + cy * cy
-        if not (np.isfinite(r2) and r2 > 0.0):
-            return None
-        r = math.sqrt(r2)
-    else:
-        cx, cy, r = start
+    cx, cy, r = start
     w = np.ones(n)
     scale = 0.0
     for _ in range(iterations):

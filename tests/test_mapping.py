@@ -1,0 +1,264 @@
+"""Map learning (auvnav/mapping.py, the Navigator's learn_map): the fits, the learned features
+against the true world, nothing learned where nothing is uncharted or on a charted surface, the
+charted map's correction untouched by a learned feature, retirement, and the Navigator FMU
+(outputs in Initialization Mode, FMU state, the native twin's refusal)."""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from auvnav.cosim import ssp
+from auvnav.cosim.master import simulate_system
+from auvnav.environment import Circle
+from auvnav.mapping import KIND_CIRCLE, Feature, MapLearner, fit_circle, fit_segment
+from auvnav.navigator import LmsNavigator
+from auvnav.pipeline import NavigationChain
+
+sys.path.insert(0, str(Path(__file__).parent))
+from native_helpers import Instance  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+SYSTEMS = REPO / "systems"
+H = 0.0225
+
+
+def params(system: str, seed: int, **navigator) -> dict:
+    p = {c: {k: v for k, (_, v) in q.items()} for c, q in ssp.read_system(SYSTEMS / system).parameters.items()}
+    for comp in ("vehicle", "sonar"):
+        p.setdefault(comp, {})["seed"] = seed
+    p["navigator"].update(navigator)
+    return p
+
+
+def run(system, seed, stop=72.0, **navigator):
+    ch = NavigationChain(params(system, seed, **navigator))
+    return ch, ch.run(stop)
+
+
+def circle_errors(learner, circle: Circle):
+    """(centre error, radius error) of the learned circle nearest to a true one, None if none."""
+    near = [f for f in learner.features if f.kind == KIND_CIRCLE and math.hypot(f.a - circle.cx, f.b - circle.cy) < 1.0]
+    if not near:
+        return None
+    f = min(near, key=lambda f: math.hypot(f.a - circle.cx, f.b - circle.cy))
+    return math.hypot(f.a - circle.cx, f.b - circle.cy), f.c - circle.r
+
+
+# ------------------------------------------------------------------ fits
+
+def test_circle_fit_recovers_a_cylinder_from_its_front_arc_despite_outliers():
+    rng = np.random.default_rng(7)
+    th = rng.uniform(-1.2, 1.2, 60)                  # the arc a sonar sees from one side
+    x = 3.0 + 0.25 * np.cos(th) + rng.normal(0, 0.01, 60)
+    y = 3.0 + 0.25 * np.sin(th) + rng.normal(0, 0.01, 60)
+    x[:5] += 0.3            # five false returns 0.3 ft off, inside the cluster's link distance
+    cx, cy, r, scale, cov = fit_circle(x, y)
+    assert math.hypot(cx - 3.0, cy - 3.0) < 0.02 and abs(r - 0.25) < 0.02
+    assert scale < 0.02 and cov.shape == (3, 3) and np.all(np.diag(cov) > 0)
+
+
+def test_segment_fit_is_the_total_least_squares_line_and_its_extent():
+    t = np.linspace(0.0, 4.0, 41)
+    x1, y1, x2, y2, scale, sigma = fit_segment(1.0 + t * 0.6, 2.0 + t * 0.8)
+    assert np.allclose(sorted([(x1, y1), (x2, y2)]), [(1.0, 2.0), (3.4, 5.2)], atol=1e-9)
+    assert scale < 1e-9 and sigma < 1e-9
+
+
+def test_bad_learning_parameter_is_refused_with_its_name():
+    with pytest.raises(ValueError, match=r"learn_gate must be in \[0.0, 10.0\], got -1"):
+        LmsNavigator.from_parameters({"learn_map": True, "learn_gate": -1})
+    with pytest.raises(ValueError, match="learn_buffer must be a whole number, got 20.5"):
+        LmsNavigator.from_parameters({"learn_map": True, "learn_buffer": 20.5})
+
+
+# ------------------------------------------------------------------ learned against the true world
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_pool_unmodeled_learns_both_cylinders_where_they_are(seed):
+    """Fig. 3.5-3.7's cylinders r 0.25 ft at (3, 3) and (9, 9), off the map: both learned as
+    circles, within 0.2 ft (centre) and 0.16 ft (radius) of the true world (seeds 1-3 measured
+    0.05-0.15 ft and -0.01..+0.15 ft), within four scans of first sight (measured 10-28 s: the
+    target of two scans is not met on every seed), nothing else learned."""
+    ch, _ = run("pool-unmodeled", seed, learn_map=True)
+    learner = ch.navigator.learner
+    for c in (Circle(3.0, 3.0, 0.25), Circle(9.0, 9.0, 0.25)):
+        err = circle_errors(learner, c)
+        assert err is not None, f"seed {seed}: cylinder ({c.cx}, {c.cy}) not learned: {learner.features}"
+        assert err[0] <= 0.2 and abs(err[1]) <= 0.16, f"seed {seed}: ({c.cx}, {c.cy}): {err}"
+    assert len(learner.features) == 2 and learner.retired == 0
+    assert all((f.learned_ping - f.first_ping) * H <= 4 * 9.0 for f in learner.features)
+    assert ch.navigator.learned_slots[0] == 2 and all(f.sigma > 0 and f.count >= 8 for f in learner.features)
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_harbour_uncharted_learns_its_buoy(seed):
+    ch, _ = run("harbour-uncharted", seed)            # learn_map is on in the system
+    learner = ch.navigator.learner
+    err = circle_errors(learner, Circle(5.0, 10.0, 0.2))
+    assert err is not None and err[0] <= 0.25 and abs(err[1]) <= 0.1, (seed, err, learner.features)
+    assert len(learner.features) == 1
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_nothing_uncharted_nothing_learned_and_the_same_estimate_bit_for_bit(seed):
+    """The plain pool (map = world): no feature, and then learning changes no float of the track."""
+    ch_on, on = run("pool", seed, learn_map=True)
+    _, off = run("pool", seed, learn_map=False)
+    assert ch_on.navigator.learner.features == [] and ch_on.navigator.learner.retired == 0
+    assert ch_on.navigator.learned_slots == (0,) + (0, 0.0, 0.0, 0.0, 0.0, 0.0, 0) * 8
+    for c in ("navigator.x", "navigator.y"):
+        assert np.array_equal(on[c], off[c])
+
+
+def test_a_charted_surface_is_never_learned():
+    """pool-marker charts the (3, 3) cylinder and leaves the (9, 9) one out: only (9, 9) is learned."""
+    for seed in (1, 2):
+        ch, _ = run("pool-marker", seed, learn_map=True)
+        feats = ch.navigator.learner.features
+        assert not any(math.hypot(f.a - 3.0, f.b - 3.0) < 1.0 for f in feats), feats
+        assert circle_errors(ch.navigator.learner, Circle(9.0, 9.0, 0.25)) is not None, feats
+
+
+# ------------------------------------------------------------------ the correction
+
+def _navigator():
+    return LmsNavigator.from_parameters({**params("pool-unmodeled", 1)["navigator"], "learn_map": True})
+
+
+def test_a_learned_feature_leaves_the_charted_maps_correction_unchanged():
+    """A ping on a charted wall gets the product map's correction, bit for bit, whatever is
+    learned; a ping on the learned cylinder gets -mu F(k d) F'(k d) k u along the beam."""
+    base = _navigator()
+    for _ in range(5):                                  # a few wall pings: k and the previous tip
+        base.update(5.0, 180.0, 0.33, 0.0, H)
+    state = base.get_state()
+    wall = (4.2, 179.0, 0.33, 0.0)                      # from (x, 2.5) west to the x = 0 wall
+    a = _navigator()
+    a.set_state(state)
+    a.update(*wall, H)
+    b = _navigator()
+    b.set_state(state)
+    b.learner.features.append(Feature(KIND_CIRCLE, (8.0, 8.0, 0.3, 0.0), 0.02, [8.3], [8.0], [3.0], 0.0233, 0, 0))
+    b.update(*wall, H)
+    assert (a.x, a.y, a.correction) == (b.x, b.y, b.correction) and a.correction > 0
+
+    # on the learned circle: the beam from the estimate toward (8, 8)
+    c = _navigator()
+    c.set_state(state)
+    c.learner.features.append(Feature(KIND_CIRCLE, (8.0, 8.0, 0.3, 0.0), 0.02, [8.3], [8.0], [3.0], 0.0233, 0, 0))
+    ox, oy = c.x + 0.33 * H, c.y
+    bearing = math.atan2(8.0 - oy, 8.0 - ox)
+    t = math.hypot(8.0 - ox, 8.0 - oy) - 0.3
+    x0 = c.x
+    c.update(t + 0.05, math.degrees(bearing), 0.33, 0.0, H)
+    k, mu = c.learner.k, c.mu
+    v = math.tanh(0.5 * k * 0.05)
+    s = -mu * v * 0.5 * (1.0 - v * v) * k
+    assert k > 0 and c.correction == pytest.approx(abs(s), rel=1e-9)
+    assert c.x == pytest.approx(x0 + H * (0.33 + s * math.cos(bearing)), rel=1e-12)
+
+
+def test_a_learned_feature_where_nothing_is_is_retired():
+    """A circle injected where the pool is empty: the beams cross it and come back long, so it
+    is retired after learn_retire misses in a row."""
+    ch = NavigationChain(params("pool", 1, learn_map=True, learn_retire=10))
+    learner = ch.navigator.learner
+    learner.features.append(Feature(KIND_CIRCLE, (6.0, 6.0, 0.3, 0.0), 0.02, [6.3], [6.0], [3.0], 0.0233, 0, 0))
+    ch.run(18.0)
+    assert learner.features == [] and learner.retired == 1
+
+
+def test_overlapping_learned_circles_merge():
+    learner = MapLearner(NavigationChain().navigator.potential.environment)
+    pts = [(3.0 + 0.25 * math.cos(a), 3.0 + 0.25 * math.sin(a)) for a in np.linspace(0, 3, 20)]
+    x, y = [p[0] for p in pts], [p[1] for p in pts]
+    learner.features += [Feature(KIND_CIRCLE, (3.02, 3.0, 0.25, 0.0), 0.02, x[:10], y[:10], [3.0] * 10, 0.0233, 5, 9),
+                         Feature(KIND_CIRCLE, (2.98, 3.01, 0.24, 0.0), 0.02, x[10:], y[10:], [3.0] * 10, 0.0233, 7, 12)]
+    learner._merge()
+    (f,) = learner.features
+    assert f.count == 20 and f.first_ping == 5 and math.hypot(f.a - 3.0, f.b - 3.0) < 1e-6 and abs(f.c - 0.25) < 1e-6
+
+
+# ------------------------------------------------------------------ the FMU
+
+def test_navigator_fmu_learns_as_the_core_does(fmu_dir):
+    """pool-unmodeled-learn through our master: the learned slots are the in-process chain's."""
+    r = simulate_system(SYSTEMS / "pool-unmodeled-learn", build_dir=fmu_dir, echo_log=False)
+    ch = NavigationChain(params("pool-unmodeled-learn", 1))
+    ch.run(72.0)
+    slots = ch.navigator.learned_slots
+    assert r["navigator.learned_count"][-1] == slots[0] == 2
+    for i in (1, 2):
+        got = [r[f"navigator.learned[{i}].{f}"][-1] for f in ("kind", "a", "b", "c", "d", "sigma", "count")]
+        assert got == list(slots[1 + 7 * (i - 1): 1 + 7 * i])
+    assert r["navigator.learned_count"][0] == 0 and np.all(np.diff(r["navigator.learned_count"]) >= 0)
+
+
+def _learning_inputs(n):
+    ch = NavigationChain(params("pool-unmodeled", 1))
+    r = ch.run(n * H)
+    return {"range": r["sonar.range"], "bearing": r["sonar.bearing"], "speed": r["vehicle.speed_measured"],
+            "heading": r["vehicle.heading_measured"]}
+
+
+def test_learning_outputs_in_initialization_mode_and_fmu_state(fmu_dir):
+    nav_params = params("pool-unmodeled-learn", 1)["navigator"]
+    k1, k2 = 800, 1400                               # 18 s (evidence, nothing learned yet), 31.5 s
+    inputs = _learning_inputs(k2)
+    outs = ["learned_count"] + [f"learned[{i}].{f}" for i in (1, 2) for f in ("kind", "a", "b", "c", "sigma", "count")]
+    a, b = Instance(fmu_dir / "Navigator.fmu", "nav_a"), Instance(fmu_dir / "Navigator.fmu", "nav_b")
+    try:
+        for inst in (a, b):
+            inst.enter()
+            inst.set({k: v for k, v in nav_params.items() if k in inst.vars})
+            inst.set({k: v[0] for k, v in inputs.items()})
+            assert inst.get(outs) == [0.0] * len(outs)          # Initialization Mode: nothing learned
+            inst.exit()
+
+        def steps(inst, lo, hi):
+            rows = []
+            for k in range(lo, hi):
+                inst.set({n: v[k + 1] for n, v in inputs.items()})
+                inst.step(k * H, H)
+                rows.append(inst.get(outs))
+            return np.array(rows)
+
+        steps(a, 0, k1)
+        state = a.slave.getFMUstate()
+        blob = a.slave.serializeFMUstate(state)
+        first = steps(a, k1, k2 - 1)
+        assert first[0, 0] == 0 and first[-1, 0] >= 1              # learned between t1 and t2
+        a.slave.setFMUstate(state)
+        np.testing.assert_array_equal(steps(a, k1, k2 - 1), first)
+        b.slave.setFMUstate(b.slave.deSerializeFMUstate(blob))
+        np.testing.assert_array_equal(steps(b, k1, k2 - 1), first)
+    finally:
+        a.close()
+        b.close()
+
+
+def test_native_navigator_publishes_empty_slots_and_refuses_learn_map(native_fmu_dir):
+    outs = ["learned_count", "learned[1].kind", "learned[1].count", "learned[8].sigma"]
+    inst = Instance(native_fmu_dir / "Navigator.fmu", "native_nav")
+    try:
+        inst.enter()
+        assert inst.get(outs) == [0.0] * len(outs)
+        inst.exit()
+        inst.step(0.0, H)
+        assert inst.get(outs) == [0.0] * len(outs)
+    finally:
+        inst.close()
+    inst = Instance(native_fmu_dir / "Navigator.fmu", "native_nav_learn")
+    try:
+        inst.enter()
+        inst.set({"learn_map": True})
+        with pytest.raises(Exception):
+            inst.exit()
+        assert any("learn_map is not in the native Navigator yet; use the Python FMU" in m for m in inst.messages())
+    finally:
+        inst.close()
