@@ -5,14 +5,18 @@ obstacles; a learned marker is a navigation reference as the charted one of Fig.
 Per ping with a return (range rho along the inertial bearing b, from the dead-reckoned position o
 of the ping, estimated border point s_hat = o + rho [cos b, sin b], Eq. 2.8-2.11):
 
-1. Prediction. rho_M = the range along the beam to the charted map (a ray cast against its
-   primitives), rho_L = the range to the nearest learned feature. The gate is
-   g(rho) = ``gate`` + ``gate_range`` rho (the range noise is proportional to the range).
-2. A return within g of the learned feature the beam meets first (rho_L < rho_M) is *explained by
-   it*: it supports the feature (count + 1, its point refines the fit) and the navigator corrects
-   on that feature (below). A beam that crosses a learned feature centrally and comes back longer
-   than rho_L + g is a miss; ``retire`` misses in a row retire the feature (no return at all is
-   not a miss: the feature may be nearer than the sonar's minimum range).
+1. The chart. The gate is g(rho) = ``gate`` + ``gate_range`` rho (the range noise is
+   proportional to the range). A border point within g of a charted surface, by the chart's own
+   first-order distance |z| / |grad z| (z = B / lambda = 2 atanh V, |grad z| = 2 |grad V| /
+   (1 - V^2), from the V and grad V the LMS update computes anyway), is *explained by the chart*.
+2. Prediction, for the others: rho_M = the range along the beam to the charted map (a ray cast
+   against its primitives), rho_L = the range to the first learned feature. A return within g of
+   rho_L (rho_L < rho_M) is *explained by that feature*: it supports it (count + 1, its point
+   refines the fit every ``REFIT_EVERY`` points) and, if the beam meets the feature centrally
+   (within half the radius of a circle's centre line, the middle 70 % of a segment), the
+   navigator corrects on it (below). A beam that crosses a learned feature centrally and comes
+   back longer than rho_L + g is a miss; ``retire`` misses in a row retire the feature (no return
+   at all is not a miss: the feature may be nearer than the sonar's minimum range).
 3. A return is *unexplained* when rho < rho_M - g (or no charted surface is predicted) and s_hat
    is farther than g from every charted surface and every learned feature; its border point and
    viewpoint o go into a ring buffer of ``buffer`` points (older than ``memory`` scans: dropped),
@@ -37,17 +41,18 @@ of the ping, estimated border point s_hat = o + rho [cos b, sin b], Eq. 2.8-2.11
 
 Correction on a learned feature (no retuning of lambda or mu; the product map is untouched): the
 product form V = F(prod P_i / lambda) would rescale every charted wall's attractive region by the
-new factor, so a learned feature enters *locally*. With d the signed distance from s_hat to the
-feature (|s_hat - c| - r for a circle, the signed normal distance for a segment) and n its unit
-gradient,
+new factor, so a learned feature enters *locally*:
 
     V_f = F(k d),   c = -mu V_f dV_f/dd n = -mu F(k d) F'(k d) k n        (w = [1, 1])
 
-where k is the slope |grad (B / lambda)| of the charted map at its own surfaces, measured on the
-pings the chart explains: there grad V = F'(B / lambda) grad B / lambda and F'(z) = (1 - V^2) / 2,
-so k_n = 2 |grad V| / (1 - V^2), averaged as k <- k + (k_n - k) / min(n, ``K_WINDOW``). The
-learned feature's correction at distance d is the chart's correction at the same distance. Pings
-not explained by a learned feature get the product map's correction exactly as without learning.
+For a circle d = rho - rho_L, the range residual along the beam, and n the beam's direction (the
+measurement model of a ranging sonar; the normal distance |s_hat - c| - r of a small circle turns
+the wrong way for a return beyond its centre); for a segment d is the border point's signed
+normal distance and n the segment's normal. k is the slope |grad (B / lambda)| of the charted map
+at its own surfaces, measured on the pings the chart explains (step 1: k_n = 2 |grad V| /
+(1 - V^2)), averaged as k <- k + (k_n - k) / min(n, ``K_WINDOW``): the learned feature's
+correction at distance d is the chart's correction at the same distance. Every other ping gets
+the product map's correction exactly as without learning.
 """
 
 from __future__ import annotations

@@ -81,6 +81,26 @@ def learning_table(system, seeds, charted_system=None, charted_nav=None, stop=72
     return rows, off, on, charted, false
 
 
+def perfect(system, seeds, stop=72.0):
+    """RMS with the uncharted circles given to the navigator as learned features at their true
+    place from the start (clustering off): what a perfectly learned feature buys with this
+    correction law."""
+    from auvnav.mapping import KIND_CIRCLE, Feature
+    out = []
+    for seed in seeds:
+        p = system_parameters(f"{__import__('common').SYSTEMS}/{system}", seed)
+        p["navigator"] = {**p["navigator"], "learn_map": True}
+        ch = NavigationChain(p)
+        learner = ch.navigator.learner
+        for c in uncharted_circles(ch):
+            learner.features.append(Feature(KIND_CIRCLE, (c.cx, c.cy, c.r, 0.0), 0.0, [c.cx + c.r], [c.cy], [1.0],
+                                            learner.gate_range / 3.0, 0, 0))
+        learner.cluster = lambda ping: None
+        r = ch.run(stop)
+        out.append(summary(r["time"], r["vehicle.x"], r["vehicle.y"], r["navigator.x"], r["navigator.y"])["rms_after_2_scans"])
+    return out
+
+
 def print_features(name, rows):
     n_circ = len(rows[0][1])
     for k in range(n_circ):
@@ -104,7 +124,8 @@ def rms_line(label, off, on, charted=None):
            f"(on / off {np.mean(on) / np.mean(off):.3f})"
     if charted:
         c = np.nanmean(charted)
-        line += f", charted {c:.4f} ft (on / charted {np.mean(on) / c:.3f})"
+        line += (f", charted {c:.4f} ft (on / charted {np.mean(on) / c:.3f})" if c < 1.0 else
+                 f", charted {c:.4f} ft (the charted map diverges)")
     print(line)
 
 
@@ -144,12 +165,14 @@ def main():
     print_features("pool-unmodeled", rows)
     print(f"  false features: {false} in {len(seeds)} x 72 s")
     rms_line("pool-unmodeled", off, on, charted)
+    print(f"  RMS with the cylinders as perfect learned features: {np.mean(perfect('pool-unmodeled', seeds)):.4f} ft")
 
     print("harbour-uncharted (the buoy r 0.2 ft off the chart; charted: systems/harbour)")
     rows, off, on, charted, false = learning_table("harbour-uncharted", seeds, charted_system="harbour")
     print_features("harbour-uncharted", rows)
     print(f"  false features: {false} in {len(seeds)} x 72 s")
     rms_line("harbour-uncharted", off, on, charted)
+    print(f"  RMS with the buoy as a perfect learned feature: {np.mean(perfect('harbour-uncharted', seeds)):.4f} ft")
 
     for system, stop, closed in (("pool", 72.0, False), ("open", 600.0, False), ("pool-survey", 600.0, True)):
         off, on, false = [], [], 0
