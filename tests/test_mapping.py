@@ -199,6 +199,19 @@ def test_navigator_fmu_learns_as_the_core_does(fmu_dir):
     assert r["navigator.learned_count"][0] == 0 and np.all(np.diff(r["navigator.learned_count"]) >= 0)
 
 
+def test_map_learned_png_is_drawn_when_something_was_learned(fmu_dir, tmp_path):
+    from auvnav.viz import learned
+
+    run_params = params("pool-unmodeled-learn", 1)
+    r = simulate_system(SYSTEMS / "pool-unmodeled-learn", build_dir=fmu_dir, echo_log=False)
+    feats = learned.learned_features(r)
+    assert [f[0] for f in feats] == [3, 3] and feats[0][6] == r["navigator.learned[1].count"][-1]
+    (png,) = learned.figures(r, run_params, tmp_path, "pool-unmodeled-learn")
+    assert png.name == "map_learned.png" and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    plain = simulate_system(SYSTEMS / "pool-unmodeled", build_dir=fmu_dir, echo_log=False, stop_time=9.0)
+    assert learned.figures(plain, params("pool-unmodeled", 1), tmp_path / "plain") == []
+
+
 def _learning_inputs(n):
     ch = NavigationChain(params("pool-unmodeled", 1))
     r = ch.run(n * H)
