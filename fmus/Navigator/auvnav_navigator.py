@@ -35,8 +35,8 @@ class Navigator(AuvnavSlave):
     description = "LMS navigator: gradient descent on V^2 of the potential-function map at the sonar tip (thesis Eq. 2.11-2.15)"
     core_class = LmsNavigator
     publish = {"x": "x", "y": "y", "correction": "correction", "vx": "vx", "vy": "vy",
-               "border_x": held("tip_x"), "border_y": held("tip_y"),
-               LEARNED_OUTPUTS: lambda core: core.learned_slots}
+               "border_x": held("tip_x"), "border_y": held("tip_y")}
+    # the learned[i] outputs are published by _publish_learned, only when they change (57 values)
     hold_on_nan = True
     step_rule = "refuse"     # one ping per step: the gains are per ping (sample_period)
 
@@ -72,6 +72,7 @@ class Navigator(AuvnavSlave):
         self.real("acceleration", 0.0, causality=I, unit="ft/s2", description="Measured surge acceleration, body x (mode 1)")
         self.real("acceleration_lateral", 0.0, causality=I, unit="ft/s2", description="Measured sway acceleration, body y (mode 1)")
         O = "output"
+        self._learned_last = None
         self.real("x", D["x0"], causality=O, unit="ft", description="Estimated x position")
         self.real("y", D["y0"], causality=O, unit="ft", description="Estimated y position")
         self.real("border_x", D["x0"], causality=O, unit="ft", description="Estimated border point (tip of the sonar vector), x; valid when range > 0")
@@ -88,7 +89,23 @@ class Navigator(AuvnavSlave):
                 self.real(f"{p}.{f}", 0.0, causality=O, unit="ft", description=f"Learned feature {i}: coefficient {f} ({meaning})")
             self.real(f"{p}.sigma", 0.0, causality=O, unit="ft", min=0.0, description=f"Learned feature {i}: position uncertainty (1 sigma of the fit)")
             self.real(f"{p}.count", 0.0, causality=O, unit="1", min=0.0, description=f"Learned feature {i}: returns supporting it; a whole number")
+        self._learned_attrs = [self.meta[name]["attr"] for name in LEARNED_OUTPUTS]
 
     def advance(self, t, h):
-        self.core.update(self.range, self.bearing, self.speed, self.heading, h,
-                         self.acceleration, self.acceleration_lateral)
+        core = self.core
+        core.update(self.range, self.bearing, self.speed, self.heading, h,
+                    self.acceleration, self.acceleration_lateral)
+        if core.learner is not None and core.learned_slots is not self._learned_last:
+            self._publish_learned(core)
+
+    def publish_outputs(self):
+        super().publish_outputs()
+        if self.core is not None:
+            self._publish_learned(self.core)
+
+    def _publish_learned(self, core):
+        """learned_count and the learned[i] slots from the core (LmsNavigator.learned_slots)."""
+        slots = self._learned_last = core.learned_slots
+        d = self.__dict__
+        for attr, value in zip(self._learned_attrs, slots):
+            d[attr] = float(value)
