@@ -163,7 +163,61 @@ def _host_logger(logger_address, instance_name: str):
     return log, (lambda: bool(ctypes.c_bool.from_address(flag_address).value))
 
 
-class AuvnavSlave(SlaveBase, Fmi2Slave):
+class _SlaveMeta(type(Fmi2Slave)):
+    """Metaclass of the slaves: a class statement that re-defines a slave class its module already
+    holds (same module, name and qualified name) gives the existing class back instead of a new one.
+
+    Why: pythonfmu 0.7.0's ``fmi2Instantiate`` (``findClass`` in PySlaveInstance.cpp) compiles and
+    executes the slave script's text once more on every instantiation to find the class, and
+    keeps (leaks) a list of each found class's MRO: every instance left one more copy of the
+    slave class, its functions and their code behind, 9-19 kB per instantiate/free cycle
+    (measured, benchmarks/fmu_memory.py). That execution is told apart from an import or reload
+    by its frame: the module's globals with a locals dict of their own. The module's own import
+    still creates the class, once.
+    """
+
+    def __new__(mcls, name, bases, namespace, **kwargs):
+        caller = sys._getframe(1)
+        module = sys.modules.get(namespace.get("__module__", ""))
+        existing = getattr(module, name, None) if module is not None else None
+        if (caller.f_locals is not caller.f_globals     # pythonfmu's exec: globals + a fresh locals
+                and caller.f_globals is getattr(module, "__dict__", None)
+                and isinstance(existing, mcls) and existing.__qualname__ == namespace.get("__qualname__")):
+            cell = namespace.get("__classcell__")
+            if cell is not None:                        # the body's super(): the class it names
+                cell.cell_contents = existing
+            return existing
+        return super().__new__(mcls, name, bases, namespace, **kwargs)
+
+
+def _after_find_class(module_name: str, resources: str | None) -> None:
+    """Undo what pythonfmu 0.7.0's ``findClass`` does wrong on each instantiation, once per
+    instance (from ``__init__``, which pythonfmu calls right after it):
+
+    * it releases one reference to the slave module's ``__dict__`` that it never took
+      (``Py_DECREF`` of ``PyModule_GetDict``'s borrowed reference); the leaked class copies used to
+      hold that many references, and without them (:class:`_SlaveMeta`) the module's globals
+      would be freed under it: give the reference back (a reference more than needed, after an
+      fmi2Reset, only keeps a module alive that ``sys.modules`` holds anyway);
+    * it inserts the FMU's resources folder at ``sys.path[0]`` on every instantiation and never
+      removes it: keep the first entry of each folder only (one string per cycle, and a longer
+      search for every later import).
+    """
+    module = sys.modules.get(module_name)
+    if module is not None:
+        ctypes.pythonapi.Py_IncRef(ctypes.py_object(module.__dict__))
+    if resources:
+        seen, kept = set(), []
+        for entry in sys.path:
+            if entry == resources and entry in seen:
+                continue
+            seen.add(entry)
+            kept.append(entry)
+        if len(kept) != len(sys.path):
+            sys.path[:] = kept
+
+
+class AuvnavSlave(SlaveBase, Fmi2Slave, metaclass=_SlaveMeta):
     """Base of the auvnav slaves: declared variables with metadata, setup/step hooks, error
     logging that never kills the instance, and FMU state that includes hidden state.
 
@@ -178,6 +232,8 @@ class AuvnavSlave(SlaveBase, Fmi2Slave):
     _CLASSES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
 
     def __init__(self, **kwargs):
+        if kwargs.get("logger"):      # instantiated by pythonfmu's C++ wrapper (not its builder)
+            _after_find_class(type(self).__module__, kwargs.get("resources"))
         super().__init__(**kwargs)
         self._init_common()
         self._logger_address = kwargs.get("logger")     # pythonfmu's C++ Fmi2Logger (0.7)

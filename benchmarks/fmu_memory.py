@@ -1,0 +1,122 @@
+"""Memory per instantiate/free cycle of the FMUs, through fmpy's FMU2Slave in this process.
+
+Each cycle: instantiate, setupExperiment, enter/exitInitializationMode, 10 doSteps, terminate,
+freeInstance (or, for the "fatal" cycles, a parameter outside its range so exitInitializationMode
+refuses it, then freeInstance). After a warm-up, growth per cycle over ``--cycles`` cycles:
+the process's RSS and the Python heap (tracemalloc), in bytes per cycle.
+
+    python benchmarks/fmu_memory.py                  # the FMUs built from the working tree
+    python benchmarks/fmu_memory.py --build-dir DIR  # FMUs built elsewhere (another checkout)
+
+Each model runs in a child process of its own (one FMU build per process).
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import tracemalloc
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+if str(REPO) not in sys.path:
+    sys.path.insert(0, str(REPO))
+
+MODELS = ("Navigator", "Vehicle", "Sonar", "Smoother", "EkfNavigator", "Guidance")
+#: a parameter outside its declared range per model: exitInitializationMode refuses it
+BAD = {"Navigator": ("mu", -1.0), "Vehicle": ("v0", -1.0), "Sonar": ("p_dropout", 2.0),
+       "Smoother": ("window", 0), "EkfNavigator": ("gate", -1.0), "Guidance": ("waypoints", 1)}
+
+
+def _rss() -> int:
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+
+
+def _child(fmu: str, model: str, cycles: int, warmup: int, fatal: bool) -> dict:
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(fmu)
+    unzip = extract(fmu, unzipdir=tempfile.mkdtemp(prefix="auvnav-mem-"))
+    var = {v.name: v for v in md.modelVariables}
+    name, value = BAD[model]
+    bad = var.get(name)
+
+    def cycle():
+        s = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
+                      instanceName="m")
+        s.instantiate()
+        s.setupExperiment(startTime=0.0)
+        s.enterInitializationMode()
+        if fatal and bad is not None:
+            if bad.type == "Integer":
+                s.setInteger([bad.valueReference], [int(value)])
+            else:
+                s.setReal([bad.valueReference], [float(value)])
+            try:
+                s.exitInitializationMode()
+            except Exception:
+                pass
+        else:
+            s.exitInitializationMode()
+            for k in range(10):
+                s.doStep(currentCommunicationPoint=k * 0.0225, communicationStepSize=0.0225)
+            s.terminate()
+        s.freeInstance()
+        del s
+
+    for _ in range(warmup):
+        cycle()
+    gc.collect()
+    tracemalloc.start()
+    rss0, (py0, _) = _rss(), tracemalloc.get_traced_memory()
+    for _ in range(cycles):
+        cycle()
+    gc.collect()
+    rss1, (py1, _) = _rss(), tracemalloc.get_traced_memory()
+    return {"rss": (rss1 - rss0) / cycles, "python": (py1 - py0) / cycles, "path": len(sys.path)}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--build-dir", type=Path, default=None, help="folder of built FMUs (default: build them)")
+    ap.add_argument("--cycles", type=int, default=300)
+    ap.add_argument("--warmup", type=int, default=30)
+    ap.add_argument("--models", default=",".join(MODELS))
+    ap.add_argument("--child", nargs=4, metavar=("FMU", "MODEL", "CYCLES", "FATAL"), help=argparse.SUPPRESS)
+    a = ap.parse_args(argv)
+    if a.child:
+        fmu, model, cycles, fatal = a.child
+        print(json.dumps(_child(fmu, model, int(cycles), a.warmup, fatal == "1")), flush=True)
+        os._exit(0)     # pythonfmu's library may abort in interpreter finalization (FMI-NOTES)
+    build = a.build_dir
+    if build is None:
+        from auvnav.cosim.build import build_fmus
+        build = Path(tempfile.mkdtemp(prefix="auvnav-mem-build-"))
+        build_fmus(build)
+    print(f"growth per instantiate/free cycle, {a.cycles} cycles after {a.warmup} of warm-up, "
+          f"FMUs of {build}")
+    print(f"{'model':<14}{'cycle':<8}{'RSS B/cycle':>13}{'Python heap B/cycle':>21}{'len(sys.path)':>15}")
+    for model in a.models.split(","):
+        for fatal in ("0", "1"):
+            out = subprocess.run([sys.executable, __file__, "--warmup", str(a.warmup), "--child",
+                                  str(build / f"{model}.fmu"), model, str(a.cycles), fatal],
+                                 capture_output=True, text=True)
+            lines = [ln for ln in out.stdout.splitlines() if ln.startswith("{")]
+            if not lines:
+                print(f"{model:<14}{'fatal' if fatal == '1' else 'ok':<8} failed: {out.stderr.strip()[-300:]}")
+                continue
+            r = json.loads(lines[-1])
+            print(f"{model:<14}{'fatal' if fatal == '1' else 'ok':<8}{r['rss']:>13.0f}{r['python']:>21.0f}"
+                  f"{r['path']:>15}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
