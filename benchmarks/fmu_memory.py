@@ -3,7 +3,8 @@
 Each cycle: instantiate, setupExperiment, enter/exitInitializationMode, 10 doSteps, terminate,
 freeInstance (or, for the "fatal" cycles, a parameter outside its range so exitInitializationMode
 refuses it, then freeInstance). After a warm-up, growth per cycle over ``--cycles`` cycles:
-the process's RSS and the Python heap (tracemalloc), in bytes per cycle.
+the process's RSS (``--cycles`` cycles), then the Python heap (tracemalloc, ``--cycles`` more), in
+bytes per cycle.
 
     python benchmarks/fmu_memory.py                  # the FMUs built from the working tree
     python benchmarks/fmu_memory.py --build-dir DIR  # FMUs built elsewhere (another checkout)
@@ -74,12 +75,17 @@ def _child(fmu: str, model: str, cycles: int, warmup: int, fatal: bool) -> dict:
     for _ in range(warmup):
         cycle()
     gc.collect()
-    tracemalloc.start()
-    rss0, (py0, _) = _rss(), tracemalloc.get_traced_memory()
+    rss0 = _rss()                       # RSS first, without tracemalloc's own bookkeeping
     for _ in range(cycles):
         cycle()
     gc.collect()
-    rss1, (py1, _) = _rss(), tracemalloc.get_traced_memory()
+    rss1 = _rss()
+    tracemalloc.start()
+    py0, _ = tracemalloc.get_traced_memory()
+    for _ in range(cycles):
+        cycle()
+    gc.collect()
+    py1, _ = tracemalloc.get_traced_memory()
     return {"rss": (rss1 - rss0) / cycles, "python": (py1 - py0) / cycles, "path": len(sys.path)}
 
 

@@ -93,6 +93,7 @@ def _outputs(s):
 def test_setup_builds_the_core_from_the_parameters_and_publishes():
     s = TankSlave(instance_name="s")
     s.start = 4.0
+    s.enter_initialization_mode()
     s.exit_initialization_mode()
     assert s.failed is None and isinstance(s.core, Tank) and s.core.value == 4.0
     assert _outputs(s) == {"value": 4.0, "level": 0.5, "tip": -1.0, "double": 8.0, "steps": 0.0, "count": 0}
@@ -101,6 +102,7 @@ def test_setup_builds_the_core_from_the_parameters_and_publishes():
 
 def test_step_advances_publishes_and_holds_nan_values():
     s = TankSlave(instance_name="s")
+    s.enter_initialization_mode()
     s.exit_initialization_mode()
     s.u = 2.0
     assert s.do_step(0.0, 0.1) is True                  # step 1: tip NaN, the output holds
@@ -125,6 +127,7 @@ def test_setup_again_starts_over_from_the_current_parameters():
 
 def test_fmu_state_holds_the_core_state_and_restores_into_a_fresh_instance():
     a = TankSlave(instance_name="a")
+    a.enter_initialization_mode()
     a.exit_initialization_mode()
     a.u = 1.0
     a.do_step(0.0, 0.1)
@@ -145,6 +148,7 @@ def test_a_failing_core_fails_the_setup_with_the_parameter_named():
     there) after logging the reason with Error status."""
     s = TankSlave(instance_name="s")
     s.gain = -1.0
+    s.enter_initialization_mode()
     with pytest.raises(RuntimeError, match="setup failed at exitInitializationMode: ValueError: gain must be >= 0"):
         s.exit_initialization_mode()
     assert "setup failed at exitInitializationMode: ValueError: gain must be >= 0, got -1.0" in s.failed
@@ -194,6 +198,7 @@ def test_a_failing_setup_in_initialization_mode_waits_for_exit():
 ])
 def test_a_wrong_publish_entry_is_named(publish, match):
     s = type("Bad", (TankSlave,), {"publish": publish})(instance_name="s")
+    s.enter_initialization_mode()
     with pytest.raises(RuntimeError, match=match):
         s.exit_initialization_mode()
     assert s.failed is not None and match in s.failed

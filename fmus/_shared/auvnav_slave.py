@@ -236,6 +236,7 @@ class AuvnavSlave(SlaveBase, Fmi2Slave, metaclass=_SlaveMeta):
             _after_find_class(type(self).__module__, kwargs.get("resources"))
         super().__init__(**kwargs)
         self._init_common()
+        self._in_wrapper = bool(kwargs.get("logger"))
         self._logger_address = kwargs.get("logger")     # pythonfmu's C++ Fmi2Logger (0.7)
         self._host_log = None
         self._describe_from_doc()

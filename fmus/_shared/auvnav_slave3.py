@@ -60,10 +60,15 @@ class AuvnavSlave(SlaveBase, Fmi3Slave):
 
     _BASE_MODULE = "auvnav_slave3"
     _STATUS = {"ok": Fmi3Status.ok, "warning": Fmi3Status.warning, "error": Fmi3Status.error}
+    _CALLS = {"Real": ("fmi3GetFloat64", "fmi3SetFloat64"), "Integer": ("fmi3GetInt32", "fmi3SetInt32"),
+              "Boolean": ("fmi3GetBoolean", "fmi3SetBoolean"), "String": ("fmi3GetString", "fmi3SetString")}
+    _TYPE_NAMES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "String": "String"}
+    _READ_FROM = "FMI 3.0"
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self._init_common()
+        self._in_wrapper = bool(kwargs.get("logger"))
         cls_description = getattr(type(self), "description", None)
         if cls_description is not None and self.description is None:
             self.description = cls_description
@@ -76,10 +81,12 @@ class AuvnavSlave(SlaveBase, Fmi3Slave):
             if isinstance(value, str) and getattr(self, key, None) is None:
                 setattr(self, key, value)
         setattr(self, TIME_ATTR, 0.0)
-        self.register_variable(Float64(
+        time = Float64(
             "time", causality=Fmi3Causality.independent, variability=Fmi3Variability.continuous,
             description="Simulation time", unit="s",
-            getter=lambda: getattr(self, TIME_ATTR), setter=None))
+            getter=lambda: getattr(self, TIME_ATTR), setter=None)
+        self.register_variable(time)
+        self._vr_info[time.value_reference] = ("Real", "independent", "continuous", "time")
         self._check_shadowing()
 
     def _declare(self, type_name, convert, name, *args):
@@ -122,19 +129,17 @@ class AuvnavSlave(SlaveBase, Fmi3Slave):
 
     get_float64 = SlaveBase._get_reals
 
-    def set_float64(self, vrs, values):
-        names, _, _ = self._real_attrs(vrs)
-        if TIME_ATTR in names:
-            raise TypeError("the independent variable 'time' cannot be set")
-        self._set_reals(vrs, values)
+    set_float64 = SlaveBase._set_reals      # the independent 'time' is refused by name there
 
     # Int32 parameters: a set before exitInitializationMode marks the core stale, a read while
     # stale rebuilds it (as set_integer / get_integer in FMI 2)
     def set_int32(self, vrs, values):
+        self._check_access("Integer", vrs, True)
         self._mark_other_set()
         return super().set_int32(vrs, values)
 
     def get_int32(self, vrs):
+        self._check_access("Integer", vrs, False)
         if self._stale:
             self._lazy_setup()
         return super().get_int32(vrs)
@@ -145,6 +150,9 @@ class AuvnavSlave(SlaveBase, Fmi3Slave):
         setattr(self, TIME_ATTR, 0.0)
 
     def _refuse_step(self, message: str):
+        return Fmi3StepResult(status=Fmi3Status.error)
+
+    def _step_refused(self, message: str):
         return Fmi3StepResult(status=Fmi3Status.error)
 
     def _after_step(self, t: float, h: float) -> None:

@@ -15,6 +15,8 @@ the core.
 from __future__ import annotations
 
 import base64
+import ctypes
+import functools
 import hashlib
 import importlib.util
 import keyword
@@ -54,11 +56,57 @@ SAMPLE_PERIOD = 0.0225
 #: |h - sample_period| [s] a "refuse" slave still takes as one period (hosts that count time in
 #: integer nanoseconds hand over h off by about 1e-14 s)
 STEP_TOLERANCE = 1e-9
-#: instances that raised out of an FMI call (fmi2Fatal / fmi3Fatal), and their class and log
-#: queue, twice each: pythonfmu's C++ wrapper drops its references to them when a Python call
-#: raises and drops them again in fmi2FreeInstance (a double decrement that crashes the host
-#: within a few instances, measured with pythonfmu 0.7.0); these references keep them alive
-_KEEP_ALIVE: list = []
+#: the methods pythonfmu's C++ wrappers (FMI 2 and FMI 3) call on a slave instance: an exception
+#: escaping one is fmi2Fatal / fmi3Fatal (:func:`_fmi_call`)
+FMI_METHODS = ("setup_experiment", "enter_initialization_mode", "exit_initialization_mode", "do_step",
+               "terminate", "get_real", "set_real", "get_integer", "set_integer", "get_boolean",
+               "set_boolean", "get_string", "set_string", "get_float64", "set_float64", "get_int32",
+               "set_int32", "_get_fmu_state", "_set_fmu_state")
+#: the mode names of the native glue's messages (fmus/_native/instance.c, an_mode_name)
+MODE_NAMES = {"instantiated": "Instantiated", "initialization": "Initialization Mode",
+              "stepping": "Step Mode", "terminated": "Terminated", "failed": "failed (after an error)"}
+
+
+class Refused(RuntimeError):
+    """A refused FMI call or parameter: its message is the whole reason, logged as it is (no
+    exception type, no source line), word for word the native glue's."""
+
+
+def _give_back_references(slave) -> None:
+    """What pythonfmu's C++ wrapper takes from an instance whose call raised, given back.
+
+    On an exception escaping a call, pythonfmu 0.7.0 (FMI 2) and pythonfmu3 0.3 (FMI 3) release
+    their references to the instance, its class and its log queue (``cleanPyObject`` in
+    ``handle_py_exception``), keep the pointers, and release them again in fmi2FreeInstance /
+    fmi3FreeInstance: one release too many per raising call, which crashes the host within a few
+    instances. One reference each per raising call balances the count exactly, so the instance is
+    freed with the component (it used to be kept forever: 150 kB per Fatal instance)."""
+    for obj in (slave, type(slave), slave.log_queue):
+        ctypes.pythonapi.Py_IncRef(ctypes.py_object(obj))
+
+
+def _fmi_call(method):
+    """``method`` as an FMI call of pythonfmu's wrapper: an exception that escapes it (a refusal,
+    or anything unexpected) gives the wrapper's references back first (:func:`_give_back_references`),
+    once per exception however many wrapped calls it passes through."""
+    if getattr(method, "_auvnav_fmi_call", False):
+        return method
+
+    @functools.wraps(method)
+    def call(self, *args, **kwargs):
+        try:
+            return method(self, *args, **kwargs)
+        except BaseException as exc:
+            if getattr(self, "_in_wrapper", False) and not getattr(exc, "_auvnav_given_back", False):
+                _give_back_references(self)
+                try:
+                    exc._auvnav_given_back = True
+                except AttributeError:      # an exception type without a __dict__: counted once per call
+                    pass
+            raise
+
+    call._auvnav_fmi_call = True
+    return call
 _CONVERT = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
 
 
@@ -86,6 +134,8 @@ def _where(exc: BaseException) -> str:
 
 
 def _describe(exc: BaseException) -> str:
+    if isinstance(exc, Refused):
+        return str(exc)
     return f"{type(exc).__name__}: {exc}{_where(exc)}"
 
 def _fingerprint(files) -> str | None:
@@ -326,6 +376,12 @@ class SlaveBase:
 
     _BASE_MODULE = "auvnav_slave"
     _STATUS: dict = {}
+    #: the FMI version's call names per declared type, (get, set), and type names, as the native
+    #: glue writes them in its messages; where the standard says variables are read from
+    _CALLS: dict = {"Real": ("fmi2GetReal", "fmi2SetReal"), "Integer": ("fmi2GetInteger", "fmi2SetInteger"),
+                    "Boolean": ("fmi2GetBoolean", "fmi2SetBoolean"), "String": ("fmi2GetString", "fmi2SetString")}
+    _TYPE_NAMES: dict = {"Real": "Real", "Integer": "Integer", "Boolean": "Boolean", "String": "String"}
+    _READ_FROM = "FMI 2.0 section 4.2.4"
 
     #: the core class: :meth:`make_core` calls ``core_class.from_parameters(parameter_values())``
     core_class: Any = None
@@ -347,6 +403,14 @@ class SlaveBase:
     #: periods inside any step, the remainder carried to the next)
     step_rule: str | None = None
 
+    def __init_subclass__(cls, **kwargs):
+        """Every FMI call a subclass defines becomes a :func:`_fmi_call`."""
+        super().__init_subclass__(**kwargs)
+        for name in FMI_METHODS:
+            fn = cls.__dict__.get(name)
+            if callable(fn):
+                setattr(cls, name, _fmi_call(fn))
+
     def _init_common(self) -> None:
         self.meta: dict[str, dict[str, Any]] = {}
         self._real_cache: dict[tuple, tuple] = {}
@@ -354,8 +418,14 @@ class SlaveBase:
         self._failure: str | None = None
         self._nan_check: tuple | None = None
         self.core: Any = None
-        #: "instantiated", "initialization" (enterInitializationMode) or "stepping" (exit)
+        #: the mode, as the native glue's: "instantiated", "initialization"
+        #: (enterInitializationMode), "stepping" (exitInitializationMode), "terminated", "failed"
+        #: (a failed setup or step: :attr:`failed` says why); :data:`MODE_NAMES`
         self._phase = "instantiated"
+        #: value reference -> (declared type, causality, variability, FMI name)
+        self._vr_info: dict[int, tuple] = {}
+        #: called by pythonfmu's C++ wrapper (a host), not by its builder or in-process
+        self._in_wrapper = False
         #: the core must be (re)built before a variable is read: a parameter or setup input changed
         self._stale = False
         self._setup_attrs: frozenset | None = None
@@ -461,6 +531,7 @@ class SlaveBase:
                                   variability=variability, initial=initial, unit=unit,
                                   getter=getter, setter=setter)
         self._attr_by_vr[var.value_reference] = attr
+        self._vr_info[var.value_reference] = (type_name, causality, variability, name)
         self.meta[name] = {
             "type": type_name,
             **self._extra_meta(type_name),
@@ -502,28 +573,95 @@ class SlaveBase:
         """The attribute behind a Real value reference; TypeError if it is not a Real (the version's part)."""
         raise NotImplementedError
 
-    def _real_attrs(self, vrs) -> tuple:
+    def _real_attrs(self, vrs, call: str = "") -> tuple:
         key = tuple(vrs)
         attrs = self._real_cache.get(key)
         if attrs is None:
+            for vr in key:
+                self._check_ref(call, "Real", vr)
             names = [self._real_attr(vr) for vr in key]
             getter = operator.attrgetter(*names) if names else (lambda obj: ())
-            attrs = (tuple(names), getter, len(names) == 1)
+            attrs = (tuple(names), getter, len(names) == 1, self._set_plan(key))
             self._real_cache[key] = attrs
         return attrs
 
     def _get_reals(self, vrs):
+        call = self._CALLS["Real"][0]
+        if self._phase == "instantiated" and len(vrs):
+            self._refuse_get(call)
+        names, getter, single, _ = self._real_attrs(vrs, call)
         if self._stale:
             self._lazy_setup()
-        names, getter, single = self._real_attrs(vrs)
         return [getter(self)] if single else list(getter(self))
 
     def _set_reals(self, vrs, values):
-        names, _, _ = self._real_attrs(vrs)
+        call = self._CALLS["Real"][1]
+        names, _, _, plan = self._real_attrs(vrs, call)
+        if not (plan[0] and self._phase == "stepping"):
+            self._check_set(call, plan)
         values = list(map(float, values))
         if self._phase != "stepping":
             self._note_sets(names, values)
         self.__dict__.update(zip(names, values))
+
+    # ------------------------------------------------------------------ the standard's rules
+    # The native glue's rules and messages (fmus/_native/instance.c: an_allowed, an_get, an_set,
+    # an_check_refs), word for word: a variable is read from Initialization Mode on, only
+    # parameters and inputs are set, a fixed parameter only before exitInitializationMode, an
+    # unknown value reference is named.
+    def _vr_type(self, vr) -> str | None:
+        info = self._vr_info.get(vr)
+        return info[0] if info else None
+
+    def _check_ref(self, call: str, type_name: str, vr) -> None:
+        if self._vr_type(vr) != type_name:
+            self._refuse(f"{self.instance_name}: {call}: valueReference {vr} is not a "
+                         f"{self._TYPE_NAMES[type_name]} variable of this FMU")
+
+    def _refuse_get(self, call: str) -> None:
+        if not self._in_wrapper:        # pythonfmu's builder reads the start values of a fresh instance
+            return
+        self._refuse(f"{self.instance_name}: {call} is not allowed in Instantiated: variables are read "
+                     f"from Initialization Mode on ({self._READ_FROM})")
+
+    def _set_plan(self, key: tuple) -> tuple:
+        """(every variable may be set in Step Mode, ((name, kind), ...)) of a list of value
+        references; kind "o" output, "n" independent, "p" fixed / "t" tunable parameter, "i" input."""
+        kinds = []
+        for vr in key:
+            _, causality, variability, name = self._vr_info[vr]
+            if causality == "parameter":
+                kinds.append((name, "t" if variability == "tunable" else "p"))
+            else:
+                kinds.append((name, {"input": "i", "output": "o"}.get(causality, "n")))
+        return all(k in "it" for _, k in kinds), tuple(kinds)
+
+    def _check_set(self, call: str, plan: tuple) -> None:
+        phase = self._phase
+        for name, kind in plan[1]:
+            if kind in "on":
+                self._refuse(f"{self.instance_name}: {call}: {name} is an "
+                             f"{'output' if kind == 'o' else 'independent variable'}: only parameters and "
+                             f"inputs can be set")
+            ok = phase in ("instantiated", "initialization") or (phase == "stepping" and kind in "it")
+            if not ok:
+                if phase == "failed":
+                    self._refuse(f"{self.instance_name}: {call} refused: the instance failed earlier: "
+                                 f"{self._reason()}")
+                param = kind in "pt"
+                self._refuse(f"{self.instance_name}: {call}: {'the fixed parameter' if param else 'the input'} "
+                             f"{name} cannot be set in {MODE_NAMES[phase]}"
+                             f"{' (only before exitInitializationMode)' if param else ''}")
+
+    def _check_access(self, type_name: str, vrs, setting: bool) -> None:
+        """The rules for a get or set of Integer, Boolean or String values."""
+        call = self._CALLS[type_name][1 if setting else 0]
+        if not setting and self._phase == "instantiated" and len(vrs):
+            self._refuse_get(call)
+        for vr in vrs:
+            self._check_ref(call, type_name, vr)
+        if setting:
+            self._check_set(call, self._set_plan(tuple(vrs)))
 
     # ------------------------------------------------------------------ lazy initialization
     def _note_sets(self, attrs, values) -> None:
@@ -556,28 +694,34 @@ class SlaveBase:
     # Integer, Boolean and String variables are parameters here: any set before
     # exitInitializationMode marks the core stale; any read while stale rebuilds it.
     def set_integer(self, vrs, values):
+        self._check_access("Integer", vrs, True)
         self._mark_other_set()
         return super().set_integer(vrs, values)
 
     def set_boolean(self, vrs, values):
+        self._check_access("Boolean", vrs, True)
         self._mark_other_set()
         return super().set_boolean(vrs, values)
 
     def set_string(self, vrs, values):
+        self._check_access("String", vrs, True)
         self._mark_other_set()
         return super().set_string(vrs, values)
 
     def get_integer(self, vrs):
+        self._check_access("Integer", vrs, False)
         if self._stale:
             self._lazy_setup()
         return super().get_integer(vrs)
 
     def get_boolean(self, vrs):
+        self._check_access("Boolean", vrs, False)
         if self._stale:
             self._lazy_setup()
         return super().get_boolean(vrs)
 
     def get_string(self, vrs):
+        self._check_access("String", vrs, False)
         if self._stale:
             self._lazy_setup()
         return super().get_string(vrs)
@@ -587,13 +731,7 @@ class SlaveBase:
         """True when a Real input is NaN this step. Logs a warning naming the inputs (the first
         ten, then one in a thousand, so a NaN source cannot flood the log); the caller then holds
         its state for the step (the navigators: "estimate held"; :attr:`nan_held` names what)."""
-        check = self._nan_check
-        if check is None:
-            attrs = tuple((name, m["attr"]) for name, m in self.meta.items()
-                          if m["causality"] == "input" and m["type"] == "Real")
-            get = operator.itemgetter(*(a for _, a in attrs)) if attrs else None
-            check = self._nan_check = (attrs, get, len(attrs) == 1)
-        attrs, get, single = check
+        attrs, get, single = self._nan_check or self._input_check()
         if get is None:
             return False
         d = self.__dict__
@@ -607,6 +745,25 @@ class SlaveBase:
         if n <= 10 or n % 1000 == 0:
             self.warn(f"t = {t:.4f} s: NaN input {', '.join(bad)}; {self.nan_held} held (warning {n})")
         return True
+
+    def _input_check(self) -> tuple:
+        attrs = tuple((name, m["attr"]) for name, m in self.meta.items()
+                      if m["causality"] == "input" and m["type"] == "Real")
+        get = operator.itemgetter(*(a for _, a in attrs)) if attrs else None
+        self._nan_check = (attrs, get, len(attrs) == 1)
+        return self._nan_check
+
+    def infinite_inputs(self) -> list[tuple[str, float]]:
+        """(name, value) of every Real input that is +-inf now (checked by doStep, which refuses
+        the step then: see :meth:`do_step`)."""
+        attrs, get, single = self._nan_check or self._input_check()
+        if get is None:
+            return []
+        d = self.__dict__
+        total = get(d) if single else sum(get(d))
+        if total - total == 0.0:                    # finite: no inf (and no NaN) among them
+            return []
+        return [(name, d[a]) for name, a in attrs if math.isinf(d[a])]
 
     # ------------------------------------------------------------------ logging
     def info(self, msg: str) -> None:
@@ -634,7 +791,9 @@ class SlaveBase:
     def setup(self) -> None:
         """Build the core object from the parameters and publish the outputs. Called lazily (a
         read before exitInitializationMode after a parameter changed) and at
-        exitInitializationMode; it starts over from the current parameters every time."""
+        exitInitializationMode; it starts over from the current parameters every time. The
+        parameters are checked first (:meth:`check_parameters`)."""
+        self.check_parameters()
         if self.step_rule is not None:
             period = getattr(self, "sample_period", None)
             if period is None:
@@ -646,6 +805,23 @@ class SlaveBase:
         self._ticks, self._t_first = 0, None
         self.core = self.make_core()
         self.publish_outputs()
+
+    def check_parameters(self) -> None:
+        """Refuse (:class:`Refused`) a Real or Integer parameter outside its declared min/max or
+        a NaN one, as the native glue does (an_check_parameters, the same messages)."""
+        for name, m in self.meta.items():
+            if m["causality"] != "parameter" or m["type"] not in ("Real", "Integer"):
+                continue
+            value, lo, hi = getattr(self, m["attr"]), m["min"], m["max"]
+            if value != value:
+                raise Refused(f"parameter {name} is NaN: a number is expected")
+            show = (lambda x: repr(float(x))) if m["type"] == "Real" else (lambda x: str(int(x)))
+            if lo is not None and value < lo:
+                raise Refused(f"parameter {name} = {show(value)} is below its minimum {show(lo)} "
+                              f"(modelDescription.xml)")
+            if hi is not None and value > hi:
+                raise Refused(f"parameter {name} = {show(value)} is above its maximum {show(hi)} "
+                              f"(modelDescription.xml)")
 
     def advance(self, t: float, h: float) -> None:
         """Advance the core object from ``t`` to ``t + h`` (the slave's part)."""
@@ -743,34 +919,93 @@ class SlaveBase:
         return self._failure
 
     # ------------------------------------------------------------------ FMI calls
+    # The native glue's state machine (fmus/_native/instance.c), its messages word for word. What
+    # pythonfmu lets Python return: an exception out of any call is fmi2Fatal / fmi3Fatal (the
+    # wrapper's only non-OK status outside doStep); doStep returning False is fmi2Discard /
+    # fmi3Discard, and in FMI 3 a returned Fmi3StepResult gives its status (fmi3Error).
+    def _refuse(self, message: str):
+        """Log ``message`` with Error status and end the current FMI call with it (:class:`Refused`:
+        pythonfmu makes it fmi2Fatal / fmi3Fatal; the instance stays usable for the calls the
+        standard still allows, and is freed with the component)."""
+        self.error(message)
+        raise Refused(message)
+
+    def _reason(self) -> str:
+        """Why the instance failed, without the instance name (as the native glue's ``failure``)."""
+        prefix = f"{self.instance_name}: "
+        failure = self._failure or ""
+        return failure[len(prefix):] if failure.startswith(prefix) else failure
+
+    def _not_allowed(self, call: str) -> str:
+        if self._phase == "failed":
+            return f"{self.instance_name}: {call} refused: the instance failed earlier: {self._reason()}"
+        return f"{self.instance_name}: {call} is not allowed in {MODE_NAMES[self._phase]}"
+
+    def _fail(self, message: str) -> None:
+        """The instance failed (a setup or a step): sticky until fmi2Reset or an earlier FMU state."""
+        self._failure = message
+        self._phase = "failed"
+        self.error(message)
+
+    def setup_experiment(self, *args, **kwargs):
+        if self._phase != "instantiated":
+            self._refuse(self._not_allowed("fmi2SetupExperiment"))
+        return super().setup_experiment(*args, **kwargs)
+
     def enter_initialization_mode(self):
+        if self._phase != "instantiated":
+            self._refuse(self._not_allowed("EnterInitializationMode"))
         self._phase = "initialization"
         self._stale = True          # the first read in Initialization Mode builds the core
 
     def exit_initialization_mode(self):
-        self._phase = "stepping"
+        if self._phase != "initialization":
+            self._refuse(self._not_allowed("ExitInitializationMode"))
         if self._stale or not self._setup_ok:
             self._lazy_setup()
         if self._setup_error is not None:
-            self._failure = (f"{self.instance_name}: setup failed at exitInitializationMode: "
-                             f"{self._setup_error}")
-            self.error(self._failure)
-            self._raise_fatal(self._failure)
+            self._fail(f"{self.instance_name}: setup failed at exitInitializationMode: {self._setup_error}")
+            raise Refused(self._failure)
+        self._phase = "stepping"
 
-    def _raise_fatal(self, message: str):
-        """End the current FMI call with an exception (pythonfmu: fmi2Fatal / fmi3Fatal, its only
-        non-OK status from Python there), keeping this instance alive (see _KEEP_ALIVE)."""
-        _KEEP_ALIVE.extend((self, self, type(self), type(self), self.log_queue, self.log_queue))
-        raise RuntimeError(message)
+    def terminate(self):
+        if self._phase not in ("stepping", "failed", "terminated"):
+            self._refuse(self._not_allowed("Terminate"))
+        self._phase = "terminated"
+        return super().terminate()
 
     def _refuse_step(self, message: str):
-        """What a refused doStep returns (the version's part: FMI 2 raises, FMI 3 returns Error)."""
-        self._raise_fatal(message)
+        """What a doStep refused by the step rule returns, the reason logged and the instance
+        failed (the version's part: FMI 2 raises, fmi2Fatal; FMI 3 returns Error)."""
+        raise Refused(message)
+
+    def _step_refused(self, message: str):
+        """What a doStep refused in the wrong mode or with a bad step returns, the reason logged
+        (the version's part: FMI 2 False, fmi2Discard, the closest pythonfmu gives; FMI 3
+        fmi3Error, as the native glue)."""
+        return False
 
     def do_step(self, current_time: float, step_size: float):
-        if self._failure is not None:
-            self.error(f"{self.instance_name}: doStep at t={current_time:.9g} refused after an "
-                       f"earlier failure: {self._failure}")
+        """The step, after the native glue's checks in its order: the mode (Step Mode only), the
+        step (finite, > 0) and the inputs (finite: an infinite Real input refuses the step with
+        Discard, the reason logged, and leaves the state as it was, so a later step with finite
+        inputs goes on from it; a NaN input is the slave's to hold, :attr:`hold_on_nan`)."""
+        if self._phase != "stepping":
+            message = self._not_allowed("DoStep")
+            self.error(message)
+            return self._step_refused(message)
+        if not (step_size > 0.0 and math.isfinite(step_size) and math.isfinite(current_time)):
+            message = (f"{self.instance_name}: DoStep at t = {float(current_time)!r} with step "
+                       f"{float(step_size)!r} refused: the communication step must be a finite number > 0 "
+                       f"and the time finite")
+            self.error(message)
+            return self._step_refused(message)
+        infinite = self.infinite_inputs()
+        if infinite:
+            t = repr(float(current_time))
+            self.error(f"{self.instance_name}: DoStep at t = {t} refused: infinite input "
+                       f"{', '.join(f'{n} = {v!r}' for n, v in infinite)} (a finite number is expected); "
+                       f"the state stays as it was at t = {t}")
             return False
         rule = self.step_rule
         if rule is not None and self._period is None:      # a state saved before any setup
@@ -778,12 +1013,11 @@ class SlaveBase:
         if rule == "refuse":
             period = self._period
             if abs(step_size - period) > STEP_TOLERANCE:
-                self._failure = (
+                self._fail(
                     f"{self.instance_name}: doStep at t={current_time:.9g} with communication step "
                     f"{step_size:.9g} s refused: {type(self).__name__} takes one sample every "
                     f"sample_period = {period:.9g} s (canHandleVariableCommunicationStepSize = false); "
                     f"step the system at {period:.9g} s, or set sample_period to the step")
-                self.error(self._failure)
                 return self._refuse_step(self._failure)
             ok = self._run_step(current_time, period, current_time, step_size)
         elif rule == "substep":
@@ -809,8 +1043,7 @@ class SlaveBase:
         except Exception as exc:
             where = f"t={t_call:.9g} (h={h_call:.9g})" if (t, h) == (t_call, h_call) else \
                 f"t={t:.9g} (period {h:.9g} inside the doStep at t={t_call:.9g}, h={h_call:.9g})"
-            self._failure = f"{self.instance_name}: step failed at {where}: {_describe(exc)}"
-            self.error(self._failure)
+            self._fail(f"{self.instance_name}: step failed at {where}: {_describe(exc)}")
             return False
         return result is not False
 
@@ -821,7 +1054,7 @@ class SlaveBase:
     def _get_fmu_state(self) -> dict[str, Any]:
         values = {var.name: var.getter() for var in self.vars.values()}
         clock = (self._period, self._ticks, self._t_first)
-        blob = pickle.dumps((_STATE_VERSION, values, self._failure, self.internal_state(), clock),
+        blob = pickle.dumps((_STATE_VERSION, values, self._failure, self.internal_state(), clock, self._phase),
                             protocol=pickle.HIGHEST_PROTOCOL)
         return {_STATE_KEY: base64.b64encode(blob).decode("ascii")}
 
@@ -831,6 +1064,7 @@ class SlaveBase:
             raise ValueError(f"FMU state version {version} is not {_STATE_VERSION}")
         if rest:
             self._period, self._ticks, self._t_first = rest[0]
+        self._phase = rest[1] if len(rest) > 1 else ("failed" if failure else "stepping")
         by_name = {var.name: var for var in self.vars.values()}
         for name, value in values.items():
             if self._restore_value(name, value):
@@ -865,3 +1099,9 @@ class SlaveBase:
                 self.warn(f"{self.instance_name}: module {modname} was loaded from {loaded[1]} "
                           f"(another FMU) and differs from this FMU's copy in {self.resources}: "
                           f"two different builds share one process, so results may be wrong")
+
+
+for _name in FMI_METHODS:
+    if callable(SlaveBase.__dict__.get(_name)):
+        setattr(SlaveBase, _name, _fmi_call(SlaveBase.__dict__[_name]))
+del _name
