@@ -132,7 +132,7 @@ def new(name):
     for k, v in case.get("real", {}).items():
         f.setReal([vr[k]], [v])
     out["exit"], _ = run(f.exitInitializationMode, "exitInitializationMode")
-    f.setReal([vr["u"]], [1.0])
+    out["set_u"], _ = run(f.setReal, "setReal", [vr["u"]], [1.0])    # refused after a failed exit
     return f
 
 
@@ -422,7 +422,7 @@ def test_failure_is_sticky(gain, tmp_path):
     out = _host(gain["fmu"], tmp_path, real={"fail_at": 0.1}, steps=3)
     assert out["steps"] == ["ok", 2, 2]
     msgs = [m["msg"] for m in out["logs"] if m["status"] == 3]
-    assert "refused after an earlier failure" in msgs[-1]
+    assert "g1: DoStep refused: the instance failed earlier: step failed at t=0.1 (h=0.1): " in msgs[-1]
 
 
 def test_valueerror_in_setup_is_logged_at_exit_initialization_mode(gain, tmp_path):
@@ -440,7 +440,12 @@ def test_valueerror_in_setup_is_logged_at_exit_initialization_mode(gain, tmp_pat
     # pythonfmu's own message (loggingOn only) names the call, not the reason: ours does that
     fatal = [m for m in at_exit if m["status"] == 4]
     assert len(fatal) == 1 and fatal[0]["msg"].startswith("Fatal py exception encountered: [exitInitializationMode]")
-    # the host went on against the standard: the instance stays alive and refuses every step
+    # the host went on against the standard: the instance stays alive and refuses the input
+    # (fmi2Fatal: pythonfmu's only non-OK status for a set) and every step (fmi2Discard)
+    assert out["set_u"] == 4
+    assert any(m["call"] == "setReal" and m["status"] == 3 and m["msg"].startswith(
+        "g1: fmi2SetReal refused: the instance failed earlier: setup failed at exitInitializationMode: ")
+        for m in out["logs"])
     assert out["steps"] == [2, 2]
     assert all("parameter k = 70.0" in m["msg"] for m in out["logs"] if m["call"] == "doStep")
 

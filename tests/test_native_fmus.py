@@ -17,7 +17,7 @@
   period (also set to 0.045 s, and within 1 ns of it) bit for bit, any other step refused with
   the Python FMU's reason and fmi2Error / fmi3Error, logged with logging off too.
 * A NaN input holds the navigator's estimate with a warning, as the Python FMU does; an infinite
-  heading fails the step as the Python core's ValueError does; FMU state get/set/serialize, the
+  heading refuses the step with Discard as the Python FMU does; FMU state get/set/serialize, the
   Vehicle's tick state included.
 """
 
@@ -436,13 +436,13 @@ def test_nan_input_holds_the_estimate_like_python(fmu_dir, native_fmu_dir):
     assert warn_c[0] == "t = 2.2275 s: NaN input range; estimate held (warning 1)"
 
 
-def test_infinite_heading_fails_the_step_as_python_does(fmu_dir, native_fmu_dir):
+def test_infinite_heading_refuses_the_step_as_python_does(fmu_dir, native_fmu_dir):
     inputs = _inputs_for("Navigator", 20)
     inputs["heading"][10] = np.inf
-    for fmu, status in ((fmu_dir, 2), (native_fmu_dir, 3)):     # pythonfmu: Discard, native: Error
+    for fmu in (fmu_dir, native_fmu_dir):                       # both: Discard, before the core runs
         with pytest.raises(FMICallException) as e:
             run_component(fmu / "Navigator.fmu", {}, inputs, ["x"])
-        assert e.value.status == status
+        assert e.value.status == 2
 
 
 # ------------------------------------------------------------------ FMU state

@@ -13,6 +13,10 @@
  *    fmi*Reset or a FMU state from before the failure is set.
  *  - A NaN on an input of a component that holds on NaN (the navigator) holds its state for the
  *    step and logs a warning (the first ten, then one in a thousand), as SlaveBase.nan_inputs.
+ *  - An infinite Real input (any component) refuses the doStep with Discard and the reason
+ *    logged (Error category), before anything is computed: the state stays as it was, the
+ *    refusal is not sticky, and a later doStep with finite inputs goes on from that state, as
+ *    SlaveBase.do_step.
  *  - The communication step, as SlaveBase.do_step with the sample_period parameter: a component
  *    with AN_STEP_RULE AN_STEP_REFUSE (canHandleVariableCommunicationStepSize="false") takes only
  *    doSteps within AN_STEP_TOLERANCE of sample_period and hands the component the nominal period;
@@ -373,6 +377,25 @@ AN_MAYBE_UNUSED static int an_nan_inputs(an_instance *inst, char *names, size_t 
     return found;
 }
 
+/* "name = value, ..." of the infinite Real inputs, or 0 (SlaveBase.infinite_inputs) */
+static int an_infinite_inputs(an_instance *inst, char *names, size_t n)
+{
+    int k, found = 0;
+    size_t used = 0;
+    names[0] = '\0';
+    for (k = 0; k < AN_NVARS; k++) {
+        const an_var *var = &AN_VARS[k];
+        if (var->causality == 'i' && var->type == 'R' && isinf(inst->v.r[var->index])) {
+            int w = snprintf(names + used, n - used, "%s%s = %s", found ? ", " : "", var->name,
+                             AN_REPR(inst->v.r[var->index]));
+            if (w > 0 && (size_t)w < n - used)
+                used += (size_t)w;
+            found = 1;
+        }
+    }
+    return found;
+}
+
 /* one step of the component from t to t + h inside the doStep (t_call, h_call): the NaN hold,
  * the component's step and its outputs; the status of the doStep so far */
 static int an_tick(an_instance *inst, double t, double h, double t_call, double h_call)
@@ -417,6 +440,15 @@ static int an_do_step(an_instance *inst, double t, double h)
         an_error(inst, "%s: DoStep at t = %s with step %s refused: the communication step must be a finite "
                  "number > 0 and the time finite", inst->name, AN_REPR(t), AN_REPR(h));
         return AN_STATUS_ERROR;
+    }
+    {
+        /* an infinite input: Discard, the state untouched (a later finite step goes on from it) */
+        char names[AN_MESSAGE / 2];
+        if (an_infinite_inputs(inst, names, sizeof names)) {
+            an_error(inst, "%s: DoStep at t = %s refused: infinite input %s (a finite number is expected); the "
+                     "state stays as it was at t = %s", inst->name, AN_REPR(t), names, AN_REPR(t));
+            return AN_STATUS_DISCARD;
+        }
     }
 #if defined(AN_STEP_RULE) && AN_STEP_RULE == AN_STEP_REFUSE
     if (fabs(h - inst->period) > AN_STEP_TOLERANCE) {
