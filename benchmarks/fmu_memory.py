@@ -7,6 +7,7 @@ the process's RSS (``--cycles`` cycles), then the Python heap (tracemalloc, ``--
 bytes per cycle.
 
     python benchmarks/fmu_memory.py                  # the FMUs built from the working tree
+    python benchmarks/fmu_memory.py --before REV     # and, beside them, those of revision REV
     python benchmarks/fmu_memory.py --build-dir DIR  # FMUs built elsewhere (another checkout)
 
 Each model runs in a child process of its own (one FMU build per process).
@@ -89,9 +90,28 @@ def _child(fmu: str, model: str, cycles: int, warmup: int, fatal: bool) -> dict:
     return {"rss": (rss1 - rss0) / cycles, "python": (py1 - py0) / cycles, "path": len(sys.path)}
 
 
+def _build(rev: str | None) -> Path:
+    """The FMUs of the working tree (rev None) or of git revision ``rev``, in a temporary folder."""
+    from auvnav.cosim.build import build_fmus
+
+    out = Path(tempfile.mkdtemp(prefix="auvnav-mem-build-"))
+    if rev is None:
+        build_fmus(out / "fmus")
+        return out / "fmus"
+    src = out / "src"
+    src.mkdir()
+    archive = subprocess.run(["git", "-C", str(REPO), "archive", rev, "fmus", "auvnav"], capture_output=True,
+                             check=True).stdout
+    subprocess.run(["tar", "-x", "-C", str(src)], input=archive, check=True)
+    build_fmus(out / "fmus", fmus_dir=src / "fmus", core_dir=src / "auvnav")
+    return out / "fmus"
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--build-dir", type=Path, default=None, help="folder of built FMUs (default: build them)")
+    ap.add_argument("--before", metavar="REV", default=None,
+                    help="also build the FMUs of this git revision (fmus/ and auvnav/ of it) and show both")
     ap.add_argument("--cycles", type=int, default=300)
     ap.add_argument("--warmup", type=int, default=30)
     ap.add_argument("--models", default=",".join(MODELS))
@@ -101,26 +121,28 @@ def main(argv=None) -> int:
         fmu, model, cycles, fatal = a.child
         print(json.dumps(_child(fmu, model, int(cycles), a.warmup, fatal == "1")), flush=True)
         os._exit(0)     # pythonfmu's library may abort in interpreter finalization (FMI-NOTES)
-    build = a.build_dir
-    if build is None:
-        from auvnav.cosim.build import build_fmus
-        build = Path(tempfile.mkdtemp(prefix="auvnav-mem-build-"))
-        build_fmus(build)
-    print(f"growth per instantiate/free cycle, {a.cycles} cycles after {a.warmup} of warm-up, "
-          f"FMUs of {build}")
-    print(f"{'model':<14}{'cycle':<8}{'RSS B/cycle':>13}{'Python heap B/cycle':>21}{'len(sys.path)':>15}")
+    builds = [("now", a.build_dir or _build(None))]
+    if a.before:
+        builds.insert(0, (a.before, _build(a.before)))
+    print(f"growth per instantiate/free cycle, {a.cycles} cycles after {a.warmup} of warm-up "
+          f"(RSS over {a.cycles} cycles, then the Python heap over {a.cycles} more)")
+    print(f"{'model':<14}{'cycle':<7}" + "".join(f"{label + ' RSS B':>16}{label + ' heap B':>16}"
+                                               f"{label + ' sys.path':>16}" for label, _ in builds))
     for model in a.models.split(","):
         for fatal in ("0", "1"):
-            out = subprocess.run([sys.executable, __file__, "--warmup", str(a.warmup), "--child",
-                                  str(build / f"{model}.fmu"), model, str(a.cycles), fatal],
-                                 capture_output=True, text=True)
-            lines = [ln for ln in out.stdout.splitlines() if ln.startswith("{")]
-            if not lines:
-                print(f"{model:<14}{'fatal' if fatal == '1' else 'ok':<8} failed: {out.stderr.strip()[-300:]}")
-                continue
-            r = json.loads(lines[-1])
-            print(f"{model:<14}{'fatal' if fatal == '1' else 'ok':<8}{r['rss']:>13.0f}{r['python']:>21.0f}"
-                  f"{r['path']:>15}")
+            cells = []
+            for _, build in builds:
+                out = subprocess.run([sys.executable, __file__, "--warmup", str(a.warmup), "--child",
+                                      str(build / f"{model}.fmu"), model, str(a.cycles), fatal],
+                                     capture_output=True, text=True)
+                lines = [ln for ln in out.stdout.splitlines() if ln.startswith("{")]
+                if not lines:
+                    cells.append(f"{'failed':>48}")
+                    print(out.stderr.strip()[-300:], file=sys.stderr)
+                    continue
+                r = json.loads(lines[-1])
+                cells.append(f"{r['rss']:>16.0f}{r['python']:>16.0f}{r['path']:>16}")
+            print(f"{model:<14}{'fatal' if fatal == '1' else 'ok':<7}" + "".join(cells), flush=True)
     return 0
 
 

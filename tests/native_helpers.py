@@ -43,7 +43,7 @@ class Instance:
     """One instance of an FMU, FMI 2 or FMI 3, with ``set``/``get`` by variable name and the
     log as (status, category, message); fmpy raises FMICallException on Error statuses."""
 
-    def __init__(self, fmu, name="instance", logging_on=True, unzip_dir=None):
+    def __init__(self, fmu, name="instance", logging_on=True, unzip_dir=None, reuse_unzipped=False):
         self.path = Path(fmu)
         self.md = read_model_description(str(fmu))
         self.fmi3 = self.md.fmiVersion.startswith("3")
@@ -52,7 +52,10 @@ class Instance:
         if unzip_dir is None:
             self._tmp = tempfile.TemporaryDirectory(prefix="auvnav-native-test-")
             unzip_dir = self._tmp.name
-        self.unzip_dir = extract(str(fmu), unzipdir=str(unzip_dir))
+        if reuse_unzipped and (Path(unzip_dir) / "modelDescription.xml").is_file():
+            self.unzip_dir = str(unzip_dir)          # extracted by an earlier instance of this test
+        else:
+            self.unzip_dir = extract(str(fmu), unzipdir=str(unzip_dir))
         self.log: list[tuple[int, str, str]] = []
         mi = self.md.coSimulation.modelIdentifier
         if self.fmi3:

@@ -86,11 +86,12 @@ def test_missing_fmu(pool_copy, fmu_dir, tmp_path, run_system):
 
 @pytest.mark.parametrize("setting,expected", [
     ("navigator.lambda=0", "lambda must be > 0"),
-    ("navigator.lambda=-3", "lambda must be > 0"),
-    ("navigator.mu=-1", "mu must be >= 0"),
+    # below the declared min (modelDescription.xml): refused before the core sees it, as the native FMUs do
+    ("navigator.lambda=-3", "parameter lambda = -3.0 is below its minimum 0.0 (modelDescription.xml)"),
+    ("navigator.mu=-1", "parameter mu = -1.0 is below its minimum 0.0 (modelDescription.xml)"),
     ("vehicle.a1=0", "a1 must be > 0"),
-    ("navigator.map[1].kind=9", "map[1].kind must be"),
-    ("sonar.seed=-4", "seed must be a whole number >= 0"),
+    ("navigator.map[1].kind=9", "parameter map[1].kind = 9 is above its maximum 4 (modelDescription.xml)"),
+    ("sonar.seed=-4", "parameter seed = -4 is below its minimum 0 (modelDescription.xml)"),
 ])
 def test_out_of_range_parameters_are_refused_at_initialization(setting, expected, fmu_dir, tmp_path, run_system):
     p = run_system(POOL, fmu_dir, tmp_path, "--set", setting)

@@ -194,7 +194,7 @@ def _parameter_refusals(fmu: Path, tmp_path: Path) -> tuple[list, set, list]:
     unzip = tmp_path / fmu.stem
     for v in params:
         for value, reason in _outside(v):
-            inst = Instance(fmu, name="comp", unzip_dir=unzip)
+            inst = Instance(fmu, name="comp", unzip_dir=unzip, reuse_unzipped=True)
             try:
                 inst.enter()
                 inst.set({v.name: value})
@@ -373,7 +373,7 @@ def test_instantiate_free_cycles_leave_nothing_behind(fmu_dir, tmp_path):
     unzip = tmp_path / "nav"
 
     def cycle(fatal: bool):
-        inst = Instance(fmu, name="nav", unzip_dir=unzip)
+        inst = Instance(fmu, name="nav", unzip_dir=unzip, reuse_unzipped=True)
         try:
             inst.enter()
             if fatal:

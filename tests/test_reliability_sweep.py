@@ -17,7 +17,8 @@ def test_a_diverged_run_is_marked_counted_and_fails_the_sweep(capsys, fmu_dir, t
     rows = read_runs(tmp_path / "runs.csv")
     assert [(r["navigator.mu"], r["status"]) for r in rows] == [("10", "ok"), ("500", "diverged"), ("-1", "failed")]
     assert "diverged: navigator.x, navigator.y is " in rows[1]["message"]
-    assert "navigator: initialization failed" in rows[2]["message"] and "mu must be >= 0" in rows[2]["message"]
+    assert "navigator: initialization failed" in rows[2]["message"] and \
+        "parameter mu = -1.0 is below its minimum 0.0" in rows[2]["message"]
     with open(tmp_path / "summary.csv", newline="") as fh:
         summ = list(csv.DictReader(fh))
     assert [(s["n_ok"], s["n_failed"], s["n_diverged"]) for s in summ] == \

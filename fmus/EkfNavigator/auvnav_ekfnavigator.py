@@ -2,7 +2,8 @@
 the LMS Navigator (same inputs, outputs and ``map[i].*`` parameters; see auvnav/ekf.py).
 
 A thin slave over :class:`auvnav.ekf.EkfNavigator`. A NaN on any input holds the estimate for
-that step and logs a warning (as the Navigator does). The filter is deterministic: no seed.
+that step and logs a warning (as the Navigator does); an infinite input refuses the step (Discard,
+the reason logged) and keeps the state. The filter is deterministic: no seed.
 """
 
 from auvnav_slave import AuvnavSlave, declare_environment, declare_navigation_inputs, held, declare_sample_period

@@ -15,7 +15,7 @@ initial unknowns, so a host that reads the outputs there (libcosim, Ecos) passes
 the first step applies. One command per ``sample_period``: the autopilot's rate observer assumes
 the vehicle applied each command over one period, so any other communication step is refused. A
 NaN on any input holds the command for that step (the rate observer still advances) and logs a
-warning.
+warning; an infinite input refuses the step (Discard, the reason logged) and keeps the state.
 """
 
 from auvnav_slave import AuvnavSlave, declare_environment, declare_sample_period

@@ -2,7 +2,8 @@
 
 A thin slave over :class:`auvnav.navigator.LmsNavigator`. The modeled map is eight primitive
 slots ``map[i].kind/a/b/c/d`` set from the SSP. A NaN on any input holds the estimate for that
-step and logs a warning.
+step and logs a warning (a missing measurement); an infinite input refuses the step (Discard,
+the reason logged) and keeps the state (a broken value no hold makes right).
 
 Variants (parameters): ``mode`` 0 velocity measured (Eq. 2.11), 1 acceleration measured
 (Eq. 2.12, CONVTEST.m case 2: inputs ``acceleration``/``acceleration_lateral``, gain ``mu2``,

@@ -5,7 +5,8 @@ A thin slave over :class:`auvnav.sliding.SlidingObserver2D`, with the navigator'
 into a system in the Navigator's place, plus the velocity estimates vx, vy, the sliding error e1,
 the wall code used and an optional ``surface`` input (the Sonar's output, for wall_source = 1).
 The map holds axis-parallel walls only (a rectangle, lines x = c / y = c, axis-parallel segments).
-A NaN on any input holds the estimate for that step and logs a warning.
+A NaN on any input holds the estimate for that step and logs a warning; an infinite input refuses
+the step (Discard, the reason logged) and keeps the state.
 """
 
 from auvnav_slave import AuvnavSlave, declare_environment, declare_navigation_inputs, held, declare_sample_period
