@@ -126,8 +126,8 @@ def main(argv=None) -> int:
         builds.insert(0, (a.before, _build(a.before)))
     print(f"growth per instantiate/free cycle, {a.cycles} cycles after {a.warmup} of warm-up "
           f"(RSS over {a.cycles} cycles, then the Python heap over {a.cycles} more)")
-    print(f"{'model':<14}{'cycle':<7}" + "".join(f"{label + ' RSS B':>16}{label + ' heap B':>16}"
-                                               f"{label + ' sys.path':>16}" for label, _ in builds))
+    print(f"{'model':<14}{'cycle':<7}" + "".join(f"{label + ' RSS B':>18}{label + ' heap B':>18}"
+                                               f"{label + ' sys.path':>18}" for label, _ in builds))
     for model in a.models.split(","):
         for fatal in ("0", "1"):
             cells = []
@@ -137,11 +137,11 @@ def main(argv=None) -> int:
                                      capture_output=True, text=True)
                 lines = [ln for ln in out.stdout.splitlines() if ln.startswith("{")]
                 if not lines:
-                    cells.append(f"{'failed':>48}")
+                    cells.append(f"{'failed':>54}")
                     print(out.stderr.strip()[-300:], file=sys.stderr)
                     continue
                 r = json.loads(lines[-1])
-                cells.append(f"{r['rss']:>16.0f}{r['python']:>16.0f}{r['path']:>16}")
+                cells.append(f"{r['rss']:>18.0f}{r['python']:>18.0f}{r['path']:>18}")
             print(f"{model:<14}{'fatal' if fatal == '1' else 'ok':<7}" + "".join(cells), flush=True)
     return 0
 

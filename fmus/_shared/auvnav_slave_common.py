@@ -97,16 +97,21 @@ def _fmi_call(method):
         try:
             return method(self, *args, **kwargs)
         except BaseException as exc:
-            if getattr(self, "_in_wrapper", False) and not getattr(exc, "_auvnav_given_back", False):
-                _give_back_references(self)
-                try:
-                    exc._auvnav_given_back = True
-                except AttributeError:      # an exception type without a __dict__: counted once per call
-                    pass
+            _raising(self, exc)
             raise
 
     call._auvnav_fmi_call = True
     return call
+
+
+def _raising(slave, exc: BaseException) -> None:
+    """``exc`` leaves an FMI call of ``slave``: give the wrapper's references back, once per exception."""
+    if getattr(slave, "_in_wrapper", False) and not getattr(exc, "_auvnav_given_back", False):
+        _give_back_references(slave)
+        try:
+            exc._auvnav_given_back = True
+        except AttributeError:      # an exception type without a __dict__: counted once per call
+            pass
 _CONVERT = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
 
 
@@ -426,6 +431,7 @@ class SlaveBase:
         self._vr_info: dict[int, tuple] = {}
         #: called by pythonfmu's C++ wrapper (a host), not by its builder or in-process
         self._in_wrapper = False
+        self._inputs_finite = False          # inside a doStep whose Real inputs are all finite
         #: the core must be (re)built before a variable is read: a parameter or setup input changed
         self._stale = False
         self._setup_attrs: frozenset | None = None
@@ -573,10 +579,11 @@ class SlaveBase:
         """The attribute behind a Real value reference; TypeError if it is not a Real (the version's part)."""
         raise NotImplementedError
 
-    def _real_attrs(self, vrs, call: str = "") -> tuple:
+    def _real_attrs(self, vrs, setting: bool = False) -> tuple:
         key = tuple(vrs)
         attrs = self._real_cache.get(key)
         if attrs is None:
+            call = self._CALLS["Real"][1 if setting else 0]
             for vr in key:
                 self._check_ref(call, "Real", vr)
             names = [self._real_attr(vr) for vr in key]
@@ -585,24 +592,34 @@ class SlaveBase:
             self._real_cache[key] = attrs
         return attrs
 
+    # The two calls a master makes every step: guarded inline (no wrapper frame, :func:`_fmi_call`)
     def _get_reals(self, vrs):
-        call = self._CALLS["Real"][0]
-        if self._phase == "instantiated" and len(vrs):
-            self._refuse_get(call)
-        names, getter, single, _ = self._real_attrs(vrs, call)
-        if self._stale:
-            self._lazy_setup()
-        return [getter(self)] if single else list(getter(self))
+        try:
+            if self._phase == "instantiated" and len(vrs):
+                self._refuse_get(self._CALLS["Real"][0])
+            names, getter, single, _ = self._real_attrs(vrs)
+            if self._stale:
+                self._lazy_setup()
+            return [getter(self)] if single else list(getter(self))
+        except BaseException as exc:
+            _raising(self, exc)
+            raise
 
     def _set_reals(self, vrs, values):
-        call = self._CALLS["Real"][1]
-        names, _, _, plan = self._real_attrs(vrs, call)
-        if not (plan[0] and self._phase == "stepping"):
-            self._check_set(call, plan)
-        values = list(map(float, values))
-        if self._phase != "stepping":
-            self._note_sets(names, values)
-        self.__dict__.update(zip(names, values))
+        try:
+            names, _, _, plan = self._real_attrs(vrs, True)
+            stepping = self._phase == "stepping"
+            if not (stepping and plan[0]):
+                self._check_set(self._CALLS["Real"][1], plan)
+            values = list(map(float, values))
+            if not stepping:
+                self._note_sets(names, values)
+            self.__dict__.update(zip(names, values))
+        except BaseException as exc:
+            _raising(self, exc)
+            raise
+
+    _get_reals._auvnav_fmi_call = _set_reals._auvnav_fmi_call = True
 
     # ------------------------------------------------------------------ the standard's rules
     # The native glue's rules and messages (fmus/_native/instance.c: an_allowed, an_get, an_set,
@@ -731,6 +748,8 @@ class SlaveBase:
         """True when a Real input is NaN this step. Logs a warning naming the inputs (the first
         ten, then one in a thousand, so a NaN source cannot flood the log); the caller then holds
         its state for the step (the navigators: "estimate held"; :attr:`nan_held` names what)."""
+        if self._inputs_finite:                         # doStep found them finite already
+            return False
         attrs, get, single = self._nan_check or self._input_check()
         if get is None:
             return False
@@ -990,23 +1009,42 @@ class SlaveBase:
         step (finite, > 0) and the inputs (finite: an infinite Real input refuses the step with
         Discard, the reason logged, and leaves the state as it was, so a later step with finite
         inputs goes on from it; a NaN input is the slave's to hold, :attr:`hold_on_nan`)."""
+        try:
+            return self._do_step(current_time, step_size)
+        except BaseException as exc:
+            _raising(self, exc)
+            raise
+
+    do_step._auvnav_fmi_call = True
+
+    def _do_step(self, current_time: float, step_size: float):
         if self._phase != "stepping":
             message = self._not_allowed("DoStep")
             self.error(message)
             return self._step_refused(message)
-        if not (step_size > 0.0 and math.isfinite(step_size) and math.isfinite(current_time)):
+        if not (0.0 < step_size < math.inf and current_time - current_time == 0.0):
             message = (f"{self.instance_name}: DoStep at t = {float(current_time)!r} with step "
                        f"{float(step_size)!r} refused: the communication step must be a finite number > 0 "
                        f"and the time finite")
             self.error(message)
             return self._step_refused(message)
-        infinite = self.infinite_inputs()
+        attrs, get, single = self._nan_check or self._input_check()
+        total = 0.0 if get is None else (get(self.__dict__) if single else sum(get(self.__dict__)))
+        finite = total - total == 0.0
+        infinite = [] if finite else self.infinite_inputs()
         if infinite:
             t = repr(float(current_time))
             self.error(f"{self.instance_name}: DoStep at t = {t} refused: infinite input "
                        f"{', '.join(f'{n} = {v!r}' for n, v in infinite)} (a finite number is expected); "
                        f"the state stays as it was at t = {t}")
             return False
+        self._inputs_finite = finite
+        try:
+            return self._step_by_rule(current_time, step_size)
+        finally:
+            self._inputs_finite = False
+
+    def _step_by_rule(self, current_time: float, step_size: float):
         rule = self.step_rule
         if rule is not None and self._period is None:      # a state saved before any setup
             self._period = float(self.sample_period)
