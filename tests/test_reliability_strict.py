@@ -191,11 +191,12 @@ def _parameter_refusals(fmu: Path, tmp_path: Path) -> tuple[list, set, list]:
     params = [v for v in md.modelVariables if v.causality == "parameter" and v.type in (
         "Real", "Float64", "Integer", "Int32")]
     bad, statuses, messages = [], set(), []
-    unzip = tmp_path / fmu.stem
-    for v in params:
-        for value, reason in _outside(v):
-            inst = Instance(fmu, name="comp", unzip_dir=unzip, reuse_unzipped=True)
-            try:
+    inst = Instance(fmu, name="comp", unzip_dir=tmp_path / fmu.stem)
+    try:
+        for v in params:
+            for value, reason in _outside(v):
+                inst.slave.reset()                  # a fresh instance (pythonfmu: a new slave object)
+                inst.log.clear()
                 inst.enter()
                 inst.set({v.name: value})
                 got = status(inst.exit)
@@ -205,8 +206,8 @@ def _parameter_refusals(fmu: Path, tmp_path: Path) -> tuple[list, set, list]:
                 messages += errors[-1:]
                 if got not in (3, 4) or not errors or errors[-1] != expected:
                     bad.append((v.name, value, got, errors[-1:] or None))
-            finally:
-                inst.close()
+    finally:
+        inst.close()
     assert params
     return bad, statuses, messages
 
