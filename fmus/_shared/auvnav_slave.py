@@ -52,9 +52,10 @@ Unit ``"1"`` means dimensionless by declaration; ``None`` means "no unit".
 Error handling, as measured with pythonfmu 0.7.0 and fmpy 0.3.32:
 
 * A Python exception escaping any slave method is turned by pythonfmu's C++ wrapper into
-  ``fmi2Fatal`` (the wrapper also releases its references to the Python instance, and releases
-  them again in fmi2FreeInstance: the base keeps such an instance alive so that the host does not
-  crash). fmi2Error cannot be produced from Python at all: ``do_step`` returning ``False`` gives
+  ``fmi2Fatal`` (the wrapper also releases its references to the Python instance, its class and
+  its log queue, and releases them again in fmi2FreeInstance: the base gives one reference each
+  back per raising call, so the host does not crash and the instance is freed with the
+  component). fmi2Error cannot be produced from Python at all: ``do_step`` returning ``False`` gives
   ``fmi2Discard`` (and pythonfmu's fmi2GetBooleanStatus(fmi2Terminated) then says true, so fmpy's
   ``simulate_fmu`` ends the run early without raising), and the return value of
   ``exit_initialization_mode`` is ignored.
@@ -63,12 +64,19 @@ Error handling, as measured with pythonfmu 0.7.0 and fmpy 0.3.32:
 
   - ``exit_initialization_mode``: a failing :meth:`setup` (a parameter out of range, a log that
     cannot be read) is logged, then raised: ``fmi2ExitInitializationMode`` returns
-    ``fmi2Fatal``, on which every host stops (fmpy raises). The instance is dead.
+    ``fmi2Fatal``, on which every host stops (fmpy raises). Every later doStep is refused with
+    the reason.
   - ``do_step`` with a communication step other than ``sample_period`` in a "refuse" slave: the
     same (logged, then ``fmi2Fatal``).
   - ``do_step``: an exception in :meth:`step` is logged (message includes the time) and
     ``fmi2DoStep`` returns ``fmi2Discard``; the failure is sticky (also part of the FMU state):
     every later ``fmi2DoStep`` logs it again and is discarded.
+  - the standard's state machine, as the native glue's, with its messages: a call in the wrong
+    mode, a set of an output or of a fixed parameter after initialization, an unknown value
+    reference, a parameter outside its min/max or NaN (at exitInitializationMode) are logged and
+    raised (``fmi2Fatal``); a doStep in the wrong mode, with a step that is not finite and > 0,
+    or with an infinite Real input is logged and discarded (``fmi2Discard``; the infinite input
+    leaves the state as it was, not sticky). The table of statuses is in docs/interfaces.md.
 
 * pythonfmu passes messages on only if the host instantiated with ``loggingOn=True`` (fmpy:
   ``FMU2Slave.instantiate(callbacks=..., loggingOn=True)`` or ``simulate_fmu(...,
