@@ -47,7 +47,7 @@ def test_a_tune_lists_its_failed_and_diverged_cells_and_fails(capsys, fmu_dir, t
                          "--no-plots", "--no-progress")
     check_row("11.3", code, err, out)
     assert re.search(r"  diverged: navigator\.mu=500, seed 1: diverged: navigator\.x, navigator\.y is ", err)
-    assert "  failed: navigator.mu=-1, seed 1: navigator: initialization failed" in err and "mu must be >= 0" in err
+    assert "  failed: navigator.mu=-1, seed 1: navigator: initialization failed" in err and "parameter mu = -1.0 is below its minimum 0.0" in err
     cells = {r["navigator.mu"]: r for r in read_tune_csv(tmp_path / "tune.csv")}
     assert cells["10"]["rank"] == 1 and cells["500"]["rank"] is None and cells["-1"]["rank"] is None
     assert (cells["500"]["n_diverged"], cells["-1"]["n_failed"]) == (1, 1)
