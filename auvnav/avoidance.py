@@ -126,3 +126,244 @@ class PotentialAvoidance:
         delta = (hd - hv + math.pi) % (2.0 * math.pi) - math.pi
         e = (math.atan2(-ny, -nx) - hv + math.pi) % (2.0 * math.pi) - math.pi
         return (e > 0.0) == (delta > 0.0) and abs(e) < abs(delta)
+
+
+# ---------------------------------------------------------------------------------------------
+# Safe-heading avoidance on the exact distance to each surface
+# ---------------------------------------------------------------------------------------------
+#: candidate headings are searched on this grid [deg] about the vehicle's heading, then refined
+GRID_STEP = 3.0
+#: bisection steps that refine the chosen heading towards the desired one (3 deg / 2^6 = 0.05 deg)
+REFINE = 6
+#: along-path spacing [ft] of the planned path's clearance table
+PATH_SPACING = 0.1
+#: how much farther [deg] from the desired heading the side chosen before may be than the other side
+SIDE_HOLD = 20.0
+#: slack [unitless / ft] below which a constraint counts as met
+EPS = 1e-9
+
+
+class SafeHeadingAvoidance:
+    """Safe-heading search over the exact distance to each surface (:mod:`auvnav.clearance`):
+    charted ones (the map) and learned ones (:meth:`set_learned`). The thesis's Ch. VI.C combines
+    the guidance with the map's potential; the product's |B| / |grad B| is no distance near a
+    corner or between surfaces (:class:`PotentialAvoidance` lets the vehicle into a corner), so
+    each surface i gets its own distance d_i and away-direction n_i.
+
+    A heading u is *safe* for surface i when, with m = d_i - d_s (d_s the safety distance) and
+    c = u . n_i (c < 0: closing at the angle gamma, sin gamma = -c):
+
+    * m >= 0: the vehicle can still turn parallel before it is inside d_s: the turn from gamma
+      to parallel costs R (1 - cos gamma) + L sin gamma <= m, R the turning radius at the rudder
+      limit (Eq. 2.3, :func:`auvnav.path.turning_radius`), L = v / a2 the way flown while the
+      heading rate builds up (the rate channel's time constant 1 / a2, Eq. 2.3);
+    * m < 0 (inside): it heads out, c >= sin(avoid_angle) min(1, -m / (d_s / 2)).
+
+    The desired (line-of-sight) heading is kept when it is safe for every surface and the turn
+    to it sweeps no heading that is worse than the present one; otherwise the safe heading
+    nearest to it on a 3 deg grid (refined by bisection to 0.05 deg) that the vehicle reaches
+    without sweeping a worse heading (so it never turns through the wall). No safe heading: the
+    guidance *holds* (``holding`` true): rpm 0, the heading turned to the least unsafe one.
+
+    The planned path is trusted where it keeps d_s: while the path ahead (a horizon of
+    lookahead + 2 (R + L) + d_s) keeps d_s from every surface, the vehicle is outside d_s and
+    within one lookahead of the path, the desired heading is not checked at all (so missions
+    whose paths keep their distance fly as they did before this avoidance)."""
+
+    def __init__(self, environment: Environment, safety_distance: float, avoid_angle: float = 30.0, *,
+                 path=None, radius: float = 1.0, lag: float = 0.0, lookahead: float = 1.0):
+        from .clearance import surfaces
+        if not (math.isfinite(safety_distance) and safety_distance >= 0.0):
+            raise ValueError(f"safety_distance must be >= 0, got {safety_distance!r}")
+        if not (math.isfinite(avoid_angle) and 0.0 <= avoid_angle <= 90.0):
+            raise ValueError(f"avoid_angle must be in [0, 90] deg, got {avoid_angle!r}")
+        self.environment = environment
+        self.safety_distance = float(safety_distance)
+        self.avoid_angle = float(avoid_angle)
+        self._sin = math.sin(math.radians(avoid_angle))
+        self.radius, self.lag, self.lookahead = float(radius), float(lag), float(lookahead)
+        self.reach = self.radius + self.lag          # the largest turn cost (head-on)
+        self.charted = surfaces(environment)
+        self.learned = []
+        self._learned_key = None
+        self.distance = math.inf
+        self.weight = 0.0
+        self.side = 0
+        self.holding = False
+        self.acting = False                           # the latest heading is not the desired one
+        self.nearest = ""
+        self.horizon = self.lookahead + 2.0 * self.reach + self.safety_distance
+        self._path = path
+        if path is not None and self.safety_distance > 0.0:
+            self._plan_table(path)
+
+    # -- the planned path's clearance ---------------------------------------------------------
+    def _plan_table(self, path) -> None:
+        from .clearance import nearest
+        pts, s = [], []
+        for e, off in zip(path.elements, path.offsets):
+            n = max(1, int(math.ceil(e.length / PATH_SPACING)))
+            for i in range(n):
+                pts.append(e.point(e.length * i / n))
+                s.append(off + e.length * i / n)
+        pts.append(path.elements[-1].end)
+        s.append(path.length)
+        clear = [nearest(self.charted, x, y)[0] for x, y in pts]
+        self._pts, self._s, self._clear = pts, s, clear
+        # ahead[k]: the smallest clearance from sample k over the horizon (wrapping round a closed path)
+        n, k_h = len(pts), int(math.ceil(self.horizon / PATH_SPACING)) + 1
+        ext = clear + (clear[:k_h] if path.closed else [clear[-1]] * k_h)
+        ahead, window = [0.0] * n, []
+        from collections import deque
+        window = deque()
+        for j in range(len(ext) - 1, -1, -1):        # sliding-window minimum, right to left
+            while window and ext[window[-1]] >= ext[j]:
+                window.pop()
+            window.append(j)
+            while window[0] > j + k_h:
+                window.popleft()
+            if j < n:
+                ahead[j] = ext[window[0]]
+        self._ahead = ahead
+        self._k_h = k_h
+
+    def path_clear(self, s: float) -> bool:
+        """Whether the planned path from ``s`` ft (within the lap) over the horizon keeps the
+        safety distance from every charted and learned surface."""
+        if self._path is None:
+            return False
+        k = min(len(self._ahead) - 1, max(0, int(s / PATH_SPACING)))
+        ds = self.safety_distance
+        if self._ahead[k] < ds:
+            return False
+        if self.learned:
+            from .clearance import nearest
+            n = len(self._pts)
+            for j in range(k, k + self._k_h + 1):
+                if j >= n and not self._path.closed:
+                    break
+                x, y = self._pts[j % n]
+                if nearest(self.learned, x, y)[0] < ds:
+                    return False
+        return True
+
+    # -- learned features ---------------------------------------------------------------------
+    def set_learned(self, slots) -> None:
+        """The learned features [(kind, a, b, c, d)] (kinds 2 wall segment, 3 circle, as
+        :mod:`auvnav.environment`); slots that describe no surface are skipped."""
+        key = tuple(tuple(float(v) for v in s) for s in slots)
+        if key == self._learned_key:
+            return
+        self._learned_key = key
+        from .environment import KIND_CIRCLE, KIND_SEGMENT, make_primitive
+        out = []
+        for i, (kind, a, b, c, d) in enumerate(key, 1):
+            if int(kind) not in (KIND_SEGMENT, KIND_CIRCLE):
+                continue
+            try:
+                p = make_primitive(int(kind), a, b, c, d, f"learned[{i}]")
+            except ValueError:
+                continue
+            out.append((f"learned[{i}]", p))
+        self.learned = out
+
+    # -- the heading ---------------------------------------------------------------------------
+    def _violation(self, near, ux: float, uy: float) -> float:
+        """The largest shortfall of heading (ux, uy) over the surfaces ``near`` (0: safe)."""
+        ds, worst = self.safety_distance, 0.0
+        for d, nx, ny in near:
+            c = ux * nx + uy * ny
+            m = d - ds
+            if m >= 0.0:
+                if c >= 0.0:
+                    continue
+                cos_g = math.sqrt(max(0.0, 1.0 - c * c))
+                v = self.radius * (1.0 - cos_g) - self.lag * c - m
+            else:
+                v = self._sin * min(1.0, -2.0 * m / ds) - c
+            if v > worst:
+                worst = v
+        return worst
+
+    def measure(self, x: float, y: float):
+        """Set ``distance`` (to the nearest charted or learned surface), ``nearest`` (its label) and
+        ``weight`` (1 - distance / safety distance inside it, else 0); the surfaces within the
+        safety distance plus the largest turn cost, [(d, nx, ny)]."""
+        from .clearance import distance
+        ds = self.safety_distance
+        near, dmin, label = [], math.inf, ""
+        for lab, p in self.charted + self.learned:
+            d, nx, ny = distance(p, x, y)
+            if d < dmin:
+                dmin, label = d, lab
+            if d < ds + self.reach:
+                near.append((d, nx, ny))
+        self.distance, self.nearest = dmin, label
+        self.weight = max(0.0, 1.0 - dmin / ds) if ds > 0.0 else 0.0
+        self.holding = self.acting = False
+        return near
+
+    def adjust(self, x: float, y: float, heading: float, vehicle_heading: float,
+               progress: float = 0.0, cross_track: float = 0.0) -> float:
+        """The heading [deg] to command at (x, y) instead of the desired ``heading`` for a vehicle
+        heading ``vehicle_heading``, ``progress`` ft along the path's lap and ``cross_track`` ft off
+        it; sets ``distance``, ``weight``, ``holding``, ``acting``."""
+        near = self.measure(x, y)
+        ds, dmin = self.safety_distance, self.distance
+        self.holding = self.acting = False
+        if not near or ds <= 0.0:
+            self.side = 0
+            return heading
+        if dmin >= ds and abs(cross_track) < self.lookahead and self.path_clear(progress):
+            self.side = 0
+            return heading
+        return self._search(near, heading, vehicle_heading)
+
+    def _search(self, near, heading: float, vehicle_heading: float) -> float:
+        hv = math.radians(vehicle_heading)
+
+        def bad(delta_deg):
+            a = hv + math.radians(delta_deg)
+            return self._violation(near, math.cos(a), math.sin(a))
+
+        now = max(bad(0.0), 0.0) + EPS
+        n = int(round(180.0 / GRID_STEP)) - 1          # +-177 deg: the autopilot's shorter turn is this one
+        grid = [k * GRID_STEP for k in range(-n, n + 1)]
+        viol = [bad(g) for g in grid]
+        # reach[k]: the turn from the present heading to grid[k] sweeps no heading worse than it
+        reach = [False] * len(grid)
+        reach[n] = True
+        for step in (1, -1):
+            k = n
+            while 0 <= k + step < len(grid) and viol[k + step] <= now:
+                k += step
+                reach[k] = True
+        want = (heading - vehicle_heading + 180.0) % 360.0 - 180.0
+        kw = min(2 * n, max(0, n + int(want / GRID_STEP)))      # the grid heading before the desired one
+        if bad(want) <= EPS and reach[kw]:
+            self.side = 0
+            return heading
+        self.acting = True
+        cands = [k for k in range(len(grid)) if reach[k] and viol[k] <= EPS]
+        if not cands:
+            self.holding = True
+            k = min(range(len(grid)), key=lambda j: (viol[j], abs(grid[j])))
+            return vehicle_heading + grid[k]
+
+        def cost(k):
+            off = abs((grid[k] - want + 180.0) % 360.0 - 180.0)
+            side = 1 if grid[k] > want else -1
+            return off + (0.0 if self.side in (0, side) else SIDE_HOLD), abs(grid[k])
+
+        k = min(cands, key=cost)
+        self.side = 1 if grid[k] > want else -1
+        # refine towards the desired heading: bisect between the safe grid heading and the next one
+        lo = grid[k]
+        hi = want if abs(lo - want) < GRID_STEP else lo - self.side * GRID_STEP
+        for _ in range(REFINE):
+            mid = 0.5 * (lo + hi)
+            if bad(mid) <= EPS:
+                lo = mid
+            else:
+                hi = mid
+        return vehicle_heading + lo

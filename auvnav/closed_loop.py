@@ -26,7 +26,7 @@ COLUMNS = ("vehicle.x", "vehicle.y", "vehicle.v", "vehicle.theta", "vehicle.r",
            "guidance.rudder_command", "guidance.rpm_command", "guidance.heading_command",
            "guidance.cross_track", "guidance.element", "guidance.on_leg", "guidance.progress",
            "guidance.surface_distance", "guidance.avoidance", "guidance.rate_estimate", "guidance.complete",
-           "smoother.x", "smoother.y")
+           "smoother.x", "smoother.y", "guidance.holding")
 GUIDES = ("navigator", "vehicle")
 
 
@@ -86,4 +86,4 @@ class ClosedLoopChain:
         return (m.x, m.y, m.v, m.theta, m.r, a.speed_measured, a.heading_measured, s.range, s.bearing,
                 s.clearance, s.clearance_surface, nv.x, nv.y, o["rudder_command"], o["rpm_command"],
                 o["heading_command"], o["cross_track"], o["element"], o["on_leg"], o["progress"],
-                o["surface_distance"], o["avoidance"], o["rate_estimate"], o["complete"], sm.x, sm.y)
+                o["surface_distance"], o["avoidance"], o["rate_estimate"], o["complete"], sm.x, sm.y, o["holding"])

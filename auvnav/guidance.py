@@ -7,8 +7,11 @@ compass heading and the measured speed:
 1. the path (:mod:`auvnav.path`: waypoints or a lawnmower survey, turns of the vehicle's turning
    radius) and line-of-sight following (:mod:`auvnav.los`) give a desired heading and the
    path's turn rate;
-2. obstacle avoidance (:mod:`auvnav.avoidance`) bends that heading away from modeled surfaces
-   inside the safety distance, from the potential function of the map;
+2. obstacle avoidance (:class:`auvnav.avoidance.SafeHeadingAvoidance`) replaces that heading by
+   the nearest safe one where the path ahead or the vehicle comes within the safety distance of a
+   charted surface (the map) or a learned one (the navigator's, inputs ``learned[i]``), on the
+   exact distance to each surface; where no heading is safe the guidance holds (rpm 0,
+   ``holding``);
 3. the sliding-mode heading autopilot (:mod:`auvnav.autopilot`, Healey and Lienard 1993) gives the
    rudder, limited to +-rudder_limit; the speed loop gives the rpm.
 
@@ -23,8 +26,9 @@ from __future__ import annotations
 import math
 
 from .autopilot import SlidingModeHeading, SpeedLoop
-from .avoidance import PotentialAvoidance
+from .avoidance import SafeHeadingAvoidance
 from .environment import POOL, Environment, slot_defaults
+from .mission import check_mission
 from .los import LineOfSight
 from .path import Path, cruise_rpm, lawnmower, polyline, turning_radius
 
@@ -32,16 +36,18 @@ PATH_WAYPOINTS = 0
 PATH_SURVEY = 1
 #: waypoint slots wp[i].x, wp[i].y, i = 1..WAYPOINTS
 WAYPOINTS = 8
+#: learned-feature input slots learned[i].kind/a/b/c/d, i = 1..LEARNED (the navigator's outputs)
+LEARNED = 8
 
 
 class Guidance:
     """The guidance block; the latest command and diagnostics are attributes (see ``OUTPUTS``)."""
 
     OUTPUTS = ("rudder_command", "rpm_command", "heading_command", "cross_track", "element", "on_leg",
-               "progress", "surface_distance", "avoidance", "rate_estimate", "complete")
+               "progress", "surface_distance", "avoidance", "rate_estimate", "complete", "holding")
 
     def __init__(self, path: Path, los: LineOfSight, autopilot: SlidingModeHeading, speed_loop: SpeedLoop,
-                 avoidance: PotentialAvoidance, speed: float):
+                 avoidance: SafeHeadingAvoidance, speed: float):
         self.path, self.los, self.autopilot = path, los, autopilot
         self.speed_loop, self.avoidance = speed_loop, avoidance
         self.speed = float(speed)
@@ -56,9 +62,14 @@ class Guidance:
     def step(self, h: float, x: float, y: float, heading: float, speed: float) -> None:
         """The step of h [s] with the previous command is over; command for the new inputs."""
         self.autopilot.propagate(h, self.rudder_command)
-        if not self.los.complete:
+        if not (self.los.complete or self.avoidance.holding):
             self.speed_loop.integrate(h, self.speed, speed)
         self._command(x, y, heading, speed)
+
+    def set_learned(self, count, slots) -> None:
+        """The navigator's learned features: the first ``count`` of ``slots`` [(kind, a, b, c, d)]."""
+        n = max(0, min(int(count), len(slots)))
+        self.avoidance.set_learned(slots[:n])
 
     def hold(self, h: float) -> None:
         """The step of h [s] is over but its inputs are unusable (NaN): keep the command."""
@@ -72,14 +83,18 @@ class Guidance:
             self.heading_command = heading
             self.rudder_command = 0.0
             self.rpm_command = 0.0
-            self.avoidance.distance, self.avoidance.weight = self.avoidance.surface(x, y)[0], 0.0
+            self.avoidance.measure(x, y)
+            self.avoidance.weight = 0.0
             self._diagnostics()
             return
-        safe = self.avoidance.adjust(x, y, wanted, heading)
+        e = los.path.elements[los.element]
+        lap = los.path.offsets[los.element] + min(max(los.along, 0.0), e.length)
+        safe = self.avoidance.adjust(x, y, wanted, heading, lap, los.cross_track)
         rate = los.rate if safe == wanted else 0.0
         self.heading_command = heading + ((safe - heading + 180.0) % 360.0 - 180.0)
         self.rudder_command = self.autopilot.command(heading, safe, rate)
-        self.rpm_command = self.speed_loop.command(self.speed, speed)
+        rpm = self.speed_loop.command(self.speed, speed)
+        self.rpm_command = 0.0 if self.avoidance.holding else rpm
         self._diagnostics()
 
     # -- outputs -----------------------------------------------------------------------------
@@ -93,6 +108,7 @@ class Guidance:
         self.avoidance_weight = v.weight
         self.rate_estimate = self.autopilot.rate
         self.complete = 1.0 if los.complete else 0.0
+        self.holding = 1.0 if v.holding else 0.0
 
     def outputs(self) -> dict:
         """The FMU's outputs by name."""
@@ -100,7 +116,8 @@ class Guidance:
                 "heading_command": self.heading_command, "cross_track": self.cross_track,
                 "element": self.element, "on_leg": self.on_leg, "progress": self.progress,
                 "surface_distance": self.surface_distance, "avoidance": self.avoidance_weight,
-                "rate_estimate": self.rate_estimate, "complete": self.complete}
+                "rate_estimate": self.rate_estimate, "complete": self.complete,
+                "holding": self.holding}
 
     # -- state -------------------------------------------------------------------------------
     def get_state(self) -> dict:
@@ -108,7 +125,7 @@ class Guidance:
         return {"los": self.los.get_state(), "los_out": (self.los.heading, self.los.rate, self.los.cross_track,
                                                         self.los.along),
                 "rate": a.rate, "sigma": a.sigma, "speed": (s.integral, s.saturated),
-                "avoid": (v.distance, v.weight, v.side),
+                "avoid": (v.distance, v.weight, v.side, v.holding, v.acting, v.nearest, v._learned_key),
                 "command": (self.rudder_command, self.rpm_command, self.heading_command)}
 
     def set_state(self, st: dict) -> None:
@@ -116,7 +133,10 @@ class Guidance:
         self.los.heading, self.los.rate, self.los.cross_track, self.los.along = st["los_out"]
         self.autopilot.rate, self.autopilot.sigma = st["rate"], st["sigma"]
         self.speed_loop.integral, self.speed_loop.saturated = st["speed"]
-        self.avoidance.distance, self.avoidance.weight, self.avoidance.side = st["avoid"]
+        v = self.avoidance
+        v.distance, v.weight, v.side, v.holding, v.acting, v.nearest, key = st["avoid"]
+        v._learned_key = None
+        v.set_learned(key or ())
         self.rudder_command, self.rpm_command, self.heading_command = st["command"]
         self._diagnostics()
 
@@ -139,7 +159,12 @@ class Guidance:
                                        q["rudder_limit"], q["r0"])
         speed_loop = SpeedLoop(q["a1"], q["b1"], q["speed_kp"], q["speed_ki"], q["rpm_max"])
         world = Environment.from_parameters(q, "map")
-        avoidance = PotentialAvoidance(world, float(q["safety_distance"]), float(q["avoid_angle"]))
+        ds = float(q["safety_distance"])
+        if ds > 0.0:
+            check_mission(q, path, world, ds)
+        radius = turning_radius(speed, q["a2"], q["b2"], q["rudder_limit"])
+        avoidance = SafeHeadingAvoidance(world, ds, float(q["avoid_angle"]), path=path, radius=radius,
+                                         lag=speed / q["a2"], lookahead=float(q["lookahead"]))
         return cls(path, los, autopilot, speed_loop, avoidance, q["cruise_speed"])
 
 

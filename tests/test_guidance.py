@@ -194,19 +194,24 @@ def test_avoidance_distance_and_direction_from_the_potential():
 
 
 def test_avoidance_keeps_the_vehicle_off_a_wall_across_its_path():
-    """Waypoints straight through a wall x = 10 (in the map): with a 2 ft safety distance the
-    vehicle turns away and never reaches it; without avoidance it drives through."""
-    base = {"path": 0, "waypoints": 2, "repeat": False, "wp[1].x": 0.0, "wp[1].y": 0.0, "wp[2].x": 20.0,
+    """Waypoints up to 0.5 ft before a wall x = 10 (in the map): with a 2 ft safety distance the
+    vehicle keeps at least 0.8 x 2 ft from it, on the exact distance; without avoidance it drives
+    through. A leg through the wall is refused (the mission cannot be flown)."""
+    base = {"path": 0, "waypoints": 2, "repeat": False, "wp[1].x": 0.0, "wp[1].y": 0.0, "wp[2].x": 9.5,
             "wp[2].y": 0.0, "map[1].kind": 1, "map[1].a": 1.0, "map[1].b": 0.0, "map[1].c": -10.0}
     rows = fly(Guidance.from_parameters({**base, "safety_distance": 2.0}), 0.0, 0.0, 0.0, 300.0,
-               record=("surface_distance",))
-    assert 9.0 < rows[:, 0].max() < 10.0 - 0.5                # measured 9.34: 0.66 ft from the wall
-    assert rows[:, 6].min() > 0.5
-    # it stays by the point where the path crosses the wall, turning round on the free side
-    assert np.max(np.abs(rows[:, 1])) < 6.0                   # measured 4.4 ft
-    assert np.count_nonzero(np.diff(np.sign(rows[int(30 / H):, 1])) != 0) >= 2
-    blind = fly(Guidance.from_parameters({**base, "safety_distance": 0.0}), 0.0, 0.0, 0.0, 80.0)
+               record=("surface_distance", "holding"))
+    assert 10.0 - rows[:, 0].max() >= 0.8 * 2.0                # measured 1.70 ft from the wall
+    assert np.allclose(rows[:, 6], 10.0 - rows[:, 0])          # the exact distance to the line
+    assert rows[:, 7].max() == 0.0                             # a safe heading always exists
+    # it stays by the end of the path, turning round on the free side
+    assert np.max(np.abs(rows[:, 1])) < 6.0
+    blind = fly(Guidance.from_parameters({**base, "wp[2].x": 20.0, "safety_distance": 0.0}), 0.0, 0.0, 0.0, 80.0)
     assert blind[:, 0].max() > 15.0
+    with pytest.raises(ValueError) as e:
+        Guidance.from_parameters({**base, "wp[2].x": 20.0, "safety_distance": 2.0})
+    assert str(e.value) == ("the leg wp[1]-wp[2] (0, 0)-(20, 0) ft crosses map[1], the wall x = 10: the path runs "
+                            "through a wall")
 
 
 # ------------------------------------------------------------------ clearance and collisions

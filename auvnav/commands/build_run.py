@@ -74,6 +74,9 @@ def print_summary(result, file=None, params: dict | None = None) -> dict:
         shown = "never" if value != value and unit == "s" else f"{value:.3f} {unit}" if unit == "ft" \
             else f"{value:.2f} {unit}"
         print(f"  {label:<27} {shown:<10} ({name})", file=file)
+    held = holding_summary(result)
+    if held:
+        print(f"  {held}", file=file)
     m = result.meta
     if "wall_time" in m:
         steps = int(round((m["stop_time"] - m["start_time"]) / m["step_size"]))
@@ -81,6 +84,21 @@ def print_summary(result, file=None, params: dict | None = None) -> dict:
               f"({steps} steps of {m['step_size']:g} s): real-time factor {m['real_time_factor']:.0f}x",
               file=file)
     return fig
+
+
+def holding_summary(result) -> str:
+    """'guidance held ...' when the guidance found no safe heading during the run (its
+    ``holding`` output), else ''."""
+    if "guidance.holding" not in result:
+        return ""
+    h = np.asarray(result["guidance.holding"]) > 0.0
+    if not h.any():
+        return ""
+    t = np.asarray(result["time"])
+    first = int(np.argmax(h))
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    return (f"guidance held (no heading keeps the safety distance) from t = {t[first]:.2f} s, "
+            f"{np.count_nonzero(h) * dt:.2f} s in all (guidance.holding)")
 
 
 def _guided_on(result) -> str:
@@ -138,7 +156,7 @@ def cmd_run(args) -> int:
               + (f", seed {args.seed}" if args.seed is not None else "")
               + (", native FMUs where there are" if fmu_dirs else ""), flush=True)
         # without plots only the summary's columns stay in memory; results.csv gets every column
-        sink = (lambda names: ResultStream(out, names, keep=SUMMARY_COLUMNS)) if args.no_plots else None
+        sink = (lambda names: ResultStream(out, names, keep=SUMMARY_COLUMNS + ("guidance.holding",))) if args.no_plots else None
         try:
             result = simulate_system(system, build_dir=build_dir, algorithm=args.algorithm, stop_time=args.stop_time,
                                      step_size=args.step_size, parameters=overrides, seed=args.seed,
@@ -160,6 +178,8 @@ def cmd_run(args) -> int:
         fig = print_summary(result, params=params)
         if fig:
             update_json(out / RESULTS_JSON, figures=fig)
+        if holding_summary(result):
+            update_json(out / RESULTS_JSON, guidance_held=holding_summary(result))
         if signals.signum is None and not args.no_plots:
             from ..viz import run_figures
 

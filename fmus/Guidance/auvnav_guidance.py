@@ -20,7 +20,7 @@ warning.
 
 from auvnav_slave import AuvnavSlave, declare_environment, declare_sample_period
 
-from _auvnav_core.guidance import DEFAULTS, WAYPOINTS, Guidance as GuidanceCore
+from _auvnav_core.guidance import DEFAULTS, LEARNED, WAYPOINTS, Guidance as GuidanceCore
 
 D = DEFAULTS
 #: start values of the inputs: the pool scenario's start (3, 3) ft, heading 0, 0.328 ft/s
@@ -37,7 +37,9 @@ class Guidance(AuvnavSlave):
                    "(Healey and Lienard 1993), speed loop, obstacle avoidance on the map's potential (thesis Ch. VI.C)")
     core_class = GuidanceCore
     publish = PUBLISH
-    setup_inputs = ("x", "y", "heading", "speed")   # the first command follows from the first inputs
+    # the first command follows from the first inputs (the learned features' too)
+    setup_inputs = ("x", "y", "heading", "speed", "learned_count",
+                    *(f"learned[{i}].{f}" for i in range(1, LEARNED + 1) for f in ("kind", "a", "b", "c", "d")))
     step_rule = "refuse"     # one command per period: the rate observer assumes each was applied
     nan_held = "command"
 
@@ -72,14 +74,19 @@ class Guidance(AuvnavSlave):
         self.real("speed_kp", D["speed_kp"], causality=P, unit="1", min=0.0, description="Speed loop proportional gain: rpm = rpm0 (1 + (speed_kp e + speed_ki int e) / cruise_speed), e = cruise_speed - speed, rpm0 the steady-state rpm (Eq. 2.3)")
         self.real("speed_ki", D["speed_ki"], causality=P, unit="1/s", min=0.0, description="Speed loop integral gain (see speed_kp)")
         declare_environment(self, "map", D, "modeled map (obstacle avoidance on its potential)")
-        self.real("safety_distance", D["safety_distance"], causality=P, unit="ft", min=0.0, description="Distance to a modeled surface (estimated from the potential, |B| / |grad B|) inside which the heading is bent away from it; 0 = no avoidance")
-        self.real("avoid_angle", D["avoid_angle"], causality=P, unit="deg", min=0.0, max=90.0, description="Angle away from a surface the heading must keep on the surface itself (the constraint grows from 0 at safety_distance)")
+        self.real("safety_distance", D["safety_distance"], causality=P, unit="ft", min=0.0, description="Distance to keep from every charted (map) and learned surface, on the exact distance to each: the heading is replaced by the nearest safe one where the path ahead or the vehicle comes within it; no safe heading: hold (rpm 0, holding). > 0 also refuses an infeasible mission at initialization (a waypoint outside the pool or inside a circle, a path out of the pool or through a wall, a pool narrower than twice it); 0 = no avoidance, no checks")
+        self.real("avoid_angle", D["avoid_angle"], causality=P, unit="deg", min=0.0, max=90.0, description="Angle away from a surface the heading must keep on the surface itself (required from half the safety distance in, growing from 0 at the safety distance)")
         declare_sample_period(self, "the controller's sample time, one command per communication step (the autopilot's rate observer advances one period with each command)")
         I = "input"
         self.real("x", INPUT_START["x"], causality=I, unit="ft", description="Guided position x: the estimate (navigator or smoother) or the true position")
         self.real("y", INPUT_START["y"], causality=I, unit="ft", description="Guided position y")
         self.real("heading", INPUT_START["heading"], causality=I, unit="deg", description="Measured heading (compass)")
         self.real("speed", INPUT_START["speed"], causality=I, unit="ft/s", description="Measured speed through the water (velocimeter)")
+        self.integer("learned_count", 0, causality=I, min=0, max=LEARNED, description=f"Number of learned features in learned[1..{LEARNED}] (the navigator's map learning); 0 = none")
+        for i in range(1, LEARNED + 1):
+            self.integer(f"learned[{i}].kind", 0, causality=I, min=0, max=4, description=f"Learned feature {i}: kind (0 empty, 2 wall segment, 3 circle; others are ignored), avoided as a charted surface")
+            for f, meaning in (("a", "x1 / cx"), ("b", "y1 / cy"), ("c", "x2 / radius"), ("d", "y2")):
+                self.real(f"learned[{i}].{f}", 0.0, causality=I, unit="ft", description=f"Learned feature {i}: coefficient {f} ({meaning})")
         O = "output"
         self.real("rudder_command", 0.0, causality=O, unit="deg", description="Rudder command for the Vehicle, + left, within +-rudder_limit")
         self.real("rpm_command", 0.0, causality=O, unit="rpm", min=0.0, description="Motor speed command for the Vehicle")
@@ -92,14 +99,33 @@ class Guidance(AuvnavSlave):
         self.real("avoidance", 0.0, causality=O, unit="1", min=0.0, max=1.0, description="Avoidance weight 1 - d / safety_distance inside the safety distance, else 0")
         self.real("rate_estimate", 0.0, causality=O, unit="deg/s", description="Heading rate of the autopilot's observer (the rate channel of Eq. 2.3 driven by the rudder command)")
         self.real("complete", 0.0, causality=O, unit="1", min=0.0, max=1.0, description="1 once a path without repeat is done")
+        self.real("holding", 0.0, causality=O, unit="1", min=0.0, max=1.0, description="1 while no heading keeps the safety distance: the guidance holds (rpm 0, the heading turned to the least unsafe one) and logs it")
 
     def make_core(self):
         core = GuidanceCore.from_parameters(self.parameter_values())
+        core.set_learned(self.learned_count, self._learned())
         core.start(self.x, self.y, self.heading, self.speed)
+        self._held_since = None
         return core
 
+    def _learned(self):
+        d = self.__dict__
+        return [tuple(d[f"learned_{i}__{f}"] for f in ("kind", "a", "b", "c", "d")) for i in range(1, LEARNED + 1)]
+
     def advance(self, t, h):
+        core = self.core
         if self.nan_inputs(t):
-            self.core.hold(h)
-        else:
-            self.core.step(h, self.x, self.y, self.heading, self.speed)
+            core.hold(h)
+            return
+        core.set_learned(self.learned_count, self._learned())
+        core.step(h, self.x, self.y, self.heading, self.speed)
+        held = core.avoidance.holding
+        since = getattr(self, "_held_since", None)
+        if held and since is None:
+            self._held_since = t + h
+            v = core.avoidance
+            self.warn(f"t = {t + h:.4f} s: no heading keeps the safety distance {v.safety_distance:g} ft at ({self.x:.2f}, "
+                      f"{self.y:.2f}) ft ({v.distance:.2f} ft from {v.nearest}); holding: rpm 0 until one does")
+        elif not held and since is not None:
+            self._held_since = None
+            self.info(f"t = {t + h:.4f} s: a safe heading again after holding since t = {since:.4f} s; mission resumed")
