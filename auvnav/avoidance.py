@@ -138,7 +138,7 @@ REFINE = 6
 #: along-path spacing [ft] of the planned path's clearance table
 PATH_SPACING = 0.1
 #: how much farther [deg] from the desired heading the side chosen before may be than the other side
-SIDE_HOLD = 20.0
+SIDE_HOLD = 90.0
 #: slack [unitless / ft] below which a constraint counts as met
 EPS = 1e-9
 
@@ -160,10 +160,13 @@ class SafeHeadingAvoidance:
     * m < 0 (inside): it heads out, c >= sin(avoid_angle) min(1, -m / (d_s / 2)).
 
     The desired (line-of-sight) heading is kept when it is safe for every surface and the turn
-    to it sweeps no heading that is worse than the present one; otherwise the safe heading
-    nearest to it on a 3 deg grid (refined by bisection to 0.05 deg) that the vehicle reaches
-    without sweeping a worse heading (so it never turns through the wall). No safe heading: the
+    to it never closes on a surface inside d_s faster than the vehicle does now; otherwise the
+    safe heading nearest to it on a 3 deg grid (refined by bisection to 0.05 deg) that the
+    vehicle reaches by such a turn (so it never turns through the wall). No safe heading: the
     guidance *holds* (``holding`` true): rpm 0, the heading turned to the least unsafe one.
+    Between the two sides of a surface the vehicle keeps the side it chose before, and first
+    takes the side the path lies on one horizon ahead (a corner is left on the path's side),
+    unless the other is 90 deg nearer the desired heading.
 
     The planned path is trusted where it keeps d_s: while the path ahead (a horizon of
     lookahead + 2 (R + L) + d_s) keeps d_s from every surface, the vehicle is outside d_s and
@@ -317,25 +320,44 @@ class SafeHeadingAvoidance:
         if dmin >= ds and abs(cross_track) < self.lookahead and self.path_clear(progress):
             self.side = 0
             return heading
-        return self._search(near, heading, vehicle_heading)
+        return self._search(near, heading, vehicle_heading, self._ahead_side(x, y, heading, progress))
 
-    def _search(self, near, heading: float, vehicle_heading: float) -> float:
+    def _ahead_side(self, x: float, y: float, heading: float, progress: float) -> int:
+        """+1 / -1: the side of the desired heading the path lies on one horizon ahead (where the
+        vehicle is to be once past the surface); 0 when straight ahead or without a path."""
+        if self._path is None or not self._pts:
+            return 0
+        n = len(self._pts)
+        k = int(progress / PATH_SPACING) + self._k_h
+        px, py = self._pts[k % n] if self._path.closed else self._pts[min(k, n - 1)]
+        off = (math.degrees(math.atan2(py - y, px - x)) - heading + 180.0) % 360.0 - 180.0
+        return 0 if abs(off) < 1.0 else (1 if off > 0.0 else -1)
+
+    def _search(self, near, heading: float, vehicle_heading: float, ahead_side: int = 0) -> float:
         hv = math.radians(vehicle_heading)
 
         def bad(delta_deg):
             a = hv + math.radians(delta_deg)
             return self._violation(near, math.cos(a), math.sin(a))
 
-        now = max(bad(0.0), 0.0) + EPS
         n = int(round(180.0 / GRID_STEP)) - 1          # +-177 deg: the autopilot's shorter turn is this one
         grid = [k * GRID_STEP for k in range(-n, n + 1)]
         viol = [bad(g) for g in grid]
-        # reach[k]: the turn from the present heading to grid[k] sweeps no heading worse than it
+        # reach[k]: the turn from the present heading to grid[k] closes on no surface inside the
+        # safety distance faster than the vehicle does now (it never turns through the wall)
+        inner = [(nx, ny, min(0.0, math.cos(hv) * nx + math.sin(hv) * ny) - EPS)
+                 for d, nx, ny in near if d < self.safety_distance]
+
+        def sweep_ok(delta_deg):
+            a = hv + math.radians(delta_deg)
+            ux, uy = math.cos(a), math.sin(a)
+            return all(ux * nx + uy * ny >= floor for nx, ny, floor in inner)
+
         reach = [False] * len(grid)
         reach[n] = True
         for step in (1, -1):
             k = n
-            while 0 <= k + step < len(grid) and viol[k + step] <= now:
+            while 0 <= k + step < len(grid) and sweep_ok(grid[k + step]):
                 k += step
                 reach[k] = True
         want = (heading - vehicle_heading + 180.0) % 360.0 - 180.0
@@ -350,10 +372,12 @@ class SafeHeadingAvoidance:
             k = min(range(len(grid)), key=lambda j: (viol[j], abs(grid[j])))
             return vehicle_heading + grid[k]
 
+        prefer = self.side or ahead_side           # the side chosen before, else the path's
+
         def cost(k):
             off = abs((grid[k] - want + 180.0) % 360.0 - 180.0)
             side = 1 if grid[k] > want else -1
-            return off + (0.0 if self.side in (0, side) else SIDE_HOLD), abs(grid[k])
+            return off + (0.0 if prefer in (0, side) else SIDE_HOLD), abs(grid[k])
 
         k = min(cands, key=cost)
         self.side = 1 if grid[k] > want else -1

@@ -58,7 +58,8 @@ def test_guidance_outputs_are_computed_in_initialization_mode(fmu_dir, tmp_path)
     try:
         slave.setupExperiment(startTime=0.0)
         slave.enterInitializationMode()
-        params = {"survey_y0": 5.0, "survey_heading": 90.0, "survey_x0": 9.0, "safety_distance": 2.0}
+        params = {"survey_y0": 5.0, "survey_heading": 90.0, "survey_x0": 9.0, "survey_length": 5.0,
+                  "safety_distance": 2.0}
         slave.setReal([v[k].valueReference for k in params], list(params.values()))
         inputs = {"x": 10.5, "y": 4.0, "heading": 120.0, "speed": 0.30}
         slave.setReal([v[k].valueReference for k in inputs], list(inputs.values()))
@@ -205,18 +206,23 @@ def test_cli_run_pool_past_the_wall_exits_non_zero_with_the_steps_up_to_it(fmu_d
 
 def test_guided_collision_without_avoidance_names_the_wall(fmu_dir):
     """Waypoints through the top wall of the pool: without avoidance the vehicle hits it; with
-    it, it turns away and the run goes on, the vehicle kept off the walls by the top-left corner
-    (measured 0.30 ft at the closest, from the left wall, in the corner's product potential)."""
+    it the mission is refused at initialization (the waypoint lies outside the pool). Waypoints
+    up to 0.5 ft before the wall: the avoidance keeps 0.8 x the 2 ft safety distance from it."""
     path = {"guidance.path": 0, "guidance.waypoints": 2, "guidance.repeat": False, "guidance.wp[1].x": 3,
             "guidance.wp[1].y": 3, "guidance.wp[2].x": 3, "guidance.wp[2].y": 20}
     with pytest.raises(CosimError) as e:
         simulate_system(SYSTEMS / "pool-survey-truth", build_dir=fmu_dir, stop_time=60.0, echo_log=False,
                         parameters={**path, "guidance.safety_distance": 0.0})
     assert re.match(r"vehicle hit world\[1\] rectangle, top wall y = 12 at t = 2\d\.\d{4} s; ", str(e.value))
-    r = simulate_system(SYSTEMS / "pool-survey-truth", build_dir=fmu_dir, stop_time=60.0, echo_log=False,
+    with pytest.raises(CosimError) as e:
+        simulate_system(SYSTEMS / "pool-survey-truth", build_dir=fmu_dir, stop_time=60.0, echo_log=False,
                         parameters={**path, "guidance.safety_distance": 2.0})
-    assert r.time[-1] == pytest.approx(60.0, abs=0.01) and r["sonar.clearance"].min() > 0.25
-    assert r["guidance.avoidance"].max() > 0.5
+    assert ("guidance: initialization failed: setup failed at exitInitializationMode: ValueError: wp[2] (3, 20) ft "
+            "lies outside map[1], the pool (0..12 x 0..12 ft): the mission cannot be flown") in str(e.value)
+    r = simulate_system(SYSTEMS / "pool-survey-truth", build_dir=fmu_dir, stop_time=60.0, echo_log=False,
+                        parameters={**path, "guidance.wp[2].y": 11.5, "guidance.safety_distance": 2.0})
+    assert r.time[-1] == pytest.approx(60.0, abs=0.01) and r["sonar.clearance"].min() >= 0.8 * 2.0
+    assert r["guidance.avoidance"].max() > 0.0 and r["guidance.holding"].max() == 0.0
 
 
 # ------------------------------------------------------------------ the run summary
