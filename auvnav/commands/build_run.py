@@ -98,7 +98,7 @@ def holding_summary(result) -> str:
     first = int(np.argmax(h))
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
     return (f"guidance held (no heading keeps the safety distance) from t = {t[first]:.2f} s, "
-            f"{np.count_nonzero(h) * dt:.2f} s in all (guidance.holding)")
+            f"{np.count_nonzero(h[:-1]) * dt:.2f} s in all (guidance.holding)")
 
 
 def _guided_on(result) -> str:

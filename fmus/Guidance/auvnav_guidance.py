@@ -106,7 +106,21 @@ class Guidance(AuvnavSlave):
         core.set_learned(self.learned_count, self._learned())
         core.start(self.x, self.y, self.heading, self.speed)
         self._held_since = None
+        self._note_hold(core, None)
         return core
+
+    def _note_hold(self, core, t):
+        """Log the start and the end of a hold (no safe heading); t None: at initialization."""
+        v = core.avoidance
+        since = self._held_since
+        when = "at initialization" if t is None else f"t = {t:.4f} s"
+        if v.holding and since is None:
+            self._held_since = "initialization" if t is None else f"t = {t:.4f} s"
+            self.warn(f"{when}: no heading keeps the safety distance {v.safety_distance:g} ft at ({self.x:.2f}, "
+                      f"{self.y:.2f}) ft ({v.distance:.2f} ft from {v.nearest}); holding: rpm 0 until one does")
+        elif not v.holding and since is not None:
+            self._held_since = None
+            self.info(f"{when}: a safe heading again after holding since {since}; mission resumed")
 
     def _learned(self):
         d = self.__dict__
@@ -119,13 +133,6 @@ class Guidance(AuvnavSlave):
             return
         core.set_learned(self.learned_count, self._learned())
         core.step(h, self.x, self.y, self.heading, self.speed)
-        held = core.avoidance.holding
-        since = getattr(self, "_held_since", None)
-        if held and since is None:
-            self._held_since = t + h
-            v = core.avoidance
-            self.warn(f"t = {t + h:.4f} s: no heading keeps the safety distance {v.safety_distance:g} ft at ({self.x:.2f}, "
-                      f"{self.y:.2f}) ft ({v.distance:.2f} ft from {v.nearest}); holding: rpm 0 until one does")
-        elif not held and since is not None:
-            self._held_since = None
-            self.info(f"t = {t + h:.4f} s: a safe heading again after holding since t = {since:.4f} s; mission resumed")
+        if not hasattr(self, "_held_since"):
+            self._held_since = None            # a core restored from an FMU state
+        self._note_hold(core, t + h)
