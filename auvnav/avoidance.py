@@ -163,7 +163,8 @@ class SafeHeadingAvoidance:
     to it never closes on a surface inside d_s faster than the vehicle does now; otherwise the
     safe heading nearest to it on a 3 deg grid (refined by bisection to 0.05 deg) that the
     vehicle reaches by such a turn (so it never turns through the wall). No safe heading: the
-    guidance *holds* (``holding`` true): rpm 0, the heading turned to the least unsafe one.
+    guidance *holds* (``holding`` true): rpm 0, the heading turned to the least unsafe one (the
+    rate channel turns the vehicle at rest, Eq. 2.3), until the vehicle's own heading is safe.
     Between the two sides of a surface the vehicle keeps the side it chose before, and first
     takes the side the path lies on one horizon ahead (a corner is left on the path's side),
     unless the other is 90 deg nearer the desired heading.
@@ -193,6 +194,7 @@ class SafeHeadingAvoidance:
         self.weight = 0.0
         self.side = 0
         self.holding = False
+        self._held = False                            # held at the latest search (a hold has hysteresis)
         self.acting = False                           # the latest heading is not the desired one
         self.nearest = ""
         self.horizon = self.lookahead + 2.0 * self.reach + self.safety_distance
@@ -315,9 +317,9 @@ class SafeHeadingAvoidance:
         ds, dmin = self.safety_distance, self.distance
         self.holding = self.acting = False
         if not near or ds <= 0.0:
-            self.side = 0
+            self.side, self._held = 0, False
             return heading
-        if dmin >= ds and abs(cross_track) < self.lookahead and self.path_clear(progress):
+        if dmin >= ds and abs(cross_track) < self.lookahead and self.path_clear(progress) and not self._held:
             self.side = 0
             return heading
         return self._search(near, heading, vehicle_heading, self._ahead_side(x, y, heading, progress))
@@ -362,13 +364,14 @@ class SafeHeadingAvoidance:
                 reach[k] = True
         want = (heading - vehicle_heading + 180.0) % 360.0 - 180.0
         kw = min(2 * n, max(0, n + int(want / GRID_STEP)))      # the grid heading before the desired one
-        if bad(want) <= EPS and reach[kw]:
+        if bad(want) <= EPS and reach[kw] and not (self._held and viol[n] > EPS):
             self.side = 0
+            self._held = False
             return heading
         self.acting = True
         cands = [k for k in range(len(grid)) if reach[k] and viol[k] <= EPS]
-        if not cands:
-            self.holding = True
+        if not cands or self._held and viol[n] > EPS:   # a hold ends once the vehicle points to safety
+            self.holding = self._held = True
             k = min(range(len(grid)), key=lambda j: (viol[j], abs(grid[j])))
             return vehicle_heading + grid[k]
 
@@ -379,6 +382,7 @@ class SafeHeadingAvoidance:
             side = 1 if grid[k] > want else -1
             return off + (0.0 if prefer in (0, side) else SIDE_HOLD), abs(grid[k])
 
+        self._held = False
         k = min(cands, key=cost)
         self.side = 1 if grid[k] > want else -1
         # refine towards the desired heading: bisect between the safe grid heading and the next one
