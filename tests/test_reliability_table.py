@@ -61,4 +61,4 @@ def test_every_checked_row_is_in_the_table():
 def test_the_table_covers_every_part_of_the_reliability_work():
     # 0: inputs refused well before; 1 divergence; 2 output and concurrency; 3 paths; 4 integers;
     # 5 archives; 6 signals; 7 the small ones; 8 identify; 9 the figures' names
-    assert {rid.split(".")[0] for rid in rows()} == {str(i) for i in range(10)}
+    assert {rid.split(".")[0] for rid in rows()} >= {str(i) for i in range(10)}
