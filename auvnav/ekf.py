@@ -60,6 +60,7 @@ from __future__ import annotations
 import math
 
 from .environment import POOL, Circle, Environment, Rectangle, slot_defaults
+from .navigator import bearing_frame
 
 _DEG = math.pi / 180.0
 _MIN_SPEED_SIGMA = 1e-3      # ft/s: keeps the along-track R > 0 when the vehicle stands still
@@ -134,6 +135,7 @@ class EkfNavigator:
         self.qp2 = float(position_walk) ** 2
         self.range_noise = float(range_noise)
         self.angle_var = (float(bearing_noise) * _DEG) ** 2 + (float(heading_noise) * _DEG) ** 2
+        self.inertial_bearing = False    # bearing_frame 1: the bearing input is inertial (auvnav.sonar)
         self.speed_noise = float(speed_noise)
         self.heading_sigma = float(heading_noise) * _DEG
         self.gate = float(gate)
@@ -239,7 +241,7 @@ class EkfNavigator:
         self.correction = 0.0
         if not rng > 0.0:
             return
-        phi = wrap_deg(heading_deg + bearing_deg) * _DEG
+        phi = wrap_deg(bearing_deg if self.inertial_bearing else heading_deg + bearing_deg) * _DEG
         x, y = self.s[0], self.s[1]
         self.tip_x = x + rng * math.cos(phi)
         self.tip_y = y + rng * math.sin(phi)
@@ -346,7 +348,11 @@ class EkfNavigator:
         """From the EkfNavigator FMU's parameter names; missing names take DEFAULTS."""
         q = {**DEFAULTS, **p}
         env = Environment.from_parameters(q, "map")
-        return cls(env, **{k: q[k] for k in PARAMETERS})
+        ekf = cls(env, **{k: q[k] for k in PARAMETERS})
+        if bearing_frame(q["bearing_frame"]):     # an inertial bearing: the compass does not turn the beam
+            ekf.inertial_bearing = True
+            ekf.angle_var = (float(q["bearing_noise"]) * _DEG) ** 2
+        return ekf
 
 
 #: the filter's own parameters (besides the map), in FMU order
@@ -361,4 +367,4 @@ PARAMETERS = ("x0", "y0", "sigma_p0", "sigma_v0", "velocity_walk", "position_wal
 DEFAULTS = {**slot_defaults("map", POOL), "x0": 3.5, "y0": 2.5, "sigma_p0": 1.0, "sigma_v0": 0.5,
             "velocity_walk": 0.05, "position_walk": 0.01, "range_noise": 0.0225, "bearing_noise": 0.45,
             "heading_noise": 0.5, "speed_noise": 0.05, "gate": 9.0,
-            "tip_fallback": True}
+            "tip_fallback": True, "bearing_frame": 0}

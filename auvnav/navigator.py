@@ -26,8 +26,9 @@ unconnected (0): pdot = 0, the bearing is taken as inertial, and only the correc
 estimate. Valid for a vehicle that does not turn. WITHDATA.m used a much larger mu for its moving
 vehicle; for a stationary one a small mu does best (tests/test_navigator_variants.py).
 
-T s turns the sonar vector (range, bearing in body axes) into inertial axes with theta_m. The
-weight w is
+T s turns the sonar vector (range, bearing in body axes) into inertial axes with theta_m; with
+``bearing_frame`` 1 the bearing is already inertial (the sonar's ``bearing_frame`` 1, the
+listings' SONAR*.m) and is used as it is, without the compass. The weight w is
 
 * ``WEIGHT_PLAIN`` (MAINOPEN): [1, 1];
 * ``WEIGHT_WALL`` (MAINSQ): [sin a, cos a], a = atan(|dy| / |dx|) between consecutive tips: the
@@ -140,6 +141,7 @@ class LmsNavigator:
         self._early = (potential, self.mu)
         self._late = (potential_late, float(mu_late)) if switch_ping else None
         self.pings = 0                         # updates so far
+        self.inertial_bearing = False          # bearing_frame 1: the bearing is inertial (module docstring)
 
     def update(self, rng: float, bearing_deg: float, speed: float, heading_deg: float, dt: float,
                acceleration: float = 0.0, acceleration_lateral: float = 0.0) -> None:
@@ -157,7 +159,7 @@ class LmsNavigator:
             vx, vy = self.vx, self.vy
         cx = cy = 0.0
         if rng > 0.0:
-            b = h + math.radians(bearing_deg)
+            b = math.radians(bearing_deg) if self.inertial_bearing else h + math.radians(bearing_deg)
             tx = self.x + vx * dt + rng * math.cos(b)
             ty = self.y + vy * dt + rng * math.sin(b)
             self.tip_x, self.tip_y = tx, ty
@@ -223,8 +225,10 @@ class LmsNavigator:
         if int(switch) != switch or switch < 0:
             raise ValueError(f"switch_ping must be a whole number >= 0, got {switch!r}")
         late = potential_of(q["lambda_late"]) if switch else None
-        return cls(potential_of(q["lambda"]), q["mu"], int(q["weighting"]), q["x0"], q["y0"], int(q["mode"]),
-                   q["mu2"], q["vx0"], q["vy0"], int(switch), late, q["mu_late"] if switch else None)
+        nav = cls(potential_of(q["lambda"]), q["mu"], int(q["weighting"]), q["x0"], q["y0"], int(q["mode"]),
+                  q["mu2"], q["vx0"], q["vy0"], int(switch), late, q["mu_late"] if switch else None)
+        nav.inertial_bearing = bearing_frame(q["bearing_frame"])
+        return nav
 
 
 #: Defaults of the Navigator FMU's parameters: the pool map and MAINSQ.m's recommended values;
@@ -233,4 +237,11 @@ class LmsNavigator:
 DEFAULTS = {**slot_defaults("map", POOL), "lambda": 50.0, "mu": 5.0, "weighting": WEIGHT_WALL, "x0": 3.5, "y0": 2.5,
             "mode": MODE_VELOCITY, "mu2": 10.0, "vx0": 0.0, "vy0": 0.0,
             "table": False, "table_step": 0.1, "table_margin": 5.0,
-            "switch_ping": 0, "lambda_late": 4000.0, "mu_late": 400.0}
+            "switch_ping": 0, "lambda_late": 4000.0, "mu_late": 400.0, "bearing_frame": 0}
+
+
+def bearing_frame(value) -> bool:
+    """True for the inertial bearing (``bearing_frame`` 1), False for body axes (0); ValueError else."""
+    if value not in (0, 1):
+        raise ValueError(f"bearing_frame must be 0 (body axes) or 1 (inertial axes), got {value!r}")
+    return value == 1

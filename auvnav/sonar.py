@@ -21,9 +21,13 @@ range_max. A second uniform u2 sets the false range. The reading chosen here: fa
 no extra range noise. All three default to 0, and then the stream is not drawn at all, so runs
 without reverberation are bit-identical to those of the sonar before the model existed.
 
-Bearing convention: relative to the vehicle's x-axis (Eq. 2.8-2.10: the navigator turns the sonar
-vector into inertial axes with the compass heading). SONAR*.m stepped the head in inertial axes;
-with a body-fixed head the scan pattern also turns with the vehicle, which is what the hardware does.
+Bearing convention, ``bearing_frame``: 0 (default, ``FRAME_BODY``) relative to the vehicle's
+x-axis (Eq. 2.8-2.10: the navigator turns the sonar vector into inertial axes with the compass
+heading): the head is body-fixed and the scan pattern turns with the vehicle, which is what the
+hardware does. 1 (``FRAME_INERTIAL``): the listings' reading, SONAR*.m stepping the head in
+inertial axes: the beam points along the head angle itself, the bearing is inertial, and a
+navigator told so (its own ``bearing_frame`` 1) uses it without the compass, so a compass bias
+no longer turns the sonar vector.
 """
 
 from __future__ import annotations
@@ -39,6 +43,8 @@ from .noise import GaussianNoise, UniformNoise
 STREAM_RANGE = 21
 STREAM_BEARING = 22
 STREAM_REVERB = 23
+#: bearing frames (module docstring)
+FRAME_BODY, FRAME_INERTIAL = 0, 1
 
 #: surface code offsets of a rectangle's walls (SONARSM.m's flags), in the order of Rectangle.walls()
 #: (bottom, right, top, left)
@@ -56,6 +62,7 @@ class SonarParameters:
     p_false_in: float = 0.0        # reverberation: false return inside the walls, per ping
     p_false_out: float = 0.0       # multipath: return beyond the wall, per ping
     p_dropout: float = 0.0         # no return, per ping
+    bearing_frame: int = FRAME_BODY   # 0 body-fixed head and bearing, 1 inertial (module docstring)
 
     def check(self) -> None:
         if not (0.0 <= self.range_min < self.range_max):
@@ -68,6 +75,8 @@ class SonarParameters:
         for name in ("p_false_in", "p_false_out", "p_dropout"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"{name} must be a probability in [0, 1], got {getattr(self, name)}")
+        if self.bearing_frame not in (FRAME_BODY, FRAME_INERTIAL):
+            raise ValueError(f"bearing_frame must be 0 (body axes) or 1 (inertial axes), got {self.bearing_frame!r}")
         total = self.p_false_in + self.p_false_out + self.p_dropout
         if total > 1.0:
             raise ValueError(f"p_false_in + p_false_out + p_dropout must be <= 1, got {total}")
@@ -132,6 +141,8 @@ class ScanningSonar:
         """(range [ft], bearing [deg, body axes]) at the current head angle; range 0 = no return.
         Sets ``surface``."""
         p = self.params
+        if p.bearing_frame == FRAME_INERTIAL:
+            theta_deg = 0.0                    # the head is in inertial axes: the beam is the head angle
         rho, code = self.cast(x, y, theta_deg, self.head)
         n_r = self.range_noise.next()
         n_b = self.bearing_noise.next()
@@ -213,7 +224,7 @@ class ScanningSonar:
         ids = [i for i, slot in enumerate(slots, 1) if int(slot[0]) != 0]
         params = SonarParameters(q["range_min"], q["range_max"], q["scan_rate"], q["head_start"],
                                  q["range_noise"], q["bearing_noise"], q["p_false_in"], q["p_false_out"],
-                                 q["p_dropout"])
+                                 q["p_dropout"], int(q["bearing_frame"]))
         return cls(world, params, int(q["seed"]), ids)
 
 
@@ -221,5 +232,5 @@ class ScanningSonar:
 DEFAULTS = {**slot_defaults("world", POOL),
             **{k: getattr(SonarParameters, k) for k in ("range_min", "range_max", "scan_rate", "head_start",
                                                          "range_noise", "bearing_noise", "p_false_in",
-                                                         "p_false_out", "p_dropout")},
+                                                         "p_false_out", "p_dropout", "bearing_frame")},
             "seed": 1}

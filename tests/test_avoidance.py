@@ -135,7 +135,10 @@ def test_learned_features_are_avoided_as_charted_ones():
         return fly(g, 3.0, 3.0, 0.0, 60.0)
 
     seen, blind = flight(1), flight(0)
-    rim = lambda r: (np.hypot(r[:, 0] - 6.0, r[:, 1] - 3.0) - 0.25).min()
+
+    def rim(r):
+        return (np.hypot(r[:, 0] - 6.0, r[:, 1] - 3.0) - 0.25).min()
+
     assert rim(seen) >= 0.8 and rim(blind) < 0.05
     g = Guidance.from_parameters(q)
     g.set_learned(1, buoy)

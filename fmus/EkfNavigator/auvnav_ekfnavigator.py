@@ -39,6 +39,7 @@ class EkfNavigator(AuvnavSlave):
         self.real("heading_noise", D["heading_noise"], causality=P, unit="deg", min=0.0, description="Compass noise sigma; >= 0")
         self.real("speed_noise", D["speed_noise"], causality=P, unit="1", min=0.0, description="Relative velocimeter noise sigma, v (1 + sigma n); >= 0")
         self.real("gate", D["gate"], causality=P, unit="1", min=0.0, description="Innovation gate: returns with nu^2 / S above it (chi-square, 1 dof; 9 = 3 sigma) are rejected; > 0")
+        self.integer("bearing_frame", D["bearing_frame"], min=0, max=1, description="Frame of the bearing input: 0 body axes, turned with the compass heading (Eq. 2.8-2.10); 1 inertial axes, used as it is (a sonar with bearing_frame 1); then the beam angle's variance is the bearing noise's alone")
         self.boolean("tip_fallback", D["tip_fallback"], description="For returns the map does not predict along the beam, measure the sonar tip's distance to the nearest modeled surface instead of rejecting them")
         declare_sample_period(self, "the time between the pings it is fed, one per communication step")
         declare_navigation_inputs(self)

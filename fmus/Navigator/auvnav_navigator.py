@@ -45,6 +45,7 @@ class Navigator(AuvnavSlave):
         self.boolean("table", D["table"], description="Look V and grad V up in a pre-computed grid with bilinear interpolation (MODELSIM.m) instead of evaluating them")
         self.real("table_step", D["table_step"], causality=P, unit="ft", min=0.0, description="Grid step of the table; > 0")
         self.real("table_margin", D["table_margin"], causality=P, unit="ft", min=0.0, description="How far the table reaches beyond the map's surfaces, crossings and the initial estimate; outside it V is evaluated")
+        self.integer("bearing_frame", D["bearing_frame"], min=0, max=1, description="Frame of the bearing input: 0 body axes, turned into inertial axes with the compass heading (Eq. 2.8-2.10); 1 inertial axes, used as it is (a sonar with bearing_frame 1, the listings' SONAR*.m)")
         self.integer("switch_ping", D["switch_ping"], min=0, description="Gain schedule (WITHDATA.m): the first switch_ping pings use lambda and mu, later ones lambda_late and mu_late; 0 = no schedule")
         self.real("lambda_late", D["lambda_late"], causality=P, unit="1", min=0.0, description="lambda after switch_ping pings (WITHDATA.m: 4000); > 0")
         self.real("mu_late", D["mu_late"], causality=P, unit="1/s", min=0.0, description="mu after switch_ping pings (WITHDATA.m: 400); >= 0")

@@ -47,6 +47,7 @@ typedef struct {
     an_environment map;
     double lam, mu, mu2;
     int weighting, mode, use_table;
+    int inertial;                               /* bearing_frame 1: the bearing input is inertial */
     an_table_key table_key;
     int nlines, ncircles;
     double lines[AN_SLOTS * 4][3];              /* (a, b, c) of every straight surface */
@@ -395,6 +396,9 @@ static int model_setup(an_instance *inst, const an_values *v, an_model *m, an_dy
         return an_fail(inst, "weighting must be 0 (plain), 1 (wall orientation) or 2 (surface orientation), got %d",
                        m->weighting);
     m->mode = v->i[AN_I_mode];
+    if (v->i[AN_I_bearing_frame] != 0 && v->i[AN_I_bearing_frame] != 1)
+        return an_fail(inst, "bearing_frame must be 0 (body axes) or 1 (inertial axes), got %d", v->i[AN_I_bearing_frame]);
+    m->inertial = v->i[AN_I_bearing_frame] == 1;
     if (m->mode != AN_MODE_VELOCITY && m->mode != AN_MODE_ACCELERATION)
         return an_fail(inst, "mode must be 0 (velocity measured) or 1 (acceleration measured), got %d", m->mode);
     starts[0] = v->r[AN_R_x0];
@@ -437,7 +441,8 @@ static int model_step(an_instance *inst, an_values *v, an_model *m, an_dyn *d, d
         vy = m->vy;
     }
     if (rng > 0.0) {
-        double b = h + py_radians(bearing), tx, ty, wx, wy, pv = 0.0, gx = 0.0, gy = 0.0, k;
+        double b = m->inertial ? py_radians(bearing) : h + py_radians(bearing), tx, ty, wx, wy, pv = 0.0, gx = 0.0,
+               gy = 0.0, k;
         if (isinf(b))
             return an_fail(inst, "ValueError: math domain error (bearing %s deg)", AN_REPR(bearing));
         tx = m->x + vx * dt + rng * cos(b);

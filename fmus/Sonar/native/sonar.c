@@ -24,6 +24,7 @@ typedef struct {
     double range_min, range_max, scan_rate, head_start, range_sigma, bearing_sigma;
     double p_false_in, p_false_out, p_dropout;
     int reverberant;
+    int inertial;                               /* bearing_frame 1: head and bearing in inertial axes */
     int ncasters;
     an_caster casters[AN_SLOTS * 4];
     an_pcg64 range_noise, bearing_noise, reverb;
@@ -250,6 +251,9 @@ static int model_setup(an_instance *inst, const an_values *v, an_model *m, an_dy
     total = m->p_false_in + m->p_false_out + m->p_dropout;
     if (total > 1.0)
         return an_fail(inst, "p_false_in + p_false_out + p_dropout must be <= 1, got %s", AN_REPR(total));
+    if (v->i[AN_I_bearing_frame] != 0 && v->i[AN_I_bearing_frame] != 1)
+        return an_fail(inst, "bearing_frame must be 0 (body axes) or 1 (inertial axes), got %d", v->i[AN_I_bearing_frame]);
+    m->inertial = v->i[AN_I_bearing_frame] == 1;
     m->reverberant = m->p_false_in > 0.0 || m->p_false_out > 0.0 || m->p_dropout > 0.0;
     m->head = py_mod(m->head_start, 360.0);
     if (seed < 0)
@@ -294,6 +298,8 @@ static int model_step(an_instance *inst, an_values *v, an_model *m, an_dyn *d, d
     (void)d;
     (void)t;
     an_clearance_update(m, x, y);               /* the vehicle has moved to (x, y) */
+    if (m->inertial)
+        theta = 0.0;                            /* the head is in inertial axes: the beam is the head angle */
     /* cast: the beam's centre line against every surface, nearest first hit */
     a = py_radians(theta + m->head);
     if (isinf(a))                               /* math.cos raises on an infinite angle */
