@@ -139,6 +139,12 @@ REFINE = 6
 PATH_SPACING = 0.1
 #: how much farther [deg] from the desired heading the side chosen before may be than the other side
 SIDE_HOLD = 90.0
+#: the safe-heading constraints keep (1 + KEEP_MARGIN) x the safety distance: the margin takes up
+#: the lag of the turn round a circle and part of the navigation error, so that the true clearance
+#: stays above 0.8 x the safety distance (benchmarks/avoidance_seeds.py)
+KEEP_MARGIN = 0.1
+#: a vehicle heading within this [deg] of the desired heading takes the path's side of a surface
+HEAD_ON_DEG = 11.5
 #: slack [unitless / ft] below which a constraint counts as met
 EPS = 1e-9
 
@@ -150,14 +156,15 @@ class SafeHeadingAvoidance:
     corner or between surfaces (:class:`PotentialAvoidance` lets the vehicle into a corner), so
     each surface i gets its own distance d_i and away-direction n_i.
 
-    A heading u is *safe* for surface i when, with m = d_i - d_s (d_s the safety distance) and
-    c = u . n_i (c < 0: closing at the angle gamma, sin gamma = -c):
+    A heading u is *safe* for surface i when, with m = d_i - d_k (d_k = 1.1 d_s, d_s the safety
+    distance: the 10 % take up the lag of a turn round a circle and part of the navigation error)
+    and c = u . n_i (c < 0: closing at the angle gamma, sin gamma = -c):
 
-    * m >= 0: the vehicle can still turn parallel before it is inside d_s: the turn from gamma
+    * m >= 0: the vehicle can still turn parallel before it is inside d_k: the turn from gamma
       to parallel costs R (1 - cos gamma) + L sin gamma <= m, R the turning radius at the rudder
       limit (Eq. 2.3, :func:`auvnav.path.turning_radius`), L = v / a2 the way flown while the
       heading rate builds up (the rate channel's time constant 1 / a2, Eq. 2.3);
-    * m < 0 (inside): it heads out, c >= sin(avoid_angle) min(1, -m / (d_s / 2)).
+    * m < 0 (inside): it heads out, c >= sin(avoid_angle) min(1, -m / (d_k / 2)).
 
     The desired (line-of-sight) heading is kept when it is safe for every surface and the turn
     to it never closes on a surface inside d_s faster than the vehicle does now; otherwise the
@@ -165,9 +172,10 @@ class SafeHeadingAvoidance:
     vehicle reaches by such a turn (so it never turns through the wall). No safe heading: the
     guidance *holds* (``holding`` true): rpm 0, the heading turned to the least unsafe one (the
     rate channel turns the vehicle at rest, Eq. 2.3), until the vehicle's own heading is safe.
-    Between the two sides of a surface the vehicle keeps the side it chose before, and first
-    takes the side the path lies on one horizon ahead (a corner is left on the path's side),
-    unless the other is 90 deg nearer the desired heading.
+    Between the two sides of a surface the vehicle keeps the side it chose before; it first takes
+    the side it already heads to (so it never crosses in front of the surface), or, heading within
+    11.5 deg of the desired heading, the side the path lies on one horizon ahead (a corner is left
+    on the path's side); the other side only when it is 90 deg nearer the desired heading.
 
     The planned path is trusted where it keeps d_s: while the path ahead (a horizon of
     lookahead + 2 (R + L) + d_s) keeps d_s from every surface, the vehicle is outside d_s and
@@ -183,6 +191,7 @@ class SafeHeadingAvoidance:
             raise ValueError(f"avoid_angle must be in [0, 90] deg, got {avoid_angle!r}")
         self.environment = environment
         self.safety_distance = float(safety_distance)
+        self.keep = (1.0 + KEEP_MARGIN) * self.safety_distance     # what the constraints keep
         self.avoid_angle = float(avoid_angle)
         self._sin = math.sin(math.radians(avoid_angle))
         self.radius, self.lag, self.lookahead = float(radius), float(lag), float(lookahead)
@@ -195,6 +204,7 @@ class SafeHeadingAvoidance:
         self.side = 0
         self.holding = False
         self._held = False                            # held at the latest search (a hold has hysteresis)
+        self._side_of = ""                            # the surface ``side`` is about
         self.acting = False                           # the latest heading is not the desired one
         self.nearest = ""
         self.horizon = self.lookahead + 2.0 * self.reach + self.safety_distance
@@ -275,8 +285,8 @@ class SafeHeadingAvoidance:
     # -- the heading ---------------------------------------------------------------------------
     def _violation(self, near, ux: float, uy: float) -> float:
         """The largest shortfall of heading (ux, uy) over the surfaces ``near`` (0: safe)."""
-        ds, worst = self.safety_distance, 0.0
-        for d, nx, ny in near:
+        ds, worst = self.keep, 0.0
+        for d, nx, ny, _ in near:
             c = ux * nx + uy * ny
             m = d - ds
             if m >= 0.0:
@@ -293,16 +303,16 @@ class SafeHeadingAvoidance:
     def measure(self, x: float, y: float):
         """Set ``distance`` (to the nearest charted or learned surface), ``nearest`` (its label) and
         ``weight`` (1 - distance / safety distance inside it, else 0); the surfaces within the
-        safety distance plus the largest turn cost, [(d, nx, ny)]."""
+        safety distance plus the largest turn cost, [(d, nx, ny, label)]."""
         from .clearance import distance
-        ds = self.safety_distance
+        ds, keep = self.safety_distance, self.keep
         near, dmin, label = [], math.inf, ""
         for lab, p in self.charted + self.learned:
             d, nx, ny = distance(p, x, y)
             if d < dmin:
                 dmin, label = d, lab
-            if d < ds + self.reach:
-                near.append((d, nx, ny))
+            if d < keep + self.reach:
+                near.append((d, nx, ny, lab))
         self.distance, self.nearest = dmin, label
         self.weight = max(0.0, 1.0 - dmin / ds) if ds > 0.0 else 0.0
         self.holding = self.acting = False
@@ -322,20 +332,19 @@ class SafeHeadingAvoidance:
         if dmin >= ds and abs(cross_track) < self.lookahead and self.path_clear(progress) and not self._held:
             self.side = 0
             return heading
-        return self._search(near, heading, vehicle_heading, self._ahead_side(x, y, heading, progress))
+        return self._search(near, heading, vehicle_heading, self._ahead_bearing(x, y, progress))
 
-    def _ahead_side(self, x: float, y: float, heading: float, progress: float) -> int:
-        """+1 / -1: the side of the desired heading the path lies on one horizon ahead (where the
-        vehicle is to be once past the surface); 0 when straight ahead or without a path."""
+    def _ahead_bearing(self, x: float, y: float, progress: float):
+        """Bearing [deg] from (x, y) to the path one horizon ahead (where the vehicle is to be
+        once past the surface); None without a path."""
         if self._path is None or not self._pts:
-            return 0
+            return None
         n = len(self._pts)
         k = int(progress / PATH_SPACING) + self._k_h
         px, py = self._pts[k % n] if self._path.closed else self._pts[min(k, n - 1)]
-        off = (math.degrees(math.atan2(py - y, px - x)) - heading + 180.0) % 360.0 - 180.0
-        return 0 if abs(off) < 1.0 else (1 if off > 0.0 else -1)
+        return math.degrees(math.atan2(py - y, px - x))
 
-    def _search(self, near, heading: float, vehicle_heading: float, ahead_side: int = 0) -> float:
+    def _search(self, near, heading: float, vehicle_heading: float, ahead=None) -> float:
         hv = math.radians(vehicle_heading)
 
         def bad(delta_deg):
@@ -348,7 +357,7 @@ class SafeHeadingAvoidance:
         # reach[k]: the turn from the present heading to grid[k] closes on no surface inside the
         # safety distance faster than the vehicle does now (it never turns through the wall)
         inner = [(nx, ny, min(0.0, math.cos(hv) * nx + math.sin(hv) * ny) - EPS)
-                 for d, nx, ny in near if d < self.safety_distance]
+                 for d, nx, ny, _ in near if d < self.keep]
 
         def sweep_ok(delta_deg):
             a = hv + math.radians(delta_deg)
@@ -375,19 +384,35 @@ class SafeHeadingAvoidance:
             k = min(range(len(grid)), key=lambda j: (viol[j], abs(grid[j])))
             return vehicle_heading + grid[k]
 
-        prefer = self.side or ahead_side           # the side chosen before, else the path's
+        # sides are taken about the threat: the direction to the surface the desired heading
+        # violates most, in degrees from the vehicle's heading. The side chosen before; else the
+        # side the vehicle already heads to (it does not cross in front of the surface), unless
+        # it heads nearly at the surface: then the side the path lies on one horizon ahead
+        hd = math.radians(heading)
+        d0, nx0, ny0, lab0 = max(near, key=lambda s: self._violation([s], math.cos(hd), math.sin(hd)))
+        threat = (math.degrees(math.atan2(-ny0, -nx0)) - vehicle_heading + 180.0) % 360.0 - 180.0
+
+        def side_of(delta):
+            off = (delta - threat + 180.0) % 360.0 - 180.0
+            return 0 if abs(off) < HEAD_ON_DEG else (1 if off > 0.0 else -1)
+
+        prefer = (self.side if self._side_of == lab0 else 0) or side_of(0.0)
+        if not prefer and ahead is not None:
+            prefer = side_of(ahead - vehicle_heading)
 
         def cost(k):
             off = abs((grid[k] - want + 180.0) % 360.0 - 180.0)
-            side = 1 if grid[k] > want else -1
-            return off + (0.0 if prefer in (0, side) else SIDE_HOLD), abs(grid[k])
+            side = side_of(grid[k])
+            return off + (0.0 if prefer == 0 or side in (0, prefer) else SIDE_HOLD), abs(grid[k])
 
         self._held = False
         k = min(cands, key=cost)
-        self.side = 1 if grid[k] > want else -1
+        self.side = side_of(grid[k]) or prefer
+        self._side_of = lab0                      # the side is about this surface
+        toward = 1 if grid[k] > want else -1
         # refine towards the desired heading: bisect between the safe grid heading and the next one
         lo = grid[k]
-        hi = want if abs(lo - want) < GRID_STEP else lo - self.side * GRID_STEP
+        hi = want if abs(lo - want) < GRID_STEP else lo - toward * GRID_STEP
         for _ in range(REFINE):
             mid = 0.5 * (lo + hi)
             if bad(mid) <= EPS:

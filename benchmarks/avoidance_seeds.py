@@ -103,6 +103,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("cases", nargs="*", default=[*CASES, "shipped"])
     ap.add_argument("--seeds", type=int, default=20)
+    ap.add_argument("--variants", nargs="+", choices=VARIANTS, default=list(VARIANTS))
     args = ap.parse_args()
     seeds = range(1, args.seeds + 1)
     print(f"machine: {machine()}")
@@ -118,14 +119,14 @@ def main() -> None:
                       f"{cell([100.0 * f['acting'] for f in rows], '{:.2f}')} % |", flush=True)
             continue
         system, over, stop = CASES[case]
-        res = {v: [run(system, s, over, stop, v) for s in seeds] for v in VARIANTS}
-        ds = res["safe-heading"][0]["safety"]
+        res = {v: [run(system, s, over, stop, v) for s in seeds] for v in args.variants}
+        ds = float(parameters(system, 1, over)["guidance"]["safety_distance"])
         print(f"\n{case}: {system}, {stop:g} s, safety distance {ds:g} ft, {args.seeds} seeds "
               f"({time.perf_counter() - t0:.0f} s)")
         print("| avoidance | minimum clearance (ft) | seeds below 0.8 x safety | collisions | seeds that held |"
               " steps changed |")
         print("|---|---|---|---|---|---|")
-        for v in VARIANTS:
+        for v in args.variants:
             rows = res[v]
             below = sum(f["min"] < 0.8 * ds for f in rows)
             print(f"| {v} | {cell([f['min'] for f in rows])} | {below} of {len(rows)} | "

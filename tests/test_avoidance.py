@@ -75,14 +75,15 @@ def test_distance_to_each_primitive_is_exact_with_the_direction_away_from_it():
 def test_a_heading_at_a_wall_is_replaced_by_one_that_keeps_the_safety_distance():
     wall = Environment([Line(1.0, 0.0, -10.0)])
     av = SafeHeadingAvoidance(wall, 2.0, 30.0, radius=0.63, lag=0.33)
-    # 2.5 ft from the wall, heading 20 deg off head-on: too steep to turn parallel within 0.5 ft
+    assert av.keep == pytest.approx(2.2)                # the constraints keep 1.1 x the safety distance
+    # 2.5 ft from the wall, heading 20 deg off head-on: too steep to turn parallel within 0.3 ft
     h = av.adjust(7.5, 0.0, 20.0, 20.0)
     gamma = math.radians(90.0 - h)                      # the angle it may still close at
     assert av.acting and not av.holding and 20.0 < h < 90.0
-    assert 0.63 * (1 - math.cos(gamma)) + 0.33 * math.sin(gamma) == pytest.approx(0.5, abs=2e-3)  # on the bound
-    # inside the safety distance (1.2 ft): it heads out at sin(30 deg) x min(1, 0.8 / 1)
+    assert 0.63 * (1 - math.cos(gamma)) + 0.33 * math.sin(gamma) == pytest.approx(0.3, abs=2e-3)  # on the bound
+    # 1.2 ft from the wall, 1.0 ft inside 2.2 ft: it heads out at sin(30 deg) x min(1, 1.0 / 1.1)
     h = av.adjust(8.8, 0.0, 90.0, 90.0)
-    assert -math.cos(math.radians(h)) == pytest.approx(0.5 * 0.8, abs=1e-3) and 90.0 < h < 180.0
+    assert -math.cos(math.radians(h)) == pytest.approx(0.5 / 1.1, abs=1e-3) and 90.0 < h < 180.0
     # far from every surface and no path to check: the desired heading stands
     assert av.adjust(1.0, 0.0, 0.0, 0.0) == 0.0 and not av.acting
 
