@@ -2,7 +2,7 @@
 avoidance, the former potential avoidance (|B| / |grad B| of the map's product, Eq. 2.4-2.6) and
 the safe-heading avoidance on the exact distance to each surface, side by side.
 
-    python benchmarks/avoidance_seeds.py [--seeds 20] [case ...]
+    python benchmarks/avoidance_seeds.py [--seeds 20] [case ...] [--variants none potential safe-heading]
 
 Cases (the planned path runs into or past a charted surface):
 

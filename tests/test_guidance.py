@@ -201,7 +201,7 @@ def test_avoidance_keeps_the_vehicle_off_a_wall_across_its_path():
             "wp[2].y": 0.0, "map[1].kind": 1, "map[1].a": 1.0, "map[1].b": 0.0, "map[1].c": -10.0}
     rows = fly(Guidance.from_parameters({**base, "safety_distance": 2.0}), 0.0, 0.0, 0.0, 300.0,
                record=("surface_distance", "holding"))
-    assert 10.0 - rows[:, 0].max() >= 0.8 * 2.0                # measured 1.81 ft from the wall
+    assert 10.0 - rows[:, 0].max() >= 0.8 * 2.0                # measured 1.96 ft from the wall
     assert np.allclose(rows[:, 6], 10.0 - rows[:, 0])          # the exact distance to the line
     assert rows[:, 7].max() == 0.0                             # a safe heading always exists
     # it stays by the end of the path, turning round on the free side
