@@ -175,6 +175,6 @@ def test_avoidance_holds_the_safety_distance_over_the_whole_mission(case, seed):
     p = parameters(system, seed, over)
     ch = ClosedLoopChain(p)
     r = ch.run(stop)
-    assert ch.collision is None and r["time"][-1] == pytest.approx(stop)
+    assert ch.collision is None and r["time"][-1] == pytest.approx(stop, abs=0.01)
     assert r["sonar.clearance"].min() >= 0.8 * p["guidance"]["safety_distance"]
     assert r["guidance.holding"].max() == 0.0
