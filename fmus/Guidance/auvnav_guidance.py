@@ -6,7 +6,14 @@ navigator's or smoother's estimate, or the vehicle's true position, by the wirin
 heading and the measured speed; outputs ``rudder_command`` and ``rpm_command`` for the Vehicle's
 command inputs (use_schedule false). The path is eight waypoint slots ``wp[i].x/y`` (``path`` 0)
 or a lawnmower survey (``path`` 1); the modeled map for avoidance is eight slots
-``map[i].kind/a/b/c/d`` like the Navigator's.
+``map[i].kind/a/b/c/d`` like the Navigator's, and the navigator's learned features come in as
+inputs ``learned_count`` and ``learned[i].kind/a/b/c/d`` (i = 1..8; start values empty). The
+avoidance is a safe-heading search on the exact distance to each surface
+(:class:`auvnav.avoidance.SafeHeadingAvoidance`); where no heading keeps the safety distance the
+guidance holds (rpm 0, output ``holding`` 1) and logs a warning, and logs when it resumes. A
+mission it cannot fly (:mod:`auvnav.mission`: a waypoint outside the pool or inside a circle, a
+path out of the pool or through a wall, a pool narrower than twice the safety distance) is
+refused at exitInitializationMode with the reason.
 
 Outputs are computed in doStep from the inputs set before it (no direct feedthrough in the step
 loop). The first command follows from the parameters and the first inputs: the inputs are setup
@@ -34,7 +41,8 @@ class Guidance(AuvnavSlave):
 
     author = "auvnav"
     description = ("Guidance: waypoint or lawnmower path, line-of-sight following, sliding-mode heading autopilot "
-                   "(Healey and Lienard 1993), speed loop, obstacle avoidance on the map's potential (thesis Ch. VI.C)")
+                   "(Healey and Lienard 1993), speed loop, safe-heading obstacle avoidance on the exact distance to each "
+                   "charted and learned surface (thesis Ch. VI.C)")
     core_class = GuidanceCore
     publish = PUBLISH
     # the first command follows from the first inputs (the learned features' too)
@@ -90,12 +98,12 @@ class Guidance(AuvnavSlave):
         O = "output"
         self.real("rudder_command", 0.0, causality=O, unit="deg", description="Rudder command for the Vehicle, + left, within +-rudder_limit")
         self.real("rpm_command", 0.0, causality=O, unit="rpm", min=0.0, description="Motor speed command for the Vehicle")
-        self.real("heading_command", 0.0, causality=O, unit="deg", description="Heading the autopilot steers to: line of sight, bent by avoidance (on the branch of the measured heading)")
+        self.real("heading_command", 0.0, causality=O, unit="deg", description="Heading the autopilot steers to: line of sight, or the safe heading the avoidance puts in its place (on the branch of the measured heading)")
         self.real("cross_track", 0.0, causality=O, unit="ft", description="Cross-track error of the guided position from the current path element, + left of it")
         self.real("element", 0.0, causality=O, unit="1", description="Index of the path element being flown (0, 1, ...; legs and turns alternate)")
         self.real("on_leg", 0.0, causality=O, unit="1", description="1 while the element is a straight leg, 0 in a turn")
         self.real("progress", 0.0, causality=O, unit="ft", description="Distance flown along the path, laps included")
-        self.real("surface_distance", 0.0, causality=O, unit="ft", description="Distance from the guided position to the nearest modeled surface, estimated from the potential")
+        self.real("surface_distance", 0.0, causality=O, unit="ft", description="Exact distance from the guided position to the nearest charted or learned surface")
         self.real("avoidance", 0.0, causality=O, unit="1", min=0.0, max=1.0, description="Avoidance weight 1 - d / safety_distance inside the safety distance, else 0")
         self.real("rate_estimate", 0.0, causality=O, unit="deg/s", description="Heading rate of the autopilot's observer (the rate channel of Eq. 2.3 driven by the rudder command)")
         self.real("complete", 0.0, causality=O, unit="1", min=0.0, max=1.0, description="1 once a path without repeat is done")
