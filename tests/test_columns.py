@@ -1,6 +1,7 @@
 """The column CSV helper (auvnav.columns) and the files written through it: bit-exact round trips,
 and errors that name the file and the line."""
 
+import hashlib
 import math
 import struct
 
@@ -93,7 +94,11 @@ def test_results_csv_round_trip_and_errors(tmp_path):
     path = r.to_csv(tmp_path / "results.csv")
     back = Result.read_csv(path)
     assert bits(back.time) == bits(r.time) and list(back.columns) == list(r.columns)
-    assert all(bits(back[n]) == bits(r[n]) for n in r.columns) and back.meta == {"system": "pool"}
+    assert all(bits(back[n]) == bits(r[n]) for n in r.columns)
+    text = path.read_bytes()
+    assert text.startswith(b"time,vehicle.x,vehicle.y\n")          # a plain CSV, the header first
+    assert back.meta == {"system": "pool", "rows": 2, "csv_bytes": len(text), "last_time": 0.0225,
+                         "csv_sha256": hashlib.sha256(text).hexdigest()}
     bad = tmp_path / "bad.csv"
     bad.write_text("time,vehicle.x\n0.0,1.0\n0.0225,1.5,2\n")
     with pytest.raises(ValueError, match=r"bad\.csv:3: expected 2 values 'time, vehicle\.x', got 3"):

@@ -1,6 +1,7 @@
 """Processes racing and dying (docs/reliability.md): two runs into one --out folder, two runs on one
 fresh build folder, and the fault injection: a run killed (SIGKILL) at ten random points, after
-each of which results.csv and results.json parse and belong to the same run. Child processes:
+each of which results.csv and results.json parse and belong to the same run (the json's digest is
+that of the csv, whole or but its last block). Child processes:
 these tests are about processes."""
 
 import json
@@ -14,7 +15,7 @@ import pytest
 
 from auvnav.cosim.build import discover_slaves
 from auvnav.cosim.master import simulate_system
-from auvnav.cosim.results import Result, ResultStream, csv_run_id
+from auvnav.cosim.results import Result, ResultStream, check_pair
 from reliability import CIRCLING, CIRCLING_ARGS, POOL, check_row, popen_cli
 
 # left out of the quick loop (builds beyond the session's FMUs, C compiles, other processes):
@@ -27,26 +28,37 @@ def _run(fmu_dir, out, *extra):
 
 
 def consistent(out: Path, ref: Result | None = None) -> str:
-    """Assert results.csv and results.json of ``out`` parse and belong to one run; the state."""
+    """Assert results.csv and results.json of ``out`` parse and belong to one run: the json's
+    ``csv_sha256`` is the digest of the csv's first ``csv_bytes`` bytes (all of them when the run
+    ended; while it was running all, or all but the last whole block) and its ``rows`` are the
+    rows in them. The state."""
     csv, js = out / "results.csv", out / "results.json"
-    if not csv.exists():
-        assert not js.exists(), "a results.json without its results.csv"
-        return "empty"
+    state = check_pair(out)                      # the digest and the rows (ValueError otherwise)
+    if state == "empty":
+        return state
     r = Result.read_csv(csv)                    # parses (ValueError naming the line otherwise)
-    run_id = csv_run_id(csv)
-    assert run_id
+    assert csv.read_text().startswith("time,")  # a plain CSV, the header first
     if ref is not None:                          # the rows are the run's own, bit for bit
         n = len(r)
         assert np.array_equal(r.time, ref.time[:n]) and all(np.array_equal(r[c], ref[c][:n]) for c in ref.columns)
-    if not js.exists():
-        return "csv only"                        # the instant between the first two renames of a run
+    if state == "csv only":
+        return state                             # the instant between the first two renames of a run
     meta = json.loads(js.read_text())
-    assert meta["run_id"] == run_id, "results.csv and results.json of different runs"
-    if meta["status"] == "running":
-        assert len(r) % ResultStream.BLOCK == 0, f"{len(r)} rows: not whole blocks"
+    assert meta["run_id"]
+    if state == "running":
+        assert meta["rows"] % ResultStream.BLOCK == 0, f"{meta['rows']} rows: not whole blocks"
+        assert len(r) - meta["rows"] in (0, ResultStream.BLOCK), (len(r), meta["rows"])
         return "running, empty" if len(r) == 0 else "running"
-    assert meta["rows"] == len(r)
+    assert meta["rows"] == len(r) and meta["csv_bytes"] == csv.stat().st_size
+    assert meta["last_time"] == r.time[-1]
     return meta["status"]
+
+
+def _json_run_id(out: Path) -> str | None:
+    try:
+        return json.loads((out / "results.json").read_text()).get("run_id")
+    except (OSError, ValueError):
+        return None
 
 
 @pytest.mark.slow
@@ -59,7 +71,7 @@ def test_a_run_killed_at_ten_random_points_leaves_results_that_agree_and_parse(f
     assert consistent(out, ref) == "ok"
     rng = random.Random(20240611)
     states = []
-    last_id = csv_run_id(out / "results.csv")
+    last_id = _json_run_id(out)
     for kill in range(10):
         p = _run(fmu_dir, out, "--stop-time", stop)
         if kill % 3 == 0:                                   # anywhere in the start-up
@@ -77,7 +89,7 @@ def test_a_run_killed_at_ten_random_points_leaves_results_that_agree_and_parse(f
         p.send_signal(signal.SIGKILL)
         p.wait(timeout=60)
         states.append(consistent(out, ref))
-        last_id = csv_run_id(out / "results.csv")
+        last_id = _json_run_id(out) or last_id
     assert len(states) == 10
     check_row("2.2", 0, "")
     # the kills did land inside runs that were streaming (not only before or after them)

@@ -10,7 +10,7 @@ import pytest
 
 from auvnav.cosim import locks
 from auvnav.cosim.master import simulate_system
-from auvnav.cosim.results import Result, ResultStream, csv_run_id
+from auvnav.cosim.results import Result, ResultStream, check_pair
 from reliability import CIRCLING, POOL, check_row, cli, run_args
 
 
@@ -71,7 +71,8 @@ def test_streamed_results_are_the_run_bit_for_bit(fmu_dir, tmp_path):
     on_disk = Result.read_csv(out / "results.csv")
     _same(on_disk, ref)
     meta = json.loads((out / "results.json").read_text())
-    assert meta["run_id"] == csv_run_id(out / "results.csv") == on_disk.meta["run_id"]
+    assert meta["run_id"] == on_disk.meta["run_id"] and check_pair(out) == "ok"
+    assert meta["csv_bytes"] == (out / "results.csv").stat().st_size and meta["last_time"] == ref.time[-1]
     assert meta["status"] == "ok" and meta["rows"] == len(ref) == 445
     assert sorted(p.name for p in out.iterdir()) == ["results.csv", "results.json"]     # no side files left
     # out_dir= streams with the default block, and takes the folder's lock meanwhile

@@ -36,7 +36,7 @@ def _fresh_process_run(fmu_dir, out, *args):
     p = subprocess.run([sys.executable, "-m", "auvnav", "run", "pool", "--build-dir", str(fmu_dir), "--out", str(out),
                         "--no-plots", *args], capture_output=True, text=True, timeout=300, cwd=out.parent)
     assert p.returncode == 0, p.stderr
-    return read_columns(out / "results.csv", comment="#")     # line 1: the run id
+    return read_columns(out / "results.csv")
 
 
 def test_reused_instances_equal_a_fresh_process_bit_for_bit(fmu_dir, tmp_path):

@@ -3,31 +3,36 @@
 The files of a run in its output folder (:class:`ResultStream` writes them as the run goes,
 :meth:`Result.to_csv` at once):
 
-* ``results.csv``: a comment line ``# auvnav results, run <run id> ...``, the header ``time,
-  component.variable, ...`` and one row per recorded communication point (``repr`` floats, so a
-  file reads back bit for bit). Read it with :meth:`Result.read_csv` (or any CSV reader told that
-  ``#`` starts a comment, e.g. ``pandas.read_csv(path, comment="#")``).
-* ``results.json``: the run's settings, its ``run_id`` (the same as the csv's), ``status``
-  (``running`` while it runs, then ``ok``, ``failed``, ``diverged``, ``interrupted`` or
-  ``stopped``), ``rows`` and the timings.
+* ``results.csv``: a plain CSV, the header ``time,component.variable,...`` first, then one row
+  per recorded communication point (``repr`` floats, so a file reads back bit for bit). It loads
+  with every usual reader's default arguments: ``fmpy.util.read_csv``, ``numpy.genfromtxt(path,
+  names=True, delimiter=",")`` (which drops the dots of the names, as it does of any name),
+  ``pandas.read_csv``, ``csv.DictReader``, and :meth:`Result.read_csv`.
+* ``results.json``: the run's settings, its ``run_id``, ``status`` (``running`` while it runs,
+  then ``ok``, ``failed``, ``diverged``, ``interrupted`` or ``stopped``), the timings, and what
+  ties it to its csv: ``rows`` (data rows), ``csv_bytes`` and ``csv_sha256`` (the length and the
+  SHA-256 of results.csv's first ``csv_bytes`` bytes: header and those rows), and ``last_time``
+  (the time of the last of those rows; absent while there is none).
 
 Both always belong to the same run and each is always a whole, valid file. The csv is replaced
 by a rename at the end of every block (``os.replace`` of a hard link to a file that is complete
 up to that block: two hidden files ``.results.a.csv``/``.results.b.csv`` take turns, each
 catching up by the block it lags before it is linked as results.csv, so the file being written
-is never the one published); the json by a rename as well. The order: at the start the old json
-is removed, the new csv (comment and header) published, then the new json (status running); at
-each block end the csv; at the end the csv, then the final json. So a kill at any moment leaves
-either no json (only in the instant between the first two renames), or a json whose run id is the
-csv's, with a csv of whole blocks (``rows`` in the final json equals the csv's). There is no
-fsync: a kill loses nothing that was renamed, a power cut may.
+is never the one published); the json by a rename as well, after each csv. The order: at the
+start the old json is removed, the new csv (the header) published, then the new json (status
+running, rows 0); at each block end the csv, then the json with the new rows and digest; at the
+end the csv, then the final json. So a kill at any moment leaves either no json (only in the
+instant between the first two renames), or a json whose digest is that of its csv's first
+``csv_bytes`` bytes: the whole csv, or, while running, all but the last block (a kill between
+the two renames of a block). :func:`check_pair` checks that. There is no fsync: a kill loses
+nothing that was renamed, a power cut may.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
-import re
 import shutil
 import uuid
 from dataclasses import dataclass, field
@@ -39,7 +44,6 @@ from ..columns import read_columns, write_columns
 
 RESULTS_CSV = "results.csv"
 RESULTS_JSON = "results.json"
-_RUN_ID = re.compile(r"^# auvnav results, run ([0-9a-f]+)")
 
 
 @dataclass
@@ -78,24 +82,25 @@ class Result:
         return len(self.time)
 
     def to_csv(self, path) -> Path:
-        """Write results.csv (full float precision) and, beside it, the run's metadata as JSON,
-        each by a rename (the old json removed first, then the csv, then the json). The csv's
-        comment line carries ``meta["run_id"]`` when the metadata has one."""
+        """Write results.csv (full float precision) and, beside it, the run's metadata as JSON
+        with the csv's ``rows``, ``csv_bytes``, ``csv_sha256`` and ``last_time``, each by a rename
+        (the old json removed first, then the csv, then the json)."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         json_path = path.with_suffix(".json")
         _remove(json_path)
         tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        run_id = self.meta.get("run_id")
-        write_columns(tmp, {"time": self.time, **self.columns}, comments=[_comment(run_id)] if run_id else [])
+        write_columns(tmp, {"time": self.time, **self.columns})
+        data = tmp.read_bytes()
         os.replace(tmp, path)
-        write_json(json_path, self.meta)
+        write_json(json_path, {**self.meta, **csv_record(len(self.time), len(data), hashlib.sha256(data).hexdigest(),
+                                                         self.time[-1] if len(self.time) else None)})
         return path
 
     @classmethod
     def read_csv(cls, path) -> Result:
         """A results.csv (and its JSON metadata, if beside it); ValueError naming the file and line.
-        (:func:`csv_run_id` gives the run id of its comment line.)"""
+        (Lines starting with ``#``, which the files of earlier versions began with, are skipped.)"""
         path = Path(path)
         cols = read_columns(path, comment="#")
         if next(iter(cols)) != "time":
@@ -109,15 +114,44 @@ class Result:
         return cls(time, cols, meta)
 
 
-def _comment(run_id: str) -> str:
-    return f"auvnav results, run {run_id} (its results.json has the same run_id)"
+def csv_record(rows: int, nbytes: int, digest: str, last_time=None) -> dict:
+    """What results.json records of its csv: ``rows`` (data rows), ``csv_bytes`` and
+    ``csv_sha256`` (the length and hex SHA-256 of the csv text so far) and ``last_time`` (the
+    time of the last row, when there is one)."""
+    rec = {"rows": int(rows), "csv_bytes": int(nbytes), "csv_sha256": digest}
+    if last_time is not None:
+        rec["last_time"] = float(last_time)
+    return rec
 
 
-def csv_run_id(path) -> str | None:
-    """The run id of a results.csv's comment line (None if it has none)."""
-    with open(path, encoding="utf-8", errors="replace") as f:
-        m = _RUN_ID.match(f.readline())
-    return m.group(1) if m else None
+def check_pair(out_dir) -> str:
+    """Check that results.csv and results.json of ``out_dir`` belong to one run: the json's
+    ``csv_sha256`` is the digest of the csv's first ``csv_bytes`` bytes, and the csv holds the
+    json's ``rows`` data rows (a finished run) or those and at most one more block (a run that
+    was killed while running). Returns the state: ``empty`` (neither file), ``csv only`` (the
+    instant between a run's first two renames), or the json's ``status``. ValueError naming the
+    files and what differs otherwise."""
+    out = Path(out_dir)
+    csv, js = out / RESULTS_CSV, out / RESULTS_JSON
+    if not csv.exists():
+        if js.exists():
+            raise ValueError(f"{js}: there is no {RESULTS_CSV} beside it")
+        return "empty"
+    if not js.exists():
+        return "csv only"
+    meta = json.loads(js.read_text(encoding="utf-8"))
+    data = csv.read_bytes()
+    n = meta.get("csv_bytes")
+    if not isinstance(n, int) or n > len(data) or hashlib.sha256(data[:n]).hexdigest() != meta.get("csv_sha256"):
+        raise ValueError(f"{csv} and {js} are not of the same run: the json's csv_sha256 is not the digest "
+                         f"of the csv's first {n} bytes")
+    rows_in, rows_after = data[:n].count(b"\n") - 1, data[n:].count(b"\n")
+    if rows_in != meta.get("rows"):
+        raise ValueError(f"{js}: rows {meta.get('rows')}, but its {n} bytes of {csv} hold {rows_in}")
+    if rows_after and (meta.get("status") != "running" or rows_after > ResultStream.BLOCK):
+        raise ValueError(f"{csv} has {rows_after} rows past the {rows_in} that {js} (status "
+                         f"{meta.get('status')}) describes")
+    return meta.get("status", "")
 
 
 def write_json(path, data: dict) -> Path:
@@ -204,24 +238,76 @@ def _flat(record) -> list:
     return row
 
 
+
+class Thinned:
+    """Rows (arrays of ``width`` floats) kept for drawing in memory bounded by ``limit`` rows:
+    every row while there are at most ``limit``, then every 2nd, 4th, 8th... (the stride doubles
+    whenever the rows kept would pass ``limit``: the rows kept are those whose index is a
+    multiple of the stride, which depends only on how many rows came), and always the last row.
+    ``limit`` None keeps every row. Columns are contiguous (Fortran order)."""
+
+    def __init__(self, width: int, limit: int | None = None):
+        if limit is not None and limit < 2:
+            raise ValueError(f"Thinned: limit must be >= 2 rows, got {limit}")
+        self.width, self.limit = int(width), limit
+        self.stride = 1
+        self.n = 0                        # rows seen
+        self._k = 0                       # rows kept
+        self._data = np.empty((0, self.width), order="F")
+        self._last: np.ndarray | None = None
+
+    def add(self, block) -> None:
+        """Rows ``block`` (m, width), in order."""
+        block = np.asarray(block, dtype=float)
+        if not len(block):
+            return
+        sel = block[(-self.n) % self.stride::self.stride]
+        end = self._k + len(sel)
+        if end > len(self._data):         # grow geometrically (never from a stop time)
+            grown = np.empty((max(2 * len(self._data), end, 1024), self.width), order="F")
+            grown[:self._k] = self._data[:self._k]
+            self._data = grown
+        self._data[self._k:end] = sel
+        self._k = end
+        self.n += len(block)
+        self._last = block[-1].copy()
+        while self.limit is not None and self._k > self.limit:
+            half = (self._k + 1) // 2
+            self._data[:half] = self._data[0:self._k:2].copy()
+            self._k, self.stride = half, 2 * self.stride
+
+    def rows(self) -> np.ndarray:
+        """The rows kept, in order, the last row included."""
+        data = self._data[:self._k]
+        if self.n and (self.n - 1) % self.stride:
+            data = np.vstack([data, self._last[None, :]])
+        return np.asfortranarray(data)
+
+
 class ResultStream:
     """The master's record sink that streams results.csv and results.json into ``out_dir`` in
     blocks of ``block`` records (the module docstring), so a run of any length holds at most one
     block of records as Python objects. ``keep``: also keep the values as float64 arrays (8 bytes
     a value) for the Result that :meth:`close` returns (the run summary and plots need them):
     True every column, a collection of names only those, False none (the Result has the
-    metadata and no rows).
+    metadata and no rows). ``thin``: keep at most about that many rows of them (:class:`Thinned`:
+    every k-th row, k a power of 2, and the last; for drawing a long run in bounded memory), None
+    every row. ``observe``: callables given every published block as one array (rows, 1 +
+    len(names)), the time first and the columns in the order of ``names``, e.g. the online
+    figures of merit (:class:`auvnav.online.OnlineFigures`).
 
     The sink protocol of the master: ``append(record)``, ``len()``, ``start(meta)`` once after
     initialization (publishes the empty csv and the json of status running) and ``close(meta)``
-    (publishes the rest and the final json; returns the Result). A sink that was never started
-    (the run failed before) leaves the folder as it was.
+    (publishes the rest and the final json; returns the Result, its ``meta["rows"]`` the number
+    of rows written). A sink that was never started (the run failed before) leaves the folder as
+    it was.
     """
 
     BLOCK = 1000
     _SIDES = (".results.a.csv", ".results.b.csv")
 
-    def __init__(self, out_dir, names, *, block: int = BLOCK, keep: bool = True, run_id: str | None = None):
+    def __init__(self, out_dir, names, *, block: int = BLOCK, keep: bool = True, run_id: str | None = None,
+                 thin: int | None = None, observe=()):
         self.out = Path(out_dir)
         self.names = list(names)
         self.block = int(block)
@@ -232,13 +318,16 @@ class ResultStream:
         self.csv = self.out / RESULTS_CSV
         self.json = self.out / RESULTS_JSON
         self.records: list = []
+        self.observe = list(observe)
         self._n = 0                  # records published
         self._started = False
-        self._arrays: list[np.ndarray] = []
-        self._kept: np.ndarray | None = None
+        self._kept = Thinned(len(self.keep), thin) if self.keep else None
         self._files = []
         self._lag = ""               # the text the other side still lacks
         self._side = 0
+        self._sha = hashlib.sha256()
+        self._bytes = 0
+        self._last_time = None
 
     def __len__(self) -> int:
         return self._n + len(self.records)
@@ -251,24 +340,28 @@ class ResultStream:
 
     def start(self, meta: dict) -> None:
         self.out.mkdir(parents=True, exist_ok=True)
-        head = f"# {_comment(self.run_id)}\n" + ",".join(["time", *self.names]) + "\n"
+        head = ",".join(["time", *self.names]) + "\n"
         for name in self._SIDES:
             f = open(self.out / name, "w", encoding="utf-8", newline="")
             f.write(head)
             f.flush()
             self._files.append(f)
-        if self.keep:
-            h, every = meta.get("step_size"), meta.get("output_interval", 1)
-            span = meta.get("stop_time", 0.0) - meta.get("start_time", 0.0)
-            n = int(round(span / h)) // every + 2 if h else self.block
-            # one contiguous column per name; pages are touched only as rows arrive
-            self._kept = np.empty((n, len(self.keep)), order="F")
+        self._digest(head)
         _remove(self.json)
         self._link(0)
         self._side = 1
         self.meta = {**meta, "run_id": self.run_id, "csv": RESULTS_CSV}
-        write_json(self.json, self.meta)
+        write_json(self.json, self._record(self.meta))
         self._started = True
+
+    def _digest(self, text: str) -> None:
+        data = text.encode("utf-8")
+        self._sha.update(data)
+        self._bytes += len(data)
+
+    def _record(self, meta: dict) -> dict:
+        """``meta`` with what ties it to the csv published so far (:func:`csv_record`)."""
+        return {**meta, **csv_record(self._n, self._bytes, self._sha.hexdigest(), self._last_time)}
 
     def _link(self, side: int) -> None:
         tmp = self.out / f".results.{os.getpid()}.link"
@@ -300,22 +393,17 @@ class ResultStream:
         self.records.clear()          # the same list: the master may hold its bound append
 
     def _publish_array(self, block: np.ndarray, rows: list | None = None) -> None:
-        """Write the rows (time, values...) to the csv and publish it; ``rows`` the same as
-        lists of floats if the caller has them (repr of a Python float: full precision)."""
+        """Write the rows (time, values...) to the csv and publish it, then the json that
+        describes it; ``rows`` the same as lists of floats if the caller has them (repr of a
+        Python float: full precision, the same text as numpy's ``tolist``)."""
         if not self._started or not len(block):
             return
         rows = block.tolist() if rows is None else rows
         text = "".join(",".join(map(repr, row)) + "\n" for row in rows)
-        if self.keep:
-            if len(self.keep) <= len(self.names):
-                block = block[:, self.keep]
-            end = self._n + len(rows)
-            if end > len(self._kept):            # more records than the experiment's steps: grow
-                grown = np.empty((len(self._kept) + max(end - len(self._kept), self.block), self._kept.shape[1]),
-                                 order="F")
-                grown[:self._n] = self._kept[:self._n]
-                self._kept = grown
-            self._kept[self._n:end] = block
+        for see in self.observe:
+            see(block)
+        if self._kept is not None:
+            self._kept.add(block[:, self.keep] if len(self.keep) <= len(self.names) else block)
         f = self._files[self._side]
         f.write(self._lag)
         f.write(text)
@@ -324,6 +412,9 @@ class ResultStream:
         self._lag = text
         self._side ^= 1
         self._n += len(rows)
+        self._digest(text)
+        self._last_time = float(block[-1, 0])
+        write_json(self.json, self._record(self.meta))
 
     def close(self, meta: dict) -> Result:
         if not self._started:
@@ -333,10 +424,10 @@ class ResultStream:
             f.close()
         for name in self._SIDES:
             _remove(self.out / name)          # results.csv keeps its own name of the published one
-        self.meta = {**meta, "run_id": self.run_id, "csv": RESULTS_CSV, "rows": self._n}
+        self.meta = self._record({**meta, "run_id": self.run_id, "csv": RESULTS_CSV})
         write_json(self.json, self.meta)
         if not self.keep:
             return Result(np.empty(0), {n: np.empty(0) for n in self.names}, self.meta)
-        data = self._kept[:self._n]
-        return Result(data[:, 0], {self.names[j - 1]: data[:, i] for i, j in enumerate(self.keep) if j},
-                      self.meta)
+        data = self._kept.rows()
+        meta = dict(self.meta, kept_every=self._kept.stride) if self._kept.stride > 1 else self.meta
+        return Result(data[:, 0], {self.names[j - 1]: data[:, i] for i, j in enumerate(self.keep) if j}, meta)
