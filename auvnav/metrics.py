@@ -2,9 +2,13 @@
 on recorded pings without a track (pool-data, Fig. 3.3, 3.4), how the estimated border points
 cluster on the pool's walls; for the closed-loop missions, cross-track error against the planned
 path, clearance, mission time and path completed. Every figure is linear (or n log n) in the
-number of steps."""
+number of steps. Sums of squares are exact, then rounded once (``math.fsum``), so the figures do
+not depend on the order of the samples: :mod:`auvnav.online` computes the same figures as a run
+goes, in memory bounded by their windows, bit for bit equal to these."""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -14,11 +18,22 @@ def position_error(t, x_true, y_true, x_est, y_est):
     return np.hypot(np.asarray(x_est) - np.asarray(x_true), np.asarray(y_est) - np.asarray(y_true))
 
 
+def rms(values) -> float:
+    """sqrt(sum(v^2) / n), the sum exact and rounded once (``math.fsum``; NaN for no values)."""
+    v = np.asarray(values, dtype=float).ravel()
+    if not v.size:
+        return float("nan")
+    try:
+        total = math.fsum((v * v).tolist())
+    except OverflowError:             # finite squares whose sum passes the largest float
+        total = math.inf
+    return math.sqrt(total / v.size)
+
+
 def rms_after(t, error, t0: float) -> float:
     """RMS of the error over t >= t0 (NaN when no sample is that late)."""
     t = np.asarray(t)
-    e = np.asarray(error)[t >= t0 - 1e-9]
-    return float(np.sqrt(np.mean(e * e))) if e.size else float("nan")
+    return rms(np.asarray(error)[t >= t0 - 1e-9])
 
 
 def convergence_time(t, error, threshold: float) -> float:
@@ -86,6 +101,20 @@ def _nearest_into(out, q, xt, yt, xe, ye) -> None:
         out[q] = cKDTree(np.column_stack([xt, yt])).query(np.column_stack([xe[q], ye[q]]))[0]
 
 
+def aligned_error(t, x_true, y_true, x_est, y_est, t_ref):
+    """|p_hat(t) - p(t_ref(t))| at every sample: an estimate that describes the vehicle at the
+    time ``t_ref`` (the Smoother's causal average describes the centre of its window, about 4.5 s
+    ago, App. D) against the actual track linearly interpolated at that time (held at its first
+    point before the start). NaN where t_ref is NaN or later than t (the track is not known yet
+    there; an online figure could not have it)."""
+    t, t_ref = np.asarray(t, dtype=float), np.asarray(t_ref, dtype=float)
+    px = np.interp(t_ref, t, np.asarray(x_true, dtype=float))
+    py = np.interp(t_ref, t, np.asarray(y_true, dtype=float))
+    d = np.hypot(np.asarray(x_est, dtype=float) - px, np.asarray(y_est, dtype=float) - py)
+    d[~(t_ref <= t)] = np.nan
+    return d
+
+
 def summary(t, x_true, y_true, x_est, y_est, scan: float = 9.0, correction=None) -> dict:
     """Start error, RMS after the first scan and after two, final error, the largest error after
     the first scan, and the convergence and settling times of :func:`figures_of_merit`."""
@@ -108,7 +137,9 @@ def run_summary(result, params: dict | None = None) -> dict:
     """The figures of merit (:data:`FIGURES`, by name) of a run's ``navigator.x/y`` against
     ``vehicle.x/y`` (with ``navigator.correction`` if recorded); ``smoothed_track_distance_rms``,
     the RMS distance of ``smoother.x/y`` to the actual track (:func:`track_distance` within
-    :data:`TRACK_WINDOW`) after the first scan, is NaN without a smoother. For a closed-loop
+    :data:`TRACK_WINDOW`) after the first scan, is NaN without a smoother, and
+    ``smoothed_aligned_rms`` (:func:`aligned_error` at the smoother's ``t_ref``) NaN without a
+    recorded ``smoother.t_ref``. For a closed-loop
     mission (a recorded ``guidance.element``) given the run's parameters ``params`` (component ->
     {variable: value}, the guidance's give its path), also :data:`MISSION_FIGURES`
     (:func:`mission_summary`). ``result`` maps column names to arrays (a results file's
@@ -123,6 +154,11 @@ def run_summary(result, params: dict | None = None) -> dict:
         d = track_distance(result["vehicle.x"], result["vehicle.y"], result["smoother.x"], result["smoother.y"],
                            t_true=t, t_est=t, window=TRACK_WINDOW)
         out["smoothed_track_distance_rms"] = rms_after(t, d, SCAN)
+    out["smoothed_aligned_rms"] = float("nan")
+    if "smoother.x" in result and "smoother.t_ref" in result:
+        d = aligned_error(t, result["vehicle.x"], result["vehicle.y"], result["smoother.x"], result["smoother.y"],
+                          result["smoother.t_ref"])
+        out["smoothed_aligned_rms"] = rms_after(t, d, SCAN)
     fig = {name: float(out[name]) for name in FIGURES}
     if "guidance.element" in result and params is not None and "guidance" in params:
         fig.update(mission_summary(result, params["guidance"]))
@@ -234,7 +270,7 @@ def mission_figures(t, path, x_true, y_true, x_est, y_est, element, on_leg, prog
     prog = np.asarray(progress, dtype=float)
     done = np.nonzero(prog >= path.length * (1.0 - 1e-9))[0]
     out = {
-        "cross_track_rms": float(np.sqrt(np.mean(ct[legs] ** 2))) if np.any(legs) else float("nan"),
+        "cross_track_rms": rms(ct[legs]),
         "cross_track_max": float(np.max(np.abs(ct[legs]))) if np.any(legs) else float("nan"),
         "navigation_rms": rms_after(t, e, scan),
         "navigation_max": float(np.max(e[late])) if np.any(late) else float("nan"),
@@ -270,13 +306,18 @@ FIGURES = {
                                     "point of the actual track (the smoother lags, so not time-aligned; in runs "
                                     "over 240 s the track flown within 120 s of the point); systems with a "
                                     "smoother"),
+    "smoothed_aligned_rms": ("smoothed, RMS time-aligned", "ft",
+                             "RMS over t >= 9 s of |smoothed(t) - p(t_ref)|, the smoothed estimate against the "
+                             "actual position at the time it describes (the smoother's t_ref, the centre of its "
+                             "window, p linearly interpolated on the track); systems whose smoother records "
+                             "t_ref"),
 }
 
 
 #: the columns :func:`run_summary` (and the CLI's "guided on" line) reads: a run that only needs
 #: its summary keeps these in memory and streams the rest (``auvnav run --no-plots``)
 SUMMARY_COLUMNS = ("vehicle.x", "vehicle.y", "navigator.x", "navigator.y", "navigator.correction", "smoother.x",
-                   "smoother.y", "guidance.x", "guidance.element", "guidance.on_leg", "guidance.progress",
+                   "smoother.y", "smoother.t_ref", "guidance.x", "guidance.element", "guidance.on_leg", "guidance.progress",
                    "sonar.clearance")
 
 
