@@ -303,19 +303,22 @@ FIGURES = {
                       "as an unmodeled cylinder's returns do not move it)"),
     "smoothed_track_distance_rms": ("smoothed, RMS to the track", "ft",
                                     "RMS over t >= 9 s of the distance from each smoothed point to the nearest "
-                                    "point of the actual track (the smoother lags, so not time-aligned; in runs "
-                                    "over 240 s the track flown within 120 s of the point); systems with a "
-                                    "smoother"),
+                                    "point of the actual track (not time-aligned: the smoother describes the "
+                                    "vehicle about 4.5 s ago, and the nearest point of the track hides that lag; "
+                                    "in runs over 240 s the track flown within 120 s of the point); systems with "
+                                    "a smoother"),
     "smoothed_aligned_rms": ("smoothed, RMS time-aligned", "ft",
-                             "RMS over t >= 9 s of |smoothed(t) - p(t_ref)|, the smoothed estimate against the "
+                             "RMS over t >= 9 s of the distance from smoothed(t) to p(t_ref), the smoothed estimate against the "
                              "actual position at the time it describes (the smoother's t_ref, the centre of its "
                              "window, p linearly interpolated on the track); systems whose smoother records "
                              "t_ref"),
 }
 
 
-#: the columns :func:`run_summary` (and the CLI's "guided on" line) reads: a run that only needs
-#: its summary keeps these in memory and streams the rest (``auvnav run --no-plots``)
+#: the columns :func:`run_summary` (and the CLI's "guided on" line) reads: a library run that only
+#: needs its summary can keep these in memory and stream the rest
+#: (``ResultStream(keep=SUMMARY_COLUMNS)``; ``auvnav run`` computes the figures as the run goes,
+#: :mod:`auvnav.online`, and keeps no rows without plots)
 SUMMARY_COLUMNS = ("vehicle.x", "vehicle.y", "navigator.x", "navigator.y", "navigator.correction", "smoother.x",
                    "smoother.y", "smoother.t_ref", "guidance.x", "guidance.element", "guidance.on_leg", "guidance.progress",
                    "sonar.clearance")

@@ -246,8 +246,8 @@ def test_cli_run_pool_survey_prints_the_mission_figures(fmu_dir, tmp_path, capsy
 
 
 def test_cli_run_without_plots_keeps_only_the_summary_columns_and_writes_every_one(fmu_dir, tmp_path, capsys):
-    """--no-plots keeps only metrics.SUMMARY_COLUMNS in memory: results.csv has every column and the
-    figures are those of the whole run."""
+    """--no-plots keeps no rows in memory (the figures are computed as the run goes,
+    auvnav.online): results.csv has every column and the figures are those of the whole run."""
     code = cli_main(["run", "pool-survey", "--build-dir", str(fmu_dir), "--out", str(tmp_path), "--stop-time", "30",
                      "--no-plots"])
     out, err = capsys.readouterr()

@@ -50,3 +50,39 @@ def test_results_csv_loads_in_the_usual_readers_with_default_arguments(capsys, f
     meta = json.loads((out / "results.json").read_text())
     assert check_pair(out) == "ok" and meta["rows"] == 90 and meta["last_time"] == ref.time[-1]
     check_row("10.1", code, header)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("plots", [False, True], ids=["no-plots", "plots"])
+def test_a_run_of_1e9_s_stopped_by_ctrl_c_keeps_its_results_and_figures(fmu_dir, tmp_path, plots):
+    """The stop time no longer sizes anything (it preallocated 2.91 TiB and died before the first
+    step); Ctrl-C ends the run with its rows and the figures of merit of the rows so far, computed
+    as it went, equal to the batch figures of the csv."""
+    from auvnav.metrics import run_summary
+
+    out = tmp_path / "out"
+    p = popen_cli("run", POOL, "--build-dir", fmu_dir, "--out", out, "--stop-time", "1e9", *CIRCLING_ARGS,
+                  *(() if plots else ("--no-plots",)))
+    deadline = time.monotonic() + 180
+    while time.monotonic() < deadline and p.poll() is None:
+        try:
+            if json.loads((out / "results.json").read_text())["rows"] >= 3000:    # past the first scans
+                break
+        except (OSError, ValueError, KeyError):
+            pass
+        time.sleep(0.05)
+    p.send_signal(signal.SIGINT)
+    stdout, err = p.communicate(timeout=120)
+    check_row("10.2", p.returncode, err, stdout)
+    assert check_pair(out) == "interrupted"
+    r = Result.read_csv(out / "results.csv")
+    meta = r.meta
+    assert meta["rows"] == len(r) >= 3000 and meta["last_time"] == r.time[-1] and meta["stop_time"] == 1e9
+    assert f"interrupted at t = {r.time[-1]:.4f} s (SIGINT)" in err
+    assert f"(results up to t = {r.time[-1]:g} s kept in {out / 'results.csv'})" in err
+    want = run_summary(r)
+    assert list(meta["figures"]) == list(want)
+    assert all(meta["figures"][k] == want[k] or (want[k] != want[k] and meta["figures"][k] is None)
+               or meta["figures"][k] != meta["figures"][k] for k in want), (meta["figures"], want)
+    assert f"RMS error after 2 scans     {want['rms_after_2_scans']:.3f} ft" in stdout
+    assert not list(out.glob("*.png"))                       # an interrupted run draws no plots

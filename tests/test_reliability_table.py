@@ -60,5 +60,6 @@ def test_every_checked_row_is_in_the_table():
 
 def test_the_table_covers_every_part_of_the_reliability_work():
     # 0: inputs refused well before; 1 divergence; 2 output and concurrency; 3 paths; 4 integers;
-    # 5 archives; 6 signals; 7 the small ones; 8 identify; 9 the figures' names
-    assert {rid.split(".")[0] for rid in rows()} == {str(i) for i in range(10)}
+    # 5 archives; 6 signals; 7 the small ones; 8 identify; 9 the figures' names; 10 and on: later
+    # rounds (10 results.csv for the usual readers and runs of any length)
+    assert {str(i) for i in range(11)} <= {rid.split(".")[0] for rid in rows()}

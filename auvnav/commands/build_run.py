@@ -56,20 +56,24 @@ def _build_native(args, version, out, folders) -> int:
     return 0
 
 
-def print_summary(result, file=None, params: dict | None = None) -> dict:
+def print_summary(result, file=None, params: dict | None = None, figures: dict | None = None,
+                  guided_on: str | None = None) -> dict:
     """The figures of merit of a navigation run (:data:`auvnav.metrics.FIGURES`, nothing for other
     runs) and of a closed-loop mission (:data:`auvnav.metrics.MISSION_FIGURES`, given the run's
     parameters ``params``, component -> {variable: value}: the guidance's give its path), each by
-    its label, value and name, and the timings; the figures by name."""
+    its label, value and name, and the timings; the figures by name. ``figures`` and
+    ``guided_on``: as computed while the run went (:class:`auvnav.online.OnlineFigures`; the
+    result then need hold no rows), else from the result's rows."""
     from ..metrics import FIGURES, MISSION_FIGURES, run_summary
 
     file = file or sys.stdout
-    fig = run_summary(result, params)
+    fig = run_summary(result, params) if figures is None else figures
     for name, value in fig.items():
         if name == next(iter(MISSION_FIGURES)):
-            print(f"  mission, guided on {_guided_on(result)}:", file=file)
+            print(f"  mission, guided on {guided_on or _guided_on(result)}:", file=file)
         label, unit, _ = FIGURES[name] if name in FIGURES else MISSION_FIGURES[name]
-        if name == "smoothed_track_distance_rms" and value != value and "smoother.x" not in result:
+        if value != value and ((name == "smoothed_track_distance_rms" and "smoother.x" not in result)
+                               or (name == "smoothed_aligned_rms" and "smoother.t_ref" not in result)):
             continue
         shown = "never" if value != value and unit == "s" else f"{value:.3f} {unit}" if unit == "ft" \
             else f"{value:.2f} {unit}"
@@ -105,8 +109,8 @@ def cmd_run(args) -> int:
     from ..cosim.checks import StopSignals
     from ..cosim.locks import output_lock
     from ..cosim.master import CosimError, simulate_system
-    from ..cosim.results import RESULTS_CSV, RESULTS_JSON, ResultStream, update_json
-    from ..metrics import SUMMARY_COLUMNS
+    from ..cosim.results import RESULTS_CSV, RESULTS_JSON, Result, ResultStream
+    from ..online import OnlineFigures
 
     path = system_path(args.system)
     system = ssp.read_system(path)
@@ -137,8 +141,21 @@ def cmd_run(args) -> int:
         print(f"running {system.name} ({path}) with {args.algorithm}"
               + (f", seed {args.seed}" if args.seed is not None else "")
               + (", native FMUs where there are" if fmu_dirs else ""), flush=True)
-        # without plots only the summary's columns stay in memory; results.csv gets every column
-        sink = (lambda names: ResultStream(out, names, keep=SUMMARY_COLUMNS)) if args.no_plots else None
+        params = run_parameters(system, overrides)
+        if args.seed is not None:
+            for comp in params.values():
+                if "seed" in comp:
+                    comp["seed"] = args.seed
+        # the figures of merit are computed as the rows go by (auvnav.online); the rows kept in
+        # memory are only those the plots draw, thinned to at most PLOT_ROWS (none without plots)
+        online = {}
+        limit = None if args.no_plots else PLOT_ROWS
+
+        def sink(names):
+            online["figures"] = OnlineFigures(names, params, series_limit=limit)
+            return ResultStream(out, names, keep=not args.no_plots, thin=PLOT_ROWS,
+                                observe=[online["figures"].update])
+
         try:
             result = simulate_system(system, build_dir=build_dir, algorithm=args.algorithm, stop_time=args.stop_time,
                                      step_size=args.step_size, parameters=overrides, seed=args.seed,
@@ -147,29 +164,40 @@ def cmd_run(args) -> int:
                                      progress=getattr(args, "progress", None), fmu_dirs=fmu_dirs, sink=sink)
         except CosimError as e:
             r = e.result
-            kept = f"\n(results up to t = {r.time[-1]:g} s kept in {out / RESULTS_CSV})" if r is not None and len(r) \
-                else ""
+            last = r.meta.get("last_time") if r is not None else None
+            kept = f"\n(results up to t = {last:g} s kept in {out / RESULTS_CSV})" if last is not None else ""
             print(("" if e.kind == "interrupted" else "error: ") + f"{e}{kept}", file=sys.stderr)
+            if e.kind == "interrupted" and last is not None and "figures" in online:
+                _figures(online["figures"], r, out)       # a run of any length ends so: its figures
             return 128 + e.signal if e.kind == "interrupted" and e.signal else 1
-        print(f"wrote {out / RESULTS_CSV} ({len(result)} rows) and {out / RESULTS_JSON}")
-        params = run_parameters(system, overrides)
-        if args.seed is not None:
-            for comp in params.values():
-                if "seed" in comp:
-                    comp["seed"] = args.seed
-        fig = print_summary(result, params=params)
-        if fig:
-            update_json(out / RESULTS_JSON, figures=fig)
+        print(f"wrote {out / RESULTS_CSV} ({result.meta.get('rows', len(result))} rows) and {out / RESULTS_JSON}")
+        _figures(online["figures"], result, out)
         if signals.signum is None and not args.no_plots:
             from ..viz import run_figures
 
-            for p in run_figures(result, params, out, system.name):
+            plotted = Result(result.time, {**result.columns, **online["figures"].series()}, result.meta)
+            for p in run_figures(plotted, params, out, system.name):
                 print(f"wrote {p}")
         if signals.signum is not None:
             print(f"interrupted after the run ({signal.Signals(signals.signum).name}): results complete, "
                   "plots not drawn", file=sys.stderr)
             return 128 + signals.signum
     return 0
+
+
+def _figures(online, result, out: Path) -> None:
+    """Print the run's figures (computed as it went) and add them to its results.json."""
+    from ..cosim.results import RESULTS_JSON, update_json
+
+    fig = print_summary(result, figures=online.figures(), guided_on=online.guided_on())
+    if fig:
+        update_json(out / RESULTS_JSON, figures=fig)
+
+
+#: the most rows `auvnav run` keeps for its plots: a longer run is drawn from every 2nd, 4th, ...
+#: row (and its last), so its memory does not grow with it; runs up to 737 s at the pool's step
+#: are drawn from every row
+PLOT_ROWS = 1 << 15
 
 
 def register(sub) -> None:

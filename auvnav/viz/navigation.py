@@ -9,6 +9,7 @@ import numpy as np  # noqa: E402
 
 from ..environment import Circle, Environment, Line, Rectangle, Segment  # noqa: E402
 from ..metrics import TRACK_WINDOW, position_error, track_distance  # noqa: E402
+from ..online import TRACK_DISTANCE  # noqa: E402
 from ..pipeline import environments  # noqa: E402
 from . import save_figure  # noqa: E402
 
@@ -128,9 +129,10 @@ def navigation_figures(result, out_dir, *, world: Environment | None = None, map
     ax.plot(t, position_error(t, xa, ya, xe, ye), color="tab:red", lw=0.8, label="raw estimate")
     if "smoother.x" in result:
         # the smoothed track lags by about 4.5 s (App. D): judge it by its distance to the actual track
-        ax.plot(t, track_distance(xa, ya, result["smoother.x"], result["smoother.y"], t_true=t, t_est=t,
-                                  window=TRACK_WINDOW), color="tab:green", lw=1,
-                label="smoothed: distance to the actual track")
+        # (computed on every row as the run went when the rows drawn are thinned, auvnav.online)
+        d = result[TRACK_DISTANCE] if TRACK_DISTANCE in result else \
+            track_distance(xa, ya, result["smoother.x"], result["smoother.y"], t_true=t, t_est=t, window=TRACK_WINDOW)
+        ax.plot(t, d, color="tab:green", lw=1, label="smoothed: distance to the actual track")
     for k in range(1, int(t[-1] // 9) + 1):
         ax.axvline(9 * k, color="0.85", lw=0.8, zorder=0)
     ax.set(xlabel="time (s)", ylabel="position error (ft)", xlim=(t[0], t[-1]), ylim=(0, None),
