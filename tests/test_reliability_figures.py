@@ -19,6 +19,9 @@ def test_run_and_sweep_give_the_same_figures_by_the_same_names(capsys, fmu_dir, 
     assert list(figures) == list(FIGURES)
     for name, (label, unit, _) in FIGURES.items():
         value = figures[name]
+        if name == "smoothed_aligned_rms" and value != value:     # not printed for a run without smoother.t_ref
+            assert "(smoothed_aligned_rms)" not in out
+            continue
         shown = "never" if value != value else f"{value:.3f} {unit}" if unit == "ft" else f"{value:.2f} {unit}"
         assert re.search(rf"^  {re.escape(label)} +{re.escape(shown)} +\({name}\)$", out, re.M), (name, out)
     code, out, err = cli(capsys, "sweep", POOL, "--seeds", "1", "--seed-start", "2", "--workers", "1",
