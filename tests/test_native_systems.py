@@ -8,6 +8,7 @@ Smoother equals its all-Python run on every column, bit for bit (so also within 
 * the CLI: `auvnav build --native` (FMI 2 and 3) and `auvnav run pool --native`.
 """
 
+import json
 import shutil
 from pathlib import Path
 
@@ -158,6 +159,16 @@ def test_cli_build_native_and_run_native(python_runs, tmp_path, capsys):
     result = Result.read_csv(tmp_path / "out" / "results.csv")
     assert result.meta["step_loop"] == "c"
     _all_equal(result, python_runs[("pool", "gauss-seidel")], "CLI run")
+    # the C step loop writes the text the Python loop writes: the same file, byte for byte (the
+    # C loop's chunks of 4096 steps published in blocks of 1000 as the Python loop's), and the
+    # same figures, computed as the rows went by
+    assert cli_main(["run", "pool", "--build-dir", str(build), "--out", str(tmp_path / "py"), "--no-plots"]) == 0
+    capsys.readouterr()
+    assert (tmp_path / "out" / "results.csv").read_bytes() == (tmp_path / "py" / "results.csv").read_bytes()
+    jn, jp = (json.loads((tmp_path / d / "results.json").read_text()) for d in ("out", "py"))
+    assert jp["step_loop"] == "python" and jn["csv_sha256"] == jp["csv_sha256"]
+    fn, fp = jn["figures"], jp["figures"]
+    assert list(fn) == list(fp) and all(fn[k] == fp[k] or (fn[k] != fn[k] and fp[k] != fp[k]) for k in fn)
     assert cli_main(["run", str(build / "native" / "pool.ssp"), "--native", "--build-dir", str(build),
                      "--no-plots", "--out", str(tmp_path / "o2")]) == 2
     assert "--native takes the FMUs of a system folder" in capsys.readouterr().err
