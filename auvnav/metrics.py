@@ -185,6 +185,33 @@ SCAN = 9.0          # one 360-deg sonar scan [s]
 THRESHOLD = 0.3     # convergence threshold [ft]
 
 
+def running_median(t, e):
+    """The trailing 1-s running median of ``e`` (n = round(1 s / step) samples; before the start
+    the first value repeated)."""
+    t, e = np.asarray(t), np.asarray(e, dtype=float)
+    n = max(1, int(round(1.0 / (t[1] - t[0])))) if len(t) > 1 else 1
+    padded = np.concatenate([np.full(n - 1, e[0]), e])       # trailing window: the median of the last second
+    windows = np.lib.stride_tricks.sliding_window_view(padded, n)
+    median = np.empty(len(windows))
+    for i in range(0, len(windows), 8192):     # in chunks: np.median copies its windows (n values a step)
+        median[i:i + 8192] = np.median(windows[i:i + 8192], axis=1)
+    return median
+
+
+def hold_time(t, values, threshold: float, hold: float) -> float:
+    """The first time from which ``values`` stay <= threshold for ``hold`` seconds (every sample
+    in [t_s, t_s + hold) is; or to the end of a shorter run); NaN if never (NaN is above)."""
+    t = np.asarray(t, dtype=float)
+    above = np.nonzero(~(np.asarray(values) <= threshold))[0]
+    starts = np.r_[0, above + 1]
+    starts = starts[starts < len(t)]
+    k = np.searchsorted(above, starts)                  # the next sample above after each start
+    last = np.minimum(k, len(above) - 1)
+    ok = (k == len(above)) if not len(above) else (k == len(above)) | (t[above[last]] - t[starts] >= hold - 1e-9)
+    hit = np.nonzero(ok)[0]
+    return float(t[starts[hit[0]]]) if hit.size else float("nan")
+
+
 def figures_of_merit(t, x_true, y_true, x_est, y_est, correction=None, threshold: float = THRESHOLD) -> dict:
     """RMS error after two scans and from 5 s on, the convergence time (the first time after
     which the error stays at or below ``threshold``, :func:`auvnav.metrics.convergence_time`), the
@@ -192,12 +219,7 @@ def figures_of_merit(t, x_true, y_true, x_est, y_est, correction=None, threshold
     such as an unmodeled cylinder's returns) and the time of the first correction."""
     t = np.asarray(t)
     e = position_error(t, x_true, y_true, x_est, y_est)
-    n = max(1, int(round(1.0 / (t[1] - t[0])))) if len(t) > 1 else 1
-    padded = np.concatenate([np.full(n - 1, e[0]), e])       # trailing window: the median of the last second
-    windows = np.lib.stride_tricks.sliding_window_view(padded, n)
-    median = np.empty(len(windows))
-    for i in range(0, len(windows), 8192):     # in chunks: np.median copies its windows (n values a step)
-        median[i:i + 8192] = np.median(windows[i:i + 8192], axis=1)
+    median = running_median(t, e)
     out = {"rms_after_2_scans": rms_after(t, e, 2 * SCAN), "rms_from_5s": rms_after(t, e, 5.0),
            "convergence_time": convergence_time(t, e, threshold), "settling_time": convergence_time(t, median, threshold),
            "first_correction": float("nan")}
@@ -257,16 +279,22 @@ def cross_track_error(path, x, y, element):
 
 def mission_figures(t, path, x_true, y_true, x_est, y_est, element, on_leg, progress, clearance=None,
                     scan: float = SCAN) -> dict:
-    """Figures of merit of a closed-loop mission: cross-track error of the actual track against
-    the planned path on the straight legs after the first scan (RMS, max), navigation error after
-    the first scan (RMS, max), minimum clearance from the true world, mission time (when the path
-    was first completed: the first lap of a repeating path; NaN if never) and path completed
-    (distance flown along the path over its length: laps)."""
+    """Figures of merit of a closed-loop mission, of the mission after the first scan (``scan``),
+    not of its start: cross-track error of the actual track against the planned path on the
+    straight legs (RMS, max), navigation error (RMS, max), when the navigation settled (the error's
+    1-s running median <= 0.3 ft for a whole scan, :func:`hold_time`) and the share of the time
+    after that it spent above, the minimum clearance from the true world (and apart from it the
+    minimum during the first scan, where a mission starts), mission time (when the path was first
+    completed: the first lap of a repeating path; NaN if never) and path completed (distance
+    flown along the path over its length: laps)."""
     t = np.asarray(t, dtype=float)
     late = t >= scan - 1e-9
     ct = cross_track_error(path, x_true, y_true, element)
     legs = late & (np.asarray(on_leg) > 0.5) & np.isfinite(ct)
     e = position_error(t, x_true, y_true, x_est, y_est)
+    med = running_median(t, e) if len(t) else np.empty(0)
+    settled = hold_time(t, med, THRESHOLD, scan)
+    after = med[t >= settled] if settled == settled else np.empty(0)
     prog = np.asarray(progress, dtype=float)
     done = np.nonzero(prog >= path.length * (1.0 - 1e-9))[0]
     out = {
@@ -274,14 +302,18 @@ def mission_figures(t, path, x_true, y_true, x_est, y_est, element, on_leg, prog
         "cross_track_max": float(np.max(np.abs(ct[legs]))) if np.any(legs) else float("nan"),
         "navigation_rms": rms_after(t, e, scan),
         "navigation_max": float(np.max(e[late])) if np.any(late) else float("nan"),
+        "settling_time": settled,
+        "unsettled": 100.0 * float(np.count_nonzero(~(after <= THRESHOLD))) / len(after) if len(after) else float("nan"),
         "mission_time": float(t[done[0]]) if done.size else float("nan"),
         "path_completed": float(prog[-1] / path.length) if len(prog) else 0.0,
         "path_length": float(path.length),
         "min_clearance": float("nan"),
+        "start_clearance": float("nan"),
     }
     if clearance is not None:
         c = np.asarray(clearance, dtype=float)
-        out["min_clearance"] = float(np.min(c)) if len(c) else float("nan")
+        out["min_clearance"] = float(np.min(c[late])) if np.any(late) else float("nan")
+        out["start_clearance"] = float(np.min(c[~late])) if np.any(~late) else float("nan")
     return out
 
 
@@ -335,9 +367,20 @@ MISSION_FIGURES = {
                                "RMS over t >= 9 s of the navigator's position error (the estimate the mission "
                                "can be guided on)"),
     "mission_navigation_max": ("navigation max", "ft", "the largest navigator position error over t >= 9 s"),
+    "mission_settling_time": ("navigation settled", "s",
+                              "the first time from which the navigator's position error (its trailing 1-s running "
+                              "median) stays <= 0.3 ft for a whole scan, 9 s (or to the end of a shorter run): "
+                              "when the mission's navigation settled; a later excursion does not move it, unlike "
+                              "settling_time; never if it never held"),
+    "mission_unsettled": ("above 0.3 ft after settled", "%",
+                          "the share of the samples after mission_settling_time whose 1-s running median error "
+                          "is above 0.3 ft (the excursions that move settling_time)"),
     "mission_min_clearance": ("minimum clearance", "ft",
-                              "the smallest distance from the vehicle to the true world (the Sonar's clearance; "
-                              "nan when not recorded)"),
+                              "the smallest distance from the vehicle to the true world over t >= 9 s, the mission "
+                              "after the first scan (the Sonar's clearance; nan when not recorded)"),
+    "mission_start_clearance": ("clearance in the first scan", "ft",
+                                "the smallest distance to the true world over t < 9 s, where the vehicle starts "
+                                "(nan when not recorded)"),
     "mission_time": ("mission time", "s",
                      "when the path was first completed (a repeating path: its first lap); never if it was not"),
     "mission_path_completed": ("path completed", "laps",

@@ -17,7 +17,9 @@ whole run bit for bit, however the rows are cut into blocks.
   the earliest time an estimate may still refer to: the smallest ``t_ref`` of the last block, or
   the latest time less the largest lag seen (a ``t_ref`` earlier than that would be NaN, never
   wrong; the Smoother's never is);
-* the mission figures (:func:`auvnav.metrics.mission_figures`): per sample, with the same sums.
+* the mission figures (:func:`auvnav.metrics.mission_figures`): per sample, with the same sums;
+  when the navigation settled (:func:`auvnav.metrics.hold_time`): the start of the latest run of
+  samples within the threshold, until it has held for a scan.
 """
 
 from __future__ import annotations
@@ -121,6 +123,49 @@ class Convergence:
 
     def value(self) -> float:
         return float("nan") if self.t is None else self.t
+
+
+class Hold:
+    """:func:`auvnav.metrics.hold_time` (the first time from which the values stay <= threshold
+    for ``hold`` s, or to the end) and the share of the samples from it on that are above."""
+
+    def __init__(self, threshold: float, hold: float):
+        self.threshold, self.hold = threshold, hold
+        self.cand = None             # the start of the current run of samples <= threshold
+        self.since = 0               # samples since cand
+        self.settled = None
+        self.after = self.above = 0  # samples from the settling time on, and of them above
+
+    def add(self, t, values) -> None:
+        t, values = np.asarray(t, dtype=float), np.asarray(values)
+        up = ~(values <= self.threshold)
+        if self.settled is not None:
+            self.after += len(t)
+            self.above += int(np.count_nonzero(up))
+            return
+        pos = 0
+        for a in np.nonzero(up)[0]:
+            if self.cand is None and pos < a:
+                self.cand, self.since = float(t[pos]), 0
+            if self.cand is not None:
+                self.since += a - pos
+                if t[a] - self.cand >= self.hold - 1e-9:     # held long enough: settled at cand
+                    self.settled = self.cand
+                    self.after = self.since + len(t) - a
+                    self.above = int(np.count_nonzero(up[a:]))
+                    return
+            self.cand, pos = None, a + 1
+        if pos < len(t):
+            if self.cand is None:
+                self.cand, self.since = float(t[pos]), 0
+            self.since += len(t) - pos
+
+    def value(self) -> tuple[float, float]:
+        settled = self.settled if self.settled is not None else self.cand
+        if settled is None:
+            return float("nan"), float("nan")
+        after, above = (self.after, self.above) if self.settled is not None else (self.since, 0)
+        return settled, 100.0 * above / after if after else float("nan")
 
 
 class RunningMedian:
@@ -248,7 +293,12 @@ class _Figures:
                     "rms_from_5s": (5.0, RunningRms())}
         self.max1 = Extreme()
         self.conv, self.settle = Convergence(threshold), Convergence(threshold)
-        self.median = RunningMedian(self.settle.add)
+        self.hold = Hold(threshold, m.SCAN)          # the mission's settling (mission_figures)
+        self.median = RunningMedian(self._median)
+
+    def _median(self, t, med) -> None:
+        self.settle.add(t, med)
+        self.hold.add(t, med)
 
     def add(self, t, e) -> None:
         if not len(t):
@@ -282,6 +332,7 @@ class _Mission:
         self.mission_time = None
         self.progress = None
         self.clearance = Extreme(np.minimum) if clearance else None
+        self.start_clearance = Extreme(np.minimum) if clearance else None
 
     def add(self, t, xt, yt, element, on_leg, progress, clearance=None) -> None:
         ct = m.cross_track_error(self.path, xt, yt, element)
@@ -294,11 +345,15 @@ class _Mission:
         if len(progress):
             self.progress = float(progress[-1])
         if self.clearance is not None:
-            self.clearance.add(clearance)
+            late = t >= m.SCAN - 1e-9
+            self.clearance.add(clearance[late])
+            self.start_clearance.add(clearance[~late])
 
-    def figures(self, nav: dict) -> dict:
+    def figures(self, nav: dict, hold: Hold) -> dict:
         nan = float("nan")
-        f = {"cross_track_rms": self.ct_rms.value(), "cross_track_max": self.ct_max.value(),
+        settled, unsettled = hold.value()
+        f = {"settling_time": settled, "unsettled": unsettled,
+             "start_clearance": nan if self.clearance is None else self.start_clearance.value(),"cross_track_rms": self.ct_rms.value(), "cross_track_max": self.ct_max.value(),
              "navigation_rms": nav["rms_after_1_scan"], "navigation_max": nav["max_after_1_scan"],
              "mission_time": nan if self.mission_time is None else self.mission_time,
              "path_completed": 0.0 if self.progress is None else float(self.progress / self.path.length),
@@ -423,7 +478,7 @@ class OnlineFigures:
         out["smoothed_aligned_rms"] = self.aligned_rms.value() if self.aligned else float("nan")
         fig = {name: float(out[name]) for name in m.FIGURES}
         if self.mission is not None:
-            fig.update(self.mission.figures(out))
+            fig.update(self.mission.figures(out, self.fig.hold))
         return fig
 
     def series(self) -> dict:

@@ -102,7 +102,7 @@ def test_online_figures_at_the_edges():
     for rows in (1, 2, 89, 12_100, n):
         r = Result(t[:rows], {k: v[:rows] for k, v in cols.items()}, {})
         ref = run_summary(r)
-        for sizes in ([1] * n, [1000] * n, _blocks(rows)):
+        for sizes in ([1] * 3000 + [1000] * n, [1000] * n, _blocks(rows)):
             got, _ = online(r, None, sizes)
             assert same(got, ref), (rows, ref, got)
 
@@ -133,3 +133,28 @@ def test_thinned_rows_keep_every_kth_row_and_the_last():
     small = Thinned(2, limit=1000)
     small.add(data[:1000])
     assert small.stride == 1 and np.array_equal(small.rows(), data[:1000])
+
+
+def test_hold_time_online_equals_batch():
+    """When the mission's navigation settled (the values <= threshold for a scan) and the share
+    above after it, over series with excursions of every length, in blocks of any size."""
+    from auvnav.metrics import hold_time
+    from auvnav.online import Hold
+
+    rng = np.random.default_rng(11)
+    for case in range(40):
+        n = int(rng.integers(1, 3000))
+        t = np.arange(n) * H
+        v = np.where(rng.random(n) < rng.choice([0.0, 0.001, 0.01, 0.2]), 1.0, 0.1)
+        v[: int(rng.integers(0, n))] = 1.0 if case % 3 == 0 else v[0]
+        if case % 5 == 0:
+            v[rng.integers(0, n)] = np.nan
+        settled = hold_time(t, v, 0.3, 9.0)
+        after = v[t >= settled] if settled == settled else np.empty(0)
+        share = 100.0 * np.count_nonzero(~(after <= 0.3)) / len(after) if len(after) else float("nan")
+        for size in (1, 7, 400, 5000):
+            h = Hold(0.3, 9.0)
+            for i in range(0, n, size):
+                h.add(t[i:i + size], v[i:i + size])
+            got = h.value()
+            assert same({"s": got[0], "u": got[1]}, {"s": settled, "u": share}), (case, size, got, settled, share)
