@@ -263,8 +263,11 @@ class Thinned:
             return
         sel = block[(-self.n) % self.stride::self.stride]
         end = self._k + len(sel)
-        if end > len(self._data):         # grow geometrically (never from a stop time)
-            grown = np.empty((max(2 * len(self._data), end, 1024), self.width), order="F")
+        if end > len(self._data):         # grow geometrically (never from a stop time), to limit + a block
+            size = max(2 * len(self._data), end, 1024)
+            if self.limit is not None:
+                size = max(min(size, self.limit + len(sel)), end)
+            grown = np.empty((size, self.width), order="F")
             grown[:self._k] = self._data[:self._k]
             self._data = grown
         self._data[self._k:end] = sel
