@@ -133,10 +133,14 @@ def navigation_figures(result, out_dir, *, world: Environment | None = None, map
         d = result[TRACK_DISTANCE] if TRACK_DISTANCE in result else \
             track_distance(xa, ya, result["smoother.x"], result["smoother.y"], t_true=t, t_est=t, window=TRACK_WINDOW)
         ax.plot(t, d, color="tab:green", lw=1, label="smoothed: distance to the actual track")
-    for k in range(1, int(t[-1] // 9) + 1):
-        ax.axvline(9 * k, color="0.85", lw=0.8, zorder=0)
+    # one grey line a scan, one artist for them all; a long run's every k-th scan (at most 100 lines)
+    scans = int(t[-1] // 9)
+    every = max(1, -(-scans // 100))
+    ax.vlines(9.0 * np.arange(every, scans + 1, every), 0, 1, transform=ax.get_xaxis_transform(), colors="0.85",
+              lw=0.8, zorder=0)
+    lines = "one sonar scan each" if every == 1 else f"every {every}th sonar scan"
     ax.set(xlabel="time (s)", ylabel="position error (ft)", xlim=(t[0], t[-1]), ylim=(0, None),
-           title=f"{title}: position error (grey lines: one sonar scan each)".strip(": "))
+           title=f"{title}: position error (grey lines: {lines})".strip(": "))
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     written.append(save_figure(fig, out_dir / "error.png"))
