@@ -263,10 +263,10 @@ class Thinned:
             return
         sel = block[(-self.n) % self.stride::self.stride]
         end = self._k + len(sel)
-        if end > len(self._data):         # grow geometrically (never from a stop time), to limit + a block
+        if end > len(self._data):         # grow geometrically (never from a stop time), to limit + 1024 rows
             size = max(2 * len(self._data), end, 1024)
-            if self.limit is not None:
-                size = max(min(size, self.limit + len(sel)), end)
+            if self.limit is not None and size >= self.limit:
+                size = max(self.limit + 1024, end)          # the last growth: every long run ends the same
             grown = np.empty((size, self.width), order="F")
             grown[:self._k] = self._data[:self._k]
             self._data = grown
@@ -276,15 +276,22 @@ class Thinned:
         self._last = block[-1].copy()
         while self.limit is not None and self._k > self.limit:
             half = (self._k + 1) // 2
-            self._data[:half] = self._data[0:self._k:2].copy()
+            for j in range(self.width):   # column by column: a temporary of half a column, not of them all
+                col = self._data[:, j]
+                col[:half] = col[0:self._k:2]
             self._k, self.stride = half, 2 * self.stride
 
     def rows(self) -> np.ndarray:
-        """The rows kept, in order, the last row included."""
-        data = self._data[:self._k]
+        """The rows kept, in order, the last row included (a view: each column contiguous)."""
+        k = self._k
         if self.n and (self.n - 1) % self.stride:
-            data = np.vstack([data, self._last[None, :]])
-        return np.asfortranarray(data)
+            if k == len(self._data):
+                grown = np.empty((k + 1, self.width), order="F")
+                grown[:k] = self._data[:k]
+                self._data = grown
+            self._data[k] = self._last
+            k += 1
+        return self._data[:k]
 
 
 class ResultStream:
