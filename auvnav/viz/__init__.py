@@ -33,6 +33,14 @@ def save_figure(fig, path: Path) -> Path:
     import matplotlib.pyplot as plt
 
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    # Agg renders a long line in chunks of 5000 points: its memory grows with the length a line
+    # covers in pixels, which for the track of a long mission flying its laps again and again
+    # grows with the run even when the points are thinned (10.2 MB for 58 laps against 4.1 MB)
+    with plt.rc_context({"agg.path.chunksize": PATH_CHUNK}):
+        fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+#: points per chunk in which Agg draws a line (matplotlib's ``agg.path.chunksize``)
+PATH_CHUNK = 5000
