@@ -2,9 +2,13 @@
 on recorded pings without a track (pool-data, Fig. 3.3, 3.4), how the estimated border points
 cluster on the pool's walls; for the closed-loop missions, cross-track error against the planned
 path, clearance, mission time and path completed. Every figure is linear (or n log n) in the
-number of steps."""
+number of steps. Sums of squares are exact, then rounded once (``math.fsum``), so the figures do
+not depend on the order of the samples: :mod:`auvnav.online` computes the same figures as a run
+goes, in memory bounded by their windows, bit for bit equal to these."""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -14,11 +18,22 @@ def position_error(t, x_true, y_true, x_est, y_est):
     return np.hypot(np.asarray(x_est) - np.asarray(x_true), np.asarray(y_est) - np.asarray(y_true))
 
 
+def rms(values) -> float:
+    """sqrt(sum(v^2) / n), the sum exact and rounded once (``math.fsum``; NaN for no values)."""
+    v = np.asarray(values, dtype=float).ravel()
+    if not v.size:
+        return float("nan")
+    try:
+        total = math.fsum((v * v).tolist())
+    except OverflowError:             # finite squares whose sum passes the largest float
+        total = math.inf
+    return math.sqrt(total / v.size)
+
+
 def rms_after(t, error, t0: float) -> float:
     """RMS of the error over t >= t0 (NaN when no sample is that late)."""
     t = np.asarray(t)
-    e = np.asarray(error)[t >= t0 - 1e-9]
-    return float(np.sqrt(np.mean(e * e))) if e.size else float("nan")
+    return rms(np.asarray(error)[t >= t0 - 1e-9])
 
 
 def convergence_time(t, error, threshold: float) -> float:
@@ -86,6 +101,20 @@ def _nearest_into(out, q, xt, yt, xe, ye) -> None:
         out[q] = cKDTree(np.column_stack([xt, yt])).query(np.column_stack([xe[q], ye[q]]))[0]
 
 
+def aligned_error(t, x_true, y_true, x_est, y_est, t_ref):
+    """|p_hat(t) - p(t_ref(t))| at every sample: an estimate that describes the vehicle at the
+    time ``t_ref`` (the Smoother's causal average describes the centre of its window, about 4.5 s
+    ago, App. D) against the actual track linearly interpolated at that time (held at its first
+    point before the start). NaN where t_ref is NaN or later than t (the track is not known yet
+    there; an online figure could not have it)."""
+    t, t_ref = np.asarray(t, dtype=float), np.asarray(t_ref, dtype=float)
+    px = np.interp(t_ref, t, np.asarray(x_true, dtype=float))
+    py = np.interp(t_ref, t, np.asarray(y_true, dtype=float))
+    d = np.hypot(np.asarray(x_est, dtype=float) - px, np.asarray(y_est, dtype=float) - py)
+    d[~(t_ref <= t)] = np.nan
+    return d
+
+
 def summary(t, x_true, y_true, x_est, y_est, scan: float = 9.0, correction=None) -> dict:
     """Start error, RMS after the first scan and after two, final error, the largest error after
     the first scan, and the convergence and settling times of :func:`figures_of_merit`."""
@@ -108,7 +137,9 @@ def run_summary(result, params: dict | None = None) -> dict:
     """The figures of merit (:data:`FIGURES`, by name) of a run's ``navigator.x/y`` against
     ``vehicle.x/y`` (with ``navigator.correction`` if recorded); ``smoothed_track_distance_rms``,
     the RMS distance of ``smoother.x/y`` to the actual track (:func:`track_distance` within
-    :data:`TRACK_WINDOW`) after the first scan, is NaN without a smoother. For a closed-loop
+    :data:`TRACK_WINDOW`) after the first scan, is NaN without a smoother, and
+    ``smoothed_aligned_rms`` (:func:`aligned_error` at the smoother's ``t_ref``) NaN without a
+    recorded ``smoother.t_ref``. For a closed-loop
     mission (a recorded ``guidance.element``) given the run's parameters ``params`` (component ->
     {variable: value}, the guidance's give its path), also :data:`MISSION_FIGURES`
     (:func:`mission_summary`). ``result`` maps column names to arrays (a results file's
@@ -123,6 +154,11 @@ def run_summary(result, params: dict | None = None) -> dict:
         d = track_distance(result["vehicle.x"], result["vehicle.y"], result["smoother.x"], result["smoother.y"],
                            t_true=t, t_est=t, window=TRACK_WINDOW)
         out["smoothed_track_distance_rms"] = rms_after(t, d, SCAN)
+    out["smoothed_aligned_rms"] = float("nan")
+    if "smoother.x" in result and "smoother.t_ref" in result:
+        d = aligned_error(t, result["vehicle.x"], result["vehicle.y"], result["smoother.x"], result["smoother.y"],
+                          result["smoother.t_ref"])
+        out["smoothed_aligned_rms"] = rms_after(t, d, SCAN)
     fig = {name: float(out[name]) for name in FIGURES}
     if "guidance.element" in result and params is not None and "guidance" in params:
         fig.update(mission_summary(result, params["guidance"]))
@@ -149,6 +185,33 @@ SCAN = 9.0          # one 360-deg sonar scan [s]
 THRESHOLD = 0.3     # convergence threshold [ft]
 
 
+def running_median(t, e):
+    """The trailing 1-s running median of ``e`` (n = round(1 s / step) samples; before the start
+    the first value repeated)."""
+    t, e = np.asarray(t), np.asarray(e, dtype=float)
+    n = max(1, int(round(1.0 / (t[1] - t[0])))) if len(t) > 1 else 1
+    padded = np.concatenate([np.full(n - 1, e[0]), e])       # trailing window: the median of the last second
+    windows = np.lib.stride_tricks.sliding_window_view(padded, n)
+    median = np.empty(len(windows))
+    for i in range(0, len(windows), 8192):     # in chunks: np.median copies its windows (n values a step)
+        median[i:i + 8192] = np.median(windows[i:i + 8192], axis=1)
+    return median
+
+
+def hold_time(t, values, threshold: float, hold: float) -> float:
+    """The first time from which ``values`` stay <= threshold for ``hold`` seconds (every sample
+    in [t_s, t_s + hold) is; or to the end of a shorter run); NaN if never (NaN is above)."""
+    t = np.asarray(t, dtype=float)
+    above = np.nonzero(~(np.asarray(values) <= threshold))[0]
+    starts = np.r_[0, above + 1]
+    starts = starts[starts < len(t)]
+    k = np.searchsorted(above, starts)                  # the next sample above after each start
+    last = np.minimum(k, len(above) - 1)
+    ok = (k == len(above)) if not len(above) else (k == len(above)) | (t[above[last]] - t[starts] >= hold - 1e-9)
+    hit = np.nonzero(ok)[0]
+    return float(t[starts[hit[0]]]) if hit.size else float("nan")
+
+
 def figures_of_merit(t, x_true, y_true, x_est, y_est, correction=None, threshold: float = THRESHOLD) -> dict:
     """RMS error after two scans and from 5 s on, the convergence time (the first time after
     which the error stays at or below ``threshold``, :func:`auvnav.metrics.convergence_time`), the
@@ -156,12 +219,7 @@ def figures_of_merit(t, x_true, y_true, x_est, y_est, correction=None, threshold
     such as an unmodeled cylinder's returns) and the time of the first correction."""
     t = np.asarray(t)
     e = position_error(t, x_true, y_true, x_est, y_est)
-    n = max(1, int(round(1.0 / (t[1] - t[0])))) if len(t) > 1 else 1
-    padded = np.concatenate([np.full(n - 1, e[0]), e])       # trailing window: the median of the last second
-    windows = np.lib.stride_tricks.sliding_window_view(padded, n)
-    median = np.empty(len(windows))
-    for i in range(0, len(windows), 8192):     # in chunks: np.median copies its windows (n values a step)
-        median[i:i + 8192] = np.median(windows[i:i + 8192], axis=1)
+    median = running_median(t, e)
     out = {"rms_after_2_scans": rms_after(t, e, 2 * SCAN), "rms_from_5s": rms_after(t, e, 5.0),
            "convergence_time": convergence_time(t, e, threshold), "settling_time": convergence_time(t, median, threshold),
            "first_correction": float("nan")}
@@ -221,31 +279,41 @@ def cross_track_error(path, x, y, element):
 
 def mission_figures(t, path, x_true, y_true, x_est, y_est, element, on_leg, progress, clearance=None,
                     scan: float = SCAN) -> dict:
-    """Figures of merit of a closed-loop mission: cross-track error of the actual track against
-    the planned path on the straight legs after the first scan (RMS, max), navigation error after
-    the first scan (RMS, max), minimum clearance from the true world, mission time (when the path
-    was first completed: the first lap of a repeating path; NaN if never) and path completed
-    (distance flown along the path over its length: laps)."""
+    """Figures of merit of a closed-loop mission, of the mission after the first scan (``scan``),
+    not of its start: cross-track error of the actual track against the planned path on the
+    straight legs (RMS, max), navigation error (RMS, max), when the navigation settled (the error's
+    1-s running median <= 0.3 ft for a whole scan, :func:`hold_time`) and the share of the time
+    after that it spent above, the minimum clearance from the true world (and apart from it the
+    minimum during the first scan, where a mission starts), mission time (when the path was first
+    completed: the first lap of a repeating path; NaN if never) and path completed (distance
+    flown along the path over its length: laps)."""
     t = np.asarray(t, dtype=float)
     late = t >= scan - 1e-9
     ct = cross_track_error(path, x_true, y_true, element)
     legs = late & (np.asarray(on_leg) > 0.5) & np.isfinite(ct)
     e = position_error(t, x_true, y_true, x_est, y_est)
+    med = running_median(t, e) if len(t) else np.empty(0)
+    settled = hold_time(t, med, THRESHOLD, scan)
+    after = med[t >= settled] if settled == settled else np.empty(0)
     prog = np.asarray(progress, dtype=float)
     done = np.nonzero(prog >= path.length * (1.0 - 1e-9))[0]
     out = {
-        "cross_track_rms": float(np.sqrt(np.mean(ct[legs] ** 2))) if np.any(legs) else float("nan"),
+        "cross_track_rms": rms(ct[legs]),
         "cross_track_max": float(np.max(np.abs(ct[legs]))) if np.any(legs) else float("nan"),
         "navigation_rms": rms_after(t, e, scan),
         "navigation_max": float(np.max(e[late])) if np.any(late) else float("nan"),
+        "settling_time": settled,
+        "unsettled": 100.0 * float(np.count_nonzero(~(after <= THRESHOLD))) / len(after) if len(after) else float("nan"),
         "mission_time": float(t[done[0]]) if done.size else float("nan"),
         "path_completed": float(prog[-1] / path.length) if len(prog) else 0.0,
         "path_length": float(path.length),
         "min_clearance": float("nan"),
+        "start_clearance": float("nan"),
     }
     if clearance is not None:
         c = np.asarray(clearance, dtype=float)
-        out["min_clearance"] = float(np.min(c)) if len(c) else float("nan")
+        out["min_clearance"] = float(np.min(c[late])) if np.any(late) else float("nan")
+        out["start_clearance"] = float(np.min(c[~late])) if np.any(~late) else float("nan")
     return out
 
 
@@ -267,16 +335,24 @@ FIGURES = {
                       "as an unmodeled cylinder's returns do not move it)"),
     "smoothed_track_distance_rms": ("smoothed, RMS to the track", "ft",
                                     "RMS over t >= 9 s of the distance from each smoothed point to the nearest "
-                                    "point of the actual track (the smoother lags, so not time-aligned; in runs "
-                                    "over 240 s the track flown within 120 s of the point); systems with a "
-                                    "smoother"),
+                                    "point of the actual track (not time-aligned: the smoother describes the "
+                                    "vehicle about 4.5 s ago, and the nearest point of the track hides that lag; "
+                                    "in runs over 240 s the track flown within 120 s of the point); systems with "
+                                    "a smoother"),
+    "smoothed_aligned_rms": ("smoothed, RMS time-aligned", "ft",
+                             "RMS over t >= 9 s of the distance from smoothed(t) to p(t_ref), the smoothed estimate against the "
+                             "actual position at the time it describes (the smoother's t_ref, the centre of its "
+                             "window, p linearly interpolated on the track); systems whose smoother records "
+                             "t_ref"),
 }
 
 
-#: the columns :func:`run_summary` (and the CLI's "guided on" line) reads: a run that only needs
-#: its summary keeps these in memory and streams the rest (``auvnav run --no-plots``)
+#: the columns :func:`run_summary` (and the CLI's "guided on" line) reads: a library run that only
+#: needs its summary can keep these in memory and stream the rest
+#: (``ResultStream(keep=SUMMARY_COLUMNS)``; ``auvnav run`` computes the figures as the run goes,
+#: :mod:`auvnav.online`, and keeps no rows without plots)
 SUMMARY_COLUMNS = ("vehicle.x", "vehicle.y", "navigator.x", "navigator.y", "navigator.correction", "smoother.x",
-                   "smoother.y", "guidance.x", "guidance.element", "guidance.on_leg", "guidance.progress",
+                   "smoother.y", "smoother.t_ref", "guidance.x", "guidance.element", "guidance.on_leg", "guidance.progress",
                    "sonar.clearance")
 
 
@@ -291,9 +367,20 @@ MISSION_FIGURES = {
                                "RMS over t >= 9 s of the navigator's position error (the estimate the mission "
                                "can be guided on)"),
     "mission_navigation_max": ("navigation max", "ft", "the largest navigator position error over t >= 9 s"),
+    "mission_settling_time": ("navigation settled", "s",
+                              "the first time from which the navigator's position error (its trailing 1-s running "
+                              "median) stays <= 0.3 ft for a whole scan, 9 s (or to the end of a shorter run): "
+                              "when the mission's navigation settled; a later excursion does not move it, unlike "
+                              "settling_time; never if it never held"),
+    "mission_unsettled": ("above 0.3 ft after settled", "%",
+                          "the share of the samples after mission_settling_time whose 1-s running median error "
+                          "is above 0.3 ft (the excursions that move settling_time)"),
     "mission_min_clearance": ("minimum clearance", "ft",
-                              "the smallest distance from the vehicle to the true world (the Sonar's clearance; "
-                              "nan when not recorded)"),
+                              "the smallest distance from the vehicle to the true world over t >= 9 s, the mission "
+                              "after the first scan (the Sonar's clearance; nan when not recorded)"),
+    "mission_start_clearance": ("clearance in the first scan", "ft",
+                                "the smallest distance to the true world over t < 9 s, where the vehicle starts "
+                                "(nan when not recorded)"),
     "mission_time": ("mission time", "s",
                      "when the path was first completed (a repeating path: its first lap); never if it was not"),
     "mission_path_completed": ("path completed", "laps",
