@@ -374,11 +374,11 @@ class OnlineFigures:
     :meth:`figures` at the end (or whenever: the figures of the rows so far), equal to the batch
     figures of the same rows. ``params`` (component -> {variable: value}) give the guidance's
     path for the mission figures, as for run_summary. ``series_limit``: also keep the smoothed
-    track distance per row for drawing, thinned as :class:`~auvnav.cosim.results.Thinned` thins
+    track distance per row for drawing, thinned as :class:`~auvnav.thinning.Thinned` thins
     the rows kept with the same limit (so the two line up), :meth:`series`."""
 
     def __init__(self, names, params: dict | None = None, series_limit: int | None = None):
-        from .cosim.results import Thinned
+        from .thinning import Thinned
 
         self.names = list(names)
         self.col = {n: i + 1 for i, n in enumerate(self.names)}

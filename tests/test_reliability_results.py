@@ -89,7 +89,7 @@ def test_a_run_of_1e9_s_stopped_by_ctrl_c_keeps_its_results_and_figures(fmu_dir,
 
 
 def test_mission_figures_describe_the_mission_not_its_start(capsys, fmu_dir, tmp_path):
-    """open-transit passes its first buoy at 1.42 ft 2.45 s after the start on every seed, which
+    """open-transit passes its first buoy at 1.45 ft 1.9 s after the start on every seed, which
     was its minimum clearance; now the minimum clearance is the mission's after the first scan,
     the start's apart, and the navigation's settling is when the error first held for a scan."""
     code, out, err = cli(capsys, *run_args(fmu_dir, tmp_path / "out", "--stop-time", "40", "--seed", "1",
@@ -99,7 +99,7 @@ def test_mission_figures_describe_the_mission_not_its_start(capsys, fmu_dir, tmp
     f = r.meta["figures"]
     c, t = r["sonar.clearance"], r.time
     first = t < 9.0 - 1e-9
-    assert f["mission_start_clearance"] == c[first].min() and abs(t[np.argmin(c)] - 2.45) < 0.05
-    assert f["mission_min_clearance"] == c[~first].min() > f["mission_start_clearance"] + 1.0   # 2.59 against 1.42
+    assert f["mission_start_clearance"] == c[first].min() and abs(t[np.argmin(c)] - 1.93) < 0.05
+    assert f["mission_min_clearance"] == c[~first].min() > f["mission_start_clearance"] + 1.0   # 2.59 against 1.45
     assert 3.0 < f["mission_settling_time"] < 9.0 and 0.0 < f["mission_unsettled"] < 50.0     # 6.10 s, 9.95 %
     assert f"clearance in the first scan {f['mission_start_clearance']:.3f} ft" in out

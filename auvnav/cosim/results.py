@@ -41,10 +41,10 @@ from pathlib import Path
 import numpy as np
 
 from ..columns import read_columns, write_columns
+from ..thinning import Thinned  # noqa: F401  (re-exported: the master and the tests take it from here)
 
 RESULTS_CSV = "results.csv"
 RESULTS_JSON = "results.json"
-
 
 @dataclass
 class Result:
@@ -113,7 +113,6 @@ class Result:
         time = cols.pop("time")
         return cls(time, cols, meta)
 
-
 def csv_record(rows: int, nbytes: int, digest: str, last_time=None) -> dict:
     """What results.json records of its csv: ``rows`` (data rows), ``csv_bytes`` and
     ``csv_sha256`` (the length and hex SHA-256 of the csv text so far) and ``last_time`` (the
@@ -122,7 +121,6 @@ def csv_record(rows: int, nbytes: int, digest: str, last_time=None) -> dict:
     if last_time is not None:
         rec["last_time"] = float(last_time)
     return rec
-
 
 def check_pair(out_dir) -> str:
     """Check that results.csv and results.json of ``out_dir`` belong to one run: the json's
@@ -153,7 +151,6 @@ def check_pair(out_dir) -> str:
                          f"{meta.get('status')}) describes")
     return meta.get("status", "")
 
-
 def write_json(path, data: dict) -> Path:
     """Write JSON by a rename (never a half-written file)."""
     path = Path(path)
@@ -161,7 +158,6 @@ def write_json(path, data: dict) -> Path:
     tmp.write_text(json.dumps(data, indent=2, default=str) + "\n", encoding="utf-8")
     os.replace(tmp, path)
     return path
-
 
 def update_json(path, **items) -> dict:
     """Add ``items`` to a JSON file (by a rename); the new content."""
@@ -171,13 +167,11 @@ def update_json(path, **items) -> dict:
     write_json(path, data)
     return data
 
-
 def _remove(path: Path) -> None:
     try:
         path.unlink()
     except FileNotFoundError:
         pass
-
 
 class ResultRows:
     """The master's record sink that keeps every record in memory; :meth:`close` makes the Result.
@@ -229,69 +223,12 @@ class ResultRows:
         return Result(time, {name: data[:, i] for i, name in enumerate(self.names)}, dict(meta))
 
 
-
 def _flat(record) -> list:
     """One record ``(t, values, values, ...)`` as one flat list of floats."""
     row = [record[0]]
     for part in record[1:]:
         row.extend(part)
     return row
-
-
-
-class Thinned:
-    """Rows (arrays of ``width`` floats) kept for drawing in memory bounded by ``limit`` rows:
-    every row while there are at most ``limit``, then every 2nd, 4th, 8th... (the stride doubles
-    whenever the rows kept would pass ``limit``: the rows kept are those whose index is a
-    multiple of the stride, which depends only on how many rows came), and always the last row.
-    ``limit`` None keeps every row. Columns are contiguous (Fortran order)."""
-
-    def __init__(self, width: int, limit: int | None = None):
-        if limit is not None and limit < 2:
-            raise ValueError(f"Thinned: limit must be >= 2 rows, got {limit}")
-        self.width, self.limit = int(width), limit
-        self.stride = 1
-        self.n = 0                        # rows seen
-        self._k = 0                       # rows kept
-        self._data = np.empty((0, self.width), order="F")
-        self._last: np.ndarray | None = None
-
-    def add(self, block) -> None:
-        """Rows ``block`` (m, width), in order."""
-        block = np.asarray(block, dtype=float)
-        if not len(block):
-            return
-        sel = block[(-self.n) % self.stride::self.stride]
-        end = self._k + len(sel)
-        if end > len(self._data):         # grow geometrically (never from a stop time), to limit + 1024 rows
-            size = max(2 * len(self._data), end, 1024)
-            if self.limit is not None and size >= self.limit:
-                size = max(self.limit + 1024, end)          # the last growth: every long run ends the same
-            grown = np.empty((size, self.width), order="F")
-            grown[:self._k] = self._data[:self._k]
-            self._data = grown
-        self._data[self._k:end] = sel
-        self._k = end
-        self.n += len(block)
-        self._last = block[-1].copy()
-        while self.limit is not None and self._k > self.limit:
-            half = (self._k + 1) // 2
-            for j in range(self.width):   # column by column: a temporary of half a column, not of them all
-                col = self._data[:, j]
-                col[:half] = col[0:self._k:2]
-            self._k, self.stride = half, 2 * self.stride
-
-    def rows(self) -> np.ndarray:
-        """The rows kept, in order, the last row included (a view: each column contiguous)."""
-        k = self._k
-        if self.n and (self.n - 1) % self.stride:
-            if k == len(self._data):
-                grown = np.empty((k + 1, self.width), order="F")
-                grown[:k] = self._data[:k]
-                self._data = grown
-            self._data[k] = self._last
-            k += 1
-        return self._data[:k]
 
 
 class ResultStream:
