@@ -60,7 +60,7 @@ from __future__ import annotations
 import math
 
 from .environment import POOL, Circle, Environment, Rectangle, slot_defaults
-from .navigator import bearing_frame
+from .frames import bearing_frame
 
 _DEG = math.pi / 180.0
 _MIN_SPEED_SIGMA = 1e-3      # ft/s: keeps the along-track R > 0 when the vehicle stands still

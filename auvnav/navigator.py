@@ -54,6 +54,7 @@ from __future__ import annotations
 import math
 
 from .environment import POOL, Circle, Environment, Line, Rectangle, Segment, slot_defaults
+from .frames import bearing_frame
 from .mapping import DEFAULTS as LEARN_DEFAULTS, EMPTY_SLOTS, MapLearner
 from .potential import Potential, TablePotential
 
@@ -261,10 +262,3 @@ DEFAULTS = {**slot_defaults("map", POOL), "lambda": 50.0, "mu": 5.0, "weighting"
             "table": False, "table_step": 0.1, "table_margin": 5.0,
             "switch_ping": 0, "lambda_late": 4000.0, "mu_late": 400.0, "bearing_frame": 0,
             "learn_map": False, **{f"learn_{k}": v for k, v in LEARN_DEFAULTS.items()}}
-
-
-def bearing_frame(value) -> bool:
-    """True for the inertial bearing (``bearing_frame`` 1), False for body axes (0); ValueError else."""
-    if value not in (0, 1):
-        raise ValueError(f"bearing_frame must be 0 (body axes) or 1 (inertial axes), got {value!r}")
-    return value == 1

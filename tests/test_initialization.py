@@ -257,7 +257,11 @@ def _mine(fmu_dir):
     return sorted(p.stem for p in fmu_dir.glob("*.fmu"))
 
 
-SETUP_INPUTS = {"Smoother": {"x_in", "y_in"}, "Sonar": {"x", "y"}, "Guidance": {"x", "y", "heading", "speed"}}
+#: the Guidance's learned features (learned_count, learned[1..8].kind/a/b/c/d) are setup inputs too:
+#: the first command avoids what the navigator has learned by then
+LEARNED_INPUTS = {"learned_count"} | {f"learned[{i}].{f}" for i in range(1, 9) for f in ("kind", "a", "b", "c", "d")}
+SETUP_INPUTS = {"Smoother": {"x_in", "y_in"}, "Sonar": {"x", "y"},
+                "Guidance": {"x", "y", "heading", "speed"} | LEARNED_INPUTS}
 
 
 @pytest.mark.parametrize("version", [2, 3], ids=["fmi2", "fmi3"])
@@ -265,7 +269,7 @@ def test_parameter_dependent_outputs_are_initial_unknowns(version, fmu_dir, fmu3
     """Every output is calculated and an InitialUnknown whose dependencies are exactly the
     parameters and the inputs the core is built from (the Smoother's x_in, y_in fill its window;
     the Sonar's x, y give the vehicle's first clearance; the Guidance's first command follows
-    from all four of its inputs): the knowns FMI 2.0 2.2.8 / FMI 3.0 allow there."""
+    from all its inputs, the learned features included): the knowns FMI 2.0 2.2.8 / FMI 3.0 allow there."""
     folder = fmu_dir if version == 2 else fmu3_dir
     models = _mine(folder)
     assert {"Navigator", "Vehicle", "Smoother", "Sonar"} <= set(models)

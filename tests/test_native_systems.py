@@ -208,9 +208,9 @@ def test_c_step_loop_equals_the_python_loop(fmu_dir, native_fmu_dir, algorithm):
 
 
 def test_c_step_loop_reports_a_failing_step_as_the_python_loop(fmu_dir, native_fmu_dir):
-    """A vehicle whose heading overflows to inf makes the sonar's beam angle inf, which fails its
-    step (math.cos of inf, as the Python core): the same message and the same partial results from
-    either loop, and the same failure as with the pythonfmu FMUs."""
+    """A vehicle whose heading overflows to inf gives the sonar an infinite input theta, which
+    refuses its step (an infinite input, native and Python twins alike): the same message and the
+    same partial results from either loop, and the same failure as with the pythonfmu FMUs."""
     bad = {"vehicle.r0": 1.7e308, "vehicle.a2": 1e-300}
     errors = {}
     for loop in ("auto", "python"):
@@ -218,13 +218,13 @@ def test_c_step_loop_reports_a_failing_step_as_the_python_loop(fmu_dir, native_f
             _run_loop("pool", fmu_dir, native_fmu_dir, loop, parameters=bad)
         errors[loop] = e.value
     assert str(errors["auto"]) == str(errors["python"])
-    assert "sonar: fmi2DoStep failed" in str(errors["auto"]) and "math domain error" in str(errors["auto"])
+    assert "sonar: fmi2DoStep failed" in str(errors["auto"]) and "infinite input theta = inf" in str(errors["auto"])
     a, b = errors["auto"].result, errors["python"].result
     assert 10 < len(a) < 3201 and a.meta["step_loop"] == "c"
     _all_equal(a, b, "partial results")
     with pytest.raises(CosimError) as e:
         simulate_system(SYSTEMS / "pool", build_dir=fmu_dir, parameters=bad, echo_log=False)
-    assert "sonar: fmi2DoStep failed" in str(e.value) and "ValueError: math domain error" in str(e.value)
+    assert "sonar: fmi2DoStep failed" in str(e.value) and "infinite input theta = inf" in str(e.value)
     assert len(e.value.result) == len(a)
 
 

@@ -393,7 +393,8 @@ def test_instantiate_free_cycles_leave_nothing_behind(fmu_dir, tmp_path):
     for k in range(40):
         cycle(fatal=k % 2 == 1)
     after = _live("auvnav_navigator", "Navigator")
-    assert after[0] <= before[0] and after[0] == 0, (before, after)
+    # no growth: instances of other tests that ran before in this worker process may still be alive
+    assert after[0] <= before[0], (before, after)
     assert after[1] == before[1] == 1, (before, after)
     assert len(sys.path) == path
     check_row("12.5", None, "")

@@ -39,6 +39,7 @@ class Navigator(AuvnavSlave):
                "border_x": held("tip_x"), "border_y": held("tip_y")}
     # the learned[i] outputs are published by _publish_learned, only when they change (57 values)
     hold_on_nan = True
+    also_calculated = LEARNED_OUTPUTS   # published by _publish_learned, from the core like the others
     step_rule = "refuse"     # one ping per step: the gains are per ping (sample_period)
 
     def __init__(self, **kwargs):

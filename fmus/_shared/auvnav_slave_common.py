@@ -563,7 +563,9 @@ class SlaveBase:
 
     @classmethod
     def _published_names(cls) -> set:
-        out = set()
+        """The outputs set from the core (``publish``, and ``also_calculated``: outputs a slave
+        publishes itself): ``initial="calculated"``, initial unknowns."""
+        out = set(getattr(cls, "also_calculated", ()))
         for key in cls.publish:
             out.update(key if isinstance(key, tuple) else (key,))
         return out
