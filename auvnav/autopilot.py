@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import math
 
-from .path import _wrap
+from .angles import ssa
 
 
 class SlidingModeHeading:
@@ -63,7 +63,7 @@ class SlidingModeHeading:
 
     def command(self, heading: float, heading_d: float, rate_d: float = 0.0) -> float:
         """Rudder [deg] for measured heading and desired heading [deg] and rate [deg/s]."""
-        err = _wrap(heading - heading_d)
+        err = ssa(heading - heading_d)
         r_err = self.rate - rate_d
         sigma = r_err + self.lam * err
         self.sigma = sigma

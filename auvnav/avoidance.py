@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import math
 
+from .angles import ssa, ssa_rad
 from .environment import Environment
 
 #: |tangential component| of a desired heading below which it counts as head-on (about 11.5 deg)
@@ -108,7 +109,7 @@ class PotentialAvoidance:
             bx, by = math.cos(math.radians(target)), math.sin(math.radians(target))
         if self._turns_through_surface(hv, math.atan2(by, bx), nx, ny):
             out = math.degrees(math.atan2(ny, nx))     # turn round on the free side first
-            return heading + ((out - heading + 180.0) % 360.0 - 180.0)
+            return heading + ssa(out - heading)
         return target
 
     @staticmethod
@@ -117,14 +118,14 @@ class PotentialAvoidance:
         c = math.sqrt(max(0.0, 1.0 - a_min * a_min))
         bx, by = a_min * nx + c * side * tl[0], a_min * ny + c * side * tl[1]
         out = math.degrees(math.atan2(by, bx))
-        return heading + ((out - heading + 180.0) % 360.0 - 180.0)
+        return heading + ssa(out - heading)
 
     @staticmethod
     def _turns_through_surface(hv: float, hd: float, nx: float, ny: float) -> bool:
         """Whether the shorter turn from heading hv to hd [rad] passes the heading -n (straight
         at the surface)."""
-        delta = (hd - hv + math.pi) % (2.0 * math.pi) - math.pi
-        e = (math.atan2(-ny, -nx) - hv + math.pi) % (2.0 * math.pi) - math.pi
+        delta = ssa_rad(hd - hv)
+        e = ssa_rad(math.atan2(-ny, -nx) - hv)
         return (e > 0.0) == (delta > 0.0) and abs(e) < abs(delta)
 
 
@@ -371,7 +372,7 @@ class SafeHeadingAvoidance:
             while 0 <= k + step < len(grid) and sweep_ok(grid[k + step]):
                 k += step
                 reach[k] = True
-        want = (heading - vehicle_heading + 180.0) % 360.0 - 180.0
+        want = ssa(heading - vehicle_heading)
         kw = min(2 * n, max(0, n + int(want / GRID_STEP)))      # the grid heading before the desired one
         if bad(want) <= EPS and reach[kw] and not (self._held and viol[n] > EPS):
             self.side = 0
@@ -390,10 +391,10 @@ class SafeHeadingAvoidance:
         # it heads nearly at the surface: then the side the path lies on one horizon ahead
         hd = math.radians(heading)
         d0, nx0, ny0, lab0 = max(near, key=lambda s: self._violation([s], math.cos(hd), math.sin(hd)))
-        threat = (math.degrees(math.atan2(-ny0, -nx0)) - vehicle_heading + 180.0) % 360.0 - 180.0
+        threat = ssa(math.degrees(math.atan2(-ny0, -nx0)) - vehicle_heading)
 
         def side_of(delta):
-            off = (delta - threat + 180.0) % 360.0 - 180.0
+            off = ssa(delta - threat)
             return 0 if abs(off) < HEAD_ON_DEG else (1 if off > 0.0 else -1)
 
         prefer = (self.side if self._side_of == lab0 else 0) or side_of(0.0)
@@ -401,7 +402,7 @@ class SafeHeadingAvoidance:
             prefer = side_of(ahead - vehicle_heading)
 
         def cost(k):
-            off = abs((grid[k] - want + 180.0) % 360.0 - 180.0)
+            off = abs(ssa(grid[k] - want))
             side = side_of(grid[k])
             return off + (0.0 if prefer == 0 or side in (0, prefer) else SIDE_HOLD), abs(grid[k])
 

@@ -59,6 +59,7 @@ from __future__ import annotations
 
 import math
 
+from .angles import ssa
 from .environment import POOL, Circle, Environment, Rectangle, slot_defaults
 from .navigator import bearing_frame
 
@@ -67,11 +68,6 @@ _MIN_SPEED_SIGMA = 1e-3      # ft/s: keeps the along-track R > 0 when the vehicl
 _MIN_GRAZING = 1e-6          # |g . d| / |g| below this: the beam grazes the surface, no Jacobian
 _QUARTER_PI = math.pi / 4.0  # mean near-surface depth of a circle of radius 1 hit by a random chord
 _DEPTH_VAR = 2.0 / 3.0 - math.pi ** 2 / 16.0   # its variance
-
-
-def wrap_deg(a: float) -> float:
-    """An angle in degrees wrapped to [-180, 180)."""
-    return (a + 180.0) % 360.0 - 180.0
 
 
 def _casters(environment: Environment):
@@ -231,7 +227,7 @@ class EkfNavigator:
 
     def update(self, rng: float, bearing_deg: float, speed: float, heading_deg: float, dt: float) -> None:
         """One ping: predict, take the velocimeter/compass, then the sonar range (if any)."""
-        th = wrap_deg(heading_deg) * _DEG
+        th = ssa(heading_deg) * _DEG
         c, sn = math.cos(th), math.sin(th)
         self.predict(dt)
         sig_along = max(self.speed_noise * abs(speed), _MIN_SPEED_SIGMA)
@@ -241,7 +237,7 @@ class EkfNavigator:
         self.correction = 0.0
         if not rng > 0.0:
             return
-        phi = wrap_deg(bearing_deg if self.inertial_bearing else heading_deg + bearing_deg) * _DEG
+        phi = ssa(bearing_deg if self.inertial_bearing else heading_deg + bearing_deg) * _DEG
         x, y = self.s[0], self.s[1]
         self.tip_x = x + rng * math.cos(phi)
         self.tip_y = y + rng * math.sin(phi)

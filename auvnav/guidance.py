@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 
+from .angles import ssa
 from .autopilot import SlidingModeHeading, SpeedLoop
 from .avoidance import SafeHeadingAvoidance
 from .environment import POOL, Environment, slot_defaults
@@ -91,7 +92,7 @@ class Guidance:
         lap = los.path.offsets[los.element] + min(max(los.along, 0.0), e.length)
         safe = self.avoidance.adjust(x, y, wanted, heading, lap, los.cross_track)
         rate = los.rate if safe == wanted else 0.0
-        self.heading_command = heading + ((safe - heading + 180.0) % 360.0 - 180.0)
+        self.heading_command = heading + ssa(safe - heading)
         self.rudder_command = self.autopilot.command(heading, safe, rate)
         rpm = self.speed_loop.command(self.speed, speed)
         self.rpm_command = 0.0 if self.avoidance.holding else rpm

@@ -21,6 +21,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .angles import ssa
+
 #: smallest element kept [ft]: a straight part shorter than this between two turns is dropped
 MIN_LENGTH = 1e-9
 
@@ -43,11 +45,6 @@ def turning_radius(speed: float, a2: float, b2: float, rudder: float) -> float:
     if not rate > 0.0:
         raise ValueError(f"a turn needs a rudder angle and b2 != 0, got rudder {rudder} deg, b2 {b2}")
     return abs(speed) / rate
-
-
-def _wrap(deg: float) -> float:
-    """Angle in [-180, 180)."""
-    return (deg + 180.0) % 360.0 - 180.0
 
 
 @dataclass(frozen=True)
@@ -105,7 +102,7 @@ class Turn:
         """As :meth:`Leg.locate`; the heading is the tangent's at the point nearest to (x, y)."""
         d = self.direction
         angle = math.degrees(math.atan2(y - self.cy, x - self.cx))
-        swept = _wrap(angle - self.start) * d          # progress along the arc [deg], in (-180, 180]
+        swept = ssa(angle - self.start) * d            # progress along the arc [deg], in (-180, 180]
         rho = math.hypot(x - self.cx, y - self.cy)
         along = self.radius * math.radians(swept)
         tangent = self.start + d * swept + d * 90.0
@@ -188,7 +185,7 @@ def polyline(points, radius: float, closed: bool = False) -> Path:
         h_in = math.atan2(p1[1] - p0[1], p1[0] - p0[0])
         h_out = math.atan2(p2[1] - p1[1], p2[0] - p1[0])
         delta = math.degrees(h_out - h_in)
-        delta = _wrap(delta)
+        delta = ssa(delta)
         if abs(delta) < 1e-9:
             continue                                     # collinear: no turn
         if abs(abs(delta) - 180.0) < 1e-6:

@@ -36,6 +36,7 @@ import math
 from dataclasses import dataclass
 
 
+from .angles import wrap_360
 from .collision import ClearanceMonitor
 from .environment import POOL, Environment, Rectangle, slot_defaults, slots_from_parameters
 from .noise import GaussianNoise, UniformNoise
@@ -110,7 +111,7 @@ class ScanningSonar:
         params.check()
         self.world = world
         self.params = params
-        self.head = params.head_start % 360.0
+        self.head = wrap_360(params.head_start)
         self.range_noise = GaussianNoise(seed, STREAM_RANGE)
         self.bearing_noise = GaussianNoise(seed, STREAM_BEARING)
         self.reverb = UniformNoise(seed, STREAM_REVERB)
@@ -198,7 +199,7 @@ class ScanningSonar:
 
     def advance(self, dt: float) -> None:
         """Turn the head by scan_rate * dt."""
-        self.head = (self.head + self.params.scan_rate * dt) % 360.0
+        self.head = wrap_360(self.head + self.params.scan_rate * dt)
 
     def get_state(self) -> dict:
         return {"head": self.head, "ping": (self.range, self.bearing, self.surface),

@@ -11,7 +11,7 @@ import pytest
 
 from auvnav.cosim import ssp
 from auvnav.cosim.master import CosimError, simulate_system
-from auvnav.ekf import DEFAULTS, PARAMETERS, EkfNavigator, first_hit, range_jacobian, wrap_deg, _casters
+from auvnav.ekf import DEFAULTS, PARAMETERS, EkfNavigator, first_hit, range_jacobian, _casters
 from auvnav.environment import Environment
 from auvnav.metrics import position_error, rms_after, summary
 from auvnav.navigator import LmsNavigator
@@ -139,7 +139,6 @@ def test_angles_are_wrapped():
         a.update(5.0 + 0.001 * k, bearing, 0.3, 30.0, 0.0225)
         b.update(5.0 + 0.001 * k, bearing - 720.0, 0.3, 30.0 + 1080.0, 0.0225)
     assert (a.x, a.y) == pytest.approx((b.x, b.y), abs=1e-9)
-    assert wrap_deg(190.0) == pytest.approx(-170.0) and wrap_deg(-180.0) == -180.0
 
 
 @pytest.mark.parametrize("name,value", [("sigma_p0", 0.0), ("sigma_v0", -1.0), ("velocity_walk", -0.1),

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from auvnav.angles import ssa
 from auvnav.autopilot import SlidingModeHeading, SpeedLoop
 from auvnav.avoidance import PotentialAvoidance
 from auvnav.collision import ClearanceMonitor, distance, surface_name
@@ -61,7 +62,7 @@ def _check_tangent_chain(path):
         assert math.hypot(ax - bx, ay - by) < 1e-9
         ha = a.locate(ax, ay)[2]
         hb = b.locate(bx, by)[2]
-        assert abs((ha - hb + 180) % 360 - 180) < 1e-6
+        assert abs(ssa(ha - hb)) < 1e-6
 
 
 def test_lawnmower_is_a_closed_chain_of_tangent_legs_and_turns():
@@ -153,7 +154,7 @@ def test_line_of_sight_on_the_true_position_converges_to_a_straight_leg():
     assert e[0] > 1.9 and abs(e[-1]) < 1e-3
     assert np.min(e) > -0.05                         # no overshoot to the other side worth the name
     assert np.all(np.abs(e[t > 30]) < 0.01)
-    assert np.max(np.abs((rows[t > 30, 2] + 180.0) % 360.0 - 180.0)) < 0.5   # heading along the leg
+    assert np.max(np.abs(ssa(rows[t > 30, 2]))) < 0.5   # heading along the leg
     assert np.max(np.abs(rows[:, 4])) <= 30.0
 
 
