@@ -72,13 +72,13 @@ def main(argv=None) -> int:
 
 
 def entry() -> None:
-    """Console entry point. Ends the process with os._exit once the output is flushed: pythonfmu
-    0.7's library can corrupt the heap during interpreter finalization, which would turn a
-    finished run into an abort (exit 134) after everything was written."""
-    code = main()
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(code)
+    """Console entry point. Ends the process with os._exit once the output is flushed
+    (:func:`auvnav.cosim.hardexit.hard_exit`): pythonfmu 0.7's library can corrupt the heap during
+    interpreter finalization, which would turn a finished run into an abort (exit 134) after
+    everything was written."""
+    from .cosim.hardexit import hard_exit
+
+    hard_exit(main())
 
 
 if __name__ == "__main__":

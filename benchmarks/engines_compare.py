@@ -21,8 +21,6 @@ than libcosim and >= 1.5x faster than fmpy.ssp.
 from __future__ import annotations
 
 import argparse
-import os
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -32,6 +30,7 @@ from common import REPO, machine, median, system_parameters
 from auvnav.cosim import ssp
 from auvnav.cosim.build import ensure_fmus
 from auvnav.cosim.engines import run_fmpy_ssp, run_libcosim
+from auvnav.cosim.hardexit import hard_exit
 from auvnav.cosim.master import simulate_system
 
 
@@ -96,8 +95,7 @@ def main() -> None:
     print(f"  ours (jacobi) vs libcosim   {lc / o:6.2f}x faster (total)   "
           f"{median(loop['libcosim']) / median(loop['ours (jacobi)']):6.2f}x (loop)   target >= 3x")
     print(f"  ours (jacobi) vs fmpy.ssp   {fs / o:6.2f}x faster (total)                  target >= 1.5x")
-    sys.stdout.flush()
-    os._exit(0)     # pythonfmu may abort at interpreter exit (see tests/conftest.py)
+    hard_exit(0)    # pythonfmu may abort at interpreter exit (auvnav.cosim.hardexit)
 
 
 if __name__ == "__main__":

@@ -30,7 +30,6 @@ Given system names, only those rows are run (the pool is still timed).
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import tempfile
 import time
@@ -42,6 +41,7 @@ from common import REPO, machine, median, system_parameters
 from auvnav.cosim import ssp
 from auvnav.cosim.build import ensure_fmus
 from auvnav.cosim.engines import ecos_missing, run_fmpy_ssp, run_isolated
+from auvnav.cosim.hardexit import hard_exit
 from auvnav.cosim.master import simulate_system
 from auvnav.cosim.native import ensure_native_fmus, find_cc, native_dir, native_models
 
@@ -208,8 +208,7 @@ def main() -> None:
         loop = f"{median(loops) * 1e3:.0f}" if loops else ""
         total = median([t[1] for t in ts])
         print(f"| {engine} | {loop} | {total * 1e3:.0f} | {total / base_total:.2f} |")
-    sys.stdout.flush()
-    os._exit(0)     # pythonfmu may abort at interpreter exit (see tests/conftest.py)
+    hard_exit(0)    # pythonfmu may abort at interpreter exit (auvnav.cosim.hardexit)
 
 
 if __name__ == "__main__":

@@ -120,7 +120,9 @@ def main(argv=None) -> int:
     if a.child:
         fmu, model, cycles, fatal = a.child
         print(json.dumps(_child(fmu, model, int(cycles), a.warmup, fatal == "1")), flush=True)
-        os._exit(0)     # pythonfmu's library may abort in interpreter finalization (FMI-NOTES)
+        from auvnav.cosim.hardexit import hard_exit
+
+        hard_exit(0)    # pythonfmu's library may abort in interpreter finalization (FMI-NOTES)
     builds = [("now", a.build_dir or _build(None))]
     if a.before:
         builds.insert(0, (a.before, _build(a.before)))

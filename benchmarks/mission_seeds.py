@@ -13,7 +13,6 @@ the minimum clearance, the mission time (first lap) and the laps flown; collisio
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import time
 from pathlib import Path
@@ -23,6 +22,7 @@ import numpy as np
 from common import REPO, machine, system_parameters
 
 from auvnav.cosim.build import ensure_fmus
+from auvnav.cosim.hardexit import hard_exit
 from auvnav.cosim.master import CosimError, simulate_system
 from auvnav.guidance import build_path
 from auvnav.metrics import mission_figures
@@ -84,7 +84,7 @@ def main() -> None:
             print(f"| collisions, guided on the {guide} | {n} of {args.seeds} | cross-track RMS / (1.5 nav RMS + 0.1 ft): "
                   f"max {max(ratio):.2f} |")
         sys.stdout.flush()
-    os._exit(0)
+    hard_exit(0)
 
 
 if __name__ == "__main__":

@@ -19,8 +19,6 @@ by the two shares is what the same CPU share per task would have given.
 from __future__ import annotations
 
 import argparse
-import os
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -30,6 +28,7 @@ import numpy as np
 from common import REPO, machine, median
 
 from auvnav.cosim.build import ensure_fmus
+from auvnav.cosim.hardexit import hard_exit
 from auvnav.cosim.master import simulate_system
 from auvnav.cosim.sweep import run_sweep
 
@@ -53,8 +52,7 @@ def main() -> None:
         wall_time_against_stop_time(build, args.repeat)
     if not args.skip_sweep:
         sweep_throughput(build, args.repeat, args.runs)
-    sys.stdout.flush()
-    os._exit(0)
+    hard_exit(0)
 
 
 def wall_time_against_stop_time(build: Path, repeat: int) -> None:

@@ -45,7 +45,8 @@ else:
                     parameters={"vehicle.turn1_stop": 1e9})
     code = 0
 print("maxrss_kb", resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, flush=True)
-import os; os._exit(code)
+from auvnav.cosim.hardexit import hard_exit
+hard_exit(code)
 '''
 
 

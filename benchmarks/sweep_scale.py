@@ -28,7 +28,6 @@ from __future__ import annotations
 import argparse
 import os
 import statistics
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -37,6 +36,7 @@ from common import REPO, machine
 
 from auvnav.cosim import workers
 from auvnav.cosim.build import ensure_fmus
+from auvnav.cosim.hardexit import hard_exit
 from auvnav.cosim.master import simulate_system
 from auvnav.cosim.sweep import run_sweep
 from auvnav.metrics import summary
@@ -192,8 +192,7 @@ def main() -> None:
     print(f"  2 / 1 workers throughput                {sp:5.2f}x           >= 1.8x")
     print(f"  {args.end_to_end} pool runs end to end             {e2e:6.1f} s")
     print(f"load average at the end {' '.join(f'{x:.1f}' for x in os.getloadavg())}")
-    sys.stdout.flush()
-    os._exit(0)
+    hard_exit(0)
 
 
 if __name__ == "__main__":

@@ -177,9 +177,9 @@ def pytest_sessionfinish(session, exitstatus):
 @pytest.hookimpl(trylast=True)
 def pytest_unconfigure(config):
     if "code" in _exit_status and not os.environ.get("AUVNAV_NO_HARD_EXIT"):
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(_exit_status["code"])
+        from auvnav.cosim.hardexit import hard_exit
+
+        hard_exit(_exit_status["code"])
 
 
 @pytest.fixture(scope="session")

@@ -25,6 +25,7 @@ import pytest
 from auvnav.cli import main as cli_main
 from auvnav.cosim import archive, build
 from auvnav.cosim.build import BuildError, build_fmus, ensure_fmus, validate_fmus
+from auvnav.cosim.hardexit import script_tail
 from auvnav.cosim.paths import FMUS_DIR
 from auvnav.cosim.locks import BUILD_LOCK
 
@@ -219,8 +220,9 @@ def gain(tmp_path_factory):
 # pythonfmu 0.7's binary corrupts the heap at normal process exit (valgrind: its library destructor
 # finalizePythonInterpreter touches the static PyState that exit() already destroyed), so a host
 # that has loaded one of its FMUs dies with SIGABRT "corrupted double-linked list" in 0-20 % of
-# runs, after all its work is done. Hosts therefore leave with os._exit after flushing.
-HARD_EXIT = "\nimport os as _os, sys as _sys\n_sys.stdout.flush(); _sys.stderr.flush(); _os._exit(0)\n"
+# runs, after all its work is done. Hosts therefore leave with os._exit after flushing (as source:
+# the SIMULATE host shows that the FMU runs without importing auvnav).
+HARD_EXIT = script_tail()
 
 
 def _python(script: str, *args: str, cwd: Path) -> dict:

@@ -18,6 +18,7 @@ from auvnav.cosim import ssp
 from auvnav.cosim.build import discover_slaves
 from auvnav.cosim.export import export, fmu_requirements
 from auvnav.cosim.fmudocs import BEGIN, END, check_readme, model_folders
+from auvnav.cosim.hardexit import script_tail
 from auvnav.cosim.paths import FMUS_DIR, SYSTEMS_DIR
 from auvnav.cosim.references import read_csv
 
@@ -89,9 +90,7 @@ def test_exported_fmu_runs_outside_the_repo(exported, tmp_path):
                          output=["x", "y", "theta"])
         print(json.dumps({"t": r["time"].tolist(), "x": r["x"].tolist(), "y": r["y"].tolist(),
                           "cwd": os.getcwd(), "mods": sorted(m for m in sys.modules if m == "auvnav" or m.startswith("auvnav."))}))
-        sys.stdout.flush()
-        os._exit(0)
-    """)
+    """) + script_tail()       # as source: the host shows the FMU runs without importing auvnav
     run_dir = exported.parent
     assert REPO not in run_dir.parents and run_dir != REPO
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME")}

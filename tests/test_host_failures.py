@@ -28,6 +28,7 @@ from fmpy import extract, simulate_fmu
 from fmpy.fmi1 import FMICallException
 
 from auvnav.cosim.build import discover_slaves, fmu_requirements_of
+from auvnav.cosim.hardexit import script_tail
 
 # left out of the quick loop (builds beyond the session's FMUs, C compiles, other processes):
 # the full suite runs it
@@ -62,8 +63,7 @@ uri = "file://" + os.path.abspath(os.path.join(unzip, "resources"))
 inst = lib.fmi2Instantiate(b"host", 1, guid.encode(), uri.encode(), ctypes.byref(cb), 0, int(logging_on))
 print(json.dumps({"numpy": importlib.util.find_spec("numpy") is not None, "instance": bool(inst),
                   "messages": messages}))
-sys.stdout.flush(); sys.stderr.flush(); os._exit(0)
-'''
+''' + script_tail()                 # python -I -S: the host cannot import auvnav
 
 
 @pytest.mark.parametrize("version", [2, 3], ids=["fmi2", "fmi3"])

@@ -225,8 +225,8 @@ for name, (path, kwargs) in jobs.items():
         out[name] = f"{type(e).__name__}: {e}"
 with open(sys.argv[3], "wb") as f:
     pickle.dump(out, f)
-sys.stdout.flush(); sys.stderr.flush()
-os._exit(0)
+from auvnav.cosim.hardexit import hard_exit
+hard_exit(0)
 """
 
 

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import re
-import sys
 from pathlib import Path
 
 from ..columns import read_columns
@@ -496,8 +495,6 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    import os
+    from .hardexit import hard_exit
 
-    code = main()
-    sys.stdout.flush()
-    os._exit(code)
+    hard_exit(main())
