@@ -1,0 +1,91 @@
+"""The closed-loop patrol whose path runs through the harbour's uncharted buoy
+(systems/harbour-patrol-uncharted; thesis Ch. III.D.1, Ch. VI.C) through the real FMUs in our
+master: the navigator learns the buoy (learn_map), the guidance takes the learned features as
+inputs and keeps its safety distance from the true buoy; with learning off, on the same path, the
+vehicle hits it."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from auvnav.cosim import ssp
+from auvnav.cosim.master import CosimError, simulate_system
+
+REPO = Path(__file__).resolve().parents[1]
+SYSTEM = REPO / "systems" / "harbour-patrol-uncharted"
+BUOY = (5.0, 10.0, 0.2)                     # the true world's world[4] circle
+LEARNED_IN = ["learned_count"] + [f"learned[{i}].{f}" for i in range(1, 9) for f in ("kind", "a", "b", "c", "d")]
+STOP = 200.0                                # the buoy's leg is flown at about 45-70 s and again at 130-160 s
+
+
+def buoy_clearance(r):
+    return np.hypot(r["vehicle.x"] - BUOY[0], r["vehicle.y"] - BUOY[1]) - BUOY[2]
+
+
+def test_the_system_charts_no_buoy_learns_and_feeds_the_guidance():
+    s = ssp.read_system(SYSTEM)
+    world = s.parameters["sonar"]
+    assert [world[f"world[4].{f}"][1] for f in ("kind", "a", "b", "c")] == [3, *BUOY]     # in the true world
+    for comp in ("navigator", "guidance"):                                            # on neither chart
+        p = s.parameters[comp]
+        assert [p[f"map[{i}].kind"][1] for i in (1, 2, 3)] == [1, 1, 1] and "map[4].kind" not in p
+    nav = s.parameters["navigator"]
+    assert nav["learn_map"][1] is True and nav["lambda"][1] == 100.0 and nav["mu"][1] == 10.0
+    g = s.parameters["guidance"]
+    assert g["wp[3].x"][1] == g["wp[4].x"][1] == BUOY[0] and g["safety_distance"][1] == 1.0   # a leg through it
+    feeds = {(c.end_element, c.end_connector): (c.start_element, c.start_connector) for c in s.connections}
+    assert all(feeds[("guidance", n)] == ("navigator", n) for n in LEARNED_IN)
+    for n in LEARNED_IN:
+        assert s.components["guidance"].connectors[n].unit == s.components["navigator"].connectors[n].unit
+    assert ssp.topological_order(s) == ["vehicle", "sonar", "navigator", "guidance", "smoother"]
+    assert s.default_experiment[1] == 1800.0 and s.parameters["vehicle"]["use_schedule"][1] is False
+
+
+@pytest.fixture(scope="module")
+def learning(fmu_dir):
+    return simulate_system(SYSTEM, build_dir=fmu_dir, stop_time=STOP, seed=1, echo_log=False)
+
+
+@pytest.mark.slow
+def test_the_learned_buoy_matches_the_true_one(learning):
+    """Seed 1: one circle learned, near the true buoy; its centre error is the estimate's bias
+    where the vehicle saw it (systems/harbour-uncharted/README.md), its radius within 0.05 ft."""
+    r = learning
+    assert r.time[-1] == pytest.approx(STOP, abs=0.01)                # no collision stopped it
+    assert r["navigator.learned_count"][-1] == 1.0 and r["navigator.learned[1].kind"][-1] == 3.0
+    a, b, c, sigma = (r[f"navigator.learned[1].{f}"][-1] for f in ("a", "b", "c", "sigma"))
+    assert np.hypot(a - BUOY[0], b - BUOY[1]) <= 0.25
+    assert abs(c - BUOY[2]) <= 0.05 and 0.0 < sigma <= 0.1
+    first = r.time[np.argmax(r["navigator.learned_count"] > 0)]
+    assert first < r.time[np.argmax(buoy_clearance(r) < 1.5)]        # learned before the vehicle comes near it
+
+
+@pytest.mark.slow
+def test_the_guidance_avoids_the_learned_buoy_at_the_safety_distance(learning):
+    r = learning
+    for n in LEARNED_IN:            # Gauss-Seidel: the guidance sees the navigator's outputs of the same step
+        assert np.array_equal(r[f"guidance.{n}"][1:], r[f"navigator.{n}"][1:]), n
+    assert r["guidance.learned_count"].max() == 1.0
+    d = buoy_clearance(r)
+    assert d.min() >= 0.8 * 1.0                                         # 0.8 x the safety distance
+    assert r["sonar.clearance"].min() >= 0.8 * 1.0
+    assert r["guidance.avoidance"].max() > 0.0 and r["guidance.holding"].max() == 0.0   # it acted, never held
+    near = (d < 1.5).astype(int)
+    assert np.count_nonzero(np.diff(near) == 1) == 2                   # and the vehicle did pass the buoy, twice
+
+
+@pytest.mark.slow
+def test_without_learning_the_same_path_hits_the_buoy(fmu_dir, learning):
+    """The capability acts: blind to the buoy (learn_map false), the vehicle flies its third leg
+    into it and the run stops at the hit."""
+    with pytest.raises(CosimError) as e:
+        simulate_system(SYSTEM, build_dir=fmu_dir, stop_time=STOP, seed=1, echo_log=False,
+                        parameters={"navigator.learn_map": False})
+    assert re.match(r"vehicle hit world\[4\] circle at \(5, 10\), r = 0\.2 at t = 5\d\.\d{4} s; ", str(e.value))
+    blind = e.value.result
+    assert blind["navigator.learned_count"].max() == 0.0 and blind["guidance.avoidance"].max() == 0.0
+    assert buoy_clearance(blind).min() < 0.0 < 0.8 <= buoy_clearance(learning).min()
