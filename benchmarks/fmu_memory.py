@@ -122,7 +122,7 @@ def main(argv=None) -> int:
         print(json.dumps(_child(fmu, model, int(cycles), a.warmup, fatal == "1")), flush=True)
         from auvnav.cosim.hardexit import hard_exit
 
-        hard_exit(0)    # pythonfmu's library may abort in interpreter finalization (FMI-NOTES)
+        hard_exit(0)    # pythonfmu 0.7 corrupts the heap when Python finalizes (exit 134 after the work is done)
     builds = [("now", a.build_dir or _build(None))]
     if a.before:
         builds.insert(0, (a.before, _build(a.before)))
