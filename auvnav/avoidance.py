@@ -43,14 +43,18 @@ from .environment import Environment
 HEAD_ON = 0.2
 
 
+def _check_arguments(safety_distance: float, avoid_angle: float) -> None:
+    if not (math.isfinite(safety_distance) and safety_distance >= 0.0):
+        raise ValueError(f"safety_distance must be >= 0, got {safety_distance!r}")
+    if not (math.isfinite(avoid_angle) and 0.0 <= avoid_angle <= 90.0):
+        raise ValueError(f"avoid_angle must be in [0, 90] deg, got {avoid_angle!r}")
+
+
 class PotentialAvoidance:
     """Heading constraint from the modeled map; ``distance`` and ``weight`` (w) of the latest call."""
 
     def __init__(self, environment: Environment, safety_distance: float, avoid_angle: float = 30.0):
-        if not (math.isfinite(safety_distance) and safety_distance >= 0.0):
-            raise ValueError(f"safety_distance must be >= 0, got {safety_distance!r}")
-        if not (math.isfinite(avoid_angle) and 0.0 <= avoid_angle <= 90.0):
-            raise ValueError(f"avoid_angle must be in [0, 90] deg, got {avoid_angle!r}")
+        _check_arguments(safety_distance, avoid_angle)
         self.environment = environment
         self.safety_distance = float(safety_distance)
         self.avoid_angle = float(avoid_angle)
@@ -186,10 +190,7 @@ class SafeHeadingAvoidance:
     def __init__(self, environment: Environment, safety_distance: float, avoid_angle: float = 30.0, *,
                  path=None, radius: float = 1.0, lag: float = 0.0, lookahead: float = 1.0):
         from .clearance import surfaces
-        if not (math.isfinite(safety_distance) and safety_distance >= 0.0):
-            raise ValueError(f"safety_distance must be >= 0, got {safety_distance!r}")
-        if not (math.isfinite(avoid_angle) and 0.0 <= avoid_angle <= 90.0):
-            raise ValueError(f"avoid_angle must be in [0, 90] deg, got {avoid_angle!r}")
+        _check_arguments(safety_distance, avoid_angle)
         self.environment = environment
         self.safety_distance = float(safety_distance)
         self.keep = (1.0 + KEEP_MARGIN) * self.safety_distance     # what the constraints keep

@@ -68,7 +68,7 @@ def parse_columns(text: str, source: str = "CSV text", *, names=None, header: bo
         try:
             row = [float(f) for f in fields]
         except ValueError:
-            bad = next(i for i, f in enumerate(fields) if not _is_float(f))
+            bad = next(i for i, f in enumerate(fields) if not is_float(f))
             raise ValueError(f"{source}:{lineno}: expected numbers {_listing(columns)}, got {_shown(line)} "
                              f"({columns[bad]}: {fields[bad]!r})") from None
         if finite and not all(map(math.isfinite, row)):
@@ -80,7 +80,8 @@ def parse_columns(text: str, source: str = "CSV text", *, names=None, header: bo
     return {name: data[:, i] for i, name in enumerate(columns)}
 
 
-def _is_float(text: str) -> bool:
+def is_float(text: str) -> bool:
+    """Whether ``float(text)`` parses."""
     try:
         float(text)
     except ValueError:

@@ -91,6 +91,23 @@ class Segment:
         return (KIND_SEGMENT, self.x1, self.y1, self.x2, self.y2)
 
 
+def ray_circle(x: float, y: float, dx: float, dy: float, cx: float, cy: float, r: float) -> float:
+    """Distance along the unit direction (dx, dy) from (x, y) to the circle of radius r at (cx, cy),
+    inf if none ahead (the sonar's ray, and the map learning's prediction of a return)."""
+    ux, uy = x - cx, y - cy
+    half_b = dx * ux + dy * uy
+    c = ux * ux + uy * uy - r * r
+    disc = half_b * half_b - c
+    if disc < 0.0:
+        return INF
+    root = math.sqrt(disc)
+    t = -half_b - root
+    if t > 0.0:
+        return t
+    t = -half_b + root
+    return t if t > 0.0 else INF
+
+
 @dataclass(frozen=True)
 class Circle:
     """A cylinder or buoy of radius r at (cx, cy): (x - cx)^2 + (y - cy)^2 - r^2."""
@@ -105,18 +122,7 @@ class Circle:
         return ux * ux + uy * uy - self.r * self.r, 2.0 * ux, 2.0 * uy
 
     def ray(self, x: float, y: float, dx: float, dy: float) -> float:
-        ux, uy = x - self.cx, y - self.cy
-        half_b = dx * ux + dy * uy
-        c = ux * ux + uy * uy - self.r * self.r
-        disc = half_b * half_b - c
-        if disc < 0.0:
-            return INF
-        root = math.sqrt(disc)
-        t = -half_b - root
-        if t > 0.0:
-            return t
-        t = -half_b + root
-        return t if t > 0.0 else INF
+        return ray_circle(x, y, dx, dy, self.cx, self.cy, self.r)
 
     def slots(self):
         return (KIND_CIRCLE, self.cx, self.cy, self.r, 0.0)

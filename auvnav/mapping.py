@@ -61,7 +61,8 @@ import math
 
 import numpy as np
 
-from .environment import KIND_CIRCLE, KIND_EMPTY, KIND_SEGMENT, Circle, Environment, Line, Rectangle, Segment
+from .environment import (KIND_CIRCLE, KIND_EMPTY, KIND_SEGMENT, Circle, Environment, Line, Rectangle, Segment,
+                          ray_circle)
 from .fitting import _circular_spread, _components, _sightings, _sym2_eig, fit_circle, fit_segment
 
 __all__ = ["MapLearner", "Feature", "PARAMETERS", "DEFAULTS", "SLOTS", "EMPTY_SLOTS", "fit_circle", "fit_segment",
@@ -118,20 +119,6 @@ def _chart_casters(environment: Environment):
     return tuple(out)
 
 
-def _ray_circle(ox, oy, dx, dy, cx, cy, r):
-    ux, uy = ox - cx, oy - cy
-    hb = dx * ux + dy * uy
-    disc = hb * hb - (ux * ux + uy * uy - r * r)
-    if disc < 0.0:
-        return INF
-    root = math.sqrt(disc)
-    t = -hb - root
-    if t > 0.0:
-        return t
-    t = -hb + root
-    return t if t > 0.0 else INF
-
-
 def _ray_segment(ox, oy, dx, dy, x1, y1, ex, ey):
     den = dx * ey - dy * ex
     if den == 0.0:
@@ -166,7 +153,7 @@ def chart_ray(casters, ox, oy, dx, dy) -> float:
             if t <= 0.0:
                 t = INF
         else:
-            t = _ray_circle(ox, oy, dx, dy, c[1], c[2], c[3])
+            t = ray_circle(ox, oy, dx, dy, c[1], c[2], c[3])
         if t < best:
             best = t
     return best
@@ -224,7 +211,7 @@ class Feature:
         if self.kind == KIND_CIRCLE:
             if math.hypot(ox - self.a, oy - self.b) <= self.c:
                 return INF, False       # the viewpoint inside the learned circle predicts nothing
-            t = _ray_circle(ox, oy, dx, dy, self.a, self.b, self.c)
+            t = ray_circle(ox, oy, dx, dy, self.a, self.b, self.c)
             if t == INF:
                 return t, False
             off = abs((self.a - ox) * dy - (self.b - oy) * dx)

@@ -50,6 +50,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable, Mapping, Sequence
 
+from ..columns import is_float
 from . import ssp
 from .bestssv import _SSV_TYPES, _variable_types, pinned_values, write_best_ssv
 from .sweep import METRICS, STATUS_DIVERGED, STATUS_FAILED, STATUS_OK, SweepError, combinations, parse_grid, run_sweep
@@ -90,7 +91,7 @@ def _range(item: str, kind: str, spec: str, limit: int | None) -> list[str]:
     try:
         lo, hi = float(a), float(b)
     except ValueError:
-        bad = next(x for x in (a, b) if not _is_float(x))
+        bad = next(x for x in (a, b) if not is_float(x))
         raise TuneError(f"--grid {item}: {expected}; {bad!r} is not a number") from None
     if not (math.isfinite(lo) and math.isfinite(hi)):
         raise TuneError(f"--grid {item}: {expected}; the ends must be finite")
@@ -111,14 +112,6 @@ def _range(item: str, kind: str, spec: str, limit: int | None) -> list[str]:
     else:
         vals = [lo + (hi - lo) * i / (n - 1) for i in range(n)]
     return list(dict.fromkeys(_nice(v) for v in vals))
-
-
-def _is_float(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
 
 
 def expand_grid(items: Iterable[str] | None, limit: int | None = None) -> dict[str, list[str]]:
