@@ -4,7 +4,8 @@ The files of a run in its output folder (:class:`ResultStream` writes them as th
 :meth:`Result.to_csv` at once):
 
 * ``results.csv``: a plain CSV, the header ``time,component.variable,...`` first, then one row
-  per recorded communication point (``repr`` floats, so a file reads back bit for bit). It loads
+  per recorded communication point (``repr`` floats, so a file reads back bit for bit; written
+  by :mod:`auvnav.cosim.csvformat`, the same text in C when a compiler is there). It loads
   with every usual reader's default arguments: ``fmpy.util.read_csv``, ``numpy.genfromtxt(path,
   names=True, delimiter=",")`` (which drops the dots of the names, as it does of any name),
   ``pandas.read_csv``, ``csv.DictReader``, and :meth:`Result.read_csv`.
@@ -41,6 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from ..columns import read_columns, write_columns
+from . import csvformat
 from ..thinning import Thinned  # noqa: F401  (re-exported: the master and the tests take it from here)
 
 RESULTS_CSV = "results.csv"
@@ -270,7 +272,8 @@ class ResultStream:
         self._started = False
         self._kept = Thinned(len(self.keep), thin) if self.keep else None
         self._files = []
-        self._lag = ""               # the text the other side still lacks
+        self._lag = b""              # the text the other side still lacks
+        self._text = None            # the rows' text (csvformat.row_writer), set by start()
         self._side = 0
         self._sha = hashlib.sha256()
         self._bytes = 0
@@ -287,14 +290,15 @@ class ResultStream:
 
     def start(self, meta: dict) -> None:
         self.out.mkdir(parents=True, exist_ok=True)
-        head = ",".join(["time", *self.names]) + "\n"
+        head = (",".join(["time", *self.names]) + "\n").encode("utf-8")
+        self._text = csvformat.row_writer(len(self.names) + 1)
         for name in self._SIDES:
             # a killed run's side files: results.csv may be a hard link to one of them, so they
             # are unlinked, not truncated (opening one with "w" would empty that results.csv
             # while its results.json still describes it)
             _remove(self.out / name)
         for name in self._SIDES:
-            f = open(self.out / name, "w", encoding="utf-8", newline="")
+            f = open(self.out / name, "wb")
             f.write(head)
             f.flush()
             self._files.append(f)
@@ -306,8 +310,7 @@ class ResultStream:
         write_json(self.json, self._record(self.meta))
         self._started = True
 
-    def _digest(self, text: str) -> None:
-        data = text.encode("utf-8")
+    def _digest(self, data: bytes) -> None:
         self._sha.update(data)
         self._bytes += len(data)
 
@@ -341,17 +344,18 @@ class ResultStream:
         if not self._started or not self.records:
             return
         rows = [_flat(r) for r in self.records]
-        self._publish_array(np.array(rows, dtype=float).reshape(len(rows), len(self.names) + 1), rows)
+        self._publish_array(np.array(rows, dtype=float).reshape(len(rows), len(self.names) + 1))
         self.records.clear()          # the same list: the master may hold its bound append
 
-    def _publish_array(self, block: np.ndarray, rows: list | None = None) -> None:
+    def _publish_array(self, block: np.ndarray) -> None:
         """Write the rows (time, values...) to the csv and publish it, then the json that
-        describes it; ``rows`` the same as lists of floats if the caller has them (repr of a
-        Python float: full precision, the same text as numpy's ``tolist``)."""
+        describes it. The text is ``repr`` of every value as a Python float (full precision):
+        in C (:class:`csvformat.CRows`) when it is available, else by Python's ``repr`` of
+        ``block.tolist()`` (never of the records' own objects: a numpy scalar's repr is not a
+        number)."""
         if not self._started or not len(block):
             return
-        rows = block.tolist() if rows is None else rows
-        text = "".join(",".join(map(repr, row)) + "\n" for row in rows)
+        text = self._text(block)
         for see in self.observe:
             see(block)
         if self._kept is not None:
@@ -363,7 +367,7 @@ class ResultStream:
         self._link(self._side)
         self._lag = text
         self._side ^= 1
-        self._n += len(rows)
+        self._n += len(block)
         self._digest(text)
         self._last_time = float(block[-1, 0])
         write_json(self.json, self._record(self.meta))
