@@ -2,12 +2,16 @@
 in memory (the library's ResultRows), streamed to results.csv (ResultStream, as ``auvnav run``
 does), streamed without keeping the values, and recording every 10th step; and the peak RSS of
 the run alone (streamed to --out) and of ``auvnav run pool --no-plots`` (the run and its summary)
-for a short and a ten times longer mission, with their ratios.
+for a short and a ten times longer mission, with their ratios. Then the pool of native (C) FMUs,
+stepped in C (auvnav.cosim.steploop): in memory, streamed with results.csv's text written in C
+(auvnav.cosim.csvformat, the default) and streamed with Python's ``repr`` of every value, with the
+ratios to the in-memory loop and the extra cost per value written (the files byte-identical:
+checked).
 
-    python benchmarks/streaming.py [--repeat 3] [--stop 288] [--build-dir build]
+    python benchmarks/streaming.py [--repeat 3] [--stop 288] [--build-dir build] [--native-only]
 
-The loop times include writing results.csv (``repr`` of every float). Targets: the peak RSS of
-the long mission within 1.3x the short one's. The pool runs with its first turn never ending
+The loop times include writing results.csv. Targets: the peak RSS of the long mission within 1.3x
+the short one's; the native pool streamed with the C writer within 1.3x its loop in memory. The pool runs with its first turn never ending
 (``vehicle.turn1_stop`` 1e9 s: the vehicle circles 2.2 ft or more from the walls); on its own
 schedule it runs straight on after 72 s and into the right wall at 99.5 s, where the run stops.
 """
@@ -27,6 +31,8 @@ sys.path.insert(0, str(REPO))
 
 from auvnav.cosim.build import ensure_fmus  # noqa: E402
 from auvnav.cosim.master import simulate_system  # noqa: E402
+from auvnav.cosim import csvformat  # noqa: E402
+from auvnav.cosim.native import ensure_native_fmus, native_dir  # noqa: E402
 from auvnav.cosim.results import ResultStream  # noqa: E402
 
 POOL = REPO / "systems" / "pool"
@@ -66,6 +72,47 @@ def loop_times(build: Path, stop: float, repeat: int, tmp: Path) -> dict[str, fl
     return {k: statistics.median(v) for k, v in out.items()}
 
 
+def native_times(build: Path, stop: float, repeat: int, tmp: Path) -> tuple[dict[str, float], int, int]:
+    """The native pool in its C step loop: median loop times [s] of the three sinks, rows, values
+    a row; the two streamed files compared byte for byte."""
+    dirs = [native_dir(build, 2)]
+    modes = {
+        "in memory (ResultRows)": {},
+        "streamed, C writer (the default)": {"out_dir": tmp / "nc"},
+        "streamed, Python repr writer": {"sink": lambda n: ResultStream(tmp / "nr", n, text=csvformat.repr_rows)},
+    }
+    simulate_system(POOL, build_dir=build, stop_time=9.0, echo_log=False, fmu_dirs=dirs)       # warm-up
+    out = {k: [] for k in modes}
+    for i in range(repeat):
+        for name, kw in (list(modes.items()) if i % 2 == 0 else list(modes.items())[::-1]):
+            r = simulate_system(POOL, build_dir=build, stop_time=stop, echo_log=False, parameters=CIRCLING,
+                                fmu_dirs=dirs, **kw)
+            if r.meta.get("step_loop") != "c":
+                raise SystemExit(f"the native pool ran in the {r.meta.get('step_loop')} step loop, not in C")
+            out[name].append(r.meta["wall_time"])
+    a, b = ((tmp / d / "results.csv").read_bytes() for d in ("nc", "nr"))
+    if a != b:
+        raise SystemExit("the C writer's results.csv differs from the repr writer's")
+    return {k: statistics.median(v) for k, v in out.items()}, len(r), len(r.columns) + 1
+
+
+def print_native(build: Path, stop: float, repeat: int, tmp: Path) -> None:
+    if not csvformat.available():
+        print(f"native pool: no C formatter ({csvformat.why_not()})")
+        return
+    times, rows, width = native_times(build, stop, repeat, tmp)
+    base = times["in memory (ResultRows)"]
+    values = rows * width
+    print(f"native pool in the C step loop, {stop:g} s = {rows} rows x {width} values, median of {repeat}; "
+          f"load: {os.getloadavg()[0]:.1f}")
+    for name, t in times.items():
+        extra = f"  +{(t - base) / values * 1e9:6.1f} ns/value" if t is not base else ""
+        print(f"  {name:38s} {t:7.3f} s  {t / rows * 1e6:6.2f} us/step  {t / base:5.2f}x{extra}")
+    print(f"  streamed with the C writer / in memory: {times['streamed, C writer (the default)'] / base:.2f}x "
+          f"(target <= 1.3x); the repr writer: {times['streamed, Python repr writer'] / base:.2f}x; the two "
+          "results.csv byte-identical")
+
+
 def peak_rss(build: Path, stop: float, tmp: Path, mode: str) -> float:
     p = subprocess.run([sys.executable, "-c", RSS_CHILD, mode, "run", str(POOL), "--build-dir", str(build), "--out",
                         str(tmp / f"rss{stop:g}"), "--no-plots", "--stop-time", str(stop),
@@ -82,12 +129,17 @@ def main() -> int:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--stop", type=float, default=288.0, help="mission length of the loop timings [s]")
     ap.add_argument("--build-dir", default=str(REPO / "build"))
+    ap.add_argument("--native-only", action="store_true", help="only the native pool's figures")
     args = ap.parse_args()
     build = Path(args.build_dir)
     ensure_fmus(build)
+    ensure_native_fmus(build, 2)
     steps = int(round(args.stop / 0.0225))
     with tempfile.TemporaryDirectory(prefix="auvnav-bench-stream-") as tmp:
         tmp = Path(tmp)
+        print_native(build, args.stop, max(args.repeat, 5), tmp)
+        if args.native_only:
+            return 0
         times = loop_times(build, args.stop, args.repeat, tmp)
         base = times["in memory (ResultRows)"]
         print(f"pool, {args.stop:g} s = {steps} steps, median of {args.repeat}; load: {os.getloadavg()[0]:.1f}")

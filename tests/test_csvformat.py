@@ -140,7 +140,7 @@ def test_c_loop_and_python_loop_write_byte_identical_results_csv(fmu_dir, native
     repr writer: the same results.csv byte for byte, read back bit for bit by numpy and pandas."""
     c = simulate_system(SYSTEMS / "pool", build_dir=fmu_dir, fmu_dirs=[native_fmu_dir], echo_log=False,
                         out_dir=tmp_path / "c")
-    assert c.meta["step_loop"] == "c" and len(c) > 4000
+    assert c.meta["step_loop"] == "c" and len(c) == 3201          # 72 s of 0.0225 s steps and t0
     _fresh_formatter(monkeypatch, cc="no-such-compiler-here")
     py = simulate_system(SYSTEMS / "pool", build_dir=fmu_dir, fmu_dirs=[native_fmu_dir], echo_log=False,
                          out_dir=tmp_path / "py", step_loop="python")

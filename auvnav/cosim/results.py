@@ -243,7 +243,9 @@ class ResultStream:
     every k-th row, k a power of 2, and the last; for drawing a long run in bounded memory), None
     every row. ``observe``: callables given every published block as one array (rows, 1 +
     len(names)), the time first and the columns in the order of ``names``, e.g. the online
-    figures of merit (:class:`auvnav.online.OnlineFigures`).
+    figures of merit (:class:`auvnav.online.OnlineFigures`). ``text``: what makes a block's rows
+    into results.csv's bytes, e.g. :func:`csvformat.repr_rows`; None the C formatter when there
+    is one (:func:`csvformat.row_writer`), the same bytes.
 
     The sink protocol of the master: ``append(record)``, ``len()``, ``start(meta)`` once after
     initialization (publishes the empty csv and the json of status running) and ``close(meta)``
@@ -256,7 +258,7 @@ class ResultStream:
     _SIDES = (".results.a.csv", ".results.b.csv")
 
     def __init__(self, out_dir, names, *, block: int = BLOCK, keep: bool = True, run_id: str | None = None,
-                 thin: int | None = None, observe=()):
+                 thin: int | None = None, observe=(), text=None):
         self.out = Path(out_dir)
         self.names = list(names)
         self.block = int(block)
@@ -273,7 +275,7 @@ class ResultStream:
         self._kept = Thinned(len(self.keep), thin) if self.keep else None
         self._files = []
         self._lag = b""              # the text the other side still lacks
-        self._text = None            # the rows' text (csvformat.row_writer), set by start()
+        self._text = text            # the rows' text (csvformat.row_writer when None), set by start()
         self._side = 0
         self._sha = hashlib.sha256()
         self._bytes = 0
@@ -291,7 +293,8 @@ class ResultStream:
     def start(self, meta: dict) -> None:
         self.out.mkdir(parents=True, exist_ok=True)
         head = (",".join(["time", *self.names]) + "\n").encode("utf-8")
-        self._text = csvformat.row_writer(len(self.names) + 1)
+        if self._text is None:
+            self._text = csvformat.row_writer(len(self.names) + 1)
         for name in self._SIDES:
             # a killed run's side files: results.csv may be a hard link to one of them, so they
             # are unlinked, not truncated (opening one with "w" would empty that results.csv
