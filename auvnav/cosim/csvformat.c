@@ -27,6 +27,42 @@ typedef struct {
     char text[AN_REPR_MAX];
 } an_cell;
 
+/* the olength decimal digits of output into result, two at a time (Ryu's to_chars without its
+ * decimal point) */
+static inline void an_digits(uint64_t output, const uint32_t olength, char *const result)
+{
+    uint32_t i = 0, output2;
+    if ((output >> 32) != 0) {
+        const uint64_t q = div1e8(output);
+        uint32_t low = (uint32_t)output - 100000000 * (uint32_t)q;
+        const uint32_t c = low % 10000, d = (low / 10000) % 10000;
+        output = q;
+        memcpy(result + olength - 2, DIGIT_TABLE + ((c % 100) << 1), 2);
+        memcpy(result + olength - 4, DIGIT_TABLE + ((c / 100) << 1), 2);
+        memcpy(result + olength - 6, DIGIT_TABLE + ((d % 100) << 1), 2);
+        memcpy(result + olength - 8, DIGIT_TABLE + ((d / 100) << 1), 2);
+        i = 8;
+    }
+    output2 = (uint32_t)output;
+    while (output2 >= 10000) {
+        const uint32_t c = output2 % 10000;
+        output2 /= 10000;
+        memcpy(result + olength - i - 2, DIGIT_TABLE + ((c % 100) << 1), 2);
+        memcpy(result + olength - i - 4, DIGIT_TABLE + ((c / 100) << 1), 2);
+        i += 4;
+    }
+    if (output2 >= 100) {
+        const uint32_t c = (output2 % 100) << 1;
+        output2 /= 100;
+        memcpy(result + olength - i - 2, DIGIT_TABLE + c, 2);
+        i += 2;
+    }
+    if (output2 >= 10)
+        memcpy(result + olength - i - 2, DIGIT_TABLE + (output2 << 1), 2);
+    else
+        result[0] = (char)('0' + output2);
+}
+
 /* repr(f) into out (at least AN_REPR_MAX bytes, no terminating NUL); returns its length */
 int an_repr(double f, char *out)
 {
@@ -67,11 +103,7 @@ int an_repr(double f, char *out)
         v.exponent++;
     }
     n = (int)decimalLength17(m);
-    for (i = n - 1; i >= 0; i--) {
-        const uint64_t q = div10(m);
-        digits[i] = (char)('0' + ((uint32_t)m - 10 * (uint32_t)q));
-        m = q;
-    }
+    an_digits(m, (uint32_t)n, digits);
     decpt = v.exponent + n;         /* the value is 0.d1d2...dn x 10^decpt */
     if (decpt <= -4 || decpt > 16) {
         int e = decpt - 1;
