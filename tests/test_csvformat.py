@@ -100,6 +100,25 @@ def test_a_repeated_value_reuses_its_text_but_not_across_bits():
         f(np.zeros((2, 3)))
 
 
+def test_a_value_of_an_earlier_column_of_the_row_reuses_its_text():
+    """The master's rows hold each connected input beside its source output: a changed value
+    equal to an earlier column's of the same row is copied from it, whichever column that is
+    (the one that matched last time or another), and never across different bits."""
+    rng = np.random.default_rng(11)
+    n = 20_000
+    src = rng.normal(size=(n, 4))
+    src[rng.random((n, 4)) < 0.2] = 0.0
+    src[rng.random((n, 4)) < 0.1] = -0.0
+    pick = rng.integers(0, 4, size=(n, 4))                   # each twin column copies a source, varying
+    twins = np.take_along_axis(src, pick, axis=1)
+    fresh = rng.random((n, 4)) < 0.2                          # and sometimes a value of its own
+    twins[fresh] = rng.normal(size=int(fresh.sum()))
+    block = np.column_stack([src, twins, src[:, ::-1]])
+    assert _first_difference(block) == ""
+    rows = np.array([[1.5, 0.0, 1.5, -0.0, 0.0], [2.5, -0.0, 1.5, 2.5, -0.0], [2.5, 0.0, 2.5, 0.0, -0.0]])
+    assert csvformat.CRows(5)(rows) == b"1.5,0.0,1.5,-0.0,0.0\n2.5,-0.0,1.5,2.5,-0.0\n2.5,0.0,2.5,0.0,-0.0\n"
+
+
 def _fresh_formatter(monkeypatch, cc=None):
     monkeypatch.setattr(csvformat, "_lib", None)
     monkeypatch.setattr(csvformat, "_error", None)

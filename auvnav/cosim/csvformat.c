@@ -15,7 +15,10 @@
  * digits and exponent before Ryu's own layout ('1E-5'); only CPython's layout is written here.
  *
  * an_format_rows keeps, per column, the last value's bits and text: many outputs are piecewise
- * constant, and a value with the bits of the previous row's is copied, not converted again.
+ * constant, and a value with the bits of the previous row's is copied, not converted again. A
+ * value that changed is looked for among the same row's earlier columns (the master's rows hold
+ * each connected input beside the output it was set from, mostly the same value), first at the
+ * column that matched last time: found, its text is copied.
  */
 #include "ryu/d2s.c"
 
@@ -24,6 +27,7 @@
 typedef struct {
     uint64_t bits;
     uint32_t len;           /* 0: nothing cached yet */
+    int32_t twin;           /* 1 + the earlier column of the row that held this value last, 0: none */
     char text[AN_REPR_MAX];
 } an_cell;
 
@@ -171,8 +175,18 @@ long an_format_rows(const double *rows, long n, int width, an_cell *cache, char 
             an_cell *c = &cache[j];
             const uint64_t bits = double_to_bits(row[j]);
             if (c->len == 0 || c->bits != bits) {
+                int i = c->twin - 1;
+                if (i < 0 || cache[i].bits != bits)
+                    for (i = 0; i < j && double_to_bits(row[i]) != bits; i++)
+                        ;
                 c->bits = bits;
-                c->len = (uint32_t)an_repr(row[j], c->text);
+                if (i < j) {                    /* cache[i] holds this row's value of column i */
+                    c->twin = i + 1;
+                    c->len = cache[i].len;
+                    memcpy(c->text, cache[i].text, AN_REPR_MAX);
+                } else {
+                    c->len = (uint32_t)an_repr(row[j], c->text);
+                }
             }
             memcpy(p, c->text, AN_REPR_MAX);    /* a fixed-size copy; the tail is overwritten next */
             p += c->len;
