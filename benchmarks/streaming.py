@@ -20,11 +20,15 @@ from __future__ import annotations
 
 import argparse
 import os
+import shutil
 import statistics
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
+
+import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
@@ -72,15 +76,17 @@ def loop_times(build: Path, stop: float, repeat: int, tmp: Path) -> dict[str, fl
     return {k: statistics.median(v) for k, v in out.items()}
 
 
-def native_times(build: Path, stop: float, repeat: int, tmp: Path) -> tuple[dict[str, float], int, int]:
-    """The native pool in its C step loop: median loop times [s] of the three sinks, rows, values
-    a row; the two streamed files compared byte for byte."""
+def native_times(build: Path, stop: float, repeat: int, tmp: Path, shm: Path | None):
+    """The native pool in its C step loop: median loop times [s] per sink, and the in-memory
+    run's Result; the streamed files compared byte for byte."""
     dirs = [native_dir(build, 2)]
     modes = {
         "in memory (ResultRows)": {},
         "streamed, C writer (the default)": {"out_dir": tmp / "nc"},
         "streamed, Python repr writer": {"sink": lambda n: ResultStream(tmp / "nr", n, text=csvformat.repr_rows)},
     }
+    if shm is not None:
+        modes["streamed, C writer, --out on tmpfs"] = {"out_dir": shm / "nc"}
     simulate_system(POOL, build_dir=build, stop_time=9.0, echo_log=False, fmu_dirs=dirs)       # warm-up
     out = {k: [] for k in modes}
     for i in range(repeat):
@@ -90,27 +96,57 @@ def native_times(build: Path, stop: float, repeat: int, tmp: Path) -> tuple[dict
             if r.meta.get("step_loop") != "c":
                 raise SystemExit(f"the native pool ran in the {r.meta.get('step_loop')} step loop, not in C")
             out[name].append(r.meta["wall_time"])
-    a, b = ((tmp / d / "results.csv").read_bytes() for d in ("nc", "nr"))
-    if a != b:
+            if not kw:
+                memory = r
+    files = [tmp / "nc", tmp / "nr"] + ([shm / "nc"] if shm is not None else [])
+    texts = {(d / "results.csv").read_bytes() for d in files}
+    if len(texts) != 1:
         raise SystemExit("the C writer's results.csv differs from the repr writer's")
-    return {k: statistics.median(v) for k, v in out.items()}, len(r), len(r.columns) + 1
+    return {k: statistics.median(v) for k, v in out.items()}, memory
+
+
+def text_alone(result, repeat: int) -> tuple[float, float]:
+    """ns per value of the rows' text alone, C writer (best of ``repeat``, a fresh cache each) and
+    Python's repr (once), on the run's own rows."""
+    rows = np.column_stack([result.time, *result.columns.values()])
+    c = []
+    for _ in range(repeat):
+        f = csvformat.CRows(rows.shape[1])
+        t0 = time.perf_counter()
+        for i in range(0, len(rows), ResultStream.BLOCK):
+            f(rows[i:i + ResultStream.BLOCK])
+        c.append(time.perf_counter() - t0)
+    t0 = time.perf_counter()
+    csvformat.repr_rows(rows)
+    py = time.perf_counter() - t0
+    return min(c) / rows.size * 1e9, py / rows.size * 1e9
 
 
 def print_native(build: Path, stop: float, repeat: int, tmp: Path) -> None:
     if not csvformat.available():
         print(f"native pool: no C formatter ({csvformat.why_not()})")
         return
-    times, rows, width = native_times(build, stop, repeat, tmp)
+    shm = Path(tempfile.mkdtemp(prefix="auvnav-bench-stream-", dir="/dev/shm")) if Path("/dev/shm").is_dir() else None
+    try:
+        times, memory = native_times(build, stop, repeat, tmp, shm)
+    finally:
+        if shm is not None:
+            shutil.rmtree(shm, ignore_errors=True)
     base = times["in memory (ResultRows)"]
+    rows, width = len(memory), len(memory.columns) + 1
     values = rows * width
     print(f"native pool in the C step loop, {stop:g} s = {rows} rows x {width} values, median of {repeat}; "
           f"load: {os.getloadavg()[0]:.1f}")
     for name, t in times.items():
         extra = f"  +{(t - base) / values * 1e9:6.1f} ns/value" if t is not base else ""
         print(f"  {name:38s} {t:7.3f} s  {t / rows * 1e6:6.2f} us/step  {t / base:5.2f}x{extra}")
+    print(f"  the loop alone: {base / values * 1e9:.1f} ns/value")
+    c_ns, py_ns = text_alone(memory, repeat)
+    print(f"  the rows' text alone, on these rows: C writer {c_ns:.1f} ns/value, Python repr {py_ns:.1f} ns/value "
+          f"({py_ns / c_ns:.0f}x)")
     print(f"  streamed with the C writer / in memory: {times['streamed, C writer (the default)'] / base:.2f}x "
-          f"(target <= 1.3x); the repr writer: {times['streamed, Python repr writer'] / base:.2f}x; the two "
-          "results.csv byte-identical")
+          f"(target <= 1.3x); the repr writer: {times['streamed, Python repr writer'] / base:.2f}x; every "
+          f"results.csv byte-identical; {-(-rows // ResultStream.BLOCK)} publications (csv and json renames)")
 
 
 def peak_rss(build: Path, stop: float, tmp: Path, mode: str) -> float:
