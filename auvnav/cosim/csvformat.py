@@ -11,11 +11,8 @@ sources' digest), as steploop.c is; without a compiler :func:`available` is Fals
 
 from __future__ import annotations
 
-import ctypes
 import hashlib
 import os
-import subprocess
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -36,6 +33,10 @@ def _load():
     global _lib, _error
     if _lib is not None or _error is not None:
         return _lib
+    import ctypes               # here, not at import: results.py imports this module
+    import subprocess
+    import tempfile
+
     try:
         from .native import NativeBuildError, cc_command
 
@@ -86,6 +87,8 @@ def c_repr(x: float) -> str:
     """``repr(float(x))`` by the C formatter (for tests); RuntimeError when it is not available."""
     if _load() is None:
         raise RuntimeError(f"the C formatter is not available: {_error}")
+    import ctypes
+
     buf = ctypes.create_string_buffer(32)
     n = _lib.an_repr(float(x), buf)
     return buf.raw[:n].decode("ascii")
