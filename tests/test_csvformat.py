@@ -173,3 +173,29 @@ def test_c_loop_and_python_loop_write_byte_identical_results_csv(fmu_dir, native
     for name, col in c.columns.items():
         assert np.array_equal(back[name], col, equal_nan=True), name
         assert np.array_equal(frame[name].to_numpy(), col, equal_nan=True), name
+
+
+def _formatter_in_a_process(tmp_path, cache) -> str:
+    """A fresh process (the formatter is compiled or found once per process) with TMPDIR and
+    XDG_CACHE_HOME set: whether it is available, and the library it loaded."""
+    import os
+    import subprocess
+
+    tmp = tmp_path / "tmp"
+    tmp.mkdir(exist_ok=True)
+    env = {**os.environ, "TMPDIR": str(tmp), "XDG_CACHE_HOME": str(cache)}
+    code = "from auvnav.cosim import csvformat as c; print(c.available(), c._lib._name, c.c_repr(1e-05))"
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300).stdout
+
+
+@pytest.mark.slow
+def test_the_compiled_formatter_is_kept_in_the_user_cache_not_in_tmpdir(tmp_path):
+    """A run leaves nothing in TMPDIR (docs/reliability.md, rows 3.1 and 3.2): the library goes to
+    $XDG_CACHE_HOME/auvnav, and to TMPDIR only when that folder cannot be made."""
+    out = _formatter_in_a_process(tmp_path, tmp_path / "cache")
+    lib = next((tmp_path / "cache" / "auvnav").glob("auvnav-csvformat-*.so"))
+    assert out == f"True {lib} 1e-05\n" and list((tmp_path / "tmp").iterdir()) == []
+    (tmp_path / "blocked").write_text("a file where the cache folder would go\n")
+    out = _formatter_in_a_process(tmp_path, tmp_path / "blocked")
+    lib = next((tmp_path / "tmp").glob("auvnav-csvformat-*.so"))
+    assert out == f"True {lib} 1e-05\n"

@@ -3,10 +3,12 @@
 ``",".join(map(repr, row))`` costs about half a microsecond a value, many times what the C step
 loop (:mod:`auvnav.cosim.steploop`) takes to compute it. csvformat.c writes the same text (the
 shortest round-trip digits by Ryu, vendored in ``ryu/``, laid out as CPython's ``repr``), one call
-per block, reusing a column's text when its value has the same bits as in the row before. It is
-compiled on first use with the system's C compiler into the temporary folder (cached by the
-sources' digest), as steploop.c is; without a compiler :func:`available` is False and
-:func:`row_writer` gives the ``repr`` writer: the same bytes either way.
+per block, reusing a column's text when its value has the same bits as in the row before (or as
+an earlier column of the same row). It is compiled on first use with the system's C compiler, as
+steploop.c is, into the user's cache folder (``$XDG_CACHE_HOME/auvnav``, else ``~/.cache/auvnav``;
+the temporary folder when that cannot be written: a run leaves nothing in TMPDIR), cached by the
+sources' digest; without a compiler :func:`available` is False and :func:`row_writer` gives the
+``repr`` writer: the same bytes either way.
 """
 
 from __future__ import annotations
@@ -29,13 +31,28 @@ _lib = None
 _error: str | None = None
 
 
+def cache_dir() -> Path:
+    """Where the compiled formatter is kept: ``$XDG_CACHE_HOME/auvnav`` (else ``~/.cache/auvnav``)
+    if it can be made and written, else the temporary folder."""
+    import tempfile
+
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    folder = Path(base) / "auvnav"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        if os.access(folder, os.W_OK | os.X_OK):
+            return folder
+    except OSError:
+        pass
+    return Path(tempfile.gettempdir())
+
+
 def _load():
     global _lib, _error
     if _lib is not None or _error is not None:
         return _lib
     import ctypes               # here, not at import: results.py imports this module
     import subprocess
-    import tempfile
 
     try:
         from .native import NativeBuildError, cc_command
@@ -52,7 +69,7 @@ def _load():
         for p in sources:
             h.update(p.read_bytes())
         uid = os.getuid() if hasattr(os, "getuid") else 0
-        lib = Path(tempfile.gettempdir()) / f"auvnav-csvformat-{uid}-{h.hexdigest()[:16]}.so"
+        lib = cache_dir() / f"auvnav-csvformat-{uid}-{h.hexdigest()[:16]}.so"
         if not lib.is_file():
             tmp = lib.with_name(lib.name + f".{os.getpid()}.tmp")
             subprocess.run([*cc, "-std=c99", "-O2", "-DNDEBUG", "-fPIC", "-shared", "-I", str(COSIM_DIR),
