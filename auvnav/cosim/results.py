@@ -42,8 +42,8 @@ from pathlib import Path
 import numpy as np
 
 from ..columns import read_columns, write_columns
-from . import csvformat
 from ..thinning import Thinned  # noqa: F401  (re-exported: the master and the tests take it from here)
+from . import csvformat
 
 RESULTS_CSV = "results.csv"
 RESULTS_JSON = "results.json"
