@@ -166,13 +166,15 @@ def test_c_loop_and_python_loop_write_byte_identical_results_csv(fmu_dir, native
     assert py.meta["step_loop"] == "python" and not csvformat.available()
     a, b = (tmp_path / "c" / "results.csv").read_bytes(), (tmp_path / "py" / "results.csv").read_bytes()
     assert a == b and a.count(b"\n") == len(c) + 1
-    back = Result.read_csv(tmp_path / "c" / "results.csv")
-    frame = pd.read_csv(tmp_path / "c" / "results.csv")
-    table = np.genfromtxt(tmp_path / "c" / "results.csv", names=True, delimiter=",")
-    assert np.array_equal(frame["time"].to_numpy(), c.time) and np.array_equal(table["time"], c.time)
-    for name, col in c.columns.items():
-        assert np.array_equal(back[name], col, equal_nan=True), name
-        assert np.array_equal(frame[name].to_numpy(), col, equal_nan=True), name
+    from fmpy.util import read_csv
+
+    path = tmp_path / "c" / "results.csv"
+    back, frame, fm = Result.read_csv(path), pd.read_csv(path), read_csv(str(path))
+    table = np.genfromtxt(path, names=True, delimiter=",")          # drops the dots of the names
+    assert len(table.dtype.names) == len(fm.dtype.names) == len(c.columns) + 1
+    for k, (name, col) in enumerate([("time", c.time), *c.columns.items()]):
+        for got in (back[name], frame[name].to_numpy(), table[table.dtype.names[k]], fm[fm.dtype.names[k]]):
+            assert np.array_equal(got, col, equal_nan=True) and np.array_equal(np.signbit(got), np.signbit(col)), name
 
 
 def _formatter_in_a_process(tmp_path, cache) -> str:
