@@ -170,6 +170,9 @@ class MapLearner:
         self.features: list[Feature] = []
         self.k = 0.0                        # the chart's slope |grad B| / lambda at its surfaces
         self.k_n = 0
+        self.tips = [(0.0, 0.0)] * K_WINDOW   # the latest border points the chart explains (ring)
+        self.tips_n = 0
+        self._factors = None                # the learned circles' product factors, cached (factors())
         self.retired = 0
         self._beam = (0.0, 0.0, 0.0)
         self._slots = EMPTY_SLOTS
@@ -196,6 +199,8 @@ class MapLearner:
                 self.k_n = n
                 k = self.k
                 self.k = k + (slope - k) / (n if n < K_WINDOW else K_WINDOW)
+                self.tips[n % K_WINDOW] = (tx, ty)
+                self.tips_n = n
                 return -1
         return self._observe_unexplained(ping, ox, oy, bearing, rng, tx, ty, g)
 
@@ -363,6 +368,43 @@ class MapLearner:
     def _publish(self) -> None:
         self._dirty = True
 
+    # -------------------------------------------------------------- the learned circles in the map
+    def factors(self) -> list:
+        """[(a, b, r^2, s2)] of the learned circles as factors of the product map (module
+        docstring): P_f = ((x - a)^2 + (y - b)^2 - r^2) / s2, s2 the mean |(x - a)^2 + (y - b)^2 - r^2|
+        over the latest ``K_WINDOW`` border points the chart explains (so the charted surfaces keep
+        their mean slope k: no retuning of lambda). Computed once the window is full, again when the
+        circle is refitted."""
+        key = tuple((f.a, f.b, f.c) for f in self.features if f.kind == KIND_CIRCLE)
+        cached = self._factors
+        if cached is not None and cached[0] == key:
+            return cached[1]
+        if self.tips_n < K_WINDOW:
+            return []
+        out = []
+        old = {} if cached is None else {k[:3]: k for k in cached[1]}
+        for a, b, r in key:
+            r2 = r * r
+            prev = old.get((a, b, r2))
+            if prev is not None:
+                out.append(prev)
+                continue
+            s2 = sum(abs((x - a) ** 2 + (y - b) ** 2 - r2) for x, y in self.tips) / K_WINDOW
+            if s2 > 0.0:
+                out.append((a, b, r2, s2))
+        self._factors = (key, out)
+        return out
+
+    def product(self, b: float, bx: float, by: float, x: float, y: float):
+        """(B, dB/dx, dB/dy) of the charted B times the learned circles' factors at (x, y)."""
+        for a, c, r2, s2 in self.factors():
+            dx, dy = x - a, y - c
+            v = (dx * dx + dy * dy - r2) / s2
+            bx = bx * v + b * 2.0 * dx / s2
+            by = by * v + b * 2.0 * dy / s2
+            b = b * v
+        return b, bx, by
+
     @property
     def slots(self) -> tuple:
         """The output slots: (count, then kind, a, b, c, d, sigma, count per slot 1..8)."""
@@ -379,7 +421,8 @@ class MapLearner:
     def get_state(self) -> dict:
         return {"ev": self.ev.copy(), "ev_ping": self.ev_ping.copy(), "ev_next": self.ev_next,
                 "new": self.new_evidence, "last": self.last_cluster, "tried": self.tried, "k": self.k, "k_n": self.k_n,
-                "retired": self.retired, "features": [f.state() for f in self.features]}
+                "retired": self.retired, "features": [f.state() for f in self.features],
+                "tips": list(self.tips), "tips_n": self.tips_n}
 
     def set_state(self, s: dict) -> None:
         self.ev, self.ev_ping = np.array(s["ev"], dtype=float), np.array(s["ev_ping"])
@@ -387,4 +430,8 @@ class MapLearner:
         self.tried = int(s["tried"])
         self.k, self.k_n, self.retired = float(s["k"]), int(s["k_n"]), int(s["retired"])
         self.features = [Feature.from_state(f) for f in s["features"]]
+        if "tips" in s:
+            self.tips = [tuple(float(c) for c in t) for t in s["tips"]]
+            self.tips_n = int(s["tips_n"])
+        self._factors = None
         self._publish()

@@ -18,10 +18,10 @@ from __future__ import annotations
 
 import math
 
-from .environment import POOL, Circle, Environment, Line, Rectangle, Segment, slot_defaults
+from .environment import KIND_CIRCLE, POOL, Circle, Environment, Line, Rectangle, Segment, slot_defaults
 from .frames import bearing_frame
 from .mapping import DEFAULTS as LEARN_DEFAULTS, EMPTY_SLOTS, OFF_CHART, MapLearner
-from .potential import Potential, TablePotential
+from .potential import Potential, TablePotential, squash, squash_derivative
 
 WEIGHT_PLAIN = 0
 WEIGHT_WALL = 1
@@ -152,13 +152,28 @@ class LmsNavigator:
             cx = k * gx * wx
             cy = k * gy * wy
             if self.learner is not None:
-                j = self.learner.observe(self.pings, self.x + vx * dt, self.y + vy * dt, b, rng, tx, ty, v, gx, gy)
-                if j >= 0:      # explained by a learned feature: its own local correction
-                    cx, cy = self.learner.correction(j, tx, ty, self.mu)
-                    if self.mode == MODE_ACCELERATION:
-                        c2x, c2y = self.learner.correction(j, tx, ty, self.mu2)
-                elif j == OFF_CHART:    # off the chart, nothing to correct on (auvnav.mapping)
+                learner = self.learner
+                j = learner.observe(self.pings, self.x + vx * dt, self.y + vy * dt, b, rng, tx, ty, v, gx, gy)
+                if j == OFF_CHART:      # off the chart, nothing to correct on (auvnav.mapping)
                     cx = cy = c2x = c2y = 0.0
+                elif (j < 0 or learner.features[j].kind == KIND_CIRCLE) and learner.factors():
+                    # the learned circles are factors of the product map (auvnav.mapping)
+                    if j >= 0 and self.weighting == WEIGHT_SURFACE:
+                        wx = wy = _QUARTER
+                    z, zx, zy = learner.product(*self.potential.environment.describing(tx, ty), tx, ty)
+                    lam = self.potential.lam
+                    z /= lam
+                    g = squash_derivative(z) / lam
+                    v, gx, gy = squash(z), g * zx, g * zy
+                    if self.mode == MODE_ACCELERATION:
+                        k2 = -self.mu2 * v
+                        c2x, c2y = k2 * gx * wx, k2 * gy * wy
+                    k = -self.mu * v
+                    cx, cy = k * gx * wx, k * gy * wy
+                elif j >= 0:            # a learned segment: its own local correction
+                    cx, cy = learner.correction(j, tx, ty, self.mu)
+                    if self.mode == MODE_ACCELERATION:
+                        c2x, c2y = learner.correction(j, tx, ty, self.mu2)
         if self.mode == MODE_ACCELERATION:
             if rng <= 0.0:
                 c2x = c2y = 0.0
