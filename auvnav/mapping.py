@@ -83,6 +83,8 @@ OFF_CHART = -2
 CLUSTER_EVERY = 40
 #: window of the running mean of the chart's slope k
 K_WINDOW = 200
+#: the border points the chart explains kept for a learned circle's normalization (4 scans)
+TIPS = 1600
 #: refit a feature after this many new supporting points
 REFIT_EVERY = 32
 
@@ -170,7 +172,7 @@ class MapLearner:
         self.features: list[Feature] = []
         self.k = 0.0                        # the chart's slope |grad B| / lambda at its surfaces
         self.k_n = 0
-        self.tips = [(0.0, 0.0)] * K_WINDOW   # the latest border points the chart explains (ring)
+        self.tips = [(0.0, 0.0)] * TIPS     # the latest border points the chart explains (ring)
         self.tips_n = 0
         self._factors = None                # the learned circles' product factors, cached (factors())
         self.retired = 0
@@ -199,7 +201,7 @@ class MapLearner:
                 self.k_n = n
                 k = self.k
                 self.k = k + (slope - k) / (n if n < K_WINDOW else K_WINDOW)
-                self.tips[n % K_WINDOW] = (tx, ty)
+                self.tips[n % TIPS] = (tx, ty)
                 self.tips_n = n
                 return -1
         return self._observe_unexplained(ping, ox, oy, bearing, rng, tx, ty, g)
@@ -389,7 +391,8 @@ class MapLearner:
             if prev is not None:
                 out.append(prev)
                 continue
-            s2 = sum(abs((x - a) ** 2 + (y - b) ** 2 - r2) for x, y in self.tips) / K_WINDOW
+            tips = self.tips if self.tips_n >= TIPS else self.tips[1:self.tips_n + 1]
+            s2 = sum(abs((x - a) ** 2 + (y - b) ** 2 - r2) for x, y in tips) / len(tips)
             if s2 > 0.0:
                 out.append((a, b, r2, s2))
         self._factors = (key, out)
