@@ -42,24 +42,36 @@ of the ping, estimated border point s_hat = o + rho [cos b, sin b], Eq. 2.8-2.11
    A feature within g(0) of a charted surface is not learned; one overlapping a learned feature of
    its kind merges into it (points pooled, refitted).
 
-Correction on a learned feature (no retuning of lambda or mu; the product map is untouched): the
-product form V = F(prod P_i / lambda) would rescale every charted wall's attractive region by the
-new factor, so a learned feature enters *locally*:
+Correction on a learned feature (no retuning of lambda or mu). A learned circle is a marker as a
+charted one is (Fig. 3.9-3.11): it enters the product map as a factor,
+
+    B' = B prod_f P_f,   P_f = ((x - a)^2 + (y - b)^2 - r^2) / s2_f,   V' = F(B' / lambda)
+
+and every return the chart or a circle explains is corrected by -mu V' grad V' (.) w (Eq. 2.11),
+w the navigator's weighting (with surface weighting, a return off the learned circle takes a
+circle's [1, 1] / sqrt 2). Unnormalized (s2 = 1), the factor would multiply every charted
+wall's slope by its value there (tens of ft^2: the charted pool-unmodeled at lambda 50 diverges),
+so s2_f is the mean of |(x - a)^2 + (y - b)^2 - r^2| over the latest ``TIPS`` border points the
+chart explains (step 1; computed once ``K_WINDOW`` are in, again when the circle is refitted):
+over the returns that set the navigator's corrections the factor averages 1, and lambda and mu
+stay the chart's. What the factor buys is mostly not its own returns (at the buoy of the harbour
+the product's slope is small) but the shape it gives the walls' potential, weaker near the
+marker and stronger away from it, as the charted map has it: the charted harbour (lambda 20000,
+its buoy a factor) navigates as well with the buoy left out of the true world. A learned wall
+segment enters *locally* (an unbounded line's factor would cut the map beyond its ends):
 
     V_f = F(k d),   c = -mu V_f dV_f/dd n = -mu F(k d) F'(k d) k n        (w = [1, 1])
 
-For a circle d = rho - rho_L, the range residual along the beam, and n the beam's direction (the
-measurement model of a ranging sonar; the normal distance |s_hat - c| - r of a small circle turns
-the wrong way for a return beyond its centre); for a segment d is the border point's signed
-normal distance and n the segment's normal. k is the slope |grad (B / lambda)| of the charted map
-at its own surfaces, measured on the pings the chart explains (step 1: k_n = 2 |grad V| /
-(1 - V^2)), averaged as k <- k + (k_n - k) / min(n, ``K_WINDOW``): the learned feature's
-correction at distance d is the chart's correction at the same distance. A return off the chart
-gets no chart correction (observe answers ``OFF_CHART``): one a learned feature explains off-centre,
-and, after the warmup, one kept as evidence (the chart's correction of a return off an uncharted
-object near a wall, Fig. 3.8, is an erroneous one). A return the chart explains is first tried
-against the learned circles the beam meets; one with a smaller range residual than the chart's
-distance takes it. Every other ping gets the product map's correction exactly as without learning.
+d the border point's signed normal distance, n the segment's normal; k the slope |grad (B /
+lambda)| of the charted map at its own surfaces, measured on the pings the chart explains (step
+1: k_n = 2 |grad V| / (1 - V^2)), averaged as k <- k + (k_n - k) / min(n, ``K_WINDOW``). A learned
+circle corrects the same way, d = rho - rho_L along the beam (n the beam's direction), until its
+s2 is known. A return off the chart gets no correction (observe answers ``OFF_CHART``): one a
+learned feature explains off-centre, and, after the warmup, one kept as evidence (the chart's
+correction of a return off an uncharted object near a wall, Fig. 3.8, is an erroneous one). A
+return the chart explains is first tried against the learned circles the beam meets; one with a
+smaller range residual than the chart's distance takes it. Nothing learned: every ping gets the
+product map's correction exactly as without learning.
 """
 
 from __future__ import annotations
@@ -296,7 +308,8 @@ class MapLearner:
 
     def correction(self, j: int, x, y, mu: float):
         """(cx, cy): -mu F(k d) F'(k d) k n on learned feature j at the border point (x, y) of the
-        latest :meth:`observe` (module docstring)."""
+        latest :meth:`observe`: the local law of a learned segment, and of a circle until
+        :meth:`factors` has its normalization (module docstring)."""
         if self.k <= 0.0:
             return 0.0, 0.0
         f = self.features[j]

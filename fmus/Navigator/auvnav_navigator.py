@@ -62,7 +62,7 @@ class Navigator(AuvnavSlave):
         self.real("mu_late", D["mu_late"], causality=P, unit="1/s", min=0.0, description="mu after switch_ping pings (App. C.C: 400); >= 0")
         self.real("x0", D["x0"], causality=P, unit="ft", description="Initial estimate, x")
         self.real("y0", D["y0"], causality=P, unit="ft", description="Initial estimate, y")
-        self.boolean("learn_map", D["learn_map"], description="Learn the surfaces the map leaves out (circles, wall segments) from the returns it cannot explain, and correct on them locally without retuning lambda or mu (auvnav.mapping; thesis Ch. VI.C)")
+        self.boolean("learn_map", D["learn_map"], description="Learn the surfaces the map leaves out (circles, wall segments) from the returns it cannot explain, and correct on them without retuning lambda or mu (auvnav.mapping; thesis Ch. VI.C)")
         for name, (_, unit, lo, hi, text) in LEARN_PARAMETERS.items():
             if isinstance(D[f"learn_{name}"], int):
                 self.integer(f"learn_{name}", D[f"learn_{name}"], min=lo, max=hi, description=f"Map learning: {text}")
