@@ -387,9 +387,9 @@ class MapLearner:
     def factors(self) -> list:
         """[(a, b, r^2, s2)] of the learned circles as factors of the product map (module
         docstring): P_f = ((x - a)^2 + (y - b)^2 - r^2) / s2, s2 the mean |(x - a)^2 + (y - b)^2 - r^2|
-        over the latest ``K_WINDOW`` border points the chart explains (so the charted surfaces keep
-        their mean slope k: no retuning of lambda). Computed once the window is full, again when the
-        circle is refitted."""
+        over the latest ``TIPS`` border points the chart explains (so the factor averages 1 there: no
+        retuning of lambda). Computed once ``K_WINDOW`` are in, again when the circle is refitted;
+        a circle refitted beyond ``radius_max`` (or to a non-finite centre) is left out."""
         key = tuple((f.a, f.b, f.c) for f in self.features if f.kind == KIND_CIRCLE)
         cached = self._factors
         if cached is not None and cached[0] == key:
@@ -399,6 +399,8 @@ class MapLearner:
         out = []
         old = {} if cached is None else {k[:3]: k for k in cached[1]}
         for a, b, r in key:
+            if not (0.0 < r <= self.radius_max and math.isfinite(a) and math.isfinite(b)):
+                continue            # a refit outside what the learning accepts as a circle is no marker
             r2 = r * r
             prev = old.get((a, b, r2))
             if prev is not None:
