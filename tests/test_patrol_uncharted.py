@@ -105,8 +105,8 @@ def test_a_learned_buoy_missed_by_one_sweep_is_not_retired(fmu_dir, tmp_path, ca
     20 pings in a row while the learned circle predicts a return: that retired it (learn_retire
     20), the guidance lost it and the vehicle hit the buoy at 55.0 s. Misses now retire a
     feature only when they span two sightings without support in between: the buoy is kept,
-    refitted toward the true one (at 60 s its centre 0.25 ft off, r +0.13 ft; at 200 s
-    0.11 ft, +0.01 ft), and avoided."""
+    refitted toward the true one (at 60 s its centre 0.13 ft off, r +0.03 ft; at 200 s
+    0.04 ft, +0.01 ft), and avoided."""
     out = tmp_path / "run"
     code, stdout, err = cli(capsys, "run", SYSTEM, "--build-dir", fmu_dir, "--out", out, "--no-plots",
                             "--seed", 4, "--stop-time", 60)
@@ -116,5 +116,5 @@ def test_a_learned_buoy_missed_by_one_sweep_is_not_retired(fmu_dir, tmp_path, ca
     first = int(np.argmax(count > 0))
     assert 0 < first and r["time"][first] < 25.0 and np.all(count[first:] == 1.0)    # learned, never retired
     a, b, c = (r[f"navigator.learned[1].{f}"].to_numpy()[-1] for f in "abc")
-    assert np.hypot(a - BUOY[0], b - BUOY[1]) <= 0.3 and abs(c - BUOY[2]) <= 0.15    # at 60 s: 0.25 ft, +0.13 ft
+    assert np.hypot(a - BUOY[0], b - BUOY[1]) <= 0.3 and abs(c - BUOY[2]) <= 0.15    # at 60 s: 0.13 ft, +0.03 ft
     assert buoy_clearance(r).min() >= 0.8
