@@ -95,7 +95,7 @@ OFF_CHART = -2
 CLUSTER_EVERY = 40
 #: window of the running mean of the chart's slope k
 K_WINDOW = 200
-#: the border points the chart explains kept for a learned circle's normalization (4 scans)
+#: the border points the chart explains kept for a learned circle's normalization (four scans of pings or more)
 TIPS = 1600
 #: refit a feature after this many new supporting points
 REFIT_EVERY = 32
