@@ -187,6 +187,8 @@ class MapLearner:
         self.tips = [(0.0, 0.0)] * TIPS     # the latest border points the chart explains (ring)
         self.tips_n = 0
         self._factors = None                # the learned circles' product factors, cached (factors())
+        self._fver = 0                      # bumped whenever the features change (_publish)
+        self._fstamp = None
         self.retired = 0
         self._beam = (0.0, 0.0, 0.0)
         self._slots = EMPTY_SLOTS
@@ -382,6 +384,7 @@ class MapLearner:
 
     def _publish(self) -> None:
         self._dirty = True
+        self._fver += 1
 
     # -------------------------------------------------------------- the learned circles in the map
     def factors(self) -> list:
@@ -390,6 +393,9 @@ class MapLearner:
         over the latest ``TIPS`` border points the chart explains (so the factor averages 1 there: no
         retuning of lambda). Computed once ``K_WINDOW`` are in, again when the circle is refitted;
         a circle refitted beyond ``radius_max`` (or to a non-finite centre) is left out."""
+        stamp = (self._fver, len(self.features))
+        if stamp == self._fstamp:
+            return self._factors[1]
         key = tuple((f.a, f.b, f.c) for f in self.features if f.kind == KIND_CIRCLE)
         cached = self._factors
         if cached is not None and cached[0] == key:
@@ -411,11 +417,13 @@ class MapLearner:
             if s2 > 0.0:
                 out.append((a, b, r2, s2))
         self._factors = (key, out)
+        self._fstamp = stamp
         return out
 
-    def product(self, b: float, bx: float, by: float, x: float, y: float):
-        """(B, dB/dx, dB/dy) of the charted B times the learned circles' factors at (x, y)."""
-        for a, c, r2, s2 in self.factors():
+    def product(self, b: float, bx: float, by: float, x: float, y: float, factors=None):
+        """(B, dB/dx, dB/dy) of the charted B times the learned circles' factors at (x, y)
+        (``factors``: those of :meth:`factors`, if the caller has them)."""
+        for a, c, r2, s2 in (self.factors() if factors is None else factors):
             dx, dy = x - a, y - c
             v = (dx * dx + dy * dy - r2) / s2
             bx = bx * v + b * 2.0 * dx / s2
@@ -451,5 +459,5 @@ class MapLearner:
         if "tips" in s:
             self.tips = [tuple(float(c) for c in t) for t in s["tips"]]
             self.tips_n = int(s["tips_n"])
-        self._factors = None
+        self._factors = self._fstamp = None
         self._publish()

@@ -144,23 +144,33 @@ class LmsNavigator:
                 wx, wy = self._surface_weights(tx, ty)
             else:
                 wx = wy = 1.0
-            v, gx, gy = self.potential.value_and_gradient(tx, ty)
+            learner = self.learner
+            if learner is not None and learner.factors() and type(self.potential) is Potential:
+                # B once for the chart's V (as Potential.value_and_gradient) and the product's
+                bb = self.potential.environment.describing(tx, ty)
+                lam = self.potential.lam
+                z = bb[0] / lam
+                g = squash_derivative(z) / lam
+                v, gx, gy = squash(z), g * bb[1], g * bb[2]
+            else:
+                bb = None
+                v, gx, gy = self.potential.value_and_gradient(tx, ty)
             if self.mode == MODE_ACCELERATION:
                 k2 = -self.mu2 * v
                 c2x, c2y = k2 * gx * wx, k2 * gy * wy
             k = -self.mu * v
             cx = k * gx * wx
             cy = k * gy * wy
-            if self.learner is not None:
-                learner = self.learner
+            if learner is not None:
                 j = learner.observe(self.pings, self.x + vx * dt, self.y + vy * dt, b, rng, tx, ty, v, gx, gy)
                 if j == OFF_CHART:      # off the chart, nothing to correct on (auvnav.mapping)
                     cx = cy = c2x = c2y = 0.0
-                elif (j < 0 or learner.features[j].kind == KIND_CIRCLE) and learner.factors():
+                elif (j < 0 or learner.features[j].kind == KIND_CIRCLE) and (factors := learner.factors()):
                     # the learned circles are factors of the product map (auvnav.mapping)
                     if j >= 0 and self.weighting == WEIGHT_SURFACE:
                         wx = wy = _QUARTER
-                    z, zx, zy = learner.product(*self.potential.environment.describing(tx, ty), tx, ty)
+                    z, zx, zy = learner.product(*(bb or self.potential.environment.describing(tx, ty)), tx, ty,
+                                                factors)
                     lam = self.potential.lam
                     z /= lam
                     g = squash_derivative(z) / lam
