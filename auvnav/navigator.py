@@ -145,7 +145,7 @@ class LmsNavigator:
             else:
                 wx = wy = 1.0
             learner = self.learner
-            if learner is not None and learner.factors() and type(self.potential) is Potential:
+            if learner is not None and learner.features and type(self.potential) is Potential:
                 # B once for the chart's V (as Potential.value_and_gradient) and the product's
                 bb = self.potential.environment.describing(tx, ty)
                 lam = self.potential.lam
