@@ -399,6 +399,7 @@ class MapLearner:
         key = tuple((f.a, f.b, f.c) for f in self.features if f.kind == KIND_CIRCLE)
         cached = self._factors
         if cached is not None and cached[0] == key:
+            self._fstamp = stamp
             return cached[1]
         if self.tips_n < K_WINDOW:
             return []
