@@ -42,24 +42,36 @@ of the ping, estimated border point s_hat = o + rho [cos b, sin b], Eq. 2.8-2.11
    A feature within g(0) of a charted surface is not learned; one overlapping a learned feature of
    its kind merges into it (points pooled, refitted).
 
-Correction on a learned feature (no retuning of lambda or mu; the product map is untouched): the
-product form V = F(prod P_i / lambda) would rescale every charted wall's attractive region by the
-new factor, so a learned feature enters *locally*:
+Correction on a learned feature (no retuning of lambda or mu). A learned circle is a marker as a
+charted one is (Fig. 3.9-3.11): it enters the product map as a factor,
+
+    B' = B prod_f P_f,   P_f = ((x - a)^2 + (y - b)^2 - r^2) / s2_f,   V' = F(B' / lambda)
+
+and every return the chart or a circle explains is corrected by -mu V' grad V' (.) w (Eq. 2.11),
+w the navigator's weighting (with surface weighting, a return off the learned circle takes a
+circle's [1, 1] / sqrt 2). Unnormalized (s2 = 1), the factor would multiply every charted
+wall's slope by its value there (tens of ft^2: the charted pool-unmodeled at lambda 50 diverges),
+so s2_f is the mean of |(x - a)^2 + (y - b)^2 - r^2| over the latest ``TIPS`` border points the
+chart explains (step 1; computed once ``K_WINDOW`` are in, again when the circle is refitted):
+over the returns that set the navigator's corrections the factor averages 1, and lambda and mu
+stay the chart's. What the factor buys is mostly not its own returns (at the buoy of the harbour
+the product's slope is small) but the shape it gives the walls' potential, weaker near the
+marker and stronger away from it, as the charted map has it: the charted harbour (lambda 20000,
+its buoy a factor) navigates as well with the buoy left out of the true world. A learned wall
+segment enters *locally* (an unbounded line's factor would cut the map beyond its ends):
 
     V_f = F(k d),   c = -mu V_f dV_f/dd n = -mu F(k d) F'(k d) k n        (w = [1, 1])
 
-For a circle d = rho - rho_L, the range residual along the beam, and n the beam's direction (the
-measurement model of a ranging sonar; the normal distance |s_hat - c| - r of a small circle turns
-the wrong way for a return beyond its centre); for a segment d is the border point's signed
-normal distance and n the segment's normal. k is the slope |grad (B / lambda)| of the charted map
-at its own surfaces, measured on the pings the chart explains (step 1: k_n = 2 |grad V| /
-(1 - V^2)), averaged as k <- k + (k_n - k) / min(n, ``K_WINDOW``): the learned feature's
-correction at distance d is the chart's correction at the same distance. A return off the chart
-gets no chart correction (observe answers ``OFF_CHART``): one a learned feature explains off-centre,
-and, after the warmup, one kept as evidence (the chart's correction of a return off an uncharted
-object near a wall, Fig. 3.8, is an erroneous one). A return the chart explains is first tried
-against the learned circles the beam meets; one with a smaller range residual than the chart's
-distance takes it. Every other ping gets the product map's correction exactly as without learning.
+d the border point's signed normal distance, n the segment's normal; k the slope |grad (B /
+lambda)| of the charted map at its own surfaces, measured on the pings the chart explains (step
+1: k_n = 2 |grad V| / (1 - V^2)), averaged as k <- k + (k_n - k) / min(n, ``K_WINDOW``). A learned
+circle corrects the same way, d = rho - rho_L along the beam (n the beam's direction), until its
+s2 is known. A return off the chart gets no correction (observe answers ``OFF_CHART``): one a
+learned feature explains off-centre, and, after the warmup, one kept as evidence (the chart's
+correction of a return off an uncharted object near a wall, Fig. 3.8, is an erroneous one). A
+return the chart explains is first tried against the learned circles the beam meets; one with a
+smaller range residual than the chart's distance takes it. Nothing learned: every ping gets the
+product map's correction exactly as without learning.
 """
 
 from __future__ import annotations
@@ -83,6 +95,8 @@ OFF_CHART = -2
 CLUSTER_EVERY = 40
 #: window of the running mean of the chart's slope k
 K_WINDOW = 200
+#: the border points the chart explains kept for a learned circle's normalization (four scans of pings or more)
+TIPS = 1600
 #: refit a feature after this many new supporting points
 REFIT_EVERY = 32
 
@@ -170,6 +184,11 @@ class MapLearner:
         self.features: list[Feature] = []
         self.k = 0.0                        # the chart's slope |grad B| / lambda at its surfaces
         self.k_n = 0
+        self.tips = [(0.0, 0.0)] * TIPS     # the latest border points the chart explains (ring)
+        self.tips_n = 0
+        self._factors = None                # the learned circles' product factors, cached (factors())
+        self._fver = 0                      # bumped whenever the features change (_publish)
+        self._fstamp = None
         self.retired = 0
         self._beam = (0.0, 0.0, 0.0)
         self._slots = EMPTY_SLOTS
@@ -196,6 +215,8 @@ class MapLearner:
                 self.k_n = n
                 k = self.k
                 self.k = k + (slope - k) / (n if n < K_WINDOW else K_WINDOW)
+                self.tips[n % TIPS] = (tx, ty)
+                self.tips_n = n
                 return -1
         return self._observe_unexplained(ping, ox, oy, bearing, rng, tx, ty, g)
 
@@ -289,7 +310,8 @@ class MapLearner:
 
     def correction(self, j: int, x, y, mu: float):
         """(cx, cy): -mu F(k d) F'(k d) k n on learned feature j at the border point (x, y) of the
-        latest :meth:`observe` (module docstring)."""
+        latest :meth:`observe`: the local law of a learned segment, and of a circle until
+        :meth:`factors` has its normalization (module docstring)."""
         if self.k <= 0.0:
             return 0.0, 0.0
         f = self.features[j]
@@ -362,6 +384,53 @@ class MapLearner:
 
     def _publish(self) -> None:
         self._dirty = True
+        self._fver += 1
+
+    # -------------------------------------------------------------- the learned circles in the map
+    def factors(self) -> list:
+        """[(a, b, r^2, s2)] of the learned circles as factors of the product map (module
+        docstring): P_f = ((x - a)^2 + (y - b)^2 - r^2) / s2, s2 the mean |(x - a)^2 + (y - b)^2 - r^2|
+        over the latest ``TIPS`` border points the chart explains (so the factor averages 1 there: no
+        retuning of lambda). Computed once ``K_WINDOW`` are in, again when the circle is refitted;
+        a circle refitted beyond ``radius_max`` (or to a non-finite centre) is left out."""
+        stamp = (self._fver, len(self.features))
+        if stamp == self._fstamp:
+            return self._factors[1]
+        key = tuple((f.a, f.b, f.c) for f in self.features if f.kind == KIND_CIRCLE)
+        cached = self._factors
+        if cached is not None and cached[0] == key:
+            self._fstamp = stamp
+            return cached[1]
+        if self.tips_n < K_WINDOW:
+            return []
+        out = []
+        old = {} if cached is None else {k[:3]: k for k in cached[1]}
+        for a, b, r in key:
+            if not (0.0 < r <= self.radius_max and math.isfinite(a) and math.isfinite(b)):
+                continue            # a refit outside what the learning accepts as a circle is no marker
+            r2 = r * r
+            prev = old.get((a, b, r2))
+            if prev is not None:
+                out.append(prev)
+                continue
+            tips = self.tips if self.tips_n >= TIPS else self.tips[1:self.tips_n + 1]
+            s2 = sum(abs((x - a) ** 2 + (y - b) ** 2 - r2) for x, y in tips) / len(tips)
+            if s2 > 0.0:
+                out.append((a, b, r2, s2))
+        self._factors = (key, out)
+        self._fstamp = stamp
+        return out
+
+    def product(self, b: float, bx: float, by: float, x: float, y: float, factors=None):
+        """(B, dB/dx, dB/dy) of the charted B times the learned circles' factors at (x, y)
+        (``factors``: those of :meth:`factors`, if the caller has them)."""
+        for a, c, r2, s2 in (self.factors() if factors is None else factors):
+            dx, dy = x - a, y - c
+            v = (dx * dx + dy * dy - r2) / s2
+            bx = bx * v + b * 2.0 * dx / s2
+            by = by * v + b * 2.0 * dy / s2
+            b = b * v
+        return b, bx, by
 
     @property
     def slots(self) -> tuple:
@@ -379,7 +448,8 @@ class MapLearner:
     def get_state(self) -> dict:
         return {"ev": self.ev.copy(), "ev_ping": self.ev_ping.copy(), "ev_next": self.ev_next,
                 "new": self.new_evidence, "last": self.last_cluster, "tried": self.tried, "k": self.k, "k_n": self.k_n,
-                "retired": self.retired, "features": [f.state() for f in self.features]}
+                "retired": self.retired, "features": [f.state() for f in self.features],
+                "tips": list(self.tips), "tips_n": self.tips_n}
 
     def set_state(self, s: dict) -> None:
         self.ev, self.ev_ping = np.array(s["ev"], dtype=float), np.array(s["ev_ping"])
@@ -387,4 +457,8 @@ class MapLearner:
         self.tried = int(s["tried"])
         self.k, self.k_n, self.retired = float(s["k"]), int(s["k_n"]), int(s["retired"])
         self.features = [Feature.from_state(f) for f in s["features"]]
+        if "tips" in s:
+            self.tips = [tuple(float(c) for c in t) for t in s["tips"]]
+            self.tips_n = int(s["tips_n"])
+        self._factors = self._fstamp = None
         self._publish()
