@@ -33,6 +33,12 @@ MODE_ACCELERATION = 1
 MODES = (MODE_VELOCITY, MODE_ACCELERATION)
 
 _QUARTER = math.sin(math.pi / 4)
+#: the NaN the arithmetic makes (inf - inf: the default NaN, negative on x86-64), the wall weights
+#: of a NaN tip: math.atan2's NaN is math.nan, of the other sign, and which of two NaNs of different
+#: sign k * gx * wx keeps is not fixed in CPython 3.11 (the specialized float multiplication, from
+#: the ninth call on, keeps the left operand's, the generic one the right operand's), so the sign of
+#: an overflowed estimate depended on how many pings the process had run
+_ARITHMETIC_NAN = math.inf - math.inf
 
 
 def _line_distance_and_weight(a: float, b: float, c: float, x: float, y: float):
@@ -139,7 +145,10 @@ class LmsNavigator:
                     wx = wy = 0.0
                 else:
                     a = math.atan2(abs(ty - prev[1]), abs(tx - prev[0]))
-                    wx, wy = math.sin(a), math.cos(a)
+                    if a != a:      # a NaN tip (an overflowed estimate): see _ARITHMETIC_NAN
+                        wx = wy = _ARITHMETIC_NAN
+                    else:
+                        wx, wy = math.sin(a), math.cos(a)
             elif self.weighting == WEIGHT_SURFACE:
                 wx, wy = self._surface_weights(tx, ty)
             else:

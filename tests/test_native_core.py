@@ -13,6 +13,7 @@ import glob
 import math
 import os
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +22,7 @@ import pytest
 from auvnav.cosim import ziggurat
 from auvnav.cosim.native import CFLAGS, find_cc
 from auvnav.noise import GaussianNoise, UniformNoise
+from reliability import check_row
 
 REPO = Path(__file__).resolve().parents[1]
 SEEDS = [0, 1, 2, 3, 7, 42, 2024, 123456789, 2**31 - 1]
@@ -188,3 +190,50 @@ def test_messages_write_values_as_python_repr(probe):
     values += [float(v) for v in np.round(rng.uniform(-500, 500, 200), 2)]
     for v in values:
         assert probe.probe_repr(v, buf, 40).decode() == repr(v), v
+
+
+# ------------------------------------------------------------------ NaN signs
+
+# one LmsNavigator (the Navigator FMU's defaults: the wall weighting) on the recorded pool inputs
+# with every input huge from step 4 on, run in a fresh interpreter ("cold") and again after 20
+# updates of another navigator ("warm": CPython 3.11 has specialized its float arithmetic by then);
+# prints x and y of every step as hex bit patterns
+_NAN_SIGN_RUN = r"""
+import struct, sys
+sys.path.insert(0, sys.argv[1])
+from native_helpers import recorded_inputs
+from auvnav.navigator import LmsNavigator
+
+inputs = recorded_inputs("Navigator")
+names = ("range", "bearing", "speed", "heading")
+huge = {"range": 1.7976931348623157e308, "speed": 1.7976931348623157e308, "heading": -1.7976931348623157e308,
+        "bearing": 1e308}
+
+def run(n=30):
+    nav, out = LmsNavigator.from_parameters({}), []
+    for k in range(1, n):
+        vals = {key: (huge[key] if k >= 4 and k % 3 == 1 else float(inputs[key][k])) for key in names}
+        nav.update(*(vals[key] for key in names), 0.0225)
+        out.append(struct.pack(">dd", nav.x, nav.y).hex())
+    return out
+
+cold = run()
+run(20)
+print(" ".join(cold))
+print(" ".join(run()))
+"""
+
+
+def test_an_overflowed_navigator_estimate_is_the_same_nan_cold_and_warm():
+    """The LMS navigator's estimate overflowed to NaN by huge inputs is the same NaN, sign bit
+    included, whether the interpreter has run the update 0 or 20 times before. It was not: the
+    wall weights of a NaN tip were math.atan2's NaN (positive), the gradient's the arithmetic's
+    (negative on x86-64), and which of the two k * gx * wx keeps changes when CPython 3.11
+    specializes the float multiplication (from the ninth call on), so the native twin matched
+    the Python one only in some runs."""
+    out = subprocess.run([sys.executable, "-c", _NAN_SIGN_RUN, str(REPO / "tests")], capture_output=True, text=True,
+                         check=True, cwd=REPO).stdout.split("\n")
+    cold, warm = out[0].split(), out[1].split()
+    assert len(cold) == 29 and any("7ff8" in h or "fff8" in h for h in cold)        # the estimate did overflow
+    assert cold == warm
+    check_row("35.1", None, "")

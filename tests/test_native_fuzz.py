@@ -14,7 +14,6 @@ import subprocess
 import zipfile
 from pathlib import Path
 
-import numpy as np
 import pytest
 from fmpy import read_model_description
 
@@ -237,11 +236,6 @@ NAV_EDGES = {
                         for k in range(4, 20, 3)},
 }
 NAVIGATORS = ["EkfNavigator", "Navigator", "SlidingObserver"]
-# the Navigator's estimate, once overflowed to NaN, is a NaN of the other sign than the Python
-# twin's now and then (measured: huge-speed, y = 0x7ff8000000000000 in Python, 0xfff8000000000000
-# in C at step 6; not traced further, a likely cause: with two NaN operands x86 returns the first,
-# so the sign follows the operand order each compiler chose); the values and where they are NaN agree
-NAN_SIGN_DIFFERS = {"Navigator"}
 
 
 def _drive_navigator(fmu, model, edges, n=30):
@@ -285,11 +279,9 @@ def test_navigators_at_the_edges_of_double_like_python(fmu_dir, native_fmu_dir, 
     twins = ((fmu_dir, native_fmu_dir) if version == 2 else (native_fmu3_dir, native_fmu3_dir / "native"))
     py, c = (_drive_navigator(d / f"{model}.fmu", model, NAV_EDGES[edges]) for d in twins)
     assert [s for s, _ in c] == [s for s, _ in py]
-    if model in NAN_SIGN_DIFFERS:
-        assert all(np.array_equal(a, b, equal_nan=True) for (_, a), (_, b) in zip(py, c))
-    else:
-        assert all(same(a, b) for (_, a), (_, b) in zip(py, c))
+    assert all(same(a, b) for (_, a), (_, b) in zip(py, c))        # NaN sign bits included (row 35.1)
     if edges == "non-finite":
         assert [s for s, _ in c].count(2) == 3                  # the three steps with an infinite input
     if edges in ("huge-speed", "huge-angles", "huge-range"):
         assert all(s == 0 for s, _ in c)                        # finite values are taken
+    check_row("35.1", None, "")

@@ -81,6 +81,15 @@ static int an_key_equal(const an_table_key *p, const an_table_key *q)
     return 1;
 }
 
+/* inf - inf computed at run time (a compiler folds the constant expression into a NaN of its own
+ * choosing): the NaN the arithmetic makes, so every NaN of an overflowed estimate is the same NaN
+ * and the order of a product's operands (free to the compiler) cannot change its sign */
+static double an_arithmetic_nan(void)
+{
+    volatile double inf = INFINITY;
+    return inf - inf;
+}
+
 /* ------------------------------------------------------------------ potential */
 
 static void an_potential(const an_model *m, double x, double y, double *v, double *gx, double *gy)
@@ -463,8 +472,12 @@ static int model_step(an_instance *inst, an_values *v, an_model *m, an_dyn *d, d
                 wx = wy = 0.0;              /* the first return has no previous tip */
             } else {
                 double a = py_atan2(fabs(ty - py), fabs(tx - px));
-                wx = sin(a);
-                wy = cos(a);
+                if (isnan(a)) {             /* a NaN tip: the arithmetic's NaN (_ARITHMETIC_NAN) */
+                    wx = wy = an_arithmetic_nan();
+                } else {
+                    wx = sin(a);
+                    wy = cos(a);
+                }
             }
         } else if (m->weighting == AN_WEIGHT_SURFACE) {
             an_surface_weight(m, tx, ty, &wx, &wy);
