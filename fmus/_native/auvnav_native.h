@@ -101,6 +101,14 @@ typedef struct {
 
 typedef struct an_instance an_instance;
 
+/* held(name) of the Python slaves (the navigators' border point): the Real output at index keeps
+ * its last value while the component's value x is NaN */
+AN_MAYBE_UNUSED static void an_publish_held(an_values *v, int index, double x)
+{
+    if (!isnan(x))
+        v->r[index] = x;
+}
+
 #define AN_OK 0
 #define AN_FAIL 3
 

@@ -25,6 +25,34 @@ typedef struct {
     an_primitive p[AN_SLOTS];
 } an_environment;
 
+/* Where the parameters of a world's or map's slots are in an_values: the Integer index of each
+ * <prefix>[i].kind and the Real indices of its a, b, c, d (model_vars.h). AN_SLOT_VARS(map) or
+ * AN_SLOT_VARS(world) fills one from the generated names, for an FMU that declares those slots:
+ *   static const an_slot_vars map_vars = AN_SLOT_VARS(map);  */
+typedef struct {
+    int kind[AN_SLOTS];
+    int coef[AN_SLOTS][4];
+} an_slot_vars;
+
+#define AN_SLOT_COEF_(p, i) {AN_R_##p##_##i##__a, AN_R_##p##_##i##__b, AN_R_##p##_##i##__c, AN_R_##p##_##i##__d}
+#define AN_SLOT_VARS(p) { \
+        {AN_I_##p##_1__kind, AN_I_##p##_2__kind, AN_I_##p##_3__kind, AN_I_##p##_4__kind, \
+         AN_I_##p##_5__kind, AN_I_##p##_6__kind, AN_I_##p##_7__kind, AN_I_##p##_8__kind}, \
+        {AN_SLOT_COEF_(p, 1), AN_SLOT_COEF_(p, 2), AN_SLOT_COEF_(p, 3), AN_SLOT_COEF_(p, 4), \
+         AN_SLOT_COEF_(p, 5), AN_SLOT_COEF_(p, 6), AN_SLOT_COEF_(p, 7), AN_SLOT_COEF_(p, 8)}}
+
+/* slots_from_parameters: kind and (a, b, c, d) of every slot as the parameters hold them */
+AN_MAYBE_UNUSED static void an_slots_read(const an_values *v, const an_slot_vars *vars, int kind[AN_SLOTS],
+                                          double coef[AN_SLOTS][4])
+{
+    int i, j;
+    for (i = 0; i < AN_SLOTS; i++) {
+        kind[i] = v->i[vars->kind[i]];
+        for (j = 0; j < 4; j++)
+            coef[i][j] = v->r[vars->coef[i][j]];
+    }
+}
+
 AN_MAYBE_UNUSED static void an_segment_normal(an_primitive *s)
 {
     double length = py_hypot(s->c - s->a, s->d - s->b);
@@ -34,7 +62,7 @@ AN_MAYBE_UNUSED static void an_segment_normal(an_primitive *s)
 
 /* Environment.from_slots with make_primitive's checks; label is "world" or "map" */
 AN_MAYBE_UNUSED static int an_environment_from_slots(an_instance *inst, const char *label, const int kind[AN_SLOTS],
-                                     const double coef[AN_SLOTS][4], an_environment *env)
+                                                     const double coef[AN_SLOTS][4], an_environment *env)
 {
     int i;
     env->n = 0;
@@ -79,6 +107,17 @@ AN_MAYBE_UNUSED static int an_environment_from_slots(an_instance *inst, const ch
         env->p[env->n++] = p;
     }
     return AN_OK;
+}
+
+/* Environment.from_parameters: the slots read from the parameters, then checked and built as
+ * an_environment_from_slots does; label is "world" or "map", as the parameters' prefix */
+AN_MAYBE_UNUSED static int an_environment_from_values(an_instance *inst, const char *label, const an_values *v,
+                                                      const an_slot_vars *vars, an_environment *env)
+{
+    int kind[AN_SLOTS];
+    double coef[AN_SLOTS][4];
+    an_slots_read(v, vars, kind, coef);
+    return an_environment_from_slots(inst, label, kind, (const double (*)[4])coef, env);
 }
 
 /* P(x, y) and its gradient for one primitive (the evaluate methods) */

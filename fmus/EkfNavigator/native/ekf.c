@@ -293,26 +293,13 @@ static void model_publish(const an_model *m, an_values *v)
     v->r[AN_R_correction] = m->correction;
     v->r[AN_R_position_sigma] = sqrt(py_max(m->P[0][0] + m->P[1][1], 0.0));
     v->r[AN_R_rejected] = m->rejected;
-    if (!isnan(m->tip_x))                       /* the border point holds until the first return */
-        v->r[AN_R_border_x] = m->tip_x;
-    if (!isnan(m->tip_y))
-        v->r[AN_R_border_y] = m->tip_y;
+    an_publish_held(v, AN_R_border_x, m->tip_x);  /* the border point holds until the first return */
+    an_publish_held(v, AN_R_border_y, m->tip_y);
 }
 
 static int model_setup(an_instance *inst, const an_values *v, an_model *m, an_dyn *d)
 {
-    static const int kind_index[AN_SLOTS] = {
-        AN_I_map_1__kind, AN_I_map_2__kind, AN_I_map_3__kind, AN_I_map_4__kind,
-        AN_I_map_5__kind, AN_I_map_6__kind, AN_I_map_7__kind, AN_I_map_8__kind};
-    static const int coef_index[AN_SLOTS][4] = {
-        {AN_R_map_1__a, AN_R_map_1__b, AN_R_map_1__c, AN_R_map_1__d},
-        {AN_R_map_2__a, AN_R_map_2__b, AN_R_map_2__c, AN_R_map_2__d},
-        {AN_R_map_3__a, AN_R_map_3__b, AN_R_map_3__c, AN_R_map_3__d},
-        {AN_R_map_4__a, AN_R_map_4__b, AN_R_map_4__c, AN_R_map_4__d},
-        {AN_R_map_5__a, AN_R_map_5__b, AN_R_map_5__c, AN_R_map_5__d},
-        {AN_R_map_6__a, AN_R_map_6__b, AN_R_map_6__c, AN_R_map_6__d},
-        {AN_R_map_7__a, AN_R_map_7__b, AN_R_map_7__c, AN_R_map_7__d},
-        {AN_R_map_8__a, AN_R_map_8__b, AN_R_map_8__c, AN_R_map_8__d}};
+    static const an_slot_vars map_vars = AN_SLOT_VARS(map);
     /* the checks of EkfNavigator.__init__, in its order: 0 finite, 1 > 0, 2 >= 0 */
     static const struct { const char *name; int index, rule; } checks[11] = {
         {"x0", AN_R_x0, 0}, {"y0", AN_R_y0, 0}, {"sigma_p0", AN_R_sigma_p0, 1}, {"sigma_v0", AN_R_sigma_v0, 1},
@@ -320,17 +307,12 @@ static int model_setup(an_instance *inst, const an_values *v, an_model *m, an_dy
         {"range_noise", AN_R_range_noise, 1}, {"bearing_noise", AN_R_bearing_noise, 2},
         {"heading_noise", AN_R_heading_noise, 2}, {"speed_noise", AN_R_speed_noise, 2}, {"gate", AN_R_gate, 1}};
     static const char *const what[3] = {"finite", "> 0 and finite", ">= 0 and finite"};
-    int kinds[AN_SLOTS], i, j;
-    double coef[AN_SLOTS][4], p0, v0, deg = AN_PI / 180.0;
+    int i;
+    double p0, v0, deg = AN_PI / 180.0;
     an_environment env;
     (void)d;
     memset(m, 0, sizeof *m);
-    for (i = 0; i < AN_SLOTS; i++) {
-        kinds[i] = v->i[kind_index[i]];
-        for (j = 0; j < 4; j++)
-            coef[i][j] = v->r[coef_index[i][j]];
-    }
-    if (an_environment_from_slots(inst, "map", kinds, coef, &env) != AN_OK)
+    if (an_environment_from_values(inst, "map", v, &map_vars, &env) != AN_OK)
         return AN_FAIL;
     for (i = 0; i < 11; i++) {
         double x = v->r[checks[i].index];

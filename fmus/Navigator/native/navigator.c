@@ -226,6 +226,20 @@ static int an_table_build(an_instance *inst, const an_model *m, an_table **out)
     return AN_OK;
 }
 
+/* the table of m->table_key in d: the one there if it has that key, else built anew */
+static int an_table_ensure(an_instance *inst, const an_model *m, an_dyn *d)
+{
+    an_table *t;
+    if (d->table && an_key_equal(&d->table->key, &m->table_key))
+        return AN_OK;
+    an_table_free(d->table);
+    d->table = NULL;
+    if (an_table_build(inst, m, &t) != AN_OK)
+        return AN_FAIL;
+    d->table = t;
+    return AN_OK;
+}
+
 /* V and its gradient at the tip: from the table (bilinear) or analytic */
 static int an_value_and_gradient(an_instance *inst, const an_model *m, const an_table *t, double x, double y,
                                  double *v, double *gx, double *gy)
@@ -335,42 +349,24 @@ static void model_publish(const an_model *m, an_values *v)
     v->r[AN_R_correction] = m->correction;
     v->r[AN_R_vx] = m->vx;
     v->r[AN_R_vy] = m->vy;
-    if (!isnan(m->tip_x)) {                     /* the border point holds until the first return */
-        v->r[AN_R_border_x] = m->tip_x;
-        v->r[AN_R_border_y] = m->tip_y;
-    }
+    an_publish_held(v, AN_R_border_x, m->tip_x);  /* the border point holds until the first return */
+    an_publish_held(v, AN_R_border_y, m->tip_y);
 }
 
 static int model_setup(an_instance *inst, const an_values *v, an_model *m, an_dyn *d)
 {
-    static const int kind_index[AN_SLOTS] = {
-        AN_I_map_1__kind, AN_I_map_2__kind, AN_I_map_3__kind, AN_I_map_4__kind,
-        AN_I_map_5__kind, AN_I_map_6__kind, AN_I_map_7__kind, AN_I_map_8__kind};
-    static const int coef_index[AN_SLOTS][4] = {
-        {AN_R_map_1__a, AN_R_map_1__b, AN_R_map_1__c, AN_R_map_1__d},
-        {AN_R_map_2__a, AN_R_map_2__b, AN_R_map_2__c, AN_R_map_2__d},
-        {AN_R_map_3__a, AN_R_map_3__b, AN_R_map_3__c, AN_R_map_3__d},
-        {AN_R_map_4__a, AN_R_map_4__b, AN_R_map_4__c, AN_R_map_4__d},
-        {AN_R_map_5__a, AN_R_map_5__b, AN_R_map_5__c, AN_R_map_5__d},
-        {AN_R_map_6__a, AN_R_map_6__b, AN_R_map_6__c, AN_R_map_6__d},
-        {AN_R_map_7__a, AN_R_map_7__b, AN_R_map_7__c, AN_R_map_7__d},
-        {AN_R_map_8__a, AN_R_map_8__b, AN_R_map_8__c, AN_R_map_8__d}};
+    static const an_slot_vars map_vars = AN_SLOT_VARS(map);
     static const char *const gain_names[2] = {"mu", "mu2"};
     static const char *const start_names[4] = {"x0", "y0", "vx0", "vy0"};
-    int kinds[AN_SLOTS], i, j;
-    double coef[AN_SLOTS][4], gains[2], starts[4];
+    int i;
+    double gains[2], starts[4];
 
     memset(m, 0, sizeof *m);
     /* map learning (auvnav/mapping.py) is Python-only: the learned[i] outputs keep their start
      * values (empty slots, kind 0, count 0) and learn_map = true is refused */
     if (v->b[AN_B_learn_map])
         return an_fail(inst, "learn_map is not in the native Navigator yet; use the Python FMU");
-    for (i = 0; i < AN_SLOTS; i++) {
-        kinds[i] = v->i[kind_index[i]];
-        for (j = 0; j < 4; j++)
-            coef[i][j] = v->r[coef_index[i][j]];
-    }
-    if (an_environment_from_slots(inst, "map", kinds, coef, &m->map) != AN_OK)
+    if (an_environment_from_values(inst, "map", v, &map_vars, &m->map) != AN_OK)
         return AN_FAIL;
     /* Potential */
     m->lam = v->r[AN_R_lambda];
@@ -386,14 +382,8 @@ static int model_setup(an_instance *inst, const an_values *v, an_model *m, an_dy
         m->table_key.margin = v->r[AN_R_table_margin];
         m->table_key.px = v->r[AN_R_x0];
         m->table_key.py = v->r[AN_R_y0];
-        if (!d->table || !an_key_equal(&d->table->key, &m->table_key)) {
-            an_table *t;
-            an_table_free(d->table);
-            d->table = NULL;
-            if (an_table_build(inst, m, &t) != AN_OK)
-                return AN_FAIL;
-            d->table = t;
-        }
+        if (an_table_ensure(inst, m, d) != AN_OK)
+            return AN_FAIL;
         m->use_table = 1;
     }
     /* LmsNavigator */
@@ -525,15 +515,7 @@ static int model_dyn_load(an_instance *inst, const an_model *m, an_dyn *d, const
     (void)in;
     if (n != 0)
         return an_fail(inst, "FMU state: unexpected %lu bytes of navigator data", (unsigned long)n);
-    if (m->use_table && (!d->table || !an_key_equal(&d->table->key, &m->table_key))) {
-        an_table *t;
-        an_table_free(d->table);
-        d->table = NULL;
-        if (an_table_build(inst, m, &t) != AN_OK)
-            return AN_FAIL;
-        d->table = t;
-    }
-    return AN_OK;
+    return m->use_table ? an_table_ensure(inst, m, d) : AN_OK;
 }
 
 /* a state from a host (deserialized) must keep every count in range */

@@ -72,26 +72,16 @@ static void an_add_wall(an_model *m, int code, int axis, double coordinate, int 
  * before any check, as map_walls does) */
 static int an_map_walls(an_instance *inst, const an_values *v, an_model *m)
 {
-    static const int kind_index[AN_SLOTS] = {
-        AN_I_map_1__kind, AN_I_map_2__kind, AN_I_map_3__kind, AN_I_map_4__kind,
-        AN_I_map_5__kind, AN_I_map_6__kind, AN_I_map_7__kind, AN_I_map_8__kind};
-    static const int coef_index[AN_SLOTS][4] = {
-        {AN_R_map_1__a, AN_R_map_1__b, AN_R_map_1__c, AN_R_map_1__d},
-        {AN_R_map_2__a, AN_R_map_2__b, AN_R_map_2__c, AN_R_map_2__d},
-        {AN_R_map_3__a, AN_R_map_3__b, AN_R_map_3__c, AN_R_map_3__d},
-        {AN_R_map_4__a, AN_R_map_4__b, AN_R_map_4__c, AN_R_map_4__d},
-        {AN_R_map_5__a, AN_R_map_5__b, AN_R_map_5__c, AN_R_map_5__d},
-        {AN_R_map_6__a, AN_R_map_6__b, AN_R_map_6__c, AN_R_map_6__d},
-        {AN_R_map_7__a, AN_R_map_7__b, AN_R_map_7__c, AN_R_map_7__d},
-        {AN_R_map_8__a, AN_R_map_8__b, AN_R_map_8__c, AN_R_map_8__d}};
+    static const an_slot_vars map_vars = AN_SLOT_VARS(map);
     static const char *const need = "the sliding-mode observer needs axis-parallel walls "
                                     "(a rectangle, a line x = c or y = c, an axis-parallel segment), got";
-    int i;
+    int kinds[AN_SLOTS], i;
+    double coef[AN_SLOTS][4];
+    an_slots_read(v, &map_vars, kinds, coef);
     m->nwalls = 0;
     for (i = 0; i < AN_SLOTS; i++) {
-        int kind = v->i[kind_index[i]], slot = i + 1, base = 10 * slot;
-        double a = v->r[coef_index[i][0]], b = v->r[coef_index[i][1]], c = v->r[coef_index[i][2]],
-               d = v->r[coef_index[i][3]];
+        int kind = kinds[i], slot = i + 1, base = 10 * slot;
+        double a = coef[i][0], b = coef[i][1], c = coef[i][2], d = coef[i][3];
         if (kind == AN_KIND_EMPTY)
             continue;
         if (!(isfinite(a) && isfinite(b) && isfinite(c) && isfinite(d)))
@@ -156,10 +146,8 @@ static void model_publish(const an_model *m, an_values *v)
     v->r[AN_R_correction] = m->correction;
     v->r[AN_R_e1] = m->e1;
     v->r[AN_R_wall] = m->wall;
-    if (!isnan(m->tip_x))                       /* the border point holds until the first return */
-        v->r[AN_R_border_x] = m->tip_x;
-    if (!isnan(m->tip_y))
-        v->r[AN_R_border_y] = m->tip_y;
+    an_publish_held(v, AN_R_border_x, m->tip_x);  /* the border point holds until the first return */
+    an_publish_held(v, AN_R_border_y, m->tip_y);
 }
 
 static int model_setup(an_instance *inst, const an_values *v, an_model *m, an_dyn *d)

@@ -196,32 +196,16 @@ static void an_clearance_update(an_model *m, double x, double y)
 
 static int model_setup(an_instance *inst, const an_values *v, an_model *m, an_dyn *d)
 {
-    static const int kind_index[AN_SLOTS] = {
-        AN_I_world_1__kind, AN_I_world_2__kind, AN_I_world_3__kind, AN_I_world_4__kind,
-        AN_I_world_5__kind, AN_I_world_6__kind, AN_I_world_7__kind, AN_I_world_8__kind};
-    static const int coef_index[AN_SLOTS][4] = {
-        {AN_R_world_1__a, AN_R_world_1__b, AN_R_world_1__c, AN_R_world_1__d},
-        {AN_R_world_2__a, AN_R_world_2__b, AN_R_world_2__c, AN_R_world_2__d},
-        {AN_R_world_3__a, AN_R_world_3__b, AN_R_world_3__c, AN_R_world_3__d},
-        {AN_R_world_4__a, AN_R_world_4__b, AN_R_world_4__c, AN_R_world_4__d},
-        {AN_R_world_5__a, AN_R_world_5__b, AN_R_world_5__c, AN_R_world_5__d},
-        {AN_R_world_6__a, AN_R_world_6__b, AN_R_world_6__c, AN_R_world_6__d},
-        {AN_R_world_7__a, AN_R_world_7__b, AN_R_world_7__c, AN_R_world_7__d},
-        {AN_R_world_8__a, AN_R_world_8__b, AN_R_world_8__c, AN_R_world_8__d}};
+    static const an_slot_vars world_vars = AN_SLOT_VARS(world);
     static const char *const sigma_names[2] = {"range_noise", "bearing_noise"};
     static const char *const p_names[3] = {"p_false_in", "p_false_out", "p_dropout"};
-    int kinds[AN_SLOTS], i, j, seed = v->i[AN_I_seed];
-    double coef[AN_SLOTS][4], sigmas[2], probabilities[3], total;
+    int i, seed = v->i[AN_I_seed];
+    double sigmas[2], probabilities[3], total;
     an_environment world;
     (void)d;
 
     memset(m, 0, sizeof *m);
-    for (i = 0; i < AN_SLOTS; i++) {
-        kinds[i] = v->i[kind_index[i]];
-        for (j = 0; j < 4; j++)
-            coef[i][j] = v->r[coef_index[i][j]];
-    }
-    if (an_environment_from_slots(inst, "world", kinds, coef, &world) != AN_OK)
+    if (an_environment_from_values(inst, "world", v, &world_vars, &world) != AN_OK)
         return AN_FAIL;
     m->range_min = v->r[AN_R_range_min];
     m->range_max = v->r[AN_R_range_max];
