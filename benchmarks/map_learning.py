@@ -21,6 +21,7 @@ import time
 import numpy as np
 
 from common import machine, system_parameters
+from auvnav.chart_returns import chart_corrections_run
 from auvnav.closed_loop import ClosedLoopChain
 from auvnav.environment import Circle
 from auvnav.metrics import summary
@@ -159,26 +160,7 @@ def near_run(system, seed, learn):
     """(x error RMS over t >= 18 s, [(time, chart-corrected)] of the returns off world[2], the chain)."""
     p = system_parameters(f"{__import__('common').SYSTEMS}/{system}", seed)
     p["navigator"] = {**p["navigator"], "learn_map": learn}
-    ch = NavigationChain(p)
-    nav, sonar = ch.navigator, ch.sonar
-    seen, last, update = [], [-1], nav.update
-    if learn:
-        observe = nav.learner.observe
-
-        def spy(*a):
-            last[0] = observe(*a)
-            return last[0]
-        nav.learner.observe = spy
-
-    def tracked(rng, bearing, speed, heading, dt):
-        last[0] = -1
-        update(rng, bearing, speed, heading, dt)
-        if rng > 0.0 and sonar.surface == 20:
-            seen.append((nav.pings * dt, last[0] == -1 and nav.correction > 0.0))
-    nav.update = tracked
-    r = ch.run(72.0)
-    m = r["time"] >= 18.0
-    return float(np.sqrt(np.mean((r["navigator.x"][m] - r["vehicle.x"][m]) ** 2))), seen, ch
+    return chart_corrections_run(NavigationChain(p), surface=20)      # world[2], the cylinder
 
 
 def near_table(seeds):

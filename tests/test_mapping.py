@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from auvnav.chart_returns import chart_corrections_run
 from auvnav.cosim import ssp
 from auvnav.cosim.master import simulate_system
 from auvnav.environment import Circle
@@ -107,26 +108,7 @@ def test_harbour_uncharted_learns_its_buoy(seed):
 def _near_run(system, seed, learn):
     """pool-unmodeled(-near) with learning on or off: (x error RMS over t >= 18 s, the near
     cylinder's returns as (time, corrected on the chart), the chain)."""
-    ch = NavigationChain(params(system, seed, learn_map=learn))
-    nav, sonar = ch.navigator, ch.sonar
-    seen, last, update = [], [-1], nav.update
-    if learn:
-        observe = nav.learner.observe
-
-        def spy(*a):
-            last[0] = observe(*a)
-            return last[0]
-        nav.learner.observe = spy
-
-    def tracked(rng, bearing, speed, heading, dt):
-        last[0] = -1
-        update(rng, bearing, speed, heading, dt)
-        if rng > 0.0 and sonar.surface == 20:          # the beam is on world[2], the cylinder
-            seen.append((nav.pings * dt, last[0] == -1 and nav.correction > 0.0))
-    nav.update = tracked
-    r = ch.run(72.0)
-    m = r["time"] >= 18.0
-    return float(np.sqrt(np.mean((r["navigator.x"][m] - r["vehicle.x"][m]) ** 2))), seen, ch
+    return chart_corrections_run(NavigationChain(params(system, seed, learn_map=learn)), surface=20)   # world[2]
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
