@@ -9,11 +9,17 @@ import math
 import numpy as np
 
 from .environment import KIND_CIRCLE, KIND_SEGMENT, Circle, Environment, Line, Rectangle, Segment, ray_circle
-from .fitting import _sym2_eig, fit_circle, fit_segment
+from .fitting import _circular_spread, _sym2_eig, fit_circle, fit_segment
 
 INF = math.inf
 #: points kept per learned feature for its refits
 FEATURE_POINTS = 160
+#: the circle fit's radius prior (r0, s0) ft: the six-inch cylinders and buoys of Ch. III-IV
+RADIUS_PRIOR = (0.3, 0.15)
+#: plausibility of a learned circle: its centre's sigma at most this (ft) ...
+SIGMA_MAX = 0.25
+#: ... and its points spread over at least this arc about its centre (rad)
+ARC_MIN = math.radians(30.0)
 
 def _chart_casters(environment: Environment):
     """The chart as flat tuples for a fast ray cast and distance: ('l', a, b, c, n), ('s', x1, y1,
@@ -160,15 +166,20 @@ class Feature:
             k = self.count % FEATURE_POINTS
             self.px[k], self.py[k], self.pr[k] = x, y, rng
 
-    def refit(self) -> bool:
-        """Refit on the kept points; False if the fit fails (the feature keeps its values)."""
+    def refit(self, radius_max: float = INF) -> bool:
+        """Refit on the kept points; False if the fit fails or a circle's is not plausible
+        (:func:`plausible_circle`): the feature keeps its values."""
         self.fresh = 0
         if self.kind == KIND_CIRCLE:
-            fit = fit_circle(self.px, self.py, start=(self.a, self.b, self.c), sigma=point_sigma(self.pr, self.noise))
-            if fit is None or not fit[2] > 0.0:
+            fit = fit_circle(self.px, self.py, start=(self.a, self.b, self.c), sigma=point_sigma(self.pr, self.noise),
+                             radius_prior=RADIUS_PRIOR)
+            if fit is None:
+                return False
+            sigma = _centre_sigma(fit[4])
+            if not plausible_circle(self.px, self.py, fit[0], fit[1], fit[2], sigma, radius_max):
                 return False
             self.a, self.b, self.c = fit[:3]
-            self.sigma = _centre_sigma(fit[4])
+            self.sigma = sigma
             return True
         fit = fit_segment(self.px, self.py)
         if fit is None:
@@ -205,6 +216,19 @@ class Feature:
         f.px, f.py, f.pr = [float(v) for v in px], [float(v) for v in py], [float(v) for v in pr]
         f._cache()
         return f
+
+
+def plausible_circle(x, y, cx, cy, r, sigma, radius_max) -> bool:
+    """A fitted circle that can be a cylinder seen from outside: 0 < r <= radius_max, the centre's
+    sigma <= ``SIGMA_MAX``, the points' centroid within r of the centre (the points are on its
+    border, not on an arc of a far larger circle through a far centre), and the points spread
+    over >= ``ARC_MIN`` about the centre (a shorter arc does not fix a radius)."""
+    if not (0.0 < r <= radius_max and sigma <= SIGMA_MAX):
+        return False
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    if math.hypot(float(x.mean()) - cx, float(y.mean()) - cy) > r:
+        return False
+    return _circular_spread(np.arctan2(y - cy, x - cx)) >= ARC_MIN
 
 
 def point_sigma(ranges, noise: float):

@@ -122,8 +122,8 @@ def _circle_residuals(x, y, cx, cy, r):
     return e, j1, j2
 
 
-def _circle_normal(e, j1, j2, w):
-    """J^T W J (3 x 3) and J^T W e."""
+def _circle_normal(e, j1, j2, w, wr=0.0, er=0.0):
+    """J^T W J (3 x 3) and J^T W e; wr, er: the radius prior's weight and residual r - r0."""
     a11 = a12 = a13 = a22 = a23 = a33 = g1 = g2 = g3 = 0.0
     for k in range(len(e)):
         p, q, ek, wk = j1[k], j2[k], e[k], w[k]
@@ -137,13 +137,17 @@ def _circle_normal(e, j1, j2, w):
         g1 += wp * ek
         g2 += wq * ek
         g3 -= wk * ek
+    a33 += wr
+    g3 += wr * er
     return ((a11, a12, a13), (a12, a22, a23), (a13, a23, a33)), (g1, g2, g3)
 
 
-def fit_circle(x, y, start=None, iterations: int = 12, sigma=None):
+def fit_circle(x, y, start=None, iterations: int = 12, sigma=None, radius_prior=None):
     """(cx, cy, r, scale, cov 3x3) or None: Kasa's algebraic fit (or ``start``), then Gauss-Newton
     on the geometric residuals |p - c| - r with Huber weights (IRLS); ``sigma``: each point's
-    noise (ft), the residuals are weighted by 1 / sigma^2. Plain loops (see _robust_scale)."""
+    noise (ft), the residuals are weighted by 1 / sigma^2. ``radius_prior`` (r0, s0): one more
+    residual (r - r0) / s0, a Gaussian prior on the radius (a short arc fixes the centre's
+    direction well and the radius badly). Plain loops (see _robust_scale)."""
     x, y = _floats(x), _floats(y)
     n = len(x)
     if n < 3:
@@ -151,6 +155,8 @@ def fit_circle(x, y, start=None, iterations: int = 12, sigma=None):
     prior = [1.0] * n if sigma is None else [1.0 / (s * s) for s in _floats(sigma)]
     mean = sum(prior) / n
     prior = [p / mean for p in prior]
+    # the prior's weight in the points' normalised units (1 / s0^2 against their mean 1 / sigma^2)
+    r0, wr = (0.0, 0.0) if radius_prior is None else (radius_prior[0], 1.0 / (radius_prior[1] ** 2 * mean))
     root = [math.sqrt(p) for p in prior]
     if start is None:
         start = _kasa(x, y, prior)
@@ -163,7 +169,7 @@ def fit_circle(x, y, start=None, iterations: int = 12, sigma=None):
         en = [e[k] * root[k] for k in range(n)]
         lim = HUBER * max(_robust_scale(en), 1e-3)
         w = [(1.0 if abs(en[k]) <= lim else lim / max(abs(en[k]), 1e-300)) * prior[k] for k in range(n)]
-        a, g = _circle_normal(e, j1, j2, w)
+        a, g = _circle_normal(e, j1, j2, w, wr, r - r0)
         inv = _inv3(a)
         if inv is None:
             return None
@@ -175,7 +181,7 @@ def fit_circle(x, y, start=None, iterations: int = 12, sigma=None):
             break
     e, j1, j2 = _circle_residuals(x, y, cx, cy, r)
     s2 = sum(w[k] * e[k] * e[k] for k in range(n)) / max(n - 3, 1)
-    a, _ = _circle_normal(e, j1, j2, w)
+    a, _ = _circle_normal(e, j1, j2, w, wr, r - r0)
     inv = _inv3(a)
     if inv is None:
         return None

@@ -69,8 +69,8 @@ import math
 import numpy as np
 
 from .environment import KIND_CIRCLE, KIND_EMPTY, KIND_SEGMENT, Environment
-from .features import (FEATURE_POINTS, INF, Feature, _centre_sigma, _chart_casters, chart_distance, chart_ray,
-                       point_sigma)
+from .features import (FEATURE_POINTS, INF, RADIUS_PRIOR, Feature, _centre_sigma, _chart_casters, chart_distance,
+                       chart_ray, plausible_circle, point_sigma)
 from .fitting import _circular_spread, _components, _sightings, fit_circle, fit_segment
 
 __all__ = ["MapLearner", "Feature", "PARAMETERS", "DEFAULTS", "SLOTS", "EMPTY_SLOTS", "fit_circle", "fit_segment",
@@ -122,14 +122,17 @@ def _fit_cluster(learner: "MapLearner", p, ping: int) -> Feature | None:
     noise = learner.gate_range / 3.0
     first = int(p[:, 4].min())
     sig = point_sigma(ranges, noise)
-    fit = fit_circle(x, y, sigma=sig)
+    fit = fit_circle(x, y, sigma=sig, radius_prior=RADIUS_PRIOR)
     if fit is not None:
         cx, cy, r, scale, cov = fit
-        # the centre lies beyond the points as seen from the viewpoints (a convex surface)
-        beyond = np.median(np.hypot(cx - p[:, 2], cy - p[:, 3]) - ranges) > 0.0
-        if (0.0 < r <= learner.radius_max and scale <= learner.fit_tol and beyond
+        sigma = _centre_sigma(cov)
+        # the centre lies beyond the points as seen from the viewpoints (a convex surface), by
+        # about its radius (not far behind them)
+        beyond = float(np.median(np.hypot(cx - p[:, 2], cy - p[:, 3]) - ranges))
+        if (scale <= learner.fit_tol and 0.0 < beyond <= r + learner.gate
+                and plausible_circle(x, y, cx, cy, r, sigma, learner.radius_max)
                 and chart_distance(learner.casters, cx, cy) > r + learner.gate):
-            return Feature(KIND_CIRCLE, (cx, cy, r, 0.0), _centre_sigma(cov), x, y, ranges, noise, first, ping)
+            return Feature(KIND_CIRCLE, (cx, cy, r, 0.0), sigma, x, y, ranges, noise, first, ping)
     seg = fit_segment(x, y, sig)
     if seg is None or seg[4] > learner.fit_tol:
         return None
@@ -257,7 +260,7 @@ class MapLearner:
             f.support(tx, ty, rng)
             self._dirty = True
             if f.fresh >= REFIT_EVERY:
-                f.refit()
+                f.refit(self.radius_max)
                 self._merge()
                 if correct >= 0:
                     correct = self.features.index(f) if f in self.features else OFF_CHART
@@ -354,7 +357,7 @@ class MapLearner:
                     f.count += g.count
                     f.first_ping = min(f.first_ping, g.first_ping)
                     del self.features[j]
-                    f.refit()
+                    f.refit(self.radius_max)
                 else:
                     j += 1
             i += 1

@@ -15,6 +15,7 @@ import pytest
 from auvnav.cosim import ssp
 from auvnav.cosim.master import simulate_system
 from auvnav.environment import Circle
+from auvnav.features import RADIUS_PRIOR, plausible_circle, point_sigma
 from auvnav.mapping import KIND_CIRCLE, Feature, MapLearner, fit_circle, fit_segment
 from auvnav.navigator import LmsNavigator
 from auvnav.pipeline import NavigationChain
@@ -227,7 +228,11 @@ def test_overlapping_learned_circles_merge():
                          Feature(KIND_CIRCLE, (2.98, 3.01, 0.24, 0.0), 0.02, x[10:], y[10:], [3.0] * 10, 0.0233, 7, 12)]
     learner._merge()
     (f,) = learner.features
-    assert f.count == 20 and f.first_ping == 5 and math.hypot(f.a - 3.0, f.b - 3.0) < 1e-6 and abs(f.c - 0.25) < 1e-6
+    # the pooled points refitted: the fit of all 20 (its radius prior pulls it by < 0.01 ft)
+    cx, cy, r, _, _ = fit_circle(x, y, start=(3.02, 3.0, 0.25), sigma=point_sigma([3.0] * 20, 0.0233),
+                                 radius_prior=RADIUS_PRIOR)
+    assert f.count == 20 and f.first_ping == 5 and (f.a, f.b, f.c) == pytest.approx((cx, cy, r), abs=1e-6)
+    assert math.hypot(f.a - 3.0, f.b - 3.0) < 0.01 and abs(f.c - 0.25) < 0.01
 
 
 # ------------------------------------------------------------------ the FMU
