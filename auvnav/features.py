@@ -18,6 +18,8 @@ FEATURE_POINTS = 160
 RADIUS_PRIOR = (0.3, 0.15)
 #: plausibility of a learned circle: its centre's sigma at most this (ft) ...
 SIGMA_MAX = 0.25
+#: ... its points' centroid at most r + this from its centre (ft) ...
+CENTROID_SLACK = 0.3
 #: ... and its points spread over at least this arc about its centre (rad)
 ARC_MIN = math.radians(30.0)
 
@@ -171,16 +173,17 @@ class Feature:
         (:func:`plausible_circle`): the feature keeps its values."""
         self.fresh = 0
         if self.kind == KIND_CIRCLE:
-            fit = fit_circle(self.px, self.py, start=(self.a, self.b, self.c), sigma=point_sigma(self.pr, self.noise),
-                             radius_prior=RADIUS_PRIOR)
-            if fit is None:
-                return False
-            sigma = _centre_sigma(fit[4])
-            if not plausible_circle(self.px, self.py, fit[0], fit[1], fit[2], sigma, radius_max):
-                return False
-            self.a, self.b, self.c = fit[:3]
-            self.sigma = sigma
-            return True
+            sig = point_sigma(self.pr, self.noise)
+            for start in ((self.a, self.b, self.c), None):      # from its values, else afresh (Kasa)
+                fit = fit_circle(self.px, self.py, start=start, sigma=sig, radius_prior=RADIUS_PRIOR)
+                if fit is None:
+                    continue
+                sigma = _centre_sigma(fit[4])
+                if plausible_circle(self.px, self.py, fit[0], fit[1], fit[2], sigma, radius_max):
+                    self.a, self.b, self.c = fit[:3]
+                    self.sigma = sigma
+                    return True
+            return False
         fit = fit_segment(self.px, self.py)
         if fit is None:
             return False
@@ -220,13 +223,13 @@ class Feature:
 
 def plausible_circle(x, y, cx, cy, r, sigma, radius_max) -> bool:
     """A fitted circle that can be a cylinder seen from outside: 0 < r <= radius_max, the centre's
-    sigma <= ``SIGMA_MAX``, the points' centroid within r of the centre (the points are on its
-    border, not on an arc of a far larger circle through a far centre), and the points spread
+    sigma <= ``SIGMA_MAX``, the points' centroid within r + ``CENTROID_SLACK`` of the centre (the
+    points are on its border, not on an arc of a far larger circle through a far centre), and the points spread
     over >= ``ARC_MIN`` about the centre (a shorter arc does not fix a radius)."""
     if not (0.0 < r <= radius_max and sigma <= SIGMA_MAX):
         return False
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
-    if math.hypot(float(x.mean()) - cx, float(y.mean()) - cy) > r:
+    if math.hypot(float(x.mean()) - cx, float(y.mean()) - cy) > r + CENTROID_SLACK:
         return False
     return _circular_spread(np.arctan2(y - cy, x - cx)) >= ARC_MIN
 

@@ -121,7 +121,7 @@ def _fit_cluster(learner: "MapLearner", p, ping: int) -> Feature | None:
     ranges = np.hypot(x - p[:, 2], y - p[:, 3])
     noise = learner.gate_range / 3.0
     first = int(p[:, 4].min())
-    sig = point_sigma(ranges, noise)
+    sig = np.array(point_sigma(ranges, noise))
     fit = fit_circle(x, y, sigma=sig, radius_prior=RADIUS_PRIOR)
     if fit is not None:
         cx, cy, r, scale, cov = fit
@@ -129,6 +129,9 @@ def _fit_cluster(learner: "MapLearner", p, ping: int) -> Feature | None:
         # the centre lies beyond the points as seen from the viewpoints (a convex surface), by
         # about its radius (not far behind them)
         beyond = float(np.median(np.hypot(cx - p[:, 2], cy - p[:, 3]) - ranges))
+        # the residuals in units of each point's noise, about zero (a fit the radius prior bends
+        # off the points has residuals of one sign, which their spread about the median hides)
+        scale = 1.4826 * float(np.median(np.abs(np.hypot(x - cx, y - cy) - r) / sig))
         if (scale <= learner.fit_tol and 0.0 < beyond <= r + learner.gate
                 and plausible_circle(x, y, cx, cy, r, sigma, learner.radius_max)
                 and chart_distance(learner.casters, cx, cy) > r + learner.gate):

@@ -15,7 +15,7 @@ import pytest
 from auvnav.cosim import ssp
 from auvnav.cosim.master import simulate_system
 from auvnav.environment import Circle
-from auvnav.features import RADIUS_PRIOR, plausible_circle, point_sigma
+from auvnav.features import RADIUS_PRIOR, SIGMA_MAX, _centre_sigma, plausible_circle, point_sigma
 from auvnav.mapping import KIND_CIRCLE, Feature, MapLearner, fit_circle, fit_segment
 from auvnav.navigator import LmsNavigator
 from auvnav.pipeline import NavigationChain
@@ -234,6 +234,59 @@ def test_overlapping_learned_circles_merge():
     assert f.count == 20 and f.first_ping == 5 and (f.a, f.b, f.c) == pytest.approx((cx, cy, r), abs=1e-6)
     assert math.hypot(f.a - 3.0, f.b - 3.0) < 0.01 and abs(f.c - 0.25) < 0.01
 
+
+
+def test_a_refit_to_an_implausible_circle_keeps_the_feature():
+    """The kept points of a learned circle come to lie on a 2 ft straight line (a wall's returns
+    supported it): their circle fit is a radius-2 ft circle whose centre is 1.9 ft behind them,
+    beyond radius_max, so the refit refuses it and the feature keeps its place and radius."""
+    rng = np.random.default_rng(5)
+    y = np.linspace(2.0, 4.0, 150)
+    x = 3.25 + rng.normal(0.0, 0.01, 150)
+    f = Feature(KIND_CIRCLE, (3.0, 3.0, 0.25, 0.0), 0.02, x, y, [3.0] * 150, 0.0233, 0, 0)
+    cx, cy, r, _, _ = fit_circle(x, y, start=(3.0, 3.0, 0.25), sigma=point_sigma([3.0] * 150, 0.0233),
+                                 radius_prior=RADIUS_PRIOR)
+    assert r > 1.5 and cx < 1.5                      # the case: the fit itself runs off
+    assert f.refit(1.5) is False and (f.a, f.b, f.c, f.sigma) == (3.0, 3.0, 0.25, 0.02)
+
+
+def test_a_circle_on_a_short_arc_is_not_plausible():
+    """Points on 12 deg of a 1.4 ft circle: the fit's radius and centre sigma are within bounds,
+    but so short an arc fixes no radius (ARC_MIN); 60 deg of the same circle does."""
+    for deg, ok in ((12.0, False), (60.0, True)):
+        th = np.radians(np.linspace(-deg / 2, deg / 2, 40))
+        rng = np.random.default_rng(3)
+        x = 10.0 + 1.4 * np.cos(th) + rng.normal(0.0, 0.003, 40)
+        y = 10.0 + 1.4 * np.sin(th) + rng.normal(0.0, 0.003, 40)
+        cx, cy, r, _, cov = fit_circle(x, y, sigma=point_sigma([2.0] * 40, 0.0233))
+        sigma = _centre_sigma(cov)
+        assert r <= 1.5 and sigma <= SIGMA_MAX and math.hypot(cx - 10.0, cy - 10.0) < 0.4
+        assert plausible_circle(x, y, cx, cy, r, sigma, 1.5) is ok
+
+
+def test_obstacle_field_learns_no_absurd_circle():
+    """Generated field 12 (open water, five uncharted cylinders): its learner used to end with
+    circles of radius 1600 ft and more (refits of kept points gone collinear); now every learned
+    circle is plausible and four of the five cylinders are learned within 0.5 ft."""
+    from auvnav.closed_loop import ClosedLoopChain
+    from auvnav.cosim.fieldsystem import write_field
+    from auvnav.obstacle_field import generate
+    import tempfile
+    field = generate(12)
+    with tempfile.TemporaryDirectory() as tmp:
+        system = ssp.read_system(write_field(field, Path(tmp) / "field"))
+    p = {c: {k: v for k, (_, v) in q.items()} for c, q in system.parameters.items()}
+    for comp in ("vehicle", "sonar"):
+        p[comp]["seed"] = 12
+    p["navigator"]["learn_map"] = True
+    ch = ClosedLoopChain(p)
+    ch.run(system.default_experiment[1])
+    learner = ch.navigator.learner
+    circles = [f for f in learner.features if f.kind == KIND_CIRCLE]
+    for f in circles:
+        assert 0.0 < f.c <= learner.radius_max and f.sigma <= SIGMA_MAX
+    hits = [any(math.hypot(f.a - c[0], f.b - c[1]) <= 0.5 for f in circles) for c in field.cylinders]
+    assert sum(hits) >= 4
 
 # ------------------------------------------------------------------ the FMU
 
