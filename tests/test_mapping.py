@@ -10,7 +10,9 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
+from reliability import check_row, cli
 
 from auvnav.cosim import ssp
 from auvnav.cosim.master import simulate_system
@@ -264,28 +266,27 @@ def test_a_circle_on_a_short_arc_is_not_plausible():
         assert plausible_circle(x, y, cx, cy, r, sigma, 1.5) is ok
 
 
-def test_obstacle_field_learns_no_absurd_circle():
-    """Generated field 12 (open water, five uncharted cylinders): its learner used to end with
-    circles of radius 1600 ft and more (refits of kept points gone collinear); now every learned
-    circle is plausible and four of the five cylinders are learned within 0.5 ft."""
-    from auvnav.closed_loop import ClosedLoopChain
-    from auvnav.cosim.fieldsystem import write_field
+def test_obstacle_field_learns_no_absurd_circle(fmu_dir, tmp_path, capsys):
+    """Generated field 12 (open water, five uncharted cylinders) through the real FMUs: its
+    learner used to end with circles of radius 1.2e8 ft and 1614 ft in its learned slots (refits
+    of kept points gone collinear, a radius no bound checked); now every learned circle of the
+    run is plausible and four of the five cylinders are learned within 0.5 ft."""
     from auvnav.obstacle_field import generate
-    import tempfile
-    field = generate(12)
-    with tempfile.TemporaryDirectory() as tmp:
-        system = ssp.read_system(write_field(field, Path(tmp) / "field"))
-    p = {c: {k: v for k, (_, v) in q.items()} for c, q in system.parameters.items()}
-    for comp in ("vehicle", "sonar"):
-        p[comp]["seed"] = 12
-    p["navigator"]["learn_map"] = True
-    ch = ClosedLoopChain(p)
-    ch.run(system.default_experiment[1])
-    learner = ch.navigator.learner
-    circles = [f for f in learner.features if f.kind == KIND_CIRCLE]
-    for f in circles:
-        assert 0.0 < f.c <= learner.radius_max and f.sigma <= SIGMA_MAX
-    hits = [any(math.hypot(f.a - c[0], f.b - c[1]) <= 0.5 for f in circles) for c in field.cylinders]
+    code, _, err = cli(capsys, "scenario", 12, "--out", tmp_path / "field")
+    assert code == 0, err
+    out = tmp_path / "run"
+    code, stdout, err = cli(capsys, "run", tmp_path / "field", "--build-dir", fmu_dir, "--out", out, "--no-plots",
+                            "--seed", 12)
+    check_row("32.1", code, err, stdout)
+    r = pd.read_csv(out / "results.csv")
+    final = []
+    for i in range(1, 9):
+        kind, c, sigma = (r[f"navigator.learned[{i}].{f}"].to_numpy() for f in ("kind", "c", "sigma"))
+        circle = kind == KIND_CIRCLE
+        assert np.all(c[circle] <= 1.5) and np.all(sigma[circle] <= SIGMA_MAX)    # at every step of the run
+        if circle[-1]:
+            final.append((r[f"navigator.learned[{i}].a"].iloc[-1], r[f"navigator.learned[{i}].b"].iloc[-1]))
+    hits = [any(math.hypot(a - c[0], b - c[1]) <= 0.5 for a, b in final) for c in generate(12).cylinders]
     assert sum(hits) >= 4
 
 # ------------------------------------------------------------------ the FMU
