@@ -85,6 +85,12 @@ CLUSTER_EVERY = 40
 K_WINDOW = 200
 #: refit a feature after this many new supporting points
 REFIT_EVERY = 32
+#: the estimate has settled when the running mean, over this many returns the chart explains, ...
+SETTLE_WINDOW = 100
+#: ... of their squared chart distance in units of the range noise is at most this
+SETTLE_CHI2 = 4.0
+#: (the value a return the chart does not explain counts as: 4 sigma)
+SETTLE_CAP = 16.0
 
 #: learning parameters: name -> (default, unit, min, max, description)
 PARAMETERS = {
@@ -176,6 +182,7 @@ class MapLearner:
         self.features: list[Feature] = []
         self.k = 0.0                        # the chart's slope |grad B| / lambda at its surfaces
         self.k_n = 0
+        self.settle, self.settle_n, self.settled = 0.0, 0, 0         # the estimate's settling: its ping, 0 not yet
         self.retired = 0
         self._beam = (0.0, 0.0, 0.0)
         self._slots = EMPTY_SLOTS
@@ -198,11 +205,15 @@ class MapLearner:
             if slope > 0.0 and zd <= g * slope:
                 if self.features and self._learned_first(ping, ox, oy, bearing, rng, g, zd / slope):
                     return self._observe_unexplained(ping, ox, oy, bearing, rng, tx, ty, g)
+                if not self.settled:
+                    self._settle(ping, (zd / slope) ** 2 / (0.0009 + (self.gate_range / 3.0 * rng) ** 2))
                 n = self.k_n + 1
                 self.k_n = n
                 k = self.k
                 self.k = k + (slope - k) / (n if n < K_WINDOW else K_WINDOW)
                 return -1
+        if not self.settled:
+            self._settle(ping, SETTLE_CAP)
         return self._observe_unexplained(ping, ox, oy, bearing, rng, tx, ty, g)
 
     def _learned_first(self, ping, ox, oy, bearing, rng, g, chart_d) -> bool:
@@ -255,7 +266,7 @@ class MapLearner:
             d, j = min(near) if near else (INF, -1)
             if d <= g:
                 explained, correct = j, OFF_CHART
-            elif ping > self.warmup and chart_distance(self.casters, tx, ty) > g:
+            elif (self.settled or ping > self.warmup) and chart_distance(self.casters, tx, ty) > g:
                 self._add_evidence(ping, tx, ty, ox, oy)
                 correct = OFF_CHART
         if explained >= 0:
@@ -270,6 +281,17 @@ class MapLearner:
         if self.new_evidence and ping - self.last_cluster >= CLUSTER_EVERY:
             self.cluster(ping)
         return correct
+
+    def _settle(self, ping: int, chi2: float) -> None:
+        """One return's squared chart distance in units of its noise (sigma^2 = (0.03 ft)^2 +
+        (gate_range / 3 x range)^2; ``SETTLE_CAP`` for a return the chart does not explain) into
+        a running mean over ``SETTLE_WINDOW`` returns: at most ``SETTLE_CHI2``, the estimate has
+        settled, and evidence is kept from then on, before the warmup ends."""
+        n = self.settle_n + 1
+        self.settle_n = n
+        self.settle += (chi2 - self.settle) / (n if n < SETTLE_WINDOW else SETTLE_WINDOW)
+        if n >= SETTLE_WINDOW and self.settle <= SETTLE_CHI2:
+            self.settled = ping
 
     def _miss(self, j: int, ping: int) -> None:
         """A miss on feature j. It retires the feature only after ``retire`` misses in a row that
@@ -385,6 +407,7 @@ class MapLearner:
     def get_state(self) -> dict:
         return {"ev": self.ev.copy(), "ev_ping": self.ev_ping.copy(), "ev_next": self.ev_next,
                 "new": self.new_evidence, "last": self.last_cluster, "tried": self.tried, "k": self.k, "k_n": self.k_n,
+                "settle": (self.settle, self.settle_n, self.settled),
                 "retired": self.retired, "features": [f.state() for f in self.features]}
 
     def set_state(self, s: dict) -> None:
@@ -392,5 +415,7 @@ class MapLearner:
         self.ev_next, self.new_evidence, self.last_cluster = int(s["ev_next"]), int(s["new"]), int(s["last"])
         self.tried = int(s["tried"])
         self.k, self.k_n, self.retired = float(s["k"]), int(s["k_n"]), int(s["retired"])
+        settle = s.get("settle", (0.0, 0, 0))
+        self.settle, self.settle_n, self.settled = float(settle[0]), int(settle[1]), int(settle[2])
         self.features = [Feature.from_state(f) for f in s["features"]]
         self._publish()

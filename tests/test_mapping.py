@@ -326,7 +326,7 @@ def _learning_inputs(n):
 
 def test_learning_outputs_in_initialization_mode_and_fmu_state(fmu_dir):
     nav_params = params("pool-unmodeled-learn", 1)["navigator"]
-    k1, k2 = 800, 1400                               # 18 s (evidence, nothing learned yet), 31.5 s
+    k1, k2 = 300, 1400                               # 6.75 s (evidence, nothing learned yet), 31.5 s
     inputs = _learning_inputs(k2)
     outs = ["learned_count"] + [f"learned[{i}].{f}" for i in (1, 2) for f in ("kind", "a", "b", "c", "sigma", "count")]
     a, b = Instance(fmu_dir / "Navigator.fmu", "nav_a"), Instance(fmu_dir / "Navigator.fmu", "nav_b")
