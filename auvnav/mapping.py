@@ -120,6 +120,22 @@ SLOT_FIELDS = ("kind", "a", "b", "c", "d", "sigma", "count")
 EMPTY_SLOTS = (0,) + (KIND_EMPTY, 0.0, 0.0, 0.0, 0.0, 0.0, 0) * SLOTS
 
 
+def _beam_centre(p, ranges, sig):
+    """(cx, cy, r0, sigma): a circle of the prior's radius r0 whose centre is the weighted mean of
+    the points pushed r0 on along their beams, c = sum w_i (p_i + r0 u_i) / sum w_i, w_i = 1 /
+    sigma_i^2; sigma its standard error. For a cluster whose range noise is comparable to its
+    radius (a small cylinder seen from afar): its geometric fit is a blob's centre, among the
+    points, not beyond them."""
+    r0 = RADIUS_PRIOR[0]
+    w = 1.0 / (sig * sig)
+    ux, uy = (p[:, 0] - p[:, 2]) / ranges, (p[:, 1] - p[:, 3]) / ranges
+    qx, qy = p[:, 0] + r0 * ux, p[:, 1] + r0 * uy
+    sw = float(w.sum())
+    cx, cy = float((w * qx).sum()) / sw, float((w * qy).sum()) / sw
+    s2 = float((w * ((qx - cx) ** 2 + (qy - cy) ** 2)).sum()) / max(len(w) - 1, 1) / 2.0
+    return cx, cy, r0, math.sqrt(s2 / sw)
+
+
 def _fit_cluster(learner: "MapLearner", p, ping: int) -> Feature | None:
     """A cluster (rows x, y, viewpoint x, y, ping) as a learned circle, else a wall segment, else
     None (module docstring, step 4)."""
@@ -138,6 +154,9 @@ def _fit_cluster(learner: "MapLearner", p, ping: int) -> Feature | None:
         # the residuals in units of each point's noise, about zero (a fit the radius prior bends
         # off the points has residuals of one sign, which their spread about the median hides)
         scale = 1.4826 * float(np.median(np.abs(np.hypot(x - cx, y - cy) - r) / sig))
+        if beyond <= 0.0:
+            cx, cy, r, sigma = _beam_centre(p, ranges, sig)
+            scale, beyond = 0.0, r
         if (scale <= learner.fit_tol and 0.0 < beyond <= r + learner.gate
                 and plausible_circle(x, y, cx, cy, r, sigma, learner.radius_max)
                 and chart_distance(learner.casters, cx, cy) > r + learner.gate):
@@ -146,7 +165,7 @@ def _fit_cluster(learner: "MapLearner", p, ping: int) -> Feature | None:
     if seg is None or seg[4] > learner.fit_tol:
         return None
     x1, y1, x2, y2 = seg[:4]
-    if math.hypot(x2 - x1, y2 - y1) < 2.0 * learner.link:
+    if math.hypot(x2 - x1, y2 - y1) < 4.0 * learner.link:
         return None
     ends = ((x1, y1), (x2, y2), (0.5 * (x1 + x2), 0.5 * (y1 + y2)))
     if min(chart_distance(learner.casters, a, b) for a, b in ends) <= learner.gate:
