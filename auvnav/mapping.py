@@ -91,6 +91,8 @@ SETTLE_WINDOW = 100
 SETTLE_CHI2 = 4.0
 #: (the value a return the chart does not explain counts as: 4 sigma)
 SETTLE_CAP = 16.0
+#: ... and the smaller eigenvalue of the mean n n^T of their surface normals is at least this
+SETTLE_SPAN = 0.1
 
 #: learning parameters: name -> (default, unit, min, max, description)
 PARAMETERS = {
@@ -202,6 +204,7 @@ class MapLearner:
         self.k = 0.0                        # the chart's slope |grad B| / lambda at its surfaces
         self.k_n = 0
         self.settle, self.settle_n, self.settled = 0.0, 0, 0         # the estimate's settling: its ping, 0 not yet
+        self.settle_nn = (0.0, 0.0, 0.0)
         self.retired = 0
         self._beam = (0.0, 0.0, 0.0)
         self._slots = EMPTY_SLOTS
@@ -225,14 +228,14 @@ class MapLearner:
                 if self.features and self._learned_first(ping, ox, oy, bearing, rng, g, zd / slope):
                     return self._observe_unexplained(ping, ox, oy, bearing, rng, tx, ty, g)
                 if not self.settled:
-                    self._settle(ping, (zd / slope) ** 2 / (0.0009 + (self.gate_range / 3.0 * rng) ** 2))
+                    self._settle(ping, (zd / slope) ** 2 / (0.0009 + (self.gate_range / 3.0 * rng) ** 2), gx, gy)
                 n = self.k_n + 1
                 self.k_n = n
                 k = self.k
                 self.k = k + (slope - k) / (n if n < K_WINDOW else K_WINDOW)
                 return -1
         if not self.settled:
-            self._settle(ping, SETTLE_CAP)
+            self._settle(ping, SETTLE_CAP, 0.0, 0.0)
         return self._observe_unexplained(ping, ox, oy, bearing, rng, tx, ty, g)
 
     def _learned_first(self, ping, ox, oy, bearing, rng, g, chart_d) -> bool:
@@ -301,16 +304,28 @@ class MapLearner:
             self.cluster(ping)
         return correct
 
-    def _settle(self, ping: int, chi2: float) -> None:
+    def _settle(self, ping: int, chi2: float, gx: float, gy: float) -> None:
         """One return's squared chart distance in units of its noise (sigma^2 = (0.03 ft)^2 +
-        (gate_range / 3 x range)^2; ``SETTLE_CAP`` for a return the chart does not explain) into
-        a running mean over ``SETTLE_WINDOW`` returns: at most ``SETTLE_CHI2``, the estimate has
-        settled, and evidence is kept from then on, before the warmup ends."""
+        (gate_range / 3 x range)^2; ``SETTLE_CAP`` for a return the chart does not explain) and
+        its surface normal n = grad V / |grad V| (none for that return) into running means over
+        ``SETTLE_WINDOW`` returns. The estimate has settled, and evidence is kept from then on
+        (before the warmup ends), when the mean chi2 is at most ``SETTLE_CHI2`` and the mean of
+        n n^T has its smaller eigenvalue >= ``SETTLE_SPAN``: the chart's returns fix both
+        directions of the position (one wall's returns say nothing about the other)."""
         n = self.settle_n + 1
         self.settle_n = n
-        self.settle += (chi2 - self.settle) / (n if n < SETTLE_WINDOW else SETTLE_WINDOW)
+        a = 1.0 / (n if n < SETTLE_WINDOW else SETTLE_WINDOW)
+        g2 = gx * gx + gy * gy
+        nxx, nxy = (gx * gx / g2, gx * gy / g2) if g2 > 0.0 else (0.0, 0.0)
+        nyy = 1.0 - nxx if g2 > 0.0 else 0.0
+        self.settle += (chi2 - self.settle) * a
+        sxx, sxy, syy = self.settle_nn
+        sxx, sxy, syy = sxx + (nxx - sxx) * a, sxy + (nxy - sxy) * a, syy + (nyy - syy) * a
+        self.settle_nn = (sxx, sxy, syy)
         if n >= SETTLE_WINDOW and self.settle <= SETTLE_CHI2:
-            self.settled = ping
+            small = 0.5 * (sxx + syy) - math.hypot(0.5 * (sxx - syy), sxy)
+            if small >= SETTLE_SPAN:
+                self.settled = ping
 
     def _miss(self, j: int, ping: int) -> None:
         """A miss on feature j. It retires the feature only after ``retire`` misses in a row that
@@ -426,7 +441,7 @@ class MapLearner:
     def get_state(self) -> dict:
         return {"ev": self.ev.copy(), "ev_ping": self.ev_ping.copy(), "ev_next": self.ev_next,
                 "new": self.new_evidence, "last": self.last_cluster, "tried": self.tried, "k": self.k, "k_n": self.k_n,
-                "settle": (self.settle, self.settle_n, self.settled),
+                "settle": (self.settle, self.settle_n, self.settled, *self.settle_nn),
                 "retired": self.retired, "features": [f.state() for f in self.features]}
 
     def set_state(self, s: dict) -> None:
@@ -434,7 +449,8 @@ class MapLearner:
         self.ev_next, self.new_evidence, self.last_cluster = int(s["ev_next"]), int(s["new"]), int(s["last"])
         self.tried = int(s["tried"])
         self.k, self.k_n, self.retired = float(s["k"]), int(s["k_n"]), int(s["retired"])
-        settle = s.get("settle", (0.0, 0, 0))
+        settle = s.get("settle", (0.0, 0, 0, 0.0, 0.0, 0.0))
         self.settle, self.settle_n, self.settled = float(settle[0]), int(settle[1]), int(settle[2])
+        self.settle_nn = tuple(float(v) for v in settle[3:6])
         self.features = [Feature.from_state(f) for f in s["features"]]
         self._publish()
