@@ -23,7 +23,12 @@ of the ping, estimated border point s_hat = o + rho [cos b, sin b], Eq. 2.8-2.11
 3. A return is *unexplained* when rho < rho_M - g (or no charted surface is predicted) and s_hat
    is farther than g from every charted surface and every learned feature; its border point and
    viewpoint o go into a ring buffer of ``buffer`` points (older than ``memory`` scans: dropped),
-   from the ``warmup``-th scan on (before it the estimate has not converged).
+   from the ``warmup``-th scan on (before it the estimate has not converged), or earlier once
+   the chart says the estimate has settled: over the latest ``SETTLE_WINDOW`` returns the mean
+   of (d / sigma)^2 (d the chart distance of step 1, ``SETTLE_CAP`` for a return the chart does
+   not explain) is <= ``SETTLE_CHI2`` and their surface normals span both axes (the smaller
+   eigenvalue of their mean n n^T >= ``SETTLE_SPAN``). So the first scan's evidence is kept
+   once the estimate has converged (about 2 s in the pool, Ch. III), not only after it.
 4. Every ``CLUSTER_EVERY`` pings with new evidence the buffer is clustered (single linkage,
    ``link``). A cluster is promoted when it has >= ``min_points`` points from >= ``min_scans``
    sightings (a sighting ends after half a scan, ``scan_pings`` / 2 pings, without a point) seen
@@ -31,12 +36,19 @@ of the ping, estimated border point s_hat = o + rho [cos b, sin b], Eq. 2.8-2.11
    - a circle (cylinder, buoy): Kasa's algebraic fit  x^2 + y^2 = A x + B y + C, then a geometric
      Gauss-Newton refinement of e_i = |p_i - c| - r with Huber weights (k = 1.345 sigma, sigma
      the residuals' MAD scale; each residual weighted by 1 / sigma_i^2, with the point's expected
-     noise sigma_i^2 = (0.03 ft)^2 + (``gate_range`` / 3 rho_i)^2), accepted if r <= ``radius_max``, the
-     robust scale of e_i / sigma_i <= ``fit_tol`` and the centre lies beyond the points as seen
-     from the viewpoints;
+     noise sigma_i^2 = (0.03 ft)^2 + (``gate_range`` / 3 rho_i)^2) and one more residual
+     (r - r0) / s0, the radius prior ``RADIUS_PRIOR`` (features.py: the six-inch cylinders and
+     buoys of Ch. III-IV; a short arc fixes the centre's direction, not the radius). Accepted if
+     1.4826 median |e_i| / sigma_i <= ``fit_tol``, the centre lies beyond the points as seen from
+     the viewpoints by at most r + ``gate``, and the circle is *plausible*
+     (features.plausible_circle: 0 < r <= ``radius_max``, centre sigma <= ``SIGMA_MAX``, the
+     points' centroid within r + ``CENTROID_SLACK`` of the centre, the points over >= ``ARC_MIN``
+     of arc about it; a refit that is not plausible keeps the feature as it was). A cluster whose
+     fit is a blob (its centre among the points, not beyond them: range noise comparable to the
+     radius) gets the centre of the points pushed r0 on along their beams instead;
    - else a wall segment: total least squares line (the principal axis of the points), extent
      the points' projections, accepted if the scale of e_i / sigma_i <= ``fit_tol`` and it is at
-     least 2 ``link`` long.
+     least 4 ``link`` long (a shorter cluster is a small object's, left to a later circle fit).
    Uncertainty: the fit's covariance s^2 (J^T W J)^-1; sigma = sqrt of the largest eigenvalue of
    the centre's 2 x 2 block (circle), sqrt(s^2 / n + var(angle) (L / 2)^2) (segment).
    A feature within g(0) of a charted surface is not learned; one overlapping a learned feature of
@@ -109,8 +121,9 @@ PARAMETERS = {
     "radius_max": (1.5, "ft", 0.01, 100.0, "Largest radius learned as a circle; beyond it the cluster is fitted as a wall segment"),
     "fit_tol": (2.0, "1", 0.1, 100.0, "Largest robust scale of an accepted fit's residuals, in units of the points' "
                 "expected noise (sqrt(0.03^2 + (gate_range / 3 x range)^2) ft)"),
-    "warmup": (1, None, 0, 1000, "Scans before evidence is kept: the estimate converges within about one scan "
-               "(Ch. III), and evidence registered by an unconverged estimate would be learned off its place"),
+    "warmup": (1, None, 0, 1000, "Scans after which evidence is kept at the latest (earlier once the chart's "
+               "returns say the estimate has settled): the estimate converges within about one scan (Ch. III), and "
+               "evidence registered by an unconverged estimate would be learned off its place"),
     "retire": (20, None, 1, 100000, "Misses in a row (beam crosses the feature centrally, return long) that retire "
                "it, once they span two sightings (more than half a scan) without a supporting return"),
 }
@@ -168,7 +181,7 @@ def _fit_cluster(learner: "MapLearner", p, ping: int) -> Feature | None:
         return None
     x1, y1, x2, y2 = seg[:4]
     if math.hypot(x2 - x1, y2 - y1) < 4.0 * learner.link:
-        return None
+        return None       # a small object's: wait for its circle
     ends = ((x1, y1), (x2, y2), (0.5 * (x1 + x2), 0.5 * (y1 + y2)))
     if min(chart_distance(learner.casters, a, b) for a, b in ends) <= learner.gate:
         return None
