@@ -23,7 +23,12 @@ of the ping, estimated border point s_hat = o + rho [cos b, sin b], Eq. 2.8-2.11
 3. A return is *unexplained* when rho < rho_M - g (or no charted surface is predicted) and s_hat
    is farther than g from every charted surface and every learned feature; its border point and
    viewpoint o go into a ring buffer of ``buffer`` points (older than ``memory`` scans: dropped),
-   from the ``warmup``-th scan on (before it the estimate has not converged).
+   from the ``warmup``-th scan on (before it the estimate has not converged), or earlier once
+   the chart says the estimate has settled: over the latest ``SETTLE_WINDOW`` returns the mean
+   of (d / sigma)^2 (d the chart distance of step 1, ``SETTLE_CAP`` for a return the chart does
+   not explain) is <= ``SETTLE_CHI2`` and their surface normals span both axes (the smaller
+   eigenvalue of their mean n n^T >= ``SETTLE_SPAN``). So the first scan's evidence is kept
+   once the estimate has converged (about 2 s in the pool, Ch. III), not only after it.
 4. Every ``CLUSTER_EVERY`` pings with new evidence the buffer is clustered (single linkage,
    ``link``). A cluster is promoted when it has >= ``min_points`` points from >= ``min_scans``
    sightings (a sighting ends after half a scan, ``scan_pings`` / 2 pings, without a point) seen
@@ -31,12 +36,19 @@ of the ping, estimated border point s_hat = o + rho [cos b, sin b], Eq. 2.8-2.11
    - a circle (cylinder, buoy): Kasa's algebraic fit  x^2 + y^2 = A x + B y + C, then a geometric
      Gauss-Newton refinement of e_i = |p_i - c| - r with Huber weights (k = 1.345 sigma, sigma
      the residuals' MAD scale; each residual weighted by 1 / sigma_i^2, with the point's expected
-     noise sigma_i^2 = (0.03 ft)^2 + (``gate_range`` / 3 rho_i)^2), accepted if r <= ``radius_max``, the
-     robust scale of e_i / sigma_i <= ``fit_tol`` and the centre lies beyond the points as seen
-     from the viewpoints;
+     noise sigma_i^2 = (0.03 ft)^2 + (``gate_range`` / 3 rho_i)^2) and one more residual
+     (r - r0) / s0, the radius prior ``RADIUS_PRIOR`` (features.py: the six-inch cylinders and
+     buoys of Ch. III-IV; a short arc fixes the centre's direction, not the radius). Accepted if
+     1.4826 median |e_i| / sigma_i <= ``fit_tol``, the centre lies beyond the points as seen from
+     the viewpoints by at most r + ``gate``, and the circle is *plausible*
+     (features.plausible_circle: 0 < r <= ``radius_max``, centre sigma <= ``SIGMA_MAX``, the
+     points' centroid within r + ``CENTROID_SLACK`` of the centre, the points over >= ``ARC_MIN``
+     of arc about it; a refit that is not plausible keeps the feature as it was). A cluster whose
+     fit is a blob (its centre among the points, not beyond them: range noise comparable to the
+     radius) gets the centre of the points pushed r0 on along their beams instead;
    - else a wall segment: total least squares line (the principal axis of the points), extent
      the points' projections, accepted if the scale of e_i / sigma_i <= ``fit_tol`` and it is at
-     least 2 ``link`` long.
+     least 4 ``link`` long (a shorter cluster is a small object's, left to a later circle fit).
    Uncertainty: the fit's covariance s^2 (J^T W J)^-1; sigma = sqrt of the largest eigenvalue of
    the centre's 2 x 2 block (circle), sqrt(s^2 / n + var(angle) (L / 2)^2) (segment).
    A feature within g(0) of a charted surface is not learned; one overlapping a learned feature of
@@ -81,8 +93,8 @@ import math
 import numpy as np
 
 from .environment import KIND_CIRCLE, KIND_EMPTY, KIND_SEGMENT, Environment
-from .features import (FEATURE_POINTS, INF, Feature, _centre_sigma, _chart_casters, chart_distance, chart_ray,
-                       point_sigma)
+from .features import (FEATURE_POINTS, INF, RADIUS_PRIOR, Feature, _centre_sigma, _chart_casters, chart_distance,
+                       chart_ray, plausible_circle, point_sigma)
 from .fitting import _circular_spread, _components, _sightings, fit_circle, fit_segment
 
 __all__ = ["MapLearner", "Feature", "PARAMETERS", "DEFAULTS", "SLOTS", "EMPTY_SLOTS", "fit_circle", "fit_segment",
@@ -99,6 +111,14 @@ K_WINDOW = 200
 TIPS = 1600
 #: refit a feature after this many new supporting points
 REFIT_EVERY = 32
+#: the estimate has settled when the running mean, over this many returns the chart explains, ...
+SETTLE_WINDOW = 100
+#: ... of their squared chart distance in units of the range noise is at most this
+SETTLE_CHI2 = 4.0
+#: (the value a return the chart does not explain counts as: 4 sigma)
+SETTLE_CAP = 16.0
+#: ... and the smaller eigenvalue of the mean n n^T of their surface normals is at least this
+SETTLE_SPAN = 0.1
 
 #: learning parameters: name -> (default, unit, min, max, description)
 PARAMETERS = {
@@ -115,8 +135,9 @@ PARAMETERS = {
     "radius_max": (1.5, "ft", 0.01, 100.0, "Largest radius learned as a circle; beyond it the cluster is fitted as a wall segment"),
     "fit_tol": (2.0, "1", 0.1, 100.0, "Largest robust scale of an accepted fit's residuals, in units of the points' "
                 "expected noise (sqrt(0.03^2 + (gate_range / 3 x range)^2) ft)"),
-    "warmup": (1, None, 0, 1000, "Scans before evidence is kept: the estimate converges within about one scan "
-               "(Ch. III), and evidence registered by an unconverged estimate would be learned off its place"),
+    "warmup": (1, None, 0, 1000, "Scans after which evidence is kept at the latest (earlier once the chart's "
+               "returns say the estimate has settled): the estimate converges within about one scan (Ch. III), and "
+               "evidence registered by an unconverged estimate would be learned off its place"),
     "retire": (20, None, 1, 100000, "Misses in a row (beam crosses the feature centrally, return long) that retire "
                "it, once they span two sightings (more than half a scan) without a supporting return"),
 }
@@ -128,6 +149,22 @@ SLOT_FIELDS = ("kind", "a", "b", "c", "d", "sigma", "count")
 EMPTY_SLOTS = (0,) + (KIND_EMPTY, 0.0, 0.0, 0.0, 0.0, 0.0, 0) * SLOTS
 
 
+def _beam_centre(p, ranges, sig):
+    """(cx, cy, r0, sigma): a circle of the prior's radius r0 whose centre is the weighted mean of
+    the points pushed r0 on along their beams, c = sum w_i (p_i + r0 u_i) / sum w_i, w_i = 1 /
+    sigma_i^2; sigma its standard error. For a cluster whose range noise is comparable to its
+    radius (a small cylinder seen from afar): its geometric fit is a blob's centre, among the
+    points, not beyond them."""
+    r0 = RADIUS_PRIOR[0]
+    w = 1.0 / (sig * sig)
+    ux, uy = (p[:, 0] - p[:, 2]) / ranges, (p[:, 1] - p[:, 3]) / ranges
+    qx, qy = p[:, 0] + r0 * ux, p[:, 1] + r0 * uy
+    sw = float(w.sum())
+    cx, cy = float((w * qx).sum()) / sw, float((w * qy).sum()) / sw
+    s2 = float((w * ((qx - cx) ** 2 + (qy - cy) ** 2)).sum()) / max(len(w) - 1, 1) / 2.0
+    return cx, cy, r0, math.sqrt(s2 / sw)
+
+
 def _fit_cluster(learner: "MapLearner", p, ping: int) -> Feature | None:
     """A cluster (rows x, y, viewpoint x, y, ping) as a learned circle, else a wall segment, else
     None (module docstring, step 4)."""
@@ -135,21 +172,30 @@ def _fit_cluster(learner: "MapLearner", p, ping: int) -> Feature | None:
     ranges = np.hypot(x - p[:, 2], y - p[:, 3])
     noise = learner.gate_range / 3.0
     first = int(p[:, 4].min())
-    sig = point_sigma(ranges, noise)
-    fit = fit_circle(x, y, sigma=sig)
+    sig = np.array(point_sigma(ranges, noise))
+    fit = fit_circle(x, y, sigma=sig, radius_prior=RADIUS_PRIOR)
     if fit is not None:
         cx, cy, r, scale, cov = fit
-        # the centre lies beyond the points as seen from the viewpoints (a convex surface)
-        beyond = np.median(np.hypot(cx - p[:, 2], cy - p[:, 3]) - ranges) > 0.0
-        if (0.0 < r <= learner.radius_max and scale <= learner.fit_tol and beyond
+        sigma = _centre_sigma(cov)
+        # the centre lies beyond the points as seen from the viewpoints (a convex surface), by
+        # about its radius (not far behind them)
+        beyond = float(np.median(np.hypot(cx - p[:, 2], cy - p[:, 3]) - ranges))
+        # the residuals in units of each point's noise, about zero (a fit the radius prior bends
+        # off the points has residuals of one sign, which their spread about the median hides)
+        scale = 1.4826 * float(np.median(np.abs(np.hypot(x - cx, y - cy) - r) / sig))
+        if beyond <= 0.0:
+            cx, cy, r, sigma = _beam_centre(p, ranges, sig)
+            scale, beyond = 0.0, r
+        if (scale <= learner.fit_tol and 0.0 < beyond <= r + learner.gate
+                and plausible_circle(x, y, cx, cy, r, sigma, learner.radius_max)
                 and chart_distance(learner.casters, cx, cy) > r + learner.gate):
-            return Feature(KIND_CIRCLE, (cx, cy, r, 0.0), _centre_sigma(cov), x, y, ranges, noise, first, ping)
+            return Feature(KIND_CIRCLE, (cx, cy, r, 0.0), sigma, x, y, ranges, noise, first, ping)
     seg = fit_segment(x, y, sig)
     if seg is None or seg[4] > learner.fit_tol:
         return None
     x1, y1, x2, y2 = seg[:4]
-    if math.hypot(x2 - x1, y2 - y1) < 2.0 * learner.link:
-        return None
+    if math.hypot(x2 - x1, y2 - y1) < 4.0 * learner.link:
+        return None       # a small object's: wait for its circle
     ends = ((x1, y1), (x2, y2), (0.5 * (x1 + x2), 0.5 * (y1 + y2)))
     if min(chart_distance(learner.casters, a, b) for a, b in ends) <= learner.gate:
         return None
@@ -189,6 +235,8 @@ class MapLearner:
         self._factors = None                # the learned circles' product factors, cached (factors())
         self._fver = 0                      # bumped whenever the features change (_publish)
         self._fstamp = None
+        self.settle, self.settle_n, self.settled = 0.0, 0, 0         # the estimate's settling: its ping, 0 not yet
+        self.settle_nn = (0.0, 0.0, 0.0)
         self.retired = 0
         self._beam = (0.0, 0.0, 0.0)
         self._slots = EMPTY_SLOTS
@@ -211,6 +259,8 @@ class MapLearner:
             if slope > 0.0 and zd <= g * slope:
                 if self.features and self._learned_first(ping, ox, oy, bearing, rng, g, zd / slope):
                     return self._observe_unexplained(ping, ox, oy, bearing, rng, tx, ty, g)
+                if not self.settled:
+                    self._settle(ping, (zd / slope) ** 2 / (0.0009 + (self.gate_range / 3.0 * rng) ** 2), gx, gy)
                 n = self.k_n + 1
                 self.k_n = n
                 k = self.k
@@ -218,6 +268,8 @@ class MapLearner:
                 self.tips[n % TIPS] = (tx, ty)
                 self.tips_n = n
                 return -1
+        if not self.settled:
+            self._settle(ping, SETTLE_CAP, 0.0, 0.0)
         return self._observe_unexplained(ping, ox, oy, bearing, rng, tx, ty, g)
 
     def _learned_first(self, ping, ox, oy, bearing, rng, g, chart_d) -> bool:
@@ -270,7 +322,7 @@ class MapLearner:
             d, j = min(near) if near else (INF, -1)
             if d <= g:
                 explained, correct = j, OFF_CHART
-            elif ping > self.warmup and chart_distance(self.casters, tx, ty) > g:
+            elif (self.settled or ping > self.warmup) and chart_distance(self.casters, tx, ty) > g:
                 self._add_evidence(ping, tx, ty, ox, oy)
                 correct = OFF_CHART
         if explained >= 0:
@@ -278,13 +330,36 @@ class MapLearner:
             f.support(tx, ty, rng)
             self._dirty = True
             if f.fresh >= REFIT_EVERY:
-                f.refit()
+                f.refit(self.radius_max)
                 self._merge()
                 if correct >= 0:
                     correct = self.features.index(f) if f in self.features else OFF_CHART
         if self.new_evidence and ping - self.last_cluster >= CLUSTER_EVERY:
             self.cluster(ping)
         return correct
+
+    def _settle(self, ping: int, chi2: float, gx: float, gy: float) -> None:
+        """One return's squared chart distance in units of its noise (sigma^2 = (0.03 ft)^2 +
+        (gate_range / 3 x range)^2; ``SETTLE_CAP`` for a return the chart does not explain) and
+        its surface normal n = grad V / |grad V| (none for that return) into running means over
+        ``SETTLE_WINDOW`` returns. The estimate has settled, and evidence is kept from then on
+        (before the warmup ends), when the mean chi2 is at most ``SETTLE_CHI2`` and the mean of
+        n n^T has its smaller eigenvalue >= ``SETTLE_SPAN``: the chart's returns fix both
+        directions of the position (one wall's returns say nothing about the other)."""
+        n = self.settle_n + 1
+        self.settle_n = n
+        a = 1.0 / (n if n < SETTLE_WINDOW else SETTLE_WINDOW)
+        g2 = gx * gx + gy * gy
+        nxx, nxy = (gx * gx / g2, gx * gy / g2) if g2 > 0.0 else (0.0, 0.0)
+        nyy = 1.0 - nxx if g2 > 0.0 else 0.0
+        self.settle += (chi2 - self.settle) * a
+        sxx, sxy, syy = self.settle_nn
+        sxx, sxy, syy = sxx + (nxx - sxx) * a, sxy + (nxy - sxy) * a, syy + (nyy - syy) * a
+        self.settle_nn = (sxx, sxy, syy)
+        if n >= SETTLE_WINDOW and self.settle <= SETTLE_CHI2:
+            small = 0.5 * (sxx + syy) - math.hypot(0.5 * (sxx - syy), sxy)
+            if small >= SETTLE_SPAN:
+                self.settled = ping
 
     def _miss(self, j: int, ping: int) -> None:
         """A miss on feature j. It retires the feature only after ``retire`` misses in a row that
@@ -376,7 +451,7 @@ class MapLearner:
                     f.count += g.count
                     f.first_ping = min(f.first_ping, g.first_ping)
                     del self.features[j]
-                    f.refit()
+                    f.refit(self.radius_max)
                 else:
                     j += 1
             i += 1
@@ -448,6 +523,7 @@ class MapLearner:
     def get_state(self) -> dict:
         return {"ev": self.ev.copy(), "ev_ping": self.ev_ping.copy(), "ev_next": self.ev_next,
                 "new": self.new_evidence, "last": self.last_cluster, "tried": self.tried, "k": self.k, "k_n": self.k_n,
+                "settle": (self.settle, self.settle_n, self.settled, *self.settle_nn),
                 "retired": self.retired, "features": [f.state() for f in self.features],
                 "tips": list(self.tips), "tips_n": self.tips_n}
 
@@ -456,6 +532,9 @@ class MapLearner:
         self.ev_next, self.new_evidence, self.last_cluster = int(s["ev_next"]), int(s["new"]), int(s["last"])
         self.tried = int(s["tried"])
         self.k, self.k_n, self.retired = float(s["k"]), int(s["k_n"]), int(s["retired"])
+        settle = s.get("settle", (0.0, 0, 0, 0.0, 0.0, 0.0))
+        self.settle, self.settle_n, self.settled = float(settle[0]), int(settle[1]), int(settle[2])
+        self.settle_nn = tuple(float(v) for v in settle[3:6])
         self.features = [Feature.from_state(f) for f in s["features"]]
         if "tips" in s:
             self.tips = [tuple(float(c) for c in t) for t in s["tips"]]
