@@ -289,3 +289,99 @@ def test_sweep_figures_equal_run_summary_bit_for_bit(fmu_dir):
         t = np.arange(n) * rng.choice([0.0225, 0.1, 0.25, 1 / 3])
         e = rng.choice(near, size=n) if trial % 2 else np.abs(rng.normal(THRESHOLD, 0.05, size=n))
         assert np.array_equal(~(running_median(t, e) <= THRESHOLD), _median_above(t, e, THRESHOLD)), trial
+
+
+def _navigator_values(**changes) -> dict:
+    from auvnav.cosim import ssp
+    from auvnav.navigator import DEFAULTS
+
+    values = dict(DEFAULTS)
+    values.update({var: v for var, (_, v) in ssp.read_system(POOL).parameters["navigator"].items()})
+    values.update(changes)
+    return values
+
+
+def test_lms_gain_check_kept_by_the_exact_values_never_stale(monkeypatch):
+    """The Navigator's LMS gain check keeps its verdict per process by the exact values it read
+    and the step: the same values again do not evaluate the map's gradient again, and any other
+    value (mu, lambda, a map slot, -0.0 for 0.0, the step) gets the verdict a fresh check gives."""
+    from auvnav import stability
+    from auvnav.cosim import checks, models
+
+    host = models.declaration("Navigator")
+    check = checks.initialization_check("Navigator")
+    host._VERDICTS.clear()
+    evaluated = []
+    real = stability.lms_gain_limit
+    monkeypatch.setattr(stability, "lms_gain_limit", lambda *a: evaluated.append(a) or real(*a))
+
+    def verdict(values, step=0.0225):
+        return check("navigator", values.__getitem__, step)
+
+    def fresh(values, step=0.0225):
+        saved = dict(host._VERDICTS)
+        host._VERDICTS.clear()
+        try:
+            return verdict(values, step)
+        finally:
+            host._VERDICTS.clear()
+            host._VERDICTS.update(saved)
+
+    bad = verdict(_navigator_values(mu=500.0))
+    assert bad.startswith("mu = 500 is far past the LMS stability bound for the step of 0.0225 s")
+    assert "mu <= 19.05" in bad and len(evaluated) == 1
+    assert verdict(_navigator_values(mu=5.0)) is None and len(evaluated) == 2
+    for _ in range(3):                                   # a sweep's seeds of the two cells: kept
+        assert verdict(_navigator_values(mu=500.0)) == bad
+        assert verdict(_navigator_values(mu=5.0)) is None
+    assert len(evaluated) == 2
+    # every other value is checked anew, and its verdict is what a fresh check gives
+    others = [dict(mu=19.06), dict(mu=19.04), dict(mu=500.0, **{"lambda": 5000.0}), dict(mu=500.0, **{"map[1].c": 10.0}),
+              dict(mu=30.0, **{"map[1].c": 24.0}), dict(mu=30.0, **{"map[1].c": 6.0}),
+              dict(mu=500.0, **{"map[2].kind": 2, "map[2].a": 5.0, "map[2].b": 5.0, "map[2].c": 0.25})]
+    seen = {bad}
+    for change in others:
+        values = _navigator_values(**change)
+        expected = fresh(values)
+        before = len(evaluated)
+        got = verdict(values)
+        assert got == expected and len(evaluated) == before + 1, change      # checked anew
+        assert verdict(values) == got and len(evaluated) == before + 1, change  # then kept
+        seen.add(got)
+    assert len(seen - {None}) >= 4               # the cases differ: a stale verdict would show
+    # the step is part of the key: the same values at another step give that step's bound
+    other_step = verdict(_navigator_values(mu=500.0), 0.01)
+    assert other_step != bad and other_step == fresh(_navigator_values(mu=500.0), 0.01)
+    # -0.0 and 0.0 are different keys (bit for bit): the pool's x1 = 0.0 is kept, -0.0 is checked
+    assert _navigator_values()["map[1].a"] == 0.0
+    before = len(evaluated)
+    assert verdict(_navigator_values(mu=500.0, **{"map[1].a": 0.0})) == bad and len(evaluated) == before
+    assert verdict(_navigator_values(mu=500.0, **{"map[1].a": -0.0})) == bad and len(evaluated) == before + 1
+
+
+@pytest.mark.slow
+def test_a_sweep_still_refuses_a_cell_past_the_lms_bound_with_the_same_message(fmu_dir, native_fmu_dir):
+    """A native sweep's worker (one cache, fmi2Reset between runs) alternating cells within and
+    past the LMS gain bound: each cell past it is refused on every seed with the message a fresh
+    run gives, and each cell within it runs, with the figures of a fresh run."""
+    from auvnav.cosim.runrow import run_one
+
+    host_module = __import__("auvnav.cosim.models", fromlist=["declaration"]).declaration("Navigator")
+    shipped = workers.ship(POOL, native_fmu_dir)
+    cache = workers.SystemCache()
+    cells = [{"navigator.mu": "5"}, {"navigator.mu": "500"}, {"navigator.mu": "5"}, {"navigator.mu": "600"},
+             {"navigator.mu": "500"}, {"navigator.lambda": "5000", "navigator.mu": "500"}]
+    runs = [(ci, cell, seed) for seed in (1, 2) for ci, cell in enumerate(cells)]
+    rows = workers.run_batch(shipped, runs, 20.0, cache=cache)
+    cache.close()
+    for (ci, cell, seed), row in zip(runs, rows):
+        host_module._VERDICTS.clear()                   # the reference: a fresh process's check
+        ref = run_one("pool", str(fmu_dir), cell, seed, 20.0, ci,
+                      runner=lambda *a, **k: simulate_system(POOL, fmu_dirs=[native_fmu_dir], **k))
+        assert row["status"] == ref["status"] and row["message"] == ref["message"], (cell, seed)
+        assert [repr(row[k]) for k in METRICS] == [repr(ref[k]) for k in METRICS], (cell, seed)
+    status = [r["status"] for r in rows]
+    assert status == ["ok", "failed", "ok", "failed", "failed", "ok"] * 2
+    assert rows[1]["message"].startswith("navigator: initialization failed: mu = 500 is far past the LMS stability "
+                                         "bound for the step of 0.0225 s") and "mu <= 19.05" in rows[1]["message"]
+    assert "mu = 600" in rows[3]["message"] and rows[1]["message"] == rows[4]["message"]

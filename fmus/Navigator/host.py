@@ -3,6 +3,9 @@ and its reference outputs. The FMU does not bundle this file."""
 
 from __future__ import annotations
 
+import struct
+from collections import OrderedDict
+
 #: the recorded inputs: the pool chain's sonar and on-board measurements
 REFERENCE_INPUTS = {"range": "sonar.range", "bearing": "sonar.bearing", "speed": "vehicle.speed_measured",
                     "heading": "vehicle.heading_measured"}
@@ -27,22 +30,57 @@ def reference_outputs(inputs, step):
     return rows
 
 
+#: verdicts of :func:`lms_gain_check` in this process (a sweep's worker), keyed by the exact values
+#: it read and the step, oldest first: a sweep runs the same parameter set for every seed
+_VERDICTS: "OrderedDict[bytes, str | None]" = OrderedDict()
+VERDICTS_KEPT = 1024
+
+
+def _exact_key(step: float, values) -> bytes:
+    """The step and the values read, bit for bit (-0.0 is not 0.0; ints and bools as the exact
+    floats they are: FMI Integers are 32-bit)."""
+    return struct.pack(f"<{1 + len(values)}d", step, *values)
+
+
 def lms_gain_check(component: str, read, step: float):
     """The Navigator's gain against :func:`auvnav.stability.lms_gain_limit` for the run's step
-    (velocity-measured mode; mode 1's two-gain loop has no such one-line bound)."""
-    from auvnav.environment import SLOTS, make_primitive
-    from auvnav.stability import NotStated, lms_gain_limit
+    (velocity-measured mode; mode 1's two-gain loop has no such one-line bound). The verdict is a
+    function of the values read (mode, mu, lambda, the map's slots) and the step only: it is kept
+    per process by those exact values (:data:`_VERDICTS`), so each parameter set of a sweep
+    evaluates the map's gradient once, and any other value, in any slot, is checked anew."""
+    from auvnav.environment import SLOTS
 
-    if int(read("mode")) != 0:
+    mode = int(read("mode"))
+    if mode != 0:
         return None
     mu, lam = float(read("mu")), float(read("lambda"))
+    try:
+        slots = [(int(read(f"map[{i}].kind")), *(float(read(f"map[{i}].{k}")) for k in "abcd"))
+                 for i in range(1, SLOTS + 1)]
+    except (KeyError, ValueError):
+        return None            # no map to check (the FMU reports a bad map itself)
+    key = _exact_key(step, [mode, mu, lam, *(v for slot in slots for v in slot)])
+    if key in _VERDICTS:
+        _VERDICTS.move_to_end(key)
+        return _VERDICTS[key]
+    verdict = _lms_gain_verdict(mu, lam, slots, step)
+    _VERDICTS[key] = verdict
+    while len(_VERDICTS) > VERDICTS_KEPT:
+        _VERDICTS.popitem(last=False)
+    return verdict
+
+
+def _lms_gain_verdict(mu: float, lam: float, slots, step: float):
+    """The message of :func:`lms_gain_check` for these values (None: within the bound, or no
+    bound to state)."""
+    from auvnav.environment import make_primitive
+    from auvnav.stability import NotStated, lms_gain_limit
+
     surfaces = []
     try:
-        for i in range(1, SLOTS + 1):
+        for i, (kind, *abcd) in enumerate(slots, 1):
             label = f"map[{i}]"
-            prim = make_primitive(int(read(f"{label}.kind")), *(float(read(f"{label}.{k}")) for k in "abcd"),
-                                  label=label)
-            surfaces.append((label, prim))
+            surfaces.append((label, make_primitive(kind, *abcd, label=label)))
         lim = lms_gain_limit(surfaces, lam, step)
     except (NotStated, ValueError, KeyError):
         return None            # no bound to state (the FMU reports a bad map itself)
