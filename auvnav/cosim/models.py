@@ -31,6 +31,7 @@ other. A ``host.py`` that cannot be imported is a :class:`ModelDeclarationError`
 from __future__ import annotations
 
 import importlib.util
+import os
 import sys
 import traceback
 from pathlib import Path
@@ -43,6 +44,9 @@ from .ssp import SspError
 HOST_FILE = "host.py"
 
 _cache: dict[Path, tuple[tuple[int, int], ModuleType]] = {}
+#: (model, fmus_dir) -> (its host.py as found, that file's stat key, the module) of a declaration
+#: found before
+_seen: dict[tuple, tuple[str, tuple, ModuleType]] = {}
 
 
 class ModelDeclarationError(SspError):
@@ -59,7 +63,27 @@ def model_folder(model: str, fmus_dir: Path | str | None = None) -> Path | None:
 
 
 def declaration(model: str, fmus_dir: Path | str | None = None) -> ModuleType | None:
-    """The imported ``fmus/<model>/host.py`` (cached while the file is unchanged), or None."""
+    """The imported ``fmus/<model>/host.py`` (cached while the file is unchanged), or None. A
+    model looked up before costs one ``stat`` of its file (a run looks each model up a few
+    times; a sweep's worker runs thousands)."""
+    base = str(fmus_dir if fmus_dir is not None else FMUS_DIR)
+    seen = _seen.get((model, base))
+    if seen is not None:
+        try:
+            st = os.stat(seen[0])
+        except OSError:
+            st = None
+        if st is not None and (st.st_mtime_ns, st.st_size, st.st_ino, st.st_dev) == seen[1]:
+            return seen[2]
+    module = _declaration(model, fmus_dir)
+    if module is not None:              # the file as found (a symlink followed: its target's key)
+        path = os.path.join(base, model, HOST_FILE)
+        st = os.stat(path)
+        _seen[(model, base)] = (path, (st.st_mtime_ns, st.st_size, st.st_ino, st.st_dev), module)
+    return module
+
+
+def _declaration(model: str, fmus_dir: Path | str | None = None) -> ModuleType | None:
     folder = model_folder(model, fmus_dir)
     path = folder / HOST_FILE if folder is not None else None
     if path is None or not path.is_file():
