@@ -41,6 +41,8 @@ METRICS = tuple(FIGURES)
 STATUS_OK, STATUS_FAILED, STATUS_DIVERGED = "ok", "failed", "diverged"
 #: the columns a run must record to be measured
 NAVIGATION = ("vehicle.x", "vehicle.y", "navigator.x", "navigator.y")
+#: every column :func:`sweep_figures` reads (a sweep's worker keeps only these of a run)
+FIGURE_COLUMNS = (*NAVIGATION, "smoother.x", "smoother.y", "smoother.t_ref")
 
 
 def one_line(text: str, limit: int = 500) -> str:

@@ -181,7 +181,9 @@ def c_steps(loop, components, exp: Experiment, sink, bar, every: int, stops: lis
             keep = (k + 1 + np.arange(m)) % every == 0          # step s (from 1) is recorded when s % every == 0
             if hit is not None:
                 keep[hit[0]] = True
-            if keep.any():
+            if keep.all():                                      # every row: views, no copy
+                append_block(times[:m], block[:m])
+            elif keep.any():
                 append_block(times[:m][keep], block[:m][keep])
             if hit is not None:
                 raise Abort.stop(hit[1], len(sink))
