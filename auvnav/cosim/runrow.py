@@ -13,10 +13,12 @@ savings that change no number:
   window's values are above it (a running count); only a window with exactly half its values
   above (its two middle values either side of the threshold) needs its median itself, computed
   by ``np.median`` as :func:`auvnav.metrics.running_median` computes it;
-* the smoothed track distance's k-d trees (:func:`auvnav.metrics.track_distance`) are kept per
-  track block, keyed by the block's bytes: the runs of a sweep that fly the same track (a
-  deterministic vehicle: every seed of a grid cell) build each tree once; and only the estimates
-  the figure takes (after the first scan) are looked up in them.
+* the smoothed track distance's nearest points (:func:`auvnav.metrics.track_distance`, a k-d
+  tree's query) come from a grid of the track's points searched in C
+  (:class:`auvnav.cosim.nearest.TrackGrid`: the k-d tree's distances bit for bit, a sixth of its
+  cost), kept per track block, keyed by the block's bytes: the runs of a sweep that fly the same
+  track (a deterministic vehicle: every seed of a grid cell) build each grid once; and only the
+  estimates the figure takes (after the first scan) are looked up in them.
 """
 
 from __future__ import annotations
@@ -83,13 +85,15 @@ def _convergence(t, above) -> float:
     return float(t[idx[-1] + 1])
 
 
-#: track block bytes digest -> k-d tree of its finite points (a process's recent tracks)
+#: track block bytes digest -> the grid of its finite points (a process's recent tracks)
 _TREES: "OrderedDict[bytes, object]" = OrderedDict()
 _TREES_KEPT = 16
 
 
 def _tree(xt, yt):
-    from scipy.spatial import cKDTree
+    """The :class:`~auvnav.cosim.nearest.TrackGrid` of a track block's finite points, kept by the
+    block's bytes (None for no finite point)."""
+    from .nearest import TrackGrid
 
     keep = np.isfinite(xt) & np.isfinite(yt)
     xt, yt = xt[keep], yt[keep]
@@ -98,7 +102,7 @@ def _tree(xt, yt):
     key = hashlib.blake2b(xt.tobytes() + yt.tobytes(), digest_size=16).digest()
     tree = _TREES.get(key)
     if tree is None:
-        tree = _TREES[key] = cKDTree(np.column_stack([xt, yt]))
+        tree = _TREES[key] = TrackGrid(xt, yt)
         while len(_TREES) > _TREES_KEPT:
             _TREES.popitem(last=False)
     else:
@@ -124,7 +128,7 @@ def _track_distance(tt, xt, yt, xe, ye, window: float, t_from: float = -math.inf
             continue
         tree = _tree(xt[lo:hi], yt[lo:hi])
         if tree is not None:
-            out[q] = tree.query(np.column_stack([xe[q], ye[q]]))[0]
+            out[q] = tree.distances(xe[q], ye[q])
     return out
 
 
