@@ -1,4 +1,5 @@
-"""The sweep's nearest-point query (auvnav/cosim/nearest.py) against scipy's k-d tree, which
+"""The sweep figures' cheap parts against what run_summary computes: the nearest-point query
+(auvnav/cosim/nearest.py) against scipy's k-d tree, which
 auvnav.metrics.track_distance uses: the same distances bit for bit, on tracks built to put
 queries on ties, on one line, on one point, far outside the track and at every scale."""
 
@@ -51,3 +52,42 @@ def test_track_grid_without_a_compiler_is_the_k_d_tree(monkeypatch):
         grid = nearest.TrackGrid(p[:, 0], p[:, 1])
         assert grid.grid is None
         assert np.array_equal(grid.distances(q[:, 0], q[:, 1]), cKDTree(p).query(q)[0]), trial
+
+
+def test_the_sweeps_exact_sum_is_math_fsum_bit_for_bit():
+    """runrow._exact_sum (the sweep's RMS sums) against math.fsum (auvnav.metrics.rms): values
+    spread over many binades, ties, zeros, subnormals, near overflow; None (the caller then calls
+    fsum) only where it needs more passes."""
+    import math
+
+    from auvnav.cosim.runrow import _exact_sum, _rms_after
+    from auvnav.metrics import rms_after
+
+    rng = np.random.default_rng(0)
+    answered = 0
+    for trial in range(6000):
+        n = int(rng.integers(0, 4000)) if trial % 10 else int(rng.integers(0, 5))
+        kind = trial % 6
+        if kind == 0:
+            v = rng.random(n)
+        elif kind == 1:
+            v = rng.random(n) ** 8 * 10.0 ** float(rng.integers(-30, 30))
+        elif kind == 2:
+            v = np.exp(rng.normal(size=n) * 20)
+        elif kind == 3:
+            v = (rng.integers(0, 10, n) / 8.0) ** 2                     # exact halves: rounding ties
+        elif kind == 4:
+            v = rng.random(n) * rng.choice([1e-310, 1e-160, 1e150, 1e300, 1.0], n)
+        else:
+            v = np.full(n, 2.0 ** 1023) * rng.random(n) + np.nextafter(0, 1)
+        got = _exact_sum(v)
+        if got is not None:
+            answered += 1
+            assert got == math.fsum(v.tolist()), trial
+    assert answered > 3000
+    t = np.arange(3000) * 0.0225
+    for e in (rng.random(3000), np.r_[rng.random(2999), np.nan], np.r_[rng.random(2999), 1e200], np.zeros(3000),
+              rng.random(3000) * 1e-170):
+        for t0 in (9.0, 18.0, 1e9):
+            a, b = _rms_after(t, e, t0), rms_after(t, e, t0)
+            assert a == b or (math.isnan(a) and math.isnan(b))

@@ -18,7 +18,9 @@ savings that change no number:
   (:class:`auvnav.cosim.nearest.TrackGrid`: the k-d tree's distances bit for bit, a sixth of its
   cost), kept per track block, keyed by the block's bytes: the runs of a sweep that fly the same
   track (a deterministic vehicle: every seed of a grid cell) build each grid once; and only the
-  estimates the figure takes (after the first scan) are looked up in them.
+  estimates the figure takes (after the first scan) are looked up in them;
+* the RMS figures' exact sums (``math.fsum`` in :func:`auvnav.metrics.rms`) by a few exact
+  vectorized passes (:func:`_exact_sum`), the same float, fsum itself where they cannot tell.
 """
 
 from __future__ import annotations
@@ -85,6 +87,42 @@ def _convergence(t, above) -> float:
     return float(t[idx[-1] + 1])
 
 
+def _exact_sum(v: np.ndarray, rounds: int = 8):
+    """``math.fsum`` of finite values (the exact sum, rounded once), or None when it would take
+    more than ``rounds`` passes: each pass splits every value at a power of two ``sigma`` large
+    enough that the high parts add up exactly in any order (sigma >= (n + 2) max|v|, the
+    error-free extraction of Rump, Ogita and Oishi's accurate summation), and keeps the low
+    parts; once they are all 0, ``fsum`` of the few exact pass sums is the fsum of the values."""
+    n_bits = math.ceil(math.log2(v.size + 2))
+    parts = []
+    for _ in range(rounds):
+        top = float(np.max(np.abs(v))) if v.size else 0.0
+        if top == 0.0:
+            return math.fsum(parts)
+        e = math.frexp(top)[1]                    # top < 2**e
+        if e + n_bits > 1000 or e < -900:          # near overflow or deep in the subnormals
+            return None
+        sigma = math.ldexp(1.0, e + n_bits)
+        high = (sigma + v) - sigma
+        v = v - high
+        parts.append(float(np.sum(high)))
+    return None
+
+
+def _rms_after(t, values, t0: float) -> float:
+    """:func:`auvnav.metrics.rms_after`, bit for bit, its exact sum by :func:`_exact_sum` where it
+    can (finite values), else the same call."""
+    v = np.asarray(values, dtype=float)[np.asarray(t) >= t0 - 1e-9]
+    if not v.size:
+        return float("nan")
+    sq = v * v
+    if np.isfinite(sq).all():
+        total = _exact_sum(sq)
+        if total is not None:
+            return math.sqrt(total / v.size)
+    return m.rms(v)
+
+
 #: track block bytes digest -> the grid of its finite points (a process's recent tracks)
 _TREES: "OrderedDict[bytes, object]" = OrderedDict()
 _TREES_KEPT = 16
@@ -142,8 +180,8 @@ def sweep_figures(result) -> dict:
     e = m.position_error(t, xt, yt, result["navigator.x"], result["navigator.y"])
     late = t >= m.SCAN - 1e-9
     nan = float("nan")
-    out = {"start_error": float(e[0]), "rms_after_1_scan": m.rms_after(t, e, m.SCAN),
-           "rms_after_2_scans": m.rms_after(t, e, 2 * m.SCAN), "final_error": float(e[-1]),
+    out = {"start_error": float(e[0]), "rms_after_1_scan": _rms_after(t, e, m.SCAN),
+           "rms_after_2_scans": _rms_after(t, e, 2 * m.SCAN), "final_error": float(e[-1]),
            "max_after_1_scan": float(np.max(e[late])) if np.any(late) else nan,
            "convergence_time": _convergence(t, ~(e <= m.THRESHOLD)),
            "settling_time": _convergence(t, _median_above(t, e, m.THRESHOLD)),
@@ -151,10 +189,10 @@ def sweep_figures(result) -> dict:
     if "smoother.x" in result:
         xs, ys = np.asarray(result["smoother.x"], dtype=float), np.asarray(result["smoother.y"], dtype=float)
         d = _track_distance(np.asarray(t, dtype=float), xt, yt, xs, ys, m.TRACK_WINDOW, m.SCAN - 1e-9)
-        out["smoothed_track_distance_rms"] = m.rms_after(t, d, m.SCAN)
+        out["smoothed_track_distance_rms"] = _rms_after(t, d, m.SCAN)
         if "smoother.t_ref" in result:
             d = m.aligned_error(t, xt, yt, xs, ys, result["smoother.t_ref"])
-            out["smoothed_aligned_rms"] = m.rms_after(t, d, m.SCAN)
+            out["smoothed_aligned_rms"] = _rms_after(t, d, m.SCAN)
     return {name: float(out[name]) for name in FIGURES}
 
 
