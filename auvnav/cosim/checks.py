@@ -157,7 +157,11 @@ def nonfinite_check(names: list[list[str]]):
         return None
 
     def block(times, rows, layout):
-        bad = ~np.isfinite(rows[:, :layout.n_outputs]).all(axis=1)
+        outputs = rows[:, :layout.n_outputs]
+        total = float(np.sum(outputs))
+        if total - total == 0.0:                # every value finite (a NaN or inf makes the sum one)
+            return None
+        bad = ~np.isfinite(outputs).all(axis=1)
         return _confirm(check, np.flatnonzero(bad), times, rows, layout)
 
     check.block = block

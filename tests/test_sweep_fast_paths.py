@@ -91,3 +91,29 @@ def test_the_sweeps_exact_sum_is_math_fsum_bit_for_bit():
         for t0 in (9.0, 18.0, 1e9):
             a, b = _rms_after(t, e, t0), rms_after(t, e, t0)
             assert a == b or (math.isnan(a) and math.isnan(b))
+
+
+def test_the_nonfinite_block_check_finds_the_row_the_row_check_finds():
+    """The C loop's chunk check for a NaN or inf (one sum of the block first) against the check
+    row by row: a NaN, an inf, -inf and inf in one row, finite values whose sum overflows (no
+    stop), and a clean block."""
+    from auvnav.cosim import checks
+
+    names = [["a.x", "a.y"], ["b.z"]]
+    layout = checks.RowLayout([2, 1], [1, 0])
+    check = checks.nonfinite_check(names)
+    rng = np.random.default_rng(2)
+    for row, col, value in ((None, None, None), (5, 0, np.nan), (0, 2, np.inf), (99, 1, -np.inf), (40, 0, 1e308)):
+        rows = rng.normal(size=(100, 4))
+        if row is not None:
+            rows[row, col] = value
+            if value == 1e308:
+                rows[row, 1] = 1e308                             # finite, but the sum overflows
+            rows[row + 1 if row < 99 else 0, 3] = np.nan         # an input: never a stop
+        times = np.arange(100) * 0.1
+        by_row = next(((i, m) for i in range(100) if (m := check(times[i], *layout.split(rows[i]))) is not None), None)
+        assert check.block(times, rows, layout) == by_row
+        if value is not None and value != 1e308:
+            assert by_row[0] == row and "diverged:" in by_row[1]
+        else:
+            assert by_row is None
