@@ -12,7 +12,9 @@ whole run bit for bit, however the rows are cut into blocks.
 * the smoothed track distance (:func:`auvnav.metrics.track_distance` within
   :data:`~auvnav.metrics.TRACK_WINDOW`): each 120-s block of estimates judged, once the track has
   passed one window beyond it, against the track from one window before it, so three windows of
-  the track are kept (about 16,000 rows at 0.0225 s);
+  the track are kept (about 16,000 rows at 0.0225 s); the nearest points from a grid of the
+  track searched in C (:class:`auvnav.cosim.nearest.TrackGrid`, the k-d tree's distances bit for
+  bit);
 * the time-aligned smoothed error (:func:`auvnav.metrics.aligned_error`): the track kept back to
   the earliest time an estimate may still refer to: the smallest ``t_ref`` of the last block, or
   the latest time less the largest lag seen (a ``t_ref`` earlier than that would be NaN, never
@@ -211,6 +213,19 @@ class RunningMedian:
             self._medians(t, e)
 
 
+def _nearest_into(out, q, xt, yt, xe, ye) -> None:
+    """:func:`auvnav.metrics._nearest_into` (out[q] = distance from (xe, ye)[q] to the nearest
+    finite point of (xt, yt)) by :class:`auvnav.cosim.nearest.TrackGrid`: the k-d tree's
+    distances bit for bit, built and queried in a fraction of its time."""
+    from .cosim.nearest import TrackGrid
+
+    keep = np.isfinite(xt) & np.isfinite(yt)
+    xt, yt = xt[keep], yt[keep]
+    q = q[np.isfinite(xe[q]) & np.isfinite(ye[q])]
+    if len(xt) and len(q):
+        out[q] = TrackGrid(xt, yt).distances(xe[q], ye[q])
+
+
 class TrackDistance:
     """:func:`auvnav.metrics.track_distance` with a window (the estimate and the track on the
     same time column), block by block: the distances go to ``sink(t, d)`` as each block of
@@ -239,7 +254,7 @@ class TrackDistance:
         if len(q):
             lo, hi = np.searchsorted(r[:, 0], [start + (b - 1) * w, start + (b + 2) * w])
             d = np.full(len(r), np.nan)
-            m._nearest_into(d, q, r[lo:hi, 1], r[lo:hi, 2], r[:, 3], r[:, 4])
+            _nearest_into(d, q, r[lo:hi, 1], r[lo:hi, 2], r[:, 3], r[:, 4])
             self.sink(r[q, 0], d[q])
         self.b = b + 1
         keep = np.searchsorted(r[:, 0], start + (self.b - 1) * w)
