@@ -158,7 +158,8 @@ def nonfinite_check(names: list[list[str]]):
 
     def block(times, rows, layout):
         outputs = rows[:, :layout.n_outputs]
-        total = float(np.sum(outputs))
+        with np.errstate(over="ignore", invalid="ignore"):      # inf + -inf, finite values past 1e308
+            total = float(np.sum(outputs))
         if total - total == 0.0:                # every value finite (a NaN or inf makes the sum one)
             return None
         bad = ~np.isfinite(outputs).all(axis=1)
