@@ -69,13 +69,15 @@ class Scratch:
 
 
 def warm_up(tmp: str | None = None) -> int:
-    """In a worker: its temporary folder (``tmp``: the cluster's :class:`Scratch`) and the imports
-    a task needs (fmpy, numpy, the master); its pid."""
+    """In a worker: its temporary folder (``tmp``: the cluster's :class:`Scratch`), the imports
+    a task needs (fmpy, numpy, the master) and the figures' nearest-point query compiled
+    (:mod:`auvnav.cosim.nearest`: part of the start, not of the first task); its pid."""
     if tmp:
         os.environ["TMPDIR"] = tmp
         tempfile.tempdir = tmp
-    from . import master, workers  # noqa: F401
+    from . import master, nearest, workers  # noqa: F401
     from .. import metrics  # noqa: F401
+    nearest.available()
     return os.getpid()
 
 

@@ -139,12 +139,15 @@ def _tree(xt, yt):
         return None
     key = hashlib.blake2b(xt.tobytes() + yt.tobytes(), digest_size=16).digest()
     tree = _TREES.get(key)
-    if tree is None:
-        tree = _TREES[key] = TrackGrid(xt, yt)
-        while len(_TREES) > _TREES_KEPT:
-            _TREES.popitem(last=False)
-    else:
-        _TREES.move_to_end(key)
+    try:
+        if tree is None:
+            tree = _TREES[key] = TrackGrid(xt, yt)
+            while len(_TREES) > _TREES_KEPT:
+                _TREES.popitem(last=False)
+        else:
+            _TREES.move_to_end(key)
+    except KeyError:            # another thread of the worker dropped an entry meanwhile
+        pass
     return tree
 
 

@@ -34,6 +34,7 @@ def reference_outputs(inputs, step):
 #: it read and the step, oldest first: a sweep runs the same parameter set for every seed
 _VERDICTS: "OrderedDict[bytes, str | None]" = OrderedDict()
 VERDICTS_KEPT = 1024
+_MISSING = object()
 
 
 def _exact_key(step: float, values) -> bytes:
@@ -60,13 +61,20 @@ def lms_gain_check(component: str, read, step: float):
     except (KeyError, ValueError):
         return None            # no map to check (the FMU reports a bad map itself)
     key = _exact_key(step, [mode, mu, lam, *(v for slot in slots for v in slot)])
-    if key in _VERDICTS:
-        _VERDICTS.move_to_end(key)
-        return _VERDICTS[key]
+    verdict = _VERDICTS.get(key, _MISSING)
+    if verdict is not _MISSING:
+        try:
+            _VERDICTS.move_to_end(key)
+        except KeyError:       # another thread of the worker dropped it meanwhile
+            pass
+        return verdict
     verdict = _lms_gain_verdict(mu, lam, slots, step)
     _VERDICTS[key] = verdict
     while len(_VERDICTS) > VERDICTS_KEPT:
-        _VERDICTS.popitem(last=False)
+        try:
+            _VERDICTS.popitem(last=False)
+        except KeyError:
+            break
     return verdict
 
 
