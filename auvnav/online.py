@@ -213,27 +213,15 @@ class RunningMedian:
             self._medians(t, e)
 
 
-def _nearest_into(out, q, xt, yt, xe, ye) -> None:
-    """:func:`auvnav.metrics._nearest_into` (out[q] = distance from (xe, ye)[q] to the nearest
-    finite point of (xt, yt)) by :class:`auvnav.cosim.nearest.TrackGrid`: the k-d tree's
-    distances bit for bit, built and queried in a fraction of its time."""
-    from .cosim.nearest import TrackGrid
-
-    keep = np.isfinite(xt) & np.isfinite(yt)
-    xt, yt = xt[keep], yt[keep]
-    q = q[np.isfinite(xe[q]) & np.isfinite(ye[q])]
-    if len(xt) and len(q):
-        out[q] = TrackGrid(xt, yt).distances(xe[q], ye[q])
-
-
 class TrackDistance:
     """:func:`auvnav.metrics.track_distance` with a window (the estimate and the track on the
     same time column), block by block: the distances go to ``sink(t, d)`` as each block of
     ``window`` of estimates is judged (once the track has passed one window beyond it, or at
     :meth:`finish`), in order. Keeps the rows from one window before the oldest block not judged."""
 
-    def __init__(self, window: float, sink):
+    def __init__(self, window: float, sink, nearest_into=None):
         self.window, self.sink = window, sink
+        self.nearest_into = m._nearest_into if nearest_into is None else nearest_into
         self.start = None
         self.b = 0                                   # the oldest block not judged
         self.rows = np.empty((0, 5))                 # t, x_true, y_true, x_est, y_est
@@ -254,7 +242,7 @@ class TrackDistance:
         if len(q):
             lo, hi = np.searchsorted(r[:, 0], [start + (b - 1) * w, start + (b + 2) * w])
             d = np.full(len(r), np.nan)
-            _nearest_into(d, q, r[lo:hi, 1], r[lo:hi, 2], r[:, 3], r[:, 4])
+            self.nearest_into(d, q, r[lo:hi, 1], r[lo:hi, 2], r[:, 3], r[:, 4])
             self.sink(r[q, 0], d[q])
         self.b = b + 1
         keep = np.searchsorted(r[:, 0], start + (self.b - 1) * w)
@@ -390,9 +378,12 @@ class OnlineFigures:
     figures of the same rows. ``params`` (component -> {variable: value}) give the guidance's
     path for the mission figures, as for run_summary. ``series_limit``: also keep the smoothed
     track distance per row for drawing, thinned as :class:`~auvnav.thinning.Thinned` thins
-    the rows kept with the same limit (so the two line up), :meth:`series`."""
+    the rows kept with the same limit (so the two line up), :meth:`series`. ``nearest_into``:
+    the nearest-point query of the track distance, :func:`auvnav.metrics._nearest_into`'s
+    signature and numbers (the master passes :func:`auvnav.cosim.nearest.nearest_into`, the
+    same distances bit for bit in C)."""
 
-    def __init__(self, names, params: dict | None = None, series_limit: int | None = None):
+    def __init__(self, names, params: dict | None = None, series_limit: int | None = None, nearest_into=None):
         from .thinning import Thinned
 
         self.names = list(names)
@@ -405,7 +396,7 @@ class OnlineFigures:
         self.aligned = self.smoothed and "smoother.t_ref" in self.col
         self.track_rms, self.aligned_rms = RunningRms(), RunningRms()
         self._series = Thinned(1, series_limit) if self.smoothed and series_limit is not None else None
-        self.track = TrackDistance(m.TRACK_WINDOW, self._track_distance) if self.smoothed else None
+        self.track = TrackDistance(m.TRACK_WINDOW, self._track_distance, nearest_into) if self.smoothed else None
         self.align = AlignedError(self._aligned) if self.aligned else None
         self.mission, self._mission_error = None, None
         if self.navigation and "guidance.element" in self.col and params is not None and "guidance" in params:

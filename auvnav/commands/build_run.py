@@ -161,6 +161,7 @@ def cmd_run(args) -> int:
     from ..cosim.locks import output_lock
     from ..cosim.master import CosimError, simulate_system
     from ..cosim.results import RESULTS_CSV, RESULTS_JSON, ResultStream
+    from ..cosim.nearest import nearest_into
     from ..online import OnlineFigures
 
     path = system_path(args.system)
@@ -194,7 +195,7 @@ def cmd_run(args) -> int:
         limit = None if args.no_plots else PLOT_ROWS
 
         def sink(names):
-            online["figures"] = OnlineFigures(names, params, series_limit=limit)
+            online["figures"] = OnlineFigures(names, params, series_limit=limit, nearest_into=nearest_into)
             online["held"] = HoldingSummary(names)
             return ResultStream(out, names, keep=not args.no_plots, thin=PLOT_ROWS,
                                 observe=[online["figures"].update, online["held"].update])

@@ -120,3 +120,14 @@ class TrackGrid:
         if far.any():
             d[far] = self._kd().query(np.column_stack([qx[far], qy[far]]))[0]
         return d
+
+
+def nearest_into(out, q, xt, yt, xe, ye) -> None:
+    """:func:`auvnav.metrics._nearest_into` (out[q] = distance from (xe, ye)[q] to the nearest
+    finite point of (xt, yt)) by :class:`TrackGrid`: the k-d tree's distances bit for bit, built
+    and queried in a fraction of its time."""
+    keep = np.isfinite(xt) & np.isfinite(yt)
+    xt, yt = xt[keep], yt[keep]
+    q = q[np.isfinite(xe[q]) & np.isfinite(ye[q])]
+    if len(xt) and len(q):
+        out[q] = TrackGrid(xt, yt).distances(xe[q], ye[q])
