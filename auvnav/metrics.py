@@ -58,15 +58,15 @@ TRACK_WINDOW = 120.0
 def track_distance(x_true, y_true, x_est, y_est, *, t_true=None, t_est=None, window: float | None = None):
     """For each estimated point, the distance to the nearest point of the actual track: how a
     lagging smoothed track is judged (it lags by about 4.5 s, App. D), independent of the time
-    alignment. Exact (the brute-force minimum) through scipy's k-d tree over the track; NaN for
-    an estimated point that is not finite.
+    alignment. Exact (the brute-force minimum: :func:`_nearest`, or scipy's k-d tree for many
+    points); NaN for an estimated point that is not finite.
 
     With ``window`` [s] (and the times ``t_true``, ``t_est`` of both, increasing), the estimate is
     cut into blocks of ``window`` from the first estimated time and each block is judged against
     the track flown from one window before it to one window after it: every track point within
     ``window`` of an estimated point is a candidate, so on a path flown again and again each point
     is judged against the laps flown near its own time, not against whichever lap passed closest
-    (and each tree stays small: 0.2 s against 0.5 s for the whole track of a 3600 s mission)."""
+    (and each search stays small)."""
     xt, yt = np.asarray(x_true, dtype=float), np.asarray(y_true, dtype=float)
     xe, ye = np.asarray(x_est, dtype=float), np.asarray(y_est, dtype=float)
     out = np.full(len(xe), np.nan)
@@ -95,10 +95,60 @@ def _nearest_into(out, q, xt, yt, xe, ye) -> None:
     xt, yt = xt[keep], yt[keep]
     q = q[np.isfinite(xe[q]) & np.isfinite(ye[q])]
     if len(xt) and len(q):
-        # scipy's k-d tree: n log n for n points. Imported here, not at the top: no FMU reaches this
-        # module, so the core an FMU bundles needs numpy only (its requirements.txt says so).
-        from scipy.spatial import cKDTree
-        out[q] = cKDTree(np.column_stack([xt, yt])).query(np.column_stack([xe[q], ye[q]]))[0]
+        if len(xt) * len(q) <= NUMPY_PAIRS:
+            out[q] = _nearest(xt, yt, xe[q], ye[q])
+        else:
+            # scipy's k-d tree: n log n for n points, the same numbers. Imported here, not at the
+            # top: no FMU reaches this module, so the core an FMU bundles needs numpy only (its
+            # requirements.txt says so), and a short run does not pay scipy's import
+            from scipy.spatial import cKDTree
+            out[q] = cKDTree(np.column_stack([xt, yt])).query(np.column_stack([xe[q], ye[q]]))[0]
+
+
+#: up to this many (track point, estimated point) pairs :func:`_nearest` (numpy) judges a block,
+#: beyond it scipy's k-d tree (faster on a long mission's blocks, the same numbers): a run of up
+#: to about 4000 rows (the pool's 3201) does not import scipy
+NUMPY_PAIRS = 1 << 24
+
+
+#: track points of the first, coarse pass of :func:`_nearest`; pairs per chunk of its second
+_COARSE = 256
+_PAIRS = 1 << 21
+
+
+def _nearest(xt, yt, xq, yq):
+    """For each (xq, yq), sqrt(min over the track of dx*dx + dy*dy): the exact nearest distance
+    (what a k-d tree gives, bit for bit) in numpy. A coarse pass over every k-th track point
+    bounds each distance by u; the nearest point lies within |dx| <= u, so the second pass takes
+    only the track points of that slab (the track sorted by x): a few hundred pairs a point on a
+    track that crosses itself, not the whole track. Saves a short run importing scipy (0.2-0.4 s)."""
+    k = max(1, len(xt) // _COARSE)
+    sx, sy = xt[::k], yt[::k]
+    u = np.empty(len(xq))
+    for a in range(0, len(xq), max(1, _PAIRS // len(sx))):
+        dx = xq[a:a + _PAIRS // len(sx), None] - sx
+        dy = yq[a:a + _PAIRS // len(sx), None] - sy
+        u[a:a + len(dx)] = np.sqrt((dx * dx + dy * dy).min(axis=1))
+    u = u * (1.0 + 1e-6) + 1e-300        # wider than the rounding of the slab's bounds
+    order = np.argsort(xt, kind="stable")
+    xs, ys = xt[order], yt[order]
+    lo = np.searchsorted(xs, xq - u, side="left")
+    hi = np.searchsorted(xs, xq + u, side="right")
+    n = hi - lo
+    out = np.empty(len(xq))
+    ends = np.cumsum(n)
+    a = 0
+    while a < len(xq):
+        b = max(a + 1, int(np.searchsorted(ends, ends[a] - n[a] + _PAIRS, side="right")))
+        counts = n[a:b]
+        idx = np.repeat(lo[a:b] - np.cumsum(counts) + counts, counts) + np.arange(int(counts.sum()))
+        who = np.repeat(np.arange(b - a), counts)
+        dx = xs[idx] - xq[a:b][who]
+        dy = ys[idx] - yq[a:b][who]
+        starts = np.cumsum(counts) - counts
+        out[a:b] = np.sqrt(np.minimum.reduceat(dx * dx + dy * dy, starts))
+        a = b
+    return out
 
 
 def aligned_error(t, x_true, y_true, x_est, y_est, t_ref):

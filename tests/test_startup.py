@@ -1,0 +1,116 @@
+"""What a run costs outside its step loop: no heavy import a run does not need, the results on
+disk before the plots start, and the numpy nearest-distance search that spares a short run
+scipy's import giving scipy's numbers bit for bit."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from auvnav import metrics
+
+REPO = Path(__file__).resolve().parents[1]
+
+# The CLI's main in a fresh interpreter, then which heavy packages it imported
+CHILD = r'''
+import json, os, sys
+from auvnav.cli import main
+code = main(sys.argv[1:])
+heavy = sorted({m.split(".")[0] for m in sys.modules} & {"matplotlib", "scipy", "pandas", "dask", "distributed",
+                                                       "xmlschema", "pythonfmu3"})
+print("HEAVY " + json.dumps(heavy))
+sys.stdout.flush()
+os._exit(code)
+'''
+
+
+def _heavy(*args) -> tuple[int, list, str]:
+    p = subprocess.run([sys.executable, "-c", CHILD, *map(str, args)], capture_output=True, text=True, cwd=REPO)
+    line = [x for x in p.stdout.splitlines() if x.startswith("HEAVY ")]
+    assert line, p.stdout + p.stderr
+    return p.returncode, json.loads(line[-1][6:]), p.stdout
+
+
+@pytest.mark.parametrize("native", [False, True])
+def test_run_without_plots_imports_neither_matplotlib_nor_scipy(native, fmu_dir, tmp_path, request):
+    if native:
+        request.getfixturevalue("native_fmu_dir")
+    code, heavy, out = _heavy("run", "pool", "--no-plots", *(["--native"] if native else []),
+                              "--build-dir", fmu_dir, "--out", tmp_path / "o")
+    assert code == 0, out
+    assert "smoothed, RMS to the track  0.103 ft" in out     # the figure that needs the nearest distances
+    assert heavy == []
+
+
+def test_results_are_complete_before_the_plots_start(fmu_dir, tmp_path, monkeypatch, cli):
+    import auvnav.viz as viz
+
+    seen = {}
+    draw = viz.run_figures
+
+    def spy(result, params, out_dir, title=""):
+        seen["csv"] = (Path(out_dir) / "results.csv").read_bytes()
+        seen["json"] = (Path(out_dir) / "results.json").read_bytes()
+        return draw(result, params, out_dir, title)
+
+    monkeypatch.setattr(viz, "run_figures", spy)
+    r = cli("run", "pool", "--build-dir", fmu_dir, "--out", tmp_path / "o")
+    assert r.returncode == 0, r.stderr
+    assert "wrote " + str(tmp_path / "o" / "error.png") in r.stdout
+    assert seen["csv"] == (tmp_path / "o" / "results.csv").read_bytes()
+    assert seen["json"] == (tmp_path / "o" / "results.json").read_bytes()
+    assert seen["csv"].count(b"\n") == 3202
+    meta = json.loads(seen["json"])
+    assert meta["status"] == "ok" and meta["figures"]["smoothed_track_distance_rms"] == pytest.approx(0.103, abs=5e-4)
+
+
+def _kdtree(xt, yt, xq, yq):
+    from scipy.spatial import cKDTree
+
+    return cKDTree(np.column_stack([xt, yt])).query(np.column_stack([xq, yq]))[0]
+
+
+@pytest.mark.parametrize("kind", ["scatter", "walk", "ties", "one x", "one point"])
+def test_numpy_nearest_is_the_kd_trees_bit_for_bit(kind):
+    rng = np.random.default_rng(7)
+    for _ in range(25):
+        n, m = int(rng.integers(1, 2500)), int(rng.integers(1, 2500))
+        if kind == "scatter":
+            xt, yt = rng.normal(size=n) * 10, rng.normal(size=n) * 10
+        elif kind == "walk":
+            xt, yt = np.cumsum(rng.normal(size=(2, n)) * 0.05, axis=1)
+        elif kind == "ties":
+            xt, yt = rng.integers(0, 5, n).astype(float), rng.integers(0, 5, n).astype(float)
+        elif kind == "one x":
+            xt, yt = np.full(n, 3.0), rng.normal(size=n)
+        else:
+            xt, yt = rng.normal(size=1), rng.normal(size=1)
+        pick = rng.integers(0, len(xt), m)
+        xq, yq = xt[pick] + rng.normal(size=m) * 0.1, yt[pick] + rng.normal(size=m) * 0.1
+        if kind == "ties":
+            xq, yq = np.round(xq * 2) / 2, np.round(yq * 2) / 2
+        got, want = metrics._nearest(xt, yt, xq, yq), _kdtree(xt, yt, xq, yq)
+        assert got.tobytes() == want.tobytes()
+
+
+def test_track_distance_the_same_either_way(monkeypatch):
+    """A windowed track distance over a lapped path with NaNs: the numpy search (every block
+    small enough) and scipy's k-d tree (every block too large) give the same bytes."""
+    rng = np.random.default_rng(3)
+    t = np.arange(12000) * 0.0225
+    xt, yt = 20 * np.cos(t / 20) + 0.01 * rng.normal(size=t.size), 10 * np.sin(t / 20)
+    xe, ye = np.roll(xt, 200) + 0.05, np.roll(yt, 200)
+    xe[[5, 700, 9000]] = np.nan
+    xt[[10, 4000]] = np.nan
+    args = (xt, yt, xe, ye)
+    monkeypatch.setattr(metrics, "NUMPY_PAIRS", 1 << 62)
+    a = metrics.track_distance(*args, t_true=t, t_est=t, window=60.0)
+    monkeypatch.setattr(metrics, "NUMPY_PAIRS", 0)
+    b = metrics.track_distance(*args, t_true=t, t_est=t, window=60.0)
+    assert np.isnan(a[[5, 700, 9000]]).all() and np.isfinite(np.delete(a, [5, 700, 9000])).all()
+    assert a.tobytes() == b.tobytes()
