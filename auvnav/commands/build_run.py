@@ -224,13 +224,13 @@ def _ensure_built(path: Path, system, build_dir: Path, version: int, native: boo
 
     if path.suffix == ".ssp":
         return []
-    ensure_fmus(fmu_dir(build_dir, version), fmi_version=version)
     names_native = any("/native/" in f"/{c.source}" for c in system.components.values())
     if not (native or names_native):
+        ensure_fmus(fmu_dir(build_dir, version), fmi_version=version)
         return []
     from ..cosim.native import ensure_native_fmus, native_dir
 
-    ensure_native_fmus(build_dir, version)
+    ensure_native_fmus(build_dir, version)      # the Python FMUs first (ensure_fmus), then their twins
     return [native_dir(build_dir, version)] if native else []
 
 

@@ -25,6 +25,7 @@ Compiled as ``cc -std=c99 -O2 -ffp-contract=off -fPIC -shared -fvisibility=hidde
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -184,15 +185,30 @@ def stage_sources(model: str, python_xml: bytes, dest: Path, fmi_version: int,
     The digest covers the model name, the FMI version, the flags and every source file but guid.h
     (which holds the GUID made from it); the GUID is a UUID of that digest, so the same sources
     and description always give the same GUID."""
-    from .ziggurat import header as ziggurat_header
+    files, digest, guid = _staged(model, python_xml, fmi_version, fmus_dir)
+    dest.mkdir(parents=True, exist_ok=True)
+    for name, data in files.items():
+        (dest / name).write_bytes(data)
+    return {"description": derive_model_description(python_xml, guid, fmi_version), "guid": guid,
+            "digest": digest, "files": sorted(files)}
 
+
+@functools.lru_cache(maxsize=None)
+def _ziggurat_header() -> bytes:
+    from .ziggurat import header
+
+    return header().encode()
+
+
+def _staged(model: str, python_xml: bytes, fmi_version: int, fmus_dir) -> tuple[dict, str, str]:
+    """The files of the FMU's sources/ (name -> bytes), their digest and the GUID, in memory
+    (:func:`stage_sources` writes them; the build check needs the digest only)."""
     fmus_dir = Path(fmus_dir) if fmus_dir is not None else FMUS_DIR
     components = sorted((fmus_dir / model / COMPONENT_DIR_NAME).glob("*.c"))
     if len(components) != 1:
         raise NativeBuildError(f"{model}: expected one C file in fmus/{model}/{COMPONENT_DIR_NAME}/, found "
                                f"{', '.join(p.name for p in components) or 'none'}")
     shared = fmus_dir / SHARED_DIR_NAME
-    dest.mkdir(parents=True, exist_ok=True)
     files: dict[str, bytes] = {}
     for p in sorted(shared.glob("*.[ch]")):
         if p.name.startswith("fmi") and p.name.endswith("_glue.c") and p.name != f"fmi{fmi_version}_glue.c":
@@ -202,7 +218,7 @@ def stage_sources(model: str, python_xml: bytes, dest: Path, fmi_version: int,
     headers = fmi_headers_dir()
     for name in (_FMI3_HEADERS if fmi_version == 3 else _FMI2_HEADERS):
         files[name] = (headers / name).read_bytes()
-    files[ZIGGURAT_HEADER] = ziggurat_header().encode()
+    files[ZIGGURAT_HEADER] = _ziggurat_header()
     files[UNITY_SOURCE] = _unity_source(model, components[0].name, fmi_version).encode()
     # the description without GUID and date: what the GUID is derived from
     neutral = derive_model_description(python_xml, "", fmi_version)
@@ -221,10 +237,7 @@ def stage_sources(model: str, python_xml: bytes, dest: Path, fmi_version: int,
     guid = "{" + str(uuid.UUID(bytes=bytes.fromhex(digest[:32]), version=5)) + "}"
     files[GUID_HEADER] = (f"/* the GUID of this build of the {model} FMU (from the digest of the other sources) */\n"
                           f'#define AN_GUID "{guid}"\n').encode()
-    for name, data in files.items():
-        (dest / name).write_bytes(data)
-    return {"description": derive_model_description(python_xml, guid, fmi_version), "guid": guid,
-            "digest": digest, "files": sorted(files)}
+    return files, digest, guid
 
 
 # --------------------------------------------------------------------------- compile and pack
@@ -283,8 +296,8 @@ def build_native_fmu(model: str, python_fmu: Path, out: Path, fmi_version: int =
 
 
 def _stage_digest(model: str, python_fmu: Path, fmi_version: int, fmus_dir) -> str:
-    with tempfile.TemporaryDirectory(prefix=f"auvnav-native-{model}-") as tmp:
-        return stage_sources(model, _python_description(python_fmu), Path(tmp), fmi_version, fmus_dir)["digest"]
+    """The digest :func:`stage_sources` would give, without writing the sources anywhere."""
+    return _staged(model, _python_description(python_fmu), fmi_version, fmus_dir)[1]
 
 
 def build_native_fmus(build_dir: Path | str = DEFAULT_BUILD_DIR, fmi_version: int = 2,
