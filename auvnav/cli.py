@@ -26,10 +26,20 @@ def _version() -> str:
         return "(not installed: no package metadata)"
 
 
+class _VersionAction(argparse.Action):
+    """argparse's "version" action with the version looked up only when asked for (reading the
+    package metadata costs every other command 10-20 ms)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        parser._print_message(f"auvnav {_version()}\n", sys.stdout)
+        parser.exit()
+
+
 def make_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="auvnav", description="Sonar-based AUV navigation as FMI co-simulation "
                                 "components (potential-function map, LMS estimator).")
-    p.add_argument("--version", action="version", version=f"auvnav {_version()}")
+    p.add_argument("--version", action=_VersionAction, nargs=0, default=argparse.SUPPRESS,
+                   help="show program's version number and exit")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name):
         module = importlib.import_module(f"{commands.__name__}.{info.name}")

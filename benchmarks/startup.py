@@ -22,6 +22,8 @@ so machine load hits all alike), medians over the rounds. Kinds:
 
 Ratios against the targets: a ``--native --no-plots`` process <= 1.5x ``import numpy, fmpy``;
 ``auvnav run`` <= 3x the in-process floor; the plots <= 1.3x the bare matplotlib script.
+Python's bytecode cache is on in the children (``PYTHONDONTWRITEBYTECODE`` removed: an installed
+package has its .pyc files, as numpy and fmpy do); ``--no-bytecode-cache`` keeps it as set.
 ``--importtime`` also lists the heaviest imports of ``run --native --no-plots`` (``-X importtime``).
 """
 
@@ -165,7 +167,7 @@ def timed_process(cmd: list[str], cwd: Path) -> tuple[float, dict | None]:
         report = f.name
     cmd = [c.replace("@REPORT@", report) for c in cmd]
     t0 = time.perf_counter()
-    p = subprocess.run(cmd, cwd=str(cwd), capture_output=True, text=True)
+    p = subprocess.run(cmd, cwd=str(cwd), capture_output=True, text=True, env=ENV)
     t1 = time.perf_counter()
     if p.returncode != 0:
         raise SystemExit(f"{' '.join(cmd[:4])}... failed ({p.returncode}):\n{p.stderr[-3000:]}")
@@ -184,7 +186,8 @@ def timed_process(cmd: list[str], cwd: Path) -> tuple[float, dict | None]:
 def import_list(py: str, build_dir: str, out: Path, system: str, n: int = 15) -> list[tuple[int, str]]:
     """The ``n`` heaviest top-level imports (cumulative us) of ``auvnav run SYSTEM --native --no-plots``."""
     p = subprocess.run([py, "-X", "importtime", "-m", "auvnav", "run", system, "--native", "--no-plots",
-                        "--build-dir", build_dir, "--out", str(out)], cwd=str(REPO), capture_output=True, text=True)
+                        "--build-dir", build_dir, "--out", str(out)], cwd=str(REPO), capture_output=True, text=True,
+                       env=ENV)
     rows = []
     for line in p.stderr.splitlines():
         if not line.startswith("import time:") or "|" not in line:
@@ -194,6 +197,10 @@ def import_list(py: str, build_dir: str, out: Path, system: str, n: int = 15) ->
             rows.append((int(cum), name.strip()))
     return sorted(rows, reverse=True)[:n]
 
+
+#: the children's environment: Python's bytecode cache on (as an installed package has it, and
+#: numpy's and fmpy's .pyc files are) unless --no-bytecode-cache keeps PYTHONDONTWRITEBYTECODE
+ENV = dict(os.environ)
 
 PHASES = ["interpreter", "imports", "build check", "read system", "extract + load FMUs", "initialization",
           "step loop", "results writing", "figures of merit", "plots", "rest", "exit"]
@@ -205,7 +212,11 @@ def main() -> None:
     ap.add_argument("--system", default="pool")
     ap.add_argument("--build-dir", default=str(REPO / "build"))
     ap.add_argument("--importtime", action="store_true")
+    ap.add_argument("--no-bytecode-cache", action="store_true",
+                    help="keep PYTHONDONTWRITEBYTECODE as set (auvnav's modules compiled from source every run)")
     args = ap.parse_args()
+    if not args.no_bytecode_cache:
+        ENV.pop("PYTHONDONTWRITEBYTECODE", None)
     py = sys.executable
     sys.path.insert(0, str(REPO))
     from auvnav.cosim import ssp
@@ -240,8 +251,9 @@ def main() -> None:
                 for ph, v in info["spans"].items():
                     phases[k].setdefault(ph, []).append(v)
     med = {k: statistics.median(v) for k, v in walls.items()}
+    cache = "off (PYTHONDONTWRITEBYTECODE)" if ENV.get("PYTHONDONTWRITEBYTECODE") else "on"
     print(f"{args.system}: {args.rounds} rounds, fresh interpreters, kinds interleaved, medians "
-          f"({os.cpu_count()} cores, load {os.getloadavg()[0]:.1f})")
+          f"({os.cpu_count()} cores, load {os.getloadavg()[0]:.1f}, bytecode cache {cache})")
     for k in names:
         print(f"  {k:<28} {med[k] * 1e3:8.1f} ms   (min {min(walls[k]) * 1e3:7.1f})")
     for k in ("run --native --no-plots", "run (plots)"):

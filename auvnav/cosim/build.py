@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import hashlib
 import importlib
+import importlib.util
 import json
 import os
 import re
@@ -171,6 +172,32 @@ def _build_code_entries() -> list[tuple[str, Path]]:
     return [(f"build/{p.name}", p) for p in (Path(__file__), WORKER, ARCHIVE, *_BUILD_MODULES)]
 
 
+def _tool_version(fmi_version: int) -> tuple[str, str]:
+    """``(name, __version__)`` of the build tool, read from its ``_version.py`` without importing
+    the package (pythonfmu's ``__init__`` imports its builder: 40 ms of every run's build check);
+    imported as :func:`build_tool` does when that file does not say it plainly, and BuildError
+    naming the extra when it is missing."""
+    _check_version(fmi_version)
+    name = _TOOLS[fmi_version][0]
+    loaded = sys.modules.get(name, False)
+    if loaded is not False and loaded is not None:
+        return name, loaded.__version__
+    try:
+        spec = importlib.util.find_spec(name) if loaded is not None else None
+    except (ImportError, ValueError):
+        spec = None
+    if spec is not None and spec.submodule_search_locations:
+        try:
+            text = (Path(list(spec.submodule_search_locations)[0]) / "_version.py").read_text()
+        except OSError:
+            text = ""
+        m = re.fullmatch(r'__version__ = "([^"\\]+)"\n?', text)
+        if m:
+            return name, m.group(1)
+    tool = build_tool(fmi_version)
+    return tool.__name__, tool.__version__
+
+
 def fmu_sources_digest(fmus_dir: Path | str | None = None,
                        core_dir: Path | str | None = None, fmi_version: int = 2) -> str:
     """SHA-256 over everything the FMUs are made of: the Python files of fmus/<Model>/ and
@@ -178,10 +205,10 @@ def fmu_sources_digest(fmus_dir: Path | str | None = None,
     (FMI 2) or pythonfmu3 (FMI 3) version and this build code. Readmes, reference CSVs and
     plots in fmus/ are not bundled, so they do not count. :func:`ensure_fmus` rebuilds when it
     changes."""
-    tool = build_tool(fmi_version)
+    name, version = _tool_version(fmi_version)
     fmus_dir = Path(fmus_dir) if fmus_dir is not None else FMUS_DIR
     h = hashlib.sha256()
-    h.update(f"{tool.__name__} {tool.__version__} fmi{fmi_version}\n".encode())
+    h.update(f"{name} {version} fmi{fmi_version}\n".encode())
     entries = [("fmus/" + p.relative_to(fmus_dir).as_posix(), p)
                for p in (_tree_files(fmus_dir) if fmus_dir.is_dir() else [])
                if len(p.relative_to(fmus_dir).parts) > 1
@@ -417,7 +444,7 @@ def ensure_fmus(out_dir: Path | str = DEFAULT_BUILD_DIR, *, fmus_dir: Path | str
     not an intact zip archive (:func:`intact_fmu`).
     ``out_dir`` is the folder of the FMUs themselves (FMI 3: pass ``fmu_dir(build, 3)``).
     """
-    build_tool(fmi_version)
+    _tool_version(fmi_version)      # a missing extra is named first; imported when a build needs it
     out_dir = Path(out_dir)
     slaves = discover_slaves(fmus_dir)
     digest = fmu_sources_digest(fmus_dir, core_dir, fmi_version)
