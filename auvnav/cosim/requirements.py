@@ -10,7 +10,6 @@ them when the FMU loads (a missing numpy is named, with the fix).
 from __future__ import annotations
 
 import ast
-import importlib.metadata
 import sys
 from pathlib import Path
 from typing import Iterable
@@ -93,6 +92,8 @@ def fmu_requirements_of(script: Path | str, fmi_version: int = 2, **dirs) -> lis
         local.add(runtime)
     third = sorted(m for m in fmu_imports(script, fmi_version, **dirs) - local
                    if m not in sys.stdlib_module_names)
+    import importlib.metadata     # here: every run imports this module for its build check
+
     dists = importlib.metadata.packages_distributions()
     out = []
     for m in third:
