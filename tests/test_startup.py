@@ -114,3 +114,38 @@ def test_track_distance_the_same_either_way(monkeypatch):
     b = metrics.track_distance(*args, t_true=t, t_est=t, window=60.0)
     assert np.isnan(a[[5, 700, 9000]]).all() and np.isfinite(np.delete(a, [5, 700, 9000])).all()
     assert a.tobytes() == b.tobytes()
+
+
+def test_native_build_check_sees_a_same_size_edit(native_fmu_dir, fmu_dir, tmp_path):
+    """The native build check trusts the files' status key recorded with a build only while every
+    file is as it was: a same-size edit of a C source (another mtime) rebuilds that FMU, and its
+    sources/ hold the edit; an untouched tree rebuilds nothing."""
+    import shutil
+    import zipfile
+
+    from auvnav.cosim.native import BUILD_INFO, ensure_native_fmus
+    from auvnav.cosim.paths import FMUS_DIR
+
+    build, fmus = tmp_path / "build", tmp_path / "fmus"
+    shutil.copytree(fmu_dir, build)
+    shutil.copytree(FMUS_DIR, fmus, ignore=shutil.ignore_patterns("__pycache__"))
+    ensure_native_fmus(build, 2, fmus_dir=fmus)            # digests as built: nothing rebuilt, keys recorded
+    sonar = build / "native" / "Sonar.fmu"
+    before = {p.name: p.stat().st_mtime_ns for p in (build / "native").glob("*.fmu")}
+    info = json.loads((build / "native" / BUILD_INFO).read_text())["fmus"]
+    assert all(len(e.get("inputs", "")) == 64 for e in info.values())
+    ensure_native_fmus(build, 2, fmus_dir=fmus)
+    assert {p.name: p.stat().st_mtime_ns for p in (build / "native").glob("*.fmu")} == before
+    src = fmus / "Sonar" / "native" / "sonar.c"
+    text = src.read_bytes()
+    i = text.index(b"/*") + 3
+    edited = text[:i] + (b"Z" if text[i:i + 1] != b"Z" else b"Y") + text[i + 1:]
+    assert len(edited) == len(text)
+    src.write_bytes(edited)
+    ensure_native_fmus(build, 2, fmus_dir=fmus)
+    after = {p.name: p.stat().st_mtime_ns for p in (build / "native").glob("*.fmu")}
+    assert [n for n in after if after[n] != before[n]] == ["Sonar.fmu"]
+    with zipfile.ZipFile(sonar) as z:
+        assert z.read("sources/sonar.c") == edited
+    ensure_native_fmus(build, 2, fmus_dir=fmus)
+    assert sonar.stat().st_mtime_ns == after["Sonar.fmu"]

@@ -33,6 +33,7 @@ import platform
 import shlex
 import shutil
 import subprocess
+import sys
 import tempfile
 import uuid
 import zipfile
@@ -295,6 +296,31 @@ def build_native_fmu(model: str, python_fmu: Path, out: Path, fmi_version: int =
     return {"fmu": str(out), "guid": staged["guid"], "digest": staged["digest"], "warnings": warnings}
 
 
+def _inputs_key(model: str, python_fmu: Path, fmi_version: int, fmus_dir) -> str:
+    """A key of every file :func:`_staged` reads (the Python FMU, the C sources, the FMI headers,
+    the resources and the code that derives the rest), by path, size, modification and change
+    time and inode, as make judges a target: while it matches the key recorded with a build, the
+    sources are the ones the recorded digest was made of, and the build check need not stage
+    them again (70 ms a run)."""
+    from . import nativedesc, ziggurat
+
+    fmus_dir = Path(fmus_dir) if fmus_dir is not None else FMUS_DIR
+    headers = fmi_headers_dir()
+    paths = [Path(python_fmu), *sorted((fmus_dir / model / COMPONENT_DIR_NAME).glob("*")),
+             *sorted((fmus_dir / SHARED_DIR_NAME).glob("*")),
+             *[headers / n for n in (_FMI3_HEADERS if fmi_version == 3 else _FMI2_HEADERS)],
+             *sorted((fmus_dir / model / "resources").rglob("*")),
+             *(Path(m.__file__) for m in (sys.modules[__name__], nativedesc, ziggurat))]
+    h = hashlib.sha256(f"{model} fmi{fmi_version} {' '.join(CFLAGS)} {os.path.abspath(fmus_dir)}\n".encode())
+    for p in paths:
+        try:
+            st = os.stat(p)
+            h.update(f"{os.path.abspath(p)}\0{st.st_size}\0{st.st_mtime_ns}\0{st.st_ctime_ns}\0{st.st_ino}\n".encode())
+        except OSError:
+            h.update(f"{os.path.abspath(p)}\0missing\n".encode())
+    return h.hexdigest()
+
+
 def _stage_digest(model: str, python_fmu: Path, fmi_version: int, fmus_dir) -> str:
     """The digest :func:`stage_sources` would give, without writing the sources anywhere."""
     return _staged(model, _python_description(python_fmu), fmi_version, fmus_dir)[1]
@@ -327,6 +353,7 @@ def build_native_fmus(build_dir: Path | str = DEFAULT_BUILD_DIR, fmi_version: in
     for model in models:
         if model not in python_fmus or not Path(python_fmus[model]).is_file():
             raise NativeBuildError(f"native FMU {model}: no Python FMU {model}.fmu to take the description from")
+        key = _inputs_key(model, Path(python_fmus[model]), fmi_version, fmus_dir)     # before it reads them
         try:
             result = build_native_fmu(model, Path(python_fmus[model]), out_dir / f"{model}.fmu", fmi_version,
                                       cc=cc, extra_flags=extra_flags, fmus_dir=fmus_dir)
@@ -334,7 +361,7 @@ def build_native_fmus(build_dir: Path | str = DEFAULT_BUILD_DIR, fmi_version: in
             raise _folder_error(out_dir, e) from None
         built[model] = out_dir / f"{model}.fmu"
         info[model] = {"file": f"{model}.fmu", "digest": result["digest"], "guid": result["guid"],
-                       "warnings": result["warnings"], "flags": list(extra_flags)}
+                       "warnings": result["warnings"], "flags": list(extra_flags), "inputs": key}
     try:
         _record(out_dir, fmi_version, info)
     except OSError as e:
@@ -389,12 +416,24 @@ def ensure_native_fmus(build_dir: Path | str = DEFAULT_BUILD_DIR, fmi_version: i
     except (OSError, ValueError):
         info = {}
     recorded = info.get("fmus", {}) if info.get("fmi_version") == fmi_version else {}
-    stale = []
+    stale, checked = [], {}
     for model in native_models(fmus_dir):
         entry = recorded.get(model, {})
-        if (not (out_dir / f"{model}.fmu").is_file() or entry.get("flags")
-                or entry.get("digest") != _stage_digest(model, Path(python_fmus[model]), fmi_version, fmus_dir)):
+        if not (out_dir / f"{model}.fmu").is_file() or entry.get("flags"):
             stale.append(model)
+            continue
+        key = _inputs_key(model, Path(python_fmus[model]), fmi_version, fmus_dir)
+        if entry.get("inputs") == key:
+            continue                # the very files the recorded digest was made of
+        if entry.get("digest") != _stage_digest(model, Path(python_fmus[model]), fmi_version, fmus_dir):
+            stale.append(model)
+        else:
+            checked[model] = {**entry, "inputs": key}
+    if checked:
+        try:
+            _record(out_dir, fmi_version, checked)
+        except OSError:
+            pass                    # a build folder this user cannot write: checked by digest each run
     if stale:
         build_native_fmus(build_dir, fmi_version, stale, fmus_dir=fmus_dir, python_dir=fmu_dir(build_dir, fmi_version))
     return {m: out_dir / f"{m}.fmu" for m in native_models(fmus_dir)}
