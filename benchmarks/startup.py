@@ -212,6 +212,9 @@ def main() -> None:
     ap.add_argument("--system", default="pool")
     ap.add_argument("--build-dir", default=str(REPO / "build"))
     ap.add_argument("--importtime", action="store_true")
+    ap.add_argument("--against", metavar="DIR",
+                    help="also time the two runs of another checkout DIR (its auvnav/ and build/; e.g. a `git archive` "
+                         "of an earlier revision with auvnav/fmus and auvnav/systems linked to its fmus/ and systems/)")
     ap.add_argument("--no-bytecode-cache", action="store_true",
                     help="keep PYTHONDONTWRITEBYTECODE as set (auvnav's modules compiled from source every run)")
     args = ap.parse_args()
@@ -238,6 +241,15 @@ def main() -> None:
                                     str(tmp / "inprocess.csv")],
         "floor: bare matplotlib": [py, "-c", BARE_PLOTS, "@REPORT@", str(tmp / "plots" / "results.csv"), str(tmp)],
     }
+    where = {k: REPO for k in kinds}
+    if args.against:
+        other = Path(args.against).resolve()
+        for k in ("run --native --no-plots", "run (plots)"):
+            cmd = [c.replace(args.build_dir, str(other / "build")).replace(str(tmp), str(tmp / "against"))
+                   for c in kinds[k]]
+            kinds[f"{other.name}: {k}"] = cmd
+            where[f"{other.name}: {k}"] = other
+            timed_process(cmd, other)                      # built and warmed up
     timed_process(kinds["run (plots)"], REPO)          # warm-up (and the CSV the bare plots read)
     walls = {k: [] for k in kinds}
     phases = {k: {} for k in kinds}
@@ -245,7 +257,7 @@ def main() -> None:
     names = list(kinds)
     for r in range(args.rounds):
         for k in names[r % len(names):] + names[:r % len(names)]:
-            wall, info = timed_process(kinds[k], REPO)
+            wall, info = timed_process(kinds[k], where[k])
             walls[k].append(wall)
             if info:
                 for ph, v in info["spans"].items():
@@ -256,7 +268,7 @@ def main() -> None:
           f"({os.cpu_count()} cores, load {os.getloadavg()[0]:.1f}, bytecode cache {cache})")
     for k in names:
         print(f"  {k:<28} {med[k] * 1e3:8.1f} ms   (min {min(walls[k]) * 1e3:7.1f})")
-    for k in ("run --native --no-plots", "run (plots)"):
+    for k in [k for k in names if "run" in k and not k.startswith("floor")]:
         print(f"  phases of {k}:")
         for ph in PHASES:
             if ph in phases[k]:
@@ -276,6 +288,13 @@ def main() -> None:
           f"(target <= 3x)")
     print(f"  plots / bare matplotlib script                 {plots / bare:5.2f}x  "
           f"(target <= 1.3x)")
+    for k in names:
+        if k.endswith(": run --native --no-plots"):
+            print(f"  {k} / import numpy, fmpy   {med[k] / med['floor: import numpy, fmpy']:5.2f}x  "
+                  f"(this tree / it: {nat / med[k]:5.2f})")
+        elif k.endswith(": run (plots)"):
+            print(f"  {k} / in-process numpy   {med[k] / med['floor: in-process numpy']:5.2f}x  "
+                  f"(this tree / it: {full / med[k]:5.2f})")
     if args.importtime:
         print("heaviest top-level imports of run --native --no-plots (-X importtime, cumulative):")
         for us, name in import_list(py, args.build_dir, tmp / "imp", args.system):
