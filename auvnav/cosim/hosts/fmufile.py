@@ -53,6 +53,13 @@ def _rebuild_hint(path: Path) -> str:
     return ""
 
 
+def _run_time_entry(name: str) -> bool:
+    """What a run unpacks of an FMU: everything but its ``sources/`` (a native FMU's C files, which
+    no host reads at run time: unpacking and deleting them again cost every run), save the
+    ``sources/buildDescription.xml`` fmpy reads with the model description."""
+    return not name.startswith("sources/") or name == "sources/buildDescription.xml"
+
+
 def open_fmu(path: Path, unzip_dir: Path, where: str):
     """(extraction folder, model description) of an FMU file (``unzip_dir``: a folder of the run's
     folder in the temporary folder); CosimError naming the file when it is not a zip archive, has
@@ -69,7 +76,7 @@ def open_fmu(path: Path, unzip_dir: Path, where: str):
     if problem:
         raise CosimError(f"{where}: {path}: {problem}")
     try:
-        folder = extract(str(path), unzipdir=str(unzip_dir))
+        folder = extract(str(path), unzipdir=str(unzip_dir), include=_run_time_entry)
     except OSError as e:
         if e.errno in (errno.ENOSPC, errno.EDQUOT):
             raise CosimError(f"{where}: no space left in the temporary folder {unzip_dir.parent.parent} to unpack "
