@@ -25,6 +25,7 @@ Compiled as ``cc -std=c99 -O2 -ffp-contract=off -fPIC -shared -fvisibility=hidde
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -32,6 +33,7 @@ import platform
 import shlex
 import shutil
 import subprocess
+import sys
 import tempfile
 import uuid
 import zipfile
@@ -184,15 +186,30 @@ def stage_sources(model: str, python_xml: bytes, dest: Path, fmi_version: int,
     The digest covers the model name, the FMI version, the flags and every source file but guid.h
     (which holds the GUID made from it); the GUID is a UUID of that digest, so the same sources
     and description always give the same GUID."""
-    from .ziggurat import header as ziggurat_header
+    files, digest, guid = _staged(model, python_xml, fmi_version, fmus_dir)
+    dest.mkdir(parents=True, exist_ok=True)
+    for name, data in files.items():
+        (dest / name).write_bytes(data)
+    return {"description": derive_model_description(python_xml, guid, fmi_version), "guid": guid,
+            "digest": digest, "files": sorted(files)}
 
+
+@functools.lru_cache(maxsize=None)
+def _ziggurat_header() -> bytes:
+    from .ziggurat import header
+
+    return header().encode()
+
+
+def _staged(model: str, python_xml: bytes, fmi_version: int, fmus_dir) -> tuple[dict, str, str]:
+    """The files of the FMU's sources/ (name -> bytes), their digest and the GUID, in memory
+    (:func:`stage_sources` writes them; the build check needs the digest only)."""
     fmus_dir = Path(fmus_dir) if fmus_dir is not None else FMUS_DIR
     components = sorted((fmus_dir / model / COMPONENT_DIR_NAME).glob("*.c"))
     if len(components) != 1:
         raise NativeBuildError(f"{model}: expected one C file in fmus/{model}/{COMPONENT_DIR_NAME}/, found "
                                f"{', '.join(p.name for p in components) or 'none'}")
     shared = fmus_dir / SHARED_DIR_NAME
-    dest.mkdir(parents=True, exist_ok=True)
     files: dict[str, bytes] = {}
     for p in sorted(shared.glob("*.[ch]")):
         if p.name.startswith("fmi") and p.name.endswith("_glue.c") and p.name != f"fmi{fmi_version}_glue.c":
@@ -202,7 +219,7 @@ def stage_sources(model: str, python_xml: bytes, dest: Path, fmi_version: int,
     headers = fmi_headers_dir()
     for name in (_FMI3_HEADERS if fmi_version == 3 else _FMI2_HEADERS):
         files[name] = (headers / name).read_bytes()
-    files[ZIGGURAT_HEADER] = ziggurat_header().encode()
+    files[ZIGGURAT_HEADER] = _ziggurat_header()
     files[UNITY_SOURCE] = _unity_source(model, components[0].name, fmi_version).encode()
     # the description without GUID and date: what the GUID is derived from
     neutral = derive_model_description(python_xml, "", fmi_version)
@@ -221,10 +238,7 @@ def stage_sources(model: str, python_xml: bytes, dest: Path, fmi_version: int,
     guid = "{" + str(uuid.UUID(bytes=bytes.fromhex(digest[:32]), version=5)) + "}"
     files[GUID_HEADER] = (f"/* the GUID of this build of the {model} FMU (from the digest of the other sources) */\n"
                           f'#define AN_GUID "{guid}"\n').encode()
-    for name, data in files.items():
-        (dest / name).write_bytes(data)
-    return {"description": derive_model_description(python_xml, guid, fmi_version), "guid": guid,
-            "digest": digest, "files": sorted(files)}
+    return files, digest, guid
 
 
 # --------------------------------------------------------------------------- compile and pack
@@ -282,9 +296,34 @@ def build_native_fmu(model: str, python_fmu: Path, out: Path, fmi_version: int =
     return {"fmu": str(out), "guid": staged["guid"], "digest": staged["digest"], "warnings": warnings}
 
 
+def _inputs_key(model: str, python_fmu: Path, fmi_version: int, fmus_dir) -> str:
+    """A key of every file :func:`_staged` reads (the Python FMU, the C sources, the FMI headers,
+    the resources and the code that derives the rest), by path, size, modification and change
+    time and inode, as make judges a target: while it matches the key recorded with a build, the
+    sources are the ones the recorded digest was made of, and the build check need not stage
+    them again (70 ms a run)."""
+    from . import nativedesc, ziggurat
+
+    fmus_dir = Path(fmus_dir) if fmus_dir is not None else FMUS_DIR
+    headers = fmi_headers_dir()
+    paths = [Path(python_fmu), *sorted((fmus_dir / model / COMPONENT_DIR_NAME).glob("*")),
+             *sorted((fmus_dir / SHARED_DIR_NAME).glob("*")),
+             *[headers / n for n in (_FMI3_HEADERS if fmi_version == 3 else _FMI2_HEADERS)],
+             *sorted((fmus_dir / model / "resources").rglob("*")),
+             *(Path(m.__file__) for m in (sys.modules[__name__], nativedesc, ziggurat))]
+    h = hashlib.sha256(f"{model} fmi{fmi_version} {' '.join(CFLAGS)} {os.path.abspath(fmus_dir)}\n".encode())
+    for p in paths:
+        try:
+            st = os.stat(p)
+            h.update(f"{os.path.abspath(p)}\0{st.st_size}\0{st.st_mtime_ns}\0{st.st_ctime_ns}\0{st.st_ino}\n".encode())
+        except OSError:
+            h.update(f"{os.path.abspath(p)}\0missing\n".encode())
+    return h.hexdigest()
+
+
 def _stage_digest(model: str, python_fmu: Path, fmi_version: int, fmus_dir) -> str:
-    with tempfile.TemporaryDirectory(prefix=f"auvnav-native-{model}-") as tmp:
-        return stage_sources(model, _python_description(python_fmu), Path(tmp), fmi_version, fmus_dir)["digest"]
+    """The digest :func:`stage_sources` would give, without writing the sources anywhere."""
+    return _staged(model, _python_description(python_fmu), fmi_version, fmus_dir)[1]
 
 
 def build_native_fmus(build_dir: Path | str = DEFAULT_BUILD_DIR, fmi_version: int = 2,
@@ -314,6 +353,7 @@ def build_native_fmus(build_dir: Path | str = DEFAULT_BUILD_DIR, fmi_version: in
     for model in models:
         if model not in python_fmus or not Path(python_fmus[model]).is_file():
             raise NativeBuildError(f"native FMU {model}: no Python FMU {model}.fmu to take the description from")
+        key = _inputs_key(model, Path(python_fmus[model]), fmi_version, fmus_dir)     # before it reads them
         try:
             result = build_native_fmu(model, Path(python_fmus[model]), out_dir / f"{model}.fmu", fmi_version,
                                       cc=cc, extra_flags=extra_flags, fmus_dir=fmus_dir)
@@ -321,7 +361,7 @@ def build_native_fmus(build_dir: Path | str = DEFAULT_BUILD_DIR, fmi_version: in
             raise _folder_error(out_dir, e) from None
         built[model] = out_dir / f"{model}.fmu"
         info[model] = {"file": f"{model}.fmu", "digest": result["digest"], "guid": result["guid"],
-                       "warnings": result["warnings"], "flags": list(extra_flags)}
+                       "warnings": result["warnings"], "flags": list(extra_flags), "inputs": key}
     try:
         _record(out_dir, fmi_version, info)
     except OSError as e:
@@ -376,12 +416,24 @@ def ensure_native_fmus(build_dir: Path | str = DEFAULT_BUILD_DIR, fmi_version: i
     except (OSError, ValueError):
         info = {}
     recorded = info.get("fmus", {}) if info.get("fmi_version") == fmi_version else {}
-    stale = []
+    stale, checked = [], {}
     for model in native_models(fmus_dir):
         entry = recorded.get(model, {})
-        if (not (out_dir / f"{model}.fmu").is_file() or entry.get("flags")
-                or entry.get("digest") != _stage_digest(model, Path(python_fmus[model]), fmi_version, fmus_dir)):
+        if not (out_dir / f"{model}.fmu").is_file() or entry.get("flags"):
             stale.append(model)
+            continue
+        key = _inputs_key(model, Path(python_fmus[model]), fmi_version, fmus_dir)
+        if entry.get("inputs") == key:
+            continue                # the very files the recorded digest was made of
+        if entry.get("digest") != _stage_digest(model, Path(python_fmus[model]), fmi_version, fmus_dir):
+            stale.append(model)
+        else:
+            checked[model] = {**entry, "inputs": key}
+    if checked:
+        try:
+            _record(out_dir, fmi_version, checked)
+        except OSError:
+            pass                    # a build folder this user cannot write: checked by digest each run
     if stale:
         build_native_fmus(build_dir, fmi_version, stale, fmus_dir=fmus_dir, python_dir=fmu_dir(build_dir, fmi_version))
     return {m: out_dir / f"{m}.fmu" for m in native_models(fmus_dir)}
