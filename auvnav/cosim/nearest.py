@@ -7,7 +7,7 @@ cell over the track's bounding box) and answers each query in C (``nearest.c``):
 searched ring by ring around the query until the next ring cannot hold a nearer point, and the
 squared distance is computed as the k-d tree computes it (``dx * dx + dy * dy``, no fused
 multiply-add), so the minimum is the same float. A query far outside the grid, or every query
-when the C code cannot be compiled (no C compiler), goes to the k-d tree. Compiled on first use
+when the C code cannot be compiled (no C compiler), goes to :func:`auvnav.metrics._nearest_into`. Compiled on first use
 with the system's C compiler into the temporary folder (cached by the source's digest), as the
 master's C step loop is (:mod:`auvnav.cosim.steploop`).
 """
@@ -27,7 +27,7 @@ import numpy as np
 from .paths import COSIM_DIR
 
 SOURCE = COSIM_DIR / "nearest.c"
-#: a query farther than this many cells outside the grid goes to the k-d tree
+#: a query farther than this many cells outside the grid is judged without the grid
 REACH = 4.0
 
 _lib = None
@@ -98,18 +98,20 @@ class TrackGrid:
         self.start = np.ascontiguousarray(np.searchsorted(cell[order], np.arange(nx * ny + 1)), dtype=np.int64)
         self.grid = (nx, ny, x0, y0, s)
 
-    def _kd(self):
-        if self._tree is None:
-            from scipy.spatial import cKDTree
+    def _exact(self, qx, qy) -> np.ndarray:
+        """The distances without the grid: :func:`auvnav.metrics._nearest_into` (numpy for a
+        short run, scipy's k-d tree beyond it; the same numbers)."""
+        from ..metrics import _nearest_into
 
-            self._tree = cKDTree(np.column_stack([self._x, self._y]))
-        return self._tree
+        d = np.full(len(qx), np.nan)
+        _nearest_into(d, np.arange(len(qx)), self._x, self._y, qx, qy)
+        return d
 
     def distances(self, qx, qy) -> np.ndarray:
         """The distance of each (finite) query point to the nearest point of the track."""
         qx, qy = np.ascontiguousarray(qx, dtype=float), np.ascontiguousarray(qy, dtype=float)
         if self.grid is None:
-            return self._kd().query(np.column_stack([qx, qy]))[0]
+            return self._exact(qx, qy)
         nx, ny, x0, y0, s = self.grid
         d2 = np.empty(len(qx))
         _lib.an_nearest_d2(self.px.ctypes.data_as(_D), self.py.ctypes.data_as(_D),
@@ -118,7 +120,7 @@ class TrackGrid:
         far = d2 < 0.0
         d = np.sqrt(np.where(far, 0.0, d2))
         if far.any():
-            d[far] = self._kd().query(np.column_stack([qx[far], qy[far]]))[0]
+            d[far] = self._exact(qx[far], qy[far])
         return d
 
 
