@@ -21,6 +21,7 @@ SYSTEMS = REPO / "systems"
 #: inputs (fmus/<Model>/<Model>_in.csv) the tests feed it, its own or a model with the same inputs.
 NATIVE_TWINS = {
     "EkfNavigator": "Navigator",
+    "Guidance": "Guidance",
     "Navigator": "Navigator",
     "SlidingObserver": "Navigator",
     "Smoother": "Smoother",

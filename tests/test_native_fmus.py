@@ -203,7 +203,7 @@ def test_vehicle_substeps_like_python(dirs, period, step):
     assert np.ptp(b["x"]) > 0.1
 
 
-REFUSING = ["EkfNavigator", "Navigator", "SlidingObserver", "Smoother", "Sonar"]
+REFUSING = ["EkfNavigator", "Guidance", "Navigator", "SlidingObserver", "Smoother", "Sonar"]
 
 
 @pytest.mark.parametrize("model", REFUSING)
@@ -470,6 +470,11 @@ BAD_PARAMETERS = [
     ("EkfNavigator", {"map[1].kind": 0}, "map: the modeled map has no surfaces (every map[i].kind is 0)"),
     ("Smoother", {"window": 0}, "window = 0 is below its minimum 1"),
     ("Smoother", {"window": 20_000_000}, "window = 20000000 is too long: at most 16777216 samples"),
+    ("Guidance", {"lookahead": 0.0}, "lookahead must be > 0, got 0.0"),
+    ("Guidance", {"survey_legs": 3}, "a repeating survey needs an even number of legs"),
+    ("Guidance", {"path": 0, "wp[2].x": 13.0},
+     "wp[2] (13, 3) ft lies outside map[1], the pool (0..12 x 0..12 ft): the mission cannot be flown"),
+    ("Guidance", {"avoid_angle": 95.0}, "avoid_angle = 95.0 is above its maximum 90.0"),
     ("Playback", {"time_offset": float("nan")}, "parameter time_offset is NaN: a number is expected"),
     ("Playback", {"time_offset": float("inf")}, "ValueError: time_offset must be finite, got inf"),
     ("Playback", {"log_path": "/nonexistent/log.csv"},
@@ -505,7 +510,21 @@ SAME_REFUSALS = [(m, p) for m, p, _ in BAD_PARAMETERS if m in ("SlidingObserver"
     ("SlidingObserver", {"map[2].kind": 1, "map[2].a": 1.0, "map[2].b": 1.0, "map[3].kind": 1, "map[3].a": float("inf")}),
     ("SlidingObserver", {"map[2].kind": 2, "map[2].a": 1.0, "map[2].b": 1.0, "map[2].c": 2.0, "map[2].d": 3.0}),
     ("EkfNavigator", {"map[3].a": float("inf")}),
-]
+] + [("Guidance", p) for m, p, _ in BAD_PARAMETERS if m == "Guidance"] + [("Guidance", {"path": 0, **p}) for p in (
+    # infeasible missions (auvnav/mission.py) and paths that cannot be planned (auvnav/path.py)
+    {"map[2].kind": 3, "map[2].a": 9.0, "map[2].b": 9.0, "map[2].c": 0.5},
+    {"map[2].kind": 2, "map[2].a": 6.0, "map[2].b": 1.0, "map[2].c": 6.0, "map[2].d": 5.0},
+    {"map[2].kind": 1, "map[2].a": 1.0, "map[2].b": 1.0, "map[2].c": -15.0},
+    {"wp[2].x": 3.0, "wp[2].y": 3.0},
+    {"waypoints": 3, "wp[2].x": 9.0, "wp[3].x": 5.0, "wp[3].y": 3.0},
+    {"wp[2].x": 4.0},
+    {"wp[3].x": float("inf")},
+)] + [("Guidance", p) for p in (
+    {"safety_distance": 6.0}, {"safety_distance": float("inf")}, {"survey_length": 10.0},
+    {"map[2].kind": 2, "map[2].a": 6.0, "map[2].b": 2.0, "map[2].c": 6.0, "map[2].d": 4.0},
+    {"cruise_speed": 1.0}, {"b2": 0.0}, {"sm_eta": 0.0}, {"rpm_max": float("inf")}, {"survey_spacing": 1.0},
+    {"turn_rudder": 40.0}, {"speed_kp": float("inf")}, {"a1": float("inf")},
+)]
 
 
 def _setup_failure(fmu, params):
@@ -541,6 +560,82 @@ def test_fixed_parameter_cannot_be_set_after_initialization(native_fmu_dir):
         inst.step(0.0, STEP)
     finally:
         inst.close()
+
+
+def _guidance_inputs(variant):
+    """The recorded pool inputs with the navigator's learned features (a circle on the recorded
+    track from step 100, a wall segment beside it from step 300, an ignored line and a radius-0
+    circle beyond learned_count), NaN inputs, or both."""
+    inputs = _inputs_for("Guidance")
+    n = len(inputs["x"])
+    if variant in ("learned", "both"):
+        count = np.where(np.arange(n) >= 300, 2.0, np.where(np.arange(n) >= 100, 1.0, 0.0))
+        count[600:] = 4.0
+        inputs["learned_count"] = count
+        for i, (kind, a, b, c, d) in enumerate([(3, 7.5, 3.4, 0.3, 0), (2, 5.0, 4.3, 9.0, 4.3),
+                                                  (1, 1.0, 1.0, -20.0, 0), (3, 6.0, 6.0, 0.0, 0)], 1):
+            for f, value in zip(("kind", "a", "b", "c", "d"), (kind, a, b, c, d)):
+                inputs[f"learned[{i}].{f}"] = np.full(n, float(value))
+    if variant in ("nan", "both"):
+        for name, k in (("x", 150), ("x", 151), ("speed", 500), ("heading", 650)):
+            inputs[name] = inputs[name].copy()
+            inputs[name][k] = np.nan
+    return inputs
+
+
+#: Guidance parameters off the systems' paths: open waypoint missions (complete), a map with a
+#: circle, a line and a segment near the recorded track, no avoidance, a tight safety distance
+GUIDANCE_VARIANTS = [
+    {},
+    {"path": 0, "repeat": False, "waypoints": 3, "wp[1].x": 3.0, "wp[1].y": 2.5, "wp[2].x": 6.0, "wp[2].y": 3.0,
+     "wp[3].x": 7.0, "wp[3].y": 5.0},
+    {"map[2].kind": 3, "map[2].a": 8.0, "map[2].b": 3.9, "map[2].c": 0.4,
+     "map[3].kind": 1, "map[3].a": 0.0, "map[3].b": 1.0, "map[3].c": -1.6,
+     "map[4].kind": 2, "map[4].a": 9.5, "map[4].b": 5.0, "map[4].c": 9.5, "map[4].d": 7.0,
+     "survey_y0": 2.6, "survey_legs": 2, "safety_distance": 0.8},
+    {"safety_distance": 0.0},
+    {"safety_distance": 0.5, "avoid_angle": 60.0, "survey_heading": 10.0, "survey_length": 6.0},
+]
+
+
+def _guidance_pair(dirs, variant, k):
+    """The Python and the native Guidance on _guidance_inputs(variant) with GUIDANCE_VARIANTS[k]:
+    every output bit for bit, the same warnings and hold messages; (native outputs, messages)."""
+    py, nat = dirs
+    params, inputs = GUIDANCE_VARIANTS[k], _guidance_inputs(variant)
+    outputs = Instance(py / "Guidance.fmu").outputs()
+    a, ia, log_py = run_component(py / "Guidance.fmu", params, inputs, outputs)
+    b, ib, log_c = run_component(nat / "Guidance.fmu", params, inputs, outputs)
+    for o in outputs:
+        assert same(a[o], b[o]), (f"{params} {variant}: {o} differs, max {np.nanmax(np.abs(a[o] - b[o])):.3g} "
+                                  f"from step {int(np.argmax(a[o].view(np.uint64) != b[o].view(np.uint64)))}")
+        assert same(ia[o], ib[o]), o
+    said_py = [(s, m) for s, c, m in log_py if s >= 1 or c == "logAll"]
+    said_c = [(s, m) for s, c, m in log_c if s >= 1 or c == "logAll"]
+    assert said_c == said_py
+    return b, said_c
+
+
+@pytest.mark.parametrize("variant", ["plain", "learned", "nan", "both"])
+@pytest.mark.parametrize("k", range(len(GUIDANCE_VARIANTS)), ids=[f"params{k}" for k in range(len(GUIDANCE_VARIANTS))])
+def test_native_guidance_equals_python_with_learned_features_and_nan(dirs, variant, k):
+    """Learned features coming in, NaN inputs (the command held, the rate observer advancing) and
+    the avoidance's holds: every output bit for bit, and the same warnings and hold messages."""
+    _guidance_pair(dirs, variant, k)
+
+
+def test_native_guidance_holds_and_resumes_as_python(dirs):
+    """A learned circle on the recorded track: the guidance holds (rpm 0) and resumes, logged as
+    the Python FMU logs it; a NaN holds the command while the rate observer advances."""
+    b, said = _guidance_pair(dirs, "both", 4)
+    assert b["holding"].max() == 1.0 and b["rpm_command"][b["holding"] == 1.0].max() == 0.0
+    messages = [m for _, m in said]
+    assert any(m.endswith("no heading keeps the safety distance 0.5 ft at (7.54, 3.11) ft (0.01 ft from learned[1]); "
+                          "holding: rpm 0 until one does") for m in messages), messages
+    assert any("a safe heading again after holding since t = " in m for m in messages), messages
+    assert "t = 3.3525 s: NaN input x; command held (warning 1)" in messages
+    # row 150 (x NaN): the command of row 149 held, the rate observer advanced over the step
+    assert b["rudder_command"][150] == b["rudder_command"][149] and b["rate_estimate"][150] != b["rate_estimate"][149]
 
 
 # ------------------------------------------------------------------ bad inputs
