@@ -1,5 +1,5 @@
 """Systems with the native (C) FMUs: every system made of models with a C twin (the Vehicle,
-Sonar, Navigator, Smoother, SlidingObserver, EkfNavigator: native_helpers.NATIVE_TWINS) equals
+Sonar, Navigator, Smoother, SlidingObserver, EkfNavigator, Guidance: native_helpers.NATIVE_TWINS) equals
 its all-Python run on every column, bit for bit (so also within 1e-12):
 
 * in our master, Gauss-Seidel and Jacobi, all native and mixed with pythonfmu FMUs;

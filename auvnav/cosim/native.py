@@ -1,5 +1,5 @@
 """Native FMUs: the C ports of every model with a ``fmus/<Model>/native/`` folder (the Vehicle,
-Sonar, Navigator, Smoother, SlidingObserver, EkfNavigator and Playback), built with the system's
+Sonar, Navigator, Smoother, SlidingObserver, EkfNavigator, Guidance and Playback), built with the system's
 C compiler into FMI 2.0 (``<build>/native/``) or FMI 3.0 (``<build>/fmi3/native/``) co-simulation
 FMUs that need no Python at run time.
 
