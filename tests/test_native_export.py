@@ -46,11 +46,11 @@ def test_importing_guide_says_which_fmus_need_python(exported):
     for model in NATIVE_MODELS:
         assert f"| `fmus/native/{model}.fmu` | C99 | **no Python**" in guide
         assert f"| `fmus/{model}.fmu` | pythonfmu | **needs Python**" in guide
-    python_only = sorted({p.stem for p in (exported[0] / "fmus").glob("*.fmu")} - set(native_models()))
-    assert python_only                                  # the models without a C twin stay pythonfmu only
-    for model in python_only:
-        assert f"| `fmus/{model}.fmu` | pythonfmu | **needs Python**" in guide
-        assert f"fmus/native/{model}.fmu" not in guide
+    # every exported model has a C twin now (the Guidance's was the last): none is pythonfmu only
+    exported_models = {p.stem for p in (exported[0] / "fmus").glob("*.fmu")}
+    assert exported_models and not exported_models - set(native_models())
+    for model in exported_models:
+        assert (exported[0] / "fmus" / "native" / f"{model}.fmu").is_file()
     assert "no `LD_PRELOAD`" in guide and "systems/native/pool.ssp" in guide
 
 
