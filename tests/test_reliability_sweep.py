@@ -252,7 +252,13 @@ def test_an_interrupt_while_the_runs_are_submitted_prints_no_traceback(fmu_dir, 
     assert "of 9000 runs kept in " in err and os.listdir(tmp) == []
 
 
-def test_a_native_sweep_of_a_system_without_native_twins_is_refused_by_name(capsys, fmu_dir, tmp_path):
+def test_a_native_sweep_of_a_system_without_native_twins_is_refused_by_name(capsys, fmu_dir, tmp_path, monkeypatch):
+    # every model of fmus/ has a C twin now (the Guidance's was the last): the refusal is for a
+    # component without one, so the Guidance's twin is taken away here (a checkout without it)
+    import auvnav.cosim.native as native
+
+    models = native.native_models
+    monkeypatch.setattr(native, "native_models", lambda *a, **k: [m for m in models(*a, **k) if m != "Guidance"])
     code, out, err = cli(capsys, "sweep", "pool-survey", "--seeds", "1", "--native", "--out", tmp_path / "out",
                          "--build-dir", fmu_dir, "--no-progress")
     check_row("21.1", code, err, out)
