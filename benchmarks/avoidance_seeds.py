@@ -2,7 +2,8 @@
 avoidance, the former potential avoidance (|B| / |grad B| of the map's product, Eq. 2.4-2.6) and
 the safe-heading avoidance on the exact distance to each surface, side by side.
 
-    python benchmarks/avoidance_seeds.py [--seeds 20] [case ...] [--variants none potential safe-heading]
+    python benchmarks/avoidance_seeds.py [--seeds 20] [--first-seed 4] [--per-seed] [case ...]
+                                         [--variants none potential safe-heading]
 
 Cases (the planned path runs into or past a charted surface):
 
@@ -18,13 +19,16 @@ Each run is the in-process closed loop (:class:`auvnav.closed_loop.ClosedLoopCha
 for bit to our master's Gauss-Seidel run of the real FMUs, tests/test_closed_loop.py) guided on
 the navigator's estimate, every component's seed set. Per case and avoidance: the minimum true
 clearance (the sonar's, vehicle to the true world) as mean, min .. max over the seeds, the
-seeds with clearance below 0.8 x the safety distance, collisions, seeds that held. Seeds 1-3
-were used while the avoidance was developed; 4-20 were not.
+seeds with clearance below 0.8 x the safety distance, collisions, seeds that held (where no
+heading keeps the safety distance the Guidance holds: rpm 0, ``holding`` 1, logged), the share
+of the steps it held; with ``--per-seed`` also one line per seed. Seeds 1-3 were used while the
+avoidance was developed, so the default is the 20 seeds 4-23.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 
@@ -90,8 +94,19 @@ def run(system: str, seed: int, over: dict, stop: float, variant: str) -> dict:
         ch.guidance.start(*ch._guided(), ch.auv.heading_measured, ch.auv.speed_measured)
     r = ch.run(stop)
     c = r["sonar.clearance"]
-    return {"min": float(c.min()), "safety": ds, "hit": ch.collision is not None,
-            "held": bool(r["guidance.holding"].max() > 0.0), "acting": ch.acting / len(c)}
+    hold = r["guidance.holding"] > 0.0
+    return {"seed": seed, "min": float(c.min()), "at": float(r["time"][int(np.argmin(c))]), "safety": ds,
+            "hit": ch.collision is not None, "held": bool(hold.any()), "held_share": float(hold.mean()),
+            "acting": ch.acting / len(c), "end": float(r["time"][-1])}
+
+
+def per_seed(case: str, variant: str, rows: list[dict], ds: float) -> None:
+    """One line per seed: minimum clearance (when), against 0.8 x the safety distance."""
+    for f in rows:
+        verdict = "COLLISION" if f["hit"] else "below 0.8 x safety" if f["min"] < 0.8 * ds else "ok"
+        print(f"  {case} {variant} seed {f['seed']}: min clearance {f['min']:.3f} ft at {f['at']:.1f} s "
+              f"(0.8 x safety {0.8 * ds:.2f} ft) {verdict}; held {100.0 * f['held_share']:.2f} % of the steps",
+              flush=True)
 
 
 def cell(values, fmt="{:.3f}") -> str:
@@ -103,10 +118,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("cases", nargs="*", default=[*CASES, "shipped"])
     ap.add_argument("--seeds", type=int, default=20)
+    ap.add_argument("--first-seed", type=int, default=4, help="seeds 1-3 were used while the avoidance was developed")
+    ap.add_argument("--per-seed", action="store_true", help="also one line per seed")
     ap.add_argument("--variants", nargs="+", choices=VARIANTS, default=list(VARIANTS))
     args = ap.parse_args()
-    seeds = range(1, args.seeds + 1)
+    seeds = range(args.first_seed, args.first_seed + args.seeds)
     print(f"machine: {machine()}")
+    print(f"seeds {seeds.start}-{seeds.stop - 1}")
     for case in args.cases:
         t0 = time.perf_counter()
         if case == "shipped":
@@ -119,19 +137,27 @@ def main() -> None:
                       f"{cell([100.0 * f['acting'] for f in rows], '{:.2f}')} % |", flush=True)
             continue
         system, over, stop = CASES[case]
-        res = {v: [run(system, s, over, stop, v) for s in seeds] for v in args.variants}
         ds = float(parameters(system, 1, over)["guidance"]["safety_distance"])
+        res = {}
+        for v in args.variants:
+            res[v] = []
+            for seed in seeds:
+                res[v].append(run(system, seed, over, stop, v))
+                if args.per_seed:
+                    per_seed(case, v, res[v][-1:], ds)
         print(f"\n{case}: {system}, {stop:g} s, safety distance {ds:g} ft, {args.seeds} seeds "
               f"({time.perf_counter() - t0:.0f} s)")
         print("| avoidance | minimum clearance (ft) | seeds below 0.8 x safety | collisions | seeds that held |"
-              " steps changed |")
-        print("|---|---|---|---|---|---|")
+              " steps held | steps changed |")
+        print("|---|---|---|---|---|---|---|")
         for v in args.variants:
             rows = res[v]
             below = sum(f["min"] < 0.8 * ds for f in rows)
             print(f"| {v} | {cell([f['min'] for f in rows])} | {below} of {len(rows)} | "
                   f"{sum(f['hit'] for f in rows)} | {sum(f['held'] for f in rows)} | "
+                  f"{cell([100.0 * f['held_share'] for f in rows], '{:.2f}')} % | "
                   f"{cell([100.0 * f['acting'] for f in rows], '{:.1f}')} % |", flush=True)
+        print(f"load average {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
         sys.stdout.flush()
 
 

@@ -17,6 +17,7 @@ navigation error after the first scan (RMS and max), the minimum clearance, the 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 import time
@@ -36,7 +37,8 @@ from auvnav.metrics import mission_figures
 
 FIGURES = (("cross_track_rms", "cross-track RMS on legs (ft)"), ("cross_track_max", "cross-track max on legs (ft)"),
            ("navigation_rms", "navigation RMS (ft)"), ("navigation_max", "navigation max (ft)"),
-           ("min_clearance", "minimum clearance (ft)"), ("mission_time", "mission time, first lap (s)"),
+           ("min_clearance", "minimum clearance after the first scan (ft)"),
+           ("start_clearance", "minimum clearance in the first scan (ft)"), ("mission_time", "mission time, first lap (s)"),
            ("path_completed", "laps"), ("rudder_at_limit", "steps with the rudder at its limit (%)"),
            ("rudder_max", "largest |rudder command| (deg)"))
 
@@ -75,6 +77,7 @@ def main() -> None:
     ap.add_argument("--first-seed", type=int, default=1)
     ap.add_argument("--in-process", action="store_true", help="the in-process closed loop instead of the FMUs")
     ap.add_argument("--build-dir", default=str(REPO / "build"))
+    ap.add_argument("--dump", help="also append every seed's figures to this file, one JSON line each (to merge runs split by seeds)")
     args = ap.parse_args()
     build = Path(args.build_dir)
     if not args.in_process:
@@ -89,6 +92,9 @@ def main() -> None:
             for guide, system in (("estimate", mission), ("truth", f"{mission}-truth")):
                 f = one(system, seed, build, args.in_process)
                 rows[guide].append(f)
+                if args.dump:                                   # seed by seed: a stopped run keeps its seeds
+                    with open(args.dump, "a") as out:
+                        out.write(json.dumps({"mission": mission, "guide": guide, "seed": seed, **f}) + "\n")
                 if f["collision"]:
                     print(f"  {system} seed {seed}: {f['collision']}", flush=True)
         print(f"\n{mission}: {args.seeds} seeds ({time.perf_counter() - t0:.0f} s)")
