@@ -53,7 +53,7 @@ from .archive import atomic_write, source_date, write_zip
 from .errors import BuildError
 from .fmudescription import (DEFAULT_EXPERIMENT, UNITS, complete_model_description, fmu_guid,
                              model_description_xml)
-from .layout import (BASE_MODULE, BASE_MODULE3, CORE_PACKAGE, REQUIREMENTS, common_modules,
+from .layout import (BASE_MODULE, fmi3_script, BASE_MODULE3, CORE_PACKAGE, REQUIREMENTS, common_modules,
                      RESOURCES_DIR_NAME, SHARED_DIR_NAME, core_files)
 from .locks import build_lock
 from .paths import CORE_DIR, DEFAULT_BUILD_DIR, FMUS_DIR
@@ -232,31 +232,6 @@ def _staged_digest(stage: Path, fmi_version: int) -> str:
 
 
 # --------------------------------------------------------------------------- build
-_BASE_IMPORT = re.compile(r"^from[ \t]+auvnav_slave[ \t]+import[ \t]+(\([^)]*\)|[^\n#;]*[^\s#;])",
-                          re.MULTILINE)
-_BASE_CLASS = re.compile(r"^(class[ \t]+\w+[ \t]*\([^)]*\bAuvnavSlave\b[^)]*?)(\)[ \t]*:)",
-                         re.MULTILINE)
-
-
-def fmi3_script(text: str, label: str = "slave script") -> str:
-    """The FMI 3 copy of a slave script: the two rewrites described in auvnav_slave3.py.
-
-    ``from auvnav_slave import NAMES`` -> ``from auvnav_slave3 import NAMES; from auvnav_slave3
-    import Fmi3Slave`` and every ``class X(...AuvnavSlave...):`` -> ``class X(..., Fmi3Slave):``.
-    Both stay on their lines. Raises BuildError when the script has no such import or class line.
-    """
-    new, n_imports = _BASE_IMPORT.subn(
-        lambda m: f"from auvnav_slave3 import {m.group(1)}; from auvnav_slave3 import Fmi3Slave", text)
-    if not n_imports:
-        raise BuildError(f"{label}: no line 'from auvnav_slave import ...' to point at the FMI 3 base "
-                         f"(auvnav_slave3)")
-    new, n_classes = _BASE_CLASS.subn(lambda m: f"{m.group(1)}, Fmi3Slave{m.group(2)}", new)
-    if not n_classes:
-        raise BuildError(f"{label}: no line 'class X(AuvnavSlave):' (pythonfmu3 finds the slave class "
-                         f"by its class line)")
-    return new
-
-
 def _stage(name: str, script: Path, shared: Path, core: list[Path], root: Path,
            fmi_version: int = 2) -> dict:
     """Stage one FMU: the slave script, ``auvnav_slave.py``, ``auvnav_slave_*.py`` and ``_auvnav_core/``

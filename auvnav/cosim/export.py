@@ -95,7 +95,6 @@ def importing_guide(fmus: dict[str, Path], ssps: dict[str, Path], reqs: dict[str
                     native: tuple | None = None) -> str:
     """The text of IMPORTING.md for an export holding ``fmus`` and ``ssps`` (and ``native``:
     (native FMUs, their systems, why there are none), see auvnav.cosim.native.export_native)."""
-    from .native import importing_section
 
     example = "Vehicle" if "Vehicle" in fmus else (next(iter(fmus)) if fmus else "Model")
     system = "pool" if "pool" in ssps else (next(iter(ssps)) if ssps else "pool")
@@ -297,3 +296,34 @@ def _export(out: Path, build_dir, systems_dir, fmus_dir, core_dir, ensure: bool)
     guide.write_text(importing_guide(fmus, ssps, reqs, native))
     return {"fmus": list(fmus.values()), "systems": list(ssps.values()), "files": [req, guide],
             "native": list(native[0].values()) + list(native[1].values())}
+
+
+def importing_section(python_fmus: dict[str, Path], native_fmus: dict[str, Path], native_ssps: dict[str, Path],
+                      reason: str | None) -> str:
+    """IMPORTING.md's section on which FMUs need Python and which do not."""
+    rows = []
+    for name in sorted(set(python_fmus) | set(native_fmus)):
+        if name in python_fmus:
+            rows.append(f"| `fmus/{name}.fmu` | pythonfmu | **needs Python** >= 3.11 with numpy in the host process "
+                        f"(section 1; non-Python hosts: section 4) |")
+        if name in native_fmus:
+            rows.append(f"| `fmus/native/{name}.fmu` | C99 | **no Python**: libc and libm only; any FMI 2.0 host, "
+                        f"nothing to preload or install |")
+    lines = ["## Which FMUs need Python", "",
+             "| FMU | built with | what the host needs |", "|---|---|---|", *rows, ""]
+    if native_fmus:
+        lines += [
+            f"The native FMUs ({', '.join(sorted(native_fmus))}) give the pythonfmu FMUs' outputs bit for bit "
+            "(the same noise streams: numpy's PCG64 and ziggurat, reproduced in C) and carry their C sources in "
+            "`sources/` (rebuild: `cc -std=c99 -O2 -ffp-contract=off -fPIC -shared -I. -o <Model>.so fmu.c -lm` "
+            "in `sources/`, see `fmus/<Model>/native/README.md` of the source checkout). Their binaries are "
+            "Linux x86_64 only. `systems/native/<system>.ssp` holds each system with the native FMUs where there "
+            "is one (only the models above; the others stay pythonfmu): "
+            + ", ".join(f"`systems/native/{p.name}`" for p in native_ssps.values()) + ".",
+            "",
+            "A host that loads only native FMUs needs no `LD_PRELOAD`, no `PYTHONHOME`/`PYTHONPATH` and may "
+            "end with a plain `exit()`; mixing in a pythonfmu FMU brings back everything of section 4.",
+            ""]
+    else:
+        lines += [f"No native FMUs in this export: {reason}.", ""]
+    return "\n".join(lines)

@@ -9,8 +9,10 @@ installed ``auvnav`` at run time.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
+from .errors import BuildError
 from .paths import CORE_DIR
 
 #: core files that are not bundled into FMUs
@@ -43,3 +45,28 @@ def common_modules(shared: Path) -> list[Path]:
     its version: ``auvnav_slave_common.py`` and the parts of the base it imports, every
     ``auvnav_slave_*.py`` (sorted)."""
     return sorted(p for p in Path(shared).glob(COMMON_PATTERN) if p.is_file())
+
+
+_BASE_IMPORT = re.compile(r"^from[ \t]+auvnav_slave[ \t]+import[ \t]+(\([^)]*\)|[^\n#;]*[^\s#;])",
+                          re.MULTILINE)
+_BASE_CLASS = re.compile(r"^(class[ \t]+\w+[ \t]*\([^)]*\bAuvnavSlave\b[^)]*?)(\)[ \t]*:)",
+                         re.MULTILINE)
+
+
+def fmi3_script(text: str, label: str = "slave script") -> str:
+    """The FMI 3 copy of a slave script: the two rewrites described in auvnav_slave3.py.
+
+    ``from auvnav_slave import NAMES`` -> ``from auvnav_slave3 import NAMES; from auvnav_slave3
+    import Fmi3Slave`` and every ``class X(...AuvnavSlave...):`` -> ``class X(..., Fmi3Slave):``.
+    Both stay on their lines. Raises BuildError when the script has no such import or class line.
+    """
+    new, n_imports = _BASE_IMPORT.subn(
+        lambda m: f"from auvnav_slave3 import {m.group(1)}; from auvnav_slave3 import Fmi3Slave", text)
+    if not n_imports:
+        raise BuildError(f"{label}: no line 'from auvnav_slave import ...' to point at the FMI 3 base "
+                         f"(auvnav_slave3)")
+    new, n_classes = _BASE_CLASS.subn(lambda m: f"{m.group(1)}, Fmi3Slave{m.group(2)}", new)
+    if not n_classes:
+        raise BuildError(f"{label}: no line 'class X(AuvnavSlave):' (pythonfmu3 finds the slave class "
+                         f"by its class line)")
+    return new

@@ -474,34 +474,3 @@ def export_native(out: Path | str, build_dir: Path | str, systems: Iterable[Path
     ssps = {folder.name: ssp.pack_system(folder, search, out / "systems" / "native" / f"{folder.name}.ssp")
             for folder in systems}
     return fmus, ssps, None
-
-
-def importing_section(python_fmus: dict[str, Path], native_fmus: dict[str, Path], native_ssps: dict[str, Path],
-                      reason: str | None) -> str:
-    """IMPORTING.md's section on which FMUs need Python and which do not."""
-    rows = []
-    for name in sorted(set(python_fmus) | set(native_fmus)):
-        if name in python_fmus:
-            rows.append(f"| `fmus/{name}.fmu` | pythonfmu | **needs Python** >= 3.11 with numpy in the host process "
-                        f"(section 1; non-Python hosts: section 4) |")
-        if name in native_fmus:
-            rows.append(f"| `fmus/native/{name}.fmu` | C99 | **no Python**: libc and libm only; any FMI 2.0 host, "
-                        f"nothing to preload or install |")
-    lines = ["## Which FMUs need Python", "",
-             "| FMU | built with | what the host needs |", "|---|---|---|", *rows, ""]
-    if native_fmus:
-        lines += [
-            f"The native FMUs ({', '.join(sorted(native_fmus))}) give the pythonfmu FMUs' outputs bit for bit "
-            "(the same noise streams: numpy's PCG64 and ziggurat, reproduced in C) and carry their C sources in "
-            "`sources/` (rebuild: `cc -std=c99 -O2 -ffp-contract=off -fPIC -shared -I. -o <Model>.so fmu.c -lm` "
-            "in `sources/`, see `fmus/<Model>/native/README.md` of the source checkout). Their binaries are "
-            "Linux x86_64 only. `systems/native/<system>.ssp` holds each system with the native FMUs where there "
-            "is one (only the models above; the others stay pythonfmu): "
-            + ", ".join(f"`systems/native/{p.name}`" for p in native_ssps.values()) + ".",
-            "",
-            "A host that loads only native FMUs needs no `LD_PRELOAD`, no `PYTHONHOME`/`PYTHONPATH` and may "
-            "end with a plain `exit()`; mixing in a pythonfmu FMU brings back everything of section 4.",
-            ""]
-    else:
-        lines += [f"No native FMUs in this export: {reason}.", ""]
-    return "\n".join(lines)
