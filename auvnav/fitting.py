@@ -113,20 +113,22 @@ def _kasa(x, y, prior, rounds: int = 3):
 def _circle_residuals(x, y, cx, cy, r):
     """The geometric residuals e = |p - c| - r and their Jacobian rows d e / d (cx, cy) (d e / d r = -1)."""
     e, j1, j2 = [], [], []
-    for k in range(len(x)):
-        ux, uy = x[k] - cx, y[k] - cy
-        rho = max(math.hypot(ux, uy), 1e-12)
-        e.append(rho - r)
-        j1.append(-ux / rho)
-        j2.append(-uy / rho)
+    hypot, e_add, j1_add, j2_add = math.hypot, e.append, j1.append, j2.append
+    for xk, yk in zip(x, y):
+        ux, uy = xk - cx, yk - cy
+        rho = hypot(ux, uy)
+        if rho < 1e-12:
+            rho = 1e-12
+        e_add(rho - r)
+        j1_add(-ux / rho)
+        j2_add(-uy / rho)
     return e, j1, j2
 
 
 def _circle_normal(e, j1, j2, w, wr=0.0, er=0.0):
     """J^T W J (3 x 3) and J^T W e; wr, er: the radius prior's weight and residual r - r0."""
     a11 = a12 = a13 = a22 = a23 = a33 = g1 = g2 = g3 = 0.0
-    for k in range(len(e)):
-        p, q, ek, wk = j1[k], j2[k], e[k], w[k]
+    for p, q, ek, wk in zip(j1, j2, e, w):
         wp, wq = wk * p, wk * q
         a11 += wp * p
         a12 += wp * q
@@ -166,9 +168,9 @@ def fit_circle(x, y, start=None, iterations: int = 12, sigma=None, radius_prior=
     w = [1.0] * n
     for _ in range(iterations):
         e, j1, j2 = _circle_residuals(x, y, cx, cy, r)
-        en = [e[k] * root[k] for k in range(n)]
+        en = [a * b for a, b in zip(e, root)]
         lim = HUBER * max(_robust_scale(en), 1e-3)
-        w = [(1.0 if abs(en[k]) <= lim else lim / max(abs(en[k]), 1e-300)) * prior[k] for k in range(n)]
+        w = [(1.0 if abs(a) <= lim else lim / max(abs(a), 1e-300)) * b for a, b in zip(en, prior)]
         a, g = _circle_normal(e, j1, j2, w, wr, r - r0)
         inv = _inv3(a)
         if inv is None:
@@ -232,13 +234,19 @@ def _sightings(pings, scan_pings: int) -> int:
 
 def _components(x, y, link: float):
     """Labels 0..L-1 of the single-linkage clusters of the points (distance <= link): minimum-label
-    propagation over the neighbour matrix with pointer jumping (numpy, no Python loop per point)."""
+    propagation over the neighbour matrix with pointer jumping to the root (numpy, no Python loop
+    per point); every component ends labelled by its smallest index, so the labels do not depend
+    on how fast they propagate."""
     n = len(x)
     near = (x[:, None] - x[None, :]) ** 2 + (y[:, None] - y[None, :]) ** 2 <= link * link
     labels = np.arange(n)
     while True:
         new = np.where(near, labels[None, :], n).min(axis=1)
-        new = new[new]
+        while True:             # jump to the root: a chain of k labels takes log k rounds, not k
+            root = new[new]
+            if np.array_equal(root, new):
+                break
+            new = root
         if np.array_equal(new, labels):
             break
         labels = new

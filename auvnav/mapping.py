@@ -235,6 +235,7 @@ class MapLearner:
         self._factors = None                # the learned circles' product factors, cached (factors())
         self._fver = 0                      # bumped whenever the features change (_publish)
         self._fstamp = None
+        self._circles, self._cver = [], -1  # (a, b, r, r^2) of the learned circles (None: a segment), at _fver
         self.settle, self.settle_n, self.settled = 0.0, 0, 0         # the estimate's settling: its ping, 0 not yet
         self.settle_nn = (0.0, 0.0, 0.0)
         self.retired = 0
@@ -243,22 +244,25 @@ class MapLearner:
         self._dirty = False
 
     # -------------------------------------------------------------- per ping
-    def observe(self, ping: int, ox, oy, bearing, rng, tx, ty, v=0.0, gx=0.0, gy=0.0) -> int:
+    def observe(self, ping: int, ox, oy, bearing, rng, tx, ty, v=0.0, gx=0.0, gy=0.0, dx=None, dy=None) -> int:
         """One ping with a return (module docstring, steps 1-4): the index of the learned feature
         that explains it and that the beam meets centrally (the navigator corrects on it), else
-        -1. v, gx, gy: the chart's V and grad V at the border point.
+        -1. v, gx, gy: the chart's V and grad V at the border point; dx, dy: cos and sin of the
+        bearing, if the caller has them.
 
         Fast path first: the chart's own first-order distance |z| / |grad z| at the border point
         (z = B / lambda = 2 atanh V, |grad z| = 2 |grad V| / (1 - V^2)) within the gate: the
         return is explained by the chart, and that |grad z| is a sample of the slope k."""
         g = self.gate + self.gate_range * rng
+        if dx is None:
+            dx, dy = math.cos(bearing), math.sin(bearing)
         den = 1.0 - v * v
         if den > 1e-12:
             slope = 2.0 * _sqrt(gx * gx + gy * gy) / den
             zd = abs(2.0 * _atanh(v))
             if slope > 0.0 and zd <= g * slope:
-                if self.features and self._learned_first(ping, ox, oy, bearing, rng, g, zd / slope):
-                    return self._observe_unexplained(ping, ox, oy, bearing, rng, tx, ty, g)
+                if self.features and self._learned_first(ping, ox, oy, dx, dy, rng, g, zd / slope):
+                    return self._observe_unexplained(ping, ox, oy, dx, dy, rng, tx, ty, g)
                 if not self.settled:
                     self._settle(ping, (zd / slope) ** 2 / (0.0009 + (self.gate_range / 3.0 * rng) ** 2), gx, gy)
                 n = self.k_n + 1
@@ -270,29 +274,35 @@ class MapLearner:
                 return -1
         if not self.settled:
             self._settle(ping, SETTLE_CAP, 0.0, 0.0)
-        return self._observe_unexplained(ping, ox, oy, bearing, rng, tx, ty, g)
+        return self._observe_unexplained(ping, ox, oy, dx, dy, rng, tx, ty, g)
 
-    def _learned_first(self, ping, ox, oy, bearing, rng, g, chart_d) -> bool:
+    def _learned_first(self, ping, ox, oy, dx, dy, rng, g, chart_d) -> bool:
         """A return the chart explains (its first-order distance chart_d within the gate), tried
         against the learned circles first: True if one the beam meets explains it better (the
         return off an uncharted object inside a wall's attractive region, Fig. 3.8, is the
         object's, not the wall's); a circle the beam crosses centrally before the return is a
         miss. Inlined: the beam's offset from the centre first, the range only if it meets it."""
-        dx, dy = math.cos(bearing), math.sin(bearing)
-        for f in self.features:
-            if f.kind == KIND_CIRCLE:
-                wx, wy = f.a - ox, f.b - oy
+        features = self.features
+        if self._cver != self._fver or len(self._circles) != len(features):
+            self._circles = [(f.a, f.b, f.c, f.c * f.c) if f.kind == KIND_CIRCLE else None for f in features]
+            self._cver = self._fver
+        for f, circle in zip(features, self._circles):
+            if circle is not None:
+                a, b, r, r2 = circle
+                wx, wy = a - ox, b - oy
                 tp = wx * dx + wy * dy
-                off = abs(wx * dy - wy * dx)
-                if tp <= 0.0 or off >= f.c:
+                if tp <= 0.0:
                     continue
-                c = wx * wx + wy * wy - f.c * f.c
+                off = wx * dy - wy * dx
+                if off >= r or -off >= r:
+                    continue
+                c = wx * wx + wy * wy - r2
                 if c <= 0.0:
                     continue            # the viewpoint inside the learned circle predicts nothing
-                t = tp - _sqrt(tp * tp - c)
-                if abs(rng - t) <= g and abs(rng - t) < chart_d:
+                t = rng - (tp - _sqrt(tp * tp - c))
+                if t <= g and -t <= g and t < chart_d and -t < chart_d:
                     return True
-                central = off < 0.5 * f.c
+                central = off < 0.5 * r and -off < 0.5 * r
             else:
                 t, central = f.ray(ox, oy, dx, dy)
             if central and rng > t + g:
@@ -300,9 +310,8 @@ class MapLearner:
                 return False
         return False
 
-    def _observe_unexplained(self, ping, ox, oy, bearing, rng, tx, ty, g) -> int:
+    def _observe_unexplained(self, ping, ox, oy, dx, dy, rng, tx, ty, g) -> int:
         """A return the chart's neighbourhood does not explain: a learned feature, a miss, evidence."""
-        dx, dy = math.cos(bearing), math.sin(bearing)
         t_m = chart_ray(self.casters, ox, oy, dx, dy)
         best_t, best_j, central = INF, -1, False
         for j, f in enumerate(self.features):
@@ -468,7 +477,7 @@ class MapLearner:
         over the latest ``TIPS`` border points the chart explains (so the factor averages 1 there: no
         retuning of lambda). Computed once ``K_WINDOW`` are in, again when the circle is refitted;
         a circle refitted beyond ``radius_max`` (or to a non-finite centre) is left out."""
-        stamp = (self._fver, len(self.features))
+        stamp = self._fver + len(self.features) * 1j     # the version and the count (a list grown by hand)
         if stamp == self._fstamp:
             return self._factors[1]
         key = tuple((f.a, f.b, f.c) for f in self.features if f.kind == KIND_CIRCLE)
@@ -480,6 +489,7 @@ class MapLearner:
             return []
         out = []
         old = {} if cached is None else {k[:3]: k for k in cached[1]}
+        tips = None
         for a, b, r in key:
             if not (0.0 < r <= self.radius_max and math.isfinite(a) and math.isfinite(b)):
                 continue            # a refit outside what the learning accepts as a circle is no marker
@@ -488,8 +498,10 @@ class MapLearner:
             if prev is not None:
                 out.append(prev)
                 continue
-            tips = self.tips if self.tips_n >= TIPS else self.tips[1:self.tips_n + 1]
-            s2 = sum(abs((x - a) ** 2 + (y - b) ** 2 - r2) for x, y in tips) / len(tips)
+            if tips is None:
+                tips = np.array(self.tips if self.tips_n >= TIPS else self.tips[1:self.tips_n + 1])
+            # summed in order (cumsum adds one by one, as sum() of Python floats does)
+            s2 = float(np.cumsum(np.abs((tips[:, 0] - a) ** 2 + (tips[:, 1] - b) ** 2 - r2))[-1]) / len(tips)
             if s2 > 0.0:
                 out.append((a, b, r2, s2))
         self._factors = (key, out)
@@ -540,4 +552,5 @@ class MapLearner:
             self.tips = [tuple(float(c) for c in t) for t in s["tips"]]
             self.tips_n = int(s["tips_n"])
         self._factors = self._fstamp = None
+        self._cver = -1
         self._publish()

@@ -21,7 +21,7 @@ import math
 from .environment import KIND_CIRCLE, POOL, Circle, Environment, Line, Rectangle, Segment, slot_defaults
 from .frames import bearing_frame
 from .mapping import DEFAULTS as LEARN_DEFAULTS, EMPTY_SLOTS, OFF_CHART, MapLearner
-from .potential import Potential, TablePotential, squash, squash_derivative
+from .potential import Potential, TablePotential
 
 WEIGHT_PLAIN = 0
 WEIGHT_WALL = 1
@@ -33,6 +33,7 @@ MODE_ACCELERATION = 1
 MODES = (MODE_VELOCITY, MODE_ACCELERATION)
 
 _QUARTER = math.sin(math.pi / 4)
+_exp, _tanh = math.exp, math.tanh
 #: the NaN the arithmetic makes (inf - inf: the default NaN, negative on x86-64), the wall weights
 #: of a NaN tip: math.atan2's NaN is math.nan, of the other sign, and which of two NaNs of different
 #: sign k * gx * wx keeps is not fixed in CPython 3.11 (the specialized float multiplication, from
@@ -135,8 +136,9 @@ class LmsNavigator:
         cx = cy = 0.0
         if rng > 0.0:
             b = math.radians(bearing_deg) if self.inertial_bearing else h + math.radians(bearing_deg)
-            tx = self.x + vx * dt + rng * math.cos(b)
-            ty = self.y + vy * dt + rng * math.sin(b)
+            cb, sb = math.cos(b), math.sin(b)
+            tx = self.x + vx * dt + rng * cb
+            ty = self.y + vy * dt + rng * sb
             self.tip_x, self.tip_y = tx, ty
             if self.weighting == WEIGHT_WALL:
                 prev = self._prev_tip
@@ -155,12 +157,14 @@ class LmsNavigator:
                 wx = wy = 1.0
             learner = self.learner
             if learner is not None and learner.features and type(self.potential) is Potential:
-                # B once for the chart's V (as Potential.value_and_gradient) and the product's
+                # B once for the chart's V (as Potential.value_and_gradient, squash and
+                # squash_derivative inlined: the same operations) and the product's
                 bb = self.potential.environment.describing(tx, ty)
                 lam = self.potential.lam
                 z = bb[0] / lam
-                g = squash_derivative(z) / lam
-                v, gx, gy = squash(z), g * bb[1], g * bb[2]
+                e = _exp(-abs(z))
+                g = 2.0 * e / ((1.0 + e) * (1.0 + e)) / lam
+                v, gx, gy = _tanh(0.5 * z), g * bb[1], g * bb[2]
             else:
                 bb = None
                 v, gx, gy = self.potential.value_and_gradient(tx, ty)
@@ -171,19 +175,28 @@ class LmsNavigator:
             cx = k * gx * wx
             cy = k * gy * wy
             if learner is not None:
-                j = learner.observe(self.pings, self.x + vx * dt, self.y + vy * dt, b, rng, tx, ty, v, gx, gy)
+                j = learner.observe(self.pings, self.x + vx * dt, self.y + vy * dt, b, rng, tx, ty, v, gx, gy,
+                                    cb, sb)
                 if j == OFF_CHART:      # off the chart, nothing to correct on (auvnav.mapping)
                     cx = cy = c2x = c2y = 0.0
                 elif (j < 0 or learner.features[j].kind == KIND_CIRCLE) and (factors := learner.factors()):
-                    # the learned circles are factors of the product map (auvnav.mapping)
+                    # the learned circles are factors of the product map (auvnav.mapping): the
+                    # chart's B and grad B of this ping times each factor by the product rule, a few
+                    # flops per factor (MapLearner.product, inlined; the chart is not evaluated again)
                     if j >= 0 and self.weighting == WEIGHT_SURFACE:
                         wx = wy = _QUARTER
-                    z, zx, zy = learner.product(*(bb or self.potential.environment.describing(tx, ty)), tx, ty,
-                                                factors)
+                    z, zx, zy = bb or self.potential.environment.describing(tx, ty)
+                    for fa, fb, r2, s2 in factors:
+                        ex, ey = tx - fa, ty - fb
+                        f = (ex * ex + ey * ey - r2) / s2
+                        zx = zx * f + z * 2.0 * ex / s2
+                        zy = zy * f + z * 2.0 * ey / s2
+                        z = z * f
                     lam = self.potential.lam
                     z /= lam
-                    g = squash_derivative(z) / lam
-                    v, gx, gy = squash(z), g * zx, g * zy
+                    e = _exp(-abs(z))
+                    g = 2.0 * e / ((1.0 + e) * (1.0 + e)) / lam
+                    v, gx, gy = _tanh(0.5 * z), g * zx, g * zy
                     if self.mode == MODE_ACCELERATION:
                         k2 = -self.mu2 * v
                         c2x, c2y = k2 * gx * wx, k2 * gy * wy

@@ -2,7 +2,8 @@
 
     python benchmarks/map_learning.py              # seeds 101-120
     python benchmarks/map_learning.py --seeds 101-103
-    python benchmarks/map_learning.py --only near  # pool-unmodeled-near only
+    python benchmarks/map_learning.py --only near  # pool-unmodeled-near only (also: pool-unmodeled,
+                                                   # harbour, nothing (pool, open, pool-survey), cost)
 
 Prints, side by side: per learned feature its centre and radius error against the true world and
 its time to learn (first sight -> promotion, in scans of 9 s); false features (learned where the
@@ -204,17 +205,32 @@ def near_table(seeds):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", default="101-120")
-    ap.add_argument("--only", choices=("near",), help="only this section")
+    ap.add_argument("--only", choices=("pool-unmodeled", "harbour", "near", "nothing", "cost"),
+                    help="only this section")
     a = ap.parse_args()
     lo, _, hi = a.seeds.partition("-")
     seeds = list(range(int(lo), int(hi or lo) + 1))
     print(machine())
     print(f"seeds {seeds[0]}-{seeds[-1]}")
-    if a.only == "near":
+
+    def want(section):
+        return a.only in (None, section)
+
+    if want("pool-unmodeled"):
+        pool_unmodeled(seeds)
+    if want("harbour"):
+        harbour(seeds)
+    if want("near"):
         print("pool-unmodeled-near (Fig. 3.8's cylinder at (1, 3), 0.75 ft from the x = 0 wall; far: pool-unmodeled)")
         near_table(seeds)
-        return
+    if want("nothing"):
+        nothing(seeds)
+    if want("cost"):
+        print("cost")
+        cost(seeds[0])
 
+
+def pool_unmodeled(seeds):
     print("pool-unmodeled (two uncharted cylinders r 0.25 ft; charted: the cylinders in the map at lambda 50)")
     cyl = {f"map[{i}].{k}": v for i, (cx, cy) in ((2, (3.0, 3.0)), (3, (9.0, 9.0)))
            for k, v in (("kind", 3), ("a", cx), ("b", cy), ("c", 0.25), ("d", 0.0))}
@@ -224,6 +240,8 @@ def main():
     rms_line("pool-unmodeled", off, on, charted)
     print(f"  RMS with the cylinders as perfect learned features: {np.mean(perfect('pool-unmodeled', seeds)):.4f} ft")
 
+
+def harbour(seeds):
     print("harbour-uncharted (the buoy r 0.2 ft off the chart; charted: systems/harbour)")
     rows, off, on, charted, false = learning_table("harbour-uncharted", seeds, charted_system="harbour")
     print_features("harbour-uncharted", rows)
@@ -231,9 +249,8 @@ def main():
     rms_line("harbour-uncharted", off, on, charted)
     print(f"  RMS with the buoy as a perfect learned feature: {np.mean(perfect('harbour-uncharted', seeds)):.4f} ft")
 
-    print("pool-unmodeled-near (Fig. 3.8's cylinder at (1, 3), 0.75 ft from the x = 0 wall; far: pool-unmodeled)")
-    near_table(seeds)
 
+def nothing(seeds):
     for system, stop, closed in (("pool", 72.0, False), ("open", 600.0, False), ("pool-survey", 600.0, True)):
         off, on, false = [], [], 0
         for seed in seeds:
@@ -245,9 +262,6 @@ def main():
         print(f"{system} ({len(seeds)} x {stop:.0f} s, nothing uncharted): false features {false} "
               f"({false / hours:.2f} per hour)")
         rms_line(system, off, on)
-
-    print("cost")
-    cost(seeds[0])
 
 
 if __name__ == "__main__":
