@@ -230,9 +230,12 @@ def test_a_learned_circle_enters_the_product_map_normalized():
     assert learner.factors() == [(8.0, 8.0, 0.09, s2)] and s2 > 20.0
     assert np.mean(np.array(p) / s2) == pytest.approx(1.0, rel=1e-12)
     x0, y0, prev = nav.x, nav.y, nav._prev_tip
-    nav.update(4.0, 180.0, 0.33, 0.0, H)                # a return off the x = 0 wall
+    # a return off the x = 0 wall, 0.01 ft off the chart (the estimate has settled: a return off
+    # the chart would be kept as evidence and get no correction)
+    rng = x0 + 0.33 * H + 0.01
+    nav.update(rng, 180.0, 0.33, 0.0, H)
     ox, oy = x0 + 0.33 * H, y0
-    tx, ty = ox - 4.0, oy + 4.0 * math.sin(math.radians(180.0))
+    tx, ty = ox - rng, oy + rng * math.sin(math.radians(180.0))
     assert (nav.tip_x, nav.tip_y) == pytest.approx((tx, ty), rel=0, abs=1e-12)
     # the pool's B = x (x - 12) y (y - 12) times the learned factor, analytically
     b = tx * (tx - 12) * ty * (ty - 12)
