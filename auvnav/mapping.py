@@ -508,17 +508,6 @@ class MapLearner:
         self._fstamp = stamp
         return out
 
-    def product(self, b: float, bx: float, by: float, x: float, y: float, factors=None):
-        """(B, dB/dx, dB/dy) of the charted B times the learned circles' factors at (x, y)
-        (``factors``: those of :meth:`factors`, if the caller has them)."""
-        for a, c, r2, s2 in (self.factors() if factors is None else factors):
-            dx, dy = x - a, y - c
-            v = (dx * dx + dy * dy - r2) / s2
-            bx = bx * v + b * 2.0 * dx / s2
-            by = by * v + b * 2.0 * dy / s2
-            b = b * v
-        return b, bx, by
-
     @property
     def slots(self) -> tuple:
         """The output slots: (count, then kind, a, b, c, d, sigma, count per slot 1..8)."""

@@ -182,7 +182,7 @@ class LmsNavigator:
                 elif (j < 0 or learner.features[j].kind == KIND_CIRCLE) and (factors := learner.factors()):
                     # the learned circles are factors of the product map (auvnav.mapping): the
                     # chart's B and grad B of this ping times each factor by the product rule, a few
-                    # flops per factor (MapLearner.product, inlined; the chart is not evaluated again)
+                    # flops per factor (inline; the chart is not evaluated again)
                     if j >= 0 and self.weighting == WEIGHT_SURFACE:
                         wx = wy = _QUARTER
                     z, zx, zy = bb or self.potential.environment.describing(tx, ty)
