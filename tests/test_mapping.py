@@ -87,8 +87,9 @@ def test_bad_learning_parameter_is_refused_with_its_name():
 def test_pool_unmodeled_learns_both_cylinders_where_they_are(seed):
     """Fig. 3.5-3.7's cylinders r 0.25 ft at (3, 3) and (9, 9), off the map: both learned as
     circles, within 0.2 ft (centre) and 0.16 ft (radius) of the true world (seeds 1-3 measured
-    0.05-0.15 ft and -0.01..+0.15 ft), within four scans of first sight (measured 10-28 s: the
-    target of two scans is not met on every seed), nothing else learned."""
+    0.02-0.13 ft and -0.05..+0.10 ft), within four scans of first sight (measured 9.3-10.1 s,
+    within two scans; over seeds 101-120 too, docs/benchmarks.md section 10), nothing else
+    learned."""
     ch, _ = run("pool-unmodeled", seed, learn_map=True)
     learner = ch.navigator.learner
     for c in (Circle(3.0, 3.0, 0.25), Circle(9.0, 9.0, 0.25)):
@@ -119,10 +120,10 @@ def _near_run(system, seed, learn):
 def test_near_cylinder_is_learned_and_its_returns_no_longer_correct_on_the_wall(seed):
     """Fig. 3.8's cylinder at (1, 3), 0.75 ft from the x = 0 wall (pool-unmodeled-near-learn):
     without learning every one of its returns after two scans is corrected on the chart (the
-    thesis's erroneous correction); with learning it is learned (seeds 1-3: centre 0.05-0.22 ft,
-    radius -0.04 ft off) and at most one of its returns after that gets the chart's correction
-    (seed 1: 1 of 48, at 36.8 s, a return the wall explains better than the circle learned 0.13 ft
-    off; seeds 2, 3: 0 of 50). (Its x error against the far-cylinder case:
+    thesis's erroneous correction); with learning it is learned (seeds 1-3: centre 0.05-0.10 ft,
+    radius -0.03..+0.03 ft off) and at most one of its returns after that gets the chart's
+    correction (seed 1: 1 of 48, at 36.8 s, a return the wall explains better than the circle
+    learned 0.05 ft off; seeds 2, 3: 0 of 50). (Its x error against the far-cylinder case:
     test_near_cylinder_x_error_is_the_far_cases.)"""
     _, blind, _ = _near_run("pool-unmodeled-near-learn", seed, False)
     late = [c for t, c in blind if t >= 18.0]
@@ -140,9 +141,10 @@ def test_near_cylinder_is_learned_and_its_returns_no_longer_correct_on_the_wall(
 def test_near_cylinder_x_error_is_the_far_cases():
     """With learning, the x error of pool-unmodeled-near-learn (t >= 18 s) is within 1.2x that of
     the far-cylinder case (pool-unmodeled-learn), on the mean over seeds 101-120 (measured
-    1.03x). Not per seed: the far case learns its two cylinders at about 21 s and corrects on them
-    in the product map from then on, while the near cylinder is learned at 29-62 s, and until then
-    its returns are corrected on the wall (per seed 0.70-1.43x)."""
+    0.995x). Not per seed: the far case learns its two cylinders at 13-21 s and corrects on them
+    in the product map from then on, while the near cylinder is learned later (21-27 s on seeds
+    1-3, 16.9 s after first sight in the median over 101-120), and until then its returns are
+    corrected on the wall (per seed 0.78-1.40x)."""
     seeds = range(101, 121)
     near = np.mean([_near_run("pool-unmodeled-near-learn", s, True)[0] for s in seeds])
     far = np.mean([_near_run("pool-unmodeled-learn", s, True)[0] for s in seeds])
@@ -261,7 +263,7 @@ def test_a_learned_buoy_buys_the_charted_harbours_accuracy(seed):
     as a perfect learned feature (at its true place from the start, clustering off) brings the
     RMS after 2 scans within 1.2x the charted harbour's (systems/harbour; measured 1.09-1.14x)
     and below 0.7x learning off (measured 0.52-0.63x); the learned buoy, within 0.9x learning off
-    (measured 0.82-0.84x: until it is learned at 32 s the estimate navigates on the walls alone)."""
+    (measured 0.76-0.79x: until it is learned at 21.8 s the estimate navigates on the walls alone)."""
     def after_2_scans(ch):
         r = ch.run(72.0)
         return summary(r["time"], r["vehicle.x"], r["vehicle.y"], r["navigator.x"], r["navigator.y"])["rms_after_2_scans"]
