@@ -14,6 +14,8 @@ from .fitting import _circular_spread, _sym2_eig, fit_circle, fit_segment
 INF = math.inf
 #: points kept per learned feature for its refits
 FEATURE_POINTS = 160
+#: the most features learned at once: the output slots of the learned map (auvnav.mapping)
+SLOTS = 8
 #: the circle fit's radius prior (r0, s0) ft: the six-inch cylinders and buoys of Ch. III-IV
 RADIUS_PRIOR = (0.3, 0.15)
 #: plausibility of a learned circle: its centre's sigma at most this (ft) ...

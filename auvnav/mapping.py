@@ -92,10 +92,11 @@ import math
 
 import numpy as np
 
-from .environment import KIND_CIRCLE, KIND_EMPTY, KIND_SEGMENT, Environment
-from .features import (FEATURE_POINTS, INF, RADIUS_PRIOR, Feature, _centre_sigma, _chart_casters, chart_distance,
-                       chart_ray, plausible_circle, point_sigma)
-from .fitting import _circular_spread, _components, _sightings, fit_circle, fit_segment
+from .environment import KIND_CIRCLE, KIND_EMPTY, Environment
+from .features import (INF, SLOTS, Feature, _chart_casters, chart_distance, chart_ray, point_sigma)
+from .fitting import fit_circle, fit_segment
+from .learned import K_WINDOW, TIPS, circle_factors, local_correction
+from .promotion import cluster, merge
 
 __all__ = ["MapLearner", "Feature", "PARAMETERS", "DEFAULTS", "SLOTS", "EMPTY_SLOTS", "fit_circle", "fit_segment",
            "chart_ray", "chart_distance", "point_sigma"]
@@ -105,10 +106,6 @@ _sqrt, _atanh = math.sqrt, math.atanh
 OFF_CHART = -2
 #: cluster the evidence at most this often (pings)
 CLUSTER_EVERY = 40
-#: window of the running mean of the chart's slope k
-K_WINDOW = 200
-#: the border points the chart explains kept for a learned circle's normalization (four scans of pings or more)
-TIPS = 1600
 #: refit a feature after this many new supporting points
 REFIT_EVERY = 32
 #: the estimate has settled when the running mean, over this many returns the chart explains, ...
@@ -142,64 +139,10 @@ PARAMETERS = {
                "it, once they span two sightings (more than half a scan) without a supporting return"),
 }
 DEFAULTS = {k: v[0] for k, v in PARAMETERS.items()}
-SLOTS = 8
 SLOT_FIELDS = ("kind", "a", "b", "c", "d", "sigma", "count")
 
 
 EMPTY_SLOTS = (0,) + (KIND_EMPTY, 0.0, 0.0, 0.0, 0.0, 0.0, 0) * SLOTS
-
-
-def _beam_centre(p, ranges, sig):
-    """(cx, cy, r0, sigma): a circle of the prior's radius r0 whose centre is the weighted mean of
-    the points pushed r0 on along their beams, c = sum w_i (p_i + r0 u_i) / sum w_i, w_i = 1 /
-    sigma_i^2; sigma its standard error. For a cluster whose range noise is comparable to its
-    radius (a small cylinder seen from afar): its geometric fit is a blob's centre, among the
-    points, not beyond them."""
-    r0 = RADIUS_PRIOR[0]
-    w = 1.0 / (sig * sig)
-    ux, uy = (p[:, 0] - p[:, 2]) / ranges, (p[:, 1] - p[:, 3]) / ranges
-    qx, qy = p[:, 0] + r0 * ux, p[:, 1] + r0 * uy
-    sw = float(w.sum())
-    cx, cy = float((w * qx).sum()) / sw, float((w * qy).sum()) / sw
-    s2 = float((w * ((qx - cx) ** 2 + (qy - cy) ** 2)).sum()) / max(len(w) - 1, 1) / 2.0
-    return cx, cy, r0, math.sqrt(s2 / sw)
-
-
-def _fit_cluster(learner: "MapLearner", p, ping: int) -> Feature | None:
-    """A cluster (rows x, y, viewpoint x, y, ping) as a learned circle, else a wall segment, else
-    None (module docstring, step 4)."""
-    x, y = p[:, 0], p[:, 1]
-    ranges = np.hypot(x - p[:, 2], y - p[:, 3])
-    noise = learner.gate_range / 3.0
-    first = int(p[:, 4].min())
-    sig = np.array(point_sigma(ranges, noise))
-    fit = fit_circle(x, y, sigma=sig, radius_prior=RADIUS_PRIOR)
-    if fit is not None:
-        cx, cy, r, scale, cov = fit
-        sigma = _centre_sigma(cov)
-        # the centre lies beyond the points as seen from the viewpoints (a convex surface), by
-        # about its radius (not far behind them)
-        beyond = float(np.median(np.hypot(cx - p[:, 2], cy - p[:, 3]) - ranges))
-        # the residuals in units of each point's noise, about zero (a fit the radius prior bends
-        # off the points has residuals of one sign, which their spread about the median hides)
-        scale = 1.4826 * float(np.median(np.abs(np.hypot(x - cx, y - cy) - r) / sig))
-        if beyond <= 0.0:
-            cx, cy, r, sigma = _beam_centre(p, ranges, sig)
-            scale, beyond = 0.0, r
-        if (scale <= learner.fit_tol and 0.0 < beyond <= r + learner.gate
-                and plausible_circle(x, y, cx, cy, r, sigma, learner.radius_max)
-                and chart_distance(learner.casters, cx, cy) > r + learner.gate):
-            return Feature(KIND_CIRCLE, (cx, cy, r, 0.0), sigma, x, y, ranges, noise, first, ping)
-    seg = fit_segment(x, y, sig)
-    if seg is None or seg[4] > learner.fit_tol:
-        return None
-    x1, y1, x2, y2 = seg[:4]
-    if math.hypot(x2 - x1, y2 - y1) < 4.0 * learner.link:
-        return None       # a small object's: wait for its circle
-    ends = ((x1, y1), (x2, y2), (0.5 * (x1 + x2), 0.5 * (y1 + y2)))
-    if min(chart_distance(learner.casters, a, b) for a, b in ends) <= learner.gate:
-        return None
-    return Feature(KIND_SEGMENT, seg[:4], seg[5], x, y, ranges, noise, first, ping)
 
 
 class MapLearner:
@@ -393,120 +336,24 @@ class MapLearner:
         self.new_evidence += 1
 
     def correction(self, j: int, x, y, mu: float):
-        """(cx, cy): -mu F(k d) F'(k d) k n on learned feature j at the border point (x, y) of the
-        latest :meth:`observe`: the local law of a learned segment, and of a circle until
-        :meth:`factors` has its normalization (module docstring)."""
-        if self.k <= 0.0:
-            return 0.0, 0.0
-        f = self.features[j]
-        if f.kind == KIND_CIRCLE:
-            d, nx, ny = self._beam      # along the beam: d = rho - rho_L, n = the beam direction
-        else:
-            d, nx, ny = f.signed_distance(x, y)
-        k = self.k
-        val = math.tanh(0.5 * k * d)
-        s = -mu * val * 0.5 * (1.0 - val * val) * k
-        return s * nx, s * ny
+        """(cx, cy): the local correction on learned feature j at the border point (x, y) of the
+        latest :meth:`observe` (:func:`auvnav.learned.local_correction`)."""
+        return local_correction(self, j, x, y, mu)
 
-    # -------------------------------------------------------------- clustering and promotion
     def cluster(self, ping: int) -> None:
-        """Cluster the recent evidence and promote the clusters that qualify (module docstring)."""
-        tried, self.tried = self.tried, ping
-        self.last_cluster = ping
-        self.new_evidence = 0
-        old = (self.ev_ping >= 0) & (self.ev_ping < ping - self.memory * self.scan_pings)
-        self.ev_ping[old] = -1
-        idx = np.flatnonzero(self.ev_ping >= 0)
-        if len(idx) < self.min_points:
-            return
-        pts = self.ev[idx]
-        labels = _components(pts[:, 0], pts[:, 1], self.link)
-        changed = False
-        sizes = np.bincount(labels)
-        for label in np.flatnonzero(sizes >= self.min_points).tolist():
-            members = np.flatnonzero(labels == label)
-            if pts[members, 4].max() <= tried:
-                continue            # no point since it was last tried
-            p = pts[members]
-            if _sightings(p[:, 4], self.scan_pings) < self.min_scans:
-                continue
-            cx, cy = float(p[:, 0].mean()), float(p[:, 1].mean())
-            if _circular_spread(np.arctan2(p[:, 3] - cy, p[:, 2] - cx)) < self.spread:
-                continue
-            if len(self.features) >= SLOTS:
-                break
-            feature = _fit_cluster(self, p, ping)
-            if feature is None:
-                continue
-            self.ev_ping[idx[members]] = -1
-            self.features.append(feature)
-            changed = True
-        if changed:
-            self._merge()
-            self._publish()
+        """Cluster the recent evidence and promote the clusters that qualify (:func:`auvnav.promotion.cluster`)."""
+        cluster(self, ping)
 
     def _merge(self) -> None:
-        """Merge learned features that overlap (points pooled, refitted); the older one stays."""
-        i = 0
-        while i < len(self.features):
-            f = self.features[i]
-            j = i + 1
-            while j < len(self.features):
-                g = self.features[j]
-                if f.overlaps(g, self.link):
-                    f.px = (f.px + g.px)[-FEATURE_POINTS:]
-                    f.py = (f.py + g.py)[-FEATURE_POINTS:]
-                    f.pr = (f.pr + g.pr)[-FEATURE_POINTS:]
-                    f.count += g.count
-                    f.first_ping = min(f.first_ping, g.first_ping)
-                    del self.features[j]
-                    f.refit(self.radius_max)
-                else:
-                    j += 1
-            i += 1
-        self._publish()
+        merge(self)
+
+    def factors(self) -> list:
+        """The learned circles as factors of the product map (:func:`auvnav.learned.circle_factors`)."""
+        return circle_factors(self)
 
     def _publish(self) -> None:
         self._dirty = True
         self._fver += 1
-
-    # -------------------------------------------------------------- the learned circles in the map
-    def factors(self) -> list:
-        """[(a, b, r^2, s2)] of the learned circles as factors of the product map (module
-        docstring): P_f = ((x - a)^2 + (y - b)^2 - r^2) / s2, s2 the mean |(x - a)^2 + (y - b)^2 - r^2|
-        over the latest ``TIPS`` border points the chart explains (so the factor averages 1 there: no
-        retuning of lambda). Computed once ``K_WINDOW`` are in, again when the circle is refitted;
-        a circle refitted beyond ``radius_max`` (or to a non-finite centre) is left out."""
-        stamp = self._fver + len(self.features) * 1j     # the version and the count (a list grown by hand)
-        if stamp == self._fstamp:
-            return self._factors[1]
-        key = tuple((f.a, f.b, f.c) for f in self.features if f.kind == KIND_CIRCLE)
-        cached = self._factors
-        if cached is not None and cached[0] == key:
-            self._fstamp = stamp
-            return cached[1]
-        if self.tips_n < K_WINDOW:
-            return []
-        out = []
-        old = {} if cached is None else {k[:3]: k for k in cached[1]}
-        tips = None
-        for a, b, r in key:
-            if not (0.0 < r <= self.radius_max and math.isfinite(a) and math.isfinite(b)):
-                continue            # a refit outside what the learning accepts as a circle is no marker
-            r2 = r * r
-            prev = old.get((a, b, r2))
-            if prev is not None:
-                out.append(prev)
-                continue
-            if tips is None:
-                tips = np.array(self.tips if self.tips_n >= TIPS else self.tips[1:self.tips_n + 1])
-            # summed in order (cumsum adds one by one, as sum() of Python floats does)
-            s2 = float(np.cumsum(np.abs((tips[:, 0] - a) ** 2 + (tips[:, 1] - b) ** 2 - r2))[-1]) / len(tips)
-            if s2 > 0.0:
-                out.append((a, b, r2, s2))
-        self._factors = (key, out)
-        self._fstamp = stamp
-        return out
 
     @property
     def slots(self) -> tuple:
