@@ -60,7 +60,9 @@ def test_cc_naming_a_missing_compiler_says_so(cli, tmp_path, monkeypatch):
 
 def _steploop(tmp_path, cc) -> str:
     """In a fresh process (the loop is compiled once per process): available, and why not."""
-    env = {**os.environ, "CC": cc, "TMPDIR": str(tmp_path)}
+    tmp = tmp_path / "tmp"
+    tmp.mkdir(exist_ok=True)
+    env = {**os.environ, "CC": cc, "TMPDIR": str(tmp), "XDG_CACHE_HOME": str(tmp_path / "cache")}
     code = "from auvnav.cosim import steploop; print(steploop.available()); print(steploop._error)"
     return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=REPO,
                           timeout=120).stdout
@@ -69,7 +71,8 @@ def _steploop(tmp_path, cc) -> str:
 def test_the_c_step_loop_takes_cc_as_make_does(tmp_path):
     cc = _plain_cc()
     assert _steploop(tmp_path, f"{cc} -O2").split("\n")[:2] == ["True", "None"]
-    assert list(tmp_path.glob("auvnav-steploop-*.so"))
+    assert list((tmp_path / "cache" / "auvnav").glob("auvnav-steploop-*.so"))    # in the user cache
+    assert list((tmp_path / "tmp").iterdir()) == []                                 # not in TMPDIR
     out = _steploop(tmp_path, "nonexistent-cc")
     assert out.startswith("False\n$CC names a missing compiler: 'nonexistent-cc' is not on PATH"), out
 

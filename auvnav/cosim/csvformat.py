@@ -4,21 +4,18 @@
 loop (:mod:`auvnav.cosim.steploop`) takes to compute it. csvformat.c writes the same text (the
 shortest round-trip digits by Ryu, vendored in ``ryu/``, laid out as CPython's ``repr``), one call
 per block, reusing a column's text when its value has the same bits as in the row before (or as
-an earlier column of the same row). It is compiled on first use with the system's C compiler, as
-steploop.c is, into the user's cache folder (``$XDG_CACHE_HOME/auvnav``, else ``~/.cache/auvnav``;
-the temporary folder when that cannot be written: a run leaves nothing in TMPDIR), cached by the
-sources' digest; without a compiler :func:`available` is False and :func:`row_writer` gives the
+an earlier column of the same row). It is compiled on first use with the system's C compiler
+by :mod:`auvnav.cosim.cshared`, as steploop.c is, into the user's cache folder
+(``$XDG_CACHE_HOME/auvnav``, else ``~/.cache/auvnav``; the temporary folder when that cannot be
+written: a run leaves nothing in TMPDIR), cached by the sources' digest; without a compiler :func:`available` is False and :func:`row_writer` gives the
 ``repr`` writer: the same bytes either way.
 """
 
 from __future__ import annotations
 
-import hashlib
-import os
-from pathlib import Path
-
 import numpy as np
 
+from .cshared import cache_dir  # noqa: F401  (where the library is kept)
 from .paths import COSIM_DIR
 
 SOURCE = COSIM_DIR / "csvformat.c"
@@ -31,61 +28,27 @@ _lib = None
 _error: str | None = None
 
 
-def cache_dir() -> Path:
-    """Where the compiled formatter is kept: ``$XDG_CACHE_HOME/auvnav`` (else ``~/.cache/auvnav``)
-    if it can be made and written, else the temporary folder."""
-    import tempfile
-
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    folder = Path(base) / "auvnav"
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        if os.access(folder, os.W_OK | os.X_OK):
-            return folder
-    except OSError:
-        pass
-    return Path(tempfile.gettempdir())
-
-
 def _load():
     global _lib, _error
     if _lib is not None or _error is not None:
         return _lib
     import ctypes               # here, not at import: results.py imports this module
-    import subprocess
 
-    try:
-        from .native import NativeBuildError, cc_command
+    from . import cshared
 
-        try:
-            cc = cc_command()       # $CC split as make does, its first word on PATH
-        except NativeBuildError as e:
-            raise RuntimeError(str(e)) from None
-        sources = [SOURCE, *(RYU / f for f in RYU_FILES)]
-        missing = [str(p) for p in sources if not p.is_file()]
-        if missing:
-            raise RuntimeError(f"{', '.join(missing)} missing")
-        h = hashlib.sha256("\0".join(cc).encode())
-        for p in sources:
-            h.update(p.read_bytes())
-        uid = os.getuid() if hasattr(os, "getuid") else 0
-        lib = cache_dir() / f"auvnav-csvformat-{uid}-{h.hexdigest()[:16]}.so"
-        if not lib.is_file():
-            tmp = lib.with_name(lib.name + f".{os.getpid()}.tmp")
-            subprocess.run([*cc, "-std=c99", "-O2", "-DNDEBUG", "-fPIC", "-shared", "-I", str(COSIM_DIR),
-                            "-o", str(tmp), str(SOURCE)], check=True, capture_output=True)
-            os.replace(tmp, lib)
-        dll = ctypes.CDLL(str(lib))
-        dll.an_repr.restype = ctypes.c_int
-        dll.an_repr.argtypes = [ctypes.c_double, ctypes.POINTER(ctypes.c_char)]
-        dll.an_format_capacity.restype = ctypes.c_size_t
-        dll.an_format_capacity.argtypes = [ctypes.c_long, ctypes.c_int]
-        dll.an_format_rows.restype = ctypes.c_long
-        dll.an_format_rows.argtypes = [ctypes.c_void_p, ctypes.c_long, ctypes.c_int, ctypes.c_void_p,
-                                       ctypes.c_void_p, ctypes.c_size_t]
-        _lib = dll
-    except (OSError, RuntimeError, subprocess.CalledProcessError) as e:
-        _error = str(e)
+    dll = cshared.load(SOURCE, "csvformat", ["-std=c99", "-O2", "-DNDEBUG"],
+                       extra_sources=[RYU / f for f in RYU_FILES], includes=[COSIM_DIR])
+    if dll is None:
+        _error = cshared.why_not("csvformat")
+        return None
+    dll.an_repr.restype = ctypes.c_int
+    dll.an_repr.argtypes = [ctypes.c_double, ctypes.POINTER(ctypes.c_char)]
+    dll.an_format_capacity.restype = ctypes.c_size_t
+    dll.an_format_capacity.argtypes = [ctypes.c_long, ctypes.c_int]
+    dll.an_format_rows.restype = ctypes.c_long
+    dll.an_format_rows.argtypes = [ctypes.c_void_p, ctypes.c_long, ctypes.c_int, ctypes.c_void_p,
+                                   ctypes.c_void_p, ctypes.c_size_t]
+    _lib = dll
     return _lib
 
 

@@ -8,19 +8,14 @@ searched ring by ring around the query until the next ring cannot hold a nearer 
 squared distance is computed as the k-d tree computes it (``dx * dx + dy * dy``, no fused
 multiply-add), so the minimum is the same float. A query far outside the grid, or every query
 when the C code cannot be compiled (no C compiler), goes to :func:`auvnav.metrics._nearest_into`. Compiled on first use
-with the system's C compiler into the temporary folder (cached by the source's digest), as the
-master's C step loop is (:mod:`auvnav.cosim.steploop`).
+with the system's C compiler into the user's cache folder (cached by the source's digest), as the
+master's C step loop is (:mod:`auvnav.cosim.cshared`).
 """
 
 from __future__ import annotations
 
 import ctypes
-import hashlib
 import math
-import os
-import subprocess
-import tempfile
-from pathlib import Path
 
 import numpy as np
 
@@ -39,30 +34,17 @@ def _load():
     global _lib, _error
     if _lib is not None or _error is not None:
         return _lib
-    try:
-        from .native import NativeBuildError, cc_command
+    from . import cshared
 
-        try:
-            cc = cc_command()
-        except NativeBuildError as e:
-            raise RuntimeError(str(e)) from None
-        src = SOURCE.read_bytes()
-        flags = ["-std=c99", "-O2", "-ffp-contract=off", "-fPIC", "-shared"]
-        digest = hashlib.sha256(src + "\0".join(cc + flags).encode()).hexdigest()[:16]
-        uid = os.getuid() if hasattr(os, "getuid") else 0
-        lib = Path(tempfile.gettempdir()) / f"auvnav-nearest-{uid}-{digest}.so"
-        if not lib.is_file():
-            tmp = lib.with_name(lib.name + f".{os.getpid()}.tmp")
-            subprocess.run([*cc, *flags, "-o", str(tmp), str(SOURCE), "-lm"], check=True, capture_output=True)
-            os.replace(tmp, lib)
-        dll = ctypes.CDLL(str(lib))
-        f = dll.an_nearest_d2
-        f.restype = None
-        f.argtypes = [_D, _D, ctypes.POINTER(ctypes.c_int64), ctypes.c_int64, ctypes.c_int64, ctypes.c_double,
-                      ctypes.c_double, ctypes.c_double, ctypes.c_double, _D, _D, ctypes.c_int64, _D]
-        _lib = dll
-    except (OSError, RuntimeError, subprocess.CalledProcessError) as e:
-        _error = str(e)
+    dll = cshared.load(SOURCE, "nearest", ["-std=c99", "-O2", "-ffp-contract=off"], libs=["-lm"])
+    if dll is None:
+        _error = cshared.why_not("nearest")
+        return None
+    f = dll.an_nearest_d2
+    f.restype = None
+    f.argtypes = [_D, _D, ctypes.POINTER(ctypes.c_int64), ctypes.c_int64, ctypes.c_int64, ctypes.c_double,
+                  ctypes.c_double, ctypes.c_double, ctypes.c_double, _D, _D, ctypes.c_int64, _D]
+    _lib = dll
     return _lib
 
 

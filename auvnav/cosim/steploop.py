@@ -3,19 +3,14 @@
 A Python step loop costs a few microseconds per FMU and step in ctypes calls and list handling,
 which is most of a native pool's time (the native FMUs' own work is a fraction of a microsecond).
 :func:`run` does the same calls in the same order from C: the results are bit for bit those of
-the Python loop. Compiled on first use with the system's C compiler into the temporary folder
-(cached by the source's digest); without a compiler :func:`available` is False and the master
-keeps its Python loop.
+the Python loop. Compiled on first use with the system's C compiler into the user's cache folder
+(:mod:`auvnav.cosim.cshared`, cached by the source's digest); without a compiler :func:`available`
+is False and the master keeps its Python loop.
 """
 
 from __future__ import annotations
 
 import ctypes
-import hashlib
-import os
-import subprocess
-import tempfile
-from pathlib import Path
 
 import numpy as np
 
@@ -45,33 +40,18 @@ def _load():
     global _lib, _error
     if _lib is not None or _error is not None:
         return _lib
-    try:
-        from .native import NativeBuildError, cc_command
+    from . import cshared
 
-        try:
-            cc = cc_command()       # $CC split as make does, its first word on PATH
-        except NativeBuildError as e:
-            raise RuntimeError(str(e)) from None
-        if not SOURCE.is_file():
-            raise RuntimeError(f"{SOURCE} is missing")
-        src = SOURCE.read_bytes()
-        digest = hashlib.sha256(src + "\0".join(cc).encode()).hexdigest()[:16]
-        uid = os.getuid() if hasattr(os, "getuid") else 0
-        lib = Path(tempfile.gettempdir()) / f"auvnav-steploop-{uid}-{digest}.so"
-        if not lib.is_file():
-            tmp = lib.with_name(lib.name + f".{os.getpid()}.tmp")
-            subprocess.run([*cc, "-std=c99", "-O2", "-fPIC", "-shared", "-o", str(tmp), str(SOURCE)],
-                           check=True, capture_output=True)
-            os.replace(tmp, lib)
-        dll = ctypes.CDLL(str(lib))
-        f = dll.an_step_loop
-        f.restype = ctypes.c_long
-        f.argtypes = [ctypes.POINTER(_Component), ctypes.c_int, ctypes.c_double, ctypes.c_double, ctypes.c_long,
-                      ctypes.c_long, ctypes.c_int, ctypes.POINTER(ctypes.c_double), ctypes.c_int,
-                      ctypes.POINTER(ctypes.c_int), ctypes.POINTER(ctypes.c_int)]
-        _lib = dll
-    except (OSError, RuntimeError, subprocess.CalledProcessError) as e:
-        _error = str(e)
+    dll = cshared.load(SOURCE, "steploop", ["-std=c99", "-O2"])
+    if dll is None:
+        _error = cshared.why_not("steploop")
+        return None
+    f = dll.an_step_loop
+    f.restype = ctypes.c_long
+    f.argtypes = [ctypes.POINTER(_Component), ctypes.c_int, ctypes.c_double, ctypes.c_double, ctypes.c_long,
+                  ctypes.c_long, ctypes.c_int, ctypes.POINTER(ctypes.c_double), ctypes.c_int,
+                  ctypes.POINTER(ctypes.c_int), ctypes.POINTER(ctypes.c_int)]
+    _lib = dll
     return _lib
 
 
