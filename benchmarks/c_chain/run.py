@@ -1,0 +1,268 @@
+"""The native pool chain in our master's C step loop against its plain-C floor, in one run.
+
+    python benchmarks/c_chain/run.py [--repeat 15] [--build-dir build]
+
+The floor is the same chain (vehicle -> sonar -> navigator -> smoother, the pool's 3200 steps of
+0.0225 s) as one plain C function with no FMI between the blocks (``chain.c``): the twins' own
+component code (``block.c`` compiled over each native FMU's ``sources/``, without the FMI glue),
+the outputs handed on as doubles in the order of the master's Gauss-Seidel loop. Every round of
+every variant is asserted equal, bit for bit, to the master's run of the native FMUs (vehicle x,
+y, navigator x, y, smoother x, y at every step).
+
+Variants, interleaved round by round (the order rotating), medians per macro step:
+
+1. floor: direct calls, one LTO build (``floor_chain``);
+2. floor + one indirect call per block (``floor_chain_indirect``);
+3. the instances' doStep without the FMI glue (``floor_chain_instance``: the input scans and the
+   step rule of ``instance.c``, no set/get, no value references);
+4. our master's C step loop on the native FMUs (``auvnav.cosim.steploop``): the loop alone (the
+   time inside ``steploop.Loop.run``: fmi2SetReal / fmi2DoStep / fmi2GetReal per FMU, the rows)
+   and the master's loop wall time (``meta["wall_time"]``: also the step checks and the result
+   rows' append).
+
+Target: the master's C step loop within 2x of the floor.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import os
+import subprocess
+import sys
+import tempfile
+import time
+import zipfile
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))
+
+import numpy as np  # noqa: E402
+from common import REPO, interleaved, machine, median, system_parameters  # noqa: E402
+
+from auvnav.cosim import ssp, steploop  # noqa: E402
+from auvnav.cosim.build import ensure_fmus  # noqa: E402
+from auvnav.cosim.master import Simulation  # noqa: E402
+from auvnav.cosim.native import cc_command, ensure_native_fmus, native_dir  # noqa: E402
+
+POOL = REPO / "systems" / "pool"
+#: chain order (the master's Gauss-Seidel order), model, the twin's component source
+BLOCKS = (("vehicle", "Vehicle"), ("sonar", "Sonar"), ("navigator", "Navigator"), ("smoother", "Smoother"))
+#: the connected inputs of each block, from its upstream outputs (systems/pool/SystemStructure.ssd)
+INPUTS = {"sonar": {"x": ("vehicle", "x"), "y": ("vehicle", "y"), "theta": ("vehicle", "theta")},
+          "navigator": {"range": ("sonar", "range"), "bearing": ("sonar", "bearing"),
+                        "speed": ("vehicle", "speed_measured"), "heading": ("vehicle", "heading_measured")},
+          "smoother": {"x_in": ("navigator", "x"), "y_in": ("navigator", "y")}}
+#: floor_chain_instance's index table, in its order
+INSTANCE_INDICES = (("vehicle", ("x", "y", "theta", "speed_measured", "heading_measured")),
+                    ("sonar", ("x", "y", "theta", "range", "bearing")),
+                    ("navigator", ("range", "bearing", "speed", "heading", "x", "y")),
+                    ("smoother", ("x_in", "y_in", "x", "y")))
+COLUMNS = ("vehicle.x", "vehicle.y", "navigator.x", "navigator.y", "smoother.x", "smoother.y")
+FLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fPIC", "-fvisibility=hidden", "-fno-semantic-interposition",
+         "-flto", "-Wall", "-Wextra", "-Wno-unused-function")
+
+
+def build_floor(nat: Path, out_dir: Path) -> ctypes.CDLL:
+    """Compile block.c over each native FMU's own sources/ (unpacked from the built FMU) and
+    chain.c into one shared library (one LTO link)."""
+    cc = cc_command()
+    objects = []
+    for comp, model in BLOCKS:
+        src = out_dir / model
+        with zipfile.ZipFile(nat / f"{model}.fmu") as z:
+            for name in z.namelist():
+                if name.startswith("sources/") and not name.endswith("/"):
+                    (src / Path(name).relative_to("sources")).parent.mkdir(parents=True, exist_ok=True)
+                    (src / Path(name).relative_to("sources")).write_bytes(z.read(name))
+        component = next((REPO / "fmus" / model / "native").glob("*.c")).name
+        obj = out_dir / f"{comp}.o"
+        subprocess.run([*cc, *FLAGS, f"-DFLOOR_{comp.upper()}", f"-DFLOOR_PREFIX=floor_{comp}",
+                        f'-DFLOOR_COMPONENT="{component}"', f"-I{src}", "-c", "-o", str(obj), str(HERE / "block.c")],
+                       check=True)
+        objects.append(str(obj))
+    lib = out_dir / "libfloor.so"
+    subprocess.run([*cc, *FLAGS, "-shared", "-o", str(lib), str(HERE / "chain.c"), *objects, "-lm"], check=True)
+    dll = ctypes.CDLL(str(lib))
+    p, d = ctypes.c_void_p, ctypes.c_double
+    for comp, _ in BLOCKS:
+        getattr(dll, f"floor_{comp}_new").restype = p
+        getattr(dll, f"floor_{comp}_new").argtypes = [ctypes.c_char_p, d, d]
+        getattr(dll, f"floor_{comp}_set").argtypes = [p, ctypes.c_char_p, d]
+        getattr(dll, f"floor_{comp}_real_index").argtypes = [ctypes.c_char_p]
+        getattr(dll, f"floor_{comp}_reals").restype = ctypes.POINTER(d)
+        getattr(dll, f"floor_{comp}_reals").argtypes = [p]
+        getattr(dll, f"floor_{comp}_init").argtypes = [p]
+        getattr(dll, f"floor_{comp}_failure").restype = ctypes.c_char_p
+        getattr(dll, f"floor_{comp}_failure").argtypes = [p]
+        getattr(dll, f"floor_{comp}_free").argtypes = [p]
+    for name in ("floor_chain", "floor_chain_indirect"):
+        getattr(dll, name).restype = ctypes.c_long
+        getattr(dll, name).argtypes = [p, p, p, p, d, d, ctypes.c_long, ctypes.POINTER(d)]
+    dll.floor_chain_instance.restype = ctypes.c_long
+    dll.floor_chain_instance.argtypes = [p, p, p, p, ctypes.POINTER(ctypes.POINTER(d)), ctypes.POINTER(ctypes.c_int),
+                                         d, d, ctypes.c_long, ctypes.POINTER(d)]
+    return dll
+
+
+class FloorChain:
+    """The four blocks instantiated and initialized as the master does: parameters from the
+    .ssv, then in chain order each block's inputs from its upstream blocks' initial outputs."""
+
+    def __init__(self, dll, params: dict, t0: float, stop: float):
+        self.dll = dll
+        self.inst = {}
+        for comp, _ in BLOCKS:
+            inst = getattr(dll, f"floor_{comp}_new")(comp.encode(), t0, stop)
+            for name, value in params.get(comp, {}).items():
+                if getattr(dll, f"floor_{comp}_set")(inst, name.encode(), float(value)) != 0:
+                    raise SystemExit(f"floor: {comp} has no variable {name!r} (systems/pool/{comp}.ssv)")
+            for name, (src, out) in INPUTS.get(comp, {}).items():
+                getattr(dll, f"floor_{comp}_set")(inst, name.encode(), self.real(src, out))
+            if getattr(dll, f"floor_{comp}_init")(inst) != 0:
+                raise SystemExit(f"floor: {comp} initialization failed: "
+                                 f"{getattr(dll, f'floor_{comp}_failure')(inst).decode()}")
+            self.inst[comp] = inst
+
+    def real(self, comp: str, name: str) -> float:
+        k = getattr(self.dll, f"floor_{comp}_real_index")(name.encode())
+        if k < 0:
+            raise SystemExit(f"floor: {comp} has no Real variable {name!r}")
+        return getattr(self.dll, f"floor_{comp}_reals")(self.inst[comp])[k]
+
+    def run(self, variant: str, t0: float, h: float, n: int) -> tuple[np.ndarray, float]:
+        """(rows (n, 6), wall time [s] of the C call)."""
+        rows = np.empty((n, 6))
+        ptr = rows.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+        insts = [self.inst[c] for c, _ in BLOCKS]
+        if variant == "instance":
+            dp = ctypes.POINTER(ctypes.c_double)
+            reals = (dp * 4)(*[getattr(self.dll, f"floor_{c}_reals")(self.inst[c]) for c, _ in BLOCKS])
+            ix = [getattr(self.dll, f"floor_{c}_real_index")(v.encode()) for c, names in INSTANCE_INDICES
+                  for v in names]
+            index = (ctypes.c_int * len(ix))(*ix)
+            t_start = time.perf_counter()
+            done = self.dll.floor_chain_instance(*insts, reals, index, t0, h, n, ptr)
+        else:
+            f = self.dll.floor_chain if variant == "direct" else self.dll.floor_chain_indirect
+            t_start = time.perf_counter()
+            done = f(*insts, t0, h, n, ptr)
+        wall = time.perf_counter() - t_start
+        if done != n:
+            raise SystemExit(f"floor ({variant}): a block failed at step {done + 1} of {n}")
+        return rows, wall
+
+    def close(self):
+        for comp, inst in self.inst.items():
+            getattr(self.dll, f"floor_{comp}_free")(inst)
+        self.inst = {}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=15)
+    ap.add_argument("--build-dir", default=str(REPO / "build"))
+    args = ap.parse_args()
+
+    build = Path(args.build_dir)
+    ensure_fmus(build)
+    ensure_native_fmus(build, 2)
+    nat = native_dir(build, 2)
+    system = ssp.read_system(POOL)
+    params = system_parameters(system)
+    t0, stop, h = system.default_experiment
+    n = int(round((stop - t0) / h))
+
+    # the C loop alone: the time inside steploop.Loop.run (one call of 3200 steps: CHUNK >= n)
+    loop_times: list[float] = []
+    original_run = steploop.Loop.run
+
+    def timed_run(self, *a, **k):
+        t_start = time.perf_counter()
+        try:
+            return original_run(self, *a, **k)
+        finally:
+            loop_times.append(time.perf_counter() - t_start)
+    steploop.Loop.run = timed_run
+
+    def master_run():
+        sim = Simulation(system, build_dir=build, echo_log=False, fmu_dirs=[nat], step_loop="auto")
+        try:
+            sim.load()
+            return sim.run()
+        finally:
+            sim.close()
+
+    loop_times.clear()
+    ref = master_run()
+    if ref.meta.get("step_loop") != "c":
+        raise SystemExit(f"the master did not step in C (step_loop = {ref.meta.get('step_loop')!r})")
+    expected = np.column_stack([np.asarray(ref[c])[1:] for c in COLUMNS])
+    if expected.shape != (n, 6):
+        raise SystemExit(f"the master recorded {expected.shape[0]} steps, expected {n}")
+
+    with tempfile.TemporaryDirectory(prefix="auvnav-c-chain-") as tmp:
+        dll = build_floor(nat, Path(tmp))
+        figures: dict[str, list[float]] = {"floor": [], "floor + indirect call": [], "instance doStep": [],
+                                           "C step loop": [], "master loop": []}
+
+        def floor(variant, key):
+            def run():
+                ch = FloorChain(dll, params, t0, stop)
+                try:
+                    rows, wall = ch.run(variant, t0, h, n)
+                finally:
+                    ch.close()
+                equal(rows, expected, key)
+                figures[key].append(wall)
+            return run
+
+        def master():
+            loop_times.clear()
+            r = master_run()
+            equal(np.column_stack([np.asarray(r[c])[1:] for c in COLUMNS]), expected, "master")
+            if len(loop_times) != 1:
+                raise SystemExit(f"the C loop ran in {len(loop_times)} calls, expected one")
+            figures["C step loop"].append(loop_times[0])
+            figures["master loop"].append(r.meta["wall_time"])
+
+        interleaved({"floor": floor("direct", "floor"), "indirect": floor("indirect", "floor + indirect call"),
+                     "instance": floor("instance", "instance doStep"), "master": master}, args.repeat)
+    steploop.Loop.run = original_run
+    report(figures, n, expected, args.repeat)
+
+
+def equal(rows: np.ndarray, expected: np.ndarray, what: str) -> None:
+    """Bit for bit (NaNs included) or exit naming the first differing step and column."""
+    a, b = rows.view(np.uint64), expected.view(np.uint64)
+    if not np.array_equal(a, b):
+        k, j = map(int, np.argwhere(a != b)[0])
+        raise SystemExit(f"{what}: step {k + 1}, {COLUMNS[j]} = {rows[k, j]!r}, the master's native run "
+                         f"{expected[k, j]!r}: not bit for bit")
+
+
+def report(figures: dict, n: int, expected: np.ndarray, repeat: int) -> None:
+    us = {k: median(v) / n * 1e6 for k, v in figures.items()}
+    floor = us["floor"]
+    print(f"machine: {machine()}")
+    print(f"load average: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    print(f"pool: {n} macro steps of 4 blocks, {repeat} interleaved rounds, medians; every round bit for bit "
+          f"equal to the master's native run ({expected.size} values; final vehicle ({expected[-1, 0]!r}, "
+          f"{float(expected[-1, 1])!r}), navigator ({float(expected[-1, 2])!r}, {float(expected[-1, 3])!r}), smoother "
+          f"({float(expected[-1, 4])!r}, {float(expected[-1, 5])!r}))")
+    print(f"{'variant':<24} {'us/step':>9} {'x floor':>8}   min..max us/step")
+    for k, v in us.items():
+        lo, hi = min(figures[k]) / n * 1e6, max(figures[k]) / n * 1e6
+        print(f"{k:<24} {v:9.3f} {v / floor:8.2f}   {lo:.3f}..{hi:.3f}")
+    ratio = us["C step loop"] / floor
+    print(f"C step loop / floor = {ratio:.2f} (target <= 2): {'met' if ratio <= 2 else 'NOT met'}")
+    print("where the C step loop's time over the floor goes, per macro step (medians' differences):")
+    print(f"  one indirect call per block:           {us['floor + indirect call'] - floor:7.3f} us")
+    print(f"  the instance's doStep (scans, rules):  {us['instance doStep'] - us['floor + indirect call']:7.3f} us")
+    print(f"  FMI glue (set/get, value refs, rows):  {us['C step loop'] - us['instance doStep']:7.3f} us")
+    print(f"  the master around the loop:            {us['master loop'] - us['C step loop']:7.3f} us")
+
+
+if __name__ == "__main__":
+    main()
