@@ -11,7 +11,8 @@
  *   floor_chain_instance  each block through its instance's doStep (an_do_step: the input scans,
  *                         the step rule), inputs and outputs in the instance's value array: the
  *                         FMU without its FMI glue (no fmi2SetReal/GetReal, no value references).
- * Each returns the number of steps done (< n when a block failed).
+ * Each does steps k0 .. k0 + n - 1 (t = t0 + (k0 + k) h, as steploop.c) and returns the number
+ * of steps done (< n when a block failed).
  */
 #define FLOOR_API __attribute__((visibility("default")))
 
@@ -32,12 +33,12 @@ int floor_smoother_dostep(an_instance *inst, double t, double h);
      (row)[5] = (mo)[1])
 
 FLOOR_API long floor_chain(an_instance *veh, an_instance *son, an_instance *nav, an_instance *smo, double t0,
-                           double h, long n, double *rows)
+                           double h, long k0, long n, double *rows)
 {
     double vo[5], so[2], no[2], mo[2];
     long k;
     for (k = 0; k < n; k++) {
-        double t = t0 + (double)k * h;
+        double t = t0 + (double)(k0 + k) * h;
         if (floor_vehicle_step(veh, t, vo) || floor_sonar_step(son, t, vo[0], vo[1], vo[2], so) ||
             floor_navigator_step(nav, t, so[0], so[1], vo[3], vo[4], no) ||
             floor_smoother_step(smo, t, no[0], no[1], mo))
@@ -57,12 +58,12 @@ static nav_fn volatile nav_step = floor_navigator_step;
 static smo_fn volatile smo_step = floor_smoother_step;
 
 FLOOR_API long floor_chain_indirect(an_instance *veh, an_instance *son, an_instance *nav, an_instance *smo,
-                                    double t0, double h, long n, double *rows)
+                                    double t0, double h, long k0, long n, double *rows)
 {
     double vo[5], so[2], no[2], mo[2];
     long k;
     for (k = 0; k < n; k++) {
-        double t = t0 + (double)k * h;
+        double t = t0 + (double)(k0 + k) * h;
         if (veh_step(veh, t, vo) || son_step(son, t, vo[0], vo[1], vo[2], so) ||
             nav_step(nav, t, so[0], so[1], vo[3], vo[4], no) || smo_step(smo, t, no[0], no[1], mo))
             return k;
@@ -75,12 +76,12 @@ FLOOR_API long floor_chain_indirect(an_instance *veh, an_instance *son, an_insta
  * speed_measured, heading_measured; sonar x, y, theta, range, bearing; navigator range, bearing,
  * speed, heading, x, y; smoother x_in, y_in, x, y */
 FLOOR_API long floor_chain_instance(an_instance *veh, an_instance *son, an_instance *nav, an_instance *smo,
-                                    double *const *r, const int *ix, double t0, double h, long n, double *rows)
+                                    double *const *r, const int *ix, double t0, double h, long k0, long n, double *rows)
 {
     double *rv = r[0], *rs = r[1], *rn = r[2], *rm = r[3];
     long k;
     for (k = 0; k < n; k++) {
-        double t = t0 + (double)k * h, *row = rows + 6 * k;
+        double t = t0 + (double)(k0 + k) * h, *row = rows + 6 * k;
         if (floor_vehicle_dostep(veh, t, h) >= 2)
             return k;
         rs[ix[5]] = rv[ix[0]];

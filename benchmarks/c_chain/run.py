@@ -60,6 +60,7 @@ INSTANCE_INDICES = (("vehicle", ("x", "y", "theta", "speed_measured", "heading_m
                     ("navigator", ("range", "bearing", "speed", "heading", "x", "y")),
                     ("smoother", ("x_in", "y_in", "x", "y")))
 COLUMNS = ("vehicle.x", "vehicle.y", "navigator.x", "navigator.y", "smoother.x", "smoother.y")
+VARIANTS = ("floor", "floor + indirect call", "instance doStep", "C step loop", "master loop")
 FLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fPIC", "-fvisibility=hidden", "-fno-semantic-interposition",
          "-flto", "-Wall", "-Wextra", "-Wno-unused-function")
 
@@ -99,10 +100,10 @@ def build_floor(nat: Path, out_dir: Path) -> ctypes.CDLL:
         getattr(dll, f"floor_{comp}_free").argtypes = [p]
     for name in ("floor_chain", "floor_chain_indirect"):
         getattr(dll, name).restype = ctypes.c_long
-        getattr(dll, name).argtypes = [p, p, p, p, d, d, ctypes.c_long, ctypes.POINTER(d)]
+        getattr(dll, name).argtypes = [p, p, p, p, d, d, ctypes.c_long, ctypes.c_long, ctypes.POINTER(d)]
     dll.floor_chain_instance.restype = ctypes.c_long
     dll.floor_chain_instance.argtypes = [p, p, p, p, ctypes.POINTER(ctypes.POINTER(d)), ctypes.POINTER(ctypes.c_int),
-                                         d, d, ctypes.c_long, ctypes.POINTER(d)]
+                                         d, d, ctypes.c_long, ctypes.c_long, ctypes.POINTER(d)]
     return dll
 
 
@@ -131,10 +132,9 @@ class FloorChain:
             raise SystemExit(f"floor: {comp} has no Real variable {name!r}")
         return getattr(self.dll, f"floor_{comp}_reals")(self.inst[comp])[k]
 
-    def run(self, variant: str, t0: float, h: float, n: int) -> tuple[np.ndarray, float]:
-        """(rows (n, 6), wall time [s] of the C call)."""
+    def run(self, variant: str, t0: float, h: float, n: int, chunk: int) -> tuple[np.ndarray, list[float]]:
+        """(rows (n, 6), wall time [s] of each C call of ``chunk`` steps)."""
         rows = np.empty((n, 6))
-        ptr = rows.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
         insts = [self.inst[c] for c, _ in BLOCKS]
         if variant == "instance":
             dp = ctypes.POINTER(ctypes.c_double)
@@ -142,16 +142,21 @@ class FloorChain:
             ix = [getattr(self.dll, f"floor_{c}_real_index")(v.encode()) for c, names in INSTANCE_INDICES
                   for v in names]
             index = (ctypes.c_int * len(ix))(*ix)
-            t_start = time.perf_counter()
-            done = self.dll.floor_chain_instance(*insts, reals, index, t0, h, n, ptr)
+            f = self.dll.floor_chain_instance
+            pre = (*insts, reals, index)
         else:
             f = self.dll.floor_chain if variant == "direct" else self.dll.floor_chain_indirect
+            pre = tuple(insts)
+        walls = []
+        for k0 in range(0, n, chunk):
+            m = min(chunk, n - k0)
+            ptr = rows[k0:].ctypes.data_as(ctypes.POINTER(ctypes.c_double))
             t_start = time.perf_counter()
-            done = f(*insts, t0, h, n, ptr)
-        wall = time.perf_counter() - t_start
-        if done != n:
-            raise SystemExit(f"floor ({variant}): a block failed at step {done + 1} of {n}")
-        return rows, wall
+            done = f(*pre, t0, h, k0, m, ptr)
+            walls.append(time.perf_counter() - t_start)
+            if done != m:
+                raise SystemExit(f"floor ({variant}): a block failed at step {k0 + done + 1} of {n}")
+        return rows, walls
 
     def close(self):
         for comp, inst in self.inst.items():
@@ -162,6 +167,7 @@ class FloorChain:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=15)
+    ap.add_argument("--chunk", type=int, default=400, help="steps per timed C call (default 400)")
     ap.add_argument("--build-dir", default=str(REPO / "build"))
     args = ap.parse_args()
 
@@ -174,9 +180,9 @@ def main() -> None:
     t0, stop, h = system.default_experiment
     n = int(round((stop - t0) / h))
 
-    # the C loop alone: the time inside steploop.Loop.run (one call of 3200 steps: CHUNK >= n)
+    # the C loop alone: the time inside steploop.Loop.run, one call per chunk of --chunk steps
     loop_times: list[float] = []
-    original_run = steploop.Loop.run
+    original_run, original_chunk = steploop.Loop.run, steploop.CHUNK
 
     def timed_run(self, *a, **k):
         t_start = time.perf_counter()
@@ -184,7 +190,6 @@ def main() -> None:
             return original_run(self, *a, **k)
         finally:
             loop_times.append(time.perf_counter() - t_start)
-    steploop.Loop.run = timed_run
 
     def master_run():
         sim = Simulation(system, build_dir=build, echo_log=False, fmu_dirs=[nat], step_loop="auto")
@@ -194,7 +199,6 @@ def main() -> None:
         finally:
             sim.close()
 
-    loop_times.clear()
     ref = master_run()
     if ref.meta.get("step_loop") != "c":
         raise SystemExit(f"the master did not step in C (step_loop = {ref.meta.get('step_loop')!r})")
@@ -202,35 +206,46 @@ def main() -> None:
     if expected.shape != (n, 6):
         raise SystemExit(f"the master recorded {expected.shape[0]} steps, expected {n}")
 
-    with tempfile.TemporaryDirectory(prefix="auvnav-c-chain-") as tmp:
-        dll = build_floor(nat, Path(tmp))
-        figures: dict[str, list[float]] = {"floor": [], "floor + indirect call": [], "instance doStep": [],
-                                           "C step loop": [], "master loop": []}
+    # per variant: the whole run's time of each round, and the per-step time of every chunk
+    runs: dict[str, list[float]] = {k: [] for k in VARIANTS}
+    chunks: dict[str, list[float]] = {k: [] for k in VARIANTS if k != "master loop"}
+    steploop.Loop.run, steploop.CHUNK = timed_run, args.chunk
+    try:
+        with tempfile.TemporaryDirectory(prefix="auvnav-c-chain-") as tmp:
+            dll = build_floor(nat, Path(tmp))
 
-        def floor(variant, key):
-            def run():
-                ch = FloorChain(dll, params, t0, stop)
-                try:
-                    rows, wall = ch.run(variant, t0, h, n)
-                finally:
-                    ch.close()
-                equal(rows, expected, key)
-                figures[key].append(wall)
-            return run
+            def floor(variant, key):
+                def run():
+                    ch = FloorChain(dll, params, t0, stop)
+                    try:
+                        rows, walls = ch.run(variant, t0, h, n, args.chunk)
+                    finally:
+                        ch.close()
+                    equal(rows, expected, key)
+                    runs[key].append(sum(walls))
+                    chunks[key] += per_step(walls, n, args.chunk)
+                return run
 
-        def master():
-            loop_times.clear()
-            r = master_run()
-            equal(np.column_stack([np.asarray(r[c])[1:] for c in COLUMNS]), expected, "master")
-            if len(loop_times) != 1:
-                raise SystemExit(f"the C loop ran in {len(loop_times)} calls, expected one")
-            figures["C step loop"].append(loop_times[0])
-            figures["master loop"].append(r.meta["wall_time"])
+            def master():
+                loop_times.clear()
+                r = master_run()
+                equal(np.column_stack([np.asarray(r[c])[1:] for c in COLUMNS]), expected, "master")
+                if len(loop_times) != -(-n // args.chunk):
+                    raise SystemExit(f"the C loop ran in {len(loop_times)} calls, expected {-(-n // args.chunk)}")
+                runs["C step loop"].append(sum(loop_times))
+                chunks["C step loop"] += per_step(loop_times, n, args.chunk)
+                runs["master loop"].append(r.meta["wall_time"])
 
-        interleaved({"floor": floor("direct", "floor"), "indirect": floor("indirect", "floor + indirect call"),
-                     "instance": floor("instance", "instance doStep"), "master": master}, args.repeat)
-    steploop.Loop.run = original_run
-    report(figures, n, expected, args.repeat)
+            interleaved({"floor": floor("direct", "floor"), "indirect": floor("indirect", "floor + indirect call"),
+                         "instance": floor("instance", "instance doStep"), "master": master}, args.repeat)
+    finally:
+        steploop.Loop.run, steploop.CHUNK = original_run, original_chunk
+    report(runs, chunks, n, expected, args)
+
+
+def per_step(walls: list[float], n: int, chunk: int) -> list[float]:
+    """us per step of each chunk."""
+    return [w / min(chunk, n - k * chunk) * 1e6 for k, w in enumerate(walls)]
 
 
 def equal(rows: np.ndarray, expected: np.ndarray, what: str) -> None:
@@ -242,26 +257,29 @@ def equal(rows: np.ndarray, expected: np.ndarray, what: str) -> None:
                          f"{expected[k, j]!r}: not bit for bit")
 
 
-def report(figures: dict, n: int, expected: np.ndarray, repeat: int) -> None:
-    us = {k: median(v) / n * 1e6 for k, v in figures.items()}
-    floor = us["floor"]
+def report(runs: dict, chunks: dict, n: int, expected: np.ndarray, args) -> None:
+    whole = {k: median(v) / n * 1e6 for k, v in runs.items()}
+    part = {k: median(v) for k, v in chunks.items()}
     print(f"machine: {machine()}")
     print(f"load average: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
-    print(f"pool: {n} macro steps of 4 blocks, {repeat} interleaved rounds, medians; every round bit for bit "
-          f"equal to the master's native run ({expected.size} values; final vehicle ({expected[-1, 0]!r}, "
-          f"{float(expected[-1, 1])!r}), navigator ({float(expected[-1, 2])!r}, {float(expected[-1, 3])!r}), smoother "
-          f"({float(expected[-1, 4])!r}, {float(expected[-1, 5])!r}))")
-    print(f"{'variant':<24} {'us/step':>9} {'x floor':>8}   min..max us/step")
-    for k, v in us.items():
-        lo, hi = min(figures[k]) / n * 1e6, max(figures[k]) / n * 1e6
-        print(f"{k:<24} {v:9.3f} {v / floor:8.2f}   {lo:.3f}..{hi:.3f}")
-    ratio = us["C step loop"] / floor
-    print(f"C step loop / floor = {ratio:.2f} (target <= 2): {'met' if ratio <= 2 else 'NOT met'}")
-    print("where the C step loop's time over the floor goes, per macro step (medians' differences):")
-    print(f"  one indirect call per block:           {us['floor + indirect call'] - floor:7.3f} us")
-    print(f"  the instance's doStep (scans, rules):  {us['instance doStep'] - us['floor + indirect call']:7.3f} us")
-    print(f"  FMI glue (set/get, value refs, rows):  {us['C step loop'] - us['instance doStep']:7.3f} us")
-    print(f"  the master around the loop:            {us['master loop'] - us['C step loop']:7.3f} us")
+    print(f"pool: {n} macro steps of 4 blocks, {args.repeat} interleaved rounds, in chunks of {args.chunk} steps; "
+          f"every round bit for bit equal to the master's native run ({expected.size} values; final vehicle "
+          f"({float(expected[-1, 0])!r}, {float(expected[-1, 1])!r}), navigator ({float(expected[-1, 2])!r}, "
+          f"{float(expected[-1, 3])!r}), smoother ({float(expected[-1, 4])!r}, {float(expected[-1, 5])!r}))")
+    print(f"{'us per macro step':<24} {'chunks':>8} {'x floor':>8} {'runs':>8} {'x floor':>8}   runs min..max")
+    for k in VARIANTS:
+        c = f"{part[k]:8.3f} {part[k] / part['floor']:8.2f}" if k in part else f"{'':8} {'':8}"
+        lo, hi = min(runs[k]) / n * 1e6, max(runs[k]) / n * 1e6
+        print(f"{k:<24} {c} {whole[k]:8.3f} {whole[k] / whole['floor']:8.2f}   {lo:.3f}..{hi:.3f}")
+    ratio = part["C step loop"] / part["floor"]
+    print(f"C step loop / floor = {ratio:.2f} (chunk medians; whole runs "
+          f"{whole['C step loop'] / whole['floor']:.2f}), target <= 2: {'met' if ratio <= 2 else 'NOT met'}")
+    print("where the C step loop's time over the floor goes, per macro step (differences of the chunk medians):")
+    print(f"  one indirect call per block:                 {part['floor + indirect call'] - part['floor']:7.3f} us")
+    print(f"  the instances' doStep (input scans, rule):   "
+          f"{part['instance doStep'] - part['floor + indirect call']:7.3f} us")
+    print(f"  FMI glue (set/get by value reference, rows): {part['C step loop'] - part['instance doStep']:7.3f} us")
+    print(f"  the master around the C loop (whole runs):   {whole['master loop'] - whole['C step loop']:7.3f} us")
 
 
 if __name__ == "__main__":
