@@ -14,6 +14,8 @@
  * Each does steps k0 .. k0 + n - 1 (t = t0 + (k0 + k) h, as steploop.c) and returns the number
  * of steps done (< n when a block failed).
  */
+#include <stddef.h>
+
 #define FLOOR_API __attribute__((visibility("default")))
 
 typedef struct an_instance an_instance;
@@ -74,10 +76,14 @@ FLOOR_API long floor_chain_indirect(an_instance *veh, an_instance *son, an_insta
 
 /* r: the four instances' value arrays; ix: the indices, in this order: vehicle x, y, theta,
  * speed_measured, heading_measured; sonar x, y, theta, range, bearing; navigator range, bearing,
- * speed, heading, x, y; smoother x_in, y_in, x, y */
+ * speed, heading, x, y; smoother x_in, y_in, x, y. With width > 0 each step also copies the row
+ * the master records (every output of every block, then every input: value wc[j], wi[j]) into
+ * wide (n x width), as steploop.c copies its rows. */
 FLOOR_API long floor_chain_instance(an_instance *veh, an_instance *son, an_instance *nav, an_instance *smo,
-                                    double *const *r, const int *ix, double t0, double h, long k0, long n, double *rows)
+                                    double *const *r, const int *ix, int width, const int *wc, const int *wi,
+                                    double *wide, double t0, double h, long k0, long n, double *rows)
 {
+    int j;
     double *rv = r[0], *rs = r[1], *rn = r[2], *rm = r[3];
     long k;
     for (k = 0; k < n; k++) {
@@ -105,6 +111,8 @@ FLOOR_API long floor_chain_instance(an_instance *veh, an_instance *son, an_insta
         row[3] = rn[ix[15]];
         row[4] = rm[ix[18]];
         row[5] = rm[ix[19]];
+        for (j = 0; j < width; j++)
+            wide[(size_t)k * (size_t)width + (size_t)j] = r[wc[j]][wi[j]];
     }
     return n;
 }

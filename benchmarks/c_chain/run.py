@@ -59,8 +59,13 @@ INSTANCE_INDICES = (("vehicle", ("x", "y", "theta", "speed_measured", "heading_m
                     ("sonar", ("x", "y", "theta", "range", "bearing")),
                     ("navigator", ("range", "bearing", "speed", "heading", "x", "y")),
                     ("smoother", ("x_in", "y_in", "x", "y")))
+#: every output of each block, as the master records them (its row: these, then the inputs)
+ROW_OUTPUTS = {"vehicle": ("x", "y", "theta", "v", "r", "speed_measured", "heading_measured"),
+               "sonar": ("range", "bearing", "head", "clearance", "clearance_surface"),
+               "navigator": ("x", "y", "border_x", "border_y", "correction"), "smoother": ("x", "y", "t_ref")}
 COLUMNS = ("vehicle.x", "vehicle.y", "navigator.x", "navigator.y", "smoother.x", "smoother.y")
-VARIANTS = ("floor", "floor + indirect call", "instance doStep", "C step loop", "master loop")
+VARIANTS = ("floor", "floor + indirect call", "instance doStep", "instance + rows", "C step loop",
+            "master loop")
 FLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fPIC", "-fvisibility=hidden", "-fno-semantic-interposition",
          "-flto", "-Wall", "-Wextra", "-Wno-unused-function")
 
@@ -102,8 +107,9 @@ def build_floor(nat: Path, out_dir: Path) -> ctypes.CDLL:
         getattr(dll, name).restype = ctypes.c_long
         getattr(dll, name).argtypes = [p, p, p, p, d, d, ctypes.c_long, ctypes.c_long, ctypes.POINTER(d)]
     dll.floor_chain_instance.restype = ctypes.c_long
-    dll.floor_chain_instance.argtypes = [p, p, p, p, ctypes.POINTER(ctypes.POINTER(d)), ctypes.POINTER(ctypes.c_int),
-                                         d, d, ctypes.c_long, ctypes.c_long, ctypes.POINTER(d)]
+    ip = ctypes.POINTER(ctypes.c_int)
+    dll.floor_chain_instance.argtypes = [p, p, p, p, ctypes.POINTER(ctypes.POINTER(d)), ip, ctypes.c_int, ip, ip,
+                                         ctypes.POINTER(d), d, d, ctypes.c_long, ctypes.c_long, ctypes.POINTER(d)]
     return dll
 
 
@@ -126,24 +132,35 @@ class FloorChain:
                                  f"{getattr(dll, f'floor_{comp}_failure')(inst).decode()}")
             self.inst[comp] = inst
 
-    def real(self, comp: str, name: str) -> float:
+    def index(self, comp: str, name: str) -> int:
         k = getattr(self.dll, f"floor_{comp}_real_index")(name.encode())
         if k < 0:
             raise SystemExit(f"floor: {comp} has no Real variable {name!r}")
-        return getattr(self.dll, f"floor_{comp}_reals")(self.inst[comp])[k]
+        return k
+
+    def real(self, comp: str, name: str) -> float:
+        return getattr(self.dll, f"floor_{comp}_reals")(self.inst[comp])[self.index(comp, name)]
 
     def run(self, variant: str, t0: float, h: float, n: int, chunk: int) -> tuple[np.ndarray, list[float]]:
         """(rows (n, 6), wall time [s] of each C call of ``chunk`` steps)."""
         rows = np.empty((n, 6))
         insts = [self.inst[c] for c, _ in BLOCKS]
-        if variant == "instance":
+        if variant in ("instance", "wide"):
             dp = ctypes.POINTER(ctypes.c_double)
             reals = (dp * 4)(*[getattr(self.dll, f"floor_{c}_reals")(self.inst[c]) for c, _ in BLOCKS])
-            ix = [getattr(self.dll, f"floor_{c}_real_index")(v.encode()) for c, names in INSTANCE_INDICES
-                  for v in names]
+            ix = [self.index(c, v) for c, names in INSTANCE_INDICES for v in names]
             index = (ctypes.c_int * len(ix))(*ix)
+            # the master's row: every output of every block, then every input (results.csv's columns)
+            cols = [(b, v) for b, (c, _) in enumerate(BLOCKS) for v in ROW_OUTPUTS[c]]
+            cols += [(b, v) for b, (c, _) in enumerate(BLOCKS) for v in INPUTS.get(c, {})]
+            width = len(cols) if variant == "wide" else 0
+            wc = (ctypes.c_int * len(cols))(*[b for b, _ in cols])
+            wi = (ctypes.c_int * len(cols))(*[self.index(BLOCKS[b][0], v) for b, v in cols])
+            # one chunk's rows, touched before timing and reused chunk after chunk (steploop's rows
+            # of a chunk, 400 x 29 doubles, come from the heap the allocator reuses)
+            wide = np.zeros((chunk, max(width, 1)))
             f = self.dll.floor_chain_instance
-            pre = (*insts, reals, index)
+            pre = (*insts, reals, index, width, wc, wi, None)
         else:
             f = self.dll.floor_chain if variant == "direct" else self.dll.floor_chain_indirect
             pre = tuple(insts)
@@ -151,8 +168,11 @@ class FloorChain:
         for k0 in range(0, n, chunk):
             m = min(chunk, n - k0)
             ptr = rows[k0:].ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+            args = pre
+            if len(pre) > 4:
+                args = (*pre[:-1], wide.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
             t_start = time.perf_counter()
-            done = f(*pre, t0, h, k0, m, ptr)
+            done = f(*args, t0, h, k0, m, ptr)
             walls.append(time.perf_counter() - t_start)
             if done != m:
                 raise SystemExit(f"floor ({variant}): a block failed at step {k0 + done + 1} of {n}")
@@ -237,7 +257,8 @@ def main() -> None:
                 runs["master loop"].append(r.meta["wall_time"])
 
             interleaved({"floor": floor("direct", "floor"), "indirect": floor("indirect", "floor + indirect call"),
-                         "instance": floor("instance", "instance doStep"), "master": master}, args.repeat)
+                         "instance": floor("instance", "instance doStep"),
+                         "wide": floor("wide", "instance + rows"), "master": master}, args.repeat)
     finally:
         steploop.Loop.run, steploop.CHUNK = original_run, original_chunk
     report(runs, chunks, n, expected, args)
@@ -278,7 +299,10 @@ def report(runs: dict, chunks: dict, n: int, expected: np.ndarray, args) -> None
     print(f"  one indirect call per block:                 {part['floor + indirect call'] - part['floor']:7.3f} us")
     print(f"  the instances' doStep (input scans, rule):   "
           f"{part['instance doStep'] - part['floor + indirect call']:7.3f} us")
-    print(f"  FMI glue (set/get by value reference, rows): {part['C step loop'] - part['instance doStep']:7.3f} us")
+    print(f"  the master's rows (29 values a step):        "
+          f"{part['instance + rows'] - part['instance doStep']:7.3f} us")
+    print(f"  FMI set/get calls (value references, checks): "
+          f"{part['C step loop'] - part['instance + rows']:7.3f} us")
     print(f"  the master around the C loop (whole runs):   {whole['master loop'] - whole['C step loop']:7.3f} us")
 
 
