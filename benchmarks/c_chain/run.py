@@ -1,6 +1,6 @@
 """The native pool chain in our master's C step loop against its plain-C floor, in one run.
 
-    python benchmarks/c_chain/run.py [--repeat 15] [--build-dir build]
+    python benchmarks/c_chain/run.py [--repeat 21] [--chunk 400] [--build-dir build]
 
 The floor is the same chain (vehicle -> sonar -> navigator -> smoother, the pool's 3200 steps of
 0.0225 s) as one plain C function with no FMI between the blocks (``chain.c``): the twins' own
@@ -9,13 +9,16 @@ the outputs handed on as doubles in the order of the master's Gauss-Seidel loop.
 every variant is asserted equal, bit for bit, to the master's run of the native FMUs (vehicle x,
 y, navigator x, y, smoother x, y at every step).
 
-Variants, interleaved round by round (the order rotating), medians per macro step:
+Variants, interleaved round by round (the order rotating), each run timed in C calls of
+``--chunk`` steps; medians per macro step over every chunk of every round (a preempted chunk does
+not move them) and over whole runs:
 
 1. floor: direct calls, one LTO build (``floor_chain``);
 2. floor + one indirect call per block (``floor_chain_indirect``);
 3. the instances' doStep without the FMI glue (``floor_chain_instance``: the input scans and the
    step rule of ``instance.c``, no set/get, no value references);
-4. our master's C step loop on the native FMUs (``auvnav.cosim.steploop``): the loop alone (the
+4. the same, also copying the master's row (every output, then every input: 29 values a step);
+5. our master's C step loop on the native FMUs (``auvnav.cosim.steploop``): the loop alone (the
    time inside ``steploop.Loop.run``: fmi2SetReal / fmi2DoStep / fmi2GetReal per FMU, the rows)
    and the master's loop wall time (``meta["wall_time"]``: also the step checks and the result
    rows' append).
@@ -186,7 +189,7 @@ class FloorChain:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=15)
+    ap.add_argument("--repeat", type=int, default=21)
     ap.add_argument("--chunk", type=int, default=400, help="steps per timed C call (default 400)")
     ap.add_argument("--build-dir", default=str(REPO / "build"))
     args = ap.parse_args()
