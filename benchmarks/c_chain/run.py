@@ -277,8 +277,8 @@ def equal(rows: np.ndarray, expected: np.ndarray, what: str) -> None:
     a, b = rows.view(np.uint64), expected.view(np.uint64)
     if not np.array_equal(a, b):
         k, j = map(int, np.argwhere(a != b)[0])
-        raise SystemExit(f"{what}: step {k + 1}, {COLUMNS[j]} = {rows[k, j]!r}, the master's native run "
-                         f"{expected[k, j]!r}: not bit for bit")
+        raise SystemExit(f"{what}: step {k + 1}, {COLUMNS[j]} = {float(rows[k, j])!r}, the master's native run "
+                         f"{float(expected[k, j])!r}: not bit for bit")
 
 
 def report(runs: dict, chunks: dict, n: int, expected: np.ndarray, args) -> None:
