@@ -56,7 +56,7 @@ def _run(floor_run, dll, params, experiment, n, variant):
         chain.close()
 
 
-@pytest.mark.parametrize("variant", ["direct", "indirect", "instance", "wide"])
+@pytest.mark.parametrize("variant", ["direct", "indirect", "scanned", "instance", "wide"])
 def test_floor_is_the_master_bit_for_bit(floor_run, floor_dll, pool, variant):
     params, experiment, n, expected = pool
     rows, walls = _run(floor_run, floor_dll, params, experiment, n, variant)

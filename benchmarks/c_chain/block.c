@@ -11,6 +11,7 @@
  *   floor_<m>_dostep the instance's doStep (an_do_step: the infinite/NaN input scans over the
  *                    variable table, the step rule) on inputs written into its value array, no
  *                    FMI glue (no fmi2SetReal/fmi2GetReal, no value-reference lookup);
+ *   floor_<m>_scan   the doStep's input scans alone (to measure what they cost);
  *   floor_<m>_new / _set / _init: instantiate, set a parameter by name, initialize (setup time).
  */
 #if defined(__clang__) || !defined(__GNUC__)
@@ -83,6 +84,18 @@ FLOOR_API double *F(_reals)(an_instance *inst) { return inst->v.r; }
 FLOOR_API int F(_init)(an_instance *inst) { return an_exit_initialization(inst); }
 FLOOR_API const char *F(_failure)(an_instance *inst) { return inst->failure; }
 FLOOR_API void F(_free)(an_instance *inst) { an_delete(inst); }
+
+/* the instance's input scans alone (what an_do_step and an_tick look for before a step: an
+ * infinite input, and a NaN one where the component holds on NaN): nonzero when one is found */
+FLOOR_API int F(_scan)(an_instance *inst)
+{
+    char names[AN_MESSAGE];
+    int found = an_infinite_inputs(inst, names, sizeof names / 2);
+#ifdef AN_HOLD_ON_NAN
+    found |= an_nan_inputs(inst, names, sizeof names) << 1;
+#endif
+    return found;
+}
 
 /* the instance's doStep, inputs already in its value array */
 FLOOR_API int F(_dostep)(an_instance *inst, double t, double h) { return an_do_step(inst, t, h); }

@@ -8,6 +8,7 @@
  *   floor_chain           direct calls (one LTO build: the compiler may inline the blocks);
  *   floor_chain_indirect  the same, each block called through a function pointer read from a
  *                         volatile table every step (one indirect, not inlinable call per block);
+ *   floor_chain_scanned   floor_chain with each block's input scans (instance.c) before its step;
  *   floor_chain_instance  each block through its instance's doStep (an_do_step: the input scans,
  *                         the step rule), inputs and outputs in the instance's value array: the
  *                         FMU without its FMI glue (no fmi2SetReal/GetReal, no value references).
@@ -25,6 +26,10 @@ int floor_sonar_step(an_instance *inst, double t, double x, double y, double the
 int floor_navigator_step(an_instance *inst, double t, double range, double bearing, double speed, double heading,
                          double *out);
 int floor_smoother_step(an_instance *inst, double t, double x_in, double y_in, double *out);
+int floor_vehicle_scan(an_instance *inst);
+int floor_sonar_scan(an_instance *inst);
+int floor_navigator_scan(an_instance *inst);
+int floor_smoother_scan(an_instance *inst);
 int floor_vehicle_dostep(an_instance *inst, double t, double h);
 int floor_sonar_dostep(an_instance *inst, double t, double h);
 int floor_navigator_dostep(an_instance *inst, double t, double h);
@@ -43,6 +48,24 @@ FLOOR_API long floor_chain(an_instance *veh, an_instance *son, an_instance *nav,
         double t = t0 + (double)(k0 + k) * h;
         if (floor_vehicle_step(veh, t, vo) || floor_sonar_step(son, t, vo[0], vo[1], vo[2], so) ||
             floor_navigator_step(nav, t, so[0], so[1], vo[3], vo[4], no) ||
+            floor_smoother_step(smo, t, no[0], no[1], mo))
+            return k;
+        RECORD(rows + 6 * k, vo, no, mo);
+    }
+    return n;
+}
+
+/* floor_chain with each block's input scans (instance.c) before its step: what the scans cost */
+FLOOR_API long floor_chain_scanned(an_instance *veh, an_instance *son, an_instance *nav, an_instance *smo,
+                                   double t0, double h, long k0, long n, double *rows)
+{
+    double vo[5], so[2], no[2], mo[2];
+    long k;
+    for (k = 0; k < n; k++) {
+        double t = t0 + (double)(k0 + k) * h;
+        if (floor_vehicle_scan(veh) || floor_vehicle_step(veh, t, vo) || floor_sonar_scan(son) ||
+            floor_sonar_step(son, t, vo[0], vo[1], vo[2], so) || floor_navigator_scan(nav) ||
+            floor_navigator_step(nav, t, so[0], so[1], vo[3], vo[4], no) || floor_smoother_scan(smo) ||
             floor_smoother_step(smo, t, no[0], no[1], mo))
             return k;
         RECORD(rows + 6 * k, vo, no, mo);

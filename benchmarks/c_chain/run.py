@@ -15,6 +15,7 @@ not move them) and over whole runs:
 
 1. floor: direct calls, one LTO build (``floor_chain``);
 2. floor + one indirect call per block (``floor_chain_indirect``);
+   floor + each block's input scans of ``instance.c`` before its step (``floor_chain_scanned``);
 3. the instances' doStep without the FMI glue (``floor_chain_instance``: the input scans and the
    step rule of ``instance.c``, no set/get, no value references);
 4. the same, also copying the master's row (every output, then every input: 29 values a step);
@@ -67,7 +68,7 @@ ROW_OUTPUTS = {"vehicle": ("x", "y", "theta", "v", "r", "speed_measured", "headi
                "sonar": ("range", "bearing", "head", "clearance", "clearance_surface"),
                "navigator": ("x", "y", "border_x", "border_y", "correction"), "smoother": ("x", "y", "t_ref")}
 COLUMNS = ("vehicle.x", "vehicle.y", "navigator.x", "navigator.y", "smoother.x", "smoother.y")
-VARIANTS = ("floor", "floor + indirect call", "instance doStep", "instance + rows", "C step loop",
+VARIANTS = ("floor", "floor + indirect call", "floor + input scans", "instance doStep", "instance + rows", "C step loop",
             "master loop")
 FLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fPIC", "-fvisibility=hidden", "-fno-semantic-interposition",
          "-flto", "-Wall", "-Wextra", "-Wno-unused-function")
@@ -106,7 +107,7 @@ def build_floor(nat: Path, out_dir: Path) -> ctypes.CDLL:
         getattr(dll, f"floor_{comp}_failure").restype = ctypes.c_char_p
         getattr(dll, f"floor_{comp}_failure").argtypes = [p]
         getattr(dll, f"floor_{comp}_free").argtypes = [p]
-    for name in ("floor_chain", "floor_chain_indirect"):
+    for name in ("floor_chain", "floor_chain_indirect", "floor_chain_scanned"):
         getattr(dll, name).restype = ctypes.c_long
         getattr(dll, name).argtypes = [p, p, p, p, d, d, ctypes.c_long, ctypes.c_long, ctypes.POINTER(d)]
     dll.floor_chain_instance.restype = ctypes.c_long
@@ -165,7 +166,8 @@ class FloorChain:
             f = self.dll.floor_chain_instance
             pre = (*insts, reals, index, width, wc, wi, None)
         else:
-            f = self.dll.floor_chain if variant == "direct" else self.dll.floor_chain_indirect
+            f = {"direct": self.dll.floor_chain, "indirect": self.dll.floor_chain_indirect,
+                 "scanned": self.dll.floor_chain_scanned}[variant]
             pre = tuple(insts)
         walls = []
         for k0 in range(0, n, chunk):
@@ -260,6 +262,7 @@ def main() -> None:
                 runs["master loop"].append(r.meta["wall_time"])
 
             interleaved({"floor": floor("direct", "floor"), "indirect": floor("indirect", "floor + indirect call"),
+                         "scanned": floor("scanned", "floor + input scans"),
                          "instance": floor("instance", "instance doStep"),
                          "wide": floor("wide", "instance + rows"), "master": master}, args.repeat)
     finally:
@@ -302,6 +305,7 @@ def report(runs: dict, chunks: dict, n: int, expected: np.ndarray, args) -> None
     print(f"  one indirect call per block:                 {part['floor + indirect call'] - part['floor']:7.3f} us")
     print(f"  the instances' doStep (input scans, rule):   "
           f"{part['instance doStep'] - part['floor + indirect call']:7.3f} us")
+    print(f"    of which the input scans (floor + scans):  {part['floor + input scans'] - part['floor']:7.3f} us")
     print(f"  the master's rows (29 values a step):        "
           f"{part['instance + rows'] - part['instance doStep']:7.3f} us")
     print(f"  FMI set/get calls (value references, checks): "
