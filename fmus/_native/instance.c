@@ -80,6 +80,8 @@ struct an_instance {
     long long ticks;                /* whole periods done (AN_STEP_SUBSTEP) */
     int has_t_first;
     double t_first;                 /* time of the first doStep (AN_STEP_SUBSTEP) */
+    int n_real_in;                  /* the Real inputs' positions in v.r, for the per-step scans */
+    int real_in[AN_NVARS > 0 ? AN_NVARS : 1];
     an_values v;
     an_model m;
     an_dyn d;
@@ -210,6 +212,7 @@ static an_instance *an_new(const char *name, int logging_on, void *env, an_fnptr
 {
     an_instance *inst = (an_instance *)calloc(1, sizeof *inst);
     size_t n;
+    int k;
     if (!inst)
         return NULL;
     if (!name)
@@ -221,6 +224,9 @@ static an_instance *an_new(const char *name, int logging_on, void *env, an_fnptr
         return NULL;
     }
     memcpy(inst->name, name, n);
+    for (k = 0; k < AN_NVARS; k++)
+        if (AN_VARS[k].causality == 'i' && AN_VARS[k].type == 'R')
+            inst->real_in[inst->n_real_in++] = AN_VARS[k].index;
     inst->host_env = env;
     inst->host_logger = logger;
     an_set_debug_logging(inst, logging_on, 0, NULL);
@@ -426,6 +432,10 @@ AN_MAYBE_UNUSED static int an_nan_inputs(an_instance *inst, char *names, size_t 
     int k, found = 0;
     size_t used = 0;
     names[0] = '\0';
+    for (k = 0; k < inst->n_real_in && !isnan(inst->v.r[inst->real_in[k]]); k++)
+        ;
+    if (k == inst->n_real_in)
+        return 0;           /* none: the usual step, without walking the whole table */
     for (k = 0; k < AN_NVARS; k++) {
         const an_var *var = &AN_VARS[k];
         if (var->causality == 'i' && var->type == 'R' && isnan(inst->v.r[var->index])) {
@@ -444,6 +454,10 @@ static int an_infinite_inputs(an_instance *inst, char *names, size_t n)
     int k, found = 0;
     size_t used = 0;
     names[0] = '\0';
+    for (k = 0; k < inst->n_real_in && !isinf(inst->v.r[inst->real_in[k]]); k++)
+        ;
+    if (k == inst->n_real_in)
+        return 0;           /* none: the usual step, without walking the whole table */
     for (k = 0; k < AN_NVARS; k++) {
         const an_var *var = &AN_VARS[k];
         if (var->causality == 'i' && var->type == 'R' && isinf(inst->v.r[var->index])) {
