@@ -27,13 +27,14 @@ def circle_factors(learner: "MapLearner") -> list:
     over the latest ``TIPS`` border points the chart explains (so the factor averages 1 there: no
     retuning of lambda). Computed once ``K_WINDOW`` are in, again when the circle is refitted;
     a circle refitted beyond ``radius_max`` (or to a non-finite centre) is left out."""
-    stamp = learner._fver + len(learner.features) * 1j     # the version and the count (a list grown by hand)
+    stamp = (learner._fver, len(learner.features))      # the version and the count (a list grown by hand)
     if stamp == learner._fstamp:
         return learner._factors[1]
     key = tuple((f.a, f.b, f.c) for f in learner.features if f.kind == KIND_CIRCLE)
     cached = learner._factors
     if cached is not None and cached[0] == key:
         learner._fstamp = stamp
+        learner._fsv, learner._fsn = stamp
         return cached[1]
     if learner.tips_n < K_WINDOW:
         return []
@@ -56,6 +57,7 @@ def circle_factors(learner: "MapLearner") -> list:
             out.append((a, b, r2, s2))
     learner._factors = (key, out)
     learner._fstamp = stamp
+    learner._fsv, learner._fsn = stamp
     return out
 
 

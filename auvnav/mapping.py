@@ -178,6 +178,7 @@ class MapLearner:
         self._factors = None                # the learned circles' product factors, cached (factors())
         self._fver = 0                      # bumped whenever the features change (_publish)
         self._fstamp = None
+        self._fsv = self._fsn = -1          # the stamp's two parts, for factors()' quick check
         self._circles, self._cver = [], -1  # (a, b, r, r^2) of the learned circles (None: a segment), at _fver
         self.settle, self.settle_n, self.settled = 0.0, 0, 0         # the estimate's settling: its ping, 0 not yet
         self.settle_nn = (0.0, 0.0, 0.0)
@@ -348,7 +349,10 @@ class MapLearner:
         merge(self)
 
     def factors(self) -> list:
-        """The learned circles as factors of the product map (:func:`auvnav.learned.circle_factors`)."""
+        """The learned circles as factors of the product map (:func:`auvnav.learned.circle_factors`;
+        its stamp checked here first: nothing changed, the cached factors)."""
+        if self._fsv == self._fver and self._fsn == len(self.features):
+            return self._factors[1]
         return circle_factors(self)
 
     def _publish(self) -> None:
@@ -388,5 +392,6 @@ class MapLearner:
             self.tips = [tuple(float(c) for c in t) for t in s["tips"]]
             self.tips_n = int(s["tips_n"])
         self._factors = self._fstamp = None
+        self._fsv = self._fsn = -1
         self._cver = -1
         self._publish()

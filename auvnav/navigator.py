@@ -198,13 +198,25 @@ class LmsNavigator:
         """(cx, cy, c2x, c2y) of a ping the learned map corrects (auvnav.mapping), else None:
         with learned circles, the chart's B and grad B of this ping (``bb``, else evaluated) times
         each circle's factor by the product rule (a ping a learned circle explains with the
-        surface weights [sin 45 deg, sin 45 deg]); a ping a learned segment explains, its local correction."""
-        accel = self.mode == MODE_ACCELERATION
+        surface weights [sin 45 deg, sin 45 deg]); a ping a learned segment explains, its local
+        correction. The product is squashed as Potential.value_and_gradient squashes B (the same
+        operations)."""
         if (j < 0 or learner.features[j].kind == KIND_CIRCLE) and (factors := learner.factors()):
             if j >= 0 and self.weighting == WEIGHT_SURFACE:
                 wx = wy = _QUARTER
-            v, gx, gy = self._product(bb or self.potential.environment.describing(tx, ty), tx, ty, factors)
-            if accel:
+            z, zx, zy = bb or self.potential.environment.describing(tx, ty)
+            for fa, fb, r2, s2 in factors:
+                ex, ey = tx - fa, ty - fb
+                f = (ex * ex + ey * ey - r2) / s2
+                zx = zx * f + z * 2.0 * ex / s2
+                zy = zy * f + z * 2.0 * ey / s2
+                z = z * f
+            lam = self.potential.lam
+            z /= lam
+            e = _exp(-abs(z))
+            g = 2.0 * e / ((1.0 + e) * (1.0 + e)) / lam
+            v, gx, gy = _tanh(0.5 * z), g * zx, g * zy
+            if self.mode == MODE_ACCELERATION:
                 k2 = -self.mu2 * v
                 c2x, c2y = k2 * gx * wx, k2 * gy * wy
             else:
@@ -212,27 +224,11 @@ class LmsNavigator:
             k = -self.mu * v
             return k * gx * wx, k * gy * wy, c2x, c2y
         if j >= 0:            # a learned segment: its own local correction
+            accel = self.mode == MODE_ACCELERATION
             cx, cy = learner.correction(j, tx, ty, self.mu)
             c2x, c2y = learner.correction(j, tx, ty, self.mu2) if accel else (0.0, 0.0)
             return cx, cy, c2x, c2y
         return None
-
-    def _product(self, bb, tx: float, ty: float, factors):
-        """(V, dV/dx, dV/dy) of the chart's B, grad B at the tip (``bb``) times the learned
-        circles' factors (auvnav.mapping) by the product rule, squashed as
-        Potential.value_and_gradient squashes B (the same operations)."""
-        z, zx, zy = bb
-        for fa, fb, r2, s2 in factors:
-            ex, ey = tx - fa, ty - fb
-            f = (ex * ex + ey * ey - r2) / s2
-            zx = zx * f + z * 2.0 * ex / s2
-            zy = zy * f + z * 2.0 * ey / s2
-            z = z * f
-        lam = self.potential.lam
-        z /= lam
-        e = _exp(-abs(z))
-        g = 2.0 * e / ((1.0 + e) * (1.0 + e)) / lam
-        return _tanh(0.5 * z), g * zx, g * zy
 
     @property
     def learned_slots(self) -> tuple:
