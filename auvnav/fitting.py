@@ -144,6 +144,44 @@ def _circle_normal(e, j1, j2, w, wr=0.0, er=0.0):
     return ((a11, a12, a13), (a12, a22, a23), (a13, a23, a33)), (g1, g2, g3)
 
 
+def _irls_normal(x, y, root, prior, cx, cy, r, wr, er):
+    """One IRLS iteration's J^T W J and J^T W e (:func:`_circle_normal`) with the Huber weights
+    w = min(1, lim / |e_n|) prior, e_n = e sqrt(prior), lim = ``HUBER`` max(robust scale of e_n,
+    1e-3), fused into two passes over the points (the same operations in the same order as
+    :func:`_circle_residuals`, :func:`_robust_scale` and :func:`_circle_normal`): (A, g, e_n, lim)."""
+    e, j1, j2, en = [], [], [], []
+    hypot, e_add, j1_add, j2_add, en_add = math.hypot, e.append, j1.append, j2.append, en.append
+    for xk, yk, rk in zip(x, y, root):
+        ux, uy = xk - cx, yk - cy
+        rho = hypot(ux, uy)
+        if rho < 1e-12:
+            rho = 1e-12
+        ek = rho - r
+        e_add(ek)
+        j1_add(-ux / rho)
+        j2_add(-uy / rho)
+        en_add(ek * rk)
+    m = _median(en)
+    lim = HUBER * max(1.4826 * _median([abs(a - m) for a in en]), 1e-3)
+    a11 = a12 = a13 = a22 = a23 = a33 = g1 = g2 = g3 = 0.0
+    for p, q, ek, enk, pk in zip(j1, j2, e, en, prior):
+        aa = abs(enk)
+        wk = (1.0 if aa <= lim else lim / aa) * pk     # aa > lim >= 1e-3 here (or NaN): max(aa, 1e-300) is aa
+        wp, wq = wk * p, wk * q
+        a11 += wp * p
+        a12 += wp * q
+        a13 -= wp
+        a22 += wq * q
+        a23 -= wq
+        a33 += wk
+        g1 += wp * ek
+        g2 += wq * ek
+        g3 -= wk * ek
+    a33 += wr
+    g3 += wr * er
+    return ((a11, a12, a13), (a12, a22, a23), (a13, a23, a33)), (g1, g2, g3), en, lim
+
+
 def fit_circle(x, y, start=None, iterations: int = 12, sigma=None, radius_prior=None):
     """(cx, cy, r, scale, cov 3x3) or None: Kasa's algebraic fit (or ``start``), then Gauss-Newton
     on the geometric residuals |p - c| - r with Huber weights (IRLS); ``sigma``: each point's
@@ -166,12 +204,9 @@ def fit_circle(x, y, start=None, iterations: int = 12, sigma=None, radius_prior=
             return None
     cx, cy, r = (float(v) for v in start)
     w = [1.0] * n
+    en = lim = None
     for _ in range(iterations):
-        e, j1, j2 = _circle_residuals(x, y, cx, cy, r)
-        en = [a * b for a, b in zip(e, root)]
-        lim = HUBER * max(_robust_scale(en), 1e-3)
-        w = [(1.0 if abs(a) <= lim else lim / max(abs(a), 1e-300)) * b for a, b in zip(en, prior)]
-        a, g = _circle_normal(e, j1, j2, w, wr, r - r0)
+        a, g, en, lim = _irls_normal(x, y, root, prior, cx, cy, r, wr, r - r0)
         inv = _inv3(a)
         if inv is None:
             return None
@@ -181,6 +216,8 @@ def fit_circle(x, y, start=None, iterations: int = 12, sigma=None, radius_prior=
             return None
         if max(abs(step[0]), abs(step[1]), abs(step[2])) < STEP_TOL:
             break
+    if en is not None:      # the Huber weights of the last iteration
+        w = [(1.0 if abs(a) <= lim else lim / max(abs(a), 1e-300)) * b for a, b in zip(en, prior)]
     e, j1, j2 = _circle_residuals(x, y, cx, cy, r)
     s2 = sum(w[k] * e[k] * e[k] for k in range(n)) / max(n - 3, 1)
     a, _ = _circle_normal(e, j1, j2, w, wr, r - r0)
