@@ -179,7 +179,7 @@ class MapLearner:
         self._fver = 0                      # bumped whenever the features change (_publish)
         self._fstamp = None
         self._fsv = self._fsn = -1          # the stamp's two parts, for factors()' quick check
-        self._circles, self._cver = [], -1  # (a, b, r, r^2) of the learned circles (None: a segment), at _fver
+        self._circles, self._cver, self._cn = [], -1, 0     # observe's learned circles (_cache_circles), at _fver
         self.settle, self.settle_n, self.settled = 0.0, 0, 0         # the estimate's settling: its ping, 0 not yet
         self.settle_nn = (0.0, 0.0, 0.0)
         self.retired = 0
@@ -196,7 +196,12 @@ class MapLearner:
 
         Fast path first: the chart's own first-order distance |z| / |grad z| at the border point
         (z = B / lambda = 2 atanh V, |grad z| = 2 |grad V| / (1 - V^2)) within the gate: the
-        return is explained by the chart, and that |grad z| is a sample of the slope k."""
+        return is explained by the chart, and that |grad z| is a sample of the slope k; but first
+        tried against the learned circles (inlined here, it runs on every ping): a circle the beam
+        meets that explains the return better (the return off an uncharted object inside a wall's
+        attractive region, Fig. 3.8, is the object's, not the wall's) takes it; a feature the beam
+        crosses centrally before the return is a miss. The beam's offset from a circle's centre
+        first, the range only if the beam meets it."""
         g = self.gate + self.gate_range * rng
         if dx is None:
             dx, dy = math.cos(bearing), math.sin(bearing)
@@ -205,8 +210,31 @@ class MapLearner:
             slope = 2.0 * _sqrt(gx * gx + gy * gy) / den
             zd = abs(2.0 * _atanh(v))
             if slope > 0.0 and zd <= g * slope:
-                if self.features and self._learned_first(ping, ox, oy, dx, dy, rng, g, zd / slope):
-                    return self._observe_unexplained(ping, ox, oy, dx, dy, rng, tx, ty, g)
+                if self.features:
+                    if self._cver != self._fver or self._cn != len(self.features):
+                        self._cache_circles()
+                    chart_d = zd / slope
+                    for j, (a, b, r, r2, hr, seg) in enumerate(self._circles):
+                        if seg is None:
+                            wx, wy = a - ox, b - oy
+                            tp = wx * dx + wy * dy
+                            if tp <= 0.0:
+                                continue
+                            off = wx * dy - wy * dx
+                            if off >= r or -off >= r:
+                                continue
+                            c = wx * wx + wy * wy - r2
+                            if c <= 0.0:
+                                continue        # the viewpoint inside the learned circle predicts nothing
+                            t = rng - (tp - _sqrt(tp * tp - c))
+                            if t <= g and -t <= g and t < chart_d and -t < chart_d:
+                                return self._observe_unexplained(ping, ox, oy, dx, dy, rng, tx, ty, g)
+                            central = off < hr and -off < hr
+                        else:
+                            t, central = seg.ray(ox, oy, dx, dy)
+                        if central and rng > t + g:
+                            self._miss(j, ping)
+                            break
                 if not self.settled:
                     self._settle(ping, (zd / slope) ** 2 / (0.0009 + (self.gate_range / 3.0 * rng) ** 2), gx, gy)
                 n = self.k_n + 1
@@ -220,39 +248,12 @@ class MapLearner:
             self._settle(ping, SETTLE_CAP, 0.0, 0.0)
         return self._observe_unexplained(ping, ox, oy, dx, dy, rng, tx, ty, g)
 
-    def _learned_first(self, ping, ox, oy, dx, dy, rng, g, chart_d) -> bool:
-        """A return the chart explains (its first-order distance chart_d within the gate), tried
-        against the learned circles first: True if one the beam meets explains it better (the
-        return off an uncharted object inside a wall's attractive region, Fig. 3.8, is the
-        object's, not the wall's); a circle the beam crosses centrally before the return is a
-        miss. Inlined: the beam's offset from the centre first, the range only if it meets it."""
-        features = self.features
-        if self._cver != self._fver or len(self._circles) != len(features):
-            self._circles = [(f.a, f.b, f.c, f.c * f.c) if f.kind == KIND_CIRCLE else None for f in features]
-            self._cver = self._fver
-        for f, circle in zip(features, self._circles):
-            if circle is not None:
-                a, b, r, r2 = circle
-                wx, wy = a - ox, b - oy
-                tp = wx * dx + wy * dy
-                if tp <= 0.0:
-                    continue
-                off = wx * dy - wy * dx
-                if off >= r or -off >= r:
-                    continue
-                c = wx * wx + wy * wy - r2
-                if c <= 0.0:
-                    continue            # the viewpoint inside the learned circle predicts nothing
-                t = rng - (tp - _sqrt(tp * tp - c))
-                if t <= g and -t <= g and t < chart_d and -t < chart_d:
-                    return True
-                central = off < 0.5 * r and -off < 0.5 * r
-            else:
-                t, central = f.ray(ox, oy, dx, dy)
-            if central and rng > t + g:
-                self._miss(self.features.index(f), ping)
-                return False
-        return False
+    def _cache_circles(self) -> None:
+        """(a, b, r, r^2, r / 2, None) per learned circle, (0, 0, 0, 0, 0, the feature) per
+        segment, in the features' order, for observe's test of the returns the chart explains."""
+        self._circles = [(f.a, f.b, f.c, f.c * f.c, 0.5 * f.c, None) if f.kind == KIND_CIRCLE else
+                         (0.0, 0.0, 0.0, 0.0, 0.0, f) for f in self.features]
+        self._cver, self._cn = self._fver, len(self.features)
 
     def _observe_unexplained(self, ping, ox, oy, dx, dy, rng, tx, ty, g) -> int:
         """A return the chart's neighbourhood does not explain: a learned feature, a miss, evidence."""
