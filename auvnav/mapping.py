@@ -194,14 +194,10 @@ class MapLearner:
         -1. v, gx, gy: the chart's V and grad V at the border point; dx, dy: cos and sin of the
         bearing, if the caller has them.
 
-        Fast path first: the chart's own first-order distance |z| / |grad z| at the border point
-        (z = B / lambda = 2 atanh V, |grad z| = 2 |grad V| / (1 - V^2)) within the gate: the
-        return is explained by the chart, and that |grad z| is a sample of the slope k; but first
-        tried against the learned circles (inlined here, it runs on every ping): a circle the beam
-        meets that explains the return better (the return off an uncharted object inside a wall's
-        attractive region, Fig. 3.8, is the object's, not the wall's) takes it; a feature the beam
-        crosses centrally before the return is a miss. The beam's offset from a circle's centre
-        first, the range only if the beam meets it."""
+        Fast path first: the chart's first-order distance |z| / |grad z| (z = B / lambda = 2 atanh V,
+        |grad z| = 2 |grad V| / (1 - V^2)) within the gate: explained by the chart, |grad z| a
+        sample of k; unless a learned circle the beam meets explains it better (Fig. 3.8: the
+        object's return, not the wall's; a feature crossed centrally before the return is a miss)."""
         g = self.gate + self.gate_range * rng
         if dx is None:
             dx, dy = math.cos(bearing), math.sin(bearing)
