@@ -156,31 +156,17 @@ class LmsNavigator:
             else:
                 wx = wy = 1.0
             learner = self.learner
-            if learner is not None and learner.features and type(self.potential) is Potential:
-                # B once for the chart's V (as Potential.value_and_gradient, squash and
-                # squash_derivative inlined: the same operations) and the product's
-                bb = self.potential.environment.describing(tx, ty)
-                lam = self.potential.lam
-                z = bb[0] / lam
-                e = _exp(-abs(z))
-                g = 2.0 * e / ((1.0 + e) * (1.0 + e)) / lam
-                v, gx, gy = _tanh(0.5 * z), g * bb[1], g * bb[2]
-            else:
-                bb = None
-                v, gx, gy = self.potential.value_and_gradient(tx, ty)
-            if self.mode == MODE_ACCELERATION:
-                k2 = -self.mu2 * v
-                c2x, c2y = k2 * gx * wx, k2 * gy * wy
-            k = -self.mu * v
-            cx = k * gx * wx
-            cy = k * gy * wy
             if learner is not None:
-                j = learner.observe(self.pings, self.x + vx * dt, self.y + vy * dt, b, rng, tx, ty, v, gx, gy,
-                                    cb, sb)
-                if j == OFF_CHART:      # off the chart, nothing to correct on (auvnav.mapping)
-                    cx = cy = c2x = c2y = 0.0
-                elif (c := self._learned(learner, j, tx, ty, bb, wx, wy)) is not None:
-                    cx, cy, c2x, c2y = c
+                cx, cy, c2x, c2y = self._learning(learner, b, rng, tx, ty, self.x + vx * dt, self.y + vy * dt,
+                                                  cb, sb, wx, wy)
+            else:
+                v, gx, gy = self.potential.value_and_gradient(tx, ty)
+                if self.mode == MODE_ACCELERATION:
+                    k2 = -self.mu2 * v
+                    c2x, c2y = k2 * gx * wx, k2 * gy * wy
+                k = -self.mu * v
+                cx = k * gx * wx
+                cy = k * gy * wy
         if self.mode == MODE_ACCELERATION:
             if rng <= 0.0:
                 c2x = c2y = 0.0
@@ -194,41 +180,64 @@ class LmsNavigator:
         self.x += dt * (vx + cx)
         self.y += dt * (vy + cy)
 
-    def _learned(self, learner, j: int, tx: float, ty: float, bb, wx: float, wy: float):
-        """(cx, cy, c2x, c2y) of a ping the learned map corrects (auvnav.mapping), else None:
-        with learned circles, the chart's B and grad B of this ping (``bb``, else evaluated) times
-        each circle's factor by the product rule (a ping a learned circle explains with the
-        surface weights [sin 45 deg, sin 45 deg]); a ping a learned segment explains, its local
-        correction. The product is squashed as Potential.value_and_gradient squashes B (the same
-        operations)."""
-        if (j < 0 or learner.features[j].kind == KIND_CIRCLE) and (factors := learner.factors()):
-            if j >= 0 and self.weighting == WEIGHT_SURFACE:
-                wx = wy = _QUARTER
-            z, zx, zy = bb or self.potential.environment.describing(tx, ty)
-            for fa, fb, r2, s2 in factors:
-                ex, ey = tx - fa, ty - fb
-                f = (ex * ex + ey * ey - r2) / s2
-                zx = zx * f + z * 2.0 * ex / s2
-                zy = zy * f + z * 2.0 * ey / s2
-                z = z * f
-            lam = self.potential.lam
-            z /= lam
+    def _learning(self, learner, b, rng, tx, ty, ox, oy, cb, sb, wx: float, wy: float):
+        """(cx, cy, c2x, c2y) of a ping with a return, map learning on: the chart's V and grad V at
+        the tip (with learned features, B once for them and the product's: Potential's squash
+        inlined, the same operations), the learner's observe, then the correction it calls for
+        (auvnav.mapping): none off the chart; the product map's with learned circles (a ping a
+        learned circle explains with the surface weights [sin 45 deg, sin 45 deg]); a learned
+        segment's (or a circle's before its normalization) local correction; else the chart's."""
+        pot = self.potential
+        if learner.features and type(pot) is Potential:
+            bb = pot.environment.describing(tx, ty)
+            lam = pot.lam
+            z = bb[0] / lam
             e = _exp(-abs(z))
             g = 2.0 * e / ((1.0 + e) * (1.0 + e)) / lam
-            v, gx, gy = _tanh(0.5 * z), g * zx, g * zy
-            if self.mode == MODE_ACCELERATION:
-                k2 = -self.mu2 * v
-                c2x, c2y = k2 * gx * wx, k2 * gy * wy
-            else:
-                c2x = c2y = 0.0
-            k = -self.mu * v
-            return k * gx * wx, k * gy * wy, c2x, c2y
-        if j >= 0:            # a learned segment: its own local correction
-            accel = self.mode == MODE_ACCELERATION
-            cx, cy = learner.correction(j, tx, ty, self.mu)
-            c2x, c2y = learner.correction(j, tx, ty, self.mu2) if accel else (0.0, 0.0)
-            return cx, cy, c2x, c2y
-        return None
+            v, gx, gy = _tanh(0.5 * z), g * bb[1], g * bb[2]
+        else:
+            bb = None
+            v, gx, gy = pot.value_and_gradient(tx, ty)
+        j = learner.observe(self.pings, ox, oy, b, rng, tx, ty, v, gx, gy, cb, sb)
+        if j == OFF_CHART:      # off the chart, nothing to correct on (auvnav.mapping)
+            return 0.0, 0.0, 0.0, 0.0
+        if j < 0 or learner.features[j].kind == KIND_CIRCLE:
+            # learner.factors(), its stamp checked here first
+            factors = (learner._factors[1] if learner._fsv == learner._fver and learner._fsn == len(learner.features)
+                       else learner.factors())
+            if factors:
+                if j >= 0 and self.weighting == WEIGHT_SURFACE:
+                    wx = wy = _QUARTER
+                z, zx, zy = bb or pot.environment.describing(tx, ty)
+                for fa, fb, r2, s2 in factors:      # the product rule
+                    ex, ey = tx - fa, ty - fb
+                    f = (ex * ex + ey * ey - r2) / s2
+                    zx = zx * f + z * 2.0 * ex / s2
+                    zy = zy * f + z * 2.0 * ey / s2
+                    z = z * f
+                lam = pot.lam
+                z /= lam
+                e = _exp(-abs(z))
+                g = 2.0 * e / ((1.0 + e) * (1.0 + e)) / lam
+                v, gx, gy = _tanh(0.5 * z), g * zx, g * zy
+            elif j >= 0:
+                return self._local(learner, j, tx, ty)
+        else:
+            return self._local(learner, j, tx, ty)
+        if self.mode == MODE_ACCELERATION:
+            k2 = -self.mu2 * v
+            c2x, c2y = k2 * gx * wx, k2 * gy * wy
+        else:
+            c2x = c2y = 0.0
+        k = -self.mu * v
+        return k * gx * wx, k * gy * wy, c2x, c2y
+
+    def _local(self, learner, j: int, tx: float, ty: float):
+        """(cx, cy, c2x, c2y): learned feature j's local correction (a segment's, or a circle's
+        before its normalization is known: auvnav.mapping)."""
+        cx, cy = learner.correction(j, tx, ty, self.mu)
+        c2x, c2y = learner.correction(j, tx, ty, self.mu2) if self.mode == MODE_ACCELERATION else (0.0, 0.0)
+        return cx, cy, c2x, c2y
 
     @property
     def learned_slots(self) -> tuple:
