@@ -50,9 +50,11 @@ def circle_factors(learner: "MapLearner") -> list:
             out.append(prev)
             continue
         if tips is None:
-            tips = np.array(learner.tips if learner.tips_n >= TIPS else learner.tips[1:learner.tips_n + 1])
+            full = learner.tips_n >= TIPS
+            tips = (np.array(learner.tips_x if full else learner.tips_x[1:learner.tips_n + 1]),
+                    np.array(learner.tips_y if full else learner.tips_y[1:learner.tips_n + 1]))
         # summed in order (cumsum adds one by one, as sum() of Python floats does)
-        s2 = float(np.cumsum(np.abs((tips[:, 0] - a) ** 2 + (tips[:, 1] - b) ** 2 - r2))[-1]) / len(tips)
+        s2 = float(np.cumsum(np.abs((tips[0] - a) ** 2 + (tips[1] - b) ** 2 - r2))[-1]) / len(tips[0])
         if s2 > 0.0:
             out.append((a, b, r2, s2))
     learner._factors = (key, out)

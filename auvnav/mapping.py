@@ -145,6 +145,13 @@ SLOT_FIELDS = ("kind", "a", "b", "c", "d", "sigma", "count")
 EMPTY_SLOTS = (0,) + (KIND_EMPTY, 0.0, 0.0, 0.0, 0.0, 0.0, 0) * SLOTS
 
 
+def _circle_table(features) -> list:
+    """(a, b, r, r^2, r / 2, None) per learned circle, (0, 0, 0, 0, 0, the feature) per segment, in
+    the features' order: MapLearner.observe's test of the returns the chart explains."""
+    return [(f.a, f.b, f.c, f.c * f.c, 0.5 * f.c, None) if f.kind == KIND_CIRCLE else (0.0, 0.0, 0.0, 0.0, 0.0, f)
+            for f in features]
+
+
 class MapLearner:
     """The evidence buffer, its clustering and the learned features (module docstring)."""
 
@@ -173,13 +180,13 @@ class MapLearner:
         self.features: list[Feature] = []
         self.k = 0.0                        # the chart's slope |grad B| / lambda at its surfaces
         self.k_n = 0
-        self.tips = [(0.0, 0.0)] * TIPS     # the latest border points the chart explains (ring)
+        self.tips_x, self.tips_y = [0.0] * TIPS, [0.0] * TIPS     # the latest border points the chart explains (ring)
         self.tips_n = 0
         self._factors = None                # the learned circles' product factors, cached (factors())
         self._fver = 0                      # bumped whenever the features change (_publish)
         self._fstamp = None
         self._fsv = self._fsn = -1          # the stamp's two parts, for factors()' quick check
-        self._circles, self._cver, self._cn = [], -1, 0     # observe's learned circles (_cache_circles), at _fver
+        self._circles, self._cver, self._cn = [], -1, 0     # observe's learned circles (_circle_table), at _fver
         self.settle, self.settle_n, self.settled = 0.0, 0, 0         # the estimate's settling: its ping, 0 not yet
         self.settle_nn = (0.0, 0.0, 0.0)
         self.retired = 0
@@ -208,7 +215,7 @@ class MapLearner:
             if slope > 0.0 and zd <= g * slope:
                 if self.features:
                     if self._cver != self._fver or self._cn != len(self.features):
-                        self._cache_circles()
+                        self._circles, self._cver, self._cn = _circle_table(self.features), self._fver, len(self.features)
                     chart_d = zd / slope
                     for j, (a, b, r, r2, hr, seg) in enumerate(self._circles):
                         if seg is None:
@@ -237,19 +244,14 @@ class MapLearner:
                 self.k_n = n
                 k = self.k
                 self.k = k + (slope - k) / (n if n < K_WINDOW else K_WINDOW)
-                self.tips[n % TIPS] = (tx, ty)
+                i = n % TIPS
+                self.tips_x[i] = tx
+                self.tips_y[i] = ty
                 self.tips_n = n
                 return -1
         if not self.settled:
             self._settle(ping, SETTLE_CAP, 0.0, 0.0)
         return self._observe_unexplained(ping, ox, oy, dx, dy, rng, tx, ty, g)
-
-    def _cache_circles(self) -> None:
-        """(a, b, r, r^2, r / 2, None) per learned circle, (0, 0, 0, 0, 0, the feature) per
-        segment, in the features' order, for observe's test of the returns the chart explains."""
-        self._circles = [(f.a, f.b, f.c, f.c * f.c, 0.5 * f.c, None) if f.kind == KIND_CIRCLE else
-                         (0.0, 0.0, 0.0, 0.0, 0.0, f) for f in self.features]
-        self._cver, self._cn = self._fver, len(self.features)
 
     def _observe_unexplained(self, ping, ox, oy, dx, dy, rng, tx, ty, g) -> int:
         """A return the chart's neighbourhood does not explain: a learned feature, a miss, evidence."""
@@ -357,6 +359,11 @@ class MapLearner:
         self._fver += 1
 
     @property
+    def tips(self) -> list:
+        """The ring of the latest border points the chart explains, as (x, y)."""
+        return list(zip(self.tips_x, self.tips_y))
+
+    @property
     def slots(self) -> tuple:
         """The output slots: (count, then kind, a, b, c, d, sigma, count per slot 1..8)."""
         if self._dirty:
@@ -386,7 +393,8 @@ class MapLearner:
         self.settle_nn = tuple(float(v) for v in settle[3:6])
         self.features = [Feature.from_state(f) for f in s["features"]]
         if "tips" in s:
-            self.tips = [tuple(float(c) for c in t) for t in s["tips"]]
+            self.tips_x = [float(t[0]) for t in s["tips"]]
+            self.tips_y = [float(t[1]) for t in s["tips"]]
             self.tips_n = int(s["tips_n"])
         self._factors = self._fstamp = None
         self._fsv = self._fsn = -1
