@@ -12,10 +12,19 @@ import numpy as np
 from .environment import KIND_CIRCLE, KIND_SEGMENT
 from .features import (FEATURE_POINTS, RADIUS_PRIOR, SLOTS, Feature, _centre_sigma, chart_distance, plausible_circle,
                        point_sigma)
-from .fitting import _circular_spread, _components, _sightings, fit_circle, fit_segment
+from .fitting import _circular_spread, _components, _median, _sightings, fit_circle, fit_segment
 
 if TYPE_CHECKING:
     from .mapping import MapLearner
+
+
+def _np_median(v) -> float:
+    """float(np.median(v)) of a small array, as a sorted list's middle (the same value: the middle
+    element, or the two middle ones' sum halved; np.median itself on a NaN)."""
+    values = v.tolist()
+    if any(a != a for a in values):
+        return float(np.median(v))
+    return _median(values)
 
 
 def _beam_centre(p, ranges, sig):
@@ -48,10 +57,10 @@ def _fit_cluster(learner: "MapLearner", p, ping: int) -> Feature | None:
         sigma = _centre_sigma(cov)
         # the centre lies beyond the points as seen from the viewpoints (a convex surface), by
         # about its radius (not far behind them)
-        beyond = float(np.median(np.hypot(cx - p[:, 2], cy - p[:, 3]) - ranges))
+        beyond = _np_median(np.hypot(cx - p[:, 2], cy - p[:, 3]) - ranges)
         # the residuals in units of each point's noise, about zero (a fit the radius prior bends
         # off the points has residuals of one sign, which their spread about the median hides)
-        scale = 1.4826 * float(np.median(np.abs(np.hypot(x - cx, y - cy) - r) / sig))
+        scale = 1.4826 * _np_median(np.abs(np.hypot(x - cx, y - cy) - r) / sig)
         if beyond <= 0.0:
             cx, cy, r, sigma = _beam_centre(p, ranges, sig)
             scale, beyond = 0.0, r
