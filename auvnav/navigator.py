@@ -137,8 +137,9 @@ class LmsNavigator:
         if rng > 0.0:
             b = math.radians(bearing_deg) if self.inertial_bearing else h + math.radians(bearing_deg)
             cb, sb = math.cos(b), math.sin(b)
-            tx = self.x + vx * dt + rng * cb
-            ty = self.y + vy * dt + rng * sb
+            ox, oy = self.x + vx * dt, self.y + vy * dt     # the ping's dead-reckoned viewpoint
+            tx = ox + rng * cb
+            ty = oy + rng * sb
             self.tip_x, self.tip_y = tx, ty
             if self.weighting == WEIGHT_WALL:
                 prev = self._prev_tip
@@ -157,8 +158,7 @@ class LmsNavigator:
                 wx = wy = 1.0
             learner = self.learner
             if learner is not None:
-                cx, cy, c2x, c2y = self._learning(learner, b, rng, tx, ty, self.x + vx * dt, self.y + vy * dt,
-                                                  cb, sb, wx, wy)
+                cx, cy, c2x, c2y = self._learning(learner, b, rng, tx, ty, ox, oy, cb, sb, wx, wy)
             else:
                 v, gx, gy = self.potential.value_and_gradient(tx, ty)
                 if self.mode == MODE_ACCELERATION:
