@@ -145,6 +145,13 @@ SLOT_FIELDS = ("kind", "a", "b", "c", "d", "sigma", "count")
 EMPTY_SLOTS = (0,) + (KIND_EMPTY, 0.0, 0.0, 0.0, 0.0, 0.0, 0) * SLOTS
 
 
+def _circle_table(features) -> list:
+    """(a, b, r, r^2, r / 2, None) per learned circle, (0, 0, 0, 0, 0, the feature) per segment, in
+    the features' order: MapLearner.observe's test of the returns the chart explains."""
+    return [(f.a, f.b, f.c, f.c * f.c, 0.5 * f.c, None) if f.kind == KIND_CIRCLE else (0.0, 0.0, 0.0, 0.0, 0.0, f)
+            for f in features]
+
+
 class MapLearner:
     """The evidence buffer, its clustering and the learned features (module docstring)."""
 
@@ -173,12 +180,13 @@ class MapLearner:
         self.features: list[Feature] = []
         self.k = 0.0                        # the chart's slope |grad B| / lambda at its surfaces
         self.k_n = 0
-        self.tips = [(0.0, 0.0)] * TIPS     # the latest border points the chart explains (ring)
+        self.tips_x, self.tips_y = [0.0] * TIPS, [0.0] * TIPS     # the latest border points the chart explains (ring)
         self.tips_n = 0
         self._factors = None                # the learned circles' product factors, cached (factors())
         self._fver = 0                      # bumped whenever the features change (_publish)
         self._fstamp = None
-        self._circles, self._cver = [], -1  # (a, b, r, r^2) of the learned circles (None: a segment), at _fver
+        self._fsv = self._fsn = -1          # the stamp's two parts, for factors()' quick check
+        self._circles, self._cver, self._cn = [], -1, 0     # observe's learned circles (_circle_table), at _fver
         self.settle, self.settle_n, self.settled = 0.0, 0, 0         # the estimate's settling: its ping, 0 not yet
         self.settle_nn = (0.0, 0.0, 0.0)
         self.retired = 0
@@ -193,9 +201,10 @@ class MapLearner:
         -1. v, gx, gy: the chart's V and grad V at the border point; dx, dy: cos and sin of the
         bearing, if the caller has them.
 
-        Fast path first: the chart's own first-order distance |z| / |grad z| at the border point
-        (z = B / lambda = 2 atanh V, |grad z| = 2 |grad V| / (1 - V^2)) within the gate: the
-        return is explained by the chart, and that |grad z| is a sample of the slope k."""
+        Fast path first: the chart's first-order distance |z| / |grad z| (z = B / lambda = 2 atanh V,
+        |grad z| = 2 |grad V| / (1 - V^2)) within the gate: explained by the chart, |grad z| a
+        sample of k; unless a learned circle the beam meets explains it better (Fig. 3.8: the
+        object's return, not the wall's; a feature crossed centrally before the return is a miss)."""
         g = self.gate + self.gate_range * rng
         if dx is None:
             dx, dy = math.cos(bearing), math.sin(bearing)
@@ -204,54 +213,45 @@ class MapLearner:
             slope = 2.0 * _sqrt(gx * gx + gy * gy) / den
             zd = abs(2.0 * _atanh(v))
             if slope > 0.0 and zd <= g * slope:
-                if self.features and self._learned_first(ping, ox, oy, dx, dy, rng, g, zd / slope):
-                    return self._observe_unexplained(ping, ox, oy, dx, dy, rng, tx, ty, g)
+                if self.features:
+                    if self._cver != self._fver or self._cn != len(self.features):
+                        self._circles, self._cver, self._cn = _circle_table(self.features), self._fver, len(self.features)
+                    chart_d = zd / slope
+                    for j, (a, b, r, r2, hr, seg) in enumerate(self._circles):
+                        if seg is None:
+                            wx, wy = a - ox, b - oy
+                            tp = wx * dx + wy * dy
+                            if tp <= 0.0:
+                                continue
+                            off = wx * dy - wy * dx
+                            if off >= r or -off >= r:
+                                continue
+                            c = wx * wx + wy * wy - r2
+                            if c <= 0.0:
+                                continue        # the viewpoint inside the learned circle predicts nothing
+                            t = rng - (tp - _sqrt(tp * tp - c))
+                            if t <= g and -t <= g and t < chart_d and -t < chart_d:
+                                return self._observe_unexplained(ping, ox, oy, dx, dy, rng, tx, ty, g)
+                            central = off < hr and -off < hr
+                        else:
+                            t, central = seg.ray(ox, oy, dx, dy)
+                        if central and rng > t + g:
+                            self._miss(j, ping)
+                            break
                 if not self.settled:
                     self._settle(ping, (zd / slope) ** 2 / (0.0009 + (self.gate_range / 3.0 * rng) ** 2), gx, gy)
                 n = self.k_n + 1
                 self.k_n = n
                 k = self.k
                 self.k = k + (slope - k) / (n if n < K_WINDOW else K_WINDOW)
-                self.tips[n % TIPS] = (tx, ty)
+                i = n % TIPS
+                self.tips_x[i] = tx
+                self.tips_y[i] = ty
                 self.tips_n = n
                 return -1
         if not self.settled:
             self._settle(ping, SETTLE_CAP, 0.0, 0.0)
         return self._observe_unexplained(ping, ox, oy, dx, dy, rng, tx, ty, g)
-
-    def _learned_first(self, ping, ox, oy, dx, dy, rng, g, chart_d) -> bool:
-        """A return the chart explains (its first-order distance chart_d within the gate), tried
-        against the learned circles first: True if one the beam meets explains it better (the
-        return off an uncharted object inside a wall's attractive region, Fig. 3.8, is the
-        object's, not the wall's); a circle the beam crosses centrally before the return is a
-        miss. Inlined: the beam's offset from the centre first, the range only if it meets it."""
-        features = self.features
-        if self._cver != self._fver or len(self._circles) != len(features):
-            self._circles = [(f.a, f.b, f.c, f.c * f.c) if f.kind == KIND_CIRCLE else None for f in features]
-            self._cver = self._fver
-        for f, circle in zip(features, self._circles):
-            if circle is not None:
-                a, b, r, r2 = circle
-                wx, wy = a - ox, b - oy
-                tp = wx * dx + wy * dy
-                if tp <= 0.0:
-                    continue
-                off = wx * dy - wy * dx
-                if off >= r or -off >= r:
-                    continue
-                c = wx * wx + wy * wy - r2
-                if c <= 0.0:
-                    continue            # the viewpoint inside the learned circle predicts nothing
-                t = rng - (tp - _sqrt(tp * tp - c))
-                if t <= g and -t <= g and t < chart_d and -t < chart_d:
-                    return True
-                central = off < 0.5 * r and -off < 0.5 * r
-            else:
-                t, central = f.ray(ox, oy, dx, dy)
-            if central and rng > t + g:
-                self._miss(self.features.index(f), ping)
-                return False
-        return False
 
     def _observe_unexplained(self, ping, ox, oy, dx, dy, rng, tx, ty, g) -> int:
         """A return the chart's neighbourhood does not explain: a learned feature, a miss, evidence."""
@@ -348,12 +348,20 @@ class MapLearner:
         merge(self)
 
     def factors(self) -> list:
-        """The learned circles as factors of the product map (:func:`auvnav.learned.circle_factors`)."""
+        """The learned circles as factors of the product map (:func:`auvnav.learned.circle_factors`;
+        its stamp checked here first: nothing changed, the cached factors)."""
+        if self._fsv == self._fver and self._fsn == len(self.features):
+            return self._factors[1]
         return circle_factors(self)
 
     def _publish(self) -> None:
         self._dirty = True
         self._fver += 1
+
+    @property
+    def tips(self) -> list:
+        """The ring of the latest border points the chart explains, as (x, y)."""
+        return list(zip(self.tips_x, self.tips_y))
 
     @property
     def slots(self) -> tuple:
@@ -385,8 +393,10 @@ class MapLearner:
         self.settle_nn = tuple(float(v) for v in settle[3:6])
         self.features = [Feature.from_state(f) for f in s["features"]]
         if "tips" in s:
-            self.tips = [tuple(float(c) for c in t) for t in s["tips"]]
+            self.tips_x = [float(t[0]) for t in s["tips"]]
+            self.tips_y = [float(t[1]) for t in s["tips"]]
             self.tips_n = int(s["tips_n"])
         self._factors = self._fstamp = None
+        self._fsv = self._fsn = -1
         self._cver = -1
         self._publish()
