@@ -147,8 +147,9 @@ def _circle_normal(e, j1, j2, w, wr=0.0, er=0.0):
 def _irls_normal(x, y, root, prior, cx, cy, r, wr, er):
     """One IRLS iteration's J^T W J and J^T W e (:func:`_circle_normal`) with the Huber weights
     w = min(1, lim / |e_n|) prior, e_n = e sqrt(prior), lim = ``HUBER`` max(robust scale of e_n,
-    1e-3), fused into two passes over the points (the same operations in the same order as
-    :func:`_circle_residuals`, :func:`_robust_scale` and :func:`_circle_normal`): (A, g, e_n, lim)."""
+    1e-3), the residuals and the normal equations as :func:`_circle_residuals`,
+    :func:`_robust_scale` and :func:`_circle_normal` compute them (the same operations in the same
+    order): (A, g, e_n, lim)."""
     e, j1, j2, en = [], [], [], []
     hypot, e_add, j1_add, j2_add, en_add = math.hypot, e.append, j1.append, j2.append, en.append
     for xk, yk, rk in zip(x, y, root):
@@ -163,23 +164,10 @@ def _irls_normal(x, y, root, prior, cx, cy, r, wr, er):
         en_add(ek * rk)
     m = _median(en)
     lim = HUBER * max(1.4826 * _median([abs(a - m) for a in en]), 1e-3)
-    a11 = a12 = a13 = a22 = a23 = a33 = g1 = g2 = g3 = 0.0
-    for p, q, ek, enk, pk in zip(j1, j2, e, en, prior):
-        aa = abs(enk)
-        wk = (1.0 if aa <= lim else lim / aa) * pk     # aa > lim >= 1e-3 here (or NaN): max(aa, 1e-300) is aa
-        wp, wq = wk * p, wk * q
-        a11 += wp * p
-        a12 += wp * q
-        a13 -= wp
-        a22 += wq * q
-        a23 -= wq
-        a33 += wk
-        g1 += wp * ek
-        g2 += wq * ek
-        g3 -= wk * ek
-    a33 += wr
-    g3 += wr * er
-    return ((a11, a12, a13), (a12, a22, a23), (a13, a23, a33)), (g1, g2, g3), en, lim
+    # aa > lim >= 1e-3 where it divides (or NaN): max(aa, 1e-300) is aa
+    w = [(1.0 if (aa := abs(enk)) <= lim else lim / aa) * pk for enk, pk in zip(en, prior)]
+    a, g = _circle_normal(e, j1, j2, w, wr, er)
+    return a, g, en, lim
 
 
 def fit_circle(x, y, start=None, iterations: int = 12, sigma=None, radius_prior=None):
