@@ -213,13 +213,15 @@ class MapLearner:
             slope = 2.0 * _sqrt(gx * gx + gy * gy) / den
             zd = abs(2.0 * _atanh(v))
             if slope > 0.0 and zd <= g * slope:
-                if self.features:
-                    if self._cver != self._fver or self._cn != len(self.features):
-                        self._circles, self._cver, self._cn = _circle_table(self.features), self._fver, len(self.features)
+                feats = self.features
+                if feats:
+                    if self._cver != self._fver or self._cn != len(feats):
+                        self._circles, self._cver, self._cn = _circle_table(feats), self._fver, len(feats)
                     chart_d = zd / slope
                     for j, (a, b, r, r2, hr, seg) in enumerate(self._circles):
                         if seg is None:
-                            wx, wy = a - ox, b - oy
+                            wx = a - ox
+                            wy = b - oy
                             tp = wx * dx + wy * dy
                             if tp <= 0.0:
                                 continue
@@ -241,13 +243,12 @@ class MapLearner:
                 if not self.settled:
                     self._settle(ping, (zd / slope) ** 2 / (0.0009 + (self.gate_range / 3.0 * rng) ** 2), gx, gy)
                 n = self.k_n + 1
-                self.k_n = n
+                self.k_n = self.tips_n = n
                 k = self.k
                 self.k = k + (slope - k) / (n if n < K_WINDOW else K_WINDOW)
                 i = n % TIPS
                 self.tips_x[i] = tx
                 self.tips_y[i] = ty
-                self.tips_n = n
                 return -1
         if not self.settled:
             self._settle(ping, SETTLE_CAP, 0.0, 0.0)

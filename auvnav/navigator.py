@@ -201,14 +201,17 @@ class LmsNavigator:
         j = learner.observe(self.pings, ox, oy, b, rng, tx, ty, v, gx, gy, cb, sb)
         if j == OFF_CHART:      # off the chart, nothing to correct on (auvnav.mapping)
             return 0.0, 0.0, 0.0, 0.0
-        if j < 0 or learner.features[j].kind == KIND_CIRCLE:
+        feats = learner.features
+        if not feats:
+            pass                # nothing learned: the chart's correction (no factors)
+        elif j < 0 or feats[j].kind == KIND_CIRCLE:
             # learner.factors(), its stamp checked here first
-            factors = (learner._factors[1] if learner._fsv == learner._fver and learner._fsn == len(learner.features)
+            factors = (learner._factors[1] if learner._fsv == learner._fver and learner._fsn == len(feats)
                        else learner.factors())
             if factors:
                 if j >= 0 and self.weighting == WEIGHT_SURFACE:
                     wx = wy = _QUARTER
-                z, zx, zy = bb or pot.environment.describing(tx, ty)
+                z, zx, zy = bb if bb is not None else pot.environment.describing(tx, ty)
                 for fa, fb, r2, s2 in factors:      # the product rule
                     ex, ey = tx - fa, ty - fb
                     f = (ex * ex + ey * ey - r2) / s2
@@ -224,13 +227,11 @@ class LmsNavigator:
                 return self._local(learner, j, tx, ty)
         else:
             return self._local(learner, j, tx, ty)
+        k = -self.mu * v
         if self.mode == MODE_ACCELERATION:
             k2 = -self.mu2 * v
-            c2x, c2y = k2 * gx * wx, k2 * gy * wy
-        else:
-            c2x = c2y = 0.0
-        k = -self.mu * v
-        return k * gx * wx, k * gy * wy, c2x, c2y
+            return k * gx * wx, k * gy * wy, k2 * gx * wx, k2 * gy * wy
+        return k * gx * wx, k * gy * wy, 0.0, 0.0
 
     def _local(self, learner, j: int, tx: float, ty: float):
         """(cx, cy, c2x, c2y): learned feature j's local correction (a segment's, or a circle's
