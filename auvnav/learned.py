@@ -51,8 +51,9 @@ def circle_factors(learner: "MapLearner") -> list:
             continue
         if tips is None:
             full = learner.tips_n >= TIPS
-            tips = (np.array(learner.tips_x if full else learner.tips_x[1:learner.tips_n + 1]),
-                    np.array(learner.tips_y if full else learner.tips_y[1:learner.tips_n + 1]))
+            tips = (np.frombuffer(learner.tips_x), np.frombuffer(learner.tips_y))   # the rings' doubles, no copy
+            if not full:
+                tips = (tips[0][1:learner.tips_n + 1], tips[1][1:learner.tips_n + 1])
         # summed in order (cumsum adds one by one, as sum() of Python floats does)
         s2 = float(np.cumsum(np.abs((tips[0] - a) ** 2 + (tips[1] - b) ** 2 - r2))[-1]) / len(tips[0])
         if s2 > 0.0:

@@ -89,6 +89,7 @@ product map's correction exactly as without learning.
 from __future__ import annotations
 
 import math
+from array import array
 
 import numpy as np
 
@@ -180,7 +181,8 @@ class MapLearner:
         self.features: list[Feature] = []
         self.k = 0.0                        # the chart's slope |grad B| / lambda at its surfaces
         self.k_n = 0
-        self.tips_x, self.tips_y = [0.0] * TIPS, [0.0] * TIPS     # the latest border points the chart explains (ring)
+        # the latest border points the chart explains (a ring; arrays of doubles: numpy reads them without a copy)
+        self.tips_x, self.tips_y = array("d", bytes(8 * TIPS)), array("d", bytes(8 * TIPS))
         self.tips_n = 0
         self._factors = None                # the learned circles' product factors, cached (factors())
         self._fver = 0                      # bumped whenever the features change (_publish)
@@ -394,8 +396,8 @@ class MapLearner:
         self.settle_nn = tuple(float(v) for v in settle[3:6])
         self.features = [Feature.from_state(f) for f in s["features"]]
         if "tips" in s:
-            self.tips_x = [float(t[0]) for t in s["tips"]]
-            self.tips_y = [float(t[1]) for t in s["tips"]]
+            self.tips_x = array("d", [float(t[0]) for t in s["tips"]])
+            self.tips_y = array("d", [float(t[1]) for t in s["tips"]])
             self.tips_n = int(s["tips_n"])
         self._factors = self._fstamp = None
         self._fsv = self._fsn = -1
