@@ -51,7 +51,9 @@ def _inv3(m):
 
 
 def _mul3(m, v):
-    return tuple(m[k][0] * v[0] + m[k][1] * v[1] + m[k][2] * v[2] for k in range(3))
+    (a, b, c), (d, e, f), (g, h, i) = m
+    x, y, z = v
+    return a * x + b * y + c * z, d * x + e * y + f * z, g * x + h * y + i * z
 
 
 def _sym2_eig(sxx, sxy, syy):
