@@ -215,8 +215,9 @@ class LmsNavigator:
                 for fa, fb, r2, s2 in factors:      # the product rule
                     ex, ey = tx - fa, ty - fb
                     f = (ex * ex + ey * ey - r2) / s2
-                    zx = zx * f + z * 2.0 * ex / s2
-                    zy = zy * f + z * 2.0 * ey / s2
+                    z2 = z * 2.0            # z * 2.0 * ex / s2 is (z * 2.0) * ex / s2: the same products
+                    zx = zx * f + z2 * ex / s2
+                    zy = zy * f + z2 * ey / s2
                     z = z * f
                 lam = pot.lam
                 z /= lam
