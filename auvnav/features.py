@@ -117,6 +117,7 @@ class Feature:
         self.pr = [float(v) for v in ranges[-FEATURE_POINTS:]]
         self.noise = float(noise)
         self.count = len(x)
+        self.fitted = len(self.px)      # the kept points the values were fitted on (the latest fit's)
         self.misses = 0
         self.miss_first = -1            # the ping of the first miss in the current run of misses
         self.fresh = 0
@@ -172,11 +173,17 @@ class Feature:
 
     def refit(self, radius_max: float = INF) -> bool:
         """Refit on the kept points; False if the fit fails or a circle's is not plausible
-        (:func:`plausible_circle`): the feature keeps its values."""
+        (:func:`plausible_circle`): the feature keeps its values. A circle's fit starts from its
+        values if they were fitted on at least half the kept points, else afresh (Kasa's start);
+        the other start if that fit fails or is not plausible."""
         self.fresh = 0
         if self.kind == KIND_CIRCLE:
             sig = point_sigma(self.pr, self.noise)
-            for start in ((self.a, self.b, self.c), None):      # from its values, else afresh (Kasa)
+            # from its values when they were fitted on half the kept points or more, else afresh
+            # (Kasa) first: started at a circle fitted on a few far points, learned off its place,
+            # the Huber-weighted fit settles near that start and weights down the newer points
+            values = (self.a, self.b, self.c)
+            for start in ((values, None) if 2 * self.fitted >= len(self.px) else (None, values)):
                 fit = fit_circle(self.px, self.py, start=start, sigma=sig, radius_prior=RADIUS_PRIOR)
                 if fit is None:
                     continue
@@ -184,6 +191,7 @@ class Feature:
                 if plausible_circle(self.px, self.py, fit[0], fit[1], fit[2], sigma, radius_max):
                     self.a, self.b, self.c = fit[:3]
                     self.sigma = sigma
+                    self.fitted = len(self.px)
                     return True
             return False
         fit = fit_segment(self.px, self.py)
@@ -191,6 +199,7 @@ class Feature:
             return False
         self.a, self.b, self.c, self.d = fit[:4]
         self.sigma = fit[5]
+        self.fitted = len(self.px)
         self._cache()
         return True
 
@@ -211,14 +220,15 @@ class Feature:
     def state(self):
         return (self.kind, self.a, self.b, self.c, self.d, self.sigma, list(self.px), list(self.py),
                 list(self.pr), self.noise, self.count, self.misses, self.fresh, self.first_ping, self.learned_ping,
-                self.miss_first)
+                self.miss_first, self.fitted)
 
     @classmethod
     def from_state(cls, s) -> "Feature":
         f = cls.__new__(cls)
         (f.kind, f.a, f.b, f.c, f.d, f.sigma, px, py, pr, f.noise, f.count, f.misses, f.fresh, f.first_ping,
-         f.learned_ping, f.miss_first) = s
+         f.learned_ping, f.miss_first) = s[:16]
         f.px, f.py, f.pr = [float(v) for v in px], [float(v) for v in py], [float(v) for v in pr]
+        f.fitted = int(s[16]) if len(s) > 16 else len(f.px)     # a state from before the field: as fitted on all
         f._cache()
         return f
 

@@ -101,6 +101,20 @@ def test_pool_unmodeled_learns_both_cylinders_where_they_are(seed):
     assert ch.navigator.learned_slots[0] == 2 and all(f.sigma > 0 and f.count >= 8 for f in learner.features)
 
 
+@pytest.mark.parametrize("seed", [60, 76, 78])
+def test_a_refit_is_the_points_circle_not_one_near_a_circle_learned_off_its_place(seed):
+    """The (9, 9) cylinder of pool-unmodeled, promoted 0.3-0.4 ft off from its first 8 far
+    returns: its first refit, on the 40 points kept by then (closer returns among them), started
+    from those values settled near them, the newer points weighted down (centre 0.63 / 0.51 /
+    0.47 ft and radius +0.22 / +0.12 / +0.07 ft off). Values fitted on fewer than half the kept
+    points are no start: afresh (Kasa) the refit is the points' own circle (measured 0.044 /
+    0.072 / 0.010 ft, radius -0.02 .. +0.01 ft), the better fit to them by every measure (Huber,
+    least squares, robust scale)."""
+    ch, _ = run("pool-unmodeled", seed, learn_map=True)
+    err = circle_errors(ch.navigator.learner, Circle(9.0, 9.0, 0.25))
+    assert err is not None and err[0] <= 0.1 and abs(err[1]) <= 0.05, (seed, err)
+
+
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_harbour_uncharted_learns_its_buoy(seed):
     ch, _ = run("harbour-uncharted", seed)            # learn_map is on in the system
@@ -304,6 +318,24 @@ def test_overlapping_learned_circles_merge():
     assert f.count == 20 and f.first_ping == 5 and (f.a, f.b, f.c) == pytest.approx((cx, cy, r), abs=1e-6)
     assert math.hypot(f.a - 3.0, f.b - 3.0) < 0.01 and abs(f.c - 0.25) < 0.01
 
+
+
+def test_a_refit_starts_from_values_fitted_on_half_its_points_else_afresh():
+    """Feature.refit's start: from the feature's values when they were fitted on at least half
+    the kept points (a feature learned from all 40: the fit started 0.3 ft off, as the kept
+    values are), afresh from Kasa's circle when on fewer (19 of 40); the two fits differ in the
+    last digits, so the test tells them apart. The FMU state keeps the count (and a state
+    without it counts as fitted on every kept point)."""
+    th = np.linspace(-0.6, 0.6, 40)
+    x, y = 3.0 - 0.25 * np.cos(th), 3.0 + 0.25 * np.sin(th)
+    f = Feature(KIND_CIRCLE, (3.3, 3.0, 0.25, 0.0), 0.02, x, y, [3.0] * 40, 0.0233, 0, 0)
+    assert f.fitted == 40
+    fit = fit_circle(x, y, start=(3.3, 3.0, 0.25), sigma=point_sigma([3.0] * 40, 0.0233), radius_prior=RADIUS_PRIOR)
+    assert f.refit(1.5) and (f.a, f.b, f.c) == fit[:3] and f.fitted == 40
+    f.fitted = 19                                   # ... fitted on fewer than half: afresh (Kasa)
+    fit = fit_circle(x, y, sigma=point_sigma([3.0] * 40, 0.0233), radius_prior=RADIUS_PRIOR)
+    assert f.refit(1.5) and (f.a, f.b, f.c) == fit[:3] and f.fitted == 40
+    assert Feature.from_state(f.state()).fitted == 40 and Feature.from_state(f.state()[:16]).fitted == 40
 
 
 def test_a_refit_to_an_implausible_circle_keeps_the_feature():
