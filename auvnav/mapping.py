@@ -43,8 +43,9 @@ of the ping, estimated border point s_hat = o + rho [cos b, sin b], Eq. 2.8-2.11
      the viewpoints by at most r + ``gate``, and the circle is *plausible*
      (features.plausible_circle: 0 < r <= ``radius_max``, centre sigma <= ``SIGMA_MAX``, the
      points' centroid within r + ``CENTROID_SLACK`` of the centre, the points over >= ``ARC_MIN``
-     of arc about it; a refit that is not plausible keeps the feature as it was). A cluster whose
-     fit is a blob (its centre among the points, not beyond them: range noise comparable to the
+     of arc about it; a refit that is not plausible keeps the feature as it was; a refit starts
+     from the circle's values if they were fitted on at least half its kept points, else afresh
+     from Kasa's fit, Feature.refit). A cluster whose fit is a blob (its centre among the points, not beyond them: range noise comparable to the
      radius) gets the centre of the points pushed r0 on along their beams instead;
    - else a wall segment: total least squares line (the principal axis of the points), extent
      the points' projections, accepted if the scale of e_i / sigma_i <= ``fit_tol`` and it is at

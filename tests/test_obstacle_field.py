@@ -97,11 +97,11 @@ def test_a_field_through_the_fmus_equals_the_in_process_loop_learning_on(fmu_dir
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", [4, 8, 10])
+@pytest.mark.parametrize("seed", [4, 8, 12])
 def test_a_generated_transit_with_learning_avoids_every_cylinder(tmp_path, seed):
     """The whole transit, learning on, on fields where the navigator learns all five cylinders
     and passes within the safety distance of a learned rim (how many it learns is the learner's,
-    docs/benchmarks.md section 17; on some fields, 3 and 6 among them, the learned circles are
+    docs/benchmarks.md section 17; on some fields, 3, 6 and 10 among them, the learned circles are
     small enough that the path never comes that close, and the avoidance has nothing to do): no
     collision, and the avoidance acts on the learned cylinders (the path runs within the safety
     distance of their rims; the charted landmarks, 5 ft or more off the path, never make it act)."""
