@@ -49,6 +49,15 @@ def pytest_collection_modifyitems(config, items):
                 break
 
 
+@pytest.fixture(scope="session", autouse=True)
+def fmu_cache(tmp_path_factory) -> Path:
+    """The session's own cache of unpacked FMUs (auvnav.cosim.hosts.fmucache), for this process and
+    the child processes it starts: the tests' builds stay out of the user's cache."""
+    folder = tmp_path_factory.mktemp("fmu-cache")
+    os.environ["AUVNAV_FMU_CACHE"] = str(folder)
+    return folder
+
+
 @pytest.fixture(scope="session")
 def fmu_dir(tmp_path_factory) -> Path:
     """A build folder with every FMU of fmus/, built from the working tree."""

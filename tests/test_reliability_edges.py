@@ -155,7 +155,7 @@ def test_a_read_only_export_folder_is_named(capsys, fmu_dir, small_tmpfs):
 @pytest.mark.slow
 def test_a_full_temporary_folder_is_named(fmu_dir, packed, tmp_path, small_tmpfs):
     _tmpfs(small_tmpfs)
-    env = {"TMPDIR": str(small_tmpfs)}
+    env = {"TMPDIR": str(small_tmpfs), "AUVNAV_FMU_CACHE": "0"}     # unpacked in TMPDIR, not the cache
     for system in (POOL, packed):
         p = subprocess_cli(*run_args(fmu_dir, tmp_path / "out", "--stop-time", "1", system=system), env=env)
         check_row("14.4", p.returncode, p.stderr)

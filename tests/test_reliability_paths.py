@@ -28,7 +28,7 @@ def test_tmpdir_with_any_letters(fmu_dir, tmp_path, reference, name):
     tmp = tmp_path / name
     tmp.mkdir()
     p = subprocess_cli("run", POOL, "--build-dir", fmu_dir, "--out", tmp_path / "out", "--no-plots",
-                       "--stop-time", "2", env={"TMPDIR": str(tmp)})
+                       "--stop-time", "2", env={"TMPDIR": str(tmp), "AUVNAV_FMU_CACHE": "0"})   # unpacked there
     check_row("3.1", p.returncode, p.stderr)
     r = Result.read_csv(tmp_path / "out" / "results.csv")
     assert np.array_equal(r["navigator.x"], reference["navigator.x"])

@@ -3,7 +3,6 @@ and the wiring of a system's connections into (component, output) sources per in
 
 from __future__ import annotations
 
-import difflib
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -50,12 +49,15 @@ class Component:
 
 
 def _no_variable(var: str, c: Component) -> str:
+    import difflib
+
     close = difflib.get_close_matches(var, c.variables, n=3)
     return f"; did you mean {', '.join(close)}?" if close else ""
 
 
-def open_component(system: ssp.System, name: str, search: list, unzip_dir: Path) -> Component:
-    """Resolve, extract and read the FMU of component ``name``; check its connectors."""
+def open_component(system: ssp.System, name: str, search: list, unzip_dir) -> Component:
+    """Resolve, extract and read the FMU of component ``name`` (:func:`~auvnav.cosim.hosts.open_fmu`:
+    ``unzip_dir`` a folder or a function giving one); check its connectors."""
     try:
         path = Path(ssp.resolve_fmu(system, name, search_dirs=search))
     except ssp.SspError as e:

@@ -136,13 +136,20 @@ class Simulation:
         except ssp.SspError as e:
             raise CosimError(str(e)) from None
         order = ssp.topological_order(system)
-        self._tmp = tempfile.mkdtemp(prefix="auvnav-run-", dir=extraction_root())
         search = self.fmu_dirs + ([self.build_dir / FMI3_SUBDIR if self.fmi_version == 3 else self.build_dir]
                                   if self.build_dir else [])
         for name in order:
-            self.components.append(open_component(system, name, search, Path(self._tmp) / name))
+            self.components.append(open_component(system, name, search, lambda n=name: self._unzip_dir(n)))
         wire(system, self.components, record)
         self._index = {c.name: i for i, c in enumerate(self.components)}
+
+    def _unzip_dir(self, name: str) -> Path:
+        """Where component ``name``'s FMU is unpacked when the cache of unpacked FMUs cannot take
+        it (:mod:`auvnav.cosim.hosts.fmucache`): the run's folder in the temporary folder, made on
+        first use and removed by :meth:`close`."""
+        if self._tmp is None:
+            self._tmp = tempfile.mkdtemp(prefix="auvnav-run-", dir=extraction_root())
+        return Path(self._tmp) / name
 
     def _messages(self, c: Component, since: int = 0, min_status: int = 1) -> str:
         """The FMU's log messages of at least ``min_status`` since message ``since``, joined, each

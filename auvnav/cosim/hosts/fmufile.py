@@ -60,23 +60,38 @@ def _run_time_entry(name: str) -> bool:
     return not name.startswith("sources/") or name == "sources/buildDescription.xml"
 
 
-def open_fmu(path: Path, unzip_dir: Path, where: str):
-    """(extraction folder, model description) of an FMU file (``unzip_dir``: a folder of the run's
-    folder in the temporary folder); CosimError naming the file when it is not a zip archive, has
-    no (readable) modelDescription.xml or is past ``ssp.LIMITS``, and naming the temporary folder
-    when that is full or cannot be written."""
+def open_fmu(path: Path, unzip_dir, where: str):
+    """(extraction folder, model description) of an FMU file: from the cache of unpacked FMUs
+    (:mod:`.fmucache`, by the archive's digest) when it is there or can be put there, else
+    unpacked into ``unzip_dir`` (a folder of the run's folder in the temporary folder, or a
+    function giving it). CosimError naming the file when it is not a zip archive, has no
+    (readable) modelDescription.xml or is past ``ssp.LIMITS``, and naming the temporary folder when
+    that is full or cannot be written."""
+    from . import fmucache
+
+    path = Path(path)
+    root = fmucache.cache_root()
+    digest = None
+    if root is not None:
+        try:
+            digest = fmucache.archive_digest(path)
+        except OSError:
+            digest = None       # the checks below name the file
+        if digest is not None:
+            hit = fmucache.lookup(root, digest, lambda folder: _description(folder, path, where))
+            if hit is not None:
+                return hit
+    _check_archive(path, where)
+    if digest is not None:
+        try:
+            got = fmucache.fill(root, digest, path, _unpack, lambda folder: _description(folder, path, where))
+        except (zipfile.BadZipFile, ValueError) as e:
+            raise CosimError(f"{where}: {path} is not a readable FMU (zip archive): {e}") from None
+        if got is not None:
+            return got
+    unzip_dir = Path(unzip_dir() if callable(unzip_dir) else unzip_dir)
     try:
-        with zipfile.ZipFile(path) as zf:
-            names = set(zf.namelist())
-    except (zipfile.BadZipFile, OSError, ValueError) as e:
-        raise CosimError(f"{where}: {path} is not a readable FMU (zip archive): {e}{_rebuild_hint(path)}") from None
-    if "modelDescription.xml" not in names:
-        raise CosimError(f"{where}: {path} has no modelDescription.xml at its root (not an FMU)")
-    problem = fmu_problem(path, ssp.LIMITS)
-    if problem:
-        raise CosimError(f"{where}: {path}: {problem}")
-    try:
-        folder = extract(str(path), unzipdir=str(unzip_dir), include=_run_time_entry)
+        folder = _unpack(path, unzip_dir)
     except OSError as e:
         if e.errno in (errno.ENOSPC, errno.EDQUOT):
             raise CosimError(f"{where}: no space left in the temporary folder {unzip_dir.parent.parent} to unpack "
@@ -87,8 +102,32 @@ def open_fmu(path: Path, unzip_dir: Path, where: str):
         raise CosimError(f"{where}: {path} is not a readable FMU (zip archive): {e}") from None
     except (zipfile.BadZipFile, ValueError) as e:
         raise CosimError(f"{where}: {path} is not a readable FMU (zip archive): {e}") from None
+    return folder, _description(folder, path, where)
+
+
+def _check_archive(path: Path, where: str) -> None:
+    """CosimError naming ``path`` unless it is a readable zip archive with a modelDescription.xml
+    at its root, within ``ssp.LIMITS``."""
     try:
-        return folder, read_model_description(folder)
+        with zipfile.ZipFile(path) as zf:
+            names = set(zf.namelist())
+    except (zipfile.BadZipFile, OSError, ValueError) as e:
+        raise CosimError(f"{where}: {path} is not a readable FMU (zip archive): {e}{_rebuild_hint(path)}") from None
+    if "modelDescription.xml" not in names:
+        raise CosimError(f"{where}: {path} has no modelDescription.xml at its root (not an FMU)")
+    problem = fmu_problem(path, ssp.LIMITS)
+    if problem:
+        raise CosimError(f"{where}: {path}: {problem}")
+
+
+def _unpack(path: Path, folder: Path) -> Path:
+    """What a run needs of the FMU ``path`` unpacked into ``folder`` (fmpy's extract)."""
+    return Path(extract(str(path), unzipdir=str(folder), include=_run_time_entry))
+
+
+def _description(folder: Path, path: Path, where: str):
+    """fmpy's model description of the FMU unpacked in ``folder``; CosimError naming ``path``."""
+    try:
+        return read_model_description(str(folder))
     except Exception as e:  # noqa: BLE001 - fmpy raises plain Exception for an invalid description
         raise CosimError(f"{where}: {path}: cannot read its modelDescription.xml: {e}") from None
-
