@@ -10,7 +10,6 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
-import pkgutil
 import sys
 
 from . import commands
@@ -35,14 +34,37 @@ class _VersionAction(argparse.Action):
         parser.exit()
 
 
-def make_parser() -> argparse.ArgumentParser:
+#: the module of :mod:`auvnav.commands` that registers each subcommand: a command line naming one
+#: of them imports and registers that module only (importing and registering all costs a run
+#: 10-20 ms); ``auvnav --help``, an unknown command and :func:`make_parser` without a command
+#: take them all (tests/test_startup.py checks this table against what the modules register)
+COMMANDS = {"build": "build_run", "run": "build_run", "identify": "identify", "diagram": "interop",
+            "container": "interop", "export": "interop", "scenario": "scenario", "plot-map": "scenarios",
+            "correction": "scenarios", "smooth": "smooth", "sweep": "sweep", "systems": "systems",
+            "show": "systems", "tune": "tune"}
+
+
+def _command(argv) -> str | None:
+    """The subcommand a command line names when it is its first word (None when an option comes
+    first: the top-level ones, help and version, show every command or none)."""
+    return argv[0] if argv and not argv[0].startswith("-") else None
+
+
+def make_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The ``auvnav`` parser: with a known ``command``, only the module that registers it."""
     p = argparse.ArgumentParser(prog="auvnav", description="Sonar-based AUV navigation as FMI co-simulation "
                                 "components (potential-function map, LMS estimator).")
     p.add_argument("--version", action=_VersionAction, nargs=0, default=argparse.SUPPRESS,
                    help="show program's version number and exit")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name):
-        module = importlib.import_module(f"{commands.__name__}.{info.name}")
+    if command in COMMANDS:
+        names = [COMMANDS[command]]
+    else:
+        import pkgutil
+
+        names = sorted(m.name for m in pkgutil.iter_modules(commands.__path__))
+    for name in names:
+        module = importlib.import_module(f"{commands.__name__}.{name}")
         if hasattr(module, "register"):
             module.register(sub)
     return p
@@ -63,7 +85,8 @@ def main(argv=None) -> int:
     from .cosim.master import CosimError
     from .cosim.ssp import SspError
 
-    parser = make_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = make_parser(_command(argv))
     args = parser.parse_args(argv)
     try:
         return args.func(args)

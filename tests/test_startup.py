@@ -4,6 +4,7 @@ scipy's import giving scipy's numbers bit for bit."""
 
 from __future__ import annotations
 
+import ast
 import json
 import subprocess
 import sys
@@ -149,3 +150,50 @@ def test_native_build_check_sees_a_same_size_edit(native_fmu_dir, fmu_dir, tmp_p
         assert z.read("sources/sonar.c") == edited
     ensure_native_fmus(build, 2, fmus_dir=fmus)
     assert sonar.stat().st_mtime_ns == after["Sonar.fmu"]
+
+
+def test_the_command_table_is_what_the_modules_register():
+    """cli.COMMANDS (which module a command line imports) against what every module of
+    auvnav.commands registers: the same commands, none left out."""
+    import argparse
+    import importlib
+    import pkgutil
+
+    from auvnav import cli, commands
+
+    seen = {}
+    for info in pkgutil.iter_modules(commands.__path__):
+        module = importlib.import_module(f"auvnav.commands.{info.name}")
+        if hasattr(module, "register"):
+            sub = argparse.ArgumentParser().add_subparsers()
+            module.register(sub)
+            seen.update({name: info.name for name in sub.choices})
+    assert seen == cli.COMMANDS
+    assert set(cli.make_parser()._subparsers._group_actions[0].choices) == set(seen)
+    assert set(cli.make_parser("run")._subparsers._group_actions[0].choices) == {"build", "run"}
+
+
+ONE_COMMAND = r'''
+import sys
+from auvnav.cli import main
+try:
+    main(sys.argv[1:])
+except SystemExit:
+    pass
+print(sorted(m for m in sys.modules if m.startswith("auvnav.commands.")))
+'''
+
+
+@pytest.mark.parametrize("args, modules", [
+    (["run", "--help"], ["auvnav.commands.build_run"]),
+    (["tune", "--help"], ["auvnav.commands.tune"]),
+    (["--help"], None),
+])
+def test_a_command_line_imports_the_module_of_its_command_only(args, modules):
+    p = subprocess.run([sys.executable, "-c", ONE_COMMAND, *args], capture_output=True, text=True, cwd=REPO)
+    assert p.returncode == 0, p.stderr
+    got = ast.literal_eval(p.stdout.strip().splitlines()[-1])
+    if modules is None:             # the help lists every command: every module registered
+        assert "plot-map" in p.stdout and "tune" in p.stdout and len(got) == 9
+    else:
+        assert got == modules

@@ -1,13 +1,21 @@
 """Where the FMU sources, the systems and the core are: package data of auvnav, found through
-importlib.resources (``auvnav.fmus`` is the repository's ``fmus/``, ``auvnav.systems`` its
+their packages' import specs (``auvnav.fmus`` is the repository's ``fmus/``, ``auvnav.systems`` its
 ``systems/``), so an editable checkout and an installed wheel find them alike. The build
 folder is relative to the working directory."""
 
-from importlib.resources import files
+import importlib.util
 from pathlib import Path
 
 
 def _package_dir(package: str) -> Path:
+    # the package's folder from its import spec: what importlib.resources.files gives for a
+    # package on the file system, without importing importlib.resources (5-15 ms of every command)
+    spec = importlib.util.find_spec(package)
+    places = list(spec.submodule_search_locations or []) if spec is not None else []
+    if len(places) == 1 and Path(places[0]).is_dir():
+        return Path(places[0])
+    from importlib.resources import files
+
     folder = files(package)
     if not isinstance(folder, Path):
         raise RuntimeError(f"package {package} is not a folder on the file system ({folder!r}); "
