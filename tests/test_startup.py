@@ -197,3 +197,35 @@ def test_a_command_line_imports_the_module_of_its_command_only(args, modules):
         assert "plot-map" in p.stdout and "tune" in p.stdout and len(got) == 9
     else:
         assert got == modules
+
+
+def test_the_build_check_sees_a_same_size_edit_of_a_slave(tmp_path):
+    """ensure_fmus trusts the digest recorded with a build while every file it is made of has the
+    status recorded with it (size, times, inode): a same-size edit of the slave script (another
+    mtime) rebuilds; an untouched tree, the FMU as built, rebuilds nothing and reads no source."""
+    from test_build import _write_project
+
+    from auvnav.cosim import build
+
+    fmus, core = _write_project(tmp_path)
+    out = tmp_path / "out"
+    fmu = build.ensure_fmus(out, fmus_dir=fmus, core_dir=core)["Gain"]
+    build.ensure_fmus(out, fmus_dir=fmus, core_dir=core)                 # records the files' status
+    info = json.loads((out / build.BUILD_INFO).read_text())
+    assert len(info["inputs"]) == 64 and list(info["status"]) == ["Gain"]
+    mtime = fmu.stat().st_mtime_ns
+    digests = []
+    real = build.fmu_sources_digest
+    build.fmu_sources_digest = lambda *a, **k: digests.append(1) or real(*a, **k)
+    try:
+        build.ensure_fmus(out, fmus_dir=fmus, core_dir=core)
+        assert digests == [] and fmu.stat().st_mtime_ns == mtime         # nothing read, nothing built
+        script = fmus / "Gain" / "auvnav_gain.py"
+        text = script.read_text()
+        edited = text.replace("k", "K", 1) if "k" in text else text[:-1] + "#"
+        assert len(edited) == len(text) and edited != text
+        script.write_text(edited)
+        build.ensure_fmus(out, fmus_dir=fmus, core_dir=core)
+        assert digests and fmu.stat().st_mtime_ns != mtime                # hashed again, rebuilt
+    finally:
+        build.fmu_sources_digest = real
