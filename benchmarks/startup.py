@@ -11,7 +11,8 @@ so machine load hits all alike), medians over the rounds. Kinds:
   imports), the build check (``_ensure_built``), reading the system, extraction and loading of
   the FMUs (``Simulation.load``), initialization, the step loop (less the results writing inside
   it), results writing (every ``ResultStream`` call), the figures of merit, the plots
-  (``auvnav.viz.run_figures``, its matplotlib import included), the rest and the exit;
+  (``auvnav.viz.run_figures`` and the import of ``auvnav.viz``, which imports matplotlib), the
+  rest and the exit;
 * floor ``import numpy, fmpy``: ``python -c "import numpy, fmpy"``, the least any run that reads
   an FMU with fmpy costs;
 * floor in-process: the same scenario in numpy, in-process (:class:`auvnav.pipeline.NavigationChain`
@@ -75,8 +76,10 @@ for n in ("start", "close"):
     timed(results.ResultStream, n, "results writing")
 timed(br, "_figures", "figures of merit")
 plots = "--no-plots" not in sys.argv
-if plots:
+if plots:                   # matplotlib's import (auvnav.viz's) counts to the plots, as in the bare script
+    t = time.perf_counter()
     import auvnav.viz as viz
+    spans["plots"] = time.perf_counter() - t
     timed(viz, "run_figures", "plots")
 code = cli.main(sys.argv[2:])
 T_END = time.perf_counter()

@@ -36,7 +36,7 @@ def save_figure(fig, path: Path) -> Path:
     from .legends import place_legends
 
     for _ in range(4):
-        fig.tight_layout()
+        _tight_layout(fig)
         if not place_legends(fig):
             break
     # Agg renders a long line in chunks of 5000 points: its memory grows with the length a line
@@ -46,6 +46,19 @@ def save_figure(fig, path: Path) -> Path:
         fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def _tight_layout(fig) -> None:
+    """``fig.tight_layout()``: the same subplot parameters, computed by the same engine, but the
+    figure keeps no layout engine, so savefig does not draw it once more without rendering before
+    it draws it (what matplotlib does for a figure that has one): the same PNG bytes, one pass over
+    every artist less."""
+    if fig.get_layout_engine() is not None:
+        fig.tight_layout()
+        return
+    from matplotlib.layout_engine import TightLayoutEngine
+
+    TightLayoutEngine().execute(fig)
 
 
 #: points per chunk in which Agg draws a line (matplotlib's ``agg.path.chunksize``)
