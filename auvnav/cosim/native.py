@@ -33,7 +33,6 @@ import platform
 import shlex
 import shutil
 import subprocess
-import sys
 import tempfile
 import uuid
 import zipfile
@@ -302,7 +301,7 @@ def _inputs_key(model: str, python_fmu: Path, fmi_version: int, fmus_dir) -> str
     time and inode, as make judges a target: while it matches the key recorded with a build, the
     sources are the ones the recorded digest was made of, and the build check need not stage
     them again (70 ms a run)."""
-    from . import nativedesc, ziggurat
+    from . import nativedesc
 
     fmus_dir = Path(fmus_dir) if fmus_dir is not None else FMUS_DIR
     headers = fmi_headers_dir()
@@ -310,7 +309,7 @@ def _inputs_key(model: str, python_fmu: Path, fmi_version: int, fmus_dir) -> str
              *sorted((fmus_dir / SHARED_DIR_NAME).glob("*")),
              *[headers / n for n in (_FMI3_HEADERS if fmi_version == 3 else _FMI2_HEADERS)],
              *sorted((fmus_dir / model / "resources").rglob("*")),
-             *(Path(m.__file__) for m in (sys.modules[__name__], nativedesc, ziggurat))]
+             Path(__file__), Path(nativedesc.__file__), Path(__file__).with_name("ziggurat.py")]   # not imported
     h = hashlib.sha256(f"{model} fmi{fmi_version} {' '.join(CFLAGS)} {os.path.abspath(fmus_dir)}\n".encode())
     for p in paths:
         try:
