@@ -1,13 +1,16 @@
 """Helpers shared by the benchmark scripts: a system's parameters, the in-process navigation
-chain with either navigator, the machine description, interleaved timing."""
+chain with either navigator, the machine description, interleaved timing, and the native
+benchmarks' preamble (the FMUs built, the system read: :func:`native_setup`) and master run."""
 
 from __future__ import annotations
 
+import argparse
 import platform
 import statistics
 import subprocess
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
@@ -100,3 +103,51 @@ def python_subprocess(code: str, *args: str, timeout: float = 600) -> str:
     if p.returncode != 0:
         raise RuntimeError(f"subprocess failed ({p.returncode}): {p.stderr[-2000:]}")
     return p.stdout
+
+
+@dataclass
+class NativeSetup:
+    """What :func:`native_setup` gives: the parsed arguments, the build folder (the Python FMUs),
+    the native FMUs' folder, the system and its experiment (start, stop, step, macro steps)."""
+
+    args: argparse.Namespace
+    build: Path
+    native: Path
+    system: ssp.System
+    t0: float
+    stop: float
+    step: float
+    n_steps: int
+
+
+def native_setup(doc: str, system_dir: Path, repeat: int, arguments=None) -> NativeSetup:
+    """The preamble the native benchmarks share: ``--repeat`` (default ``repeat``) and
+    ``--build-dir`` (default build/; ``arguments(parser)`` adds more), the Python FMUs and their C
+    twins built or brought up to date there, and the system read."""
+    from auvnav.cosim.build import ensure_fmus
+    from auvnav.cosim.native import ensure_native_fmus, native_dir
+
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=repeat)
+    if arguments is not None:
+        arguments(ap)
+    ap.add_argument("--build-dir", default=str(REPO / "build"))
+    args = ap.parse_args()
+    build = Path(args.build_dir)
+    ensure_fmus(build)
+    ensure_native_fmus(build, 2)
+    system = ssp.read_system(system_dir)
+    t0, stop, step = system.default_experiment
+    return NativeSetup(args, build, native_dir(build, 2), system, t0, stop, step, int(round((stop - t0) / step)))
+
+
+def master_run(system: ssp.System, build: Path, fmu_dirs=(), step_loop: str = "auto"):
+    """One run of ``system`` by our master (load, run, close): its Result."""
+    from auvnav.cosim.master import Simulation
+
+    sim = Simulation(system, build_dir=build, echo_log=False, fmu_dirs=list(fmu_dirs), step_loop=step_loop)
+    try:
+        sim.load()
+        return sim.run()
+    finally:
+        sim.close()

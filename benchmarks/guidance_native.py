@@ -15,40 +15,26 @@ rounds, the variants interleaved round by round:
 
 from __future__ import annotations
 
-import argparse
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-from common import REPO, interleaved, machine, median
+from common import REPO, interleaved, machine, master_run, median, native_setup
 
 sys.path.insert(0, str(REPO / "tests"))
 
 import chost_tools as ct  # noqa: E402
 
-from auvnav.cosim import ssp  # noqa: E402
-from auvnav.cosim.build import ensure_fmus  # noqa: E402
-from auvnav.cosim.master import Simulation  # noqa: E402
-from auvnav.cosim.native import ensure_native_fmus, native_dir  # noqa: E402
 
 SURVEY = REPO / "systems" / "pool-survey"
 NO_PYTHON = {"PATH": "/usr/bin:/bin"}
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--build-dir", default=str(REPO / "build"))
-    args = ap.parse_args()
-
-    build = Path(args.build_dir)
-    ensure_fmus(build)
-    ensure_native_fmus(build, 2)
-    nat = native_dir(build, 2)
-    system = ssp.read_system(SURVEY)
-    stop, step = system.default_experiment[1], system.default_experiment[2]
-    n = int(round(stop / step))
+    setup = native_setup(__doc__, SURVEY, 3)
+    args, build, nat, system = setup.args, setup.build, setup.native, setup.system
+    stop, step, n = setup.stop, setup.step, setup.n_steps
     loops: dict[str, list[float]] = {"native": [], "pythonfmu": []}
     whole: dict[str, list[float]] = {"native": [], "pythonfmu": []}
     loop_kind: dict[str, str] = {}
@@ -56,14 +42,9 @@ def main() -> None:
     def master(key, dirs):
         def run():
             t0 = time.perf_counter()
-            sim = Simulation(system, build_dir=build, echo_log=False, fmu_dirs=dirs)
-            try:
-                sim.load()
-                res = sim.run()
-                loops[key].append(res.meta["wall_time"])
-                loop_kind[key] = res.meta.get("step_loop", "?")
-            finally:
-                sim.close()
+            res = master_run(system, build, dirs)
+            loops[key].append(res.meta["wall_time"])
+            loop_kind[key] = res.meta.get("step_loop", "?")
             whole[key].append(time.perf_counter() - t0)
         return run
 

@@ -20,22 +20,18 @@ co-simulation no slower than the in-process chain.
 
 from __future__ import annotations
 
-import argparse
 import sys
 import tempfile
 from pathlib import Path
 
-from common import REPO, interleaved, machine, median, system_parameters
+from common import REPO, interleaved, machine, master_run, median, native_setup, system_parameters
 
 sys.path.insert(0, str(REPO / "tests"))
 
 import chost_tools as ct  # noqa: E402
 
 from auvnav.cosim import ssp  # noqa: E402
-from auvnav.cosim.build import ensure_fmus  # noqa: E402
 from auvnav.cosim.engines import run_libcosim_isolated  # noqa: E402
-from auvnav.cosim.master import Simulation  # noqa: E402
-from auvnav.cosim.native import ensure_native_fmus, native_dir  # noqa: E402
 from auvnav.pipeline import NavigationChain  # noqa: E402
 
 POOL = REPO / "systems" / "pool"
@@ -43,31 +39,15 @@ NO_PYTHON = {"PATH": "/usr/bin:/bin"}
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=7)
-    ap.add_argument("--build-dir", default=str(REPO / "build"))
-    args = ap.parse_args()
-
-    build = Path(args.build_dir)
-    ensure_fmus(build)
-    ensure_native_fmus(build, 2)
-    nat = native_dir(build, 2)
-    system = ssp.read_system(POOL)
+    setup = native_setup(__doc__, POOL, 7)
+    args, build, nat, system = setup.args, setup.build, setup.native, setup.system
     params = system_parameters(system)
-    stop, step = system.default_experiment[1], system.default_experiment[2]
-    n = int(round(stop / step))
+    stop, step, n = setup.stop, setup.step, setup.n_steps
     n_fmus = len(system.components)
     loops: dict[str, list[float]] = {"native": [], "native, Python loop": [], "pythonfmu": [], "in-process chain": []}
 
     def master(key, dirs, step_loop):
-        def run():
-            sim = Simulation(system, build_dir=build, echo_log=False, fmu_dirs=dirs, step_loop=step_loop)
-            try:
-                sim.load()
-                loops[key].append(sim.run().meta["wall_time"])
-            finally:
-                sim.close()
-        return run
+        return lambda: loops[key].append(master_run(system, build, dirs, step_loop).meta["wall_time"])
 
     def in_process():
         import time

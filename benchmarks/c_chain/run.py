@@ -29,7 +29,6 @@ Target: the master's C step loop within 2x of the floor.
 
 from __future__ import annotations
 
-import argparse
 import ctypes
 import os
 import subprocess
@@ -43,12 +42,10 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
 import numpy as np  # noqa: E402
-from common import REPO, interleaved, machine, median, system_parameters  # noqa: E402
+from common import REPO, interleaved, machine, master_run, median, native_setup, system_parameters  # noqa: E402
 
-from auvnav.cosim import ssp, steploop  # noqa: E402
-from auvnav.cosim.build import ensure_fmus  # noqa: E402
-from auvnav.cosim.master import Simulation  # noqa: E402
-from auvnav.cosim.native import cc_command, ensure_native_fmus, native_dir  # noqa: E402
+from auvnav.cosim import steploop  # noqa: E402
+from auvnav.cosim.native import cc_command  # noqa: E402
 
 POOL = REPO / "systems" / "pool"
 #: chain order (the master's Gauss-Seidel order), model, the twin's component source
@@ -190,20 +187,11 @@ class FloorChain:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=21)
-    ap.add_argument("--chunk", type=int, default=400, help="steps per timed C call (default 400)")
-    ap.add_argument("--build-dir", default=str(REPO / "build"))
-    args = ap.parse_args()
-
-    build = Path(args.build_dir)
-    ensure_fmus(build)
-    ensure_native_fmus(build, 2)
-    nat = native_dir(build, 2)
-    system = ssp.read_system(POOL)
+    setup = native_setup(__doc__, POOL, 21, lambda ap: ap.add_argument(
+        "--chunk", type=int, default=400, help="steps per timed C call (default 400)"))
+    args, build, nat, system = setup.args, setup.build, setup.native, setup.system
     params = system_parameters(system)
-    t0, stop, h = system.default_experiment
-    n = int(round((stop - t0) / h))
+    t0, stop, h, n = setup.t0, setup.stop, setup.step, setup.n_steps
 
     # the C loop alone: the time inside steploop.Loop.run, one call per chunk of --chunk steps
     loop_times: list[float] = []
@@ -216,15 +204,10 @@ def main() -> None:
         finally:
             loop_times.append(time.perf_counter() - t_start)
 
-    def master_run():
-        sim = Simulation(system, build_dir=build, echo_log=False, fmu_dirs=[nat], step_loop="auto")
-        try:
-            sim.load()
-            return sim.run()
-        finally:
-            sim.close()
+    def run_master():
+        return master_run(system, build, [nat])
 
-    ref = master_run()
+    ref = run_master()
     if ref.meta.get("step_loop") != "c":
         raise SystemExit(f"the master did not step in C (step_loop = {ref.meta.get('step_loop')!r})")
     expected = np.column_stack([np.asarray(ref[c])[1:] for c in COLUMNS])
@@ -253,7 +236,7 @@ def main() -> None:
 
             def master():
                 loop_times.clear()
-                r = master_run()
+                r = run_master()
                 equal(np.column_stack([np.asarray(r[c])[1:] for c in COLUMNS]), expected, "master")
                 if len(loop_times) != -(-n // args.chunk):
                     raise SystemExit(f"the C loop ran in {len(loop_times)} calls, expected {-(-n // args.chunk)}")
