@@ -19,7 +19,9 @@ so machine load hits all alike), medians over the rounds. Kinds:
   with the system's parameters, its columns written with ``numpy.savetxt``);
 * floor bare matplotlib: a plain matplotlib script (Agg) drawing the figures ``auvnav run`` draws
   for the pool (track, smoothed track, error against time) from the run's results.csv: the time from
-  the data in memory to the last figure written, matplotlib's import included.
+  the data in memory to the last figure written, matplotlib's import included;
+* floor ``import numpy, pyplot``: ``python -c "import numpy, matplotlib.pyplot"`` (Agg), what any
+  process that draws with pyplot costs before its first figure.
 
 Ratios against the targets: a ``--native --no-plots`` process <= 1.5x ``import numpy, fmpy``;
 ``auvnav run`` <= 3x the in-process floor; the plots <= 1.3x the bare matplotlib script.
@@ -243,6 +245,8 @@ def main() -> None:
         "floor: in-process numpy": [py, "-c", INPROCESS, json.dumps(params), str(stop), str(step),
                                     str(tmp / "inprocess.csv")],
         "floor: bare matplotlib": [py, "-c", BARE_PLOTS, "@REPORT@", str(tmp / "plots" / "results.csv"), str(tmp)],
+        "floor: import numpy, pyplot": [py, "-c", "import numpy, matplotlib; matplotlib.use('Agg'); "
+                                        "import matplotlib.pyplot"],
     }
     where = {k: REPO for k in kinds}
     if args.against:
@@ -291,6 +295,10 @@ def main() -> None:
           f"(target <= 3x)")
     print(f"  plots / bare matplotlib script                 {plots / bare:5.2f}x  "
           f"(target <= 1.3x)")
+    inproc = med["floor: in-process numpy"]
+    print(f"  bare matplotlib script's figures / in-process numpy   {bare / inproc:5.2f}x  (the plots alone, drawn "
+          f"as plainly as matplotlib draws them: a bound from below on run (plots) / in-process numpy)")
+    print(f"  import numpy, pyplot / in-process numpy       {med['floor: import numpy, pyplot'] / inproc:5.2f}x")
     for k in names:
         if k.endswith(": run --native --no-plots"):
             print(f"  {k} / import numpy, fmpy   {med[k] / med['floor: import numpy, fmpy']:5.2f}x  "
