@@ -222,3 +222,20 @@ def test_unused_entries_are_removed_when_another_is_added(fmu_dir, cache):
     os.utime(tmp_left, (now - 7200, now - 7200))
     fmufile.open_fmu(fmu_dir / "Sonar.fmu", cache / "unused", "t")
     assert sorted(p.name for p in cache.iterdir()) == sorted([recent.name, fmucache.archive_digest(fmu_dir / "Sonar.fmu")])
+
+
+def test_an_entry_changed_by_hand_is_unpacked_again(fmu_dir, cache, unpacks):
+    """A cached folder whose model description was deleted or spoiled (the pickle gone too) is
+    taken out of the cache and the archive unpacked again: the run goes on."""
+    _run(fmu_dir, stop=0.5)
+    entry = cache / fmucache.archive_digest(fmu_dir / "Sonar.fmu")
+    fmucache._description_file(entry).unlink()
+    (entry / "modelDescription.xml").write_text("<not xml")
+    unpacks.clear()
+    folder, md = fmufile.open_fmu(fmu_dir / "Sonar.fmu", cache / "unused", "t")
+    assert unpacks == ["Sonar.fmu"] and folder == entry and md.modelName == "Sonar"
+    (entry / "modelDescription.xml").unlink()
+    unpacks.clear()
+    assert fmufile.open_fmu(fmu_dir / "Sonar.fmu", cache / "unused", "t")[0] == entry
+    assert unpacks == ["Sonar.fmu"]
+    assert not [p for p in cache.iterdir() if p.name.startswith(".tmp-")]

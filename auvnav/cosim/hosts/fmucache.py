@@ -89,7 +89,9 @@ def lookup(root: Path, digest: str, read_description):
     else None. The description is the pickled one of this fmpy version, else read with
     ``read_description(folder)`` and pickled for the next run."""
     entry = root / digest
-    if not entry.is_dir():
+    if not (entry / "modelDescription.xml").is_file():
+        if entry.is_dir():          # not as it was published (emptied by hand): unpacked again
+            _discard(root, entry)
         return None
     md = None
     try:
@@ -100,13 +102,27 @@ def lookup(root: Path, digest: str, read_description):
     except Exception:  # noqa: BLE001 - a pickle cut short or of another fmpy: read it again
         md = None
     if md is None:
-        md = read_description(entry)
+        try:
+            md = read_description(entry)
+        except Exception:  # noqa: BLE001 - an entry changed by hand: unpacked again from the archive
+            _discard(root, entry)
+            return None
         _write_description(entry, md)
     try:
         os.utime(entry)                 # used now (what the eviction goes by)
     except OSError:
         pass
     return entry, md
+
+
+def _discard(root: Path, entry: Path) -> None:
+    """Take a broken entry out of the cache (renamed first, so no run finds it half removed)."""
+    try:
+        gone = Path(tempfile.mkdtemp(prefix=f"{_TMP_PREFIX}gone-", dir=root))
+        os.rename(entry, gone / entry.name)
+        shutil.rmtree(gone, ignore_errors=True)
+    except OSError:
+        pass
 
 
 def _write_description(entry: Path, md) -> None:
