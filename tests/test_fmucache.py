@@ -239,3 +239,20 @@ def test_an_entry_changed_by_hand_is_unpacked_again(fmu_dir, cache, unpacks):
     assert fmufile.open_fmu(fmu_dir / "Sonar.fmu", cache / "unused", "t")[0] == entry
     assert unpacks == ["Sonar.fmu"]
     assert not [p for p in cache.iterdir() if p.name.startswith(".tmp-")]
+
+
+def test_an_archive_replaced_while_it_is_unpacked_is_not_cached_under_its_old_digest(fmu_dir, cache, tmp_path):
+    """A build replaces the FMU between the run's hash and its unpacking: nothing is published
+    under the digest of bytes the folder does not hold; the run takes the file as it is now."""
+    cache.mkdir()
+    path = tmp_path / "Sonar.fmu"
+    shutil.copyfile(fmu_dir / "Sonar.fmu", path)
+    old = fmucache.archive_digest(path)
+
+    def replaced_meanwhile(p, folder):
+        with zipfile.ZipFile(p, "a") as z:
+            z.writestr("resources/rebuilt.txt", "new")
+        return fmufile._unpack(p, folder)
+
+    got = fmucache.fill(cache, old, path, replaced_meanwhile, lambda f: fmufile._description(f, path, "t"))
+    assert got is None and list(cache.iterdir()) == []

@@ -30,6 +30,7 @@ import os
 import pickle
 import shutil
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -119,15 +120,18 @@ def _discard(root: Path, entry: Path) -> None:
     """Take a broken entry out of the cache (renamed first, so no run finds it half removed)."""
     try:
         gone = Path(tempfile.mkdtemp(prefix=f"{_TMP_PREFIX}gone-", dir=root))
+    except OSError:
+        return
+    try:
         os.rename(entry, gone / entry.name)
-        shutil.rmtree(gone, ignore_errors=True)
     except OSError:
         pass
+    shutil.rmtree(gone, ignore_errors=True)
 
 
 def _write_description(entry: Path, md) -> None:
     target = _description_file(entry)
-    tmp = target.with_name(f"{target.name}.{os.getpid()}.tmp")
+    tmp = target.with_name(f"{target.name}.{os.getpid()}-{threading.get_ident()}.tmp")
     try:
         with open(tmp, "wb") as f:
             pickle.dump(md, f, protocol=pickle.HIGHEST_PROTOCOL)
@@ -157,6 +161,8 @@ def fill(root: Path, digest: str, path: Path, extract, read_description):
         md = read_description(tmp)
         _write_description(tmp, md)
         try:
+            if archive_digest(path) != digest:
+                return None         # replaced while it was unpacked (a build): not under this digest
             os.rename(tmp, entry)
         except OSError as e:
             if e.errno not in (errno.EEXIST, errno.ENOTEMPTY) or not entry.is_dir():
