@@ -229,3 +229,31 @@ def test_the_build_check_sees_a_same_size_edit_of_a_slave(tmp_path):
         assert digests and fmu.stat().st_mtime_ns != mtime                # hashed again, rebuilt
     finally:
         build.fmu_sources_digest = real
+
+
+PLOTTED = r'''
+import json, os, sys
+from auvnav.cli import main
+code = main(sys.argv[1:])
+print("MODULES " + json.dumps(sorted(m for m in sys.modules if m.startswith("auvnav."))))
+sys.stdout.flush()
+os._exit(code)
+'''
+
+
+def test_the_plots_import_only_the_modules_that_draw_a_run(fmu_dir, tmp_path):
+    """auvnav.viz.FIGURE_MODULES is every module that defines figures(); a run of the pool with
+    its plots imports those, and neither the tune, sweep, map nor diagram figures nor the guidance
+    it does not have; the pool's three figures are written as before."""
+    import auvnav.viz as viz
+
+    assert list(viz.FIGURE_MODULES) == viz.figure_modules()
+    p = subprocess.run([sys.executable, "-c", PLOTTED, "run", "pool", "--stop-time", "9", "--build-dir", str(fmu_dir),
+                        "--out", str(tmp_path / "o")], capture_output=True, text=True, cwd=REPO)
+    assert p.returncode == 0, p.stderr
+    modules = json.loads(next(x for x in p.stdout.splitlines() if x.startswith("MODULES "))[8:])
+    assert {f"auvnav.viz.{m}" for m in viz.FIGURE_MODULES} <= set(modules)
+    assert not {"auvnav.viz.tune", "auvnav.viz.sweep", "auvnav.viz.maps", "auvnav.viz.diagram",
+                "auvnav.cosim.tune", "auvnav.guidance"} & set(modules)
+    assert [x for x in p.stdout.splitlines() if x.startswith("wrote ") and x.endswith(".png")] == \
+        [f"wrote {tmp_path / 'o' / n}.png" for n in ("track", "smoothed", "error")]

@@ -1,9 +1,9 @@
 """Figures of runs and maps (matplotlib; never bundled into an FMU).
 
 Each module of this package that defines ``figures(result, params, out_dir, title) -> list[Path]``
-contributes the figures it knows how to draw for a run (and returns [] for runs it does not
-apply to); :func:`run_figures` collects them for ``auvnav run``. ``params`` is component ->
-{variable: value}, the parameters the run used.
+(listed in :data:`FIGURE_MODULES`) contributes the figures it knows how to draw for a run (and
+returns [] for runs it does not apply to); :func:`run_figures` collects them for ``auvnav run``.
+``params`` is component -> {variable: value}, the parameters the run used.
 """
 
 from __future__ import annotations
@@ -17,15 +17,25 @@ import matplotlib
 matplotlib.use("Agg")
 
 
+#: the modules of this package that define ``figures`` (tests/test_startup.py checks it against
+#: them): run_figures imports only these, not the tune, sweep, map and diagram modules and what
+#: they import (30-60 ms of a run's plots)
+FIGURE_MODULES = ("learned", "mission", "navigation", "oned", "playback", "sliding")
+
+
 def run_figures(result, params: dict, out_dir, title: str = "") -> list[Path]:
     """Every figure any viz module draws for this run."""
     written: list[Path] = []
-    for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
-        module = importlib.import_module(f"{__name__}.{info.name}")
-        make = getattr(module, "figures", None)
-        if make is not None:
-            written += make(result, params, Path(out_dir), title) or []
+    for name in FIGURE_MODULES:
+        module = importlib.import_module(f"{__name__}.{name}")
+        written += module.figures(result, params, Path(out_dir), title) or []
     return written
+
+
+def figure_modules() -> list[str]:
+    """The modules of this package that define ``figures`` (imports them all)."""
+    return sorted(info.name for info in pkgutil.iter_modules(__path__)
+                  if hasattr(importlib.import_module(f"{__name__}.{info.name}"), "figures"))
 
 
 def save_figure(fig, path: Path) -> Path:

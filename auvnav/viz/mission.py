@@ -8,7 +8,6 @@ from pathlib import Path
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..guidance import build_path  # noqa: E402
 from ..metrics import cross_track_error, position_error  # noqa: E402
 from . import save_figure  # noqa: E402
 from .legends import legend  # noqa: E402
@@ -65,6 +64,8 @@ def figures(result, params, out_dir, title=""):
     needed = ("vehicle.x", "navigator.x", "guidance.element", "guidance.on_leg")
     if not all(c in result for c in needed):
         return []
+    from ..guidance import build_path      # only for a run with a guidance
+
     try:
         path = build_path(params.get("guidance", {}))
     except ValueError:
