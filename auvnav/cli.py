@@ -1,8 +1,9 @@
 """The ``auvnav`` command: a thin layer over the library.
 
 Every module of :mod:`auvnav.commands` that defines ``register(subparsers)`` adds its
-subcommands (``build`` and ``run`` in :mod:`auvnav.commands.build_run`, and so on); this module
-only dispatches and turns the library's errors into one-line messages and exit statuses.
+subcommands (``build`` and ``run`` in :mod:`auvnav.commands.build_run`, and so on; a command line
+imports only the module of its command, :data:`COMMANDS`); this module only dispatches and turns
+the library's errors into one-line messages and exit statuses.
 """
 
 from __future__ import annotations
