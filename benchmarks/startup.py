@@ -11,14 +11,17 @@ so machine load hits all alike), medians over the rounds. Kinds:
   imports), the build check (``_ensure_built``), reading the system, extraction and loading of
   the FMUs (``Simulation.load``), initialization, the step loop (less the results writing inside
   it), results writing (every ``ResultStream`` call), the figures of merit, the plots
-  (``auvnav.viz.run_figures``, its matplotlib import included), the rest and the exit;
+  (``auvnav.viz.run_figures`` and the import of ``auvnav.viz``, which imports matplotlib), the
+  rest and the exit;
 * floor ``import numpy, fmpy``: ``python -c "import numpy, fmpy"``, the least any run that reads
   an FMU with fmpy costs;
 * floor in-process: the same scenario in numpy, in-process (:class:`auvnav.pipeline.NavigationChain`
   with the system's parameters, its columns written with ``numpy.savetxt``);
 * floor bare matplotlib: a plain matplotlib script (Agg) drawing the figures ``auvnav run`` draws
   for the pool (track, smoothed track, error against time) from the run's results.csv: the time from
-  the data in memory to the last figure written, matplotlib's import included.
+  the data in memory to the last figure written, matplotlib's import included;
+* floor ``import numpy, pyplot``: ``python -c "import numpy, matplotlib.pyplot"`` (Agg), what any
+  process that draws with pyplot costs before its first figure.
 
 Ratios against the targets: a ``--native --no-plots`` process <= 1.5x ``import numpy, fmpy``;
 ``auvnav run`` <= 3x the in-process floor; the plots <= 1.3x the bare matplotlib script.
@@ -75,8 +78,10 @@ for n in ("start", "close"):
     timed(results.ResultStream, n, "results writing")
 timed(br, "_figures", "figures of merit")
 plots = "--no-plots" not in sys.argv
-if plots:
+if plots:                   # matplotlib's import (auvnav.viz's) counts to the plots, as in the bare script
+    t = time.perf_counter()
     import auvnav.viz as viz
+    spans["plots"] = time.perf_counter() - t
     timed(viz, "run_figures", "plots")
 code = cli.main(sys.argv[2:])
 T_END = time.perf_counter()
@@ -240,6 +245,8 @@ def main() -> None:
         "floor: in-process numpy": [py, "-c", INPROCESS, json.dumps(params), str(stop), str(step),
                                     str(tmp / "inprocess.csv")],
         "floor: bare matplotlib": [py, "-c", BARE_PLOTS, "@REPORT@", str(tmp / "plots" / "results.csv"), str(tmp)],
+        "floor: import numpy, pyplot": [py, "-c", "import numpy, matplotlib; matplotlib.use('Agg'); "
+                                        "import matplotlib.pyplot"],
     }
     where = {k: REPO for k in kinds}
     if args.against:
@@ -288,6 +295,10 @@ def main() -> None:
           f"(target <= 3x)")
     print(f"  plots / bare matplotlib script                 {plots / bare:5.2f}x  "
           f"(target <= 1.3x)")
+    inproc = med["floor: in-process numpy"]
+    print(f"  bare matplotlib script's figures / in-process numpy   {bare / inproc:5.2f}x  (the plots alone, drawn "
+          f"as plainly as matplotlib draws them: a bound from below on run (plots) / in-process numpy)")
+    print(f"  import numpy, pyplot / in-process numpy       {med['floor: import numpy, pyplot'] / inproc:5.2f}x")
     for k in names:
         if k.endswith(": run --native --no-plots"):
             print(f"  {k} / import numpy, fmpy   {med[k] / med['floor: import numpy, fmpy']:5.2f}x  "

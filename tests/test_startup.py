@@ -4,6 +4,7 @@ scipy's import giving scipy's numbers bit for bit."""
 
 from __future__ import annotations
 
+import ast
 import json
 import subprocess
 import sys
@@ -149,3 +150,110 @@ def test_native_build_check_sees_a_same_size_edit(native_fmu_dir, fmu_dir, tmp_p
         assert z.read("sources/sonar.c") == edited
     ensure_native_fmus(build, 2, fmus_dir=fmus)
     assert sonar.stat().st_mtime_ns == after["Sonar.fmu"]
+
+
+def test_the_command_table_is_what_the_modules_register():
+    """cli.COMMANDS (which module a command line imports) against what every module of
+    auvnav.commands registers: the same commands, none left out."""
+    import argparse
+    import importlib
+    import pkgutil
+
+    from auvnav import cli, commands
+
+    seen = {}
+    for info in pkgutil.iter_modules(commands.__path__):
+        module = importlib.import_module(f"auvnav.commands.{info.name}")
+        if hasattr(module, "register"):
+            sub = argparse.ArgumentParser().add_subparsers()
+            module.register(sub)
+            seen.update({name: info.name for name in sub.choices})
+    assert seen == cli.COMMANDS
+    assert set(cli.make_parser()._subparsers._group_actions[0].choices) == set(seen)
+    assert set(cli.make_parser("run")._subparsers._group_actions[0].choices) == {"build", "run"}
+
+
+ONE_COMMAND = r'''
+import sys
+from auvnav.cli import main
+try:
+    main(sys.argv[1:])
+except SystemExit:
+    pass
+print(sorted(m for m in sys.modules if m.startswith("auvnav.commands.")))
+'''
+
+
+@pytest.mark.parametrize("args, modules", [
+    (["run", "--help"], ["auvnav.commands.build_run"]),
+    (["tune", "--help"], ["auvnav.commands.tune"]),
+    (["--help"], None),
+])
+def test_a_command_line_imports_the_module_of_its_command_only(args, modules):
+    p = subprocess.run([sys.executable, "-c", ONE_COMMAND, *args], capture_output=True, text=True, cwd=REPO)
+    assert p.returncode == 0, p.stderr
+    got = ast.literal_eval(p.stdout.strip().splitlines()[-1])
+    if modules is None:             # the help lists every command: every module registered
+        assert "plot-map" in p.stdout and "tune" in p.stdout and len(got) == 9
+    else:
+        assert got == modules
+
+
+def test_the_build_check_sees_a_same_size_edit_of_a_slave(tmp_path):
+    """ensure_fmus trusts the digest recorded with a build while every file it is made of has the
+    status recorded with it (size, times, inode): a same-size edit of the slave script (another
+    mtime) rebuilds; an untouched tree, the FMU as built, rebuilds nothing and reads no source."""
+    from test_build import _write_project
+
+    from auvnav.cosim import build
+
+    fmus, core = _write_project(tmp_path)
+    out = tmp_path / "out"
+    fmu = build.ensure_fmus(out, fmus_dir=fmus, core_dir=core)["Gain"]
+    build.ensure_fmus(out, fmus_dir=fmus, core_dir=core)                 # records the files' status
+    info = json.loads((out / build.BUILD_INFO).read_text())
+    assert len(info["inputs"]) == 64 and list(info["status"]) == ["Gain"]
+    mtime = fmu.stat().st_mtime_ns
+    digests = []
+    real = build.fmu_sources_digest
+    build.fmu_sources_digest = lambda *a, **k: digests.append(1) or real(*a, **k)
+    try:
+        build.ensure_fmus(out, fmus_dir=fmus, core_dir=core)
+        assert digests == [] and fmu.stat().st_mtime_ns == mtime         # nothing read, nothing built
+        script = fmus / "Gain" / "auvnav_gain.py"
+        text = script.read_text()
+        edited = text.replace("k", "K", 1) if "k" in text else text[:-1] + "#"
+        assert len(edited) == len(text) and edited != text
+        script.write_text(edited)
+        build.ensure_fmus(out, fmus_dir=fmus, core_dir=core)
+        assert digests and fmu.stat().st_mtime_ns != mtime                # hashed again, rebuilt
+    finally:
+        build.fmu_sources_digest = real
+
+
+PLOTTED = r'''
+import json, os, sys
+from auvnav.cli import main
+code = main(sys.argv[1:])
+print("MODULES " + json.dumps(sorted(m for m in sys.modules if m.startswith("auvnav."))))
+sys.stdout.flush()
+os._exit(code)
+'''
+
+
+def test_the_plots_import_only_the_modules_that_draw_a_run(fmu_dir, tmp_path):
+    """auvnav.viz.FIGURE_MODULES is every module that defines figures(); a run of the pool with
+    its plots imports those, and neither the tune, sweep, map nor diagram figures nor the guidance
+    it does not have; the pool's three figures are written as before."""
+    import auvnav.viz as viz
+
+    assert list(viz.FIGURE_MODULES) == viz.figure_modules()
+    p = subprocess.run([sys.executable, "-c", PLOTTED, "run", "pool", "--stop-time", "9", "--build-dir", str(fmu_dir),
+                        "--out", str(tmp_path / "o")], capture_output=True, text=True, cwd=REPO)
+    assert p.returncode == 0, p.stderr
+    modules = json.loads(next(x for x in p.stdout.splitlines() if x.startswith("MODULES "))[8:])
+    assert {f"auvnav.viz.{m}" for m in viz.FIGURE_MODULES} <= set(modules)
+    assert not {"auvnav.viz.tune", "auvnav.viz.sweep", "auvnav.viz.maps", "auvnav.viz.diagram",
+                "auvnav.cosim.tune", "auvnav.guidance"} & set(modules)
+    assert [x for x in p.stdout.splitlines() if x.startswith("wrote ") and x.endswith(".png")] == \
+        [f"wrote {tmp_path / 'o' / n}.png" for n in ("track", "smoothed", "error")]
