@@ -50,6 +50,7 @@ from pathlib import Path
 from typing import Iterable, Mapping
 
 from .archive import atomic_write, source_date, write_zip
+from .buildstatus import BUILD_INFO, file_status, read_info, status_key
 from .errors import BuildError
 from .fmudescription import (DEFAULT_EXPERIMENT, UNITS, complete_model_description, fmu_guid,
                              model_description_xml)
@@ -66,8 +67,6 @@ __all__ = [
     "FMI_VERSIONS", "FMI3_SUBDIR", "fmu_imports", "fmu_requirements_of", "requirements_file",
 ]
 
-#: file in out_dir recording the sources digest and the FMUs built from it
-BUILD_INFO = ".auvnav-build.json"
 FMI_VERSIONS = (2, 3)
 #: sub-folder of a build folder that holds the FMI 3.0 FMUs
 FMI3_SUBDIR = "fmi3"
@@ -221,32 +220,6 @@ def _digest_entries(fmus_dir, core_dir) -> list[tuple[str, Path]]:
                and (p.suffix == ".py" or RESOURCES_DIR_NAME in p.relative_to(fmus_dir).parts[1:2])]
     entries += [(f"core/{p.name}", p) for p in core_files(core_dir)]
     return entries + _build_code_entries()
-
-
-def _status_key(fmus_dir, core_dir, fmi_version: int) -> str:
-    """A key of every file :func:`fmu_sources_digest` reads, by path, size, modification and
-    change time and inode (as make judges a target), and the build tool's version: while it
-    matches the key recorded with the digest, the files are the ones that digest was made of and
-    the build check need not read and hash them again."""
-    name, version = _tool_version(fmi_version)
-    h = hashlib.sha256(f"{name} {version} fmi{fmi_version}\n".encode())
-    for rel, p in _digest_entries(fmus_dir, core_dir):
-        try:
-            st = os.stat(p)
-            h.update(f"{rel}\0{os.path.abspath(p)}\0{st.st_size}\0{st.st_mtime_ns}\0{st.st_ctime_ns}\0"
-                     f"{st.st_ino}\n".encode())
-        except OSError:
-            h.update(f"{rel}\0missing\n".encode())
-    return h.hexdigest()
-
-
-def _file_status(path: Path) -> list | None:
-    """(size, modification time, inode) of a built FMU, None when it is not there."""
-    try:
-        st = os.stat(path)
-    except OSError:
-        return None
-    return [st.st_size, st.st_mtime_ns, st.st_ino]
 
 
 def _staged_digest(stage: Path, fmi_version: int) -> str:
@@ -453,17 +426,17 @@ def ensure_fmus(out_dir: Path | str = DEFAULT_BUILD_DIR, *, fmus_dir: Path | str
     _tool_version(fmi_version)      # a missing extra is named first; imported when a build needs it
     out_dir = Path(out_dir)
     slaves = discover_slaves(fmus_dir)
-    key = _status_key(fmus_dir, core_dir, fmi_version)
+    key = status_key(_digest_entries(fmus_dir, core_dir), *_tool_version(fmi_version), fmi_version)
     # the check and the build under one lock: a second run waits, then finds the FMUs built
     with build_lock(out_dir):
-        info = _read_info(out_dir)
+        info = read_info(out_dir)
         trusted = info.get("inputs") == key and info.get("fmi_version", 2) == fmi_version
         digest = info["digest"] if trusted and "digest" in info else \
             fmu_sources_digest(fmus_dir, core_dir, fmi_version)
         paths = _ensure_locked(out_dir, slaves, digest, fmus_dir, core_dir, fmi_version,
                                info.get("status", {}) if trusted else {})
-        status = {n: _file_status(p) for n, p in paths.items()}
-        info = _read_info(out_dir)
+        status = {n: file_status(p) for n, p in paths.items()}
+        info = read_info(out_dir)
         if info.get("digest") == digest and (info.get("inputs") != key or info.get("status") != status):
             try:
                 atomic_write(out_dir / BUILD_INFO, (json.dumps({**info, "inputs": key, "status": status}, indent=1)
@@ -473,25 +446,17 @@ def ensure_fmus(out_dir: Path | str = DEFAULT_BUILD_DIR, *, fmus_dir: Path | str
         return paths
 
 
-def _read_info(out_dir: Path) -> dict:
-    try:
-        info = json.loads((out_dir / BUILD_INFO).read_text())
-        return info if isinstance(info, dict) else {}
-    except (OSError, ValueError):
-        return {}
-
-
 def _ensure_locked(out_dir: Path, slaves: dict, digest: str, fmus_dir, core_dir, fmi_version: int,
                    status: dict) -> dict[str, Path]:
     """The part of :func:`ensure_fmus` that reads and builds ``out_dir``, under its build lock;
     ``status``: the FMU files' status recorded when they were last found intact (trusted then)."""
-    info = _read_info(out_dir)
+    info = read_info(out_dir)
     paths = {n: out_dir / f"{n}.fmu" for n in slaves}
     if info.get("digest") != digest or info.get("fmi_version", 2) != fmi_version:
         return build_fmus(out_dir, fmus_dir=fmus_dir, core_dir=core_dir, fmi_version=fmi_version)
     missing = [n for n, p in paths.items() if n not in info.get("fmus", {}) or not p.is_file()]
     broken = [n for n, p in paths.items()
-              if n not in missing and not (status.get(n) is not None and status.get(n) == _file_status(p))
+              if n not in missing and not (status.get(n) is not None and status.get(n) == file_status(p))
               and not intact_fmu(p)]
     for n in broken:
         print(f"{paths[n]}: not an intact FMU (cut short?): building it again", file=sys.stderr)

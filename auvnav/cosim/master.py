@@ -139,17 +139,9 @@ class Simulation:
         search = self.fmu_dirs + ([self.build_dir / FMI3_SUBDIR if self.fmi_version == 3 else self.build_dir]
                                   if self.build_dir else [])
         for name in order:
-            self.components.append(open_component(system, name, search, lambda n=name: self._unzip_dir(n)))
+            self.components.append(open_component(system, name, search, lambda n=name: _unzip_dir(self, n)))
         wire(system, self.components, record)
         self._index = {c.name: i for i, c in enumerate(self.components)}
-
-    def _unzip_dir(self, name: str) -> Path:
-        """Where component ``name``'s FMU is unpacked when the cache of unpacked FMUs cannot take
-        it (:mod:`auvnav.cosim.hosts.fmucache`): the run's folder in the temporary folder, made on
-        first use and removed by :meth:`close`."""
-        if self._tmp is None:
-            self._tmp = tempfile.mkdtemp(prefix="auvnav-run-", dir=extraction_root())
-        return Path(self._tmp) / name
 
     def _messages(self, c: Component, since: int = 0, min_status: int = 1) -> str:
         """The FMU's log messages of at least ``min_status`` since message ``since``, joined, each
@@ -359,6 +351,15 @@ class Simulation:
         if self._tmp:
             shutil.rmtree(self._tmp, ignore_errors=True)
             self._tmp = None
+
+
+def _unzip_dir(sim: Simulation, name: str) -> Path:
+    """Where component ``name``'s FMU is unpacked when the cache of unpacked FMUs cannot take
+    it (:mod:`auvnav.cosim.hosts.fmucache`): the run's folder in the temporary folder, made on
+    first use and removed by :meth:`Simulation.close`."""
+    if sim._tmp is None:
+        sim._tmp = tempfile.mkdtemp(prefix="auvnav-run-", dir=extraction_root())
+    return Path(sim._tmp) / name
 
 
 def _unprefixed(message: str, name: str) -> str:
