@@ -30,8 +30,8 @@ def _run(fmu_dir, out, *extra):
 def consistent(out: Path, ref: Result | None = None) -> str:
     """Assert results.csv and results.json of ``out`` parse and belong to one run: the json's
     ``csv_sha256`` is the digest of the csv's first ``csv_bytes`` bytes (all of them when the run
-    ended; while it was running all, or all but the last whole block) and its ``rows`` are the
-    rows in them. The state."""
+    ended; while it was running all, or all but the rows of its last publication, whole blocks of
+    the Python loop) and its ``rows`` are the rows in them. The state."""
     csv, js = out / "results.csv", out / "results.json"
     state = check_pair(out)                      # the digest and the rows (ValueError otherwise)
     if state == "empty":
@@ -47,7 +47,7 @@ def consistent(out: Path, ref: Result | None = None) -> str:
     assert meta["run_id"]
     if state == "running":
         assert meta["rows"] % ResultStream.BLOCK == 0, f"{meta['rows']} rows: not whole blocks"
-        assert len(r) - meta["rows"] in (0, ResultStream.BLOCK), (len(r), meta["rows"])
+        assert len(r) >= meta["rows"] and (len(r) - meta["rows"]) % ResultStream.BLOCK == 0, (len(r), meta["rows"])
         return "running, empty" if len(r) == 0 else "running"
     assert meta["rows"] == len(r) and meta["csv_bytes"] == csv.stat().st_size
     assert meta["last_time"] == r.time[-1]
@@ -133,7 +133,7 @@ def test_a_new_run_killed_as_it_starts_leaves_the_killed_runs_pair_whole(tmp_pat
     which emptied the inode the old results.csv still was, under a json that described 2 blocks."""
     from auvnav.cosim import results
 
-    old = ResultStream(tmp_path, ["a"], block=2)
+    old = ResultStream(tmp_path, ["a"], block=2, period=0, background=False)
     old.start({"status": "running"})
     for k in range(5):
         old.append((k * 0.1, [float(k)]))
@@ -151,7 +151,7 @@ def test_a_new_run_killed_as_it_starts_leaves_the_killed_runs_pair_whole(tmp_pat
 
     monkeypatch.setattr(results, "_remove", remove)
     with pytest.raises(Killed):
-        ResultStream(tmp_path, ["a"], block=2).start({"status": "running"})
+        ResultStream(tmp_path, ["a"], block=2, period=0).start({"status": "running"})
     assert check_pair(tmp_path) == "running"
     assert (tmp_path / "results.csv").read_text().splitlines()[:5] == ["time,a", "0.0,0.0", "0.1,1.0", "0.2,2.0",
                                                                      "0.30000000000000004,3.0"]

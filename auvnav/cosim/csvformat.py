@@ -92,19 +92,24 @@ class CRows:
 
     def __call__(self, block) -> bytes:
         """The text of ``block`` (rows of ``width`` floats), as :func:`repr_rows` writes it."""
+        return bytes(self.view(block))
+
+    def view(self, block) -> memoryview:
+        """:meth:`__call__`'s text without the copy: a view of the formatter's buffer, good
+        until its next call."""
         a = np.ascontiguousarray(block, dtype=np.float64)
         if a.ndim != 2 or a.shape[1] != self.width:
             raise ValueError(f"rows of {self.width} values expected, got the shape {a.shape}")
         n = len(a)
         if not n or not self.width:
-            return b"\n" * n if not self.width else b""
+            return memoryview(b"\n" * n if not self.width else b"")
         cap = _lib.an_format_capacity(n, self.width)
         if len(self._buf) < cap:
             self._buf = np.empty(cap, dtype=np.uint8)
         got = _lib.an_format_rows(a.ctypes.data, n, self.width, self._cache.ctypes.data, self._buf.ctypes.data, cap)
         if got < 0:
             raise RuntimeError("the C formatter's buffer is too small")
-        return self._buf[:got].tobytes()
+        return memoryview(self._buf[:got])
 
 
 def row_writer(width: int):

@@ -15,18 +15,22 @@ The files of a run in its output folder (:class:`ResultStream` writes them as th
   SHA-256 of results.csv's first ``csv_bytes`` bytes: header and those rows), and ``last_time``
   (the time of the last of those rows; absent while there is none).
 
-Both always belong to the same run and each is always a whole, valid file. The csv is replaced
-by a rename at the end of every block (``os.replace`` of a hard link to a file that is complete
-up to that block: two hidden files ``.results.a.csv``/``.results.b.csv`` take turns, each
-catching up by the block it lags before it is linked as results.csv, so the file being written
-is never the one published); the json by a rename as well, after each csv. The order: at the
-start the old json is removed, the new csv (the header) published, then the new json (status
-running, rows 0); at each block end the csv, then the json with the new rows and digest; at the
-end the csv, then the final json. So a kill at any moment leaves either no json (only in the
-instant between the first two renames), or a json whose digest is that of its csv's first
-``csv_bytes`` bytes: the whole csv, or, while running, all but the last block (a kill between
-the two renames of a block). :func:`check_pair` checks that. There is no fsync: a kill loses
-nothing that was renamed, a power cut may.
+Both always belong to the same run and each is always a whole, valid file. The rows' text is
+written as it is made (a block of records, or a chunk of the C step loop) to one of two hidden
+files, ``.results.a.csv``/``.results.b.csv``, and published at most every
+:attr:`ResultStream.PERIOD` (0.5 s) of wall time while the run goes, and at the end: the csv by a
+rename (``os.replace`` of a hard link to the side file, complete up to that moment), then the
+json by a rename. The other side then catches up by a copy from the one just published and is
+written next, so the file being written is never the published one, and every publication ends
+at a row (at a block of ``block`` records in the Python loop, at a chunk in the C one). The
+order: at the start the old json is removed, the new csv (the header) published, then the new
+json (status running, rows 0); at each publication the csv, then the json with the new rows and
+digest; at the end the csv, then the final json. So a kill at any moment leaves either no json
+(only in the instant between the first two renames), or a json whose digest is that of its
+csv's first ``csv_bytes`` bytes: the whole csv, or, while running, all but the rows of the last
+publication (a kill between its two renames). :func:`check_pair` checks that. There is no fsync:
+a kill loses nothing that was renamed (and at most the last ``PERIOD`` of rows computed), a
+power cut may lose more.
 """
 
 from __future__ import annotations
@@ -35,6 +39,7 @@ import hashlib
 import json
 import os
 import shutil
+import time
 import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -43,7 +48,7 @@ import numpy as np
 
 from ..columns import read_columns, write_columns
 from ..thinning import Thinned  # noqa: F401  (re-exported: the master and the tests take it from here)
-from . import csvformat
+from . import csvformat, streamio
 
 RESULTS_CSV = "results.csv"
 RESULTS_JSON = "results.json"
@@ -127,10 +132,11 @@ def csv_record(rows: int, nbytes: int, digest: str, last_time=None) -> dict:
 def check_pair(out_dir) -> str:
     """Check that results.csv and results.json of ``out_dir`` belong to one run: the json's
     ``csv_sha256`` is the digest of the csv's first ``csv_bytes`` bytes, and the csv holds the
-    json's ``rows`` data rows (a finished run) or those and at most one more block (a run that
-    was killed while running). Returns the state: ``empty`` (neither file), ``csv only`` (the
-    instant between a run's first two renames), or the json's ``status``. ValueError naming the
-    files and what differs otherwise."""
+    json's ``rows`` data rows (a finished run) or those and the whole rows of one publication
+    more (a run that was killed while running, between the csv's rename and the json's).
+    Returns the state: ``empty`` (neither file), ``csv only`` (the instant between a run's first
+    two renames), or the json's ``status``. ValueError naming the files and what differs
+    otherwise."""
     out = Path(out_dir)
     csv, js = out / RESULTS_CSV, out / RESULTS_JSON
     if not csv.exists():
@@ -148,10 +154,11 @@ def check_pair(out_dir) -> str:
     rows_in, rows_after = data[:n].count(b"\n") - 1, data[n:].count(b"\n")
     if rows_in != meta.get("rows"):
         raise ValueError(f"{js}: rows {meta.get('rows')}, but its {n} bytes of {csv} hold {rows_in}")
-    if rows_after and (meta.get("status") != "running" or rows_after > ResultStream.BLOCK):
-        raise ValueError(f"{csv} has {rows_after} rows past the {rows_in} that {js} (status "
-                         f"{meta.get('status')}) describes")
+    if len(data) > n and (meta.get("status") != "running" or not data.endswith(b"\n")):
+        raise ValueError(f"{csv} has {len(data) - n} bytes ({rows_after} whole rows) past the {rows_in} rows "
+                         f"that {js} (status {meta.get('status')}) describes")
     return meta.get("status", "")
+
 
 def write_json(path, data: dict) -> Path:
     """Write JSON by a rename (never a half-written file)."""
@@ -234,34 +241,43 @@ def _flat(record) -> list:
 
 
 class ResultStream:
-    """The master's record sink that streams results.csv and results.json into ``out_dir`` in
-    blocks of ``block`` records (the module docstring), so a run of any length holds at most one
-    block of records as Python objects. ``keep``: also keep the values as float64 arrays (8 bytes
-    a value) for the Result that :meth:`close` returns (the run summary and plots need them):
-    True every column, a collection of names only those, False none (the Result has the
-    metadata and no rows). ``thin``: keep at most about that many rows of them (:class:`Thinned`:
-    every k-th row, k a power of 2, and the last; for drawing a long run in bounded memory), None
-    every row. ``observe``: callables given every published block as one array (rows, 1 +
-    len(names)), the time first and the columns in the order of ``names``, e.g. the online
-    figures of merit (:class:`auvnav.online.OnlineFigures`). ``text``: what makes a block's rows
-    into results.csv's bytes, e.g. :func:`csvformat.repr_rows`; None the C formatter when there
-    is one (:func:`csvformat.row_writer`), the same bytes.
+    """The master's record sink that streams results.csv and results.json into ``out_dir`` (the
+    module docstring): the records are made into results.csv's text in blocks of ``block``
+    records (a run of any length holds at most one block of records as Python objects) or, from
+    the C step loop, a chunk at a time, and published at most every ``period`` seconds of wall
+    time while the run goes (0: after every block or chunk), and at the end. ``keep``: also keep
+    the values as float64 arrays (8 bytes a value) for the Result that :meth:`close` returns
+    (the run summary and plots need them): True every column, a collection of names only those,
+    False none (the Result has the metadata and no rows). ``thin``: keep at most about that many
+    rows of them (:class:`Thinned`: every k-th row, k a power of 2, and the last; for drawing a
+    long run in bounded memory), None every row. ``observe``: callables given every block as one
+    array (rows, 1 + len(names)), the time first and the columns in the order of ``names``, e.g.
+    the online figures of merit (:class:`auvnav.online.OnlineFigures`). ``text``: what makes a
+    block's rows into results.csv's bytes, e.g. :func:`csvformat.repr_rows`; None the C
+    formatter when there is one (:func:`csvformat.row_writer`), the same bytes. ``background``:
+    the text, its digest, the writes and the publications run in a thread of their own
+    (:class:`~auvnav.cosim.streamio.Worker`) beside the step loop; None: when the C formatter
+    makes the text (which, like the C step loop, releases the GIL).
 
     The sink protocol of the master: ``append(record)``, ``len()``, ``start(meta)`` once after
-    initialization (publishes the empty csv and the json of status running) and ``close(meta)``
-    (publishes the rest and the final json; returns the Result, its ``meta["rows"]`` the number
-    of rows written). A sink that was never started (the run failed before) leaves the folder as
-    it was.
+    initialization (publishes the empty csv and the json of status running), ``drain()`` at the
+    end of the step loop (everything handed over is written; a write's OSError raised there) and
+    ``close(meta)`` (publishes the rest and the final json; returns the Result, its
+    ``meta["rows"]`` the number of rows written). A sink that was never started (the run failed
+    before) leaves the folder as it was.
     """
 
     BLOCK = 1000
+    #: seconds of wall time between two publications while the run goes
+    PERIOD = 0.5
     _SIDES = (".results.a.csv", ".results.b.csv")
 
     def __init__(self, out_dir, names, *, block: int = BLOCK, keep: bool = True, run_id: str | None = None,
-                 thin: int | None = None, observe=(), text=None):
+                 thin: int | None = None, observe=(), text=None, period: float = PERIOD, background=None):
         self.out = Path(out_dir)
         self.names = list(names)
         self.block = int(block)
+        self.period = float(period)
         if keep is True:
             keep = self.names
         self.keep = [0] + [1 + self.names.index(n) for n in (keep or ()) if n in self.names] if keep else None
@@ -270,19 +286,25 @@ class ResultStream:
         self.json = self.out / RESULTS_JSON
         self.records: list = []
         self.observe = list(observe)
-        self._n = 0                  # records published
+        self._handed = 0             # records made into blocks (handed to the writing)
         self._started = False
         self._kept = Thinned(len(self.keep), thin) if self.keep else None
-        self._files = []
-        self._lag = b""              # the text the other side still lacks
         self._text = text            # the rows' text (csvformat.row_writer when None), set by start()
-        self._side = 0
+        self._background = background
+        self._worker = None
+        # the writing's state (the worker thread's while there is one)
+        self._fds: list[int] = []
+        self._have = [0, 0]          # bytes each side file holds
+        self._side = 0               # the side being written (the other one is published)
         self._sha = hashlib.sha256()
-        self._bytes = 0
+        self._bytes = 0              # text written: header and rows
+        self._n = 0                  # rows written
+        self._published = 0          # bytes of the csv published last
+        self._published_at = 0.0
         self._last_time = None
 
     def __len__(self) -> int:
-        return self._n + len(self.records)
+        return self._handed + len(self.records)
 
     def append(self, record) -> None:
         r = self.records
@@ -297,25 +319,25 @@ class ResultStream:
             self._text = csvformat.row_writer(len(self.names) + 1)
         for name in self._SIDES:
             # a killed run's side files: results.csv may be a hard link to one of them, so they
-            # are unlinked, not truncated (opening one with "w" would empty that results.csv
+            # are unlinked, not truncated (opening one with O_TRUNC would empty that results.csv
             # while its results.json still describes it)
             _remove(self.out / name)
         for name in self._SIDES:
-            f = open(self.out / name, "wb")
-            f.write(head)
-            f.flush()
-            self._files.append(f)
-        self._digest(head)
+            fd = os.open(self.out / name, os.O_RDWR | os.O_CREAT | os.O_TRUNC | getattr(os, "O_CLOEXEC", 0), 0o666)
+            self._fds.append(fd)
+            streamio.write_all(fd, head)
+        self._have = [len(head), len(head)]
+        self._sha.update(head)
+        self._bytes = len(head)
         _remove(self.json)
-        self._link(0)
-        self._side = 1
         self.meta = {**meta, "run_id": self.run_id, "csv": RESULTS_CSV}
-        write_json(self.json, self._record(self.meta))
+        self._publish_now()
         self._started = True
-
-    def _digest(self, data: bytes) -> None:
-        self._sha.update(data)
-        self._bytes += len(data)
+        background = self._background
+        if background is None:
+            background = isinstance(self._text, csvformat.CRows)
+        if background:
+            self._worker = streamio.Worker(self._write)
 
     def _record(self, meta: dict) -> dict:
         """``meta`` with what ties it to the csv published so far (:func:`csv_record`)."""
@@ -333,56 +355,87 @@ class ResultStream:
     def append_block(self, times, block) -> None:
         """Records as arrays: ``times`` (n) and ``block`` (n, names), one row per record with the
         values flattened as :meth:`append`'s records are (the master's C step loop hands its
-        chunks this way). Published at once, in pieces of ``block`` records."""
+        chunks this way). Written as one block (the arrays are not kept: the text is made from
+        a copy)."""
         times, block = np.asarray(times, dtype=float), np.asarray(block, dtype=float)
         if block.ndim != 2 or block.shape != (len(times), len(self.names)):
             raise ValueError(f"a block of {len(times)} records needs the shape ({len(times)}, {len(self.names)}), "
                              f"got {block.shape}")
         self._publish()
-        data = np.column_stack([times, block])
-        for i in range(0, len(data), self.block):
-            self._publish_array(data[i:i + self.block])
+        self._hand(np.column_stack([times, block]))
 
     def _publish(self) -> None:
         if not self._started or not self.records:
             return
         rows = [_flat(r) for r in self.records]
-        self._publish_array(np.array(rows, dtype=float).reshape(len(rows), len(self.names) + 1))
+        self._hand(np.array(rows, dtype=float).reshape(len(rows), len(self.names) + 1))
         self.records.clear()          # the same list: the master may hold its bound append
 
-    def _publish_array(self, block: np.ndarray) -> None:
-        """Write the rows (time, values...) to the csv and publish it, then the json that
-        describes it. The text is ``repr`` of every value as a Python float (full precision):
-        in C (:class:`csvformat.CRows`) when it is available, else by Python's ``repr`` of
-        ``block.tolist()`` (never of the records' own objects: a numpy scalar's repr is not a
-        number)."""
+    def _hand(self, block: np.ndarray) -> None:
+        """The rows (time, values...) to the kept values and the observers here, and to the
+        writing (:meth:`_write`, in the worker thread when there is one)."""
         if not self._started or not len(block):
             return
-        text = self._text(block)
         for see in self.observe:
             see(block)
         if self._kept is not None:
             self._kept.add(block[:, self.keep] if len(self.keep) <= len(self.names) else block)
-        f = self._files[self._side]
-        f.write(self._lag)
-        f.write(text)
-        f.flush()
-        self._link(self._side)
-        self._lag = text
-        self._side ^= 1
+        self._handed += len(block)
+        if self._worker is not None:
+            self._worker.put(block)
+        else:
+            self._write(block)
+
+    def _write(self, block: np.ndarray) -> None:
+        """Write the rows' text to the side file being written and, when ``period`` has passed
+        since the last publication, publish it. The text is ``repr`` of every value as a Python
+        float (full precision): in C (:class:`csvformat.CRows`) when it is available, else by
+        Python's ``repr`` of ``block.tolist()`` (never of the records' own objects: a numpy
+        scalar's repr is not a number)."""
+        text = self._text.view(block) if isinstance(self._text, csvformat.CRows) else self._text(block)
+        streamio.write_all(self._fds[self._side], text)
+        self._sha.update(text)
+        self._bytes += len(text)
+        self._have[self._side] = self._bytes
         self._n += len(block)
-        self._digest(text)
         self._last_time = float(block[-1, 0])
+        if time.monotonic() - self._published_at >= self.period:
+            self._publish_now()
+
+    def _publish_now(self) -> None:
+        """results.csv by a rename of a hard link to the side being written, then results.json;
+        the other side catches up (a copy from the one just published) and is written next."""
+        self._link(self._side)
         write_json(self.json, self._record(self.meta))
+        self._published = self._bytes
+        self._published_at = time.monotonic()
+        other = self._side ^ 1
+        streamio.copy_range(self._fds[self._side], self._fds[other], self._have[other], self._bytes - self._have[other])
+        self._have[other] = self._bytes
+        self._side = other
+
+    def drain(self) -> None:
+        """Wait until everything handed over is written (the worker thread ends; what comes
+        after is written here); the error of a write, if one failed."""
+        worker, self._worker = self._worker, None
+        if worker is not None:
+            worker.join()
 
     def close(self, meta: dict) -> Result:
         if not self._started:
             return Result.from_records([], self.names, meta)
-        self._publish()
-        for f in self._files:
-            f.close()
-        for name in self._SIDES:
-            _remove(self.out / name)          # results.csv keeps its own name of the published one
+        try:
+            self._publish()
+            self.drain()
+            if self._bytes > self._published:
+                self._link(self._side)
+        finally:
+            self.drain()
+            for fd in self._fds:
+                os.close(fd)
+            self._fds = []
+            for name in self._SIDES:
+                _remove(self.out / name)          # results.csv keeps its own name of the published one
         self.meta = self._record({**meta, "run_id": self.run_id, "csv": RESULTS_CSV})
         write_json(self.json, self.meta)
         if not self.keep:

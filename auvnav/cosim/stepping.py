@@ -95,6 +95,15 @@ def step_plan(components) -> list[tuple]:
     return plan
 
 
+def _drain(sink) -> None:
+    """The end of a loop: a sink that writes in a thread of its own (``drain``, e.g.
+    :class:`~auvnav.cosim.results.ResultStream`) finishes writing what it was handed, inside
+    the loop's wall time and its handling of a sink that cannot write."""
+    drain = getattr(sink, "drain", None)
+    if drain is not None:
+        drain()
+
+
 def python_steps(plan: list, exp: Experiment, outs: list, ins: list, sink, bar, every: int, stops: list,
                  abort) -> float:
     """Step every component from the start to the stop time, handing ``sink`` one record
@@ -142,6 +151,7 @@ def python_steps(plan: list, exp: Experiment, outs: list, ins: list, sink, bar, 
                     raise Abort.stop(message, len(sink))
             if not k & 255:
                 bar.update(t_next)
+        _drain(sink)
     except (StepFailure, KeyboardInterrupt, OSError) as e:
         raise abort(e, t, k) from None
     finally:
@@ -191,6 +201,7 @@ def c_steps(loop, components, exp: Experiment, sink, bar, every: int, stops: lis
             if failure is not None:
                 raise StepFailure(components[failure[0]], failure[1], t0 + k * h)
             bar.update(t0 + k * h)
+        _drain(sink)
     except (StepFailure, KeyboardInterrupt, OSError) as e:
         raise abort(e, t0 + k * h, k) from None
     finally:
