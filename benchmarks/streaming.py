@@ -35,9 +35,9 @@ sys.path.insert(0, str(REPO))
 
 from auvnav.cosim.build import ensure_fmus  # noqa: E402
 from auvnav.cosim.master import simulate_system  # noqa: E402
-from auvnav.cosim import csvformat  # noqa: E402
+from auvnav.cosim import csvformat, steploop  # noqa: E402
 from auvnav.cosim.native import ensure_native_fmus, native_dir  # noqa: E402
-from auvnav.cosim.results import ResultStream  # noqa: E402
+from auvnav.cosim.results import ResultRows, ResultStream  # noqa: E402
 
 POOL = REPO / "systems" / "pool"
 CIRCLING = {"vehicle.turn1_stop": 1e9}
@@ -76,45 +76,79 @@ def loop_times(build: Path, stop: float, repeat: int, tmp: Path) -> dict[str, fl
     return {k: statistics.median(v) for k, v in out.items()}
 
 
+CLOSES: list[float] = []          # the last close()'s wall time [s], by the sinks below
+
+
+def _timed_close(cls):
+    """``cls`` whose close() records its wall time in CLOSES (the final publication of a stream,
+    the Result of the in-memory rows: outside the loop's wall time, counted here beside it)."""
+    class Timed(cls):
+        def close(self, meta):
+            t0 = time.perf_counter()
+            try:
+                return super().close(meta)
+            finally:
+                CLOSES.append(time.perf_counter() - t0)
+    return Timed
+
+
 def native_times(build: Path, stop: float, repeat: int, tmp: Path, shm: Path | None):
-    """The native pool in its C step loop: median loop times [s] per sink, and the in-memory
-    run's Result; the streamed files compared byte for byte."""
+    """The native pool in its C step loop: median times [s] per sink, of the loop (its wall time,
+    the writing drained) and of the loop and the sink's close(), and the in-memory run's Result;
+    the streamed files compared byte for byte."""
     dirs = [native_dir(build, 2)]
+    rows_t, stream_t = _timed_close(ResultRows), _timed_close(ResultStream)
     modes = {
-        "in memory (ResultRows)": {},
-        "streamed, C writer (the default)": {"out_dir": tmp / "nc"},
-        "streamed, Python repr writer": {"sink": lambda n: ResultStream(tmp / "nr", n, text=csvformat.repr_rows)},
+        "in memory (ResultRows)": rows_t,
+        "streamed, C writer (the default)": lambda n: stream_t(tmp / "nc", n),
+        "streamed, C writer, no writer thread": lambda n: stream_t(tmp / "n1", n, background=False),
+        "streamed, C writer, every block published": lambda n: stream_t(tmp / "nb", n, period=0),
+        "streamed, Python repr writer": lambda n: stream_t(tmp / "nr", n, text=csvformat.repr_rows),
     }
     if shm is not None:
-        modes["streamed, C writer, --out on tmpfs"] = {"out_dir": shm / "nc"}
+        modes["streamed, C writer, --out on tmpfs"] = lambda n: stream_t(shm / "nc", n)
+        modes["streamed, C writer, tmpfs, no thread"] = lambda n: stream_t(shm / "n1", n, background=False)
     simulate_system(POOL, build_dir=build, stop_time=9.0, echo_log=False, fmu_dirs=dirs)       # warm-up
-    out = {k: [] for k in modes}
+    loop, whole = {k: [] for k in modes}, {k: [] for k in modes}
+    memory = None
     for i in range(repeat):
-        for name, kw in (list(modes.items()) if i % 2 == 0 else list(modes.items())[::-1]):
+        order = list(modes.items())
+        order = order[i % len(order):] + order[:i % len(order)]         # the order rotating
+        for name, sink in order:
             r = simulate_system(POOL, build_dir=build, stop_time=stop, echo_log=False, parameters=CIRCLING,
-                                fmu_dirs=dirs, **kw)
+                                fmu_dirs=dirs, sink=sink)
             if r.meta.get("step_loop") != "c":
                 raise SystemExit(f"the native pool ran in the {r.meta.get('step_loop')} step loop, not in C")
-            out[name].append(r.meta["wall_time"])
-            if not kw:
+            loop[name].append(r.meta["wall_time"])
+            whole[name].append(r.meta["wall_time"] + CLOSES[-1])
+            if sink is rows_t:
                 memory = r
-    files = [tmp / "nc", tmp / "nr"] + ([shm / "nc"] if shm is not None else [])
+    files = [tmp / d for d in ("nc", "n1", "nb", "nr")] + ([shm / "nc", shm / "n1"] if shm is not None else [])
     texts = {(d / "results.csv").read_bytes() for d in files}
     if len(texts) != 1:
-        raise SystemExit("the C writer's results.csv differs from the repr writer's")
-    return {k: statistics.median(v) for k, v in out.items()}, memory
+        raise SystemExit("the streamed results.csv files differ")
+    if texts.pop() != _reference_text(memory):
+        raise SystemExit("the streamed results.csv differs from Python's repr of the in-memory rows")
+    return ({k: statistics.median(v) for k, v in loop.items()}, {k: statistics.median(v) for k, v in whole.items()},
+            memory)
+
+
+def _reference_text(result) -> bytes:
+    """results.csv as Python's ``repr`` writes the rows of ``result`` (the Python loop's text)."""
+    rows = np.column_stack([result.time, *result.columns.values()])
+    return (",".join(["time", *result.columns]) + "\n").encode() + csvformat.repr_rows(rows)
 
 
 def text_alone(result, repeat: int) -> tuple[float, float]:
     """ns per value of the rows' text alone, C writer (best of ``repeat``, a fresh cache each) and
-    Python's repr (once), on the run's own rows."""
+    Python's repr (once), on the run's own rows in the C loop's chunks."""
     rows = np.column_stack([result.time, *result.columns.values()])
     c = []
     for _ in range(repeat):
         f = csvformat.CRows(rows.shape[1])
         t0 = time.perf_counter()
-        for i in range(0, len(rows), ResultStream.BLOCK):
-            f(rows[i:i + ResultStream.BLOCK])
+        for i in range(0, len(rows), steploop.CHUNK):
+            f.view(rows[i:i + steploop.CHUNK])
         c.append(time.perf_counter() - t0)
     t0 = time.perf_counter()
     csvformat.repr_rows(rows)
@@ -127,26 +161,30 @@ def print_native(build: Path, stop: float, repeat: int, tmp: Path) -> None:
         print(f"native pool: no C formatter ({csvformat.why_not()})")
         return
     shm = Path(tempfile.mkdtemp(prefix="auvnav-bench-stream-", dir="/dev/shm")) if Path("/dev/shm").is_dir() else None
+    load0 = os.getloadavg()[0]
     try:
-        times, memory = native_times(build, stop, repeat, tmp, shm)
+        times, whole, memory = native_times(build, stop, repeat, tmp, shm)
     finally:
         if shm is not None:
             shutil.rmtree(shm, ignore_errors=True)
-    base = times["in memory (ResultRows)"]
+    base, base_whole = times["in memory (ResultRows)"], whole["in memory (ResultRows)"]
     rows, width = len(memory), len(memory.columns) + 1
     values = rows * width
-    print(f"native pool in the C step loop, {stop:g} s = {rows} rows x {width} values, median of {repeat}; "
-          f"load: {os.getloadavg()[0]:.1f}")
+    print(f"native pool in the C step loop, {stop:g} s = {rows} rows x {width} values, median of {repeat} "
+          f"(order rotating); load average {load0:.1f} before, {os.getloadavg()[0]:.1f} after")
+    print(f"  {'':44s} {'loop':>8s} {'per step':>9s} {'ratio':>6s} {'+ per value':>12s}  {'loop+close':>10s} {'ratio':>6s}")
     for name, t in times.items():
-        extra = f"  +{(t - base) / values * 1e9:6.1f} ns/value" if t is not base else ""
-        print(f"  {name:38s} {t:7.3f} s  {t / rows * 1e6:6.2f} us/step  {t / base:5.2f}x{extra}")
+        extra = f"+{(t - base) / values * 1e9:6.1f} ns" if t is not base else ""
+        w = whole[name]
+        print(f"  {name:44s} {t:7.4f}s {t / rows * 1e6:6.2f} us {t / base:5.2f}x {extra:>12s}  {w:9.4f}s "
+              f"{w / base_whole:5.2f}x")
     print(f"  the loop alone: {base / values * 1e9:.1f} ns/value")
     c_ns, py_ns = text_alone(memory, repeat)
     print(f"  the rows' text alone, on these rows: C writer {c_ns:.1f} ns/value, Python repr {py_ns:.1f} ns/value "
           f"({py_ns / c_ns:.0f}x)")
-    print(f"  streamed with the C writer / in memory: {times['streamed, C writer (the default)'] / base:.2f}x "
-          f"(target <= 1.3x); the repr writer: {times['streamed, Python repr writer'] / base:.2f}x; every "
-          f"results.csv byte-identical; {-(-rows // ResultStream.BLOCK)} publications (csv and json renames)")
+    d = "streamed, C writer (the default)"
+    print(f"  streamed with the C writer / in memory: {times[d] / base:.2f}x the loop, {whole[d] / base_whole:.2f}x "
+          f"with close() (target <= 1.3x); every results.csv byte-identical to Python's repr of the rows")
 
 
 def peak_rss(build: Path, stop: float, tmp: Path, mode: str) -> float:
@@ -173,7 +211,7 @@ def main() -> int:
     steps = int(round(args.stop / 0.0225))
     with tempfile.TemporaryDirectory(prefix="auvnav-bench-stream-") as tmp:
         tmp = Path(tmp)
-        print_native(build, args.stop, max(args.repeat, 5), tmp)
+        print_native(build, args.stop, max(args.repeat, 7), tmp)
         if args.native_only:
             return 0
         times = loop_times(build, args.stop, args.repeat, tmp)

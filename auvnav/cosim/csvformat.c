@@ -23,61 +23,47 @@
 #include "ryu/d2s.c"
 
 #define AN_REPR_MAX 24      /* the longest repr of a double: '-2.2250738585072014e-308' */
+#define AN_REPR_ROOM 40     /* bytes an_repr may write: fixed-size copies run past the text */
 
 typedef struct {
     uint64_t bits;
     uint32_t len;           /* 0: nothing cached yet */
     int32_t twin;           /* 1 + the earlier column of the row that held this value last, 0: none */
+    uint32_t alone;         /* changes left before the next search for a twin (one failed) */
     char text[AN_REPR_MAX];
 } an_cell;
 
-/* the olength decimal digits of output into result, two at a time (Ryu's to_chars without its
- * decimal point) */
-static inline void an_digits(uint64_t output, const uint32_t olength, char *const result)
+/* the 8 decimal digits of v < 10^8 (leading zeros kept) as 8 ASCII bytes in memory order, two
+ * lanes of 4 digits split into pairs, then into digits, by multiplications (SWAR): v / 100 as
+ * (v * 5243) >> 19 (exact below 43699), v / 10 as (v * 103) >> 10 (exact below 179) */
+static inline void an_eight(uint32_t v, char *out)
 {
-    uint32_t i = 0, output2;
-    if ((output >> 32) != 0) {
-        const uint64_t q = div1e8(output);
-        uint32_t low = (uint32_t)output - 100000000 * (uint32_t)q;
-        const uint32_t c = low % 10000, d = (low / 10000) % 10000;
-        output = q;
-        memcpy(result + olength - 2, DIGIT_TABLE + ((c % 100) << 1), 2);
-        memcpy(result + olength - 4, DIGIT_TABLE + ((c / 100) << 1), 2);
-        memcpy(result + olength - 6, DIGIT_TABLE + ((d % 100) << 1), 2);
-        memcpy(result + olength - 8, DIGIT_TABLE + ((d / 100) << 1), 2);
-        i = 8;
-    }
-    output2 = (uint32_t)output;
-    while (output2 >= 10000) {
-        const uint32_t c = output2 % 10000;
-        output2 /= 10000;
-        memcpy(result + olength - i - 2, DIGIT_TABLE + ((c % 100) << 1), 2);
-        memcpy(result + olength - i - 4, DIGIT_TABLE + ((c / 100) << 1), 2);
-        i += 4;
-    }
-    if (output2 >= 100) {
-        const uint32_t c = (output2 % 100) << 1;
-        output2 /= 100;
-        memcpy(result + olength - i - 2, DIGIT_TABLE + c, 2);
-        i += 2;
-    }
-    if (output2 >= 10)
-        memcpy(result + olength - i - 2, DIGIT_TABLE + (output2 << 1), 2);
-    else
-        result[0] = (char)('0' + output2);
+    uint64_t x = (uint64_t)(v / 10000) | ((uint64_t)(v % 10000) << 32);
+    uint64_t q = ((x * 5243) >> 19) & 0x0000007F0000007FULL;
+    x = (x << 16) - q * 6553599;        /* per 32-bit lane: its first two digits low, its last two high */
+    q = ((x * 103) >> 10) & 0x000F000F000F000FULL;
+    x = (x << 8) - q * 2559;            /* per 16-bit lane: the tens low, the units high */
+    x |= 0x3030303030303030ULL;
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_BIG_ENDIAN__
+    x = __builtin_bswap64(x);
+#endif
+    memcpy(out, &x, 8);
 }
 
-/* repr(f) into out (at least AN_REPR_MAX bytes, no terminating NUL); returns its length */
-int an_repr(double f, char *out)
+/* repr(f) into out (at least AN_REPR_ROOM bytes: the text, then bytes it may overwrite; no
+ * terminating NUL); returns the text's length (at most AN_REPR_MAX). Static, so that it is
+ * inlined into an_format_rows in the shared library too; an_repr is its exported name. */
+static inline int an_repr_text(double f, char *out)
 {
     const uint64_t bits = double_to_bits(f);
     const bool sign = (bits >> 63) != 0;
     const uint64_t mant = bits & ((1ull << DOUBLE_MANTISSA_BITS) - 1);
     const uint32_t expo = (uint32_t)((bits >> DOUBLE_MANTISSA_BITS) & ((1u << DOUBLE_EXPONENT_BITS) - 1));
-    char digits[20], *p = out;
+    char digits[40], *p = out;
+    const char *d;
     floating_decimal_64 v;
-    uint64_t m;
-    int n, i, decpt;
+    uint64_t m, r;
+    int n, decpt;
 
     if (expo == (1u << DOUBLE_EXPONENT_BITS) - 1) {
         if (mant) {
@@ -107,15 +93,23 @@ int an_repr(double f, char *out)
         v.exponent++;
     }
     n = (int)decimalLength17(m);
-    an_digits(m, (uint32_t)n, digits);
+    /* all 17 places of m (< 10^17), leading zeros kept: its n digits are the last n of them */
+    r = m % 100000000u;
+    m /= 100000000u;
+    digits[0] = (char)('0' + (int)(m / 100000000u));
+    an_eight((uint32_t)(m % 100000000u), digits + 1);
+    an_eight((uint32_t)r, digits + 9);
+    d = digits + 17 - n;
     decpt = v.exponent + n;         /* the value is 0.d1d2...dn x 10^decpt */
+    /* the copies below are of a fixed 16 or 17 bytes (no call), running past the text into
+     * bytes that a later write, or the caller, overwrites */
     if (decpt <= -4 || decpt > 16) {
         int e = decpt - 1;
-        *p++ = digits[0];
+        *p++ = d[0];
         if (n > 1) {
-            *p++ = '.';
-            memcpy(p, digits + 1, (size_t)(n - 1));
-            p += n - 1;
+            *p = '.';
+            memcpy(p + 1, d + 1, 16);
+            p += n;
         }
         *p++ = 'e';
         *p++ = e < 0 ? '-' : '+';
@@ -127,34 +121,41 @@ int an_repr(double f, char *out)
         }
         *p++ = (char)('0' + e / 10);
         *p++ = (char)('0' + e % 10);
-    } else if (decpt <= 0) {
-        *p++ = '0';
-        *p++ = '.';
-        for (i = decpt; i < 0; i++)
-            *p++ = '0';
-        memcpy(p, digits, (size_t)n);
-        p += n;
-    } else if (decpt < n) {
-        memcpy(p, digits, (size_t)decpt);
-        p += decpt;
-        *p++ = '.';
-        memcpy(p, digits + decpt, (size_t)(n - decpt));
-        p += n - decpt;
-    } else {
-        memcpy(p, digits, (size_t)n);
-        p += n;
-        for (i = n; i < decpt; i++)
-            *p++ = '0';
-        *p++ = '.';
-        *p++ = '0';
+    } else if (decpt <= 0) {        /* 0.ddd, 0.0ddd, 0.00ddd, 0.000ddd */
+        memcpy(p, "0.000", 5);
+        memcpy(p + 2 - decpt, d, 17);
+        p += 2 - decpt + n;
+    } else if (decpt < n) {         /* dd.ddd */
+        memcpy(p, d, 16);
+        memcpy(p + decpt + 1, d + decpt, 17);
+        p[decpt] = '.';
+        p += n + 1;
+    } else {                        /* ddd00.0 */
+        memcpy(p, d, 17);
+        memcpy(p + n, "0000000000000000", 16);
+        p[decpt] = '.';
+        p[decpt + 1] = '0';
+        p += decpt + 2;
     }
     return (int)(p - out);
 }
 
-/* bytes needed at most for n rows of width values: each value and its ',' or '\n' */
+int an_repr(double f, char *out)
+{
+    return an_repr_text(f, out);
+}
+
+/* bytes of one cached cell (the caller allocates width of them) */
+size_t an_cell_size(void)
+{
+    return sizeof(an_cell);
+}
+
+/* bytes needed at most for n rows of width values: each value and its ',' or '\n', and the
+ * room the last value's fixed-size copies run past it */
 size_t an_format_capacity(long n, int width)
 {
-    return (size_t)n * (size_t)width * (AN_REPR_MAX + 1);
+    return (size_t)n * (size_t)width * (AN_REPR_MAX + 1) + AN_REPR_ROOM;
 }
 
 /* The text of n rows of width doubles (row-major), values joined by ',' and each row ended by
@@ -176,16 +177,28 @@ long an_format_rows(const double *rows, long n, int width, an_cell *cache, char 
             const uint64_t bits = double_to_bits(row[j]);
             if (c->len == 0 || c->bits != bits) {
                 int i = c->twin - 1;
-                if (i < 0 || cache[i].bits != bits)
-                    for (i = 0; i < j && double_to_bits(row[i]) != bits; i++)
-                        ;
                 c->bits = bits;
-                if (i < j) {                    /* cache[i] holds this row's value of column i */
+                if (i < 0 || cache[i].bits != bits) {
+                    i = j;
+                    if (c->alone)           /* no twin the last time: not looked for again yet */
+                        c->alone--;
+                    else {
+                        for (i = 0; i < j && double_to_bits(row[i]) != bits; i++)
+                            ;
+                        if (i == j)
+                            c->alone = 63;
+                    }
+                }
+                if (i < j) {                /* cache[i] holds this row's value of column i */
                     c->twin = i + 1;
                     c->len = cache[i].len;
                     memcpy(c->text, cache[i].text, AN_REPR_MAX);
-                } else {
-                    c->len = (uint32_t)an_repr(row[j], c->text);
+                } else {                    /* written in place, then kept */
+                    c->len = (uint32_t)an_repr_text(row[j], p);
+                    memcpy(c->text, p, AN_REPR_MAX);
+                    p += c->len;
+                    *p++ = ',';
+                    continue;
                 }
             }
             memcpy(p, c->text, AN_REPR_MAX);    /* a fixed-size copy; the tail is overwritten next */

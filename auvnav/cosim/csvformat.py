@@ -21,8 +21,6 @@ from .paths import COSIM_DIR
 SOURCE = COSIM_DIR / "csvformat.c"
 RYU = COSIM_DIR / "ryu"
 RYU_FILES = ("d2s.c", "ryu.h", "common.h", "digit_table.h", "d2s_intrinsics.h", "d2s_full_table.h")
-#: bytes of one cached cell (an_cell: the bits, the length, 24 characters)
-CELL = 40
 
 _lib = None
 _error: str | None = None
@@ -43,6 +41,8 @@ def _load():
         return None
     dll.an_repr.restype = ctypes.c_int
     dll.an_repr.argtypes = [ctypes.c_double, ctypes.POINTER(ctypes.c_char)]
+    dll.an_cell_size.restype = ctypes.c_size_t
+    dll.an_cell_size.argtypes = []
     dll.an_format_capacity.restype = ctypes.c_size_t
     dll.an_format_capacity.argtypes = [ctypes.c_long, ctypes.c_int]
     dll.an_format_rows.restype = ctypes.c_long
@@ -69,7 +69,7 @@ def c_repr(x: float) -> str:
         raise RuntimeError(f"the C formatter is not available: {_error}")
     import ctypes
 
-    buf = ctypes.create_string_buffer(32)
+    buf = ctypes.create_string_buffer(48)       # the text and the room an_repr may write past it
     n = _lib.an_repr(float(x), buf)
     return buf.raw[:n].decode("ascii")
 
@@ -87,7 +87,7 @@ class CRows:
         if _load() is None:
             raise RuntimeError(f"the C formatter is not available: {_error}")
         self.width = int(width)
-        self._cache = np.zeros(max(self.width, 1) * CELL, dtype=np.uint8)
+        self._cache = np.zeros(max(self.width, 1) * _lib.an_cell_size(), dtype=np.uint8)
         self._buf = np.empty(0, dtype=np.uint8)
 
     def __call__(self, block) -> bytes:

@@ -288,10 +288,13 @@ class ResultStream:
         self.observe = list(observe)
         self._handed = 0             # records made into blocks (handed to the writing)
         self._started = False
-        self._kept = Thinned(len(self.keep), thin) if self.keep else None
+        # the kept values: Thinned rows, or (no thinning) the blocks themselves, joined by close()
+        self._kept = Thinned(len(self.keep), thin) if self.keep and thin is not None else None
+        self._kept_blocks: list[np.ndarray] | None = [] if self.keep and thin is None else None
         self._text = text            # the rows' text (csvformat.row_writer when None), set by start()
         self._background = background
         self._worker = None
+        self._here = None            # the step loop thread's own formatter (_text_here)
         # the writing's state (the worker thread's while there is one)
         self._fds: list[int] = []
         self._have = [0, 0]          # bytes each side file holds
@@ -378,27 +381,42 @@ class ResultStream:
             return
         for see in self.observe:
             see(block)
+        kept = block if len(self.keep or ()) == block.shape[1] else block[:, self.keep] if self.keep else None
         if self._kept is not None:
-            self._kept.add(block[:, self.keep] if len(self.keep) <= len(self.names) else block)
+            self._kept.add(kept)
+        elif self._kept_blocks is not None:
+            self._kept_blocks.append(kept)          # the block's own array (the writing only reads it)
         self._handed += len(block)
         if self._worker is not None:
-            self._worker.put(block)
+            self._worker.put(block, self._text_here)
         else:
             self._write(block)
 
-    def _write(self, block: np.ndarray) -> None:
+    def _text_here(self, block: np.ndarray) -> tuple:
+        """The rows' text made in the caller's thread (its own formatter, the same bytes), for
+        the writer thread to write when it is behind: (text, rows, last time)."""
+        if self._here is None:
+            self._here = csvformat.CRows(len(self.names) + 1)
+        return self._here(block), len(block), float(block[-1, 0])
+
+    def _write(self, block) -> None:
         """Write the rows' text to the side file being written and, when ``period`` has passed
-        since the last publication, publish it. The text is ``repr`` of every value as a Python
-        float (full precision): in C (:class:`csvformat.CRows`) when it is available, else by
-        Python's ``repr`` of ``block.tolist()`` (never of the records' own objects: a numpy
-        scalar's repr is not a number)."""
-        text = self._text.view(block) if isinstance(self._text, csvformat.CRows) else self._text(block)
+        since the last publication, publish it. ``block``: the rows, or their text already made
+        (:meth:`_text_here`). The text is ``repr`` of every value as a Python float (full
+        precision): in C (:class:`csvformat.CRows`) when it is available, else by Python's
+        ``repr`` of ``block.tolist()`` (never of the records' own objects: a numpy scalar's repr
+        is not a number)."""
+        if isinstance(block, tuple):
+            text, n, last = block
+        else:
+            text = self._text.view(block) if isinstance(self._text, csvformat.CRows) else self._text(block)
+            n, last = len(block), float(block[-1, 0])
         streamio.write_all(self._fds[self._side], text)
         self._sha.update(text)
         self._bytes += len(text)
         self._have[self._side] = self._bytes
-        self._n += len(block)
-        self._last_time = float(block[-1, 0])
+        self._n += n
+        self._last_time = last
         if time.monotonic() - self._published_at >= self.period:
             self._publish_now()
 
@@ -440,6 +458,13 @@ class ResultStream:
         write_json(self.json, self.meta)
         if not self.keep:
             return Result(np.empty(0), {n: np.empty(0) for n in self.names}, self.meta)
-        data = self._kept.rows()
-        meta = dict(self.meta, kept_every=self._kept.stride) if self._kept.stride > 1 else self.meta
+        meta = self.meta
+        if self._kept is not None:
+            data = self._kept.rows()
+            if self._kept.stride > 1:
+                meta = dict(self.meta, kept_every=self._kept.stride)
+        else:
+            blocks = self._kept_blocks
+            data = blocks[0] if len(blocks) == 1 else np.concatenate(blocks) if blocks else np.empty((0, len(self.keep)))
+            self._kept_blocks = []
         return Result(data[:, 0], {self.names[j - 1]: data[:, i] for i, j in enumerate(self.keep) if j}, meta)

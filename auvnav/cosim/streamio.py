@@ -6,7 +6,9 @@ run in beside the step loop.
 thread of its own. The C formatter, the SHA-256 and the writes release the GIL, so on a second
 core they run while the C step loop (which releases it too) computes the next chunk. At most
 ``depth`` items wait: a producer faster than the writing blocks instead of piling chunks up in
-memory. An exception in the thread stops the work; the next :meth:`Worker.put` or
+memory; a producer with ``meanwhile`` does part of the work itself instead of waiting (the
+stream formats a chunk in the step loop's thread while the writer catches up: the text of a
+value does not depend on who makes it). An exception in the thread stops the work; the next :meth:`Worker.put` or
 :meth:`Worker.join` raises it in the caller's thread (an OSError as it was: a disk that filled up
 reaches the master's abort path as a sink that cannot write).
 """
@@ -54,7 +56,7 @@ def copy_range(src: int, dst: int, offset: int, count: int) -> None:
 class Worker:
     """``work(item)`` for every item :meth:`put`, in order, in a thread (see the module)."""
 
-    def __init__(self, work, depth: int = 3, name: str = "auvnav-results"):
+    def __init__(self, work, depth: int = 2, name: str = "auvnav-results"):
         self._work = work
         self._queue: queue.SimpleQueue = queue.SimpleQueue()
         self._slots = threading.Semaphore(depth)
@@ -79,10 +81,15 @@ class Worker:
         if self.error is not None:     # sticky: nothing more is written after a failure
             raise self.error
 
-    def put(self, item) -> None:
-        """Hand ``item`` over (waiting while ``depth`` items wait); the thread's error, if any."""
+    def put(self, item, meanwhile=None) -> None:
+        """Hand ``item`` over (waiting while ``depth`` items wait); the thread's error, if any.
+        ``meanwhile``: when all ``depth`` are taken, hand over ``meanwhile(item)`` instead,
+        computed here while the thread catches up (work taken off the thread, not waited for)."""
         self._raise()
-        self._slots.acquire()
+        if not self._slots.acquire(blocking=False):
+            if meanwhile is not None:
+                item = meanwhile(item)
+            self._slots.acquire()
         self._queue.put(item)
 
     def join(self) -> None:
