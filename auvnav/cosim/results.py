@@ -256,8 +256,11 @@ class ResultStream:
     block's rows into results.csv's bytes, e.g. :func:`csvformat.repr_rows`; None the C
     formatter when there is one (:func:`csvformat.row_writer`), the same bytes. ``background``:
     the text, its digest, the writes and the publications run in a thread of their own
-    (:class:`~auvnav.cosim.streamio.Worker`) beside the step loop; None: when the C formatter
-    makes the text (which, like the C step loop, releases the GIL).
+    (:class:`~auvnav.cosim.streamio.Worker`) beside the step loop; None: from the first
+    :meth:`append_block` on (the C step loop, which releases the GIL while it steps) when the
+    C formatter makes the text (it releases the GIL too), not for the Python loop's records
+    (whose loop holds the GIL: a thread there cost 1.28x against 1.14x without, docs/benchmarks.md
+    section 8).
 
     The sink protocol of the master: ``append(record)``, ``len()``, ``start(meta)`` once after
     initialization (publishes the empty csv and the json of status running), ``drain()`` at the
@@ -336,10 +339,7 @@ class ResultStream:
         self.meta = {**meta, "run_id": self.run_id, "csv": RESULTS_CSV}
         self._publish_now()
         self._started = True
-        background = self._background
-        if background is None:
-            background = isinstance(self._text, csvformat.CRows)
-        if background:
+        if self._background:
             self._worker = streamio.Worker(self._write)
 
     def _record(self, meta: dict) -> dict:
@@ -365,6 +365,10 @@ class ResultStream:
             raise ValueError(f"a block of {len(times)} records needs the shape ({len(times)}, {len(self.names)}), "
                              f"got {block.shape}")
         self._publish()
+        if self._background is None and self._started:     # the C step loop's first chunk: the thread
+            self._background = isinstance(self._text, csvformat.CRows)
+            if self._background:
+                self._worker = streamio.Worker(self._write)
         self._hand(np.column_stack([times, block]))
 
     def _publish(self) -> None:
@@ -436,6 +440,7 @@ class ResultStream:
         """Wait until everything handed over is written (the worker thread ends; what comes
         after is written here); the error of a write, if one failed."""
         worker, self._worker = self._worker, None
+        self._background = bool(self._background)
         if worker is not None:
             worker.join()
 
