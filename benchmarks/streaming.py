@@ -4,9 +4,12 @@ does), streamed without keeping the values, and recording every 10th step; and t
 the run alone (streamed to --out) and of ``auvnav run pool --no-plots`` (the run and its summary)
 for a short and a ten times longer mission, with their ratios. Then the pool of native (C) FMUs,
 stepped in C (auvnav.cosim.steploop): in memory, streamed with results.csv's text written in C
-(auvnav.cosim.csvformat, the default) and streamed with Python's ``repr`` of every value, with the
-ratios to the in-memory loop and the extra cost per value written (the files byte-identical:
-checked).
+(auvnav.cosim.csvformat, the default: in the stream's writer thread), without the writer thread,
+with a publication after every block (``period=0``, the cadence before publishing by wall time),
+with Python's ``repr`` of every value, and on tmpfs (/dev/shm) with and without the thread; the
+ratios to the in-memory loop, of the loop's wall time (the writing drained) and of it with the
+sink's close(), and the extra cost per value written (the files byte-identical, and identical to
+Python's repr of the in-memory rows: checked).
 
     python benchmarks/streaming.py [--repeat 3] [--stop 288] [--build-dir build] [--native-only]
 
