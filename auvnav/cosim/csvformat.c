@@ -18,7 +18,13 @@
  * constant, and a value with the bits of the previous row's is copied, not converted again. A
  * value that changed is looked for among the same row's earlier columns (the master's rows hold
  * each connected input beside the output it was set from, mostly the same value), first at the
- * column that matched last time: found, its text is copied.
+ * column that matched last time: found, its text is copied. A column whose search found nothing
+ * (a value of its own, an output) is not searched again for its next 63 changes. None of this
+ * changes the text, only how often it is made.
+ *
+ * The digits are written eight at a time by multiplications (an_eight), and laid out by copies
+ * of a fixed size that run past the text into room the caller leaves (AN_REPR_ROOM): no call to
+ * memcpy of a variable length per value.
  */
 #include "ryu/d2s.c"
 
