@@ -4,7 +4,7 @@ C compiler into FMI 2.0 (``<build>/native/``) or FMI 3.0 (``<build>/fmi3/native/
 FMUs that need no Python at run time.
 
 Sources: ``fmus/<Model>/native/*.c`` (the component, a port of the core class operation for
-operation) and ``fmus/_native/`` (shared: Python's float arithmetic, numpy's noise streams, the
+operation) and the headers beside it (``*.h``, included by the component) and ``fmus/_native/`` (shared: Python's float arithmetic, numpy's noise streams, the
 environment's primitives, the instance logic and the FMI 2 / FMI 3 glue). Each FMU is one
 translation unit, ``sources/fmu.c``, that includes them.
 
@@ -62,6 +62,9 @@ CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fPIC", "-shared", "-fvisibil
 BUILD_INFO = ".auvnav-native.json"
 _FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 _FMI3_HEADERS = ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
+#: the sources the build writes itself (a component's header may not take one of these names)
+_GENERATED = (GUID_HEADER, VARS_HEADER, ZIGGURAT_HEADER, UNITY_SOURCE, "buildDescription.xml",
+              *_FMI2_HEADERS, *_FMI3_HEADERS)
 
 
 # --------------------------------------------------------------------------- sources and places
@@ -216,6 +219,11 @@ def _staged(model: str, python_xml: bytes, fmi_version: int, fmus_dir) -> tuple[
             continue
         files[p.name] = p.read_bytes()
     files[components[0].name] = components[0].read_bytes()
+    for h in sorted((fmus_dir / model / COMPONENT_DIR_NAME).glob("*.h")):     # the component's own headers
+        if h.name in files or h.name in _GENERATED:
+            raise NativeBuildError(f"{model}: fmus/{model}/{COMPONENT_DIR_NAME}/{h.name} has the name of a shared or "
+                                   f"generated source; rename it")
+        files[h.name] = h.read_bytes()
     headers = fmi_headers_dir()
     for name in (_FMI3_HEADERS if fmi_version == 3 else _FMI2_HEADERS):
         files[name] = (headers / name).read_bytes()
