@@ -15,6 +15,10 @@
  * each node; the Python FMU computes it with numpy's vectorised exp and tanh, which differ from
  * them in the last bit at some nodes (numpy picks SIMD code by CPU), so table mode agrees with the
  * Python FMU to rounding (1e-12 and better), not bit for bit. The analytic mode is bit for bit.
+ *
+ * learn_map = true: map learning (auvnav/mapping.py, thesis Ch. VI.C) in learner.h over the
+ * features and fits of features.h, fitting.h, fitcluster.h; the learned branch of the update
+ * (LmsNavigator._learning, _local) is an_learning below.
  */
 
 #define AN_HOLD_ON_NAN 1                        /* the instance holds the state on a NaN input */
@@ -29,6 +33,11 @@
 #define AN_MODE_VELOCITY 0
 #define AN_MODE_ACCELERATION 1
 #define AN_TABLE_MAX_NODES 20000000.0
+
+#include "fitting.h"
+#include "features.h"
+#include "fitcluster.h"
+#include "learner.h"
 
 /* what the table is computed from: a table is reused only for the same key */
 typedef struct {
@@ -57,11 +66,22 @@ typedef struct {
     int has_prev;
     double prev_x, prev_y;
     double correction;
+    long long pings;                            /* updates so far (LmsNavigator.pings) */
+    int learn;                                  /* learn_map: the learner is in an_dyn */
+    double learned[LM_NSLOT_VALUES];            /* learned_count and the learned[i] slots (learned_slots) */
 } an_model;
 
 typedef struct {
     an_table *table;
+    lm_learner *learn;                          /* map learning (learn_map), NULL until first needed */
 } an_dyn;
+
+/* the outputs learned_count, learned[i].kind/a/b/c/d/sigma/count in the order of learned_slots */
+#define AN_LEARNED_SLOT(i) AN_R_learned_##i##__kind, AN_R_learned_##i##__a, AN_R_learned_##i##__b, \
+    AN_R_learned_##i##__c, AN_R_learned_##i##__d, AN_R_learned_##i##__sigma, AN_R_learned_##i##__count
+static const int AN_LEARNED_VARS[LM_NSLOT_VALUES] = {
+    AN_R_learned_count, AN_LEARNED_SLOT(1), AN_LEARNED_SLOT(2), AN_LEARNED_SLOT(3), AN_LEARNED_SLOT(4),
+    AN_LEARNED_SLOT(5), AN_LEARNED_SLOT(6), AN_LEARNED_SLOT(7), AN_LEARNED_SLOT(8)};
 
 /* two keys are the same when every value is the same double, bit for bit */
 static int an_same_double(double a, double b) { return memcmp(&a, &b, sizeof a) == 0; }
@@ -340,10 +360,101 @@ static void an_surface_weight(const an_model *m, double x, double y, double *wx,
     }
 }
 
+/* ------------------------------------------------------------------ the learned branch */
+
+/* LmsNavigator._local: learned feature j's local correction (a segment's, or a circle's before
+ * its normalization is known) with mu, and with mu2 in mode 1 */
+static void an_local(const an_model *m, const lm_learner *L, int j, double tx, double ty, double *cx, double *cy,
+                     double *c2x, double *c2y)
+{
+    lm_correction(L, j, tx, ty, m->mu, cx, cy);
+    if (m->mode == AN_MODE_ACCELERATION)
+        lm_correction(L, j, tx, ty, m->mu2, c2x, c2y);
+    else
+        *c2x = *c2y = 0.0;
+}
+
+/* LmsNavigator._learning: (cx, cy, c2x, c2y) of a ping with a return, map learning on: the
+ * chart's V and grad V at the tip (with learned features, B once for them and the product's),
+ * the learner's observe, then the correction it calls for: none off the chart; the product map's
+ * with the learned circles as factors (a ping a learned circle explains with the surface weights
+ * [sin 45 deg, sin 45 deg]); a learned segment's (or a circle's before its normalization) local
+ * correction; else the chart's */
+static int an_learning(an_instance *inst, an_model *m, an_dyn *d, double rng, double tx, double ty, double ox,
+                       double oy, double cb, double sb, double wx, double wy, double *cx, double *cy, double *c2x,
+                       double *c2y)
+{
+    lm_learner *L = d->learn;
+    double v, gx, gy, z = 0.0, zx = 0.0, zy = 0.0, e, g, k;
+    int have_b = 0, j;
+    *cx = *cy = *c2x = *c2y = 0.0;
+    if (L->nfeat && !m->use_table) {            /* Potential's squash inlined, B kept */
+        double zl;
+        an_describing(&m->map, tx, ty, &z, &zx, &zy);
+        have_b = 1;
+        zl = z / m->lam;
+        e = exp(-fabs(zl));
+        g = 2.0 * e / ((1.0 + e) * (1.0 + e)) / m->lam;
+        v = tanh(0.5 * zl);
+        gx = g * zx;
+        gy = g * zy;
+    } else if (an_value_and_gradient(inst, m, d->table, tx, ty, &v, &gx, &gy) != AN_OK) {
+        return AN_FAIL;
+    }
+    if (lm_observe(inst, L, m->pings, ox, oy, rng, tx, ty, v, gx, gy, cb, sb, &j) != AN_OK)
+        return AN_FAIL;
+    if (j == LM_OFF_CHART)                      /* off the chart, nothing to correct on */
+        return AN_OK;
+    if (j >= L->nfeat)                          /* an index made stale by the clustering after it */
+        return an_fail(inst, "IndexError: list index out of range (learned feature %d of %d)", j, L->nfeat);
+    if (j < 0 || L->features[j].kind == AN_KIND_CIRCLE) {
+        const double (*fac)[4];
+        int nf = lm_factors(L, &fac), q;
+        if (nf) {
+            double lam = m->lam;
+            if (j >= 0 && m->weighting == AN_WEIGHT_SURFACE)
+                wx = wy = sin(AN_PI / 4);
+            if (!have_b)
+                an_describing(&m->map, tx, ty, &z, &zx, &zy);
+            for (q = 0; q < nf; q++) {          /* the product rule */
+                double ex = tx - fac[q][0], ey = ty - fac[q][1], s2 = fac[q][3];
+                double f = (ex * ex + ey * ey - fac[q][2]) / s2;
+                zx = zx * f + z * 2.0 * ex / s2;
+                zy = zy * f + z * 2.0 * ey / s2;
+                z = z * f;
+            }
+            z /= lam;
+            e = exp(-fabs(z));
+            g = 2.0 * e / ((1.0 + e) * (1.0 + e)) / lam;
+            v = tanh(0.5 * z);
+            gx = g * zx;
+            gy = g * zy;
+        } else if (j >= 0) {
+            an_local(m, L, j, tx, ty, cx, cy, c2x, c2y);
+            return AN_OK;
+        }
+    } else {
+        an_local(m, L, j, tx, ty, cx, cy, c2x, c2y);
+        return AN_OK;
+    }
+    if (m->mode == AN_MODE_ACCELERATION) {
+        double k2 = -m->mu2 * v;
+        *c2x = k2 * gx * wx;
+        *c2y = k2 * gy * wy;
+    }
+    k = -m->mu * v;
+    *cx = k * gx * wx;
+    *cy = k * gy * wy;
+    return AN_OK;
+}
+
 /* ------------------------------------------------------------------ FMU hooks */
 
 static void model_publish(const an_model *m, an_values *v)
 {
+    int i;
+    for (i = 0; i < LM_NSLOT_VALUES; i++)       /* learned_slots: empty (zeros) without learning */
+        v->r[AN_LEARNED_VARS[i]] = m->learned[i];
     v->r[AN_R_x] = m->x;
     v->r[AN_R_y] = m->y;
     v->r[AN_R_correction] = m->correction;
@@ -362,12 +473,22 @@ static int model_setup(an_instance *inst, const an_values *v, an_model *m, an_dy
     double gains[2], starts[4];
 
     memset(m, 0, sizeof *m);
-    /* map learning (auvnav/mapping.py) is Python-only: the learned[i] outputs keep their start
-     * values (empty slots, kind 0, count 0) and learn_map = true is refused */
-    if (v->b[AN_B_learn_map])
-        return an_fail(inst, "learn_map is not in the native Navigator yet; use the Python FMU");
     if (an_environment_from_values(inst, "map", v, &map_vars, &m->map) != AN_OK)
         return AN_FAIL;
+    /* map learning (LmsNavigator.from_parameters: the MapLearner before the potential) */
+    if (v->b[AN_B_learn_map]) {
+        const double learn[13] = {
+            v->r[AN_R_learn_gate], v->r[AN_R_learn_gate_range], (double)v->i[AN_I_learn_buffer],
+            (double)v->i[AN_I_learn_memory], v->r[AN_R_learn_link], (double)v->i[AN_I_learn_min_points],
+            (double)v->i[AN_I_learn_min_scans], v->r[AN_R_learn_spread], (double)v->i[AN_I_learn_scan_pings],
+            v->r[AN_R_learn_radius_max], v->r[AN_R_learn_fit_tol], (double)v->i[AN_I_learn_warmup],
+            (double)v->i[AN_I_learn_retire]};
+        if (!d->learn && !(d->learn = (lm_learner *)calloc(1, sizeof *d->learn)))
+            return an_fail(inst, "map learning: cannot allocate its %lu bytes", (unsigned long)sizeof *d->learn);
+        if (lm_setup(inst, d->learn, &m->map, learn) != AN_OK)
+            return AN_FAIL;
+        m->learn = 1;
+    }
     /* Potential */
     m->lam = v->r[AN_R_lambda];
     if (!(isfinite(m->lam) && m->lam > 0.0))
@@ -431,6 +552,7 @@ static int model_step(an_instance *inst, an_values *v, an_model *m, an_dyn *d, d
     double acceleration = v->r[AN_R_acceleration], acceleration_lateral = v->r[AN_R_acceleration_lateral];
     double h, ch, sh, vx, vy, cx = 0.0, cy = 0.0, c2x = 0.0, c2y = 0.0;
     (void)t;
+    m->pings += 1;
     h = py_radians(heading);
     if (isinf(h))                               /* math.cos raises on an infinite angle */
         return an_fail(inst, "ValueError: math domain error (heading %s deg)", AN_REPR(heading));
@@ -445,11 +567,15 @@ static int model_step(an_instance *inst, an_values *v, an_model *m, an_dyn *d, d
     }
     if (rng > 0.0) {
         double b = m->inertial ? py_radians(bearing) : h + py_radians(bearing), tx, ty, wx, wy, pv = 0.0, gx = 0.0,
-               gy = 0.0, k;
+               gy = 0.0, k, cb, sb, ox, oy;
         if (isinf(b))
             return an_fail(inst, "ValueError: math domain error (bearing %s deg)", AN_REPR(bearing));
-        tx = m->x + vx * dt + rng * cos(b);
-        ty = m->y + vy * dt + rng * sin(b);
+        cb = cos(b);
+        sb = sin(b);
+        ox = m->x + vx * dt;                    /* the ping's dead-reckoned viewpoint */
+        oy = m->y + vy * dt;
+        tx = ox + rng * cb;
+        ty = oy + rng * sb;
         m->tip_x = tx;
         m->tip_y = ty;
         if (m->weighting == AN_WEIGHT_WALL) {
@@ -474,16 +600,21 @@ static int model_step(an_instance *inst, an_values *v, an_model *m, an_dyn *d, d
         } else {
             wx = wy = 1.0;
         }
-        if (an_value_and_gradient(inst, m, d->table, tx, ty, &pv, &gx, &gy) != AN_OK)
-            return AN_FAIL;
-        if (m->mode == AN_MODE_ACCELERATION) {
-            double k2 = -m->mu2 * pv;
-            c2x = k2 * gx * wx;
-            c2y = k2 * gy * wy;
+        if (m->learn) {
+            if (an_learning(inst, m, d, rng, tx, ty, ox, oy, cb, sb, wx, wy, &cx, &cy, &c2x, &c2y) != AN_OK)
+                return AN_FAIL;
+        } else {
+            if (an_value_and_gradient(inst, m, d->table, tx, ty, &pv, &gx, &gy) != AN_OK)
+                return AN_FAIL;
+            if (m->mode == AN_MODE_ACCELERATION) {
+                double k2 = -m->mu2 * pv;
+                c2x = k2 * gx * wx;
+                c2y = k2 * gy * wy;
+            }
+            k = -m->mu * pv;
+            cx = k * gx * wx;
+            cy = k * gy * wy;
         }
-        k = -m->mu * pv;
-        cx = k * gx * wx;
-        cy = k * gy * wy;
     }
     if (m->mode == AN_MODE_ACCELERATION) {
         double ax = acceleration * ch - acceleration_lateral * sh;
@@ -497,6 +628,10 @@ static int model_step(an_instance *inst, an_values *v, an_model *m, an_dyn *d, d
     m->correction = py_hypot(cx, cy);
     m->x += dt * (vx + cx);
     m->y += dt * (vy + cy);
+    if (m->learn && d->learn->dirty) {
+        lm_slots(d->learn, m->learned);
+        d->learn->dirty = 0;
+    }
     return AN_OK;
 }
 
@@ -504,17 +639,36 @@ static void model_free(an_dyn *d)
 {
     an_table_free(d->table);
     d->table = NULL;
+    free(d->learn);
+    d->learn = NULL;
 }
 
 /* the table is not part of an FMU state: it follows from the parameters, so a restored state
- * gets the table of its own parameters (rebuilt only if they differ from the current one's) */
-static size_t model_dyn_bytes(const an_model *m, const an_dyn *d) { (void)m; (void)d; return 0; }
-static void model_dyn_save(const an_model *m, const an_dyn *d, unsigned char *out) { (void)m; (void)d; (void)out; }
+ * gets the table of its own parameters (rebuilt only if they differ from the current one's).
+ * The learner is (learn_map): its evidence, features, border points and running means */
+static size_t model_dyn_bytes(const an_model *m, const an_dyn *d)
+{
+    return m->learn && d->learn ? sizeof *d->learn : 0;
+}
+static void model_dyn_save(const an_model *m, const an_dyn *d, unsigned char *out)
+{
+    if (m->learn && d->learn)
+        memcpy(out, d->learn, sizeof *d->learn);
+}
 static int model_dyn_load(an_instance *inst, const an_model *m, an_dyn *d, const unsigned char *in, size_t n)
 {
-    (void)in;
-    if (n != 0)
+    if (n != (m->learn ? sizeof(lm_learner) : 0))
         return an_fail(inst, "FMU state: unexpected %lu bytes of navigator data", (unsigned long)n);
+    if (m->learn) {
+        lm_learner *L = d->learn ? d->learn : (lm_learner *)malloc(sizeof *L);
+        if (!L)
+            return an_fail(inst, "FMU state: cannot allocate the map learner's %lu bytes", (unsigned long)n);
+        d->learn = L;
+        memcpy(L, in, n);
+        if (!lm_valid(L))
+            return an_fail(inst, "FMU state: the map learner's data is not valid");
+        lm_restored(L);
+    }
     return m->use_table ? an_table_ensure(inst, m, d) : AN_OK;
 }
 
@@ -522,5 +676,6 @@ static int model_dyn_load(an_instance *inst, const an_model *m, an_dyn *d, const
 static int model_state_valid(const an_model *m)
 {
     return m->map.n >= 0 && m->map.n <= AN_SLOTS && m->table_key.env.n >= 0 && m->table_key.env.n <= AN_SLOTS
-           && m->nlines >= 0 && m->nlines <= AN_SLOTS * 4 && m->ncircles >= 0 && m->ncircles <= AN_SLOTS;
+           && m->nlines >= 0 && m->nlines <= AN_SLOTS * 4 && m->ncircles >= 0 && m->ncircles <= AN_SLOTS
+           && (m->learn == 0 || m->learn == 1);
 }
