@@ -54,17 +54,23 @@ def has_reference(model: str) -> bool:
 
 
 def systems_of(models=NATIVE_MODELS) -> list[str]:
-    """The systems of systems/ whose every component is one of ``models``, without those that
-    learn their map (the native Navigator refuses learn_map = true: Python only)."""
+    """The systems of systems/ whose every component is one of ``models`` (those that learn their
+    map included: the native Navigator learns as the Python one does)."""
     out = []
     for d in sorted(SYSTEMS.iterdir()):
         if not (d / "SystemStructure.ssd").is_file():
             continue
         system = ssp.read_system(d)
-        learns = any(v[1] is True for p in system.parameters.values() for k, v in p.items() if k == "learn_map")
-        if all(Path(c.source).stem in models for c in system.components.values()) and not learns:
+        if all(Path(c.source).stem in models for c in system.components.values()):
             out.append(d.name)
     return out
+
+
+def learning_systems(models=NATIVE_MODELS) -> list[str]:
+    """The systems of :func:`systems_of` whose navigator learns its map (learn_map = true)."""
+    return [s for s in systems_of(models)
+            if any(v[1] is True for p in ssp.read_system(SYSTEMS / s).parameters.values()
+                   for k, v in p.items() if k == "learn_map")]
 
 
 def component_parameters(system_name: str) -> dict[str, tuple[str, dict]]:

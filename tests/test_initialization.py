@@ -160,13 +160,7 @@ def test_outputs_read_in_initialization_mode_equal_those_after_it(system, compon
 NATIVE = NATIVE_MODELS
 
 
-def _learns(system: str, component: str) -> bool:
-    """The component learns its map (learn_map = true): the native Navigator refuses that."""
-    params = ssp.read_system(REPO / "systems" / system).parameters.get(component, {})
-    return params.get("learn_map", (None, False))[1] is True
-
-
-NATIVE_CASES = [c for c in CASES if c.values[2] in NATIVE and not _learns(c.values[0], c.values[1])]
+NATIVE_CASES = [c for c in CASES if c.values[2] in NATIVE]     # the learning navigators included
 
 
 @pytest.fixture(scope="module")

@@ -1,7 +1,7 @@
 """Map learning (auvnav/mapping.py, the Navigator's learn_map): the fits, the learned features
 against the true world, nothing learned where nothing is uncharted or on a charted surface, the
 charted map's correction untouched by a learned feature, retirement, and the Navigator FMU
-(outputs in Initialization Mode, FMU state, the native twin's refusal)."""
+(outputs in Initialization Mode, FMU state, the native twin's empty slots)."""
 
 from __future__ import annotations
 
@@ -428,23 +428,19 @@ def test_learning_outputs_in_initialization_mode_and_fmu_state(fmu_dir):
         b.close()
 
 
-def test_native_navigator_publishes_empty_slots_and_refuses_learn_map(native_fmu_dir):
+def test_native_navigator_publishes_empty_slots_and_takes_learn_map(native_fmu_dir):
+    """Without learning the native twin's learned slots are empty; with learn_map it initializes
+    (it learns as the Python core: tests/test_native_learning.py)."""
     outs = ["learned_count", "learned[1].kind", "learned[1].count", "learned[8].sigma"]
-    inst = Instance(native_fmu_dir / "Navigator.fmu", "native_nav")
-    try:
-        inst.enter()
-        assert inst.get(outs) == [0.0] * len(outs)
-        inst.exit()
-        inst.step(0.0, H)
-        assert inst.get(outs) == [0.0] * len(outs)
-    finally:
-        inst.close()
-    inst = Instance(native_fmu_dir / "Navigator.fmu", "native_nav_learn")
-    try:
-        inst.enter()
-        inst.set({"learn_map": True})
-        with pytest.raises(Exception):
+    for name, values in (("native_nav", {}), ("native_nav_learn", {"learn_map": True})):
+        inst = Instance(native_fmu_dir / "Navigator.fmu", name)
+        try:
+            inst.enter()
+            inst.set(values)
+            assert inst.get(outs) == [0.0] * len(outs)
             inst.exit()
-        assert any("learn_map is not in the native Navigator yet; use the Python FMU" in m for m in inst.messages())
-    finally:
-        inst.close()
+            inst.step(0.0, H)
+            assert inst.get(outs) == [0.0] * len(outs)
+            assert not [m for s, c, m in inst.log if s >= 2]
+        finally:
+            inst.close()
