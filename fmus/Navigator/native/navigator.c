@@ -17,8 +17,8 @@
  * Python FMU to rounding (1e-12 and better), not bit for bit. The analytic mode is bit for bit.
  *
  * learn_map = true: map learning (auvnav/mapping.py, thesis Ch. VI.C) in learner.h over the
- * features and fits of features.h, fitting.h, fitcluster.h; the learned branch of the update
- * (LmsNavigator._learning, _local) is an_learning below.
+ * features and fits of learn_features.h, learn_fitting.h, learn_cluster.h; the learned branch
+ * of the update (LmsNavigator._learning, _local) is an_learning below.
  */
 
 #define AN_HOLD_ON_NAN 1                        /* the instance holds the state on a NaN input */
@@ -34,9 +34,9 @@
 #define AN_MODE_ACCELERATION 1
 #define AN_TABLE_MAX_NODES 20000000.0
 
-#include "fitting.h"
-#include "features.h"
-#include "fitcluster.h"
+#include "learn_fitting.h"
+#include "learn_features.h"
+#include "learn_cluster.h"
 #include "learner.h"
 
 /* what the table is computed from: a table is reused only for the same key */
