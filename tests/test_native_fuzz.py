@@ -10,6 +10,7 @@ the inputs before most steps; the Sonar at such positions equals its Python twin
 and so do the navigators (LMS, sliding-mode, EKF) fed such ranges, speeds and angles.
 """
 
+import os
 import subprocess
 import zipfile
 from pathlib import Path
@@ -139,6 +140,21 @@ def test_random_call_sequences(fuzzer, native_fmu_dir, native_fmu3_dir, model, v
         _fuzz(fuzzer, fmu, version, seed, 100_000, tmp_path)
 
 
+def _learning_env(fmu, env=None) -> dict:
+    """The fuzzer's environment with the Navigator's learn_map held true (FUZZ_TRUE): every setup
+    the fuzzer gets through learns its map, with the fuzzer's values (+-inf, NaN, huge) on the
+    inputs and the learning parameters."""
+    vr = next(v.valueReference for v in read_model_description(str(fmu)).modelVariables if v.name == "learn_map")
+    return {**(os.environ if env is None else env), "FUZZ_TRUE": str(vr)}
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_random_call_sequences_with_map_learning(fuzzer, native_fmu_dir, native_fmu3_dir, version, tmp_path):
+    fmu = (native_fmu_dir if version == 2 else native_fmu3_dir / "native") / "Navigator.fmu"
+    for seed in (1, 2, 3):
+        _fuzz(fuzzer, fmu, version, seed, 100_000, tmp_path, env=_learning_env(fmu))
+
+
 @pytest.mark.slow      # builds the eight FMUs, the fuzzer and the C host with the sanitizers
 @pytest.mark.parametrize("version", [2, 3])
 @pytest.mark.parametrize("model", NATIVE_MODELS)
@@ -147,17 +163,29 @@ def test_random_call_sequences_under_sanitizers(sanitized, model, version, tmp_p
 
 
 @pytest.mark.slow
-def test_pool_in_c_host_under_sanitizers(sanitized, fmu_dir, tmp_path):
+@pytest.mark.parametrize("version", [2, 3])
+def test_map_learning_call_sequences_under_sanitizers(sanitized, version, tmp_path):
+    fmu = sanitized["fmus"][version]["Navigator"]
+    _fuzz(sanitized["fuzzer"], fmu, version, 7, 20_000, tmp_path, env=_learning_env(fmu, ASAN_ENV))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("system", ["pool", "pool-unmodeled-learn"])
+def test_pool_in_c_host_under_sanitizers(sanitized, fmu_dir, tmp_path, system):
+    """The pool, and the pool learning its two cylinders (the native map learning under ASan and
+    UBSan), in the C host: our master's all-Python run bit for bit."""
     fmus = sanitized["fmus"][2]
     folder = Path(next(iter(fmus.values()))).parent
     plan = tmp_path / "pool.plan"
-    columns = ct.write_plan(SYSTEMS / "pool", [folder, fmu_dir], plan, tmp_path / "fmus")
+    columns = ct.write_plan(SYSTEMS / system, [folder, fmu_dir], plan, tmp_path / "fmus")
     proc = ct.run_host(sanitized["host"], plan, tmp_path / "pool.csv", ASAN_ENV)
     assert proc.returncode == 0, proc.stderr[-3000:]
-    ours = simulate_system(SYSTEMS / "pool", build_dir=fmu_dir, algorithm="jacobi", echo_log=False)
+    ours = simulate_system(SYSTEMS / system, build_dir=fmu_dir, algorithm="jacobi", echo_log=False)
     got = ct.read_csv(tmp_path / "pool.csv")
     assert list(got)[1:] == columns == list(ours.columns)
     assert all(same(got[c], ours[c]) for c in ours.columns)
+    if system == "pool-unmodeled-learn":
+        assert got["navigator.learned_count"][-1] == 2
 
 
 # ------------------------------------------------------------------ the edges of double, twin against twin
@@ -238,18 +266,19 @@ NAV_EDGES = {
 NAVIGATORS = ["EkfNavigator", "Navigator", "SlidingObserver"]
 
 
-def _drive_navigator(fmu, model, edges, n=30):
+def _drive_navigator(fmu, model, edges, n=30, inputs=None, params=None):
     """Each step's (status, outputs), as _drive_sonar; after an infinite input's Discard the
     run goes on (a refused step keeps the state), after any other failure it stops."""
     from fmpy.fmi1 import FMICallException
     from native_helpers import Instance, recorded_inputs
 
-    inputs = {k: v[:n] for k, v in recorded_inputs(model).items()}
+    inputs = {k: v[:n] for k, v in (inputs or recorded_inputs(model)).items()}
     inst = Instance(fmu, name="nav")
     outputs = inst.outputs()
     rows = []
     try:
         inst.enter()
+        inst.set(params or {})
         inst.set({k: v[0] for k, v in inputs.items()})
         inst.exit()
         rows.append((0, inst.get(outputs)))
@@ -285,3 +314,70 @@ def test_navigators_at_the_edges_of_double_like_python(fmu_dir, native_fmu_dir, 
     if edges in ("huge-speed", "huge-angles", "huge-range"):
         assert all(s == 0 for s, _ in c)                        # finite values are taken
     check_row("35.1", None, "")
+
+
+
+def _drive_learning(fmu, edges, inputs, params, n):
+    """As _drive_navigator, the run stopped at a failed step (a core that raises: the Python FMU
+    answers Discard in FMI 2, the native one Error, docs/interfaces.md): (rows, the failure's
+    "step failed at ..." message up to its reason, or None)."""
+    from fmpy.fmi1 import FMICallException
+    from native_helpers import Instance
+
+    inst = Instance(fmu, name="nav")
+    outputs = inst.outputs()
+    rows, failed = [], None
+    try:
+        inst.enter()
+        inst.set(params)
+        inst.set({k: v[0] for k, v in inputs.items()})
+        inst.exit()
+        rows.append((0, inst.get(outputs)))
+        for k in range(1, n):
+            inst.set({**{key: v[k] for key, v in inputs.items()}, **edges.get(k, {})})
+            try:
+                inst.step((k - 1) * 0.0225, 0.0225)
+            except FMICallException as e:
+                failed = next((m for m in inst.messages(3) if "step failed at" in m), None)
+                rows.append((e.status, inst.get(outputs)))
+                if failed:
+                    failed = failed[:failed.index("): ") + 3]
+                    break
+                continue
+            rows.append((0, inst.get(outputs)))
+    finally:
+        inst.close()
+    return rows, failed
+
+
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("edges", list(NAV_EDGES), ids=list(NAV_EDGES))
+def test_learning_navigator_at_the_edges_of_double_like_python(fmu_dir, native_fmu_dir, native_fmu3_dir, edges,
+                                                               version):
+    """The same edges fed to a Navigator that has learned the pool's two cylinders (from step 1500
+    of pool-unmodeled-learn: two features, evidence in its buffer), 200 steps on (clusterings of
+    the overflowed evidence included): both twins take and refuse the same steps with the same
+    outputs, learned slots included, bit for bit; where the Python core raises (non-finite
+    evidence clustered: IndexError in _components), the native twin fails the same step (Error;
+    the Python FMU's status: Discard in FMI 2, Error in FMI 3)."""
+    from test_native_learning import case_inputs
+
+    nav, inputs = case_inputs("cylinders-1")
+    k0, n = 1500, 1700
+    shifted = {k0 + k: v for k, v in NAV_EDGES[edges].items()}
+    twins = ((fmu_dir, native_fmu_dir) if version == 2 else (native_fmu3_dir, native_fmu3_dir / "native"))
+    (py, py_failed), (c, c_failed) = (_drive_learning(d / "Navigator.fmu", shifted, inputs, nav, n) for d in twins)
+    assert len(c) == len(py) and py_failed == c_failed
+    statuses = [s for s, _ in c]
+    if c_failed:
+        assert statuses[-1] == 3 and py[-1][0] == (2 if version == 2 else 3)
+        statuses = statuses[:-1]
+    assert statuses == [s for s, _ in py][:len(statuses)]
+    assert all(same(a, b) for (_, a), (_, b) in zip(py, c))
+    names = [v.name for v in read_model_description(str(twins[1] / "Navigator.fmu")).modelVariables
+             if v.causality == "output"]
+    assert c[k0 - 1][1][names.index("learned_count")] == 2          # learned before the edges
+    if edges == "non-finite":
+        assert statuses.count(2) == 3
+    if edges in ("huge-speed", "huge-angles"):
+        assert not c_failed and all(s == 0 for s in statuses)

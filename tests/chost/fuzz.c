@@ -45,6 +45,10 @@ static const char *guid;
 static unsigned int reals[MAX_VR], ints[MAX_VR], bools[MAX_VR], inputs[MAX_VR];
 static int nreals, nints, nbools, ninputs;
 static unsigned int strings[MAX_VR];
+/* FUZZ_TRUE (environment): Boolean VRs held true (set after every instantiation and reset, and
+ * true whenever the fuzzer sets them), e.g. the Navigator's learn_map: every setup learns */
+static unsigned int forced[MAX_VR];
+static int nforced;
 static int nstrings, nvalues;
 static char **values;
 static char resource_uri[4200], resource_path[4200];
@@ -59,6 +63,15 @@ static uint64_t next(void)
 }
 
 static int pick(int n) { return (int)(next() % (uint64_t)n); }
+
+static int is_forced(unsigned int vr)
+{
+    int k;
+    for (k = 0; k < nforced; k++)
+        if (forced[k] == vr)
+            return 1;
+    return 0;
+}
 
 /* a String value: one of the VALUEs, sometimes another */
 static const char *any_string(void)
@@ -265,6 +278,12 @@ static void fuzz2(long iterations)
                 fprintf(stderr, "fuzz: fmi2Instantiate accepted a wrong GUID or type\n");
                 exit(6);
             }
+            if (x->c && nforced) {
+                int ones[MAX_VR];
+                for (k = 0; k < nforced; k++)
+                    ones[k] = fmi2True;
+                check(set_bool(x->c, forced, (size_t)nforced, ones), "fmi2SetBoolean");
+            }
             continue;
         }
         switch (weighted(WEIGHTS2, 23)) {
@@ -293,8 +312,15 @@ static void fuzz2(long iterations)
             check(terminate(x->c), "fmi2Terminate");
             break;
         case 6:
-            if (!pick(3))
+            if (!pick(3)) {
                 check(reset(x->c), "fmi2Reset");
+                if (nforced) {
+                    int ones[MAX_VR];
+                    for (k = 0; k < nforced; k++)
+                        ones[k] = fmi2True;
+                    check(set_bool(x->c, forced, (size_t)nforced, ones), "fmi2SetBoolean");
+                }
+            }
             break;
         case 7:
         case 8:
@@ -312,7 +338,7 @@ static void fuzz2(long iterations)
         case 10:
             n = refs(bools, nbools, vr);
             for (k = 0; k < (int)n; k++)
-                iv[k] = pick(3) - 1;
+                iv[k] = is_forced(vr[k]) ? fmi2True : pick(3) - 1;
             check(set_bool(x->c, vr, n, iv), "fmi2SetBoolean");
             break;
         case 11:
@@ -477,6 +503,12 @@ static void fuzz3(long iterations)
                 fprintf(stderr, "fuzz: fmi3InstantiateCoSimulation accepted a wrong token or event mode\n");
                 exit(6);
             }
+            if (x->c && nforced) {
+                fmi3Boolean ones[MAX_VR];
+                for (k = 0; k < nforced; k++)
+                    ones[k] = fmi3True;
+                check(set_bool(x->c, forced, (size_t)nforced, ones, (size_t)nforced), "fmi3SetBoolean");
+            }
             continue;
         }
         switch (weighted(WEIGHTS3, 21)) {
@@ -502,8 +534,15 @@ static void fuzz3(long iterations)
             check(terminate(x->c), "fmi3Terminate");
             break;
         case 5:
-            if (!pick(3))
+            if (!pick(3)) {
                 check(reset(x->c), "fmi3Reset");
+                if (nforced) {
+                    fmi3Boolean ones[MAX_VR];
+                    for (k = 0; k < nforced; k++)
+                        ones[k] = fmi3True;
+                    check(set_bool(x->c, forced, (size_t)nforced, ones, (size_t)nforced), "fmi3SetBoolean");
+                }
+            }
             break;
         case 6:
         case 7:
@@ -521,7 +560,7 @@ static void fuzz3(long iterations)
         case 9:
             n = refs(bools, nbools, vr);
             for (k = 0; k < (int)n; k++)
-                bv[k] = pick(2) ? fmi3True : fmi3False;
+                bv[k] = is_forced(vr[k]) || pick(2) ? fmi3True : fmi3False;
             check(set_bool(x->c, vr, n, bv, n), "fmi3SetBoolean");
             break;
         case 10:
@@ -663,6 +702,8 @@ int main(int argc, char **argv)
     nints = parse_vrs(argv[7], ints);
     nbools = parse_vrs(argv[8], bools);
     ninputs = argc > 9 ? parse_vrs(argv[9], inputs) : 0;
+    if (getenv("FUZZ_TRUE"))
+        nforced = parse_vrs(getenv("FUZZ_TRUE"), forced);
     if (version == 3)
         fuzz3(iterations);
     else
