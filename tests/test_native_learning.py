@@ -17,6 +17,7 @@ import pytest
 
 from auvnav import mapping, promotion
 from auvnav.cosim import ssp
+from auvnav.cosim.master import simulate_system
 from auvnav.navigator import LmsNavigator
 from auvnav.pipeline import NavigationChain
 
@@ -208,3 +209,39 @@ def test_native_learning_fmu_state_equals_python(twins, case):
     for name, p, c in zip(("first", "second", "third"), runs_py[1:4], runs_c[1:4]):
         for i, o in enumerate(runs_c[4]):
             assert same(p[:, i], c[:, i]), f"{case} {name} run: {o} differs from step {int(np.argmax(p[:, i] != c[:, i]))}"
+
+
+@pytest.mark.parametrize("seed", [3, 12])
+def test_generated_obstacle_field_runs_all_native_as_python(fmu_dir, native_fmu_dir, tmp_path, seed):
+    """A generated obstacle field (`auvnav scenario`: open water, uncharted cylinders, the
+    navigator learning them, the Guidance avoiding what it learned) all native in the C step loop:
+    every column of every row the all-Python run's, bit for bit, with five features learned."""
+    from auvnav.cosim.fieldsystem import write_field
+    from auvnav.obstacle_field import generate
+
+    folder = write_field(generate(seed), tmp_path / "field")
+    py = simulate_system(folder, build_dir=fmu_dir, echo_log=False)
+    got = simulate_system(folder, build_dir=fmu_dir, echo_log=False, fmu_dirs=[native_fmu_dir])
+    assert got.meta["step_loop"] == "c" and py.meta["step_loop"] != "c"
+    assert list(got.columns) == list(py.columns) and same(got.time, py.time)
+    for c in py.columns:
+        assert same(got[c], py[c]), f"field {seed}: {c} differs from row {int(np.argmax(got[c] != py[c]))}"
+    assert got["navigator.learned_count"][-1] == 5
+
+
+@pytest.mark.parametrize("system", ["pool-unmodeled-learn", "harbour-uncharted"])
+def test_auvnav_run_native_learning_system_is_the_python_run_byte_for_byte(fmu_dir, native_fmu_dir, tmp_path, system,
+                                                                           capsys):
+    """`auvnav run SYSTEM --native` of a learning system: the C step loop (results.json), and
+    results.csv byte for byte the all-Python run's."""
+    import json
+
+    from auvnav.cli import main
+
+    for name, extra in (("py", []), ("c", ["--native"])):
+        assert main(["run", system, "--build-dir", str(fmu_dir), "--out", str(tmp_path / name), "--no-plots",
+                     "--no-progress", *extra]) == 0
+    capsys.readouterr()
+    meta = {n: json.loads((tmp_path / n / "results.json").read_text()) for n in ("py", "c")}
+    assert meta["c"]["step_loop"] == "c" and meta["py"]["step_loop"] == "python"
+    assert (tmp_path / "c" / "results.csv").read_bytes() == (tmp_path / "py" / "results.csv").read_bytes()
