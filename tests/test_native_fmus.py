@@ -524,6 +524,10 @@ SAME_REFUSALS = [(m, p) for m, p, _ in BAD_PARAMETERS if m in ("SlidingObserver"
     {"map[2].kind": 2, "map[2].a": 6.0, "map[2].b": 2.0, "map[2].c": 6.0, "map[2].d": 4.0},
     {"cruise_speed": 1.0}, {"b2": 0.0}, {"sm_eta": 0.0}, {"rpm_max": float("inf")}, {"survey_spacing": 1.0},
     {"turn_rudder": 40.0}, {"speed_kp": float("inf")}, {"a1": float("inf")},
+)] + [("Navigator", {"learn_map": True, **p}) for p in (
+    # the map learning's parameters (auvnav/mapping.py), and a bad map with learning on
+    {"learn_buffer": 8}, {"learn_gate": float("nan")}, {"learn_spread": 400.0}, {"learn_min_points": 5000},
+    {"learn_scan_pings": 0}, {"learn_link": 0.0}, {"map[1].kind": 3, "map[1].c": 0.0},
 )]
 
 
