@@ -423,3 +423,285 @@ def test_the_fits_of_a_real_run_are_the_pythons_bit_for_bit(probe, tmp_path, cas
     for f, (g, link) in rec.get("overlaps", []):
         assert probe.dll.fp_feature_overlaps(probe.ptr(probe.state(f)), probe.ptr(probe.state(g)), link) == \
             int(f.overlaps(g, link))
+
+
+# ------------------------------------------------------------------ hostile inputs
+
+NAN, INF = math.nan, math.inf
+
+
+def _arc(n, cx=3.0, cy=3.0, r=0.25, spread=1.2, noise=0.01, seed=7):
+    rng = np.random.default_rng(seed)
+    th = rng.uniform(-spread, spread, n)
+    return cx + r * np.cos(th) + rng.normal(0, noise, n), cy + r * np.sin(th) + rng.normal(0, noise, n)
+
+
+def _learner(**params):
+    from auvnav.environment import Environment, Line
+
+    chart = Environment([Line(0.0, 1.0, 0.0), Line(1.0, 0.0, -20.0)])
+    learner = mapping.MapLearner(chart, **params)
+    learner._test_slots = chart.to_slots()
+    return learner
+
+
+def _cluster(x, y, vx, vy, pings):
+    n = len(x)
+    return np.column_stack([x, y, np.broadcast_to(vx, n), np.broadcast_to(vy, n), np.broadcast_to(pings, n)]).astype(float)
+
+
+def hostile_sorts(probe):
+    """sorted() of lists with NaNs (where < is no order, the permutation is CPython's sort's),
+    signed zeros and runs, every length to 700; numpy's pairwise sum over lengths and strides."""
+    rng = random.Random(3)
+    for trial in range(1500):
+        n = rng.randrange(0, 700)
+        v = [rng.choice([NAN, 0.0, -0.0, rng.random(), float(rng.randrange(5)), -rng.random()]) for _ in range(n)]
+        if trial % 3 == 0:
+            v = [a if a == a else rng.random() for a in v]
+        elif trial % 3 == 1:
+            v = sorted(a if a == a else 0.5 for a in v)[::rng.choice([1, -1])]
+            for _ in range(rng.randrange(6)):
+                if n:
+                    v[rng.randrange(n)] = NAN
+        a = np.array(v, dtype=float)
+        assert probe.dll.fp_sort(n, probe.ptr(a)) == OK
+        assert np.array_equal(a.view(np.uint64), np.array(sorted(v), dtype=float).view(np.uint64)), n
+        if n:
+            m = np.array(v, dtype=float)
+            assert same(probe.dll.fp_median(n, probe.ptr(m.copy())), fitting._median(v))
+            assert same(probe.dll.fp_np_median(n, probe.ptr(m.copy())), promotion._np_median(m))
+    for n in [*range(0, 300), 1000, 4096, 5001]:
+        a = np.random.default_rng(n).standard_normal(n * 3) * 10.0 ** (n % 7 - 3)
+        for stride in (1, 3):
+            b = a[::stride][:n]
+            assert same(probe.dll.fp_np_sum(n, probe.ptr(a), stride), b.sum())
+            if n:
+                assert same(probe.dll.fp_np_mean(n, probe.ptr(a), stride), b.mean())
+
+
+def hostile_circles(probe):
+    x, y = _arc(60)
+    xo, yo = x.copy(), y.copy()
+    xo[:5] += 0.3
+    sig = np.full(60, 0.02)
+    cases = [
+        ((x[:3], y[:3]), {}, OK),                                           # 3 points
+        (([0.0, 1.0, 2.0], [0.0, 1.0, 2.0]), {}, NONE),                      # collinear: Kasa singular
+        (([1.0] * 10, [2.0] * 10), {}, NONE),                                # duplicates
+        (([1.0, 2.0], [1.0, 0.0]), {}, NONE),                                # 2 points
+        ((xo, yo), {}, OK),                                                  # outliers
+        ((xo, yo), {"sigma": sig, "radius_prior": RADIUS_PRIOR}, OK),
+        ((x, y), {"start": (3.0, 3.0, 0.25), "iterations": 0}, OK),
+        ((x, y), {"start": (1e10, -1e10, 5.0)}, None),
+        ((x, y), {"start": (NAN, 3.0, 0.25)}, NONE),
+        ((np.r_[x[:20], NAN], np.r_[y[:20], 1.0]), {}, NONE),
+        ((np.r_[x[:20], 1.0], np.r_[y[:20], INF]), {}, NONE),
+        ((np.r_[x[:20], -INF], np.r_[y[:20], INF]), {"start": (3.0, 3.0, 0.25)}, NONE),
+        ((x * 1e150, y * 1e150), {}, None),
+        ((x + 1e200, y), {}, None),
+        ((x * 1e300, y * 1e300), {}, None),
+        ((x * 1e-300, y * 1e-300), {}, None),
+        ((x, y), {"sigma": np.r_[sig[:59], 0.0]}, RAISE),                    # 1 / 0.0
+        ((x, y), {"sigma": np.r_[sig[:59], 1e-200]}, RAISE),                 # s * s underflows to 0
+        ((x, y), {"sigma": np.full(60, INF)}, RAISE),                        # mean prior 0
+        ((x, y), {"sigma": np.r_[sig[:59], NAN]}, NONE),
+        ((x, y), {"sigma": np.r_[sig[:59], INF]}, None),
+        ((x, y), {"radius_prior": (0.3, 0.0)}, RAISE),
+        ((x, y), {"radius_prior": (0.3, 1e200)}, RAISE),                     # ** overflows
+        ((x, y), {"radius_prior": (0.3, 1e-200)}, RAISE),                    # ** underflows to 0
+        ((x, y), {"radius_prior": (NAN, 0.15)}, None),
+    ]
+    th = np.linspace(0.0, 2.0 * math.pi, 50, endpoint=False)
+    cases.append(((2.0 + np.cos(th), -1.0 + np.sin(th)), {}, OK))         # exact: zero residuals
+    bx, by = _arc(4096, r=1.0, spread=3.0, noise=0.05, seed=11)
+    bx[::50] += 2.0
+    cases.append(((bx, by), {"sigma": np.full(4096, 0.05), "radius_prior": RADIUS_PRIOR}, OK))
+    for args, kw, expect in cases:
+        check_fit_circle(probe, *args, expect=expect, **kw)
+    rng = np.random.default_rng(5)
+    specials = np.array([NAN, INF, -INF, 0.0, -0.0, 1e308, -1e308, 5e-324, 1e-300, 1e200])
+    for trial in range(400):
+        n = int(rng.integers(3, 90))
+        cx, cy = _arc(n, seed=trial, noise=float(rng.choice([0.0, 0.01, 0.3])))
+        for v in (cx, cy):
+            k = rng.integers(0, 3)
+            v[rng.integers(0, n, k)] = rng.choice(specials, k)
+        s = None if trial % 2 else np.abs(rng.normal(0.02, 0.01, n)) + 1e-3
+        start = None if trial % 3 else (3.0, 3.0, float(rng.choice([0.25, -0.25, 0.0, 1e-13])))
+        check_fit_circle(probe, cx, cy, start=start, sigma=s, radius_prior=RADIUS_PRIOR if trial % 4 else None)
+
+
+def hostile_segments(probe):
+    t = np.linspace(0.0, 4.0, 41)
+    x, y = 1.0 + t * 0.6, 2.0 + t * 0.8
+    noisy = y + np.random.default_rng(2).normal(0, 0.02, 41)
+    for args, expect in [((x, y), OK), ((x, noisy, np.full(41, 0.02)), OK), (([1.0, 2.0], [3.0, 3.0]), OK),
+                         (([1.0], [1.0]), NONE), (([1.0] * 5, [2.0] * 5), NONE), ((np.full(9, 2.0), t[:9]), OK),
+                         ((x, noisy, np.r_[np.full(40, 0.02), 0.0]), RAISE), ((x * 1e200, y * 1e200), OK),
+                         (([0.0, 1e154, 2e154, 3e154], [0.0] * 4), RAISE),     # (t - tm) ** 2 overflows
+                         ((np.r_[x, NAN], np.r_[y, 1.0]), None), ((np.r_[x, INF], np.r_[y, 1.0]), None),
+                         ((x * 1e-310, y * 1e-310), None), ((x, noisy, np.r_[np.full(40, 0.02), NAN]), OK),
+                         ((x + 1e16, y), None)]:
+        check_fit_segment(probe, *args, expect=expect)
+
+
+def hostile_clustering(probe):
+    rng = np.random.default_rng(9)
+    for n, link in [(1, 0.5), (2, 0.5), (40, 0.5), (300, 0.3), (300, INF), (50, 0.0)]:
+        x, y = rng.uniform(0, 10, n), rng.uniform(0, 10, n)
+        check_components(probe, x, y, link)
+    chain = np.arange(30) * 0.5
+    check_components(probe, chain[::-1], np.zeros(30), 0.5)               # distance == link: linked
+    check_components(probe, np.r_[chain, chain], np.r_[np.zeros(30), np.ones(30)], 0.5)
+    check_components(probe, [1.0, 1.0, 1.0], [2.0, 2.0, 2.0], 0.5)
+    for bad in (NAN, INF):
+        check_components(probe, [1.0, bad, 2.0], [0.0, 0.0, 0.0], 0.5)    # IndexError in numpy
+        check_components(probe, [1.0, bad, 1.2], [0.0, 0.0, 0.0], INF)
+    check_components(probe, [1.0, 1.2], [0.0, 0.0], NAN)
+    check_components(probe, [1e200, -1e200, 1e200], [0.0, 0.0, 1e-100], 0.5)
+    for pings, scan in [([5.0, 1.0, 900.0, 300.0], 400), ([0.0], 400), ([3.0, NAN, 1.0, 500.0], 400),
+                        ([1.0, 2.0, 3.0], 1), ([0.0, 2.0, 4.0], 3), ([-0.0, 0.0, 1e300, INF], 400)]:
+        check_sightings(probe, pings, scan)
+    for angles in ([], [1.0], [0.0, -0.0], [NAN, 1.0], [INF, 1.0], [-3.0, 3.0, 10.0, -1e-17], [1e300, -1e300],
+                   list(np.linspace(-7.0, 7.0, 333)), [6.283185307179586, 0.0]):
+        check_spread(probe, angles)
+
+
+def hostile_features(probe):
+    x, y = _arc(500, r=0.3, spread=2.5, noise=0.02)
+    ranges = np.linspace(2.0, 8.0, 500)
+    f = Feature(3, (3.0, 3.0, 0.3, 0.0), 0.05, x, y, ranges, 0.0233, 10, 400)
+    s = np.zeros(probe.size)
+    params = probe.arr((3.0, 3.0, 0.3, 0.0))
+    assert probe.dll.fp_feature_new(3, probe.ptr(params), 0.05, 500, probe.ptr(probe.arr(x)), probe.ptr(probe.arr(y)),
+                                    probe.ptr(probe.arr(ranges)), 0.0233, 10, 400, probe.ptr(s)) == OK
+    assert_feature(s, f, "Feature() keeps the last 160 of 500")
+    pts = np.column_stack(_arc(333, r=0.3, seed=4) + (np.full(333, 3.0),))
+    assert probe.dll.fp_feature_support(probe.ptr(s), 333, probe.ptr(probe.arr(pts))) == OK
+    for p in pts:
+        f.support(*p)
+    assert_feature(s, f, "support past a full buffer (the ring)")
+    check_refit(probe, f, 1.5)
+    check_refit(probe, f, 0.1)                                  # not plausible: keeps its values
+    seg = Feature(2, (0.0, 0.0, 4.0, 3.0), 0.01, np.linspace(0, 4, 50), np.linspace(0, 3, 50), np.full(50, 3.0),
+                  0.02, 1, 2)
+    check_refit(probe, seg, 1.5)
+    dup = Feature.from_state(seg.state())
+    dup.px, dup.py = [1.0] * 50, [1.0] * 50
+    check_refit(probe, dup, 1.5)                                # fit None: keeps its values
+    tiny = Feature.from_state(seg.state())
+    tiny.px, tiny.py, tiny.pr = [1.0, 1.0 + 1e-300, 1.0], [1.0, 1.0, 1.0 + 5e-324], [3.0] * 3
+    check_refit(probe, tiny, 1.5)
+    with pytest.raises(ZeroDivisionError):
+        Feature(2, (1.0, 1.0, 1.0, 1.0), 0.0, [1.0], [1.0], [1.0], 0.02, 1, 2)
+    z = np.zeros(probe.size)
+    one = probe.arr([1.0])
+    assert probe.dll.fp_feature_new(2, probe.ptr(probe.arr((1.0, 1.0, 1.0, 1.0))), 0.0, 1, probe.ptr(one),
+                                    probe.ptr(one), probe.ptr(one), 0.02, 1, 2, probe.ptr(z)) == RAISE
+    rng = np.random.default_rng(1)
+    beams = np.column_stack([rng.uniform(-2, 8, 300), rng.uniform(-2, 8, 300), *(lambda a: (np.cos(a), np.sin(a)))(
+        rng.uniform(0, 2 * math.pi, 300))])
+    beams = np.vstack([beams, [[3.0, 3.0, 1.0, 0.0], [NAN, 1.0, 0.0, 1.0], [INF, 0.0, -1.0, 0.0], [3.0, 3.0, 0.0, 0.0],
+                               [3.3, 3.0, 1.0, 0.0], [2.0, 1.5, 0.8, 0.6]]])
+    for g in (f, seg):
+        check_methods(probe, g, beams)
+    other = Feature(3, (3.4, 3.0, 0.2, 0.0), 0.05, x[:10], y[:10], ranges[:10], 0.02, 1, 2)
+    wall = Feature(2, (4.0, 3.1, 8.0, 6.1), 0.01, [0.0, 1.0], [0.0, 1.0], [1.0, 1.0], 0.02, 1, 2)
+    far = Feature(2, (0.0, 9.0, 4.0, 6.0), 0.01, [0.0, 1.0], [0.0, 1.0], [1.0, 1.0], 0.02, 1, 2)
+    for a, b in [(f, other), (other, f), (f, seg), (seg, wall), (wall, seg), (seg, far), (seg, seg)]:
+        for link in (0.0, 0.5, 2.0):
+            assert probe.dll.fp_feature_overlaps(probe.ptr(probe.state(a)), probe.ptr(probe.state(b)), link) == \
+                int(a.overlaps(b, link))
+    kind, v, count = ctypes.c_int(), np.zeros(5), ctypes.c_longlong()
+    for g in (f, seg):
+        probe.dll.fp_feature_slots(probe.ptr(probe.state(g)), ctypes.byref(kind), probe.ptr(v), ctypes.byref(count))
+        assert (kind.value, *v, count.value) == g.slots() and same(v, g.slots()[1:6])
+    for r, noise in [([1.0, 5.0, 0.0, NAN, INF], 0.0233), ([1e200], 0.5), ([3.0], 1e300), ([-2.0, 1e-170], 0.02)]:
+        prc, pv = python(features.point_sigma, r, noise)
+        crc, cv = probe.point_sigma(r, noise)
+        assert crc == prc and (prc == RAISE or same(cv, pv))
+    for cov in ([[1e-4, 2e-5, 0], [2e-5, 3e-4, 0], [0, 0, 1]], [[NAN, 0, 0], [0, 1, 0], [0, 0, 1]],
+                [[-1.0, 0, 0], [0, -2.0, 0], [0, 0, 1]], [[1.0, 0.5, 0], [-0.5, 1.0, 0], [0, 0, 0]],
+                [[INF, 1.0, 0], [1.0, INF, 0], [0, 0, 0]]):
+        assert same(probe.dll.fp_centre_sigma(probe.ptr(probe.arr(cov))), features._centre_sigma(np.array(cov)))
+    assert same(probe.dll.fp_arc_min(), features.ARC_MIN)
+    for args in [(3.0, 3.0, 0.3, 0.05, 1.5), (3.0, 3.0, 0.3, 0.3, 1.5), (3.0, 3.0, 2.0, 0.05, 1.5),
+                 (3.0, 3.0, 0.3, NAN, 1.5), (NAN, 3.0, 0.3, 0.05, 1.5), (10.0, 3.0, 0.3, 0.05, 1.5),
+                 (3.0, 3.0, 0.0, 0.05, 1.5), (3.3, 3.0, 0.3, 0.05, 1.5)]:
+        assert probe.plausible(x[:40], y[:40], *args) == int(features.plausible_circle(x[:40], y[:40], *args))
+
+
+def hostile_clusters(probe):
+    learner = _learner()
+    x, y = _arc(40, cx=5.0, cy=10.0, r=0.25, spread=1.0, noise=0.01)
+    viewpoint = (2.0, 10.0)
+    pings = np.arange(40) * 3.0 + 800.0
+    th = np.linspace(-0.6, 0.6, 40)             # an arc seen from inside its circle: beyond <= 0
+    inside = _cluster(5.0 + 1.2 * np.cos(th), 10.0 + 1.2 * np.sin(th), 5.0, 10.0, pings)
+    t = np.linspace(0.0, 6.0, 60)
+    wall = _cluster(4.0 + t, 8.0 + 0.5 * t + np.random.default_rng(3).normal(0, 0.01, 60), 6.0, 14.0, 800.0)
+    short = _cluster(4.0 + t[:10] * 0.1, 8.0 + t[:10] * 0.05, 6.0, 14.0, 800.0)
+    quay = _cluster(4.0 + t, 0.1 + 0.001 * t, 6.0, 5.0, 800.0)     # on the charted y = 0
+    cases = [(_cluster(x, y, *viewpoint, pings), OK), (inside, None), (wall, OK), (short, NONE), (quay, NONE),
+             (_cluster([5.0] * 12, [10.0] * 12, *viewpoint, 900.0), NONE),
+             (_cluster(x, y, *viewpoint, np.r_[pings[:39], NAN]), RAISE),
+             (_cluster(x, y, *viewpoint, np.r_[pings[:39], -INF]), RAISE),
+             (_cluster(np.r_[x[:39], NAN], y, *viewpoint, pings), None),
+             (_cluster(x, y, x[0], y[0], pings), None),             # a point at its viewpoint: range 0
+             (_cluster(x * 1e200, y * 1e200, *viewpoint, pings), None)]
+    for p, expect in cases:
+        check_fit_cluster(probe, learner, p, 1234, expect=expect)
+    for tol in (0.1, 100.0):
+        check_fit_cluster(probe, _learner(fit_tol=tol, radius_max=0.2), cases[0][0], 1234)
+    p = cases[0][0]
+    ranges = np.hypot(p[:, 0] - p[:, 2], p[:, 1] - p[:, 3])
+    for sig in (np.array(features.point_sigma(ranges, 0.0233)), np.full(40, INF)):
+        out = np.zeros(4)
+        prc, pv = python(promotion._beam_centre, p, ranges, sig)
+        crc = probe.dll.fp_beam_centre(40, probe.ptr(p), probe.ptr(ranges), probe.ptr(probe.arr(sig)), probe.ptr(out))
+        assert crc == prc and (prc == RAISE or same(out, pv))
+
+
+HOSTILE = (hostile_sorts, hostile_circles, hostile_segments, hostile_clustering, hostile_features, hostile_clusters)
+
+
+@pytest.mark.parametrize("check", HOSTILE, ids=lambda f: f.__name__)
+def test_hostile_inputs_give_the_pythons_outputs_bit_for_bit(probe, check):
+    check(probe)
+
+
+# ------------------------------------------------------------------ sanitizers
+
+CHILD = """
+import sys
+from pathlib import Path
+sys.path.insert(0, sys.argv[1])
+import test_native_fitting as t
+probe = t.Probe(Path(sys.argv[2]))
+for check in t.HOSTILE:
+    check(probe)
+for case, seed in (("harbour-uncharted-quay", 1), ("field", 4)):
+    t.test_the_fits_of_a_real_run_are_the_pythons_bit_for_bit(probe, Path(sys.argv[3]), case, seed)
+print("checked")
+"""
+
+
+def test_the_fits_under_address_and_undefined_behaviour_sanitizers(tmp_path):
+    """The hostile inputs and two real runs' calls again, the probe built with
+    -fsanitize=address,undefined,float-cast-overflow (no recovery): no memory error, no undefined
+    behaviour (a float cast out of range included), and still the Python's outputs bit for bit."""
+    if not find_cc():
+        pytest.skip("no C compiler (cc)")
+    try:
+        lib = compile_probe(tmp_path / "fitprobe-asan.so", SANITIZE)
+    except subprocess.CalledProcessError:
+        pytest.skip("the C compiler cannot build with -fsanitize=address,undefined (libasan/libubsan missing)")
+    runtime = subprocess.run([*cc_command(), "-print-file-name=libasan.so"], capture_output=True, text=True).stdout.strip()
+    if not os.path.isabs(runtime):
+        pytest.skip("libasan.so not found for LD_PRELOAD")
+    env = {**os.environ, "LD_PRELOAD": runtime, "ASAN_OPTIONS": "detect_leaks=0:exitcode=23",
+           "UBSAN_OPTIONS": "print_stacktrace=1:halt_on_error=1:exitcode=24", "PYTHONWARNINGS": "ignore"}
+    r = subprocess.run([sys.executable, "-c", CHILD, str(REPO / "tests"), str(lib), str(tmp_path)], env=env,
+                       capture_output=True, text=True, cwd=REPO, timeout=600)
+    assert r.returncode == 0 and r.stdout.strip().endswith("checked"), (r.returncode, r.stdout[-2000:], r.stderr[-4000:])
