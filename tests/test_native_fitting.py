@@ -705,3 +705,47 @@ def test_the_fits_under_address_and_undefined_behaviour_sanitizers(tmp_path):
     r = subprocess.run([sys.executable, "-c", CHILD, str(REPO / "tests"), str(lib), str(tmp_path)], env=env,
                        capture_output=True, text=True, cwd=REPO, timeout=600)
     assert r.returncode == 0 and r.stdout.strip().endswith("checked"), (r.returncode, r.stdout[-2000:], r.stderr[-4000:])
+
+
+# ------------------------------------------------------------------ the headers in the FMU's sources
+
+def test_the_navigator_fmu_stages_its_headers_and_builds_with_the_one_cc_line(fmu_dir, tmp_path):
+    """fmus/Navigator/native/*.h go into the FMU's sources/ beside navigator.c, the digest (so the
+    GUID) covers them, and a navigator.c that includes them builds with the sources' one `cc ...
+    fmu.c` line, without a warning; a header named like a shared or generated source is refused."""
+    import shutil
+    import zipfile
+
+    from auvnav.cosim.native import NativeBuildError, build_native_fmus, stage_sources
+    from auvnav.cosim.paths import FMUS_DIR
+
+    src = tmp_path / "fmus"
+    shutil.copytree(FMUS_DIR, src, ignore=shutil.ignore_patterns("*.png", "*.csv"))
+    nav = src / "Navigator" / "native" / "navigator.c"
+    nav.write_text(nav.read_text() + '\n#include "learn_fitting.h"\n#include "learn_features.h"\n'
+                   '#include "learn_cluster.h"\n')
+    headers = sorted(p.name for p in (FMUS_DIR / "Navigator" / "native").glob("*.h"))
+    assert headers == ["learn_cluster.h", "learn_features.h", "learn_fitting.h"]
+    with zipfile.ZipFile(fmu_dir / "Navigator.fmu") as z:
+        xml = z.read("modelDescription.xml")
+    staged = stage_sources("Navigator", xml, tmp_path / "sources", 2, src)
+    for h in headers:
+        assert h in staged["files"]
+        assert (tmp_path / "sources" / h).read_bytes() == (FMUS_DIR / "Navigator" / "native" / h).read_bytes()
+    unity = (tmp_path / "sources" / "fmu.c").read_text()
+    line = next(w.strip() for w in unity.splitlines() if w.strip().startswith("cc "))
+    subprocess.run(line.split(), cwd=tmp_path / "sources", check=True, capture_output=True, text=True)
+    assert (tmp_path / "sources" / "Navigator.so").is_file()
+    built = build_native_fmus(fmu_dir, 2, ["Navigator"], out_dir=tmp_path / "out", python_dir=fmu_dir, fmus_dir=src)
+    info = __import__("json").loads((tmp_path / "out" / ".auvnav-native.json").read_text())
+    assert info["fmus"]["Navigator"]["warnings"] == ""
+    with zipfile.ZipFile(built["Navigator"]) as z:
+        assert {f"sources/{h}" for h in headers} <= set(z.namelist())
+    h = src / "Navigator" / "native" / "learn_fitting.h"
+    h.write_text(h.read_text() + "/* a changed header */\n")
+    again = stage_sources("Navigator", xml, tmp_path / "again", 2, src)
+    assert again["guid"] != staged["guid"] and again["digest"] != staged["digest"]
+    (src / "Navigator" / "native" / "model_vars.h").write_text("/* in the way */\n")
+    with pytest.raises(NativeBuildError, match=r"Navigator: fmus/Navigator/native/model_vars.h has the name of a "
+                                                r"shared or generated source; rename it"):
+        stage_sources("Navigator", xml, tmp_path / "refused", 2, src)
