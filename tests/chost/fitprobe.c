@@ -276,3 +276,34 @@ PROBE int fp_fit_cluster(const double *params, const int *kind, const double *co
         fp_get(&f, state);
     return rc;
 }
+
+/* the cost of the fits without ctypes' call: reps calls in a loop (benchmarks/native_fitting.py) */
+PROBE int fp_repeat_fit_circle(long reps, int n, const double *x, const double *y, const double *start,
+                               int iterations, const double *sigma, const double *radius_prior, double *out)
+{
+    long k;
+    int rc = AN_FIT_NONE;
+    for (k = 0; k < reps; k++)
+        rc = fp_fit_circle(n, x, y, start, iterations, sigma, radius_prior, out);
+    return rc;
+}
+
+PROBE int fp_repeat_fit_cluster(long reps, const double *params, const int *kind, const double *coef, int n,
+                                const double *p, long long ping, double *state)
+{
+    long k;
+    int rc = AN_FIT_NONE;
+    for (k = 0; k < reps; k++)
+        rc = fp_fit_cluster(params, kind, coef, n, p, ping, state);
+    return rc;
+}
+
+PROBE int fp_repeat_components(long reps, int n, const double *x, const double *y, double link, int *labels,
+                               int *count)
+{
+    long k;
+    int rc = AN_FIT_NONE;
+    for (k = 0; k < reps; k++)
+        rc = an_components(x, y, 1, n, link, labels, count);
+    return rc;
+}
