@@ -9,8 +9,22 @@
  *   AN_FIT_RAISE  the Python function raises (ZeroDivisionError, OverflowError of float **,
  *                 IndexError of _components on a non-finite point, MemoryError): the caller fails
  *                 the step as the Python FMU does
- * Python's sum() of floats is CPython 3.11's (plain accumulation from 0.0), sorted() is a stable
- * sort (CPython's binary insertion sort where a NaN makes the order algorithm-dependent).
+ * What the Python computes with, reproduced here:
+ *   sum() of floats     CPython 3.11's: plain accumulation from 0.0 (3.12 made it compensated:
+ *                       a Python 3.12 learner computes other bits, and this port would follow it)
+ *   sorted(), _median   CPython 3.11's list.sort itself (count_run, binary insertion, powersort's
+ *                       merge order, galloping): with a NaN, where < is no order, the permutation,
+ *                       so the median, is the one Python gets (tests/test_native_fitting.py)
+ *   x ** 2              the C library's pow, OverflowError where a finite x overflows
+ *   max(a, b), min      Python's: a unless b beats it (a NaN first wins)
+ *   numpy               np.add.reduce / mean: the identity 0.0 plus numpy's pairwise sum (8
+ *                       accumulators, blocks of 128); np.sort: NaNs last; np.remainder: Python's
+ *                       float %; np.hypot, np.arctan2: the C library's hypot and atan2. numpy
+ *                       built with AVX512-SKX replaces arctan2 by SVML's (not libm's last bit):
+ *                       on such a CPU the Python learner's own bits change, as for the table mode
+ *                       (fmus/_native/README.md)
+ * Scratch memory is malloc'd per call (at most a few arrays of n doubles: n <= the learner's
+ * buffer, 4096) and freed before the return; out of memory is AN_FIT_RAISE (MemoryError).
  */
 #ifndef AN_FITTING_H
 #define AN_FITTING_H
