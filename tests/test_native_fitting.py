@@ -687,6 +687,7 @@ print("checked")
 """
 
 
+@pytest.mark.slow
 def test_the_fits_under_address_and_undefined_behaviour_sanitizers(tmp_path):
     """The hostile inputs and two real runs' calls again, the probe built with
     -fsanitize=address,undefined,float-cast-overflow (no recovery): no memory error, no undefined
