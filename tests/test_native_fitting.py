@@ -750,3 +750,28 @@ def test_the_navigator_fmu_stages_its_headers_and_builds_with_the_one_cc_line(fm
     with pytest.raises(NativeBuildError, match=r"Navigator: fmus/Navigator/native/model_vars.h has the name of a "
                                                 r"shared or generated source; rename it"):
         stage_sources("Navigator", xml, tmp_path / "refused", 2, src)
+
+
+def test_a_component_header_named_like_a_c_library_header_is_refused(cli, tmp_path, monkeypatch):
+    """A header beside a component goes into sources/, which the build puts first on the include
+    path: one named features.h would replace glibc's <features.h> in every C library header (the
+    build failed in /usr/include). `auvnav build --native` names it before building anything."""
+    import shutil
+
+    from auvnav.cosim import native
+    from auvnav.cosim.paths import FMUS_DIR
+
+    from reliability import check_row
+
+    if not find_cc():
+        pytest.skip("no C compiler (cc)")
+    src = tmp_path / "fmus"
+    shutil.copytree(FMUS_DIR, src, ignore=shutil.ignore_patterns("*.png", "*.csv"))
+    (src / "Navigator" / "native" / "features.h").write_text("/* the learned features */\n")
+    monkeypatch.setattr(native, "FMUS_DIR", src)
+    r = cli("build", "--native", "--out", tmp_path / "b")
+    check_row("36.1", r.returncode, r.stderr, r.stdout)
+    assert not (tmp_path / "b").exists()
+    (src / "Navigator" / "native" / "features.h").rename(src / "Navigator" / "native" / "auvnav_native.h")
+    with pytest.raises(native.NativeBuildError, match="auvnav_native.h has the name of a shared or generated source"):
+        native.component_headers("Navigator", src)

@@ -19,7 +19,8 @@ is a compile error or a new header, never a silent mismatch.
 
 Compiled as ``cc -std=c99 -O2 -ffp-contract=off -fPIC -shared -fvisibility=hidden fmu.c -lm``
 (``CC`` overrides ``cc``, split into words as make does: ``CC="gcc -m64"``).
-:func:`build_native_fmus`, :func:`ensure_native_fmus`, :func:`native_dir`, :func:`derive_model_description`, :func:`model_vars_header`,
+:func:`build_native_fmus`, :func:`ensure_native_fmus`, :func:`native_dir`, :func:`component_headers`,
+:func:`derive_model_description`, :func:`model_vars_header`,
 :func:`stage_sources`, :func:`compile_library`, :func:`find_cc`.
 """
 
@@ -47,6 +48,7 @@ from .nativedesc import (GENERATION_TOOL, UNITY_SOURCE, NativeBuildError, _parse
 from .paths import DEFAULT_BUILD_DIR, FMUS_DIR
 
 __all__ = ["NativeBuildError", "NATIVE_SUBDIR", "CFLAGS", "GENERATION_TOOL", "native_models", "native_dir",
+           "component_headers",
            "find_cc", "cc_command", "derive_model_description", "model_vars_header", "stage_sources", "compile_library",
            "build_native_fmus", "ensure_native_fmus", "fmi_headers_dir"]
 
@@ -65,6 +67,12 @@ _FMI3_HEADERS = ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h"
 #: the sources the build writes itself (a component's header may not take one of these names)
 _GENERATED = (GUID_HEADER, VARS_HEADER, ZIGGURAT_HEADER, UNITY_SOURCE, "buildDescription.xml",
               *_FMI2_HEADERS, *_FMI3_HEADERS)
+#: the C library's headers (C99, C11, and glibc's features.h, which its every header includes): a
+#: file of sources/ by such a name would be included instead of it (the build passes -I.)
+_LIBC_HEADERS = frozenset(f"{n}.h" for n in (
+    "assert complex ctype errno fenv float inttypes iso646 limits locale math setjmp signal stdarg stdbool "
+    "stddef stdint stdio stdlib string tgmath time wchar wctype stdalign stdatomic stdnoreturn threads uchar "
+    "features").split())
 
 
 # --------------------------------------------------------------------------- sources and places
@@ -73,6 +81,23 @@ def native_models(fmus_dir: Path | str | None = None) -> list[str]:
     fmus_dir = Path(fmus_dir) if fmus_dir is not None else FMUS_DIR
     return sorted(p.parent.parent.name for p in fmus_dir.glob(f"*/{COMPONENT_DIR_NAME}/*.c")
                   if not p.parent.parent.name.startswith(("_", ".")))
+
+
+def component_headers(model: str, fmus_dir: Path | str | None = None) -> list[Path]:
+    """The headers of a model's C port (``fmus/<Model>/native/*.h``, included by its component
+    and staged beside it into sources/), sorted. Raises NativeBuildError naming one that would
+    shadow a shared, generated or C library header."""
+    fmus_dir = Path(fmus_dir) if fmus_dir is not None else FMUS_DIR
+    shared = {p.name for p in (fmus_dir / SHARED_DIR_NAME).glob("*.[ch]")}
+    out = sorted((fmus_dir / model / COMPONENT_DIR_NAME).glob("*.h"))
+    for h in out:
+        what = ("C library header, which the C library's own headers would include instead"
+                if h.name in _LIBC_HEADERS else "shared or generated source" if h.name in shared
+                or h.name in _GENERATED else None)
+        if what:
+            raise NativeBuildError(f"{model}: fmus/{model}/{COMPONENT_DIR_NAME}/{h.name} has the name of a {what}; "
+                                   f"rename it")
+    return out
 
 
 def native_dir(build_dir: Path | str = DEFAULT_BUILD_DIR, fmi_version: int = 2) -> Path:
@@ -219,10 +244,7 @@ def _staged(model: str, python_xml: bytes, fmi_version: int, fmus_dir) -> tuple[
             continue
         files[p.name] = p.read_bytes()
     files[components[0].name] = components[0].read_bytes()
-    for h in sorted((fmus_dir / model / COMPONENT_DIR_NAME).glob("*.h")):     # the component's own headers
-        if h.name in files or h.name in _GENERATED:
-            raise NativeBuildError(f"{model}: fmus/{model}/{COMPONENT_DIR_NAME}/{h.name} has the name of a shared or "
-                                   f"generated source; rename it")
+    for h in component_headers(model, fmus_dir):
         files[h.name] = h.read_bytes()
     headers = fmi_headers_dir()
     for name in (_FMI3_HEADERS if fmi_version == 3 else _FMI2_HEADERS):
@@ -344,6 +366,8 @@ def build_native_fmus(build_dir: Path | str = DEFAULT_BUILD_DIR, fmi_version: in
     if fmi_version not in (2, 3):
         raise NativeBuildError(f"FMI version must be 2 or 3, got {fmi_version!r}")
     cc = cc_command(cc)          # a missing compiler is named before anything is built
+    for model in native_models(fmus_dir):
+        component_headers(model, fmus_dir)      # and so is a header in the way
     out_dir = Path(out_dir) if out_dir is not None else native_dir(build_dir, fmi_version)
     _check_writable(out_dir)     # and so is a folder that cannot take the FMUs
     models = native_models(fmus_dir)
