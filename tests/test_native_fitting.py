@@ -663,7 +663,37 @@ def hostile_clusters(probe):
         assert crc == prc and (prc == RAISE or same(out, pv))
 
 
-HOSTILE = (hostile_sorts, hostile_circles, hostile_segments, hostile_clustering, hostile_features, hostile_clusters)
+def hostile_chart(probe):
+    """_chart_casters, chart_ray and chart_distance of a chart with every kind (a rectangle's four
+    walls, a line, a segment, a circle) from inside, outside, on the surfaces, along them, from
+    NaN and infinite points and along zero and NaN directions."""
+    from auvnav.environment import Environment
+
+    slots = [(4, 0.0, 0.0, 12.0, 12.0), (1, 1.0, 1.0, -30.0, 0.0), (2, 2.0, 2.0, 5.0, 6.0), (3, 9.0, 3.0, 0.25, 0.0),
+             (0, 0.0, 0.0, 0.0, 0.0), (1, 0.0, 1e-300, 5.0, 0.0), (0, 0.0, 0.0, 0.0, 0.0), (0, 0.0, 0.0, 0.0, 0.0)]
+    casters = features._chart_casters(Environment.from_slots(slots, "map"))
+    kind, coef = probe.chart(slots)
+    kinds, v = ctypes.create_string_buffer(32), np.zeros((32, 5))
+    n = probe.dll.fp_chart_casters(probe.ptr(kind, I), probe.ptr(coef), kinds, probe.ptr(v))
+    assert n == len(casters) == 8
+    for k, c in enumerate(casters):
+        assert kinds.raw[k:k + 1].decode() == c[0] and same(v[k, :len(c) - 1], c[1:])
+    rng = np.random.default_rng(8)
+    a = rng.uniform(0, 2 * math.pi, 400)
+    beams = np.column_stack([rng.uniform(-5, 40, 400), rng.uniform(-5, 40, 400), np.cos(a), np.sin(a)])
+    edge = [[6.0, 0.0, 1.0, 0.0], [0.0, 0.0, 1.0, 0.0], [2.0, 2.0, 0.6, 0.8], [3.5, 4.0, 0.6, 0.8], [9.0, 3.25, 1.0, 0.0],
+            [NAN, 1.0, 1.0, 0.0], [INF, 1.0, -1.0, 0.0], [1.0, -INF, 0.0, 1.0], [5.0, 5.0, 0.0, 0.0],
+            [5.0, 5.0, NAN, 1.0], [1e308, 1e308, -1.0, 0.0], [15.0, 15.0, 0.0, -1.0], [8.0, 3.0, 1.0, 0.0]]
+    beams = np.vstack([beams, edge])
+    ray, dist = np.zeros(len(beams)), np.zeros(len(beams))
+    assert probe.dll.fp_chart_ray(probe.ptr(kind, I), probe.ptr(coef), len(beams), probe.ptr(beams), probe.ptr(ray),
+                                  probe.ptr(dist)) == 0
+    assert same(ray, [features.chart_ray(casters, *b) for b in beams])
+    assert same(dist, [features.chart_distance(casters, b[0], b[1]) for b in beams])
+
+
+HOSTILE = (hostile_sorts, hostile_circles, hostile_segments, hostile_clustering, hostile_features, hostile_clusters,
+           hostile_chart)
 
 
 @pytest.mark.parametrize("check", HOSTILE, ids=lambda f: f.__name__)
