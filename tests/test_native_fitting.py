@@ -560,6 +560,13 @@ def hostile_clustering(probe):
         check_components(probe, [1.0, bad, 1.2], [0.0, 0.0, 0.0], INF)
     check_components(probe, [1.0, 1.2], [0.0, 0.0], NAN)
     check_components(probe, [1e200, -1e200, 1e200], [0.0, 0.0, 1e-100], 0.5)
+    rows = _cluster(rng.uniform(0, 5, 60), rng.uniform(0, 5, 60), 1.0, 2.0, rng.integers(0, 2000, 60))
+    labels, count = np.zeros(60, dtype=np.int32), ctypes.c_int()
+    assert probe.dll.fp_components(60, probe.ptr(rows), probe.ptr(rows[:, 1:]), 5, 0.5, probe.ptr(labels, I),
+                                   ctypes.byref(count)) == OK      # rows of the evidence buffer: stride 5
+    assert np.array_equal(labels, fitting._components(rows[:, 0], rows[:, 1], 0.5)) and count.value == labels.max() + 1
+    assert probe.dll.fp_sightings(60, probe.ptr(rows[:, 4:]), 5, 400, ctypes.byref(count)) == OK
+    assert count.value == fitting._sightings(rows[:, 4], 400)
     for pings, scan in [([5.0, 1.0, 900.0, 300.0], 400), ([0.0], 400), ([3.0, NAN, 1.0, 500.0], 400),
                         ([1.0, 2.0, 3.0], 1), ([0.0, 2.0, 4.0], 3), ([-0.0, 0.0, 1e300, INF], 400)]:
         check_sightings(probe, pings, scan)
