@@ -1,4 +1,4 @@
-"""The map learning's fits in C (fmus/Navigator/native/learn_fitting.h, learn_features.h,
+"""The map learning's fits in C (fmus/Navigator/native/learn_pyops.h, learn_fitting.h, learn_features.h,
 learn_cluster.h: the C port of auvnav/fitting.py, features.py and promotion._fit_cluster) against
 the Python, bit for bit: every output's float64 bits equal (a NaN equal to a NaN of either sign),
 the labels equal, a C status AN_FIT_RAISE exactly where the Python raises.
@@ -763,7 +763,7 @@ def test_the_navigator_fmu_stages_its_headers_and_builds_with_the_one_cc_line(fm
     nav.write_text(nav.read_text() + '\n#include "learn_fitting.h"\n#include "learn_features.h"\n'
                    '#include "learn_cluster.h"\n')
     headers = sorted(p.name for p in (FMUS_DIR / "Navigator" / "native").glob("*.h"))
-    assert headers == ["learn_cluster.h", "learn_features.h", "learn_fitting.h"]
+    assert headers == ["learn_cluster.h", "learn_features.h", "learn_fitting.h", "learn_pyops.h"]
     with zipfile.ZipFile(fmu_dir / "Navigator.fmu") as z:
         xml = z.read("modelDescription.xml")
     staged = stage_sources("Navigator", xml, tmp_path / "sources", 2, src)
