@@ -812,3 +812,55 @@ def test_a_component_header_named_like_a_c_library_header_is_refused(cli, tmp_pa
     (src / "Navigator" / "native" / "features.h").rename(src / "Navigator" / "native" / "auvnav_native.h")
     with pytest.raises(native.NativeBuildError, match="auvnav_native.h has the name of a shared or generated source"):
         native.component_headers("Navigator", src)
+
+
+def test_random_clusters_and_refits_give_the_pythons_features_bit_for_bit(probe):
+    """150 synthetic clusters (arcs of cylinders seen from outside and from inside, walls, blobs,
+    outliers, sizes 3 to 300) through _fit_cluster, and every learned feature refitted after more
+    support: the same features, Nones and refits as the Python's, and every outcome among them
+    (circles, beam-centred circles, segments, None)."""
+    rng = np.random.default_rng(2024)
+    learner = _learner()
+    outcomes = {"circle": 0, "segment": 0, "none": 0, "beam": 0}
+    for trial in range(150):
+        n = int(rng.choice([3, 8, 20, 40, 90, 300]))
+        kind = trial % 4
+        cx, cy, r = rng.uniform(3, 15), rng.uniform(3, 15), rng.uniform(0.1, 2.0)
+        vx, vy = cx + rng.uniform(-6, 6), cy + rng.uniform(-6, 6)
+        if kind == 0:                   # an arc facing the viewpoint
+            a0 = math.atan2(vy - cy, vx - cx)
+            th = a0 + rng.uniform(-1.0, 1.0, n)
+            x, y = cx + r * np.cos(th), cy + r * np.sin(th)
+        elif kind == 1:                 # seen from inside its circle
+            vx, vy = cx, cy
+            th = rng.uniform(0, 1.5, n)
+            x, y = cx + r * np.cos(th), cy + r * np.sin(th)
+        elif kind == 2:                 # a wall
+            t = rng.uniform(0, rng.uniform(0.5, 8.0), n)
+            ang = rng.uniform(0, math.pi)
+            x, y = cx + t * math.cos(ang), cy + t * math.sin(ang)
+        else:                           # a blob
+            x, y = cx + rng.normal(0, 0.1, n), cy + rng.normal(0, 0.1, n)
+        noise = float(rng.choice([0.0, 0.005, 0.03, 0.2]))
+        x, y = x + rng.normal(0, noise, n), y + rng.normal(0, noise, n)
+        if trial % 7 == 0:
+            x[rng.integers(0, n, 2)] += 1.0
+        p = _cluster(x, y, vx, vy, rng.integers(100, 5000, n))
+        status, pf = python(promotion._fit_cluster, learner, p, 6000)
+        check_fit_cluster(probe, learner, p, 6000)
+        if status != OK:
+            outcomes["none"] += 1
+            continue
+        outcomes["circle" if pf.kind == 3 else "segment"] += 1
+        outcomes["beam"] += pf.kind == 3 and pf.c == RADIUS_PRIOR[0] and kind == 1
+        th = rng.uniform(0, 2 * math.pi, 200)
+        for k in range(200):
+            if pf.kind == 3:
+                pf.support(pf.a + pf.c * math.cos(th[k]) + rng.normal(0, 0.02), pf.b + pf.c * math.sin(th[k]), 3.0)
+            else:
+                u = rng.uniform()
+                pf.support(pf.a + u * (pf.c - pf.a), pf.b + u * (pf.d - pf.b) + rng.normal(0, 0.02), 3.0)
+            if k % 40 == 39:
+                check_refit(probe, pf, learner.radius_max)
+                pf.refit(learner.radius_max)
+    assert all(v >= 3 for v in outcomes.values()), outcomes
