@@ -319,7 +319,7 @@ def test_navigators_at_the_edges_of_double_like_python(fmu_dir, native_fmu_dir, 
 
 def _drive_learning(fmu, edges, inputs, params, n):
     """As _drive_navigator, the run stopped at a failed step (a core that raises: the Python FMU
-    answers Discard in FMI 2, the native one Error, docs/interfaces.md): (rows, the failure's
+    answers Discard, the native one Error): (rows, the failure's
     "step failed at ..." message up to its reason, or None)."""
     from fmpy.fmi1 import FMICallException
     from native_helpers import Instance
@@ -358,8 +358,8 @@ def test_learning_navigator_at_the_edges_of_double_like_python(fmu_dir, native_f
     of pool-unmodeled-learn: two features, evidence in its buffer), 200 steps on (clusterings of
     the overflowed evidence included): both twins take and refuse the same steps with the same
     outputs, learned slots included, bit for bit; where the Python core raises (non-finite
-    evidence clustered: IndexError in _components), the native twin fails the same step (Error;
-    the Python FMU's status: Discard in FMI 2, Error in FMI 3)."""
+    evidence clustered: IndexError in _components), the native twin fails the same step (Error,
+    as every failed native step; the Python FMU's status: Discard, FMI 2 and 3)."""
     from test_native_learning import case_inputs
 
     nav, inputs = case_inputs("cylinders-1")
@@ -370,7 +370,7 @@ def test_learning_navigator_at_the_edges_of_double_like_python(fmu_dir, native_f
     assert len(c) == len(py) and py_failed == c_failed
     statuses = [s for s, _ in c]
     if c_failed:
-        assert statuses[-1] == 3 and py[-1][0] == (2 if version == 2 else 3)
+        assert statuses[-1] == 3 and py[-1][0] == 2
         statuses = statuses[:-1]
     assert statuses == [s for s, _ in py][:len(statuses)]
     assert all(same(a, b) for (_, a), (_, b) in zip(py, c))
