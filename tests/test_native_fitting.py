@@ -131,11 +131,15 @@ class Probe:
     # features as FP_STATE doubles (fitprobe.c's layout)
     def state(self, f: Feature) -> np.ndarray:
         s = np.zeros(self.size)
-        s[:14] = (f.kind, f.a, f.b, f.c, f.d, f.sigma, len(f.px), f.noise, f.count, f.misses, f.miss_first, f.fresh,
-                  f.first_ping, f.learned_ping)
+        s[:HEAD] = (f.kind, f.a, f.b, f.c, f.d, f.sigma, len(f.px), f.noise, f.count, f.misses, f.miss_first, f.fresh,
+                    f.first_ping, f.learned_ping, f.fitted)
         for k, v in enumerate((f.px, f.py, f.pr)):
-            s[14 + k * FEATURE_POINTS:14 + k * FEATURE_POINTS + len(v)] = v
+            s[HEAD + k * FEATURE_POINTS:HEAD + k * FEATURE_POINTS + len(v)] = v
         return s
+
+
+#: the head of fitprobe.c's feature layout: kind .. learned_ping, fitted
+HEAD = 15
 
 
 def bits(v) -> np.ndarray:
@@ -153,13 +157,13 @@ def same(a, b) -> bool:
 def feature_values(s: np.ndarray) -> list:
     """(kind, a, b, c, d, sigma, n, noise, counters..., points, segment cache) of a C state."""
     n = int(s[6])
-    pts = [s[14 + k * FEATURE_POINTS:14 + k * FEATURE_POINTS + n] for k in range(3)]
-    return [s[:14], *pts, s[-5:] if s[0] == 2 else np.zeros(5)]
+    pts = [s[HEAD + k * FEATURE_POINTS:HEAD + k * FEATURE_POINTS + n] for k in range(3)]
+    return [s[:HEAD], *pts, s[-5:] if s[0] == 2 else np.zeros(5)]
 
 
 def python_values(f: Feature) -> list:
     head = np.array([f.kind, f.a, f.b, f.c, f.d, f.sigma, len(f.px), f.noise, f.count, f.misses, f.miss_first, f.fresh,
-                     f.first_ping, f.learned_ping], dtype=float)
+                     f.first_ping, f.learned_ping, f.fitted], dtype=float)
     cache = np.array([f.ex, f.ey, f.l2, f.nx, f.ny]) if f.kind == 2 else np.zeros(5)
     return [head, np.array(f.px), np.array(f.py), np.array(f.pr), cache]
 

@@ -51,8 +51,8 @@ AN_MAYBE_UNUSED static const char *an_resources(const an_instance *inst)
 #endif
 
 /* a feature as doubles: kind a b c d sigma n noise count misses miss_first fresh first_ping
- * learned_ping (14), px, py, pr (3 x AN_FEATURE_POINTS), ex ey l2 nx ny (5) */
-#define FP_HEAD 14
+ * learned_ping fitted (15), px, py, pr (3 x AN_FEATURE_POINTS), ex ey l2 nx ny (5) */
+#define FP_HEAD 15
 #define FP_STATE (FP_HEAD + 3 * AN_FEATURE_POINTS + 5)
 
 PROBE int fp_state_size(void) { return FP_STATE; }
@@ -63,6 +63,7 @@ static void fp_get(const an_feature *f, double *s)
     s[0] = f->kind, s[1] = f->a, s[2] = f->b, s[3] = f->c, s[4] = f->d, s[5] = f->sigma, s[6] = f->n;
     s[7] = f->noise, s[8] = (double)f->count, s[9] = (double)f->misses, s[10] = (double)f->miss_first;
     s[11] = (double)f->fresh, s[12] = (double)f->first_ping, s[13] = (double)f->learned_ping;
+    s[14] = f->fitted;
     memcpy(s + FP_HEAD, f->px, sizeof f->px);
     memcpy(s + FP_HEAD + AN_FEATURE_POINTS, f->py, sizeof f->py);
     memcpy(s + FP_HEAD + 2 * AN_FEATURE_POINTS, f->pr, sizeof f->pr);
@@ -77,6 +78,7 @@ static int fp_put(an_feature *f, const double *s)
     f->kind = (int)s[0], f->a = s[1], f->b = s[2], f->c = s[3], f->d = s[4], f->sigma = s[5], f->n = (int)s[6];
     f->noise = s[7], f->count = (long long)s[8], f->misses = (long long)s[9], f->miss_first = (long long)s[10];
     f->fresh = (long long)s[11], f->first_ping = (long long)s[12], f->learned_ping = (long long)s[13];
+    f->fitted = (int)s[14];
     memcpy(f->px, s + FP_HEAD, sizeof f->px);
     memcpy(f->py, s + FP_HEAD + AN_FEATURE_POINTS, sizeof f->py);
     memcpy(f->pr, s + FP_HEAD + 2 * AN_FEATURE_POINTS, sizeof f->pr);

@@ -38,6 +38,7 @@ typedef struct {
     double a, b, c, d;
     double sigma;
     int n;
+    int fitted;                     /* the kept points the values were fitted on (the latest fit's) */
     double px[AN_FEATURE_POINTS], py[AN_FEATURE_POINTS], pr[AN_FEATURE_POINTS];
     double noise;
     long long count, misses, miss_first, fresh, first_ping, learned_ping;
@@ -277,6 +278,7 @@ AN_MAYBE_UNUSED static int an_feature_init(an_feature *f, int kind, double a, do
     f->d = d;
     f->sigma = sigma;
     f->n = n - skip;
+    f->fitted = f->n;
     memcpy(f->px, x + skip, sizeof(double) * (size_t)f->n);
     memcpy(f->py, y + skip, sizeof(double) * (size_t)f->n);
     memcpy(f->pr, ranges + skip, sizeof(double) * (size_t)f->n);
@@ -370,16 +372,20 @@ AN_MAYBE_UNUSED static int an_feature_refit(an_feature *f, double radius_max)
     if (f->kind == AN_KIND_CIRCLE) {
         static const double radius_prior[2] = {AN_RADIUS_PRIOR_R0, AN_RADIUS_PRIOR_S0};
         double sig[AN_FEATURE_POINTS], start[3];
-        int attempt;
+        int attempt, values_first;
         if (an_point_sigma(f->pr, f->n, f->noise, sig) != AN_FIT_OK)
             return AN_FIT_RAISE;
         start[0] = f->a;
         start[1] = f->b;
         start[2] = f->c;
-        for (attempt = 0; attempt < 2; attempt++) {       /* from its values, else afresh (Kasa) */
+        /* from its values when they were fitted on half the kept points or more, else afresh
+         * (Kasa) first; the other start if that fit fails or is not plausible */
+        values_first = 2 * f->fitted >= f->n;
+        for (attempt = 0; attempt < 2; attempt++) {
             an_circle_fit fit;
             double sigma;
-            int rc = an_fit_circle(f->px, f->py, f->n, attempt == 0 ? start : NULL, 12, sig, radius_prior, &fit);
+            int rc = an_fit_circle(f->px, f->py, f->n, (attempt == 0) == values_first ? start : NULL, 12, sig,
+                                   radius_prior, &fit);
             if (rc == AN_FIT_RAISE)
                 return rc;
             if (rc == AN_FIT_NONE)
@@ -393,6 +399,7 @@ AN_MAYBE_UNUSED static int an_feature_refit(an_feature *f, double radius_max)
                 f->b = fit.cy;
                 f->c = fit.r;
                 f->sigma = sigma;
+                f->fitted = f->n;
                 return 1;
             }
         }
@@ -407,6 +414,7 @@ AN_MAYBE_UNUSED static int an_feature_refit(an_feature *f, double radius_max)
         f->c = fit.x2;
         f->d = fit.y2;
         f->sigma = fit.sigma;
+        f->fitted = f->n;
         return an_feature_cache(f) == AN_FIT_OK ? 1 : AN_FIT_RAISE;
     }
 }

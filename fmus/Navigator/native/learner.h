@@ -622,7 +622,8 @@ static int lm_valid(const lm_learner *L)
         return 0;
     for (j = 0; j < L->nfeat; j++) {
         const an_feature *f = &L->features[j];
-        if ((f->kind != AN_KIND_CIRCLE && f->kind != AN_KIND_SEGMENT) || f->n < 0 || f->n > AN_FEATURE_POINTS)
+        if ((f->kind != AN_KIND_CIRCLE && f->kind != AN_KIND_SEGMENT) || f->n < 0 || f->n > AN_FEATURE_POINTS
+            || f->fitted < 0 || f->fitted > AN_FEATURE_POINTS)
             return 0;
     }
     return 1;
