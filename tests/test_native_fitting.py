@@ -767,7 +767,7 @@ def test_the_navigator_fmu_stages_its_headers_and_builds_with_the_one_cc_line(fm
     nav.write_text(nav.read_text() + '\n#include "learn_fitting.h"\n#include "learn_features.h"\n'
                    '#include "learn_cluster.h"\n')
     headers = sorted(p.name for p in (FMUS_DIR / "Navigator" / "native").glob("*.h"))
-    assert headers == ["learn_cluster.h", "learn_features.h", "learn_fitting.h", "learn_pyops.h"]
+    assert headers == ["learn_cluster.h", "learn_features.h", "learn_fitting.h", "learn_pyops.h", "learner.h"]
     with zipfile.ZipFile(fmu_dir / "Navigator.fmu") as z:
         xml = z.read("modelDescription.xml")
     staged = stage_sources("Navigator", xml, tmp_path / "sources", 2, src)
