@@ -117,3 +117,86 @@ def test_the_nonfinite_block_check_finds_the_row_the_row_check_finds():
             assert by_row[0] == row and "diverged:" in by_row[1]
         else:
             assert by_row is None
+
+
+def _same(a: float, b: float) -> bool:
+    import math
+
+    return a == b or (math.isnan(a) and math.isnan(b))
+
+
+def test_the_c_figures_fsum_is_math_fsum_bit_for_bit_overflow_and_nan_included():
+    """cfigures.fsum_squares (the C figures' RMS sums: error-free extraction, else CPython's own
+    partials) against math.fsum of the squares: values over many binades, rounding ties,
+    subnormals, NaN and inf, and sums past the largest float (OverflowError, as fsum)."""
+    import math
+
+    from auvnav.cosim import cfigures
+
+    if not cfigures.available():
+        pytest.skip("no C compiler: the figures stay in numpy")
+
+    def outcome(f, v):
+        try:
+            return "ok", f(v)
+        except OverflowError:
+            return "overflow", None
+
+    rng = np.random.default_rng(3)
+    seen = set()
+    for trial in range(4000):
+        n = int(rng.integers(0, 3000)) if trial % 10 else int(rng.integers(0, 5))
+        kind = trial % 7
+        if kind == 0:
+            v = rng.random(n)
+        elif kind == 1:
+            v = rng.random(n) ** 8 * 10.0 ** float(rng.integers(-150, 150))
+        elif kind == 2:
+            v = np.exp(rng.normal(size=n) * 20)
+        elif kind == 3:
+            v = rng.integers(0, 10, n) / 8.0                                    # exact halves: ties
+        elif kind == 4:
+            v = rng.random(n) * rng.choice([1e-310, 1e-160, 1e150, 1e154, 1.0], n)
+        elif kind == 5:
+            v = np.full(n, 2.0 ** 511) * rng.random(n) * rng.choice([1.0, 2.0, 4.0], n)   # sums past 1.8e308
+        else:
+            v = rng.random(n)
+            if n:
+                v[rng.integers(0, n, 3)] = rng.choice([np.nan, np.inf, -np.inf, 1e200], 3)
+        with np.errstate(over="ignore"):
+            want = outcome(lambda x: math.fsum((x * x).tolist()), v)
+        got = outcome(cfigures.fsum_squares, v)
+        seen.add(want[0])
+        assert want[0] == got[0] and (want[0] != "ok" or _same(want[1], got[1])), (trial, want, got)
+    assert seen == {"ok", "overflow"}
+
+
+def test_the_c_navigation_figures_equal_the_metrics_bit_for_bit():
+    """cfigures.nav_figures (start, final, RMS after 1 and 2 scans, the largest after 1 scan, the
+    convergence and settling times) against auvnav.metrics.summary on error series built to put
+    the running median's windows on the threshold (odd and even windows, ties of the two middle
+    values), NaN and inf estimates, one and two samples."""
+    from auvnav import metrics as m
+    from auvnav.cosim import cfigures
+    from auvnav.cosim.runrow import _window
+
+    if not cfigures.available():
+        pytest.skip("no C compiler: the figures stay in numpy")
+    rng = np.random.default_rng(4)
+    near = [0.1, 0.2, m.THRESHOLD, 0.4, 0.5, np.nextafter(m.THRESHOLD, 0), np.nextafter(m.THRESHOLD, 1)]
+    for trial in range(600):
+        n = int(rng.integers(1, 600)) if trial % 20 else int(rng.integers(1, 3))
+        t = np.arange(n) * rng.choice([0.0225, 0.1, 0.25, 1 / 3, 0.5])
+        xt, yt = np.cumsum(rng.normal(size=(2, n)), axis=1)
+        e = rng.choice(near, size=n) if trial % 2 else np.abs(rng.normal(m.THRESHOLD, 0.05, size=n))
+        angle = rng.random(n) * 2 * np.pi
+        xe, ye = xt + e * np.cos(angle), yt + e * np.sin(angle)
+        if trial % 5 == 0 and n > 2:
+            xe[rng.integers(0, n)] = rng.choice([np.nan, np.inf])
+        if trial % 7 == 0:
+            xe, ye = xt + e, yt.copy()                                        # errors exactly e
+        want = m.summary(t, xt, yt, xe, ye)
+        got = cfigures.nav_figures(t, xt, yt, xe, ye, _window(t), m.SCAN - 1e-9, 2 * m.SCAN - 1e-9, m.THRESHOLD)
+        assert np.array_equal(got.pop("error"), m.position_error(t, xt, yt, xe, ye), equal_nan=True), trial
+        for name in cfigures.NAV:
+            assert _same(got[name], want[name]), (trial, name, got[name], want[name])

@@ -25,7 +25,6 @@ savings that change no number:
 
 from __future__ import annotations
 
-import hashlib
 import math
 import os
 import socket
@@ -123,31 +122,45 @@ def _rms_after(t, values, t0: float) -> float:
     return m.rms(v)
 
 
-#: track block bytes digest -> the grid of its finite points (a process's recent tracks)
-_TREES: "OrderedDict[bytes, object]" = OrderedDict()
+#: recent tracks of this process: (length, first, middle and last points) -> [(x, y, grid), ...]
+_TREES: "OrderedDict[tuple, list]" = OrderedDict()
 _TREES_KEPT = 16
 
 
 def _tree(xt, yt):
     """The :class:`~auvnav.cosim.nearest.TrackGrid` of a track block's finite points, kept by the
-    block's bytes (None for no finite point)."""
+    block's values bit for bit (looked up by a few of them, then compared whole: a few
+    microseconds where a digest of the block took tens); None for no finite point."""
     from .nearest import TrackGrid
 
     keep = np.isfinite(xt) & np.isfinite(yt)
-    xt, yt = xt[keep], yt[keep]
+    if not keep.all():
+        xt, yt = xt[keep], yt[keep]
     if not len(xt):
         return None
-    key = hashlib.blake2b(xt.tobytes() + yt.tobytes(), digest_size=16).digest()
-    tree = _TREES.get(key)
-    try:
-        if tree is None:
-            tree = _TREES[key] = TrackGrid(xt, yt)
-            while len(_TREES) > _TREES_KEPT:
+    xt, yt = np.ascontiguousarray(xt, dtype=float), np.ascontiguousarray(yt, dtype=float)
+    mid = len(xt) // 2
+    key = (len(xt), *(float(a[i]).hex() for a in (xt, yt) for i in (0, mid, -1)))
+    bits = xt.view(np.int64), yt.view(np.int64)
+    kept = _TREES.get(key)
+    for x, y, tree in kept or ():
+        if np.array_equal(x, bits[0]) and np.array_equal(y, bits[1]):
+            try:
+                _TREES.move_to_end(key)
+            except KeyError:        # another thread of the worker dropped it meanwhile
+                pass
+            return tree
+    tree = TrackGrid(xt.copy(), yt.copy())
+    entry = (bits[0].copy(), bits[1].copy(), tree)
+    if kept is None:
+        _TREES[key] = [entry]
+        while len(_TREES) > _TREES_KEPT:
+            try:
                 _TREES.popitem(last=False)
-        else:
-            _TREES.move_to_end(key)
-    except KeyError:            # another thread of the worker dropped an entry meanwhile
-        pass
+            except KeyError:
+                break
+    else:
+        kept[:] = [entry, *kept[:3]]
     return tree
 
 
@@ -173,29 +186,54 @@ def _track_distance(tt, xt, yt, xe, ye, window: float, t_from: float = -math.inf
     return out
 
 
+def _window(t) -> int:
+    """The running median's samples (:func:`auvnav.metrics.running_median`)."""
+    return max(1, int(round(1.0 / (t[1] - t[0])))) if len(t) > 1 else 1
+
+
+def _navigation_figures(t, xt, yt, xe, ye) -> tuple[dict, np.ndarray]:
+    """The figures of the position error (:func:`auvnav.metrics.summary`'s) and the error: in C
+    (:mod:`auvnav.cosim.cfigures`) where it can, else by the numpy functions of this module."""
+    from . import cfigures
+
+    if len(t):
+        fig = cfigures.nav_figures(t, xt, yt, xe, ye, _window(t), m.SCAN - 1e-9, 2 * m.SCAN - 1e-9, m.THRESHOLD)
+        if fig is not None:
+            return fig, fig.pop("error")
+    e = m.position_error(t, xt, yt, xe, ye)
+    late = t >= m.SCAN - 1e-9
+    return {"start_error": float(e[0]), "rms_after_1_scan": _rms_after(t, e, m.SCAN),
+            "rms_after_2_scans": _rms_after(t, e, 2 * m.SCAN), "final_error": float(e[-1]),
+            "max_after_1_scan": float(np.max(e[late])) if np.any(late) else float("nan"),
+            "convergence_time": _convergence(t, ~(e <= m.THRESHOLD)),
+            "settling_time": _convergence(t, _median_above(t, e, m.THRESHOLD))}, e
+
+
+def _rms_late(t, values) -> float:
+    """:func:`_rms_after` from the end of the first scan, in C where it can."""
+    from . import cfigures
+
+    value = cfigures.rms_after(t, values, m.SCAN - 1e-9)
+    return _rms_after(t, values, m.SCAN) if value is None else value
+
+
 def sweep_figures(result) -> dict:
     """:func:`auvnav.metrics.run_summary` of ``result`` (no mission figures), bit for bit, cheaper
     (see the module docstring); {} for a run without a vehicle and a navigator."""
     if not all(c in result for c in NAVIGATION):
         return {}
-    t = np.asarray(result["time"])
+    t = np.asarray(result["time"], dtype=float)
     xt, yt = np.asarray(result["vehicle.x"], dtype=float), np.asarray(result["vehicle.y"], dtype=float)
-    e = m.position_error(t, xt, yt, result["navigator.x"], result["navigator.y"])
-    late = t >= m.SCAN - 1e-9
-    nan = float("nan")
-    out = {"start_error": float(e[0]), "rms_after_1_scan": _rms_after(t, e, m.SCAN),
-           "rms_after_2_scans": _rms_after(t, e, 2 * m.SCAN), "final_error": float(e[-1]),
-           "max_after_1_scan": float(np.max(e[late])) if np.any(late) else nan,
-           "convergence_time": _convergence(t, ~(e <= m.THRESHOLD)),
-           "settling_time": _convergence(t, _median_above(t, e, m.THRESHOLD)),
-           "smoothed_track_distance_rms": nan, "smoothed_aligned_rms": nan}
+    out, _ = _navigation_figures(t, xt, yt, np.asarray(result["navigator.x"], dtype=float),
+                                 np.asarray(result["navigator.y"], dtype=float))
+    out["smoothed_track_distance_rms"] = out["smoothed_aligned_rms"] = float("nan")
     if "smoother.x" in result:
         xs, ys = np.asarray(result["smoother.x"], dtype=float), np.asarray(result["smoother.y"], dtype=float)
-        d = _track_distance(np.asarray(t, dtype=float), xt, yt, xs, ys, m.TRACK_WINDOW, m.SCAN - 1e-9)
-        out["smoothed_track_distance_rms"] = _rms_after(t, d, m.SCAN)
+        d = _track_distance(t, xt, yt, xs, ys, m.TRACK_WINDOW, m.SCAN - 1e-9)
+        out["smoothed_track_distance_rms"] = _rms_late(t, d)
         if "smoother.t_ref" in result:
             d = m.aligned_error(t, xt, yt, xs, ys, result["smoother.t_ref"])
-            out["smoothed_aligned_rms"] = _rms_after(t, d, m.SCAN)
+            out["smoothed_aligned_rms"] = _rms_late(t, d)
     return {name: float(out[name]) for name in FIGURES}
 
 
