@@ -200,3 +200,32 @@ def test_the_c_navigation_figures_equal_the_metrics_bit_for_bit():
         assert np.array_equal(got.pop("error"), m.position_error(t, xt, yt, xe, ye), equal_nan=True), trial
         for name in cfigures.NAV:
             assert _same(got[name], want[name]), (trial, name, got[name], want[name])
+
+
+def test_the_c_aligned_rms_equals_the_metrics_bit_for_bit():
+    """cfigures.aligned_rms (np.interp of the track at the smoother's t_ref, in C) against
+    rms_after(aligned_error(...)): t_ref before the start, after t, on a sample time, NaN, the
+    track with NaN and inf in it, one-sample runs; a time column that does not increase: None."""
+    from auvnav import metrics as m
+    from auvnav.cosim import cfigures
+
+    if not cfigures.available():
+        pytest.skip("no C compiler: the figures stay in numpy")
+    rng = np.random.default_rng(5)
+    for trial in range(500):
+        n = int(rng.integers(2, 500))
+        t = np.arange(n) * rng.choice([0.0225, 0.1, 1 / 3]) + rng.choice([0.0, 5.0])
+        xt, yt = np.cumsum(rng.normal(size=(2, n)), axis=1)
+        xs, ys = xt + rng.normal(size=n) * 0.1, yt + rng.normal(size=n) * 0.1
+        t_ref = t - rng.choice([0.0, 0.5, 4.5, 100.0], size=n) + rng.normal(size=n) * (trial % 3 == 0)
+        if trial % 4 == 0:
+            t_ref[rng.integers(0, n, 3)] = t[rng.integers(0, n, 3)]          # on a sample time
+        if trial % 5 == 0:
+            t_ref[rng.integers(0, n)] = np.nan
+        if trial % 7 == 0:
+            xt[rng.integers(0, n)] = rng.choice([np.nan, np.inf])
+        want = m.rms_after(t, m.aligned_error(t, xt, yt, xs, ys, t_ref), m.SCAN)
+        got = cfigures.aligned_rms(t, xt, yt, xs, ys, t_ref, m.SCAN - 1e-9)
+        assert _same(got, want), (trial, got, want)
+    t = np.array([0.0, 1.0, 1.0, 2.0])
+    assert cfigures.aligned_rms(t, t, t, t, t, t, 0.0) is None

@@ -11,12 +11,15 @@ is False and :mod:`auvnav.cosim.runrow` keeps its numpy path. A status the C cod
 from __future__ import annotations
 
 import ctypes
+import math
 
 import numpy as np
 
 from .paths import COSIM_DIR
 
 SOURCE = COSIM_DIR / "figures.c"
+#: the nearest-point query figures.c includes (auvnav.cosim.nearest)
+NEAREST = COSIM_DIR / "nearest.c"
 _D = ctypes.POINTER(ctypes.c_double)
 _OK = 0
 
@@ -30,7 +33,8 @@ def _load():
         return _lib
     from . import cshared
 
-    dll = cshared.load(SOURCE, "figures", ["-std=c99", "-O2", "-ffp-contract=off"], libs=["-lm"])
+    dll = cshared.load(SOURCE, "figures", ["-std=c99", "-O2", "-ffp-contract=off"], extra_sources=[NEAREST],
+                       libs=["-lm"])
     if dll is None:
         _error = cshared.why_not("figures")
         return None
@@ -38,9 +42,17 @@ def _load():
     f.restype = ctypes.c_int
     f.argtypes = [_D, _D, _D, _D, _D, ctypes.c_int64, ctypes.c_int64, ctypes.c_double, ctypes.c_double,
                   ctypes.c_double, _D, ctypes.c_void_p, _D]
+    f = dll.an_sweep_figures
+    f.restype = ctypes.c_int
+    f.argtypes = [_D] * 8 + [ctypes.c_int64, ctypes.c_int64, ctypes.c_double, ctypes.c_double, ctypes.c_double,
+                             _D, _D, ctypes.POINTER(ctypes.c_int64), ctypes.c_int64, ctypes.c_int64, ctypes.c_double,
+                             ctypes.c_double, ctypes.c_double, ctypes.c_double, _D, ctypes.c_void_p, _D]
     f = dll.an_rms_after
     f.restype = ctypes.c_int
     f.argtypes = [_D, _D, ctypes.c_double, ctypes.c_int64, _D]
+    f = dll.an_aligned_rms
+    f.restype = ctypes.c_int
+    f.argtypes = [_D, _D, _D, _D, _D, _D, ctypes.c_int64, ctypes.c_double, _D]
     f = dll.an_fsum_squares
     f.restype = ctypes.c_int
     f.argtypes = [_D, _D, ctypes.c_double, ctypes.c_int64, _D, ctypes.POINTER(ctypes.c_int64)]
@@ -90,6 +102,43 @@ def nav_figures(t, xt, yt, xe, ye, window: int, late1: float, late2: float, thre
     return fig
 
 
+#: the order of an_sweep_figures' out
+SWEEP = (*NAV, "smoothed_track_distance_rms", "smoothed_aligned_rms")
+
+
+def sweep_figures(t, xt, yt, xe, ye, xs, ys, t_ref, window: int, late1: float, late2: float, threshold: float,
+                  grid) -> dict | None:
+    """The figures of :data:`SWEEP` in one call: those of :func:`nav_figures`, the smoothed track
+    distance's RMS from ``late1`` on by ``grid`` (a :class:`~auvnav.cosim.nearest.TrackGrid` of
+    the whole track, or None for a track without a finite point; the caller makes sure the run is
+    shorter than the figure's window and every late smoothed estimate finite), the time-aligned
+    smoothed RMS; ``xs`` None: no smoother (both NaN), ``t_ref`` None: the latter NaN. None when
+    the C code cannot answer (the caller computes them in numpy)."""
+    lib = _load()
+    n = len(t)
+    if lib is None or n < 2 or (grid is not None and grid.grid is None):
+        return None
+    cols = [_column(c) if c is not None else None for c in (t, xt, yt, xe, ye, xs, ys, t_ref)]
+    if any(c is not None and len(c) != n for c in cols) or (cols[5] is None) != (cols[6] is None):
+        return None
+    if grid is not None:
+        nx, ny, x0, y0, s = grid.grid
+        cells = (_ptr(grid.px), _ptr(grid.py), grid.start.ctypes.data_as(ctypes.POINTER(ctypes.c_int64)))
+    else:
+        nx = ny = 0
+        x0 = y0 = s = 0.0
+        cells = (None, None, None)
+    from .nearest import REACH
+
+    work = np.empty(2 * n)
+    flags = np.empty(n, dtype=np.uint8)
+    out = (ctypes.c_double * len(SWEEP))()
+    status = lib.an_sweep_figures(*(_ptr(c) if c is not None else None for c in cols), n, int(window), float(late1),
+                                  float(late2), float(threshold), *cells, nx, ny, x0, y0, s, REACH, _ptr(work),
+                                  flags.ctypes.data, out)
+    return dict(zip(SWEEP, out)) if status == _OK else None
+
+
 def rms_after(t, values, tmin: float) -> float | None:
     """:func:`auvnav.metrics.rms_after` of ``values`` over ``t >= tmin`` (``tmin`` already less
     the 1e-9 the metric subtracts); None when the C code cannot answer."""
@@ -101,6 +150,22 @@ def rms_after(t, values, tmin: float) -> float | None:
         return None
     out = ctypes.c_double()
     if lib.an_rms_after(_ptr(v), _ptr(t), float(tmin), len(v), ctypes.byref(out)) != _OK:
+        return None
+    return out.value
+
+
+def aligned_rms(t, xt, yt, xe, ye, t_ref, tmin: float) -> float | None:
+    """The RMS over ``t >= tmin`` of :func:`auvnav.metrics.aligned_error` (``rms_after`` of it);
+    None when the C code cannot answer (a time column that does not increase strictly)."""
+    lib = _load()
+    n = len(t)
+    if lib is None:
+        return None
+    cols = [_column(c) for c in (t, xt, yt, xe, ye, t_ref)]
+    if any(len(c) != n for c in cols):
+        return None
+    out = ctypes.c_double()
+    if lib.an_aligned_rms(*(_ptr(c) for c in cols), n, float(tmin), ctypes.byref(out)) != _OK:
         return None
     return out.value
 
@@ -119,3 +184,18 @@ def fsum_squares(values) -> float | None:
     if status == 2:
         raise ValueError("-inf + inf in fsum")
     return total.value if status == _OK else None
+
+
+def rms(values) -> float | None:
+    """:func:`auvnav.metrics.rms` of ``values`` (inf where the exact sum passes the largest float,
+    NaN for none); None when the C code cannot answer."""
+    try:
+        total = fsum_squares(values)
+    except OverflowError:
+        return float("inf")
+    except ValueError:
+        return None
+    if total is None:
+        return None
+    n = len(values)
+    return math.sqrt(total / n) if n else float("nan")

@@ -254,11 +254,13 @@ class StopSignals:
 
 
 def step_checks(system: ssp.System, names: list[list[str]], model_names: dict[str, str],
-                signals: StopSignals | None = None, parameters: dict | None = None) -> list:
+                signals: StopSignals | None = None, parameters: dict | None = None,
+                declarations: dict | None = None) -> list:
     """The step checks of a run (module docstring); ``names[ci]`` are component ci's output
     connector names ``component.connector``, ``model_names`` maps component to model name,
     ``parameters`` component to its parameter values as the run sets them (for the factories
-    the models declare, ``STEP_CHECKS`` of :mod:`auvnav.cosim.models`)."""
+    the models declare, ``STEP_CHECKS`` of :mod:`auvnav.cosim.models`). ``declarations``: model
+    name -> its :class:`ModelChecks`, looked up before (default: looked up now)."""
     where = {n: (ci, j) for ci, comp in enumerate(names) for j, n in enumerate(comp)}
     out = []
     if signals is not None:
@@ -271,8 +273,8 @@ def step_checks(system: ssp.System, names: list[list[str]], model_names: dict[st
     bounds = declared_checks(system) or _default_checks(system)
     out += [error_bound_check(b, where) for b in bounds if all(n in where for n in (*b.estimate, *b.truth))]
     for comp, model in model_names.items():
-        _models.declared(model, "INITIALIZATION_CHECKS")     # a bad declaration is refused before the run
-        for factory in _models.declared(model, "STEP_CHECKS"):
+        declared = declarations[model] if declarations is not None else model_checks(model)
+        for factory in declared.step_factories:
             check = factory(system, comp, names, None if parameters is None else parameters.get(comp, {}))
             if check is not None:
                 out.append(check)
@@ -330,11 +332,32 @@ def first_stop(stops: list, times, rows, layout: RowLayout):
 
 
 # --------------------------------------------------------------------------- initialization checks
+@dataclass(frozen=True)
+class ModelChecks:
+    """What a model's folder declares (:mod:`auvnav.cosim.models`): its initialization check
+    (:func:`initialization_check`, None for none) and its step check factories."""
+
+    initialization: object
+    step_factories: tuple
+
+
+def model_checks(model: str) -> ModelChecks:
+    """The checks model ``model`` declares; a bad declaration (either list) is refused here, before
+    the run (:class:`~auvnav.cosim.models.ModelDeclarationError`)."""
+    init = _models.declared(model, "INITIALIZATION_CHECKS")
+    factories = _models.declared(model, "STEP_CHECKS")
+    return ModelChecks(_combined(init), tuple(factories))
+
+
 def initialization_check(model: str):
     """The initialization check of an FMU of model name ``model``: ``check(component, read, step)
     -> None | message``, the first message of the ``INITIALIZATION_CHECKS`` its folder declares
     (:mod:`auvnav.cosim.models`), or None when it declares none."""
-    declared = _models.declared(model, "INITIALIZATION_CHECKS")
+    return _combined(_models.declared(model, "INITIALIZATION_CHECKS"))
+
+
+def _combined(declared: list):
+    """One check giving the first message of ``declared`` (None for none declared)."""
     if not declared:
         return None
 

@@ -307,3 +307,125 @@ int an_nav_figures(const double *t, const double *xt, const double *yt, const do
     out[6] = convergence(t, flags, n);
     return AN_SUM_OK;
 }
+
+/* np.interp(x, xp, fp) at one x for xp strictly increasing (n >= 2): fp[0] left of xp, fp[n - 1]
+ * right of it and at its last point, fp[j] at xp[j], else slope (x - xp[j]) + fp[j] with
+ * slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j]) (the other end where that is NaN), as numpy's
+ * arr_interp computes it. */
+static double interp(double x, const double *xp, const double *fp, int64_t n, int64_t *guess)
+{
+    int64_t lo, hi, j = *guess;
+    double slope, y;
+    if (isnan(x))
+        return x;
+    if (x > xp[n - 1])
+        return fp[n - 1];
+    if (x < xp[0])
+        return fp[0];
+    if (j >= 0 && j < n - 1 && xp[j] <= x)            /* from the last answer: a few steps on */
+        while (j < n - 2 && j < *guess + 4 && !(x < xp[j + 1]))
+            j++;
+    if (!(j >= 0 && j < n - 1 && xp[j] <= x && x < xp[j + 1])) {
+        lo = 0;                                          /* xp[lo] <= x < xp[hi] or x == xp[n - 1] */
+        hi = n - 1;
+        if (x == xp[n - 1])
+            return fp[n - 1];
+        while (hi - lo > 1) {
+            int64_t mid = lo + (hi - lo) / 2;
+            if (xp[mid] <= x)
+                lo = mid;
+            else
+                hi = mid;
+        }
+        j = lo;
+    }
+    *guess = j;
+    if (xp[j] == x)
+        return fp[j];
+    slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j]);
+    y = slope * (x - xp[j]) + fp[j];
+    if (isnan(y)) {
+        y = slope * (x - xp[j + 1]) + fp[j + 1];
+        if (isnan(y) && fp[j] == fp[j + 1])
+            y = fp[j];
+    }
+    return y;
+}
+
+/* The RMS over t >= tmin of auvnav.metrics.aligned_error: |(xe, ye) - the true track at tref| (the
+ * track linearly interpolated in time, np.interp), NaN where tref is NaN or later than t. t must
+ * increase strictly (else -1: the caller's numpy). */
+int an_aligned_rms(const double *t, const double *xt, const double *yt, const double *xe, const double *ye,
+                   const double *tref, int64_t n, double tmin, double *out)
+{
+    int64_t i, k = 0, gx = 0, gy = 0;
+    double *d;
+    int status;
+    if (n < 2)
+        return -1;
+    for (i = 1; i < n; i++)
+        if (!(t[i] > t[i - 1]))
+            return -1;
+    d = malloc((size_t)n * sizeof(double));
+    if (d == NULL)
+        return -1;
+    for (i = 0; i < n; i++) {
+        double px, py;
+        if (!(t[i] >= tmin))
+            continue;
+        px = interp(tref[i], t, xt, n, &gx);
+        py = interp(tref[i], t, yt, n, &gy);
+        d[k++] = (tref[i] <= t[i]) ? hypot(xe[i] - px, ye[i] - py) : NAN;
+    }
+    status = rms_after(d, NULL, 0.0, k, out);
+    free(d);
+    return status;
+}
+
+#include "nearest.c"
+
+#define AN_FAR 4            /* a smoothed estimate far outside the track's grid: the caller's numpy */
+
+/* The RMS over t >= late of the distance from each smoothed estimate to the nearest point of the
+ * track's grid (auvnav/cosim/nearest.py), every late estimate finite (the caller checks): the
+ * smoothed track distance of a run shorter than its window. d is n doubles of workspace. */
+static int track_rms(const double *t, const double *xs, const double *ys, int64_t n, double late,
+                     const double *px, const double *py, const int64_t *cell_start, int64_t nx, int64_t ny,
+                     double x0, double y0, double s, double reach, double *d, double *out)
+{
+    int64_t i = 0, k;
+    while (i < n && !(t[i] >= late))
+        i++;
+    k = n - i;
+    if (k == 0 || px == NULL) {
+        *out = NAN;
+        return AN_SUM_OK;
+    }
+    an_nearest_d2(px, py, cell_start, nx, ny, x0, y0, s, reach, xs + i, ys + i, k, d);
+    for (i = 0; i < k; i++) {
+        if (d[i] < 0.0)
+            return AN_FAR;
+        d[i] = sqrt(d[i]);
+    }
+    return rms_after(d, NULL, 0.0, k, out);
+}
+
+/* Every figure of a sweep's run (auvnav.cosim.runrow.sweep_figures): out[0..6] those of
+ * an_nav_figures, out[7] the smoothed track distance's RMS (xs NULL: no smoother, NaN; px NULL:
+ * no finite track point, NaN), out[8] the time-aligned smoothed RMS (tref NULL: NaN). work is 2 n
+ * doubles, flags n bytes. */
+int an_sweep_figures(const double *t, const double *xt, const double *yt, const double *xe, const double *ye,
+                     const double *xs, const double *ys, const double *tref, int64_t n, int64_t w, double late1,
+                     double late2, double threshold, const double *px, const double *py,
+                     const int64_t *cell_start, int64_t nx, int64_t ny, double x0, double y0, double s,
+                     double reach, double *work, unsigned char *flags, double *out)
+{
+    int status = an_nav_figures(t, xt, yt, xe, ye, n, w, late1, late2, threshold, work, flags, out);
+    out[7] = out[8] = NAN;
+    if (status != AN_SUM_OK || xs == NULL)
+        return status;
+    status = track_rms(t, xs, ys, n, late1, px, py, cell_start, nx, ny, x0, y0, s, reach, work + n, &out[7]);
+    if (status != AN_SUM_OK || tref == NULL)
+        return status;
+    return an_aligned_rms(t, xt, yt, xs, ys, tref, n, late1, &out[8]);
+}

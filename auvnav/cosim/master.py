@@ -183,9 +183,7 @@ class Simulation:
                 "fmi_versions": {c.name: c.host.fmi_version for c in comps}}
         with StopSignals() if signals is None else nullcontext(signals) as flag:
             try:
-                stops = _checks.step_checks(self.system, out_names,
-                                            {c.name: c.model_description.modelName for c in comps}, flag,
-                                            parameters=values)
+                stops = self._step_checks(out_names, flag, values)
             except ssp.SspError as e:
                 raise CosimError(str(e)) from None
             stops += list(checks)
@@ -212,7 +210,7 @@ class Simulation:
         FMU is native and ``step_loop`` allows it); the wall time [s] of the loop."""
         outs, ins = self._initialize(exp, values)
         meta["seeds"] = dict(self.seeds)
-        loop = None if self.step_loop == "python" else CLoop.over(self.components, outs, ins)
+        loop = None if self.step_loop == "python" else self._c_loop(outs, ins)
         meta["step_loop"] = "c" if loop is not None else "python"
         if hasattr(sink, "start"):
             sink.start(meta)
@@ -224,6 +222,25 @@ class Simulation:
         if loop is not None:
             return self._c_step_loop(exp, loop, sink, bar, every, stops)
         return self._step_loop(exp, outs, ins, sink, bar, every, stops)
+
+    def _step_checks(self, out_names: list, flag, values: dict) -> list:
+        """The run's step checks (:func:`auvnav.cosim.checks.step_checks`); a host that runs the
+        same system many times (:mod:`auvnav.cosim.reuse`) keeps what does not change."""
+        return _checks.step_checks(self.system, out_names,
+                                   {c.name: c.model_description.modelName for c in self.components}, flag,
+                                   parameters=values)
+
+    def _c_loop(self, outs: list, ins: list):
+        """The C step loop over the initialized components (None: the Python loop runs)."""
+        return CLoop.over(self.components, outs, ins)
+
+    def _set_parameters(self, c: Component, values: dict) -> None:
+        """Set the component's parameter values, each checked (:func:`parameter_pairs`)."""
+        c.host.set_parameters(parameter_pairs(c, values))
+
+    def _initialization_check(self, c: Component):
+        """The initialization check of the component's model (:mod:`auvnav.cosim.checks`)."""
+        return _checks.initialization_check(c.model_description.modelName)
 
     def _abort(self, e: Abort, sink, meta: dict) -> CosimError:
         """The one way a run ends early: free every instance, record the reason and the kind of
@@ -276,7 +293,7 @@ class Simulation:
         stage[0] = "enterInitializationMode"
         host.enter_initialization()
         stage[0] = "setting parameters"
-        host.set_parameters(parameter_pairs(c, values))
+        self._set_parameters(c, values)
         # inputs from the components initialized before this one; a feedback input (its
         # source comes later in the order) keeps its start value until the first step
         fed = [(p.vr, outs[a][b]) for p, (a, b) in zip(c.inputs, c.input_sources) if a < ci]
@@ -296,7 +313,7 @@ class Simulation:
                 reason = refused
             raise Abort(f"{c.name}: initialization failed: {reason}")
         stage[0] = "checking its parameters"
-        init_check = _checks.initialization_check(c.model_description.modelName)
+        init_check = self._initialization_check(c)
         if init_check is not None:
             message = init_check(c.name, lambda name: host.read(c.variables[name]), exp.h)
             if message is not None:

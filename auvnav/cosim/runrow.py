@@ -186,6 +186,34 @@ def _track_distance(tt, xt, yt, xe, ye, window: float, t_from: float = -math.inf
     return out
 
 
+def _track_rms(t, xt, yt, xs, ys) -> float:
+    """The smoothed track distance's RMS after the first scan (:func:`_track_distance`, then
+    :func:`_rms_late`); a run shorter than the window with finite smoothed estimates (the whole
+    track judges every estimate) without the blocks."""
+    from . import cfigures
+
+    t_from = m.SCAN - 1e-9
+    if len(t) and int(np.floor((t[-1] - t[0]) / m.TRACK_WINDOW)) == 0:
+        late = int(np.searchsorted(t, t_from, side="left"))        # t increases: t >= t_from from here
+        qx, qy = xs[late:], ys[late:]
+        if np.isfinite(qx).all() and np.isfinite(qy).all():
+            tree = _tree(xt, yt)
+            if tree is None or not len(qx):
+                return float("nan")
+            value = cfigures.rms(tree.distances(qx, qy))
+            if value is not None:
+                return value
+    return _rms_late(t, _track_distance(t, xt, yt, xs, ys, m.TRACK_WINDOW, t_from))
+
+
+def _aligned_rms(t, xt, yt, xs, ys, t_ref) -> float:
+    """The RMS of :func:`auvnav.metrics.aligned_error` after the first scan, in C where it can."""
+    from . import cfigures
+
+    value = cfigures.aligned_rms(t, xt, yt, xs, ys, t_ref, m.SCAN - 1e-9)
+    return _rms_late(t, m.aligned_error(t, xt, yt, xs, ys, t_ref)) if value is None else value
+
+
 def _window(t) -> int:
     """The running median's samples (:func:`auvnav.metrics.running_median`)."""
     return max(1, int(round(1.0 / (t[1] - t[0])))) if len(t) > 1 else 1
@@ -217,6 +245,27 @@ def _rms_late(t, values) -> float:
     return _rms_after(t, values, m.SCAN) if value is None else value
 
 
+def _in_one_call(result, t, xt, yt, xe, ye) -> dict | None:
+    """Every figure in one call into C (:func:`auvnav.cosim.cfigures.sweep_figures`) for a run
+    shorter than the track distance's window whose late smoothed estimates are all finite (the
+    whole track judges each); None otherwise, or when the C code cannot answer."""
+    from . import cfigures
+
+    xs = ys = t_ref = grid = None
+    if "smoother.x" in result:
+        if not len(t) or int(np.floor((t[-1] - t[0]) / m.TRACK_WINDOW)) != 0:
+            return None
+        xs, ys = np.asarray(result["smoother.x"], dtype=float), np.asarray(result["smoother.y"], dtype=float)
+        late = int(np.searchsorted(t, m.SCAN - 1e-9, side="left"))     # t increases: t >= SCAN from here
+        if not (np.isfinite(xs[late:]).all() and np.isfinite(ys[late:]).all()):
+            return None
+        grid = _tree(xt, yt)
+        if "smoother.t_ref" in result:
+            t_ref = np.asarray(result["smoother.t_ref"], dtype=float)
+    return cfigures.sweep_figures(t, xt, yt, xe, ye, xs, ys, t_ref, _window(t), m.SCAN - 1e-9, 2 * m.SCAN - 1e-9,
+                                  m.THRESHOLD, grid)
+
+
 def sweep_figures(result) -> dict:
     """:func:`auvnav.metrics.run_summary` of ``result`` (no mission figures), bit for bit, cheaper
     (see the module docstring); {} for a run without a vehicle and a navigator."""
@@ -224,16 +273,17 @@ def sweep_figures(result) -> dict:
         return {}
     t = np.asarray(result["time"], dtype=float)
     xt, yt = np.asarray(result["vehicle.x"], dtype=float), np.asarray(result["vehicle.y"], dtype=float)
-    out, _ = _navigation_figures(t, xt, yt, np.asarray(result["navigator.x"], dtype=float),
-                                 np.asarray(result["navigator.y"], dtype=float))
+    xe, ye = np.asarray(result["navigator.x"], dtype=float), np.asarray(result["navigator.y"], dtype=float)
+    fig = _in_one_call(result, t, xt, yt, xe, ye)
+    if fig is not None:
+        return {name: float(fig[name]) for name in FIGURES}
+    out, _ = _navigation_figures(t, xt, yt, xe, ye)
     out["smoothed_track_distance_rms"] = out["smoothed_aligned_rms"] = float("nan")
     if "smoother.x" in result:
         xs, ys = np.asarray(result["smoother.x"], dtype=float), np.asarray(result["smoother.y"], dtype=float)
-        d = _track_distance(t, xt, yt, xs, ys, m.TRACK_WINDOW, m.SCAN - 1e-9)
-        out["smoothed_track_distance_rms"] = _rms_late(t, d)
+        out["smoothed_track_distance_rms"] = _track_rms(t, xt, yt, xs, ys)
         if "smoother.t_ref" in result:
-            d = m.aligned_error(t, xt, yt, xs, ys, result["smoother.t_ref"])
-            out["smoothed_aligned_rms"] = _rms_late(t, d)
+            out["smoothed_aligned_rms"] = _aligned_rms(t, xt, yt, xs, ys, result["smoother.t_ref"])
     return {name: float(out[name]) for name in FIGURES}
 
 

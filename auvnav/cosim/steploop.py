@@ -60,6 +60,13 @@ def available() -> bool:
     return _load() is not None
 
 
+def _functions(dll, fmi3: bool) -> list:
+    """The addresses of the set, doStep and get functions of an FMU's library."""
+    prefix = "fmi3" if fmi3 else "fmi2"
+    names = ("SetFloat64", "DoStep", "GetFloat64") if fmi3 else ("SetReal", "DoStep", "GetReal")
+    return [ctypes.cast(getattr(dll, prefix + n), ctypes.c_void_p).value for n in names]
+
+
 class Loop:
     """The C loop over loaded components: ``(instance pointer, fmi3, dll, in_vrs, sources, out_vrs,
     initial outputs, initial inputs)`` each, ``sources`` the (component, output index) per input."""
@@ -70,12 +77,12 @@ class Loop:
         self.n = len(components)
         self.array = (_Component * self.n)()
         self._keep = []
+        self._dlls = []
         self.width = 0
         self.fmi3 = []
         for k, (inst, fmi3, dll, in_vrs, sources, out_vrs, outs, ins) in enumerate(components):
-            prefix = "fmi3" if fmi3 else "fmi2"
-            names = ("SetFloat64", "DoStep", "GetFloat64") if fmi3 else ("SetReal", "DoStep", "GetReal")
-            funcs = [ctypes.cast(getattr(dll, prefix + n), ctypes.c_void_p).value for n in names]
+            funcs = _functions(dll, fmi3)
+            self._dlls.append(dll)
             arrays = [(ctypes.c_uint * max(len(in_vrs), 1))(*in_vrs), (ctypes.c_uint * max(len(out_vrs), 1))(*out_vrs),
                       (ctypes.c_int * max(len(sources), 1))(*[s[0] for s in sources]),
                       (ctypes.c_int * max(len(sources), 1))(*[s[1] for s in sources]),
@@ -94,6 +101,23 @@ class Loop:
                              ctypes.c_double, ctypes.c_double)))
             self.width += len(in_vrs) + len(out_vrs)
             self.fmi3.append(bool(fmi3))
+
+    def restart(self, handles, outs, ins) -> None:
+        """The same loop for another run of the same components: per component its ``(instance
+        pointer, fmi3, dll)`` (a reset instance keeps them; one instantiated anew may not) and its
+        outputs and inputs at the start time, as many as the loop was built with."""
+        for k, ((inst, fmi3, dll), o, i) in enumerate(zip(handles, outs, ins, strict=True)):
+            c = self.array[k]
+            if len(o) != c.n_out or len(i) != c.n_in or bool(fmi3) != self.fmi3[k]:
+                raise ValueError(f"component {k}: built with {c.n_out} outputs and {c.n_in} inputs, "
+                                 f"restarted with {len(o)} and {len(i)}")
+            c.instance = inst
+            if dll is not self._dlls[k]:
+                c.set_real, c.do_step, c.get_real = _functions(dll, fmi3)
+                self._dlls[k] = dll
+            arrays = self._keep[k]
+            arrays[5][:len(o)] = o
+            arrays[4][:len(i)] = i
 
     def run(self, t0: float, h: float, k0: int, n_steps: int, jacobi: bool):
         """Steps k0 .. k0 + n_steps - 1: ``(rows, failure)``, rows an array (steps done, width),

@@ -46,7 +46,6 @@ import os
 import shutil
 import tempfile
 import threading
-import time
 import weakref
 import zipfile
 from collections import OrderedDict
@@ -56,16 +55,15 @@ from pathlib import Path
 from distributed.diagnostics.plugin import WorkerPlugin
 
 from . import ssp
-from .master import CosimError, Simulation
+from .master import CosimError
+from .reuse import LOOP_TIMES, ReusedSimulation
 from .runrow import run_one
 
 __all__ = ["ShippedSystem", "ship", "run_shipped", "run_batch", "ReusedSimulation", "SystemCache", "SystemsPlugin",
-           "PLUGIN_NAME", "worker_cache", "loaded_systems", "CACHE_SIZE", "TRUTH_FILE"]
+           "PLUGIN_NAME", "worker_cache", "loaded_systems", "CACHE_SIZE", "TRUTH_FILE", "LOOP_TIMES"]
 
 #: systems kept loaded per worker process
 CACHE_SIZE = 4
-#: step-loop timings kept per loaded system
-LOOP_TIMES = 10000
 #: the recorded truth track of a system without a vehicle (columns time, x, y[, theta])
 TRUTH_FILE = "truth.csv"
 
@@ -135,77 +133,6 @@ def _read_truth(path: Path) -> tuple:
 
 
 # --------------------------------------------------------------------------- reuse
-class ReusedSimulation(Simulation):
-    """A :class:`~auvnav.cosim.master.Simulation` whose FMU instances outlive a run: a completed
-    run terminates them and keeps them, the next run resets them (``fmi2Reset``) instead of
-    loading and instantiating again. :meth:`dispose` frees them for good."""
-
-    def __init__(self, system: ssp.System, **kw):
-        super().__init__(system, **kw)
-        self._kept: dict[str, object] = {}
-        self.runs = 0
-        self.resets = 0
-        #: (wall, CPU) time [s] of each run's step loop, the latest LOOP_TIMES runs
-        self.loop_times: list[tuple[float, float]] = []
-
-    def _timed(self, loop, *args, **kw):
-        c0, t0 = time.thread_time(), time.perf_counter()
-        try:
-            return loop(*args, **kw)
-        finally:
-            self.loop_times.append((time.perf_counter() - t0, time.thread_time() - c0))
-            del self.loop_times[:-LOOP_TIMES]
-
-    def _step_loop(self, *args, **kw):
-        return self._timed(super()._step_loop, *args, **kw)
-
-    def _c_step_loop(self, *args, **kw):
-        return self._timed(super()._c_step_loop, *args, **kw)
-
-    def _instantiate(self, c, callbacks) -> None:
-        kept = self._kept.pop(c.name, None)
-        if kept is None:
-            super()._instantiate(c, callbacks)
-            return
-        try:
-            kept.reset()                        # fmpy raises on a status worse than fmi2Warning
-        except Exception:  # noqa: BLE001 - an instance that cannot reset is replaced
-            _free_quietly(kept)
-            super()._instantiate(c, callbacks)
-            return
-        c.slave = kept
-        self.resets += 1
-
-    def _release(self, c, terminate: bool) -> None:
-        if not terminate:                       # a run that failed: free, instantiate anew next time
-            super()._release(c, terminate)
-            return
-        try:
-            c.slave.terminate()
-            self._kept[c.name] = c.slave
-        except Exception:  # noqa: BLE001 - an instance that cannot terminate is not kept
-            _free_quietly(c.slave)
-        c.slave = None
-
-    def run(self, **kw):
-        self.logger.by_instance.clear()         # messages of this run only
-        self.runs += 1
-        return super().run(**kw)
-
-    def dispose(self) -> None:
-        for slave in self._kept.values():
-            _free_quietly(slave)
-        self._kept.clear()
-        self.close()
-
-
-def _free_quietly(slave) -> None:
-    try:
-        slave.freeInstance()
-    except Exception:  # noqa: BLE001
-        pass
-
-
 class _Loaded:
     """A system loaded in this process: its folder, and its simulations (one per thread that runs
     it at the same time; a worker with one thread has one)."""
@@ -473,12 +400,17 @@ def run_batch(shipped: ShippedSystem, runs, stop_time: float | None = None,
             cache = own = SystemCache()
     try:
         rows = []
+        refreshed = set()
         for combination, parameters, seed in runs:
             try:
                 loaded = cache.load(shipped)
             except Exception as e:  # noqa: BLE001 - the load failed: every run says why
                 rows.append(_load_failure(shipped, combination, parameters, seed, e))
                 continue
+            if id(loaded) not in refreshed:     # the models' declarations looked up once a task
+                refreshed.add(id(loaded))
+                for sim in loaded.sims:
+                    sim.refresh()
             rows.append(run_one(shipped.name, None, parameters, seed, stop_time, combination,
                                 runner=_runner(loaded, figures_only=True)))
         return rows

@@ -31,5 +31,10 @@ class CLoop:
         return cls(steploop.Loop([(*c.host.c_handle(), [p.vr for p in c.inputs], c.input_sources,
                                    [p.vr for p in c.outputs], outs[ci], ins[ci]) for ci, c in enumerate(components)]))
 
+    def restart(self, components, outs: list, ins: list) -> None:
+        """The same loop for another run of the same ``components`` (as :meth:`over` took them):
+        their instances now, and their outputs and inputs at the start time."""
+        self._loop.restart([c.host.c_handle() for c in components], outs, ins)
+
     def step(self, t0: float, h: float, k: int, n: int, jacobi: bool):
         return self._loop.run(t0, h, k, n, jacobi)
