@@ -229,3 +229,26 @@ def test_the_c_aligned_rms_equals_the_metrics_bit_for_bit():
         assert _same(got, want), (trial, got, want)
     t = np.array([0.0, 1.0, 1.0, 2.0])
     assert cfigures.aligned_rms(t, t, t, t, t, t, 0.0) is None
+
+
+def test_result_rows_keeping_some_columns_equal_the_whole_result_s():
+    """ResultRows(names, keep=...) (a sweep worker's sink) against ResultRows of every column:
+    records one by one and blocks mixed, in order; the kept columns only; no record at all."""
+    from auvnav.cosim.results import ResultRows
+
+    names = ["a.x", "a.y", "b.z", "c.w"]
+    rng = np.random.default_rng(6)
+    whole, kept = ResultRows(names), ResultRows(names, keep=("a.y", "c.w", "d.none"))
+    for sink in (whole, kept):
+        sink.append((0.0, [1.0, 2.0], [3.0], [4.0]))
+    for k in range(3):
+        times, block = np.arange(5) + 5.0 * k + 1, rng.normal(size=(5, 4))
+        record = (20.0 + k, list(rng.normal(size=2)), [rng.normal()], [rng.normal()])
+        for sink in (whole, kept):
+            sink.append_block(times, block)
+            sink.append(record)
+    a, b = whole.close({"m": 1}), kept.close({"m": 1})
+    assert len(a) == len(b) == len(kept) == 19 and list(b.columns) == ["a.y", "c.w"] and b.meta == {"m": 1}
+    assert np.array_equal(a.time, b.time) and all(np.array_equal(a[n], b[n]) for n in b.columns)
+    empty = ResultRows(names, keep=("b.z",)).close({})
+    assert len(empty) == 0 and list(empty.columns) == ["b.z"]

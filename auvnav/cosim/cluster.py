@@ -70,14 +70,17 @@ class Scratch:
 
 def warm_up(tmp: str | None = None) -> int:
     """In a worker: its temporary folder (``tmp``: the cluster's :class:`Scratch`), the imports
-    a task needs (fmpy, numpy, the master) and the figures' nearest-point query compiled
-    (:mod:`auvnav.cosim.nearest`: part of the start, not of the first task); its pid."""
+    a task needs (fmpy, numpy, the master) and the C code of the figures and of the step loop
+    loaded, compiled if need be (:mod:`auvnav.cosim.nearest`, :mod:`auvnav.cosim.cfigures`,
+    :mod:`auvnav.cosim.steploop`: part of the start, not of the first task); its pid."""
     if tmp:
         os.environ["TMPDIR"] = tmp
         tempfile.tempdir = tmp
-    from . import master, nearest, workers  # noqa: F401
+    from . import cfigures, master, nearest, steploop, workers  # noqa: F401
     from .. import metrics  # noqa: F401
     nearest.available()
+    cfigures.available()
+    steploop.available()
     return os.getpid()
 
 

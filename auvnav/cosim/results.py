@@ -184,11 +184,15 @@ class ResultRows:
     shape (n, len(names)), each row the values of one record flattened in the order of ``names``
     (kept, not copied). The two may alternate; the records stay in the order they came. A sink
     that streams to a file instead offers the same ``append``, ``append_block``, ``__len__`` and
-    ``close(meta) -> Result``.
+    ``close(meta) -> Result``. ``keep``: only the columns of these names (the Result has no
+    other), each block's kept as contiguous columns (one copy), e.g. a sweep's worker that needs
+    only what its figures read.
     """
 
-    def __init__(self, names: list[str]):
+    def __init__(self, names: list[str], keep=None):
         self.names = list(names)
+        #: the indices of the kept columns (None: every column)
+        self.kept = None if keep is None else [i for i, n in enumerate(self.names) if n in keep]
         self.records: list[tuple] = []
         self.append = self.records.append    # the step loop's call: a bound list.append, no Python frame
         self._blocks: list[tuple[np.ndarray, np.ndarray]] = []   # earlier records and blocks, in order
@@ -200,7 +204,7 @@ class ResultRows:
             raise ValueError(f"a block of {len(times)} records needs the shape ({len(times)}, {len(self.names)}), "
                              f"got {block.shape}")
         self._flush()
-        self._blocks.append((times, block))
+        self._blocks.append((times, block if self.kept is None else block.T[self.kept]))
         self._n_blocks += len(times)
 
     def _flush(self) -> None:
@@ -208,8 +212,11 @@ class ResultRows:
         ``append``)."""
         if self.records:
             r = Result.from_records(self.records, self.names, {})
-            self._blocks.append((r.time, np.column_stack([r.columns[n] for n in self.names])
-                                 if self.names else np.empty((len(r), 0))))
+            if self.kept is not None:
+                block = np.array([r.columns[self.names[i]] for i in self.kept]).reshape(len(self.kept), len(r))
+            else:
+                block = np.column_stack([r.columns[n] for n in self.names]) if self.names else np.empty((len(r), 0))
+            self._blocks.append((r.time, block))
             self._n_blocks += len(r)
             self.records.clear()
 
@@ -217,12 +224,26 @@ class ResultRows:
         return self._n_blocks + len(self.records)
 
     def close(self, meta: dict) -> Result:
+        if self.kept is not None:
+            return self._close_kept(meta)
         if not self._blocks:
             return Result.from_records(self.records, self.names, meta)
         self._flush()
         time = np.concatenate([t for t, _ in self._blocks])
         data = np.vstack([b for _, b in self._blocks])
         return Result(time, {name: data[:, i] for i, name in enumerate(self.names)}, dict(meta))
+
+    def _close_kept(self, meta: dict) -> Result:
+        self._flush()
+        names = [self.names[i] for i in self.kept]
+        if not self._blocks:
+            return Result(np.empty(0), {n: np.empty(0) for n in names}, dict(meta))
+        if len(self._blocks) == 1:
+            time, data = self._blocks[0]
+        else:
+            time = np.concatenate([t for t, _ in self._blocks])
+            data = np.concatenate([b for _, b in self._blocks], axis=1)
+        return Result(time, {n: data[j] for j, n in enumerate(names)}, dict(meta))
 
 
 def _flat(record) -> list:

@@ -185,21 +185,18 @@ _PER_RUN = ("seed",)
 PREPARED_KEPT = 64
 
 
+#: value types whose repr is exact (a float's repr gives back its bits, -0.0 and 1 / 1.0 / True apart)
+_EXACT_REPR = frozenset((str, int, float, bool))
+
+
 def _values_key(values: dict):
-    """The component's values, exactly (each value's type and, for a float, its bits; the order
-    kept), but those of :data:`_PER_RUN`; None for a value that cannot be a key."""
-    key = []
-    for var, value in values.items():
-        if var in _PER_RUN:
-            key.append((var,))
-        else:
-            key.append((var, type(value), value.hex() if isinstance(value, float) else value))
-    key = tuple(key)
-    try:
-        hash(key)
-    except TypeError:
+    """The component's values, exactly (their names and order, each value's type and, for a
+    float, its bits: the repr of plain str, int, float and bool values), but those of
+    :data:`_PER_RUN`; None for values of any other type (not kept)."""
+    if not all(type(v) in _EXACT_REPR for v in values.values()):
         return None
-    return key
+    per_run = [var for var in _PER_RUN if var in values]
+    return repr({**values, **dict.fromkeys(per_run)}) if per_run else repr(values)
 
 
 class _Recorded:

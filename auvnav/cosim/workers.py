@@ -296,74 +296,26 @@ def loaded_systems(dask_worker=None, cache: SystemCache | None = None) -> list[d
 _IGNORED = ("build_dir", "echo_log", "fmi_version")
 
 
-class FigureRows:
-    """The master's record sink of a sweep run (the protocol of
-    :class:`~auvnav.cosim.results.ResultRows`): it keeps only the columns the figures of merit
-    read (:data:`auvnav.cosim.runrow.FIGURE_COLUMNS`), each as one contiguous array, so the C
-    step loop's chunks (every output and input of every component) are not kept whole and a
-    Result of every column is never built. :meth:`close` gives the Result of those columns."""
+def figure_rows(names):
+    """The master's record sink of a sweep run: :class:`~auvnav.cosim.results.ResultRows` keeping
+    only the columns the figures of merit read (:data:`auvnav.cosim.runrow.FIGURE_COLUMNS`),
+    each as one contiguous array, so the C step loop's chunks (every output and input of every
+    component) are not kept whole and a Result of every column is never built."""
+    from .results import ResultRows
+    from .runrow import FIGURE_COLUMNS
 
-    def __init__(self, names):
-        from .runrow import FIGURE_COLUMNS
-
-        self.names = list(names)
-        self.kept = [i for i, n in enumerate(self.names) if n in FIGURE_COLUMNS]
-        self.records: list[tuple] = []
-        self.append = self.records.append    # the Python step loop's call, as ResultRows's
-        self._blocks: list[tuple] = []       # (times, kept columns as rows), in order
-        self._n = 0
-
-    def append_block(self, times, block) -> None:
-        import numpy as np
-
-        times, block = np.asarray(times, dtype=float), np.asarray(block, dtype=float)
-        if block.ndim != 2 or block.shape != (len(times), len(self.names)):
-            raise ValueError(f"a block of {len(times)} records needs the shape ({len(times)}, {len(self.names)}), "
-                             f"got {block.shape}")
-        self._flush()
-        self._blocks.append((times, block.T[self.kept]))       # one copy, each column contiguous
-        self._n += len(times)
-
-    def _flush(self) -> None:
-        if self.records:
-            from .results import Result
-
-            r = Result.from_records(self.records, self.names, {})
-            import numpy as np
-
-            self._blocks.append((r.time, np.array([r.columns[self.names[i]] for i in self.kept]).reshape(
-                len(self.kept), len(r))))
-            self._n += len(r)
-            self.records.clear()
-
-    def __len__(self) -> int:
-        return self._n + len(self.records)
-
-    def close(self, meta: dict):
-        import numpy as np
-
-        from .results import Result
-
-        self._flush()
-        if not self._blocks:
-            return Result(np.empty(0), {self.names[i]: np.empty(0) for i in self.kept}, dict(meta))
-        if len(self._blocks) == 1:
-            time, data = self._blocks[0]
-        else:
-            time = np.concatenate([t for t, _ in self._blocks])
-            data = np.concatenate([b for _, b in self._blocks], axis=1)
-        return Result(time, {self.names[i]: data[j] for j, i in enumerate(self.kept)}, dict(meta))
+    return ResultRows(names, keep=FIGURE_COLUMNS)
 
 
 def _runner(loaded: _Loaded, figures_only: bool = False):
     """A stand-in for :func:`auvnav.cosim.master.simulate_system` that runs a worker's loaded
     copy of a system (its ``system`` and ``build_dir`` arguments are not used); ``figures_only``:
-    its Result holds only the columns the figures read (:class:`FigureRows`)."""
+    its Result holds only the columns the figures read (:func:`figure_rows`)."""
 
     def simulate(_system=None, **kw):
         run_kw = {k: v for k, v in kw.items() if k not in _IGNORED}
         if figures_only:
-            run_kw.setdefault("sink", FigureRows)
+            run_kw.setdefault("sink", figure_rows)
         sim = loaded.acquire()
         try:
             result = sim.run(**run_kw)
