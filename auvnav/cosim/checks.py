@@ -7,7 +7,9 @@ of output and input values; a message (a ``str``, or a :class:`Stop` that also s
 stop it is) ends the run through the master's one abort path, which keeps every recorded row and
 reports the message. An *initialization check* is ``check(component, read, step) -> None |
 message`` for a component whose FMU has a given model name, called after its
-exitInitializationMode with ``read(variable)``, the value the instance holds.
+exitInitializationMode with ``read(variable)``, the value the instance holds; it is a function of
+the values it reads and the step (a sweep's worker that finds the instance holding, bit for bit,
+the values a check read in the previous run takes its message again: :mod:`auvnav.cosim.reuse`).
 
 The checks of a run (:func:`step_checks`): the stop signals (:class:`StopSignals`, SIGINT and
 SIGTERM set a flag), a NaN or inf on any output connector (every connected input is one), the

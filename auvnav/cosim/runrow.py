@@ -5,20 +5,26 @@ Both :mod:`auvnav.cosim.sweep` (the client) and :mod:`auvnav.cosim.workers` (the
 processes) use this module; neither imports the other.
 
 :func:`sweep_figures` equals :func:`auvnav.metrics.run_summary` (the figures of
-:data:`auvnav.metrics.FIGURES`) bit for bit, by the same operations on the same values, with two
+:data:`auvnav.metrics.FIGURES`) bit for bit, by the same operations on the same values, with
 savings that change no number:
 
+* for a run shorter than the track distance's window (the pool's 72 s) whose late smoothed
+  estimates are finite, every figure in one call into C (:mod:`auvnav.cosim.cfigures`): the
+  position error by the C library's ``hypot`` (``np.hypot``'s), the RMS sums exact and rounded
+  once as ``math.fsum`` rounds, the track at the smoother's ``t_ref`` as ``np.interp`` gives it;
+  any other run (or no C compiler) by the numpy functions of this module:
 * the settling time (the convergence time of the error's trailing 1-s running median) needs, per
   window, only whether its median is above the threshold. That follows from how many of the
   window's values are above it (a running count); only a window with exactly half its values
   above (its two middle values either side of the threshold) needs its median itself, computed
-  by ``np.median`` as :func:`auvnav.metrics.running_median` computes it;
+  by ``np.median`` as :func:`auvnav.metrics.running_median` computes it (in C: the mean of the
+  largest value at or below the threshold and the smallest above it, the same float);
 * the smoothed track distance's nearest points (:func:`auvnav.metrics.track_distance`, a k-d
   tree's query) come from a grid of the track's points searched in C
   (:class:`auvnav.cosim.nearest.TrackGrid`: the k-d tree's distances bit for bit, a sixth of its
-  cost), kept per track block, keyed by the block's bytes: the runs of a sweep that fly the same
-  track (a deterministic vehicle: every seed of a grid cell) build each grid once; and only the
-  estimates the figure takes (after the first scan) are looked up in them;
+  cost), kept per track block, looked up by a few of its values and compared whole: the runs of
+  a sweep that fly the same track (a deterministic vehicle: every seed of a grid cell) build
+  each grid once; and only the estimates the figure takes (after the first scan) are looked up;
 * the RMS figures' exact sums (``math.fsum`` in :func:`auvnav.metrics.rms`) by a few exact
   vectorized passes (:func:`_exact_sum`), the same float, fsum itself where they cannot tell.
 """

@@ -30,7 +30,10 @@ In each worker process (:func:`run_batch`, called by a task with one run or seve
 
 Native FMUs (``auvnav sweep --native``: the C twins, shipped in the same kind of archive) go the
 same way: reset by their own ``fmi2Reset``, and every run steps in the master's C step loop
-(:mod:`auvnav.cosim.steploop`).
+(:mod:`auvnav.cosim.steploop`). What a run sets up that does not change from run to run (the C
+loop's arrays, the models' declared checks, the prepared parameter arrays, an initialization
+check's verdict on the same values, the initialization's FMI calls bound once) is kept by the
+loaded system's :class:`~auvnav.cosim.reuse.ReusedSimulation`.
 
 A worker refuses a second, different build of an FMU it has already loaded (same model
 identifier, other GUID): pythonfmu's slave modules are cached by name in ``sys.modules``, so the
