@@ -264,6 +264,20 @@ def test_the_batch_size_keeps_dask_small_and_the_workers_busy():
     assert batch_size(3, 2, native=True) == 1
 
 
+def test_the_last_round_of_a_native_sweep_goes_in_smaller_batches():
+    """The runs in order, each once; the last round (a batch a worker) in quarter batches, so the
+    workers end within a small task of each other; one worker or a short sweep: equal batches."""
+    from auvnav.cosim.sweep import batches
+
+    runs = list(range(1000))
+    b = batches(runs, 25, 2)
+    assert sum(b, []) == runs
+    assert [len(x) for x in b] == [25] * 38 + [6] * 8 + [2]
+    assert [len(x) for x in batches(runs, 25, 1)] == [25] * 40
+    assert [len(x) for x in batches(runs[:90], 25, 2)] == [25, 25, 25, 15]
+    assert batches(runs[:5], 1, 2) == [[i] for i in range(5)]
+
+
 @pytest.mark.slow
 def test_a_sweep_on_the_callers_client_leaves_it_open_and_its_workers_loaded(fmu_dir, tmp_path, cluster):
     """The caller owns the cluster and the client: two sweeps on it, the client still open after

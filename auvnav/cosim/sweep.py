@@ -19,7 +19,8 @@ extracts and loads it once and reuses the loaded FMUs for all its runs
 
 ``native=True`` (``auvnav sweep --native``) ships the native (C) twins instead: every run goes
 through the master's C step loop, the instances reset by their ``fmi2Reset``, and the runs, a few
-milliseconds each, go several to a Dask task (:func:`batch_size`). The rows are those of the
+milliseconds each, go several to a Dask task (:func:`batch_size`; the last round in smaller
+ones, :func:`batches`). The rows are those of the
 Python FMUs to the last bit (the numbers; a failed run's message is in the native FMU's words).
 The bar and runs.csv still go run by run as each task's rows arrive; an interrupt keeps every
 row that arrived (a task still running, at most :data:`NATIVE_BATCH` runs, is cancelled).
@@ -65,7 +66,7 @@ from .progress import SweepProgress
 from .runrow import METRICS, STATUS_DIVERGED, STATUS_FAILED, STATUS_OK, failed_row, run_one
 
 __all__ = ["SweepError", "METRICS", "parse_grid", "combinations", "run_one", "run_sweep", "summarize",
-           "Sweep", "read_runs", "batch_size", "native_system", "STATUS_OK", "STATUS_FAILED", "STATUS_DIVERGED"]
+           "Sweep", "read_runs", "batch_size", "batches", "native_system", "STATUS_OK", "STATUS_FAILED", "STATUS_DIVERGED"]
 
 #: summarized over the seeds of a combination
 SUMMARY_FIELDS = ("rms_after_2_scans", "settling_time", "convergence_time", "wall_time")
@@ -247,6 +248,18 @@ def batch_size(n_runs: int, n_workers: int, native: bool) -> int:
     return max(1, min(NATIVE_BATCH, math.ceil(n_runs / (max(1, n_workers) * TASKS_PER_WORKER))))
 
 
+def batches(tasks: list, size: int, n_workers: int) -> list[list]:
+    """The tasks in batches of ``size``, the last round of them (``n_workers`` batches' worth of
+    runs) in batches of a quarter of that: the workers then end within a small task of each
+    other instead of one of them idling while the other runs a whole last batch."""
+    size = max(1, size)
+    tail = n_workers * size if n_workers > 1 and size >= 4 and len(tasks) > 2 * n_workers * size else 0
+    head = len(tasks) - tail
+    out = [tasks[i:min(i + size, head)] for i in range(0, head, size)]
+    small = max(1, size // 4)
+    return out + [tasks[i:i + small] for i in range(head, len(tasks), small)]
+
+
 def native_system(system: str, build: str | None) -> str:
     """The folder of the native FMUs for ``system`` (built or brought up to date from ``build``'s
     Python FMUs, :func:`auvnav.cosim.native.ensure_native_fmus`); :class:`SweepError` naming the
@@ -351,8 +364,8 @@ def run_sweep(system, *, seeds: Iterable[int], grid: Mapping[str, Sequence] | No
             n_workers = len(cl.scheduler_info().get("workers", {}))
             startup = time.perf_counter() - t_start
             size = batch or batch_size(len(tasks), n_workers, native)
-            interrupted, wall = _run_tasks(cl, shipped, tasks, size, stop_time, runs_csv, keys, rows, received,
-                                           progress, on_row, on_submitted)
+            interrupted, wall = _run_tasks(cl, shipped, tasks, size, n_workers, stop_time, runs_csv, keys, rows,
+                                           received, progress, on_row, on_submitted)
     except ValueError as e:                 # no scheduler at that address
         raise SweepError(str(e)) from None
     rows.sort(key=lambda r: (int(r["combination"]), int(r["seed"])))
@@ -365,9 +378,9 @@ def run_sweep(system, *, seeds: Iterable[int], grid: Mapping[str, Sequence] | No
                  received[0] if received else (signal.SIGINT if interrupted else None))
 
 
-def _run_tasks(client, shipped, tasks, size, stop_time, runs_csv, keys, rows, received, progress, on_row,
-               on_submitted) -> tuple[bool, float]:
-    """Run the tasks in batches of ``size``, each row into ``rows``, runs.csv (as it comes), the
+def _run_tasks(client, shipped, tasks, size, n_workers, stop_time, runs_csv, keys, rows, received, progress,
+               on_row, on_submitted) -> tuple[bool, float]:
+    """Run the tasks in batches of ``size`` (:func:`batches`), each row into ``rows``, runs.csv (as it comes), the
     bar and ``on_row``; (interrupted, wall time from the first submission)."""
     writer = _RowWriter(runs_csv, _columns(keys))
     bar = SweepProgress(len(tasks), enabled=True if progress is None else progress)
@@ -383,9 +396,8 @@ def _run_tasks(client, shipped, tasks, size, stop_time, runs_csv, keys, rows, re
     t0 = time.perf_counter()
     saved = interrupt_on(received, deferred)
     try:
-        batches = [tasks[i:i + size] for i in range(0, len(tasks), size)]
-        interrupted = _submit_and_collect(client, shipped, batches, stop_time, received, deferred, on_submitted,
-                                          take)
+        interrupted = _submit_and_collect(client, shipped, batches(tasks, size, n_workers), stop_time, received,
+                                          deferred, on_submitted, take)
     finally:
         wall = time.perf_counter() - t0
         bar.close()
