@@ -385,3 +385,32 @@ def test_a_sweep_still_refuses_a_cell_past_the_lms_bound_with_the_same_message(f
     assert rows[1]["message"].startswith("navigator: initialization failed: mu = 500 is far past the LMS stability "
                                          "bound for the step of 0.0225 s") and "mu <= 19.05" in rows[1]["message"]
     assert "mu = 600" in rows[3]["message"] and rows[1]["message"] == rows[4]["message"]
+
+
+@pytest.mark.slow
+def test_a_kept_initialization_verdict_is_taken_only_for_the_same_values(fmu_dir, native_fmu_dir, monkeypatch):
+    """A worker's reused native navigator: its initialization check (the LMS gain bound) runs
+    once per new set of values it reads; the next seeds of the same cell take its verdict again
+    (the same refusal, word for word; the same figures as a fresh run), and any other value is
+    checked anew."""
+    from auvnav.cosim import models
+    from auvnav.cosim.runrow import run_one
+
+    host = models.declaration("Navigator")
+    calls = []
+    real = host.lms_gain_check
+    monkeypatch.setattr(host, "INITIALIZATION_CHECKS", [lambda *a: calls.append(a[0]) or real(*a)])
+    shipped = workers.ship(POOL, native_fmu_dir)
+    cache = workers.SystemCache()
+    bad, good = {"navigator.mu": "500"}, {"navigator.mu": "5"}
+    runs = [(0, bad, 1), (0, bad, 2), (1, good, 1), (1, good, 2), (1, good, 3), (0, bad, 3)]
+    rows = workers.run_batch(shipped, runs, 20.0, cache=cache)
+    cache.close()
+    assert [r["status"] for r in rows] == ["failed", "failed", "ok", "ok", "ok", "failed"]
+    assert len(calls) == 3                                       # bad, good, bad again: each new
+    assert rows[0]["message"] == rows[1]["message"] == rows[5]["message"]
+    assert rows[0]["message"].startswith("navigator: initialization failed: mu = 500 is far past the LMS")
+    for (ci, cell, seed), row in zip(runs[2:5], rows[2:5]):
+        ref = run_one("pool", str(fmu_dir), cell, seed, 20.0, ci,
+                      runner=lambda *a, **k: simulate_system(POOL, fmu_dirs=[native_fmu_dir], **k))
+        assert [repr(row[k]) for k in METRICS] == [repr(ref[k]) for k in METRICS], seed

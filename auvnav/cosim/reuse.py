@@ -59,6 +59,8 @@ _FUNCTIONS = {
     "fmi2GetInteger": (ctypes.c_void_p, _PU, ctypes.c_size_t, _PI),
     "fmi2GetBoolean": (ctypes.c_void_p, _PU, ctypes.c_size_t, _PI),
 }
+#: the parameters a run sets anew every time (a sweep's seeds): kept out of the prepared values' key
+_PER_RUN = ("seed",)
 _SETTERS = {"Real": "fmi2SetReal", "Integer": "fmi2SetInteger", "Boolean": "fmi2SetBoolean"}
 _GETTERS = {"Real": "fmi2GetReal", "Integer": "fmi2GetInteger", "Boolean": "fmi2GetBoolean"}
 
@@ -141,15 +143,16 @@ class RawFmi2Host(Fmi2Host):
             group[0].append(v)
             group[1].append(value)
         arrays = [(_SETTERS[vt], vt, (_U * len(vs))(*[v.valueReference for v in vs]),
-                   (_ARRAY_TYPES[vt][0] * len(vs))(*values), [v.name for v in vs])
+                   (_ARRAY_TYPES[vt][0] * len(vs))(*values),
+                   [(i, v.name) for i, v in enumerate(vs) if v.name in _PER_RUN])
                   for vt, (vs, values) in groups.items() if vt != "String" and vs]
         return _Prepared(arrays, groups["String"])
 
     def set_prepared(self, prepared: "_Prepared", changes: dict) -> None:
-        """Set what :meth:`prepared_parameters` prepared, with the values of ``changes``
-        (variable name -> value in its type) in place of the prepared ones."""
-        for name, vt, vrs, values, names in prepared.arrays:
-            for i, var in enumerate(names) if changes else ():
+        """Set what :meth:`prepared_parameters` prepared, with the values of ``changes`` (those
+        of :data:`_PER_RUN`, variable name -> value in its type) in place of the prepared ones."""
+        for name, vt, vrs, values, per_run in prepared.arrays:
+            for i, var in per_run:
                 if var in changes:
                     values[i] = changes[var]
             self._call(name, vrs, len(vrs), values)
@@ -179,8 +182,6 @@ class _Prepared:
         self.arrays, self.strings = arrays, strings
 
 
-#: the parameters a run sets anew every time (a sweep's seeds): kept out of the prepared values' key
-_PER_RUN = ("seed",)
 #: prepared parameter sets kept per component
 PREPARED_KEPT = 64
 
