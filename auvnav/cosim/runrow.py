@@ -5,27 +5,32 @@ Both :mod:`auvnav.cosim.sweep` (the client) and :mod:`auvnav.cosim.workers` (the
 processes) use this module; neither imports the other.
 
 :func:`sweep_figures` equals :func:`auvnav.metrics.run_summary` (the figures of
-:data:`auvnav.metrics.FIGURES`) bit for bit, by the same operations on the same values, with two
+:data:`auvnav.metrics.FIGURES`) bit for bit, by the same operations on the same values, with
 savings that change no number:
 
+* for a run shorter than the track distance's window (the pool's 72 s) whose late smoothed
+  estimates are finite, every figure in one call into C (:mod:`auvnav.cosim.cfigures`): the
+  position error by the C library's ``hypot`` (``np.hypot``'s), the RMS sums exact and rounded
+  once as ``math.fsum`` rounds, the track at the smoother's ``t_ref`` as ``np.interp`` gives it;
+  any other run (or no C compiler) by the numpy functions of this module:
 * the settling time (the convergence time of the error's trailing 1-s running median) needs, per
   window, only whether its median is above the threshold. That follows from how many of the
   window's values are above it (a running count); only a window with exactly half its values
   above (its two middle values either side of the threshold) needs its median itself, computed
-  by ``np.median`` as :func:`auvnav.metrics.running_median` computes it;
+  by ``np.median`` as :func:`auvnav.metrics.running_median` computes it (in C: the mean of the
+  largest value at or below the threshold and the smallest above it, the same float);
 * the smoothed track distance's nearest points (:func:`auvnav.metrics.track_distance`, a k-d
   tree's query) come from a grid of the track's points searched in C
   (:class:`auvnav.cosim.nearest.TrackGrid`: the k-d tree's distances bit for bit, a sixth of its
-  cost), kept per track block, keyed by the block's bytes: the runs of a sweep that fly the same
-  track (a deterministic vehicle: every seed of a grid cell) build each grid once; and only the
-  estimates the figure takes (after the first scan) are looked up in them;
+  cost), kept per track block, looked up by a few of its values and compared whole: the runs of
+  a sweep that fly the same track (a deterministic vehicle: every seed of a grid cell) build
+  each grid once; and only the estimates the figure takes (after the first scan) are looked up;
 * the RMS figures' exact sums (``math.fsum`` in :func:`auvnav.metrics.rms`) by a few exact
   vectorized passes (:func:`_exact_sum`), the same float, fsum itself where they cannot tell.
 """
 
 from __future__ import annotations
 
-import hashlib
 import math
 import os
 import socket
@@ -123,31 +128,45 @@ def _rms_after(t, values, t0: float) -> float:
     return m.rms(v)
 
 
-#: track block bytes digest -> the grid of its finite points (a process's recent tracks)
-_TREES: "OrderedDict[bytes, object]" = OrderedDict()
+#: recent tracks of this process: (length, first, middle and last points) -> [(x, y, grid), ...]
+_TREES: "OrderedDict[tuple, list]" = OrderedDict()
 _TREES_KEPT = 16
 
 
 def _tree(xt, yt):
     """The :class:`~auvnav.cosim.nearest.TrackGrid` of a track block's finite points, kept by the
-    block's bytes (None for no finite point)."""
+    block's values bit for bit (looked up by a few of them, then compared whole: a few
+    microseconds where a digest of the block took tens); None for no finite point."""
     from .nearest import TrackGrid
 
     keep = np.isfinite(xt) & np.isfinite(yt)
-    xt, yt = xt[keep], yt[keep]
+    if not keep.all():
+        xt, yt = xt[keep], yt[keep]
     if not len(xt):
         return None
-    key = hashlib.blake2b(xt.tobytes() + yt.tobytes(), digest_size=16).digest()
-    tree = _TREES.get(key)
-    try:
-        if tree is None:
-            tree = _TREES[key] = TrackGrid(xt, yt)
-            while len(_TREES) > _TREES_KEPT:
+    xt, yt = np.ascontiguousarray(xt, dtype=float), np.ascontiguousarray(yt, dtype=float)
+    mid = len(xt) // 2
+    key = (len(xt), *(float(a[i]).hex() for a in (xt, yt) for i in (0, mid, -1)))
+    bits = xt.view(np.int64), yt.view(np.int64)
+    kept = _TREES.get(key)
+    for x, y, tree in kept or ():
+        if np.array_equal(x, bits[0]) and np.array_equal(y, bits[1]):
+            try:
+                _TREES.move_to_end(key)
+            except KeyError:        # another thread of the worker dropped it meanwhile
+                pass
+            return tree
+    tree = TrackGrid(xt.copy(), yt.copy())
+    entry = (bits[0].copy(), bits[1].copy(), tree)
+    if kept is None:
+        _TREES[key] = [entry]
+        while len(_TREES) > _TREES_KEPT:
+            try:
                 _TREES.popitem(last=False)
-        else:
-            _TREES.move_to_end(key)
-    except KeyError:            # another thread of the worker dropped an entry meanwhile
-        pass
+            except KeyError:
+                break
+    else:
+        kept[:] = [entry, *kept[:3]]
     return tree
 
 
@@ -173,29 +192,104 @@ def _track_distance(tt, xt, yt, xe, ye, window: float, t_from: float = -math.inf
     return out
 
 
+def _track_rms(t, xt, yt, xs, ys) -> float:
+    """The smoothed track distance's RMS after the first scan (:func:`_track_distance`, then
+    :func:`_rms_late`); a run shorter than the window with finite smoothed estimates (the whole
+    track judges every estimate) without the blocks."""
+    from . import cfigures
+
+    t_from = m.SCAN - 1e-9
+    if len(t) and int(np.floor((t[-1] - t[0]) / m.TRACK_WINDOW)) == 0:
+        late = int(np.searchsorted(t, t_from, side="left"))        # t increases: t >= t_from from here
+        qx, qy = xs[late:], ys[late:]
+        if np.isfinite(qx).all() and np.isfinite(qy).all():
+            tree = _tree(xt, yt)
+            if tree is None or not len(qx):
+                return float("nan")
+            value = cfigures.rms(tree.distances(qx, qy))
+            if value is not None:
+                return value
+    return _rms_late(t, _track_distance(t, xt, yt, xs, ys, m.TRACK_WINDOW, t_from))
+
+
+def _aligned_rms(t, xt, yt, xs, ys, t_ref) -> float:
+    """The RMS of :func:`auvnav.metrics.aligned_error` after the first scan, in C where it can."""
+    from . import cfigures
+
+    value = cfigures.aligned_rms(t, xt, yt, xs, ys, t_ref, m.SCAN - 1e-9)
+    return _rms_late(t, m.aligned_error(t, xt, yt, xs, ys, t_ref)) if value is None else value
+
+
+def _window(t) -> int:
+    """The running median's samples (:func:`auvnav.metrics.running_median`)."""
+    return max(1, int(round(1.0 / (t[1] - t[0])))) if len(t) > 1 else 1
+
+
+def _navigation_figures(t, xt, yt, xe, ye) -> tuple[dict, np.ndarray]:
+    """The figures of the position error (:func:`auvnav.metrics.summary`'s) and the error: in C
+    (:mod:`auvnav.cosim.cfigures`) where it can, else by the numpy functions of this module."""
+    from . import cfigures
+
+    if len(t):
+        fig = cfigures.nav_figures(t, xt, yt, xe, ye, _window(t), m.SCAN - 1e-9, 2 * m.SCAN - 1e-9, m.THRESHOLD)
+        if fig is not None:
+            return fig, fig.pop("error")
+    e = m.position_error(t, xt, yt, xe, ye)
+    late = t >= m.SCAN - 1e-9
+    return {"start_error": float(e[0]), "rms_after_1_scan": _rms_after(t, e, m.SCAN),
+            "rms_after_2_scans": _rms_after(t, e, 2 * m.SCAN), "final_error": float(e[-1]),
+            "max_after_1_scan": float(np.max(e[late])) if np.any(late) else float("nan"),
+            "convergence_time": _convergence(t, ~(e <= m.THRESHOLD)),
+            "settling_time": _convergence(t, _median_above(t, e, m.THRESHOLD))}, e
+
+
+def _rms_late(t, values) -> float:
+    """:func:`_rms_after` from the end of the first scan, in C where it can."""
+    from . import cfigures
+
+    value = cfigures.rms_after(t, values, m.SCAN - 1e-9)
+    return _rms_after(t, values, m.SCAN) if value is None else value
+
+
+def _in_one_call(result, t, xt, yt, xe, ye) -> dict | None:
+    """Every figure in one call into C (:func:`auvnav.cosim.cfigures.sweep_figures`) for a run
+    shorter than the track distance's window whose late smoothed estimates are all finite (the
+    whole track judges each); None otherwise, or when the C code cannot answer."""
+    from . import cfigures
+
+    xs = ys = t_ref = grid = None
+    if "smoother.x" in result:
+        if not len(t) or int(np.floor((t[-1] - t[0]) / m.TRACK_WINDOW)) != 0:
+            return None
+        xs, ys = np.asarray(result["smoother.x"], dtype=float), np.asarray(result["smoother.y"], dtype=float)
+        late = int(np.searchsorted(t, m.SCAN - 1e-9, side="left"))     # t increases: t >= SCAN from here
+        if not (np.isfinite(xs[late:]).all() and np.isfinite(ys[late:]).all()):
+            return None
+        grid = _tree(xt, yt)
+        if "smoother.t_ref" in result:
+            t_ref = np.asarray(result["smoother.t_ref"], dtype=float)
+    return cfigures.sweep_figures(t, xt, yt, xe, ye, xs, ys, t_ref, _window(t), m.SCAN - 1e-9, 2 * m.SCAN - 1e-9,
+                                  m.THRESHOLD, grid)
+
+
 def sweep_figures(result) -> dict:
     """:func:`auvnav.metrics.run_summary` of ``result`` (no mission figures), bit for bit, cheaper
     (see the module docstring); {} for a run without a vehicle and a navigator."""
     if not all(c in result for c in NAVIGATION):
         return {}
-    t = np.asarray(result["time"])
+    t = np.asarray(result["time"], dtype=float)
     xt, yt = np.asarray(result["vehicle.x"], dtype=float), np.asarray(result["vehicle.y"], dtype=float)
-    e = m.position_error(t, xt, yt, result["navigator.x"], result["navigator.y"])
-    late = t >= m.SCAN - 1e-9
-    nan = float("nan")
-    out = {"start_error": float(e[0]), "rms_after_1_scan": _rms_after(t, e, m.SCAN),
-           "rms_after_2_scans": _rms_after(t, e, 2 * m.SCAN), "final_error": float(e[-1]),
-           "max_after_1_scan": float(np.max(e[late])) if np.any(late) else nan,
-           "convergence_time": _convergence(t, ~(e <= m.THRESHOLD)),
-           "settling_time": _convergence(t, _median_above(t, e, m.THRESHOLD)),
-           "smoothed_track_distance_rms": nan, "smoothed_aligned_rms": nan}
+    xe, ye = np.asarray(result["navigator.x"], dtype=float), np.asarray(result["navigator.y"], dtype=float)
+    fig = _in_one_call(result, t, xt, yt, xe, ye)
+    if fig is not None:
+        return {name: float(fig[name]) for name in FIGURES}
+    out, _ = _navigation_figures(t, xt, yt, xe, ye)
+    out["smoothed_track_distance_rms"] = out["smoothed_aligned_rms"] = float("nan")
     if "smoother.x" in result:
         xs, ys = np.asarray(result["smoother.x"], dtype=float), np.asarray(result["smoother.y"], dtype=float)
-        d = _track_distance(np.asarray(t, dtype=float), xt, yt, xs, ys, m.TRACK_WINDOW, m.SCAN - 1e-9)
-        out["smoothed_track_distance_rms"] = _rms_after(t, d, m.SCAN)
+        out["smoothed_track_distance_rms"] = _track_rms(t, xt, yt, xs, ys)
         if "smoother.t_ref" in result:
-            d = m.aligned_error(t, xt, yt, xs, ys, result["smoother.t_ref"])
-            out["smoothed_aligned_rms"] = _rms_after(t, d, m.SCAN)
+            out["smoothed_aligned_rms"] = _aligned_rms(t, xt, yt, xs, ys, result["smoother.t_ref"])
     return {name: float(out[name]) for name in FIGURES}
 
 

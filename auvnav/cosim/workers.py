@@ -30,7 +30,10 @@ In each worker process (:func:`run_batch`, called by a task with one run or seve
 
 Native FMUs (``auvnav sweep --native``: the C twins, shipped in the same kind of archive) go the
 same way: reset by their own ``fmi2Reset``, and every run steps in the master's C step loop
-(:mod:`auvnav.cosim.steploop`).
+(:mod:`auvnav.cosim.steploop`). What a run sets up that does not change from run to run (the C
+loop's arrays, the models' declared checks, the prepared parameter arrays, an initialization
+check's verdict on the same values, the initialization's FMI calls bound once) is kept by the
+loaded system's :class:`~auvnav.cosim.reuse.ReusedSimulation`.
 
 A worker refuses a second, different build of an FMU it has already loaded (same model
 identifier, other GUID): pythonfmu's slave modules are cached by name in ``sys.modules``, so the
@@ -46,7 +49,6 @@ import os
 import shutil
 import tempfile
 import threading
-import time
 import weakref
 import zipfile
 from collections import OrderedDict
@@ -56,16 +58,15 @@ from pathlib import Path
 from distributed.diagnostics.plugin import WorkerPlugin
 
 from . import ssp
-from .master import CosimError, Simulation
+from .master import CosimError
+from .reuse import LOOP_TIMES, ReusedSimulation
 from .runrow import run_one
 
 __all__ = ["ShippedSystem", "ship", "run_shipped", "run_batch", "ReusedSimulation", "SystemCache", "SystemsPlugin",
-           "PLUGIN_NAME", "worker_cache", "loaded_systems", "CACHE_SIZE", "TRUTH_FILE"]
+           "PLUGIN_NAME", "worker_cache", "loaded_systems", "CACHE_SIZE", "TRUTH_FILE", "LOOP_TIMES"]
 
 #: systems kept loaded per worker process
 CACHE_SIZE = 4
-#: step-loop timings kept per loaded system
-LOOP_TIMES = 10000
 #: the recorded truth track of a system without a vehicle (columns time, x, y[, theta])
 TRUTH_FILE = "truth.csv"
 
@@ -135,77 +136,6 @@ def _read_truth(path: Path) -> tuple:
 
 
 # --------------------------------------------------------------------------- reuse
-class ReusedSimulation(Simulation):
-    """A :class:`~auvnav.cosim.master.Simulation` whose FMU instances outlive a run: a completed
-    run terminates them and keeps them, the next run resets them (``fmi2Reset``) instead of
-    loading and instantiating again. :meth:`dispose` frees them for good."""
-
-    def __init__(self, system: ssp.System, **kw):
-        super().__init__(system, **kw)
-        self._kept: dict[str, object] = {}
-        self.runs = 0
-        self.resets = 0
-        #: (wall, CPU) time [s] of each run's step loop, the latest LOOP_TIMES runs
-        self.loop_times: list[tuple[float, float]] = []
-
-    def _timed(self, loop, *args, **kw):
-        c0, t0 = time.thread_time(), time.perf_counter()
-        try:
-            return loop(*args, **kw)
-        finally:
-            self.loop_times.append((time.perf_counter() - t0, time.thread_time() - c0))
-            del self.loop_times[:-LOOP_TIMES]
-
-    def _step_loop(self, *args, **kw):
-        return self._timed(super()._step_loop, *args, **kw)
-
-    def _c_step_loop(self, *args, **kw):
-        return self._timed(super()._c_step_loop, *args, **kw)
-
-    def _instantiate(self, c, callbacks) -> None:
-        kept = self._kept.pop(c.name, None)
-        if kept is None:
-            super()._instantiate(c, callbacks)
-            return
-        try:
-            kept.reset()                        # fmpy raises on a status worse than fmi2Warning
-        except Exception:  # noqa: BLE001 - an instance that cannot reset is replaced
-            _free_quietly(kept)
-            super()._instantiate(c, callbacks)
-            return
-        c.slave = kept
-        self.resets += 1
-
-    def _release(self, c, terminate: bool) -> None:
-        if not terminate:                       # a run that failed: free, instantiate anew next time
-            super()._release(c, terminate)
-            return
-        try:
-            c.slave.terminate()
-            self._kept[c.name] = c.slave
-        except Exception:  # noqa: BLE001 - an instance that cannot terminate is not kept
-            _free_quietly(c.slave)
-        c.slave = None
-
-    def run(self, **kw):
-        self.logger.by_instance.clear()         # messages of this run only
-        self.runs += 1
-        return super().run(**kw)
-
-    def dispose(self) -> None:
-        for slave in self._kept.values():
-            _free_quietly(slave)
-        self._kept.clear()
-        self.close()
-
-
-def _free_quietly(slave) -> None:
-    try:
-        slave.freeInstance()
-    except Exception:  # noqa: BLE001
-        pass
-
-
 class _Loaded:
     """A system loaded in this process: its folder, and its simulations (one per thread that runs
     it at the same time; a worker with one thread has one)."""
@@ -369,74 +299,26 @@ def loaded_systems(dask_worker=None, cache: SystemCache | None = None) -> list[d
 _IGNORED = ("build_dir", "echo_log", "fmi_version")
 
 
-class FigureRows:
-    """The master's record sink of a sweep run (the protocol of
-    :class:`~auvnav.cosim.results.ResultRows`): it keeps only the columns the figures of merit
-    read (:data:`auvnav.cosim.runrow.FIGURE_COLUMNS`), each as one contiguous array, so the C
-    step loop's chunks (every output and input of every component) are not kept whole and a
-    Result of every column is never built. :meth:`close` gives the Result of those columns."""
+def figure_rows(names):
+    """The master's record sink of a sweep run: :class:`~auvnav.cosim.results.ResultRows` keeping
+    only the columns the figures of merit read (:data:`auvnav.cosim.runrow.FIGURE_COLUMNS`),
+    each as one contiguous array, so the C step loop's chunks (every output and input of every
+    component) are not kept whole and a Result of every column is never built."""
+    from .results import ResultRows
+    from .runrow import FIGURE_COLUMNS
 
-    def __init__(self, names):
-        from .runrow import FIGURE_COLUMNS
-
-        self.names = list(names)
-        self.kept = [i for i, n in enumerate(self.names) if n in FIGURE_COLUMNS]
-        self.records: list[tuple] = []
-        self.append = self.records.append    # the Python step loop's call, as ResultRows's
-        self._blocks: list[tuple] = []       # (times, kept columns as rows), in order
-        self._n = 0
-
-    def append_block(self, times, block) -> None:
-        import numpy as np
-
-        times, block = np.asarray(times, dtype=float), np.asarray(block, dtype=float)
-        if block.ndim != 2 or block.shape != (len(times), len(self.names)):
-            raise ValueError(f"a block of {len(times)} records needs the shape ({len(times)}, {len(self.names)}), "
-                             f"got {block.shape}")
-        self._flush()
-        self._blocks.append((times, block.T[self.kept]))       # one copy, each column contiguous
-        self._n += len(times)
-
-    def _flush(self) -> None:
-        if self.records:
-            from .results import Result
-
-            r = Result.from_records(self.records, self.names, {})
-            import numpy as np
-
-            self._blocks.append((r.time, np.array([r.columns[self.names[i]] for i in self.kept]).reshape(
-                len(self.kept), len(r))))
-            self._n += len(r)
-            self.records.clear()
-
-    def __len__(self) -> int:
-        return self._n + len(self.records)
-
-    def close(self, meta: dict):
-        import numpy as np
-
-        from .results import Result
-
-        self._flush()
-        if not self._blocks:
-            return Result(np.empty(0), {self.names[i]: np.empty(0) for i in self.kept}, dict(meta))
-        if len(self._blocks) == 1:
-            time, data = self._blocks[0]
-        else:
-            time = np.concatenate([t for t, _ in self._blocks])
-            data = np.concatenate([b for _, b in self._blocks], axis=1)
-        return Result(time, {self.names[i]: data[j] for j, i in enumerate(self.kept)}, dict(meta))
+    return ResultRows(names, keep=FIGURE_COLUMNS)
 
 
 def _runner(loaded: _Loaded, figures_only: bool = False):
     """A stand-in for :func:`auvnav.cosim.master.simulate_system` that runs a worker's loaded
     copy of a system (its ``system`` and ``build_dir`` arguments are not used); ``figures_only``:
-    its Result holds only the columns the figures read (:class:`FigureRows`)."""
+    its Result holds only the columns the figures read (:func:`figure_rows`)."""
 
     def simulate(_system=None, **kw):
         run_kw = {k: v for k, v in kw.items() if k not in _IGNORED}
         if figures_only:
-            run_kw.setdefault("sink", FigureRows)
+            run_kw.setdefault("sink", figure_rows)
         sim = loaded.acquire()
         try:
             result = sim.run(**run_kw)
@@ -473,12 +355,17 @@ def run_batch(shipped: ShippedSystem, runs, stop_time: float | None = None,
             cache = own = SystemCache()
     try:
         rows = []
+        refreshed = set()
         for combination, parameters, seed in runs:
             try:
                 loaded = cache.load(shipped)
             except Exception as e:  # noqa: BLE001 - the load failed: every run says why
                 rows.append(_load_failure(shipped, combination, parameters, seed, e))
                 continue
+            if id(loaded) not in refreshed:     # the models' declarations looked up once a task
+                refreshed.add(id(loaded))
+                for sim in loaded.sims:
+                    sim.refresh()
             rows.append(run_one(shipped.name, None, parameters, seed, stop_time, combination,
                                 runner=_runner(loaded, figures_only=True)))
         return rows
