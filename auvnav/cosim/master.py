@@ -143,15 +143,6 @@ class Simulation:
         wire(system, self.components, record)
         self._index = {c.name: i for i, c in enumerate(self.components)}
 
-    def _messages(self, c: Component, since: int = 0, min_status: int = 1) -> str:
-        """The FMU's log messages of at least ``min_status`` since message ``since``, joined, each
-        without the instance name our slaves put in front (the caller names the component).
-        pythonfmu's own "Fatal py exception" line only repeats that a Python call raised: the
-        slave's message says why, so that line is left out when there is another."""
-        msgs = [m for status, _, m in self.logger.by_instance.get(c.name, [])[since:] if status >= min_status]
-        msgs = [m for m in msgs if not m.startswith("Fatal py exception")] or msgs
-        return "; ".join(_unprefixed(m, c.name) for m in msgs) or "no message from the FMU"
-
     # -- run --------------------------------------------------------------------------------
     def run(self, *, start_time: float | None = None, stop_time: float | None = None, step_size: float | None = None,
             algorithm: str = "gauss-seidel", parameters: dict | None = None, seed: int | None = None,
@@ -277,7 +268,7 @@ class Simulation:
             raise Abort(str(e)) from None
         except Exception as e:
             raise Abort(f"{c.name if c else '?'}: {stage[0]} failed at t = {exp.t0:g} s: "
-                        f"{self._messages(c) if c else e}") from None
+                        f"{_fmu_messages(self.logger, c) if c else e}") from None
         # the inputs at the start time: what the first step sets (feedback inputs included)
         ins = [[outs[a][b] for a, b in c.input_sources] for c in comps]
         return outs, ins
@@ -307,7 +298,7 @@ class Simulation:
             refused = str(e)    # not e: its traceback would keep the instance alive until a gc
         if refused is not None or any(st >= FMI2_ERROR for st, _, _ in
                                       self.logger.by_instance.get(c.name, [])[n_before:]):
-            reason = self._messages(c, n_before, FMI2_ERROR)
+            reason = _fmu_messages(self.logger, c, n_before, FMI2_ERROR)
             if reason == "no message from the FMU" and refused is not None:
                 reason = refused
             raise Abort(f"{c.name}: initialization failed: {reason}")
@@ -328,24 +319,12 @@ class Simulation:
                    stops: list) -> float:
         """The Python step loop (:func:`auvnav.cosim.stepping.python_steps`); its wall time [s]."""
         return python_steps(step_plan(self.components), exp, outs, ins, sink, bar, every, stops,
-                            lambda e, t, k: self._loop_abort(e, t, k, exp.n_steps, sink))
+                            lambda e, t, k: _loop_abort(self.logger, e, t, k, exp.n_steps, sink))
 
     def _c_step_loop(self, exp: Experiment, loop: CLoop, sink, bar: "_Progress", every: int, stops: list) -> float:
         """The C step loop (:func:`auvnav.cosim.stepping.c_steps`): the same records bit for bit."""
         return c_steps(loop, self.components, exp, sink, bar, every, stops,
-                       lambda e, t, k: self._loop_abort(e, t, k, exp.n_steps, sink))
-
-    def _loop_abort(self, e: BaseException, t: float, k: int, n_steps: int, sink) -> Abort:
-        """What ends a step loop (either one) at time ``t``, step ``k``: a failed FMI call, Ctrl-C
-        (exit 130), or a sink that could not write (a full disk: the blocks before stay)."""
-        if isinstance(e, StepFailure):
-            return Abort(f"{e.component.name}: {e.call} failed at t = {e.time:.4f} s (step {k + 1} of {n_steps}): "
-                         f"{self._messages(e.component)}; results keep the {len(sink)} communication points "
-                         "before it")
-        if isinstance(e, KeyboardInterrupt):
-            return Abort(f"interrupted at t = {t:.4f} s; results keep the {len(sink)} communication points "
-                         "before it", "interrupted", signal.SIGINT)
-        return Abort(f"cannot write the results at t = {t:.4f} s: {e}")
+                       lambda e, t, k: _loop_abort(self.logger, e, t, k, exp.n_steps, sink))
 
     # -- instances ----------------------------------------------------------------------------
     def _instantiate(self, c: Component, callbacks) -> None:
@@ -368,6 +347,29 @@ class Simulation:
         if self._tmp:
             shutil.rmtree(self._tmp, ignore_errors=True)
             self._tmp = None
+
+
+def _fmu_messages(logger, c: Component, since: int = 0, min_status: int = 1) -> str:
+    """The FMU's log messages of at least ``min_status`` since message ``since``, joined, each
+    without the instance name our slaves put in front (the caller names the component).
+    pythonfmu's own "Fatal py exception" line only repeats that a Python call raised: the
+    slave's message says why, so that line is left out when there is another."""
+    msgs = [m for status, _, m in logger.by_instance.get(c.name, [])[since:] if status >= min_status]
+    msgs = [m for m in msgs if not m.startswith("Fatal py exception")] or msgs
+    return "; ".join(_unprefixed(m, c.name) for m in msgs) or "no message from the FMU"
+
+
+def _loop_abort(logger, e: BaseException, t: float, k: int, n_steps: int, sink) -> Abort:
+    """What ends a step loop (either one) at time ``t``, step ``k``: a failed FMI call, Ctrl-C
+    (exit 130), or a sink that could not write (a full disk: the blocks before stay)."""
+    if isinstance(e, StepFailure):
+        return Abort(f"{e.component.name}: {e.call} failed at t = {e.time:.4f} s (step {k + 1} of {n_steps}): "
+                     f"{_fmu_messages(logger, e.component)}; results keep the {len(sink)} communication points "
+                     "before it")
+    if isinstance(e, KeyboardInterrupt):
+        return Abort(f"interrupted at t = {t:.4f} s; results keep the {len(sink)} communication points "
+                     "before it", "interrupted", signal.SIGINT)
+    return Abort(f"cannot write the results at t = {t:.4f} s: {e}")
 
 
 def _unzip_dir(sim: Simulation, name: str) -> Path:
