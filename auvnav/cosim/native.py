@@ -46,13 +46,20 @@ from .nativedesc import (GENERATION_TOOL, UNITY_SOURCE, NativeBuildError, _parse
                          derive_model_description, model_vars_header)
 from .nativesources import (_FMI2_HEADERS, _FMI3_HEADERS, _GENERATED, _LIBC_HEADERS, BUILD_INFO, CFLAGS,  # noqa: F401
                             COMPONENT_DIR_NAME, GUID_HEADER, NATIVE_SUBDIR, SHARED_DIR_NAME, VARS_HEADER,
-                            ZIGGURAT_HEADER, component_headers, native_models)
+                            ZIGGURAT_HEADER, component_headers)
 from .paths import DEFAULT_BUILD_DIR, FMUS_DIR
 
 __all__ = ["NativeBuildError", "NATIVE_SUBDIR", "CFLAGS", "GENERATION_TOOL", "native_models", "native_dir",
            "component_headers",
            "find_cc", "cc_command", "derive_model_description", "model_vars_header", "stage_sources", "compile_library",
            "build_native_fmus", "ensure_native_fmus", "fmi_headers_dir"]
+
+def native_models(fmus_dir: Path | str | None = None) -> list[str]:
+    """Model folders of fmus/ that have a C port (``fmus/<Model>/native/*.c``), sorted."""
+    fmus_dir = Path(fmus_dir) if fmus_dir is not None else FMUS_DIR
+    return sorted(p.parent.parent.name for p in fmus_dir.glob(f"*/{COMPONENT_DIR_NAME}/*.c")
+                  if not p.parent.parent.name.startswith(("_", ".")))
+
 
 def native_dir(build_dir: Path | str = DEFAULT_BUILD_DIR, fmi_version: int = 2) -> Path:
     """Where the native FMUs of a build go: ``native/`` in the build's FMU folder of that FMI
@@ -198,7 +205,7 @@ def _staged(model: str, python_xml: bytes, fmi_version: int, fmus_dir) -> tuple[
             continue
         files[p.name] = p.read_bytes()
     files[components[0].name] = components[0].read_bytes()
-    for h in component_headers(model, fmus_dir):
+    for h in component_headers(model, fmus_dir if fmus_dir is not None else FMUS_DIR):
         files[h.name] = h.read_bytes()
     headers = fmi_headers_dir()
     for name in (_FMI3_HEADERS if fmi_version == 3 else _FMI2_HEADERS):
@@ -321,7 +328,7 @@ def build_native_fmus(build_dir: Path | str = DEFAULT_BUILD_DIR, fmi_version: in
         raise NativeBuildError(f"FMI version must be 2 or 3, got {fmi_version!r}")
     cc = cc_command(cc)          # a missing compiler is named before anything is built
     for model in native_models(fmus_dir):
-        component_headers(model, fmus_dir)      # and so is a header in the way
+        component_headers(model, fmus_dir if fmus_dir is not None else FMUS_DIR)      # and so is a header in the way
     out_dir = Path(out_dir) if out_dir is not None else native_dir(build_dir, fmi_version)
     _check_writable(out_dir)     # and so is a folder that cannot take the FMUs
     models = native_models(fmus_dir)

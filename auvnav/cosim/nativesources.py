@@ -31,13 +31,6 @@ _LIBC_HEADERS = frozenset(f"{n}.h" for n in (
     "features").split())
 
 
-def native_models(fmus_dir: Path | str | None = None) -> list[str]:
-    """Model folders of fmus/ that have a C port (``fmus/<Model>/native/*.c``), sorted."""
-    fmus_dir = Path(fmus_dir) if fmus_dir is not None else FMUS_DIR
-    return sorted(p.parent.parent.name for p in fmus_dir.glob(f"*/{COMPONENT_DIR_NAME}/*.c")
-                  if not p.parent.parent.name.startswith(("_", ".")))
-
-
 def component_headers(model: str, fmus_dir: Path | str | None = None) -> list[Path]:
     """The headers of a model's C port (``fmus/<Model>/native/*.h``, included by its component
     and staged beside it into sources/), sorted. Raises NativeBuildError naming one that would
