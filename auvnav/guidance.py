@@ -13,7 +13,12 @@ compass heading and the measured speed:
    exact distance to each surface; where no heading is safe the guidance holds (rpm 0,
    ``holding``);
 3. the sliding-mode heading autopilot (:mod:`auvnav.autopilot`, Healey and Lienard 1993) gives the
-   rudder, limited to +-rudder_limit; the speed loop gives the rpm.
+   rudder, limited to +-rudder_limit; the speed loop gives the rpm. With ``ramp_turns`` the path's
+   turns are entered along the rate channel's response (:class:`auvnav.autopilot.TurnEntry`, Eq.
+   2.3): a planned turn needs only its ``turn_rudder``, and turn_rudder plus the reaching term's
+   most, a2 sm_eta / (sm_lambda |b2|), must stay within rudder_limit (refused otherwise). The
+   avoidance judges its turns on the radius at min(rudder_limit, a2 sm_eta / (sm_lambda |b2|)),
+   the most rudder the law holds off a planned turn.
 
 ``start`` computes the command for the initial inputs; ``step`` first advances the autopilot's
 rate observer and the speed integral over the step just flown with the command held (what the
@@ -26,7 +31,7 @@ from __future__ import annotations
 import math
 
 from .angles import ssa
-from .autopilot import SlidingModeHeading, SpeedLoop
+from .autopilot import SlidingModeHeading, SpeedLoop, TurnEntry
 from .avoidance import SafeHeadingAvoidance
 from .environment import POOL, Environment, slot_defaults
 from .mission import check_mission
@@ -48,9 +53,10 @@ class Guidance:
                "progress", "surface_distance", "avoidance", "rate_estimate", "complete", "holding")
 
     def __init__(self, path: Path, los: LineOfSight, autopilot: SlidingModeHeading, speed_loop: SpeedLoop,
-                 avoidance: SafeHeadingAvoidance, speed: float):
+                 avoidance: SafeHeadingAvoidance, speed: float, entry: TurnEntry | None = None):
         self.path, self.los, self.autopilot = path, los, autopilot
         self.speed_loop, self.avoidance = speed_loop, avoidance
+        self.entry = entry
         self.speed = float(speed)
         self.rudder_command = 0.0
         self.rpm_command = 0.0
@@ -63,6 +69,8 @@ class Guidance:
     def step(self, h: float, x: float, y: float, heading: float, speed: float) -> None:
         """The step of h [s] with the previous command is over; command for the new inputs."""
         self.autopilot.propagate(h, self.rudder_command)
+        if self.entry is not None:
+            self.entry.propagate(self.autopilot._coef)
         if not (self.los.complete or self.avoidance.holding):
             self.speed_loop.integrate(h, self.speed, speed)
         self._command(x, y, heading, speed)
@@ -75,6 +83,8 @@ class Guidance:
     def hold(self, h: float) -> None:
         """The step of h [s] is over but its inputs are unusable (NaN): keep the command."""
         self.autopilot.propagate(h, self.rudder_command)
+        if self.entry is not None:
+            self.entry.propagate(self.autopilot._coef)
         self.rate_estimate = self.autopilot.rate
 
     def _command(self, x: float, y: float, heading: float, speed: float) -> None:
@@ -89,11 +99,20 @@ class Guidance:
             self._diagnostics()
             return
         e = los.path.elements[los.element]
-        lap = los.path.offsets[los.element] + min(max(los.along, 0.0), e.length)
+        along = min(max(los.along, 0.0), e.length)
+        lap = los.path.offsets[los.element] + along
+        rate, rate_dot, entry = los.rate, 0.0, self.entry
+        on_path = entry is not None and abs(los.cross_track) < los.lookahead
+        if on_path:                                # the path's turns entered along the rate response
+            lead, rate, rate_dot = entry.update(los.element, along)
+            wanted += lead
         safe = self.avoidance.adjust(x, y, wanted, heading, lap, los.cross_track)
-        rate = los.rate if safe == wanted else 0.0
+        if entry is not None and not (on_path and safe == wanted):
+            rate, rate_dot = entry.turn_to(ssa(safe - heading))     # any other turn, the same way
+        elif safe != wanted:
+            rate = 0.0
         self.heading_command = heading + ssa(safe - heading)
-        self.rudder_command = self.autopilot.command(heading, safe, rate)
+        self.rudder_command = self.autopilot.command(heading, safe, rate, rate_dot)
         rpm = self.speed_loop.command(self.speed, speed)
         self.rpm_command = 0.0 if self.avoidance.holding else rpm
         self._diagnostics()
@@ -125,7 +144,8 @@ class Guidance:
         a, s, v = self.autopilot, self.speed_loop, self.avoidance
         return {"los": self.los.get_state(), "los_out": (self.los.heading, self.los.rate, self.los.cross_track,
                                                         self.los.along),
-                "rate": a.rate, "sigma": a.sigma, "speed": (s.integral, s.saturated),
+                "rate": a.rate, "sigma": a.sigma,
+                "entry": None if self.entry is None else (self.entry.rate, self.entry.ahead), "speed": (s.integral, s.saturated),
                 "avoid": (v.distance, v.weight, v.side, v.holding, v.acting, v.nearest, v._learned_key, v._held,
                           v._side_of),
                 "command": (self.rudder_command, self.rpm_command, self.heading_command)}
@@ -134,6 +154,8 @@ class Guidance:
         self.los.set_state(st["los"])
         self.los.heading, self.los.rate, self.los.cross_track, self.los.along = st["los_out"]
         self.autopilot.rate, self.autopilot.sigma = st["rate"], st["sigma"]
+        if self.entry is not None:
+            self.entry.rate, self.entry.ahead = st["entry"]
         self.speed_loop.integral, self.speed_loop.saturated = st["speed"]
         v = self.avoidance
         v.distance, v.weight, v.side, v.holding, v.acting, v.nearest, key, v._held, v._side_of = st["avoid"]
@@ -159,15 +181,34 @@ class Guidance:
         los = LineOfSight(path, float(q["lookahead"]), float(q["cruise_speed"]))
         autopilot = SlidingModeHeading(q["a2"], q["b2"], q["sm_lambda"], q["sm_eta"], q["sm_phi"],
                                        q["rudder_limit"], q["r0"])
+        entry = None
+        if _flag(q["ramp_turns"], "ramp_turns"):
+            check_budget(q, autopilot.reaching_rudder)
+            entry = TurnEntry(path, q["a2"], speed, q["b2"] * q["turn_rudder"] / q["a2"])
         speed_loop = SpeedLoop(q["a1"], q["b1"], q["speed_kp"], q["speed_ki"], q["rpm_max"])
         world = Environment.from_parameters(q, "map")
         ds = float(q["safety_distance"])
         if ds > 0.0:
             check_mission(q, path, world, ds)
-        radius = turning_radius(speed, q["a2"], q["b2"], q["rudder_limit"])
+        # the avoidance's turns: off a planned turn the law holds at most a2 eta / (lambda |b2|),
+        # turns entered along the rate response (ramp_turns) turn_rudder more
+        held = autopilot.reaching_rudder + (float(q["turn_rudder"]) if entry is not None else 0.0)
+        radius = turning_radius(speed, q["a2"], q["b2"], min(q["rudder_limit"], held))
         avoidance = SafeHeadingAvoidance(world, ds, float(q["avoid_angle"]), path=path, radius=radius,
                                          lag=speed / q["a2"], lookahead=float(q["lookahead"]))
-        return cls(path, los, autopilot, speed_loop, avoidance, q["cruise_speed"])
+        return cls(path, los, autopilot, speed_loop, avoidance, q["cruise_speed"], entry)
+
+
+def check_budget(q: dict, reaching: float) -> None:
+    """The rudder budget of turns entered along the rate response (``ramp_turns``): a planned turn's
+    feedforward turn_rudder plus the reaching term's most, ``reaching`` = a2 sm_eta / (sm_lambda
+    |b2|) deg, within rudder_limit, so the rudder never sits at its limit. ValueError says why not."""
+    turn, limit = float(q["turn_rudder"]), float(q["rudder_limit"])
+    if turn + reaching > limit:
+        raise ValueError(f"ramp_turns: turn_rudder {turn:g} deg + the reaching term's {reaching:g} deg "
+                         f"(a2 sm_eta / (sm_lambda |b2|)) = {turn + reaching:g} deg exceed rudder_limit {limit:g} deg: "
+                         f"the turns would reach the rudder limit (lower sm_eta or turn_rudder; a path whose turns need "
+                         f"more turn_rudder than rudder_limit - {reaching:g} deg cannot be flown inside the budget)")
 
 
 def path_radius(q: dict) -> float:
@@ -185,12 +226,12 @@ def path_radius(q: dict) -> float:
     return turning_radius(speed, q["a2"], q["b2"], turn)
 
 
-def _flag(value) -> bool:
+def _flag(value, name: str = "repeat") -> bool:
     """A Boolean parameter, also as the text true/false/1/0 (a --set value)."""
     if isinstance(value, str):
         low = value.strip().lower()
         if low not in ("true", "false", "1", "0"):
-            raise ValueError(f"repeat must be true or false, got {value!r}")
+            raise ValueError(f"{name} must be true or false, got {value!r}")
         return low in ("true", "1")
     return bool(value)
 
@@ -230,6 +271,6 @@ DEFAULTS = {
     "cruise_speed": 0.328, "turn_rudder": 20.0, "rudder_limit": 30.0, "rpm_max": 300.0,
     "a1": 0.5084, "b1": 0.001667, "a2": 1.0, "b2": 1.0, "r0": 0.0,
     "lookahead": 1.0, "sm_lambda": 1.0, "sm_eta": 30.0, "sm_phi": 10.0,
-    "speed_kp": 0.3, "speed_ki": 0.2,
+    "speed_kp": 0.3, "speed_ki": 0.2, "ramp_turns": False,
     **slot_defaults("map", POOL), "safety_distance": 1.5, "avoid_angle": 30.0,
 }

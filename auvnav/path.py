@@ -155,6 +155,28 @@ class Path:
                 ys.append(py)
         return np.array(xs), np.array(ys)
 
+    def ahead(self, k: int, along: float, distance: float):
+        """(heading change [deg], element index) over the ``distance`` ft of path ahead of the point
+        ``along`` ft into element k: the turns' sweep within it (+ left) and the element where it
+        ends, round a closed path; -1 past the end of an open one."""
+        n = len(self.elements)
+        turned, left, pos = 0.0, distance, along
+        for _ in range(n + 1):
+            e = self.elements[k]
+            avail = e.length - pos
+            if isinstance(e, Turn):
+                turned += e.direction * math.degrees(min(avail, left) / e.radius)
+            if left < avail:
+                return turned, k
+            left -= avail
+            pos = 0.0
+            k += 1
+            if k == n:
+                if not self.closed:
+                    return turned, -1
+                k = 0
+        return turned, k
+
     def bounds(self):
         """(x0, x1, y0, y1) of the path."""
         xs, ys = self.sample(0.1)

@@ -524,6 +524,8 @@ SAME_REFUSALS = [(m, p) for m, p, _ in BAD_PARAMETERS if m in ("SlidingObserver"
     {"map[2].kind": 2, "map[2].a": 6.0, "map[2].b": 2.0, "map[2].c": 6.0, "map[2].d": 4.0},
     {"cruise_speed": 1.0}, {"b2": 0.0}, {"sm_eta": 0.0}, {"rpm_max": float("inf")}, {"survey_spacing": 1.0},
     {"turn_rudder": 40.0}, {"speed_kp": float("inf")}, {"a1": float("inf")},
+    {"ramp_turns": True}, {"ramp_turns": True, "turn_rudder": 15.0, "sm_eta": 12.0},
+    {"ramp_turns": True, "turn_rudder": 20.0, "sm_eta": 6.0, "sm_lambda": 0.5, "b2": -1.0},
 )]
 
 
@@ -595,6 +597,10 @@ GUIDANCE_VARIANTS = [
      "survey_y0": 2.6, "survey_legs": 2, "safety_distance": 0.8},
     {"safety_distance": 0.0},
     {"safety_distance": 0.5, "avoid_angle": 60.0, "survey_heading": 10.0, "survey_length": 6.0},
+    # turns entered along the rate response, in the rudder budget: the path's and the avoidance's
+    {"ramp_turns": True, "turn_rudder": 17.2, "sm_eta": 12.0, "sm_phi": 4.0},
+    {"ramp_turns": True, "turn_rudder": 15.0, "sm_eta": 12.0, "sm_phi": 4.0, "survey_spacing": 2.6,
+     "safety_distance": 0.5, "avoid_angle": 60.0, "survey_heading": 10.0, "survey_length": 6.0},
 ]
 
 

@@ -79,6 +79,7 @@ class Guidance(AuvnavSlave):
         self.real("sm_lambda", D["sm_lambda"], causality=P, unit="1/s", min=0.0, description="Sliding surface sigma = r~ + sm_lambda theta~: heading error decay rate on the surface; > 0")
         self.real("sm_eta", D["sm_eta"], causality=P, unit="deg/s2", min=0.0, description="Reaching gain: sigma' = -sm_eta tanh(sigma / sm_phi); > 0")
         self.real("sm_phi", D["sm_phi"], causality=P, unit="deg/s", min=0.0, description="Boundary layer thickness of the tanh (against rudder chattering); > 0")
+        self.boolean("ramp_turns", D["ramp_turns"], description="Enter the path's turns along the rate channel's response (Eq. 2.3): the desired rate ramps from v / a2 ft before each turn, its r_d' and heading lead fed forward, so a planned turn needs only turn_rudder; refused unless turn_rudder + a2 sm_eta / (sm_lambda |b2|) <= rudder_limit (the rudder then never reaches its limit). false: the path's rate from the turn's start, as before")
         self.real("speed_kp", D["speed_kp"], causality=P, unit="1", min=0.0, description="Speed loop proportional gain: rpm = rpm0 (1 + (speed_kp e + speed_ki int e) / cruise_speed), e = cruise_speed - speed, rpm0 the steady-state rpm (Eq. 2.3)")
         self.real("speed_ki", D["speed_ki"], causality=P, unit="1/s", min=0.0, description="Speed loop integral gain (see speed_kp)")
         declare_environment(self, "map", D, "modeled map (obstacle avoidance on its potential)")

@@ -92,6 +92,9 @@ typedef struct {
     /* autopilot */
     double a2, b2, lam, eta, phi, limit, rate, sigma, coef_e, coef_g, coef_h;
     int has_h;
+    /* the turns entered along the rate response (TurnEntry, ramp_turns) */
+    int ramp;
+    double entry_dist, entry_rate, entry_ahead, entry_turn;
     /* speed loop */
     double a1, b1, kp, ki, rpm_max, integral;
     int saturated;
@@ -199,6 +202,36 @@ static int an_end(an_instance *inst, const an_elem *e, double *x, double *y)
         return AN_OK;
     }
     return an_point(inst, e, e->length, x, y);
+}
+
+/* Path.ahead: the heading change [deg] over dist ft of path ahead of along ft into element k, and the
+ * element where it ends (-1 past the end of an open path) */
+static double an_path_ahead(const an_plan *p, int closed, long k, double along, double dist, long *out)
+{
+    long i, n = p->nel;
+    double turned = 0.0, left = dist, pos = along;
+    for (i = 0; i < n + 1; i++) {
+        const an_elem *e = &p->el[k];
+        double avail = e->length - pos;
+        if (!e->leg)
+            turned += (double)e->dir * py_degrees(an_min2(avail, left) / e->radius);
+        if (left < avail) {
+            *out = k;
+            return turned;
+        }
+        left -= avail;
+        pos = 0.0;
+        k++;
+        if (k == n) {
+            if (!closed) {
+                *out = -1;
+                return turned;
+            }
+            k = 0;
+        }
+    }
+    *out = k;
+    return turned;
 }
 
 static const char *an_pt(char *buf, size_t n, double x, double y)
@@ -1095,12 +1128,42 @@ static double an_los_update(an_model *m, const an_plan *p, double x, double y)
     return m->los_heading;
 }
 
-static double an_autopilot_command(an_model *m, double heading, double psi_cmd, double rate_d)
+static double an_autopilot_command(an_model *m, double heading, double psi_cmd, double rate_d, double rate_dot)
 {
-    double err = an_ssa(heading - psi_cmd), r_err = m->rate - rate_d, sigma = r_err + m->lam * err, delta;
+    double err = an_ssa(heading - psi_cmd), r_err = m->rate - rate_d, sigma = r_err + m->lam * err, delta, u;
     m->sigma = sigma;
-    delta = (m->a2 * m->rate - m->lam * r_err - m->eta * tanh(sigma / m->phi)) / m->b2;
+    u = m->a2 * m->rate - m->lam * r_err;
+    if (rate_dot != 0.0)
+        u += rate_dot;
+    delta = (u - m->eta * tanh(sigma / m->phi)) / m->b2;
     return an_min2(an_max2(delta, -m->limit), m->limit);
+}
+
+/* TurnEntry.turn_to: (r_d, r_d') of a turn through delta deg still to go */
+static void an_entry_turn_to(an_model *m, double delta, double *rate, double *rate_dot)
+{
+    double ahead = 0.0;
+    if (fabs(delta) > fabs(m->entry_rate) / m->a2)
+        ahead = delta > 0.0 ? m->entry_turn : -m->entry_turn;
+    m->entry_ahead = ahead;
+    *rate = m->entry_rate;
+    *rate_dot = m->a2 * (ahead - m->entry_rate);
+}
+
+/* TurnEntry.update: (lead, r_d, r_d') at along ft (clipped) into the element */
+static double an_entry_update(an_model *m, const an_plan *p, long element, double along, double *rate, double *rate_dot)
+{
+    long k;
+    double turned = an_path_ahead(p, m->closed, element, along, m->entry_dist, &k), ahead = 0.0;
+    if (k >= 0) {
+        const an_elem *e = &p->el[k];
+        if (!e->leg)
+            ahead = (double)e->dir * py_degrees(m->cruise / e->radius);
+    }
+    m->entry_ahead = ahead;
+    *rate = m->entry_rate;
+    *rate_dot = m->a2 * (ahead - m->entry_rate);
+    return turned - m->entry_rate / m->a2;
 }
 
 static void an_propagate(an_model *m, double h, double rudder)
@@ -1112,6 +1175,8 @@ static void an_propagate(an_model *m, double h, double rudder)
         m->has_h = 1;
     }
     m->rate = m->coef_e * m->rate + m->coef_g * m->b2 * rudder;
+    if (m->ramp)                                /* TurnEntry.propagate */
+        m->entry_rate = m->coef_e * m->entry_rate + m->coef_g * m->a2 * m->entry_ahead;
 }
 
 static double an_speed_command(an_model *m, double speed_d, double speed)
@@ -1140,7 +1205,8 @@ static void an_diagnostics(an_model *m, const an_plan *p)
 
 static int an_command(an_instance *inst, an_model *m, const an_plan *p, double x, double y, double heading, double speed)
 {
-    double wanted = an_los_update(m, p, x, y), lap, safe, rate;
+    double wanted = an_los_update(m, p, x, y), lap, safe, rate, rate_dot = 0.0, along;
+    int on_path;
     const an_elem *e;
     if (m->complete) {
         an_near near[AN_NSURF + AN_LEARNED];
@@ -1153,12 +1219,20 @@ static int an_command(an_instance *inst, an_model *m, const an_plan *p, double x
         return AN_OK;
     }
     e = &p->el[m->element];
-    lap = p->offsets[m->element] + an_min2(an_max2(m->los_along, 0.0), e->length);
+    along = an_min2(an_max2(m->los_along, 0.0), e->length);
+    lap = p->offsets[m->element] + along;
+    rate = m->los_rate;
+    on_path = m->ramp && fabs(m->los_cross) < m->lookahead;
+    if (on_path)                                /* the path's turns entered along the rate response */
+        wanted += an_entry_update(m, p, m->element, along, &rate, &rate_dot);
     if (an_adjust(inst, m, p, x, y, wanted, heading, lap, m->los_cross, &safe) != AN_OK)
         return AN_FAIL;
-    rate = safe == wanted ? m->los_rate : 0.0;
+    if (m->ramp && !(on_path && safe == wanted))
+        an_entry_turn_to(m, an_ssa(safe - heading), &rate, &rate_dot);   /* any other turn, the same way */
+    else if (safe != wanted)
+        rate = 0.0;
     m->heading_command = heading + an_ssa(safe - heading);
-    m->rudder = an_autopilot_command(m, heading, safe, rate);
+    m->rudder = an_autopilot_command(m, heading, safe, rate, rate_dot);
     rate = an_speed_command(m, m->cruise, speed);
     m->rpm = m->holding ? 0.0 : rate;
     an_diagnostics(m, p);
@@ -1231,7 +1305,7 @@ static int an_from_parameters(an_instance *inst, an_model *m, const an_values *v
 {
     static const char *const ap_names[5] = {"a2", "sm_lambda", "sm_eta", "sm_phi", "rudder_limit"};
     int kinds[AN_SLOTS], i, j;
-    double coef[AN_SLOTS][4], radius, speed = v->r[AN_R_cruise_speed], ap[5], rpm0;
+    double coef[AN_SLOTS][4], radius, speed = v->r[AN_R_cruise_speed], ap[5], rpm0, reaching;
     an_environment world;
     an_plan *p = NULL;
     if (an_path_radius(inst, v, &radius) != AN_OK)
@@ -1275,6 +1349,20 @@ static int an_from_parameters(an_instance *inst, an_model *m, const an_values *v
     if (!(isfinite(m->b2) && m->b2 != 0.0))
         return an_fail(inst, "b2 must be finite and non-zero (the rudder must turn the vehicle), got %s",
                        AN_REPR(m->b2));
+    reaching = m->a2 * m->eta / (m->lam * fabs(m->b2));   /* SlidingModeHeading.reaching_rudder */
+    m->ramp = v->b[AN_B_ramp_turns] != 0;
+    if (m->ramp) {                              /* check_budget */
+        double turn = v->r[AN_R_turn_rudder];
+        if (turn + reaching > m->limit)
+            return an_fail(inst, "ramp_turns: turn_rudder %g deg + the reaching term's %g deg (a2 sm_eta / (sm_lambda "
+                           "|b2|)) = %g deg exceed rudder_limit %g deg: the turns would reach the rudder limit (lower "
+                           "sm_eta or turn_rudder; a path whose turns need more turn_rudder than rudder_limit - %g deg "
+                           "cannot be flown inside the budget)", turn, reaching, turn + reaching, m->limit, reaching);
+        m->entry_dist = speed / m->a2;
+        m->entry_turn = fabs(m->b2 * turn / m->a2);
+        m->entry_rate = 0.0;
+        m->entry_ahead = 0.0;
+    }
     m->rate = v->r[AN_R_r0];
     m->kp = v->r[AN_R_speed_kp];
     m->ki = v->r[AN_R_speed_ki];
@@ -1312,7 +1400,10 @@ static int an_from_parameters(an_instance *inst, an_model *m, const an_values *v
     m->nel = p->nel;
     if (!p->valid && m->ds > 0.0 && an_check_mission(inst, v, p, &world, m->ds) != AN_OK)
         return AN_FAIL;
-    if (an_turning_radius(inst, speed, m->a2, m->b2, m->limit, &m->radius) != AN_OK)
+    /* the avoidance's turns: off a planned turn the law holds at most a2 eta / (lambda |b2|), turns
+     * entered along the rate response (ramp_turns) turn_rudder more */
+    if (an_turning_radius(inst, speed, m->a2, m->b2, an_min2(m->limit, reaching + (m->ramp ? v->r[AN_R_turn_rudder] : 0.0)),
+                          &m->radius) != AN_OK)
         return AN_FAIL;
     /* SafeHeadingAvoidance */
     if (!(isfinite(m->ds) && m->ds >= 0.0))
