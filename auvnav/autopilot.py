@@ -85,7 +85,7 @@ class TurnEntry:
     lead = psi_path(s + L) - psi_path(s) - r_d / a2 (the integral of r_d - r_p; 0 on a leg and
     on the arc), is added to the commanded heading. A planned turn then needs its turn_rudder
     only; the reaching term acts on the errors alone. The Guidance applies it while the vehicle
-    is within one lookahead of the path (off it the path's turns are not the vehicle's: a
+    is within one lookahead of the path and 45 deg of its heading (off it the path's turns are not the vehicle's: a
     feedforward the reaching term could not outweigh, eta < turn_rudder, would keep it circling).
 
     Any other heading change (the avoidance's, or back to the path) is a turn of the same kind

@@ -42,6 +42,10 @@ PATH_WAYPOINTS = 0
 PATH_SURVEY = 1
 #: waypoint slots wp[i].x, wp[i].y, i = 1..WAYPOINTS
 WAYPOINTS = 8
+#: ramp_turns: within one lookahead of the path and this [deg] of the commanded heading (the line of
+#: sight's largest correction there, atan(1)) the vehicle follows the path's turns; any other turn
+#: is one to the commanded heading (:meth:`auvnav.autopilot.TurnEntry.turn_to`)
+ON_PATH_HEADING = 45.0
 #: learned-feature input slots learned[i].kind/a/b/c/d, i = 1..LEARNED (the navigator's outputs)
 LEARNED = 8
 
@@ -101,11 +105,13 @@ class Guidance:
         e = los.path.elements[los.element]
         along = min(max(los.along, 0.0), e.length)
         lap = los.path.offsets[los.element] + along
-        rate, rate_dot, entry = los.rate, 0.0, self.entry
-        on_path = entry is not None and abs(los.cross_track) < los.lookahead
-        if on_path:                                # the path's turns entered along the rate response
-            lead, rate, rate_dot = entry.update(los.element, along)
-            wanted += lead
+        rate, rate_dot, entry, on_path = los.rate, 0.0, self.entry, False
+        if entry is not None and abs(los.cross_track) < los.lookahead:
+            lead, r_d, r_dot = entry.update(los.element, along)   # the path's turns, along the rate response
+            if abs(ssa(wanted + lead - heading)) < ON_PATH_HEADING:
+                on_path = True
+                wanted += lead
+                rate, rate_dot = r_d, r_dot
         safe = self.avoidance.adjust(x, y, wanted, heading, lap, los.cross_track)
         if entry is not None and not (on_path and safe == wanted):
             rate, rate_dot = entry.turn_to(ssa(safe - heading))     # any other turn, the same way

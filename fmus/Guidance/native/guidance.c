@@ -26,6 +26,7 @@
 #define AN_KEEP_MARGIN 0.2
 #define AN_HEAD_ON_DEG 11.5
 #define AN_EPS 1e-9
+#define AN_ON_PATH_HEADING 45.0                 /* ON_PATH_HEADING of auvnav/guidance.py */
 #define AN_MAX_POINTS 20000000.0                /* the most path points (0.1 ft apart) the native twin plans */
 #define AN_NSURF (AN_SLOTS * 4)
 #define AN_NPARAM_R AN_R_x                      /* the Real parameters come first */
@@ -1222,9 +1223,16 @@ static int an_command(an_instance *inst, an_model *m, const an_plan *p, double x
     along = an_min2(an_max2(m->los_along, 0.0), e->length);
     lap = p->offsets[m->element] + along;
     rate = m->los_rate;
-    on_path = m->ramp && fabs(m->los_cross) < m->lookahead;
-    if (on_path)                                /* the path's turns entered along the rate response */
-        wanted += an_entry_update(m, p, m->element, along, &rate, &rate_dot);
+    on_path = 0;
+    if (m->ramp && fabs(m->los_cross) < m->lookahead) {   /* the path's turns, along the rate response */
+        double r_d, r_dot, lead = an_entry_update(m, p, m->element, along, &r_d, &r_dot);
+        if (fabs(an_ssa(wanted + lead - heading)) < AN_ON_PATH_HEADING) {
+            on_path = 1;
+            wanted += lead;
+            rate = r_d;
+            rate_dot = r_dot;
+        }
+    }
     if (an_adjust(inst, m, p, x, y, wanted, heading, lap, m->los_cross, &safe) != AN_OK)
         return AN_FAIL;
     if (m->ramp && !(on_path && safe == wanted))
