@@ -16,12 +16,14 @@ REFUSED = {   # row id: system, --set arguments
     "17.3": ("harbour-patrol", ("guidance.wp[1].x=5", "guidance.wp[1].y=10")),
     "17.4": ("harbour-patrol", ("guidance.wp[3].x=25",)),
     "17.5": ("pool-survey", ("guidance.safety_distance=6",)),
+    "42.1": ("pool-survey", ("guidance.sm_eta=30",)),
+    "42.2": ("pool-survey", ("guidance.turn_rudder=15",)),
 }
 
 
-@pytest.mark.parametrize("rid", ["17.1", "17.2", "17.3", "17.4", "17.5"])
+@pytest.mark.parametrize("rid", ["17.1", "17.2", "17.3", "17.4", "17.5", "42.1", "42.2"])
 def test_an_infeasible_mission_is_refused_at_initialization(capsys, fmu_dir, tmp_path, rid):
-    """Rows "17.1" .. "17.5": exit 1 before the first step, the reason in the error."""
+    """Rows "17.1" .. "17.5", "42.1", "42.2": exit 1 before the first step, the reason in the error."""
     system, sets = REFUSED[rid]
     extra = [a for s in sets for a in ("--set", s)]
     code, out, err = cli(capsys, *run_args(fmu_dir, tmp_path / "o", *extra, system=SYSTEMS / system))
