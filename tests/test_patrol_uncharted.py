@@ -21,7 +21,7 @@ REPO = Path(__file__).resolve().parents[1]
 SYSTEM = REPO / "systems" / "harbour-patrol-uncharted"
 BUOY = (5.0, 10.0, 0.2)                     # the true world's world[4] circle
 LEARNED_IN = ["learned_count"] + [f"learned[{i}].{f}" for i in range(1, 9) for f in ("kind", "a", "b", "c", "d")]
-STOP = 200.0                                # the buoy's leg is flown at about 45-70 s and again at 130-160 s
+STOP = 200.0                                # the buoy is passed at about 49-61 s and again at 122-128 s
 
 
 def buoy_clearance(r):
@@ -83,7 +83,8 @@ def test_the_guidance_avoids_the_learned_buoy_at_the_safety_distance(learning):
     k = int(np.argmin(d))
     assert abs(r["vehicle.x"][k] - BUOY[0]) > 0.6 and r["guidance.holding"].max() == 0.0
     near = (d < 1.5).astype(int)
-    assert np.count_nonzero(np.diff(near) == 1) == 2                   # and the vehicle did pass the buoy, twice
+    # and the vehicle did pass the buoy, twice (in and out again; a third approach begins at 194 s)
+    assert np.count_nonzero(np.diff(near) == -1) == 2
 
 
 @pytest.mark.slow
