@@ -97,3 +97,27 @@ def test_the_avoidance_turns_on_the_rudder_the_law_holds():
     assert g.avoidance.radius == turning_radius(0.328, 1.0, 1.0, 12.0 + 17.2)
     g = Guidance.from_parameters({**POOL, "sm_lambda": 2.0, "a2": 1.0})
     assert g.avoidance.radius == turning_radius(0.328, 1.0, 1.0, 6.0)
+
+
+def test_the_turn_entry_is_part_of_the_state():
+    """get_state / set_state carry r_d and its target: a restored guidance commands as the original."""
+    from auvnav.vehicle import VehicleModel, VehicleParameters
+    g = Guidance.from_parameters({**POOL, "ramp_turns": True})
+    m = VehicleModel(VehicleParameters(), 3.0, 3.0, 0.328, 0.0)
+    g.start(m.x, m.y, m.theta, m.v)
+    for _ in range(int(24.0 / H)):                  # into the first turn
+        m.step(H, g.rpm_command, g.rudder_command)
+        g.step(H, m.x, m.y, m.theta, m.v)
+    assert g.entry.rate != 0.0
+    saved, x = g.get_state(), (m.x, m.y, m.theta, m.v)
+    runs = []
+    for _ in range(2):
+        g.set_state(saved)
+        m = VehicleModel(VehicleParameters(), x[0], x[1], x[3], x[2])
+        out = []
+        for _ in range(200):
+            m.step(H, g.rpm_command, g.rudder_command)
+            g.step(H, m.x, m.y, m.theta, m.v)
+            out.append(g.rudder_command)
+        runs.append(out)
+    assert runs[0] == runs[1]
