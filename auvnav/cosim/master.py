@@ -53,8 +53,8 @@ component...)`` through its ``append``. After each step:
 Sinks (``sink=`` of :meth:`Simulation.run`, a factory ``names -> sink``; protocol ``append``,
 ``len``, optional ``start(meta)`` once after initialization, ``close(meta) -> Result``):
 :class:`~auvnav.cosim.results.ResultRows` keeps the records in memory (the library's default);
-:class:`~auvnav.cosim.results.ResultStream` streams results.csv and results.json in blocks, each
-published by a rename, and keeps the values as float64 (the CLI, ``simulate_system(out_dir=...)``).
+:class:`~auvnav.cosim.results.ResultStream` streams results.csv and results.json, published by
+renames at most every 0.5 s and at the end, and keeps the values as float64 (the CLI, ``simulate_system(out_dir=...)``).
 A progress bar on stderr (:class:`_Progress`) shows on a terminal once a run has taken 2 s, or
 always with ``progress=True``.
 
