@@ -227,7 +227,12 @@ class SafeHeadingAvoidance:
     distance: the 20 % take up the lag of a turn round a circle, rate reversals along a wall and
     part of the navigation error) and c = u . n_i (c < 0: closing at the angle gamma,
     sin gamma = -c), d_i taken where the turn to u ends (the arc of radius R from the vehicle's
-    heading to u, a move closer only: the avoidance looks ahead by the turn the vehicle makes):
+    heading to u, a move closer only: the avoidance looks ahead by the turn the vehicle makes;
+    with ``entry`` = L the arc begins L on along the vehicle's heading: a turn entered along the
+    rate channel's response, r_d responding to the turn's rate over the time constant 1 / a2
+    (Eq. 2.3, :class:`auvnav.autopilot.TurnEntry`), has its heading lag the arc by r / a2, i.e. it
+    flies the arc shifted L = v / a2 ahead, closer by L sin gamma_v when the vehicle closes at
+    gamma_v; the Guidance sets it with ``ramp_turns``, 0 keeps the arc at once as before):
 
     * m >= 0: the vehicle can still turn parallel before it is inside d_k: the turn from gamma
       to parallel costs R (1 - cos gamma) + L sin gamma <= m, R the turning radius at the rudder
@@ -252,7 +257,7 @@ class SafeHeadingAvoidance:
     whose paths keep their distance fly as they did before this avoidance)."""
 
     def __init__(self, environment: Environment, safety_distance: float, avoid_angle: float = 30.0, *,
-                 path=None, radius: float = 1.0, lag: float = 0.0, lookahead: float = 1.0):
+                 path=None, radius: float = 1.0, lag: float = 0.0, lookahead: float = 1.0, entry: float = 0.0):
         from .clearance import surfaces
         _check_arguments(safety_distance, avoid_angle)
         self.environment = environment
@@ -261,6 +266,7 @@ class SafeHeadingAvoidance:
         self.avoid_angle = float(avoid_angle)
         self._sin = math.sin(math.radians(avoid_angle))
         self.radius, self.lag, self.lookahead = float(radius), float(lag), float(lookahead)
+        self.entry = float(entry)                    # the way flown on the heading before a turn's arc
         self.reach = self.radius + self.lag          # the largest turn cost (head-on)
         self.charted = surfaces(environment)
         self.learned = []
@@ -359,7 +365,7 @@ class SafeHeadingAvoidance:
     def _search(self, near, heading: float, vehicle_heading: float, ahead=None) -> float:
         hv = math.radians(vehicle_heading)
 
-        ch, sh, r = math.cos(hv), math.sin(hv), self.radius
+        ch, sh, r, e = math.cos(hv), math.sin(hv), self.radius, self.entry
 
         def bad(delta_deg):
             a = hv + math.radians(delta_deg)
@@ -367,6 +373,8 @@ class SafeHeadingAvoidance:
             if delta_deg == 0.0 or r == 0.0:
                 return self._violation(near, ca, sa)
             s = r if delta_deg > 0.0 else -r        # the arc of radius R the turn flies
+            if e:                                   # entered L later, on the vehicle's heading
+                return self._violation(near, ca, sa, s * (sa - sh) + e * ch, s * (ch - ca) + e * sh)
             return self._violation(near, ca, sa, s * (sa - sh), s * (ch - ca))
 
         n = int(round(180.0 / GRID_STEP)) - 1          # +-177 deg: the autopilot's shorter turn is this one

@@ -18,7 +18,9 @@ compass heading and the measured speed:
    2.3): a planned turn needs only its ``turn_rudder``, and turn_rudder plus the reaching term's
    most, a2 sm_eta / (sm_lambda |b2|), must stay within rudder_limit (refused otherwise). The
    avoidance judges its turns on the radius at min(rudder_limit, a2 sm_eta / (sm_lambda |b2|)),
-   the most rudder the law holds off a planned turn.
+   the most rudder the law holds off a planned turn, turn_rudder more with ``ramp_turns``, whose
+   turns it begins one time constant's way, v / a2, on along the vehicle's heading (they are
+   entered along the rate response, Eq. 2.3).
 
 ``start`` computes the command for the initial inputs; ``step`` first advances the autopilot's
 rate observer and the speed integral over the step just flown with the command held (what the
@@ -201,7 +203,8 @@ class Guidance:
         held = autopilot.reaching_rudder + (float(q["turn_rudder"]) if entry is not None else 0.0)
         radius = turning_radius(speed, q["a2"], q["b2"], min(q["rudder_limit"], held))
         avoidance = SafeHeadingAvoidance(world, ds, float(q["avoid_angle"]), path=path, radius=radius,
-                                         lag=speed / q["a2"], lookahead=float(q["lookahead"]))
+                                         lag=speed / q["a2"], lookahead=float(q["lookahead"]),
+                                         entry=speed / q["a2"] if entry is not None else 0.0)
         return cls(path, los, autopilot, speed_loop, avoidance, q["cruise_speed"], entry)
 
 

@@ -172,6 +172,40 @@ def test_learned_features_are_avoided_as_charted_ones():
 
 
 # ------------------------------------------------------------------ closed loop, real FMUs
+def test_a_ramped_turn_is_judged_on_its_arc_begun_one_time_constant_on():
+    """A turn entered along the rate response (``ramp_turns``) flies its arc L = v / a2 later
+    (Eq. 2.3: the heading lags the arc by r / a2): near the pool's top-left corner, heading 117 deg,
+    a right turn of 131 deg to -14 deg passes the top wall's normal and ends 0.91 ft higher, inside
+    the 2.4 ft kept; judged there it heads out enough (sin 30 deg x 0.33 < sin 14 deg). Begun L on,
+    it ends 0.29 ft higher still and must head out more: the avoidance turns further."""
+    world = Environment([Line(0.0, 1.0, -12.0), Line(1.0, 0.0, 0.0)])
+    hv, y, r, lag = 117.0, 9.08, 0.64, 0.328
+    at_once = SafeHeadingAvoidance(world, 2.0, 30.0, radius=r, lag=lag)
+    assert at_once.adjust(2.9, y, -14.0, hv) == -14.0 and not at_once.acting
+    ramped = SafeHeadingAvoidance(world, 2.0, 30.0, radius=r, lag=lag, entry=lag)
+    h = ramped.adjust(2.9, y, -14.0, hv)
+    assert ramped.acting and not ramped.holding and h < -14.0
+
+    def shortfall(heading):                       # the top wall where the turn, begun L on, ends
+        a, b = math.radians(hv), math.radians(heading)
+        m = 12.0 - y - 2.4 - (-r * (math.cos(a) - math.cos(b)) + lag * math.sin(a))
+        return 0.5 * min(1.0, -2.0 * m / 2.4) + math.sin(b)
+    assert shortfall(-14.0) > 1e-3 and shortfall(h) <= 1e-6
+
+
+def test_the_top_wall_first_approach_keeps_its_margin_with_ramped_turns():
+    """Seed 8 of the top-wall case, ramp_turns as shipped: the first approach to the wall (45 s)
+    kept 1.591 ft when the avoidance judged a ramped turn's arc as begun at once; begun one time
+    constant on it keeps 0.8 x the 2 ft safety distance (benchmarks/avoidance_seeds.py)."""
+    system, over, _ = CASES["top-wall"]
+    p = parameters(system, 8, over)
+    assert p["guidance"]["ramp_turns"]
+    ch = ClosedLoopChain(p)
+    r = ch.run(60.0)
+    assert ch.collision is None
+    assert r["sonar.clearance"].min() >= 0.8 * p["guidance"]["safety_distance"]
+
+
 @pytest.mark.parametrize("case", ["buoy", "corner", "top-wall"])
 def test_avoidance_holds_the_safety_distance_through_the_fmus(fmu_dir, case):
     """Seed 1, 120 s (the buoy passed twice, the corner once) in our master: the clearance to the

@@ -100,7 +100,7 @@ typedef struct {
     double a1, b1, kp, ki, rpm_max, integral;
     int saturated;
     /* avoidance */
-    double ds, keep, sin_avoid, radius, lag, reach, horizon;
+    double ds, keep, sin_avoid, radius, lag, reach, horizon, entry;
     int has_plan;
     int ncharted, nlearned;
     an_surf charted[AN_NSURF], learned[AN_LEARNED];
@@ -843,6 +843,8 @@ static double an_bad(const an_model *m, const an_near *near, int n, double delta
     if (delta == 0.0 || m->radius == 0.0)
         return an_violation(m, near, n, ca, sa, 0.0, 0.0);
     s = delta > 0.0 ? m->radius : -m->radius;
+    if (m->entry != 0.0)                        /* entered L later, on the vehicle's heading */
+        return an_violation(m, near, n, ca, sa, s * (sa - sh) + m->entry * ch, s * (ch - ca) + m->entry * sh);
     return an_violation(m, near, n, ca, sa, s * (sa - sh), s * (ch - ca));
 }
 
@@ -1424,6 +1426,7 @@ static int an_from_parameters(an_instance *inst, an_model *m, const an_values *v
     }
     m->keep = (1.0 + AN_KEEP_MARGIN) * m->ds;
     m->lag = speed / m->a2;
+    m->entry = m->ramp ? speed / m->a2 : 0.0;   /* ramp_turns: a turn's arc begins L on */
     m->reach = m->radius + m->lag;
     m->ncharted = 0;
     for (i = 0; i < world.n; i++) {
