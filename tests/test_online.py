@@ -68,10 +68,10 @@ def test_online_figures_equal_the_batch_figures_bit_for_bit(fmu_dir, system, sto
                                                                                "smoothed_aligned_rms"))
     if system == "pool-survey":
         assert set(MISSION_FIGURES) <= set(ref) and math.isfinite(ref["mission_cross_track_rms"])
-        # the strict settling time: never (the error ends above 0.3 ft at 300 s); the mission's
-        # navigation settled in the first scan and spent 0.5 % of the rest above (measured 1.665 s)
-        assert math.isnan(ref["settling_time"]) and ref["mission_settling_time"] < 9.0
-        assert 0.0 < ref["mission_unsettled"] < 2.0
+        # the strict settling time is the mission's (measured 1.755 s): with its turns inside the
+        # rudder budget the survey's error never leaves the 0.3 ft band after the first scan (at 30
+        # deg of rudder in its turns it ended above it, and settling_time was NaN: "never")
+        assert ref["settling_time"] == ref["mission_settling_time"] < 9.0 and ref["mission_unsettled"] == 0.0
     for sizes in ([1000] * 10_000, [4096] * 10_000, _blocks(1), _blocks(2)):
         got, o = online(r, params, sizes)
         assert same(got, ref), {k: (ref[k], got[k]) for k in ref if not same({k: ref[k]}, {k: got[k]})}
