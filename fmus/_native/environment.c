@@ -177,6 +177,24 @@ typedef struct {
     double a, b, c, d;
 } an_caster;
 
+/* environment.ray_circle: the range along the unit beam (dx, dy) from (x, y) to the circle (cx, cy, r),
+ * inf if none; no finiteness test, the Python arithmetic as it is (the rays' and the learner's) */
+AN_MAYBE_UNUSED static double an_ray_circle(double x, double y, double dx, double dy, double cx, double cy, double r)
+{
+    double ux = x - cx, uy = y - cy;
+    double half_b = dx * ux + dy * uy;
+    double c = ux * ux + uy * uy - r * r;
+    double disc = half_b * half_b - c, root, t;
+    if (disc < 0.0)
+        return INFINITY;
+    root = sqrt(disc);
+    t = -half_b - root;
+    if (t > 0.0)
+        return t;
+    t = -half_b + root;
+    return t > 0.0 ? t : INFINITY;
+}
+
 /* distance along the unit direction (dx, dy) to the surface, inf if none ahead; a ray from a
  * non-finite point or along a non-finite direction hits nothing (the Python arithmetic gives inf
  * or NaN there too, never a hit) */
@@ -201,20 +219,7 @@ AN_MAYBE_UNUSED static double an_ray(const an_caster *s, double x, double y, dou
         u = (wx * dy - wy * dx) / den;
         return (t > 0.0 && 0.0 <= u && u <= 1.0) ? t : INFINITY;
     }
-    {   /* circle */
-        double ux = x - s->a, uy = y - s->b;
-        double half_b = dx * ux + dy * uy;
-        double c = ux * ux + uy * uy - s->c * s->c;
-        double disc = half_b * half_b - c, root, t;
-        if (disc < 0.0)
-            return INFINITY;
-        root = sqrt(disc);
-        t = -half_b - root;
-        if (t > 0.0)
-            return t;
-        t = -half_b + root;
-        return t > 0.0 ? t : INFINITY;
-    }
+    return an_ray_circle(x, y, dx, dy, s->a, s->b, s->c);      /* circle */
 }
 
 AN_MAYBE_UNUSED static void an_add_caster(an_caster *out, int *n, int kind, int code, double a, double b, double c, double d)

@@ -127,23 +127,6 @@ AN_MAYBE_UNUSED static void an_chart_casters(const an_environment *env, an_chart
     }
 }
 
-/* environment.ray_circle: no finiteness test (an_ray's), the Python arithmetic as it is */
-AN_MAYBE_UNUSED static double an_ray_circle(double x, double y, double dx, double dy, double cx, double cy, double r)
-{
-    double ux = x - cx, uy = y - cy;
-    double half_b = dx * ux + dy * uy;
-    double c = ux * ux + uy * uy - r * r;
-    double disc = half_b * half_b - c, root, t;
-    if (disc < 0.0)
-        return INFINITY;
-    root = sqrt(disc);
-    t = -half_b - root;
-    if (t > 0.0)
-        return t;
-    t = -half_b + root;
-    return t > 0.0 ? t : INFINITY;
-}
-
 AN_MAYBE_UNUSED static double an_chart_ray(const an_chart *chart, double ox, double oy, double dx, double dy)
 {
     double best = INFINITY;
